@@ -1,0 +1,410 @@
+"""`Robot`: a Pinocchio model with its own data, dynamics queries and perturbed copies.
+
+Shapes: ``q`` is (nq,), ``v``, ``a`` and ``tau`` are (nv,); matrices are (nv, nv). Units are SI:
+rad, rad/s, rad/s^2, N m, kg, m.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import DimensionError, ParameterError, RobotLoadError
+from .urdf_check import check_urdf_physics, parse_urdf_xml
+
+#: Gravity of the paper's constants (they come out round with g = 9.8 m/s^2).
+PAPER_GRAVITY = 9.8
+PAPER_URDF_NAME = "paper_two_link.urdf"
+
+
+def bundled_urdf_path(name: str = PAPER_URDF_NAME) -> Path:
+    """Path of a URDF bundled with pidrobust (works for editable and plain installs)."""
+    packaged = resources.files("pidrobust") / "urdf" / name
+    if packaged.is_file():
+        return Path(str(packaged))
+    in_repo = Path(__file__).resolve().parents[2] / "urdf" / name
+    if in_repo.is_file():
+        return in_repo
+    raise RobotLoadError(f"bundled URDF {name!r} not found; reinstall pidrobust (pip install .)")
+
+
+@dataclass(frozen=True)
+class Description:
+    """Where a robot came from: enough to rebuild its visual geometry.
+
+    Attributes:
+        name: robot name (``"paper"``, an example-robot-data name, or the URDF's name).
+        source: the string passed to :func:`load_robot`.
+        urdf_xml: the URDF text.
+        urdf_path: the URDF file, if there is one.
+        package_dirs: directories that resolve ``package://`` mesh paths.
+    """
+
+    name: str
+    source: str
+    urdf_xml: str
+    urdf_path: str | None = None
+    package_dirs: tuple[str, ...] = ()
+
+
+class Robot:
+    """A rigid-body model (Pinocchio ``Model``) that owns its own ``Data``.
+
+    Two ``Robot`` objects never share a ``Data``: the simulated plant and a controller's nominal
+    model are separate objects (see :meth:`copy`, :meth:`with_payload`, :meth:`with_mass_scale`).
+
+    Attributes:
+        model: the ``pinocchio.Model``.
+        data: its ``pinocchio.Data``.
+        description: where it came from (:class:`Description`).
+        q_home: a home configuration, shape (nq,).
+    """
+
+    def __init__(self, model: pin.Model, description: Description, q_home: np.ndarray | None = None):
+        self.model = model
+        self.data = model.createData()
+        self.description = description
+        self.has_mimic = any(j.shortname() == "JointModelMimic" for j in model.joints)
+        self.q_home = pin.neutral(model) if q_home is None else np.array(q_home, dtype=float)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def name(self) -> str:
+        return self.description.name
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the joints that carry a degree of freedom, in ``v`` order (mimic joints excluded)."""
+        return [self.model.names[j] for j in range(1, self.model.njoints) if self.model.joints[j].nv > 0]
+
+    @property
+    def lower_position_limit(self) -> np.ndarray:
+        """Lower joint limits [rad or m], shape (nq,)."""
+        return np.array(self.model.lowerPositionLimit[: self.nq])
+
+    @property
+    def upper_position_limit(self) -> np.ndarray:
+        """Upper joint limits [rad or m], shape (nq,)."""
+        return np.array(self.model.upperPositionLimit[: self.nq])
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Joint velocity limits [rad/s], shape (nv,)."""
+        return np.array(self.model.velocityLimit[: self.nv])
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Joint effort (torque) limits [N m], shape (nv,)."""
+        return np.array(self.model.effortLimit[: self.nv])
+
+    @property
+    def urdf_damping(self) -> np.ndarray:
+        """URDF ``<dynamics damping>`` per joint [N m s/rad], shape (nv,)."""
+        return np.array(self.model.damping[: self.nv])
+
+    @property
+    def urdf_friction(self) -> np.ndarray:
+        """URDF ``<dynamics friction>`` per joint (Coulomb level) [N m], shape (nv,)."""
+        return np.array(self.model.friction[: self.nv])
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Gravity acceleration in the world frame [m/s^2], shape (3,)."""
+        return np.array(self.model.gravity.linear)
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, joints={self.joint_names})"
+
+    # ------------------------------------------------------------------ checks
+    def _vec(self, x, size: int, name: str) -> np.ndarray:
+        arr = np.asarray(x, dtype=float)
+        if arr.shape != (size,):
+            raise DimensionError(f"{name} must have shape ({size},) for robot {self.name!r}, got {arr.shape}")
+        return arr
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_matrix(self, q) -> np.ndarray:
+        """Joint-space inertia matrix M(q) [kg m^2] by CRBA, symmetric, shape (nv, nv)."""
+        q = self._vec(q, self.nq, "q")
+        M = pin.crba(self.model, self.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """Coriolis and centripetal matrix C(q, v) [kg m^2/s], shape (nv, nv); C(q, v) v is the
+        velocity-product torque, and Mdot - 2C is skew-symmetric."""
+        q, v = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v")
+        return np.array(pin.computeCoriolisMatrix(self.model, self.data, q, v))
+
+    def gravity(self, q) -> np.ndarray:
+        """Generalized gravity torque G(q) [N m], shape (nv,)."""
+        q = self._vec(q, self.nq, "q")
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, q))
+
+    def nonlinear_effects(self, q, v) -> np.ndarray:
+        """C(q, v) v + G(q) [N m], shape (nv,)."""
+        q, v = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v")
+        return np.array(pin.nonLinearEffects(self.model, self.data, q, v))
+
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """Joint torque tau = M(q) a + C(q, v) v + G(q) [N m] by RNEA, shape (nv,)."""
+        q, v, a = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v"), self._vec(a, self.nv, "a")
+        return np.array(pin.rnea(self.model, self.data, q, v, a))
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """Joint acceleration a = M(q)^-1 (tau - C(q, v) v - G(q)) [rad/s^2], shape (nv,).
+
+        ABA where Pinocchio supports it; for models with mimic joints (the paper arm's geared
+        rotor) CRBA plus Pinocchio's sparse Cholesky solve.
+        """
+        q, v, tau = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v"), self._vec(tau, self.nv, "tau")
+        return self._forward_dynamics_unchecked(q, v, tau)
+
+    def _forward_dynamics_unchecked(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        if not self.has_mimic:
+            return pin.aba(self.model, self.data, q, v, tau)
+        M = pin.crba(self.model, self.data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        return np.linalg.solve(M, tau - pin.nonLinearEffects(self.model, self.data, q, v))
+
+    def integrate(self, q, v, dt: float) -> np.ndarray:
+        """Configuration reached from q moving at velocity v [rad/s] for dt [s], shape (nq,)."""
+        q, v = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v")
+        return pin.integrate(self.model, q, v * float(dt))
+
+    def kinetic_energy(self, q, v) -> float:
+        """Kinetic energy 1/2 v^T M(q) v [J]."""
+        v = self._vec(v, self.nv, "v")
+        return 0.5 * float(v @ self.mass_matrix(q) @ v)
+
+    def potential_energy(self, q) -> float:
+        """Gravitational potential energy [J] (zero at the world origin height)."""
+        q = self._vec(q, self.nq, "q")
+        return float(pin.computePotentialEnergy(self.model, self.data, q))
+
+    def frame_position(self, q, frame: str) -> np.ndarray:
+        """World position [m] of a frame (link or joint name), shape (3,)."""
+        q = self._vec(q, self.nq, "q")
+        fid = self.frame_id(frame)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return np.array(self.data.oMf[fid].translation)
+
+    def frame_id(self, frame: str) -> int:
+        """Index of a frame by name; unknown names raise with the list of valid ones."""
+        if not self.model.existFrame(frame):
+            names = sorted({f.name for f in self.model.frames})
+            raise ParameterError(f"robot {self.name!r} has no link or frame {frame!r}; valid names: {names}")
+        return self.model.getFrameId(frame)
+
+    @property
+    def end_effector_frame(self) -> str:
+        """Name of the last frame in the model (the tip of the chain), used for paths."""
+        return self.model.frames[len(self.model.frames) - 1].name
+
+    # ------------------------------------------------------------------ copies
+    def copy(self) -> Robot:
+        """An independent copy (own ``Model`` and ``Data``)."""
+        return Robot(pin.Model(self.model), self.description, self.q_home)
+
+    def with_payload(self, link: str, mass: float, com=(0.0, 0.0, 0.0), inertia=None) -> Robot:
+        """A copy with a rigid payload attached to ``link``.
+
+        Args:
+            link: name of the link (frame) that carries the payload.
+            mass: payload mass [kg], > 0 (a negative value removes mass, allowed while the
+                resulting body stays physical).
+            com: payload centre of mass in the link frame [m], shape (3,).
+            inertia: payload rotational inertia about its centre of mass [kg m^2], shape (3, 3);
+                default zero (a point mass).
+
+        Returns:
+            A new ``Robot`` whose joint inertia is Pinocchio's sum of the body and the payload.
+        """
+        mass = float(mass)
+        if not np.isfinite(mass) or mass == 0.0:
+            raise ParameterError(f"payload mass must be finite and non-zero [kg], got {mass!r}")
+        com = np.asarray(com, dtype=float)
+        if com.shape != (3,) or not np.all(np.isfinite(com)):
+            raise DimensionError(f"payload com must be three finite numbers [m], got {com!r}")
+        inertia = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
+        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+            raise DimensionError(f"payload inertia must be a finite (3, 3) matrix [kg m^2], got shape {inertia.shape}")
+        frame = self.model.frames[self.frame_id(link)]
+        added = frame.placement.act(pin.Inertia(mass, com, inertia))
+        out = self.copy()
+        joint = frame.parentJoint
+        total = out.model.inertias[joint] + added
+        if total.mass <= 0.0 or np.linalg.eigvalsh(total.inertia)[0] < -1e-12:
+            raise ParameterError(
+                f"payload of {mass:g} kg on {link!r} leaves a body with mass {total.mass:g} kg or a "
+                "non-positive inertia; use a smaller negative change"
+            )
+        out.model.inertias[joint] = total
+        out.data = out.model.createData()
+        return out
+
+    def with_mass_scale(self, scale: float, links: list[str] | None = None) -> Robot:
+        """A copy whose bodies' masses and rotational inertias are multiplied by ``scale`` (> 0).
+
+        Args:
+            scale: the factor, > 0 (1.1 is a 10 % heavier robot).
+            links: names of the links to scale (their parent joints' bodies); default all.
+        """
+        scale = float(scale)
+        if not np.isfinite(scale) or scale <= 0.0:
+            raise ParameterError(f"mass scale must be a finite number > 0, got {scale!r}")
+        out = self.copy()
+        if links is None:
+            joints = range(1, out.model.njoints)
+        else:
+            joints = sorted({self.model.frames[self.frame_id(name)].parentJoint for name in links})
+        for j in joints:
+            Y = out.model.inertias[j]
+            out.model.inertias[j] = pin.Inertia(Y.mass * scale, Y.lever, Y.inertia * scale)
+        out.data = out.model.createData()
+        return out
+
+
+# ---------------------------------------------------------------------- loading
+@contextlib.contextmanager
+def _captured_stderr():
+    """Capture what C++ code writes to file descriptor 2; yields a callable returning the text."""
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        text: list[str] = []
+        try:
+            yield lambda: "".join(text)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text.append(tmp.read().decode(errors="replace").strip())
+
+
+def _honour_mimic_by_default(root) -> bool:
+    mimics = [j for j in root.iter("joint") if j.find("mimic") is not None]
+    return all(j.get("type") in ("revolute", "continuous") for j in mimics)
+
+
+def _build_model(urdf_xml: str, origin: str, mimic: bool | None) -> pin.Model:
+    root = parse_urdf_xml(urdf_xml, origin)
+    check_urdf_physics(root)
+    mimic = _honour_mimic_by_default(root) if mimic is None else bool(mimic)
+    reason = ""
+    try:
+        with _captured_stderr() as stderr_text:
+            model = pin.buildModelFromXML(urdf_xml, mimic=mimic)
+    except (ValueError, RuntimeError) as exc:
+        reason = stderr_text() or str(exc)
+        raise RobotLoadError(f"{origin}: Pinocchio could not build a model: {reason}") from None
+    if model.nv == 0:
+        raise RobotLoadError(f"{origin}: the URDF has no moving joint; nothing to control")
+    return model
+
+
+def example_robot_names() -> list[str]:
+    """Names example-robot-data knows (not all are fixed-base arms)."""
+    import example_robot_data
+
+    return sorted(example_robot_data.robots_loader.ROBOTS)
+
+
+def _load_example_robot(name: str, mimic: bool | None) -> Robot:
+    import example_robot_data
+
+    loader_cls = example_robot_data.robots_loader.ROBOTS[name]
+    loader = loader_cls()  # pidrobust always builds a fixed-base model from the loader's URDF
+    path = Path(loader.df_path)
+    text = path.read_text()
+    model = _build_model(text, f"example-robot-data {name!r} ({path.name})", mimic)
+    package_dirs = (str(Path(loader.model_path)), str(Path(loader.model_path).parent))
+    q_home = None
+    if getattr(loader, "robot", None) is not None and getattr(loader.robot, "q0", None) is not None:
+        q0 = np.asarray(loader.robot.q0, dtype=float)
+        if q0.shape == (model.nq,):
+            q_home = q0
+    robot = Robot(model, Description(name, name, text, str(path), package_dirs), q_home)
+    return robot
+
+
+def load_robot(source: str | os.PathLike, *, gravity: float | None = None, mimic: bool | None = None) -> Robot:
+    """Load a robot.
+
+    Args:
+        source: ``"paper"`` (the paper's two-link arm, bundled), a URDF file path, URDF text
+            (a string starting with ``<``), or an example-robot-data name (``"ur5"``, ``"panda"``...).
+        gravity: gravity magnitude [m/s^2] along -z; default 9.8 for ``"paper"`` (the paper's
+            constants) and Pinocchio's 9.81 otherwise.
+        mimic: honour URDF ``<mimic>`` joints (the paper arm's geared rotor is one). Default:
+            honour them unless one is prismatic, where they become independent joints as in
+            example-robot-data's loaders: Pinocchio 4.1's Coriolis matrix is wrong for prismatic
+            mimic joints such as Panda's fingers (checked by the test suite).
+
+    Raises:
+        RobotLoadError: missing file, malformed XML, unknown name (the message lists the valid
+            names), or a physically invalid link or joint (named in the message).
+    """
+    text_source = isinstance(source, str) and source.lstrip().startswith("<")
+    is_paper = str(source) == "paper"
+    if text_source:
+        robot = Robot(
+            _build_model(str(source), "URDF text", mimic), Description(_urdf_name(source), "URDF text", source)
+        )
+    elif is_paper:
+        path = bundled_urdf_path()
+        text = path.read_text()
+        robot = Robot(_build_model(text, path.name, mimic), Description("paper", "paper", text, str(path)))
+        gravity = PAPER_GRAVITY if gravity is None else gravity
+    else:
+        path = Path(source)
+        looks_like_path = path.suffix.lower() in (".urdf", ".xml") or os.sep in str(source)
+        if path.is_file():
+            try:
+                text = path.read_text()
+            except (OSError, UnicodeDecodeError) as exc:
+                raise RobotLoadError(f"cannot read URDF file {str(path)!r}: {exc}") from None
+            model = _build_model(text, str(path), mimic)
+            robot = Robot(
+                model,
+                Description(_urdf_name(text), str(source), text, str(path.resolve()), (str(path.resolve().parent),)),
+            )
+        elif looks_like_path:
+            raise RobotLoadError(f"URDF file {str(source)!r} does not exist; check the path")
+        else:
+            names = example_robot_names()
+            if str(source) not in names:
+                raise RobotLoadError(
+                    f"unknown robot {str(source)!r}: give a URDF path, URDF text, 'paper' or one of the "
+                    f"example-robot-data names: {', '.join(names)}"
+                )
+            robot = _load_example_robot(str(source), mimic)
+    if gravity is not None:
+        if not np.isfinite(gravity):
+            raise ParameterError(f"gravity must be a finite number [m/s^2], got {gravity!r}")
+        robot.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        robot.data = robot.model.createData()
+    return robot
+
+
+def _urdf_name(text: str) -> str:
+    try:
+        import xml.etree.ElementTree as ET
+
+        return ET.fromstring(text).get("name") or "urdf"
+    except Exception:  # noqa: BLE001 - the name is cosmetic; the parse error is raised elsewhere
+        return "urdf"
