@@ -44,3 +44,19 @@ def gravity(q) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     s12 = np.sin(q[..., 0] + q[..., 1])
     return np.stack([74.48 * np.sin(q[..., 0]) + 6.174 * s12, 6.174 * s12], axis=-1)
+
+
+def trajectory():
+    """The desired trajectory of Eq. 9 [rad]:
+
+    q1d = 0.3 sin(0.7 t - pi/2) + 0.3 sin(0.1 t - pi/2) + 0.7
+    q2d = 0.5 sin(0.9 t - pi/2) + 0.5 sin(0.1 t - pi/2) + 1.1
+    """
+    from .trajectory import SumOfSines
+
+    return SumOfSines(
+        amplitude=[[0.3, 0.5], [0.3, 0.5]],
+        omega=[[0.7, 0.9], [0.1, 0.1]],
+        phase=[[-np.pi / 2, -np.pi / 2], [-np.pi / 2, -np.pi / 2]],
+        offset=[0.7, 1.1],
+    )

@@ -1,0 +1,323 @@
+"""Joint-space tracking controllers.
+
+Every controller follows one protocol: ``reset(shape, period, torque_limit)`` clears its
+internal state before a run; ``__call__(t, q, v, q_ref, v_ref, a_ref) -> tau`` returns the joint
+torque [N m]. Arrays have a trailing joint axis, shape (..., nv); the tracking error is
+``e = q_ref - q``, ``de = v_ref - v``, and the integral ``I = sum(e) * period`` (rectangle rule,
+including the current sample). Gains are scalars or shape (nv,).
+
+With a ``torque_limit`` the torque is clipped to [-limit, limit] and the integral is frozen on
+the saturated joints (conditional-integration anti-windup).
+
+Names (``CONTROLLERS``):
+- ``robust-pid``: the paper's decentralized robust H-infinity PID, Eq. 8 (no robot model).
+- ``computed-torque``: the classical computed torque ``M^(q)(a_ref + Kv de + Kp e) + n^(q, v)``.
+- ``paper-eq5``: the paper's Eq. 5 with u = 0, the law its tables call "computed torque law":
+  ``M^ qdd_r + C^(q, v) qd_r + G^`` with ``qd_r = v_ref + kv e + kp I`` (a passivity-based law).
+- ``nonlinear-hinf``: Eq. 5 + Eq. 7, the nonlinear H-infinity law with the full nominal model:
+  paper-eq5 plus ``k s``, ``s = de + kv e + kp I``, ``k = 1/gamma^2``.
+- ``pid``: independent joint PID; ``pd-gravity``: PD plus the nominal gravity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ._checks import as_list, check_joint_count, per_joint
+from .exceptions import ParameterError
+
+
+class Controller:
+    """Base class: integral state handling, torque limits, validation and description."""
+
+    name = "controller"
+    uses_integral = True
+
+    def __init__(self):
+        self._integral = None
+        self._period = None
+        self._limit = None
+
+    # -- protocol ----------------------------------------------------------------
+    def reset(self, shape: tuple[int, ...], period: float, torque_limit=None) -> None:
+        """Clear the state for a run of joint-array ``shape`` (..., nv) at control ``period`` [s]."""
+        self.check_joints(shape[-1])
+        self._integral = np.zeros(shape)
+        self._period = float(period)
+        self._limit = None if torque_limit is None else np.asarray(torque_limit, dtype=float)
+
+    def __call__(self, t, q, v, q_ref, v_ref, a_ref) -> np.ndarray:
+        e = q_ref - q
+        de = v_ref - v
+        previous = self._integral
+        integral = previous + e * self._period
+        tau = self.torque(q, v, e, de, integral, q_ref, v_ref, a_ref)
+        if self._limit is not None:
+            clipped = np.clip(tau, -self._limit, self._limit)
+            saturated = clipped != tau
+            if np.any(saturated):
+                integral = np.where(saturated, previous, integral)
+                tau = clipped
+        self._integral = integral
+        return tau
+
+    # -- to implement ------------------------------------------------------------
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref) -> np.ndarray:
+        raise NotImplementedError
+
+    def damping_matrix(self, q) -> np.ndarray:
+        """The velocity-feedback gain D(q) [N m s/rad], shape (nv, nv): tau contains -D v.
+
+        The simulator's stability check uses it: with a control period h the loop is stable
+        only while ``h * lambda_max(M(q)^-1 D(q)) < 2``."""
+        raise NotImplementedError
+
+    def gains(self) -> dict:
+        """The gains, JSON-friendly."""
+        return {}
+
+    def check_joints(self, nv: int) -> None:
+        """Raise DimensionError when a gain does not fit ``nv`` joints."""
+        for key, value in self.gains().items():
+            check_joint_count(np.asarray(value), nv, f"{self.name} gain {key}")
+
+    def describe(self) -> dict:
+        return {"type": self.name, **self.gains()}
+
+    @property
+    def integral(self) -> np.ndarray | None:
+        """The current integral of the error [rad s], shape (..., nv)."""
+        return self._integral
+
+
+def _diag(x, nv: int) -> np.ndarray:
+    return np.diag(np.broadcast_to(np.asarray(x, dtype=float), (nv,)))
+
+
+class RobustPID(Controller):
+    """The paper's decentralized robust H-infinity PID (Eq. 8); it uses no robot model.
+
+    ``tau = m_hat a_ref + Kd de + Kp e + Ki I`` with ``k = 1/gamma^2``, ``Kd = kv m_hat + k``,
+    ``Kp = kp m_hat + kv k``, ``Ki = kp k``.
+
+    Args:
+        kp [1/s^2], kv [1/s]: the reference-error design gains, ``kv^2 > 2 kp``.
+        gamma: the L2-gain design parameter (> 0).
+        m_hat: nominal inertias [kg m^2] (> 0), default 1 (the paper's M^ = I).
+    """
+
+    name = "robust-pid"
+
+    def __init__(self, kp=100.0, kv=20.0, gamma=0.0275, m_hat=1.0):
+        super().__init__()
+        self.kp = per_joint(kp, "kp", positive=True)
+        self.kv = per_joint(kv, "kv", positive=True)
+        self.gamma = per_joint(gamma, "gamma", positive=True)
+        self.m_hat = per_joint(m_hat, "m_hat", positive=True)
+        _check_reference_error_gains(self.kp, self.kv)
+        self.k = 1.0 / self.gamma**2
+        self.Kd = self.kv * self.m_hat + self.k
+        self.Kp = self.kp * self.m_hat + self.kv * self.k
+        self.Ki = self.kp * self.k
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        return self.m_hat * a_ref + self.Kd * de + self.Kp * e + self.Ki * integral
+
+    def damping_matrix(self, q):
+        return _diag(self.Kd, q.shape[-1])
+
+    def gains(self):
+        return {
+            "kp": as_list(self.kp),
+            "kv": as_list(self.kv),
+            "gamma": as_list(self.gamma),
+            "m_hat": as_list(self.m_hat),
+            "Kp": as_list(self.Kp),
+            "Ki": as_list(self.Ki),
+            "Kd": as_list(self.Kd),
+        }
+
+
+def _check_reference_error_gains(kp, kv) -> None:
+    if np.any(kv**2 <= 2 * kp):
+        raise ParameterError(
+            f"the paper's condition kv^2 > 2 kp fails: kv = {as_list(kv)}, kp = {as_list(kp)} "
+            f"(kv^2 = {as_list(kv**2)}, 2 kp = {as_list(2 * kp)}); raise kv or lower kp"
+        )
+
+
+class _ModelBased(Controller):
+    """A controller that holds a nominal ``Robot`` (never the plant object itself)."""
+
+    def __init__(self, nominal):
+        super().__init__()
+        self.nominal = nominal
+
+    def check_joints(self, nv):
+        if self.nominal.nv != nv:
+            from .exceptions import DimensionError
+
+            raise DimensionError(f"{self.name}: nominal model has nv = {self.nominal.nv}, the plant has nv = {nv}")
+        super().check_joints(nv)
+
+    def _rows(self, fn, *arrays):
+        """Apply a single-state Pinocchio call to (nv,) arrays or row by row to (batch, nv)."""
+        if arrays[0].ndim == 1:
+            return fn(*arrays)
+        return np.stack([fn(*row) for row in zip(*arrays, strict=True)])
+
+    def describe(self):
+        return {**super().describe(), "nominal": self.nominal.name}
+
+
+class ComputedTorque(_ModelBased):
+    """Classical computed torque: ``tau = M^(q) (a_ref + Kv de + Kp e) + C^(q, v) v + G^(q)``
+    (one RNEA call on the nominal model).
+
+    Args:
+        nominal: the controller's model (a ``Robot``).
+        kp [1/s^2], kv [1/s]: gains, > 0.
+    """
+
+    name = "computed-torque"
+    uses_integral = False
+
+    def __init__(self, nominal, kp=100.0, kv=20.0):
+        super().__init__(nominal)
+        self.kp = per_joint(kp, "kp", positive=True)
+        self.kv = per_joint(kv, "kv", positive=True)
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        model, data = self.nominal.model, self.nominal.data
+        acc = a_ref + self.kv * de + self.kp * e
+        return self._rows(lambda qq, vv, aa: pin.rnea(model, data, qq, vv, aa), q, v, acc)
+
+    def damping_matrix(self, q):
+        return self.nominal.mass_matrix(q) * self.kv  # M diag(kv): column j scaled by kv_j
+
+    def gains(self):
+        return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
+
+
+class ReferenceErrorLaw(_ModelBased):
+    """The paper's Eq. 5 (u = 0, ``paper-eq5``) or Eq. 5 + Eq. 7 (``nonlinear-hinf``, gamma given).
+
+    ``tau = M^(q) qdd_r + C^(q, v) qd_r + G^(q) + k s`` with ``qd_r = v_ref + kv e + kp I``,
+    ``qdd_r = a_ref + kv de + kp e``, ``s = de + kv e + kp I`` and ``k = 1/gamma^2`` (0 without gamma).
+
+    Args:
+        nominal: the controller's model; kp, kv: design gains (kv^2 > 2 kp); gamma: None for
+        Eq. 5 alone, else the L2-gain parameter (> 0).
+    """
+
+    def __init__(self, nominal, kp=100.0, kv=20.0, gamma=None):
+        super().__init__(nominal)
+        self.kp = per_joint(kp, "kp", positive=True)
+        self.kv = per_joint(kv, "kv", positive=True)
+        _check_reference_error_gains(self.kp, self.kv)
+        self.gamma = None if gamma is None else per_joint(gamma, "gamma", positive=True)
+        self.k = 0.0 if gamma is None else 1.0 / self.gamma**2
+        self.name = "paper-eq5" if gamma is None else "nonlinear-hinf"
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        model, data = self.nominal.model, self.nominal.data
+        qd_r = v_ref + self.kv * e + self.kp * integral
+        qdd_r = a_ref + self.kv * de + self.kp * e
+
+        def one(qq, vv, vr, ar):
+            # rnea gives M ar + C(q, v) v + G; add C(q, v) (vr - v)
+            C = pin.computeCoriolisMatrix(model, data, qq, vv)
+            return pin.rnea(model, data, qq, vv, ar) + C @ (vr - vv)
+
+        tau = self._rows(one, q, v, qd_r, qdd_r)
+        if self.gamma is not None:
+            tau = tau + self.k * (de + self.kv * e + self.kp * integral)
+        return tau
+
+    def damping_matrix(self, q):
+        nv = q.shape[-1]
+        return self.nominal.mass_matrix(q) * self.kv + _diag(self.k, nv)
+
+    def gains(self):
+        out = {"kp": as_list(self.kp), "kv": as_list(self.kv)}
+        if self.gamma is not None:
+            out["gamma"] = as_list(self.gamma)
+        return out
+
+
+class PID(Controller):
+    """Independent joint PID: ``tau = Kp e + Ki I + Kd de``; gains [N m/rad], [N m/(rad s)], [N m s/rad]."""
+
+    name = "pid"
+
+    def __init__(self, Kp=2000.0, Ki=1000.0, Kd=100.0):
+        super().__init__()
+        self.Kp = per_joint(Kp, "Kp", nonnegative=True)
+        self.Ki = per_joint(Ki, "Ki", nonnegative=True)
+        self.Kd = per_joint(Kd, "Kd", nonnegative=True)
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        return self.Kp * e + self.Ki * integral + self.Kd * de
+
+    def damping_matrix(self, q):
+        return _diag(self.Kd, q.shape[-1])
+
+    def gains(self):
+        return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
+
+
+class PDGravity(_ModelBased):
+    """PD plus nominal gravity compensation: ``tau = Kp e + Kd de + G^(q)``."""
+
+    name = "pd-gravity"
+    uses_integral = False
+
+    def __init__(self, nominal, Kp=2000.0, Kd=100.0):
+        super().__init__(nominal)
+        self.Kp = per_joint(Kp, "Kp", nonnegative=True)
+        self.Kd = per_joint(Kd, "Kd", nonnegative=True)
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        model, data = self.nominal.model, self.nominal.data
+        g = self._rows(lambda qq: pin.computeGeneralizedGravity(model, data, qq), q)
+        return self.Kp * e + self.Kd * de + g
+
+    def damping_matrix(self, q):
+        return _diag(self.Kd, q.shape[-1])
+
+    def gains(self):
+        return {"Kp": as_list(self.Kp), "Kd": as_list(self.Kd)}
+
+
+#: Controller names accepted by :func:`make_controller` and ``--controller``.
+CONTROLLERS = ("robust-pid", "computed-torque", "paper-eq5", "nonlinear-hinf", "pid", "pd-gravity")
+
+
+def make_controller(name: str, nominal=None, **gains) -> Controller:
+    """Build a controller by name.
+
+    Args:
+        name: one of :data:`CONTROLLERS`.
+        nominal: the controller's model (a ``Robot``), needed by the model-based laws.
+        gains: keyword gains of that controller (``kp, kv, gamma, m_hat`` for robust-pid; ``kp, kv``
+            for computed-torque and paper-eq5; plus ``gamma`` for nonlinear-hinf; ``Kp, Ki, Kd`` for
+            pid; ``Kp, Kd`` for pd-gravity). Unset gains take the paper's values.
+    """
+    gains = {k: v for k, v in gains.items() if v is not None}
+    builders = {
+        "robust-pid": lambda: RobustPID(**gains),
+        "computed-torque": lambda: ComputedTorque(nominal, **gains),
+        "paper-eq5": lambda: ReferenceErrorLaw(nominal, **gains),
+        "nonlinear-hinf": lambda: ReferenceErrorLaw(nominal, **{"gamma": 0.0275, **gains}),
+        "pid": lambda: PID(**gains),
+        "pd-gravity": lambda: PDGravity(nominal, **gains),
+    }
+    if name not in builders:
+        raise ParameterError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}")
+    if name not in ("robust-pid", "pid") and nominal is None:
+        raise ParameterError(f"controller {name!r} needs a nominal model (nominal=<Robot>)")
+    try:
+        return builders[name]()
+    except TypeError as exc:
+        raise ParameterError(f"controller {name!r}: {exc}") from None
