@@ -46,7 +46,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_check)
+    # Each feature module adds its own commands: register(sub) -> None.
+    for module in _COMMAND_MODULES:
+        import importlib
+
+        importlib.import_module(module, __package__).register(sub)
     return parser
+
+
+# Modules that define register(subparsers); one line each.
+_COMMAND_MODULES: list[str] = [
+]
 
 
 def main(argv: list[str] | None = None) -> int:
