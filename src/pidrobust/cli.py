@@ -11,7 +11,7 @@ import sys
 
 import numpy as np
 
-from .exceptions import PidRobustError
+from .exceptions import ParameterError, PidRobustError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -39,6 +39,163 @@ def cmd_check(args) -> int:
     return 0 if worst < 1e-9 else 1
 
 
+def cmd_simulate(args) -> int:
+    """Simulate one scenario; print metrics (text or JSON), optionally save the result."""
+    import json
+
+    from . import paper
+    from .controllers import make_controller
+    from .robot import load_robot
+    from .simulate import Measurement, Scenario, simulate
+    from .specs import apply_payload, parse_disturbance, parse_friction
+    from .trajectory import default_reference
+
+    robot = load_robot(args.robot)
+    plant = apply_payload(robot, args.payload)
+    gains = {
+        "kp": args.kp,
+        "kv": args.kv,
+        "gamma": args.gamma,
+        "m_hat": args.m_hat,
+        "Kp": args.Kp,
+        "Ki": args.Ki,
+        "Kd": args.Kd,
+    }
+    accepted = {
+        "robust-pid": ("kp", "kv", "gamma", "m_hat"),
+        "computed-torque": ("kp", "kv"),
+        "paper-eq5": ("kp", "kv"),
+        "nonlinear-hinf": ("kp", "kv", "gamma"),
+        "pid": ("Kp", "Ki", "Kd"),
+        "pd-gravity": ("Kp", "Kd"),
+    }.get(args.controller, ())
+    given = {k for k, v in gains.items() if v is not None}
+    if given - set(accepted):
+        raise ParameterError(
+            f"controller {args.controller!r} takes {', '.join('--' + k.replace('_', '-') for k in accepted)}; "
+            f"got {', '.join('--' + k.replace('_', '-') for k in sorted(given - set(accepted)))}"
+        )
+    controller = make_controller(args.controller, nominal=robot.copy(), **{k: _joint_values(gains[k]) for k in given})
+    trajectory = paper.trajectory() if robot.name == "paper" else default_reference(robot)
+    measurement = None
+    if args.noise or args.resolution:
+        measurement = Measurement(q_noise=args.noise or 0.0, q_resolution=args.resolution or 0.0, seed=args.seed)
+    torque_limit = None
+    if args.torque_limit is not None:
+        torque_limit = "urdf" if args.torque_limit == "urdf" else _joint_values(args.torque_limit)
+    dt = args.dt
+    log_every = args.log_every or max(1, round(0.01 / dt))
+    scenario = Scenario(
+        plant,
+        controller,
+        trajectory,
+        duration=args.duration,
+        dt=dt,
+        control_period=args.control_dt,
+        friction=parse_friction(args.friction, robot),
+        disturbance=parse_disturbance(args.disturbance, robot.nv, args.seed),
+        delay=args.delay,
+        measurement=measurement,
+        torque_limit=torque_limit,
+        log_every=log_every,
+        stability_check=not args.no_stability_check,
+        label=f"simulate {args.robot} {args.controller}",
+    )
+    result = simulate(scenario)
+    metrics = result.metrics()
+    if args.out:
+        path = result.save(args.out)
+        if not args.json:
+            print(f"saved {path}")
+    if args.csv:
+        result.to_csv(args.csv)
+    if args.json:
+        print(
+            json.dumps(
+                {"settings": result.settings, "joint_names": list(result.joint_names), "metrics": metrics.to_dict()}
+            )
+        )
+    else:
+        print(
+            f"{robot.name}, {args.controller}, {args.duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)"
+        )
+        print(_metrics_table(result.joint_names, metrics))
+    return 0
+
+
+def _joint_values(text):
+    """'1,2' -> array([1., 2.]); '3' -> 3.0."""
+    if isinstance(text, float | int):
+        return float(text)
+    try:
+        values = [float(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        raise ParameterError(f"{text!r} is not a number or comma-separated numbers") from None
+    if not values:
+        raise ParameterError(f"{text!r} has no number")
+    return values[0] if len(values) == 1 else np.array(values)
+
+
+def _metrics_table(joint_names, metrics) -> str:
+    rows = [("joint", "max|e| [rad]", "2-norm [rad]", "L2 [rad s^.5]", "peak tau [N m]", "rms tau [N m]", "saturated")]
+    for j, name in enumerate(joint_names):
+        rows.append(
+            (
+                name,
+                f"{metrics.max_abs_error[j]:.4g}",
+                f"{metrics.norm2[j]:.4g}",
+                f"{metrics.l2[j]:.4g}",
+                f"{metrics.peak_torque[j]:.4g}",
+                f"{metrics.rms_torque[j]:.4g}",
+                f"{metrics.saturated_fraction[j]:.1%}",
+            )
+        )
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join(
+        "  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True))) for r in rows
+    )
+
+
+def _add_simulate(sub) -> None:
+    from .controllers import CONTROLLERS
+
+    p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
+    p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
+    p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS)
+    p.add_argument("--duration", type=float, default=20.0, help="simulated time [s]")
+    p.add_argument("--dt", type=float, default=1e-4, help="physics step [s]")
+    p.add_argument("--control-dt", type=float, default=None, help="control period [s], a multiple of --dt")
+    p.add_argument("--delay", action="store_true", help="apply each torque one control period late")
+    for name, text in (
+        ("kp", "reference-error gain kp [1/s^2]"),
+        ("kv", "reference-error gain kv [1/s]"),
+        ("gamma", "L2-gain parameter gamma"),
+        ("m-hat", "robust PID nominal inertias [kg m^2]"),
+        ("Kp", "PID proportional gain"),
+        ("Ki", "PID integral gain"),
+        ("Kd", "PID derivative gain"),
+    ):
+        p.add_argument(f"--{name}", default=None, help=f"{text}; one value or one per joint, comma-separated")
+    p.add_argument("--friction", default=None, help="none|static|stribeck|dahl|lugre[:key=values,...]")
+    p.add_argument(
+        "--disturbance",
+        action="append",
+        default=None,
+        help="e.g. constant:-10,20 or random:amp=1,2,hold=0.05 (repeat or join with + to sum)",
+    )
+    p.add_argument("--payload", default=None, help="LINK:+10%%, LINK:KG or LINK:KG@x,y,z (plant only)")
+    p.add_argument("--torque-limit", default=None, help="'urdf' (effort limits) or values [N m]")
+    p.add_argument("--noise", type=float, default=None, help="position measurement noise std [rad]")
+    p.add_argument("--resolution", type=float, default=None, help="encoder resolution [rad]")
+    p.add_argument("--seed", type=int, default=0, help="seed of random disturbances and noise")
+    p.add_argument("--log-every", type=int, default=None, help="log every N-th step (default: every 10 ms)")
+    p.add_argument("--no-stability-check", action="store_true", help="run even if the gains are too stiff for the step")
+    p.add_argument("--out", default=None, help="save the result (.npz, lossless)")
+    p.add_argument("--csv", default=None, help="export the logged signals as CSV")
+    p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
+    p.set_defaults(func=cmd_simulate)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pidrobust", description="Robust PID tracking control of robot arms on Pinocchio.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -46,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_check)
+    _add_simulate(sub)
     # Each feature module adds its own commands: register(sub) -> None.
     for module in _COMMAND_MODULES:
         import importlib
@@ -55,8 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Modules that define register(subparsers); one line each.
-_COMMAND_MODULES: list[str] = [
-]
+_COMMAND_MODULES: list[str] = []
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -155,3 +155,39 @@ class Constant:
 
     def describe(self) -> dict:
         return {"type": "constant", "position": as_list(self.position)}
+
+
+def default_reference(robot, duration: float = 10.0, amplitude: float = 0.3, speed: float = 1.0) -> SumOfSines:
+    """A smooth reference for any arm: per joint, two sinusoids around the home configuration.
+
+    Joint j moves as ``c_j + A_j (sin(w_j t - pi/2) + 1)`` from rest at ``q_home`` ... shaped like the
+    paper's Eq. 9: offsets are chosen so ``q_ref(0) = q_home``, amplitudes are ``amplitude`` [rad]
+    shrunk to stay inside the joint limits (10 % margin), and the frequencies ``speed * (0.5 ..
+    0.9)`` [rad/s] are lowered until velocity and acceleration stay within the URDF velocity limit.
+
+    Args:
+        robot: the arm (its ``q_home`` and limits are used); duration [s]: unused by the shape, kept
+            for symmetry with other references; amplitude [rad] > 0; speed: frequency scale > 0.
+    """
+    if amplitude <= 0 or speed <= 0:
+        raise ParameterError(f"amplitude and speed must be > 0, got {amplitude!r} and {speed!r}")
+    nq = robot.nq
+    home = np.asarray(robot.q_home, dtype=float)
+    lo, hi = robot.lower_position_limit, robot.upper_position_limit
+    finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+    room = np.where(finite, np.minimum(hi - home, home - lo) * 0.9, np.inf)
+    # q = home + A (1 - cos w t): it moves in [home, home + 2A]; go towards the larger room
+    up = np.where(finite, (hi - home) >= (home - lo), True)
+    room_dir = np.where(finite, np.where(up, hi - home, home - lo) * 0.9, np.inf)
+    amp = np.minimum(amplitude, np.maximum(room_dir, 0.0) / 2.0) * np.where(up, 1.0, -1.0)
+    del room
+    omega = speed * np.linspace(0.5, 0.9, nq) if nq > 1 else np.array([0.7 * speed])
+    vmax = np.where(robot.velocity_limit > 0, robot.velocity_limit, np.inf)[:nq]
+    scale = np.minimum(1.0, 0.8 * vmax / np.maximum(np.abs(amp) * omega, 1e-12))
+    omega = omega * scale
+    return SumOfSines(
+        amplitude=amp[None, :],
+        omega=omega[None, :],
+        phase=np.full((1, nq), -np.pi / 2),
+        offset=home + amp,
+    )
