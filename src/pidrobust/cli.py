@@ -213,7 +213,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Modules that define register(subparsers); one line each.
-_COMMAND_MODULES: list[str] = []
+_COMMAND_MODULES: list[str] = [
+    ".reproduce",
+]
 
 
 def main(argv: list[str] | None = None) -> int:
