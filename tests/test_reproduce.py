@@ -1,0 +1,87 @@
+"""`pidrobust reproduce`: end to end on a short horizon, atomic report, errors before simulating."""
+
+import csv
+import json
+import os
+
+import pytest
+
+from pidrobust import cli, reproduce
+
+
+@pytest.fixture(scope="module")
+def short_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rep") / "report"
+    code = cli.main(["reproduce", "--out", str(out), "--duration", "0.3", "--jobs", "1"])
+    assert code == 0
+    return out
+
+
+def test_report_files_written(short_report):
+    """The report folder holds the HTML and Markdown report, the tables and the paper's Figs. 1-10."""
+    names = set(os.listdir(short_report))
+    assert {"report.html", "report.md", "tables.csv", "tables.json", "tables.txt"} <= names
+    for number in range(1, 11):
+        assert any(n.startswith(f"fig{number:02d}_") and n.endswith(".png") for n in names), number
+    html = (short_report / "report.html").read_text()
+    assert "data:image/png;base64," in html and "Interpretation choices" in html and "differ" in html
+
+
+def test_tables_parse_and_match_json(short_report):
+    """tables.csv parses, has one row per case and controller, and agrees with tables.json."""
+    rows = list(csv.DictReader(open(short_report / "tables.csv")))
+    data = json.loads((short_report / "tables.json").read_text())
+    assert len(rows) == 6 * 3 == len(data["rows"])
+    for row, js in zip(rows, data["rows"], strict=True):
+        assert float(row["max_e1"]) == pytest.approx(js["max_abs_error"][0])
+        assert (row["paper_max_e1"] == "") == (js["paper_max_abs_error"] is None)
+    published = [r for r in rows if r["case"] == "case1" and r["controller"] == "robust-pid"][0]
+    assert float(published["paper_max_e1"]) == 0.0172
+
+
+def test_claims_follow_from_the_numbers(short_report):
+    """The first claim's verdict is recomputed from the table numbers, not asserted constants."""
+    data = json.loads((short_report / "tables.json").read_text())
+    by_key = {(r["case"], r["controller"]): max(r["max_abs_error"]) for r in data["rows"]}
+    ratio = max(by_key[(k, "robust-pid")] / by_key[(k, c)] for k, c in by_key if c != "robust-pid")
+    claim = data["claims"][0]
+    assert claim["passed"] == (ratio < 0.1)
+    assert f"{ratio:.3g}" in claim["evidence"]
+
+
+def test_rerun_replaces_report_atomically(tmp_path, monkeypatch):
+    """A failure while writing leaves the previous report untouched and no temporary folder behind."""
+    out = tmp_path / "r"
+    study = reproduce.run_study(["case1"], duration=0.1, jobs=1)
+    reproduce.write_report(study, out)
+    before = (out / "tables.csv").read_text()
+
+    def broken(study, folder):
+        (folder / "tables.csv").write_text("half")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(reproduce, "_write_report_files", broken)
+    with pytest.raises(KeyboardInterrupt):
+        reproduce.write_report(study, out)
+    assert (out / "tables.csv").read_text() == before
+    assert sorted(os.listdir(tmp_path)) == ["r"]
+
+
+def test_unwritable_out_fails_before_simulating(tmp_path, monkeypatch, capsys):
+    """An --out that is a file is a one-line error (status 2) and no simulation runs."""
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    monkeypatch.setattr(reproduce, "run_study", lambda *a, **k: pytest.fail("simulated anyway"))
+    assert cli.main(["reproduce", "--out", str(blocker)]) == 2
+    assert "is a file" in capsys.readouterr().err
+    assert cli.main(["reproduce", "--out", str(blocker / "sub")]) == 2
+
+
+def test_case_selection():
+    """Cases select by table number or key; unknown ones list the valid keys."""
+    assert reproduce.select_cases("1,3") == ("case1", "case3-none", "case3-static", "case3-dahl")
+    assert reproduce.select_cases(["case2-dahl"]) == ("case2-dahl",)
+    with pytest.raises(ValueError, match="valid: case1"):
+        reproduce.select_cases("case2-lugre")
+    with pytest.raises(ValueError, match="Tables 1-3"):
+        reproduce.select_cases("4")
