@@ -162,10 +162,12 @@ class _ModelBased(Controller):
         super().check_joints(nv)
 
     def _rows(self, fn, *arrays):
-        """Apply a single-state Pinocchio call to (nv,) arrays or row by row to (batch, nv)."""
+        """Apply ``fn(model, data, *row)`` (one Pinocchio call per state) to (nv,) arrays, or row by row
+        to (batch, nv) arrays; a batch built by stacking controllers may hold one nominal per row."""
         if arrays[0].ndim == 1:
-            return fn(*arrays)
-        return np.stack([fn(*row) for row in zip(*arrays, strict=True)])
+            return fn(self.nominal.model, self.nominal.data, *arrays)
+        nominals = getattr(self, "nominals", None) or [self.nominal] * arrays[0].shape[0]
+        return np.stack([fn(r.model, r.data, *row) for r, *row in zip(nominals, *arrays, strict=True)])
 
     def describe(self):
         return {**super().describe(), "nominal": self.nominal.name}
@@ -189,9 +191,8 @@ class ComputedTorque(_ModelBased):
         self.kv = per_joint(kv, "kv", positive=True)
 
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
-        model, data = self.nominal.model, self.nominal.data
         acc = a_ref + self.kv * de + self.kp * e
-        return self._rows(lambda qq, vv, aa: pin.rnea(model, data, qq, vv, aa), q, v, acc)
+        return self._rows(pin.rnea, q, v, acc)
 
     def damping_matrix(self, q):
         return self.nominal.mass_matrix(q) * self.kv  # M diag(kv): column j scaled by kv_j
@@ -221,11 +222,10 @@ class ReferenceErrorLaw(_ModelBased):
         self.name = "paper-eq5" if gamma is None else "nonlinear-hinf"
 
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
-        model, data = self.nominal.model, self.nominal.data
         qd_r = v_ref + self.kv * e + self.kp * integral
         qdd_r = a_ref + self.kv * de + self.kp * e
 
-        def one(qq, vv, vr, ar):
+        def one(model, data, qq, vv, vr, ar):
             # rnea gives M ar + C(q, v) v + G; add C(q, v) (vr - v)
             C = pin.computeCoriolisMatrix(model, data, qq, vv)
             return pin.rnea(model, data, qq, vv, ar) + C @ (vr - vv)
@@ -279,8 +279,7 @@ class PDGravity(_ModelBased):
         self.Kd = per_joint(Kd, "Kd", nonnegative=True)
 
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
-        model, data = self.nominal.model, self.nominal.data
-        g = self._rows(lambda qq: pin.computeGeneralizedGravity(model, data, qq), q)
+        g = self._rows(pin.computeGeneralizedGravity, q)
         return self.Kp * e + self.Kd * de + g
 
     def damping_matrix(self, q):

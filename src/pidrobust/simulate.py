@@ -22,8 +22,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from ._stacking import stack
 from .controllers import Controller
 from .disturbance import Disturbance, NoDisturbance
+from .dynamics import BatchDynamics
 from .exceptions import DimensionError, ParameterError, SimulationDiverged, UnstableSettingsError
 from .friction import Friction, NoFriction
 from .result import Result
@@ -57,12 +59,14 @@ class Measurement:
             if not math.isfinite(value) or value < 0:
                 raise ParameterError(f"measurement {name} must be a finite number >= 0, got {value!r}")
 
-    def apply(self, q: np.ndarray, v: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-        """Measured (q, v) arrays of the same shape as the true ones."""
-        if self.q_noise:
-            q = q + rng.normal(0.0, self.q_noise, q.shape)
-        if self.v_noise:
-            v = v + rng.normal(0.0, self.v_noise, v.shape)
+    def draw(self, rng: np.random.Generator, n: int, nq: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
+        """Noise of ``n`` consecutive control samples: (n, nq) and (n, nv) arrays."""
+        q_noise = rng.normal(0.0, self.q_noise, (n, nq)) if self.q_noise else np.zeros((n, nq))
+        v_noise = rng.normal(0.0, self.v_noise, (n, nv)) if self.v_noise else np.zeros((n, nv))
+        return q_noise, v_noise
+
+    def quantize(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Round (noisy) q and v to the encoder and velocity resolutions."""
         if self.q_resolution:
             q = np.round(q / self.q_resolution) * self.q_resolution
         if self.v_resolution:
@@ -203,16 +207,25 @@ def stability_limit(
     (``< 1`` with a one-period delay: ``z^2 - z + h lambda`` has its roots inside the unit circle
     only then).
     """
-    t = np.linspace(0.0, duration, samples)
-    q_ref, _, _ = trajectory.sample(t)
-    lam = 0.0
-    for q in q_ref:
-        M = plant.mass_matrix(q)
-        D = controller.damping_matrix(q)
-        lam = max(lam, float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, D))))))
+    q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
+    M = _mass_matrices(plant, trajectory, q_ref)
+    D = np.stack([controller.damping_matrix(q) for q in q_ref])
+    lam = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, D)))))
     if lam <= 0:
         return math.inf
     return (1.0 if delay else 2.0) / lam
+
+
+_MASS_CACHE: dict = {}
+
+
+def _mass_matrices(plant: Robot, trajectory: Trajectory, q_ref: np.ndarray) -> np.ndarray:
+    """M(q) [kg m^2] at each row of q_ref, shape (S, nv, nv); the last plant/reference pair is cached."""
+    key = (id(plant), id(trajectory), q_ref.shape, q_ref[0].tobytes(), q_ref[-1].tobytes())
+    if key not in _MASS_CACHE:
+        _MASS_CACHE.clear()
+        _MASS_CACHE[key] = (plant, trajectory, np.stack([plant.mass_matrix(q) for q in q_ref]))
+    return _MASS_CACHE[key][2]
 
 
 def check_stability(s: Scenario, period: float) -> None:
@@ -230,7 +243,7 @@ def check_stability(s: Scenario, period: float) -> None:
 
 
 def simulate(s: Scenario) -> Result:
-    """Run one scenario and return its :class:`~pidrobust.result.Result`.
+    """Run one scenario and return its :class:`~pidrobust.result.Result` (a batch of one).
 
     Raises:
         ParameterError / DimensionError: invalid settings (before any step is taken).
@@ -238,152 +251,259 @@ def simulate(s: Scenario) -> Result:
         SimulationDiverged: the state became non-finite or exceeded ``divergence_bound``; the
             exception carries the time, step, state and ``partial_result`` (the log so far).
     """
+    return simulate_batch([s], on_error="raise")[0]
+
+
+def simulate_batch(
+    scenarios: list[Scenario], *, on_error: str = "raise", threads: int | None = None, chunk_steps: int = 2048
+) -> list:
+    """Advance many scenarios together; each gives the same Result as :func:`simulate` alone.
+
+    The scenarios must share dt, duration, control period, delay and log_every, the plant's joint
+    structure, the controller class and the friction class; everything else may differ per scenario
+    (plants and payloads, gains, friction parameters, disturbances and seeds, references, limits).
+    Numeric parameters are stacked to shape (B, nv) and the same classes advance all rows.
+
+    Args:
+        scenarios: the B scenarios.
+        on_error: ``"raise"`` (the first divergence raises) or ``"return"`` (a diverged scenario's
+            entry is its :class:`SimulationDiverged`, with ``partial_result``; the others go on).
+        threads: C++ threads of Pinocchio's parallel dynamics.
+        chunk_steps: physics steps whose references and disturbances are sampled at once.
+
+    Returns:
+        One entry per scenario: a Result, or (with ``on_error="return"``) a SimulationDiverged.
+    """
+    if on_error not in ("raise", "return"):
+        raise ParameterError(f"on_error must be 'raise' or 'return', got {on_error!r}")
+    if not scenarios:
+        raise ParameterError("simulate_batch needs at least one scenario")
+    B = len(scenarios)
+    first = scenarios[0]
+    nq, nv = first.plant.nq, first.plant.nv
+    timings, limits = [], []
+    for s in scenarios:
+        timing, limit = _prepare(s)
+        timings.append(timing)
+        limits.append(limit)
+    timing = timings[0]
+    dt = float(first.dt)
+    for i, s in enumerate(scenarios[1:], start=1):
+        same = (
+            timings[i] == timing
+            and float(s.dt) == dt
+            and s.delay == first.delay
+            and s.plant.nq == nq
+            and s.plant.nv == nv
+            and (s.measurement is None) == (first.measurement is None)
+        )
+        if not same:
+            raise ParameterError(
+                f"scenario {i} differs from scenario 0 in dt, duration, control period, log_every, delay, joint "
+                "count or measurement use; a batch shares these (split it into batches)"
+            )
+    samples_total = timing.samples * B * (1 + _LOGGED_CHANNELS * nv) * 8
+    budget = max(s.max_log_bytes for s in scenarios)
+    if B > 1 and samples_total > budget:
+        raise ParameterError(
+            f"the batch's log would need {samples_total / 1e9:.3g} GB, more than max_log_bytes = {budget / 1e9:.3g} GB; "
+            f"raise log_every (>= {math.ceil(timing.log_every * samples_total / budget)}) or split the batch"
+        )
+
+    controller = stack([s.controller for s in scenarios], nv, "controller")
+    friction = stack([s.friction for s in scenarios], nv, "friction")
+    dynamics = BatchDynamics([s.plant for s in scenarios], threads)
+    any_limit = any(limit is not None for limit in limits)
+    limit = np.stack([np.full(nv, np.inf) if x is None else x for x in limits]) if any_limit else None
+    controller.reset((B, nv), timing.control_period, limit)
+
+    q = np.empty((B, nq))
+    v = np.empty((B, nv))
+    q_start, v_start, _ = _sample_rows([s.trajectory for s in scenarios], np.zeros(1))
+    for i, s in enumerate(scenarios):
+        qi = q_start[0, i] if s.q0 is None else np.asarray(s.q0, dtype=float)
+        vi = v_start[0, i] if s.v0 is None else np.asarray(s.v0, dtype=float)
+        if qi.shape != (nq,) or vi.shape != (nv,):
+            raise DimensionError(f"q0 must have shape ({nq},) and v0 ({nv},), got {qi.shape} and {vi.shape}")
+        q[i], v[i] = qi, vi
+    z = friction.initial_state((B, nv))
+    measuring = first.measurement is not None
+    noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
+
+    log_q = np.empty((timing.samples, B, nq))
+    log_v = np.empty((timing.samples, B, nv))
+    log_tau = np.empty((timing.samples, B, nv))
+    log_fric = np.empty((timing.samples, B, nv))
+    log_dist = np.empty((timing.samples, B, nv))
+
+    vector_space = all(_is_vector_space(s.plant) for s in scenarios)
+    has_friction = not isinstance(friction, NoFriction)
+    stateful = friction.state_size > 0
+    zero = np.zeros((B, nv))
+    ratio, log_every, bound = timing.ratio, timing.log_every, np.array([s.divergence_bound for s in scenarios])
+    chunk = ratio * max(1, -(-chunk_steps // ratio))
+    alive = np.ones(B, dtype=bool)
+    died_at = np.full(B, -1)
+    errors: list = [None] * B
+    tau = held = zero
+    i_log = 0
+    for n0 in range(0, timing.steps, chunk):
+        n1 = min(n0 + chunk, timing.steps)
+        t_chunk = np.arange(n0, n1) * dt
+        t_ctrl = t_chunk[::ratio]
+        q_ref, v_ref, a_ref = _sample_rows([s.trajectory for s in scenarios], t_ctrl)
+        dist = _disturbance_rows([s.disturbance for s in scenarios], t_chunk, nv)
+        if measuring:
+            noise = [s.measurement.draw(rng, len(t_ctrl), nq, nv) for s, rng in zip(scenarios, noise_rngs, strict=True)]
+            q_noise = np.stack([x[0] for x in noise], axis=1)
+            v_noise = np.stack([x[1] for x in noise], axis=1)
+        for n in range(n0, n1):
+            local = n - n0
+            if local % ratio == 0:
+                k = local // ratio
+                if measuring:
+                    qm, vm = first.measurement.quantize(q + q_noise[k], v + v_noise[k])
+                else:
+                    qm, vm = q, v
+                command = controller(n * dt, qm, vm, q_ref[k], v_ref[k], a_ref[k])
+                if first.delay:
+                    tau, held = (command if n == 0 else held), command
+                else:
+                    tau = command
+            F = friction.torque(v, z) if has_friction else zero
+            if n % log_every == 0:
+                log_q[i_log] = q
+                log_v[i_log] = v
+                log_tau[i_log] = tau
+                log_fric[i_log] = F
+                log_dist[i_log] = dist[local]
+                i_log += 1
+            a = dynamics(q, v, tau - F - dist[local])
+            if stateful:
+                z = friction.advance(v, z, dt)
+            v = v + dt * a
+            if vector_space:
+                q = q + dt * v
+            else:
+                q = np.stack([pin.integrate(s.plant.model, q[i], v[i] * dt) for i, s in enumerate(scenarios)])
+            if n % _DIVERGENCE_CHECK_EVERY == 0 or n == timing.steps - 1:
+                ok = (np.abs(v).max(axis=1) < bound) & (np.abs(q).max(axis=1) < bound)
+                bad = alive & ~ok
+                if bad.any():
+                    for i in np.flatnonzero(bad):
+                        finite = bool(np.all(np.isfinite(q[i])) and np.all(np.isfinite(v[i])))
+                        reason = (
+                            "non-finite state" if not finite else f"|q| or |v| exceeded divergence_bound = {bound[i]:g}"
+                        )
+                        exc = SimulationDiverged((n + 1) * dt, n + 1, reason, q[i], v[i])
+                        errors[i] = exc
+                        died_at[i] = i_log
+                    if on_error == "raise":
+                        i = int(np.flatnonzero(bad)[0])
+                        errors[i].partial_result = _result(
+                            scenarios[i], timing, limits[i], i, i_log, log_q, log_v, log_tau, log_fric, log_dist
+                        )
+                        raise errors[i]
+                    alive &= ok
+                    q[bad] = q_ref[-1][bad]  # park diverged rows at a finite state; their log ends here
+                    v[bad] = 0.0
+                    if stateful:
+                        z[bad] = 0.0
+    out = []
+    for i, s in enumerate(scenarios):
+        if errors[i] is not None:
+            errors[i].partial_result = _result(
+                s, timing, limits[i], i, died_at[i], log_q, log_v, log_tau, log_fric, log_dist
+            )
+            out.append(errors[i])
+        else:
+            out.append(_result(s, timing, limits[i], i, i_log, log_q, log_v, log_tau, log_fric, log_dist))
+    return out
+
+
+def _prepare(s: Scenario):
+    """Validate one scenario (before any step); returns its timing and torque limit."""
     plant = s.plant
-    nq, nv = plant.nq, plant.nv
     timing = _timing(s)
-    dt = float(s.dt)
-    if s.trajectory.nq != nq:
-        raise DimensionError(f"the trajectory has {s.trajectory.nq} joints, the plant {plant.name!r} has nq = {nq}")
-    if s.controller is None or not isinstance(s.controller, Controller):
+    if s.trajectory.nq != plant.nq:
+        raise DimensionError(
+            f"the trajectory has {s.trajectory.nq} joints, the plant {plant.name!r} has nq = {plant.nq}"
+        )
+    if not isinstance(s.controller, Controller):
         raise ParameterError(f"controller must be a pidrobust Controller, got {type(s.controller).__name__}")
-    s.friction.check_joints(nv)
+    s.controller.check_joints(plant.nv)
+    s.friction.check_joints(plant.nv)
     limit = _torque_limit(s)
-    bytes_needed = timing.samples * (1 + _LOGGED_CHANNELS * nv) * 8
+    bytes_needed = timing.samples * (1 + _LOGGED_CHANNELS * plant.nv) * 8
     if bytes_needed > s.max_log_bytes:
-        fit = math.ceil(timing.steps * (1 + _LOGGED_CHANNELS * nv) * 8 / s.max_log_bytes)
+        fit = math.ceil(timing.steps * (1 + _LOGGED_CHANNELS * plant.nv) * 8 / s.max_log_bytes)
         raise ParameterError(
             f"the log would need {bytes_needed / 1e9:.3g} GB ({timing.samples} samples), more than "
             f"max_log_bytes = {s.max_log_bytes / 1e9:.3g} GB; use log_every >= {fit}"
         )
     if s.stability_check:
         check_stability(s, timing.control_period)
-
-    # ---- everything that does not depend on the state, computed up front (vectorized)
-    t_control = np.arange(0, timing.steps, timing.ratio) * dt
-    q_ref_c, v_ref_c, a_ref_c = s.trajectory.sample(t_control)
-    t_steps = np.arange(timing.steps) * dt
-    disturbance = np.broadcast_to(s.disturbance.values(t_steps), (timing.steps, nv))
-    if not np.all(np.isfinite(disturbance)):
-        raise ParameterError("the disturbance is not finite on the simulated horizon")
-    log_steps = np.arange(0, timing.steps, timing.log_every)
-    t_log = log_steps * dt
-    q_ref_log, v_ref_log, a_ref_log = s.trajectory.sample(t_log)
-
-    q = np.array(q_ref_c[0] if s.q0 is None else s.q0, dtype=float)
-    v = np.array(v_ref_c[0] if s.v0 is None else s.v0, dtype=float)
-    if q.shape != (nq,) or v.shape != (nv,):
-        raise DimensionError(f"q0 must have shape ({nq},) and v0 ({nv},), got {q.shape} and {v.shape}")
-    z = s.friction.initial_state((nv,))
-    controller = s.controller
-    controller.reset((nv,), timing.control_period, limit)
-    measure = s.measurement
-    noise_rng = np.random.default_rng(measure.seed) if measure is not None else None
-
-    log_q = np.empty((timing.samples, nq))
-    log_v = np.empty((timing.samples, nv))
-    log_tau = np.empty((timing.samples, nv))
-    log_fric = np.empty((timing.samples, nv))
-
-    fd = plant._forward_dynamics_unchecked
-    vector_space = plant.model.nq == plant.model.nv and all(
-        j.shortname()
-        in (
-            "JointModelRX",
-            "JointModelRY",
-            "JointModelRZ",
-            "JointModelRevoluteUnaligned",
-            "JointModelPX",
-            "JointModelPY",
-            "JointModelPZ",
-            "JointModelPrismaticUnaligned",
-            "JointModelMimic",
-        )
-        for j in list(plant.model.joints)[1:]
-    )
-    model = plant.model
-    friction = s.friction
-    has_friction = not isinstance(friction, NoFriction)
-    stateful = friction.state_size > 0
-    zero = np.zeros(nv)
-    ratio, log_every, bound = timing.ratio, timing.log_every, s.divergence_bound
-    tau = held = zero
-    k = 0
-    i_log = 0
-    for n in range(timing.steps):
-        if n % ratio == 0:
-            qm, vm = (q, v) if measure is None else measure.apply(q, v, noise_rng)
-            command = controller(n * dt, qm, vm, q_ref_c[k], v_ref_c[k], a_ref_c[k])
-            k += 1
-            if s.delay:
-                tau, held = (command if n == 0 else held), command
-            else:
-                tau = command
-        F = friction.torque(v, z) if has_friction else zero
-        if n % log_every == 0:
-            log_q[i_log] = q
-            log_v[i_log] = v
-            log_tau[i_log] = tau
-            log_fric[i_log] = F
-            i_log += 1
-        a = fd(q, v, tau - F - disturbance[n])
-        if stateful:
-            z = friction.advance(v, z, dt)
-        v = v + dt * a
-        q = q + dt * v if vector_space else pin.integrate(model, q, v * dt)
-        if n % _DIVERGENCE_CHECK_EVERY == 0 or n == timing.steps - 1:
-            if not (np.abs(v).max() < bound and np.abs(q).max() < bound):
-                reason = (
-                    "non-finite state"
-                    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
-                    else (f"|q| or |v| exceeded divergence_bound = {bound:g}")
-                )
-                partial = _result(
-                    s,
-                    timing,
-                    limit,
-                    log_steps[:i_log],
-                    q_ref_log,
-                    v_ref_log,
-                    a_ref_log,
-                    log_q,
-                    log_v,
-                    log_tau,
-                    log_fric,
-                    disturbance,
-                    i_log,
-                )
-                exc = SimulationDiverged((n + 1) * dt, n + 1, reason, q, v)
-                exc.partial_result = partial
-                raise exc
-    return _result(
-        s,
-        timing,
-        limit,
-        log_steps,
-        q_ref_log,
-        v_ref_log,
-        a_ref_log,
-        log_q,
-        log_v,
-        log_tau,
-        log_fric,
-        disturbance,
-        i_log,
-    )
+    return timing, limit
 
 
-def _result(s, timing, limit, log_steps, q_ref, v_ref, a_ref, log_q, log_v, log_tau, log_fric, disturbance, n):
+_VECTOR_JOINTS = {
+    "JointModelRX",
+    "JointModelRY",
+    "JointModelRZ",
+    "JointModelRevoluteUnaligned",
+    "JointModelPX",
+    "JointModelPY",
+    "JointModelPZ",
+    "JointModelPrismaticUnaligned",
+    "JointModelMimic",
+}
+
+
+def _is_vector_space(robot: Robot) -> bool:
+    """True when q + v dt is the exact configuration update (1-dof revolute / prismatic joints)."""
+    model = robot.model
+    return model.nq == model.nv and all(j.shortname() in _VECTOR_JOINTS for j in list(model.joints)[1:])
+
+
+def _sample_rows(trajectories, t):
+    """References of B scenarios at times t (T,): three arrays (T, B, nq); shared objects sampled once."""
+    cache: dict[int, tuple] = {}
+    parts = []
+    for traj in trajectories:
+        if id(traj) not in cache:
+            cache[id(traj)] = traj.sample(t)
+        parts.append(cache[id(traj)])
+    return tuple(np.stack([p[c] for p in parts], axis=1) for c in range(3))
+
+
+def _disturbance_rows(disturbances, t, nv):
+    """Disturbance torques of B scenarios at times t (T,): (T, B, nv); shared objects sampled once."""
+    cache: dict[int, np.ndarray] = {}
+    parts = []
+    for d in disturbances:
+        if id(d) not in cache:
+            values = np.broadcast_to(d.values(t), (t.shape[0], nv))
+            if not np.all(np.isfinite(values)):
+                raise ParameterError("the disturbance is not finite on the simulated horizon")
+            cache[id(d)] = values
+        parts.append(cache[id(d)])
+    return np.stack(parts, axis=1)
+
+
+def _result(s, timing, limit, row, n, log_q, log_v, log_tau, log_fric, log_dist):
     nv = s.plant.nv
+    t = np.arange(n) * timing.log_every * float(s.dt)
+    q_ref, v_ref, a_ref = s.trajectory.sample(t)
     return Result(
-        t=log_steps[:n] * float(s.dt),
-        q=log_q[:n].copy(),
-        v=log_v[:n].copy(),
-        q_ref=q_ref[:n].copy(),
-        v_ref=v_ref[:n].copy(),
-        a_ref=a_ref[:n].copy(),
-        tau=log_tau[:n].copy(),
-        tau_friction=log_fric[:n].copy(),
-        tau_disturbance=np.array(disturbance[log_steps[:n]]),
+        t=t,
+        q=log_q[:n, row].copy(),
+        v=log_v[:n, row].copy(),
+        q_ref=q_ref,
+        v_ref=v_ref,
+        a_ref=a_ref,
+        tau=log_tau[:n, row].copy(),
+        tau_friction=log_fric[:n, row].copy(),
+        tau_disturbance=log_dist[:n, row].copy(),
         torque_limit=np.full(nv, np.inf) if limit is None else limit.copy(),
         joint_names=tuple(s.plant.joint_names),
         settings=s.describe(),
