@@ -56,7 +56,8 @@ class BatchDynamics:
         model, data = robot.model, robot.data
         if not robot.has_mimic:
             if pool is None:
-                return pin.aba(model, data, q[0], v[0], tau[0])[None, :]
+                # the WORLD convention is what abaInParallel uses: bit-identical single and batched rows
+                return pin.aba(model, data, q[0], v[0], tau[0], pin.Convention.WORLD)[None, :]
             return pin.abaInParallel(self.threads, pool, q.T, v.T, tau.T).T
         return self._mimic(robot, pool, q, v, tau)
 

@@ -1,0 +1,348 @@
+"""Sweeps: many scenarios from a base spec, a grid and / or Monte-Carlo samples.
+
+Each point is a scenario spec (see :mod:`pidrobust.scenario_spec`). Points are cut into chunks;
+a chunk runs batched in one process (:func:`~pidrobust.simulate.simulate_batch`), locally by
+default or on any ``concurrent.futures.Executor`` (a ``dask.distributed`` client's
+``get_executor()`` spreads chunks over a cluster). Every point gives one row: its parameters,
+its status (``ok``, ``diverged`` or ``error`` with the message) and its metrics per joint; no
+point is dropped. With ``out`` the rows are appended to ``out/rows.jsonl`` as chunks finish,
+so an interrupted sweep resumes without recomputing what is done.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import json
+import os
+from collections.abc import Callable
+from concurrent.futures import Executor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .exceptions import ParameterError, PidRobustError, SimulationDiverged
+from .result import atomic_write
+
+_DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice", "integers")
+
+
+def expand_points(
+    base: dict, grid: dict | None = None, samples: dict | None = None, n_samples: int = 0, seed: int = 0
+) -> list[dict]:
+    """The list of point specs: the grid's Cartesian product, each combined with ``n_samples`` draws.
+
+    Args:
+        base: the spec every point starts from.
+        grid: key -> list of values (all combinations).
+        samples: key -> ``[distribution, *args]``: ``["uniform", lo, hi]``, ``["normal", mean, std]``,
+            ``["loguniform", lo, hi]``, ``["integers", lo, hi]`` (hi exclusive), ``["choice", [values]]``.
+        n_samples: Monte-Carlo draws per grid point (0: none; the grid alone).
+        seed: seed of the draws (the same seed gives the same points).
+    """
+    grid = grid or {}
+    samples = samples or {}
+    for key, values in grid.items():
+        if not isinstance(values, list | tuple) or not values:
+            raise ParameterError(f"grid {key!r} must be a non-empty list of values, got {values!r}")
+    if samples and n_samples < 1:
+        raise ParameterError("samples are given but n_samples < 1; set n_samples")
+    rng = np.random.default_rng(seed)
+    combos = [dict(zip(grid, combo, strict=True)) for combo in itertools.product(*grid.values())] or [{}]
+    points = []
+    for combo in combos:
+        for _ in range(max(1, n_samples) if samples else 1):
+            drawn = {key: _draw(rng, key, spec) for key, spec in samples.items()}
+            points.append({**base, **combo, **drawn})
+    return points
+
+
+def _draw(rng, key, spec):
+    if not isinstance(spec, list | tuple) or not spec or spec[0] not in _DISTRIBUTIONS:
+        raise ParameterError(f"sample {key!r}: write [distribution, args...] with a distribution in {_DISTRIBUTIONS}")
+    kind, *args = spec
+    try:
+        if kind == "uniform":
+            return float(rng.uniform(*args))
+        if kind == "normal":
+            return float(rng.normal(*args))
+        if kind == "loguniform":
+            return float(np.exp(rng.uniform(np.log(args[0]), np.log(args[1]))))
+        if kind == "integers":
+            return int(rng.integers(*args))
+        return args[0][int(rng.integers(len(args[0])))]
+    except (TypeError, ValueError, IndexError) as exc:
+        raise ParameterError(f"sample {key!r} = {spec!r}: {exc}") from None
+
+
+def _batch_key(scenario) -> tuple:
+    return (
+        float(scenario.dt),
+        float(scenario.duration),
+        scenario.control_period,
+        scenario.log_every,
+        scenario.delay,
+        scenario.plant.nv,
+        type(scenario.controller),
+        type(scenario.friction),
+        scenario.measurement is None,
+    )
+
+
+def run_points(indexed_points: list[tuple[int, dict]]) -> list[dict]:
+    """Run a chunk of (index, spec) points batched; one row per point (picklable: runs on workers)."""
+    from .scenario_spec import build_scenario
+    from .simulate import simulate_batch
+
+    rows: dict[int, dict] = {}
+    built = []
+    for index, spec in indexed_points:
+        try:
+            built.append((index, spec, build_scenario(spec)))
+        except PidRobustError as exc:
+            rows[index] = _row(index, spec, "error", str(exc))
+    groups: dict[tuple, list] = {}
+    for item in built:
+        groups.setdefault(_batch_key(item[2]), []).append(item)
+    for items in groups.values():
+        outcomes = simulate_batch([sc for _, _, sc in items], on_error="return")
+        for (index, spec, _), outcome in zip(items, outcomes, strict=True):
+            if isinstance(outcome, SimulationDiverged):
+                rows[index] = _row(index, spec, "diverged", str(outcome))
+            else:
+                rows[index] = _row(index, spec, "ok", "", outcome.metrics().to_dict())
+    return [rows[i] for i, _ in indexed_points]
+
+
+def _flat(value):
+    return value if isinstance(value, str | int | float) or value is None else json.dumps(value)
+
+
+def _row(index, spec, status, error, metrics=None) -> dict:
+    return {"index": index, "params": spec, "status": status, "error": error, "metrics": metrics}
+
+
+@dataclass
+class SweepResult:
+    """All rows of a sweep, in point order. ``rows[i]`` = {index, params, status, error, metrics}."""
+
+    rows: list[dict]
+
+    def ok(self) -> list[dict]:
+        return [r for r in self.rows if r["status"] == "ok"]
+
+    def table(self) -> tuple[list[str], list[list]]:
+        """Header and flat rows: index, status, error, each varied parameter, each metric per joint."""
+        keys = sorted({k for r in self.rows for k in r["params"]})
+        varied = [k for k in keys if len({json.dumps(r["params"].get(k)) for r in self.rows}) > 1]
+        metric_names = []
+        for r in self.rows:
+            if r["metrics"]:
+                metric_names = [(m, j) for m, v in r["metrics"].items() if isinstance(v, list) for j in range(len(v))]
+                break
+        header = ["index", "status", "error"] + varied + [f"{m}[{j}]" for m, j in metric_names]
+        body = []
+        for r in self.rows:
+            values = [r["index"], r["status"], r["error"]] + [_flat(r["params"].get(k)) for k in varied]
+            values += [(r["metrics"][m][j] if r["metrics"] else "") for m, j in metric_names]
+            body.append(values)
+        return header, body
+
+    def to_csv(self, path) -> Path:
+        header, body = self.table()
+
+        def write(f):
+            w = csv.writer(f)
+            w.writerow(header)
+            w.writerows(body)
+
+        atomic_write(path, write)
+        return Path(path)
+
+    def to_json(self, path) -> Path:
+        atomic_write(path, lambda f: json.dump({"rows": self.rows}, f))
+        return Path(path)
+
+
+def sweep(
+    base: dict,
+    grid: dict | None = None,
+    samples: dict | None = None,
+    n_samples: int = 0,
+    *,
+    seed: int = 0,
+    executor: Executor | None = None,
+    chunk_size: int = 64,
+    out: str | os.PathLike | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Run a sweep (see :func:`expand_points`); rows come back in point order.
+
+    Args:
+        base, grid, samples, n_samples, seed: the points.
+        executor: ``None`` runs the chunks here, one after the other (each chunk batched); any
+            ``concurrent.futures.Executor`` runs them on its workers.
+        chunk_size: points per chunk (per batch).
+        out: a directory for ``rows.jsonl`` (resume), ``results.csv`` and ``results.json``.
+        progress: called as progress(points done, points total).
+    """
+    if chunk_size < 1:
+        raise ParameterError(f"chunk_size must be >= 1, got {chunk_size}")
+    points = expand_points(base, grid, samples, n_samples, seed)
+    done: dict[int, dict] = {}
+    journal = None
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        fingerprint = hashlib.sha256(json.dumps(points, sort_keys=True, default=str).encode()).hexdigest()
+        meta = out / "sweep.json"
+        if meta.exists() and json.loads(meta.read_text()).get("fingerprint") != fingerprint:
+            raise ParameterError(f"{str(out)!r} holds a different sweep; choose another --out or delete it")
+        atomic_write(meta, lambda f: json.dump({"fingerprint": fingerprint, "points": len(points)}, f))
+        journal = out / "rows.jsonl"
+        if journal.exists():
+            for line in journal.read_text().splitlines():
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:
+                    continue  # a line cut by an interruption: recomputed
+                done[row["index"]] = row
+    todo = [(i, p) for i, p in enumerate(points) if i not in done]
+    chunks = [todo[k : k + chunk_size] for k in range(0, len(todo), chunk_size)]
+    total = len(points)
+
+    def record(rows):
+        for row in rows:
+            done[row["index"]] = row
+        if journal is not None:
+            with open(journal, "a") as f:
+                f.write("".join(json.dumps(r) + "\n" for r in rows))
+                f.flush()
+                os.fsync(f.fileno())
+        if progress:
+            progress(len(done), total)
+
+    if progress:
+        progress(len(done), total)
+    if executor is None:
+        for chunk in chunks:
+            record(run_points(chunk))
+    else:
+        futures = [executor.submit(run_points, chunk) for chunk in chunks]
+        for future in as_completed(futures):
+            record(future.result())
+    result = SweepResult([done[i] for i in range(total)])
+    if out is not None:
+        result.to_csv(out / "results.csv")
+        result.to_json(out / "results.json")
+    return result
+
+
+def load_spec(path: str | os.PathLike) -> dict:
+    """Read a sweep file (TOML): ``[base]``, ``[grid]``, ``[samples]``, and ``n_samples``, ``seed``,
+    ``chunk_size`` at the top level."""
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"sweep file {str(path)!r} does not exist")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{str(path)!r} is not valid TOML: {exc}") from None
+    unknown = set(data) - {"base", "grid", "samples", "n_samples", "seed", "chunk_size"}
+    if unknown:
+        raise ParameterError(
+            f"{str(path)!r}: unknown section(s) {sorted(unknown)}; valid: base, grid, samples, "
+            "n_samples, seed, chunk_size"
+        )
+    return data
+
+
+# ----------------------------------------------------------------------------- command line
+def _executor(args):
+    """(executor, closer) from --dask / --local-cluster; (None, no-op) for a local run."""
+    if args.dask is None and args.local_cluster is None:
+        return None, lambda: None
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ParameterError("--dask / --local-cluster need dask.distributed: pip install 'pidrobust[dask]'") from None
+    if args.dask is not None:
+        client = Client(args.dask)
+        return client.get_executor(), client.close
+    if args.local_cluster < 1:
+        raise ParameterError(f"--local-cluster needs at least 1 worker, got {args.local_cluster}")
+    cluster = LocalCluster(
+        n_workers=args.local_cluster,
+        threads_per_worker=1,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",
+        processes=True,
+    )
+    client = Client(cluster)
+
+    def close():
+        client.close()
+        cluster.close()
+
+    return client.get_executor(), close
+
+
+def cmd_sweep(args) -> int:
+    import sys
+
+    spec = load_spec(args.spec)
+    out = Path(args.out) if args.out else Path(args.spec).with_suffix("")
+    interactive = sys.stderr.isatty() and not os.environ.get("CI")
+
+    def progress(done, total):
+        if interactive:
+            width = 30
+            filled = int(width * done / max(total, 1))
+            sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
+            sys.stderr.flush()
+
+    executor, close = _executor(args)
+    try:
+        result = sweep(
+            spec.get("base", {}),
+            spec.get("grid"),
+            spec.get("samples"),
+            int(spec.get("n_samples", 0)),
+            seed=int(spec.get("seed", 0)),
+            executor=executor,
+            chunk_size=int(spec.get("chunk_size", 64)),
+            out=out,
+            progress=progress,
+        )
+    finally:
+        close()
+    if interactive:
+        sys.stderr.write("\n")
+    counts = {s: sum(r["status"] == s for r in result.rows) for s in ("ok", "diverged", "error")}
+    if args.json:
+        print(json.dumps({"out": str(out), "counts": counts, "rows": result.rows}))
+    else:
+        print(
+            f"{len(result.rows)} points: {counts['ok']} ok, {counts['diverged']} diverged, {counts['error']} errors; "
+            f"table: {out / 'results.csv'}"
+        )
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("sweep", help="run a grid / Monte-Carlo sweep described by a TOML file")
+    p.add_argument("spec", help="TOML file with [base], [grid], [samples], n_samples, seed, chunk_size")
+    p.add_argument("--out", default=None, help="result directory (default: the spec's name); re-running resumes")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--dask", default=None, metavar="ADDRESS", help="a dask.distributed scheduler address")
+    where.add_argument(
+        "--local-cluster", type=int, default=None, metavar="N", help="start a local dask cluster of N workers"
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_sweep)

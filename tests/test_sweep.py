@@ -1,0 +1,152 @@
+"""Batches and sweeps: batch == one by one, failures recorded, resume, Dask equals local."""
+
+import json
+
+import numpy as np
+import pytest
+
+import pidrobust
+from pidrobust import paper
+from pidrobust.controllers import RobustPID
+from pidrobust.disturbance import ConstantDisturbance, RandomDisturbance
+from pidrobust.friction import Dahl
+from pidrobust.simulate import Scenario, simulate, simulate_batch
+from pidrobust.sweep import expand_points, load_spec, sweep
+
+BASE = {
+    "robot": "paper",
+    "friction": "dahl",
+    "disturbance": ["constant:-10,20", "random:amp=1,2,hold=0.05"],
+    "duration": 0.2,
+    "dt": 1e-4,
+}
+
+
+def _scenario(i, plant):
+    return Scenario(
+        plant,
+        RobustPID(gamma=0.0275 * (1 + 0.05 * i)),
+        paper.trajectory(),
+        duration=0.3,
+        dt=1e-4,
+        friction=Dahl(sigma0=[1, 1.2], sigma1=1, coulomb=[5, 1 + 0.1 * i]),
+        disturbance=ConstantDisturbance([-10, 20]) + RandomDisturbance([1, 2], nv=2, seed=i),
+        log_every=7,
+    )
+
+
+def test_batch_equals_each_scenario_alone(paper_robot):
+    """Different payloads, gains, friction and seeds in one batch give bit-identical results to single runs."""
+    plants = [
+        paper_robot,
+        paper_robot,
+        paper_robot.with_mass_scale(1.1, ["link2"]),
+        paper_robot.with_payload("link2", 0.3),
+    ]
+    scenarios = [_scenario(i, p) for i, p in enumerate(plants)]
+    batch = simulate_batch(scenarios)
+    for s, b in zip(scenarios, batch, strict=True):
+        alone = simulate(s)
+        for name in ("q", "v", "tau", "tau_friction", "tau_disturbance", "q_ref"):
+            np.testing.assert_array_equal(getattr(alone, name), getattr(b, name))
+
+
+def test_batch_on_aba_models_equals_single(ur5):
+    """For ABA models the batch (abaInParallel) equals the single run (aba) exactly."""
+    from pidrobust.controllers import ComputedTorque
+    from pidrobust.trajectory import default_reference
+
+    ref = default_reference(ur5)
+    scenarios = [
+        Scenario(ur5, ComputedTorque(ur5.copy(), kp=100 + 10 * i, kv=20), ref, duration=0.2, dt=1e-3) for i in range(3)
+    ]
+    for s, b in zip(scenarios, simulate_batch(scenarios), strict=True):
+        np.testing.assert_array_equal(simulate(s).q, b.q)
+
+
+def test_batch_records_divergence_without_stopping_others(paper_robot):
+    """With on_error='return' a diverging row gives its SimulationDiverged; the others complete."""
+    good = Scenario(paper_robot, RobustPID(), paper.trajectory(), duration=0.2, dt=5e-4)
+    bad = Scenario(paper_robot, RobustPID(gamma=0.01), paper.trajectory(), duration=0.2, dt=5e-4, stability_check=False)
+    out = simulate_batch([good, bad], on_error="return")
+    assert isinstance(out[1], pidrobust.SimulationDiverged) and out[1].partial_result is not None
+    assert isinstance(out[0], pidrobust.result.Result) and len(out[0].t) == 400
+
+
+def test_batch_rejects_mixed_timing(paper_robot):
+    """Scenarios with different dt cannot share a batch; the message says to split it."""
+    a = Scenario(paper_robot, RobustPID(), paper.trajectory(), duration=0.1, dt=1e-4)
+    b = Scenario(paper_robot, RobustPID(), paper.trajectory(), duration=0.1, dt=2e-4)
+    with pytest.raises(ValueError, match="split it"):
+        simulate_batch([a, b])
+
+
+def test_expand_points_grid_and_samples_are_seeded():
+    """Grid x samples gives len(grid) * n points; the same seed gives the same draws."""
+    grid = {"controller": ["robust-pid", "computed-torque"]}
+    samples = {"payload_kg": ["uniform", 0, 1], "seed": ["integers", 0, 100]}
+    a = expand_points(BASE, grid, samples, 3, seed=1)
+    assert len(a) == 6 and a == expand_points(BASE, grid, samples, 3, seed=1)
+    assert a != expand_points(BASE, grid, samples, 3, seed=2)
+    with pytest.raises(ValueError, match="distribution"):
+        expand_points(BASE, samples={"gamma": ["beta", 1, 2]}, n_samples=2)
+
+
+def test_sweep_records_failures_and_resumes(tmp_path):
+    """Bad points become error rows, not dropped; a resumed sweep recomputes only what is missing."""
+    grid = {"gamma": [0.0275, 0.03, -1.0]}
+    out = tmp_path / "sw"
+    first = sweep(BASE, grid, out=out, chunk_size=1)
+    assert [r["status"] for r in first.rows] == ["ok", "ok", "error"]
+    assert "gamma must be > 0" in first.rows[2]["error"]
+    lines = (out / "rows.jsonl").read_text().splitlines()
+    (out / "rows.jsonl").write_text("\n".join(lines[:1]) + '\n{"index": 1, "trunc')  # interrupted mid-write
+    calls = []
+    import pidrobust.sweep as sw
+
+    original = sw.run_points
+    sw.run_points = lambda chunk: calls.append([i for i, _ in chunk]) or original(chunk)
+    try:
+        again = sweep(BASE, grid, out=out, chunk_size=1)
+    finally:
+        sw.run_points = original
+    assert sorted(i for c in calls for i in c) == [1, 2]
+    assert again.rows == first.rows
+    assert (out / "results.csv").read_text().count("\n") == 4
+    with pytest.raises(ValueError, match="different sweep"):
+        sweep(BASE, {"gamma": [0.04]}, out=out)
+
+
+def test_sweep_file_and_cli(tmp_path):
+    """`pidrobust sweep FILE.toml --json` runs the file's points and reports counts."""
+    spec = tmp_path / "s.toml"
+    spec.write_text(
+        'n_samples = 2\nseed = 3\n[base]\nrobot = "paper"\nduration = 0.1\n[samples]\npayload_kg = ["uniform", 0, 1]\n'
+    )
+    assert load_spec(spec)["n_samples"] == 2
+    import contextlib
+    import io
+
+    from pidrobust import cli
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--json"]) == 0
+    data = json.loads(buf.getvalue())
+    assert data["counts"] == {"ok": 2, "diverged": 0, "error": 0}
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[base\n")
+    assert cli.main(["sweep", str(bad)]) == 2
+
+
+def test_dask_local_cluster_equals_local():
+    """A sweep on a dask LocalCluster bound to 127.0.0.1 gives the same rows as the local run."""
+    distributed = pytest.importorskip("dask.distributed")
+    grid = {"gamma": [0.0275, 0.03], "controller": ["robust-pid"]}
+    local = sweep(BASE, grid, chunk_size=1)
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address="127.0.0.1:0", processes=True
+    ) as cluster:
+        with distributed.Client(cluster) as client:
+            remote = sweep(BASE, grid, executor=client.get_executor(), chunk_size=1)
+    assert remote.rows == local.rows
