@@ -33,6 +33,8 @@ class Controller:
 
     name = "controller"
     uses_integral = True
+    #: True when damping_matrix(q) does not depend on q (decentralized laws)
+    constant_damping = False
 
     def __init__(self):
         self._integral = None
@@ -108,6 +110,7 @@ class RobustPID(Controller):
     """
 
     name = "robust-pid"
+    constant_damping = True
 
     def __init__(self, kp=100.0, kv=20.0, gamma=0.0275, m_hat=1.0):
         super().__init__()
@@ -250,6 +253,7 @@ class PID(Controller):
     """Independent joint PID: ``tau = Kp e + Ki I + Kd de``; gains [N m/rad], [N m/(rad s)], [N m s/rad]."""
 
     name = "pid"
+    constant_damping = True
 
     def __init__(self, Kp=2000.0, Ki=1000.0, Kd=100.0):
         super().__init__()
@@ -272,6 +276,7 @@ class PDGravity(_ModelBased):
 
     name = "pd-gravity"
     uses_integral = False
+    constant_damping = True
 
     def __init__(self, nominal, Kp=2000.0, Kd=100.0):
         super().__init__(nominal)

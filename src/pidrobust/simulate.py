@@ -207,9 +207,12 @@ def stability_limit(
     (``< 1`` with a one-period delay: ``z^2 - z + h lambda`` has its roots inside the unit circle
     only then).
     """
-    q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
-    M = _mass_matrices(plant, trajectory, q_ref)
-    D = np.stack([controller.damping_matrix(q) for q in q_ref])
+    M = _mass_matrices(plant, trajectory, duration, samples)
+    if controller.constant_damping:
+        D = controller.damping_matrix(plant.q_home)[None]
+    else:
+        q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
+        D = np.stack([controller.damping_matrix(q) for q in q_ref])
     lam = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, D)))))
     if lam <= 0:
         return math.inf
@@ -219,13 +222,19 @@ def stability_limit(
 _MASS_CACHE: dict = {}
 
 
-def _mass_matrices(plant: Robot, trajectory: Trajectory, q_ref: np.ndarray) -> np.ndarray:
-    """M(q) [kg m^2] at each row of q_ref, shape (S, nv, nv); the last plant/reference pair is cached."""
-    key = (id(plant), id(trajectory), q_ref.shape, q_ref[0].tobytes(), q_ref[-1].tobytes())
+def _mass_matrices(plant: Robot, trajectory: Trajectory, duration: float, samples: int) -> np.ndarray:
+    """M(q) [kg m^2] along ``samples`` points of the reference, shape (samples, nv, nv).
+
+    Cached by plant object and reference value (a batch re-uses them)."""
+    import json
+
+    key = (id(plant), json.dumps(trajectory.describe(), sort_keys=True), float(duration), samples)
     if key not in _MASS_CACHE:
-        _MASS_CACHE.clear()
-        _MASS_CACHE[key] = (plant, trajectory, np.stack([plant.mass_matrix(q) for q in q_ref]))
-    return _MASS_CACHE[key][2]
+        if len(_MASS_CACHE) >= 64:
+            _MASS_CACHE.pop(next(iter(_MASS_CACHE)))
+        q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
+        _MASS_CACHE[key] = (plant, np.stack([plant.mass_matrix(q) for q in q_ref]))
+    return _MASS_CACHE[key][1]
 
 
 def check_stability(s: Scenario, period: float) -> None:

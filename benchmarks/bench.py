@@ -1,0 +1,161 @@
+"""pidrobust speed benchmark: each target of the speed issue, measured in one process.
+
+    python benchmarks/bench.py [--repeat 5] [--json] [--quick]
+
+Baselines are measured in the same process, interleaved with the measured runs, and every figure
+is a median over ``--repeat`` repetitions:
+- ``single_paper_ratio``: a full simulate() step on the paper arm (robust PID, Dahl friction,
+  constant + pseudo-random disturbance, semi-implicit Euler, logging every step), divided by a
+  bare ``pinocchio.aba`` loop step on example-robot-data's ``double_pendulum`` (2 joints).
+- ``single_panda_ratio``: the same step on Panda with its fingers locked (7 joints, viscous +
+  Coulomb friction), divided by a bare ``pinocchio.aba`` loop step on the same model.
+- ``batch_paper_rate`` / ``batch_panda_rate``: scenario-steps per second of simulate_batch for
+  1000 scenarios (10 plants with different payloads x 100 gain / friction / seed variations).
+- ``reproduce_seconds``: wall time of the full paper study (18 runs of 20 s at dt = 1e-4).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+
+import numpy as np
+import pinocchio as pin
+
+import pidrobust
+from pidrobust import paper
+from pidrobust.controllers import RobustPID
+from pidrobust.disturbance import ConstantDisturbance, RandomDisturbance
+from pidrobust.friction import Dahl, ViscousCoulomb
+from pidrobust.simulate import Scenario, simulate, simulate_batch
+from pidrobust.trajectory import default_reference
+
+TARGETS = {
+    "single_paper_ratio": ("<=", 5.0),
+    "single_panda_ratio": ("<=", 2.5),
+    "batch_paper_rate": (">=", 1.0e6),
+    "batch_panda_rate": (">=", 0.4e6),
+    "reproduce_seconds": ("<=", 15.0),
+}
+
+
+def bare_aba_step(robot, steps: int) -> float:
+    """Seconds per step of a loop that only calls pinocchio.aba."""
+    model, data = robot.model, robot.data
+    q, v, tau = pin.neutral(model), np.zeros(model.nv), np.zeros(model.nv)
+    start = time.perf_counter()
+    for _ in range(steps):
+        pin.aba(model, data, q, v, tau)
+    return (time.perf_counter() - start) / steps
+
+
+def panda_locked():
+    """Panda with both fingers locked at 0.02 m (7 arm joints)."""
+    panda = pidrobust.load_robot("panda")
+    if hasattr(panda, "with_locked_joints"):
+        return panda.with_locked_joints({"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02})
+    model = panda.model
+    lock = [model.getJointId(n) for n in ("panda_finger_joint1", "panda_finger_joint2")]
+    q = pin.neutral(model)
+    reduced = pin.buildReducedModel(model, lock, q)
+    return pidrobust.Robot(reduced, panda.description)
+
+
+def paper_scenario(robot, i: int, steps: int, dt: float = 1e-4) -> Scenario:
+    return Scenario(
+        robot,
+        RobustPID(gamma=paper.GAMMA * (1 + 0.001 * (i % 100))),
+        paper.trajectory(),
+        duration=steps * dt,
+        dt=dt,
+        friction=Dahl(sigma0=paper.SIGMA0, sigma1=paper.SIGMA1, coulomb=np.array(paper.FC) * (1 + 0.001 * i)),
+        disturbance=ConstantDisturbance(paper.TD) + RandomDisturbance([1.0, 2.0], nv=2, seed=i),
+    )
+
+
+def panda_scenario(robot, reference, i: int, steps: int, dt: float = 1e-3) -> Scenario:
+    return Scenario(
+        robot,
+        RobustPID(kp=100, kv=20, gamma=1.0 * (1 + 0.001 * (i % 100)), m_hat=0.1),
+        reference,
+        duration=steps * dt,
+        dt=dt,
+        friction=ViscousCoulomb(viscous=0.5, coulomb=0.5 * (1 + 0.001 * i)),
+    )
+
+
+def per_step(run, steps: int) -> float:
+    start = time.perf_counter()
+    run()
+    return (time.perf_counter() - start) / steps
+
+
+def measure(repeat: int, quick: bool) -> dict:
+    single_steps = 5000 if quick else 20000
+    batch_steps = 100 if quick else 400
+    paper_arm = pidrobust.load_robot("paper")
+    pendulum = pidrobust.load_robot("double_pendulum")
+    panda = panda_locked()
+    panda_ref = default_reference(panda)
+    samples = {k: [] for k in ("aba2", "aba7", "paper", "panda")}
+    for _ in range(repeat):  # interleaved: baseline, run, baseline, run ...
+        samples["aba2"].append(bare_aba_step(pendulum, single_steps))
+        samples["paper"].append(per_step(lambda: simulate(paper_scenario(paper_arm, 0, single_steps)), single_steps))
+        samples["aba7"].append(bare_aba_step(panda, single_steps))
+        samples["panda"].append(
+            per_step(lambda: simulate(panda_scenario(panda, panda_ref, 0, single_steps)), single_steps)
+        )
+    med = {k: statistics.median(v) for k, v in samples.items()}
+    n = 200 if quick else 1000
+    paper_plants = [paper_arm.with_mass_scale(1 + 0.02 * j, ["link2"]) for j in range(10)]
+    panda_plants = [panda.with_payload(panda.end_effector_frame, 0.2 * (j + 1)) for j in range(10)]
+    paper_batch = [paper_scenario(paper_plants[i % 10], i, batch_steps) for i in range(n)]
+    panda_batch = [panda_scenario(panda_plants[i % 10], panda_ref, i, batch_steps) for i in range(n)]
+    rates = {"paper": [], "panda": []}
+    for _ in range(max(1, repeat // 2)):
+        rates["paper"].append(n * batch_steps / (per_step(lambda: simulate_batch(paper_batch), 1)))
+        rates["panda"].append(n * batch_steps / (per_step(lambda: simulate_batch(panda_batch), 1)))
+    from pidrobust.reproduce import run_study
+
+    start = time.perf_counter()
+    run_study(duration=2.0 if quick else paper.DURATION)
+    reproduce_seconds = time.perf_counter() - start
+    return {
+        "single_paper_ratio": med["paper"] / med["aba2"],
+        "single_panda_ratio": med["panda"] / med["aba7"],
+        "batch_paper_rate": statistics.median(rates["paper"]),
+        "batch_panda_rate": statistics.median(rates["panda"]),
+        "reproduce_seconds": reproduce_seconds,
+        "baseline_us": {"aba_double_pendulum": med["aba2"] * 1e6, "aba_panda": med["aba7"] * 1e6},
+        "step_us": {"paper": med["paper"] * 1e6, "panda": med["panda"] * 1e6},
+        "scenarios_per_batch": n,
+        "quick": quick,
+        "machine": f"{platform.node()} {platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores",
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--json", action="store_true")
+    parser.add_argument("--quick", action="store_true", help="shorter runs (rougher figures)")
+    args = parser.parse_args()
+    figures = measure(args.repeat, args.quick)
+    if args.json:
+        print(json.dumps(figures))
+        return
+    print(f"{'target':<22}{'measured':>14}{'goal':>14}  met")
+    for key, (op, goal) in TARGETS.items():
+        value = figures[key]
+        met = value <= goal if op == "<=" else value >= goal
+        fmt = (lambda x: f"{x:,.0f}") if "rate" in key else (lambda x: f"{x:.2f}")
+        print(f"{key:<22}{fmt(value):>14}{op + ' ' + fmt(goal):>14}  {'yes' if met else 'NO'}")
+    print(f"baselines [us/step]: {figures['baseline_us']}; pidrobust steps [us]: {figures['step_us']}")
+    print(f"machine: {figures['machine']}")
+
+
+if __name__ == "__main__":
+    main()
