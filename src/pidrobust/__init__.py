@@ -10,6 +10,7 @@ from .exceptions import (
     RobotLoadError,
     SimulationDiverged,
     UnstableSettingsError,
+    ViewerError,
 )
 from .robot import Robot, load_robot
 
@@ -24,6 +25,7 @@ __all__ = [
     "RobotLoadError",
     "SimulationDiverged",
     "UnstableSettingsError",
+    "ViewerError",
     "load_robot",
     "paper",
 ]

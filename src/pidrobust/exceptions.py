@@ -58,3 +58,7 @@ class SimulationDiverged(PidRobustError, RuntimeError):
 
 class ResultFileError(PidRobustError, ValueError):
     """A saved result file is missing, unreadable or not a pidrobust result."""
+
+
+class ViewerError(PidRobustError, RuntimeError):
+    """The Meshcat viewer cannot work: meshcat is missing, or its server did not start or answer."""
