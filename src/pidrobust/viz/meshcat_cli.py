@@ -36,7 +36,9 @@ def register(subparsers) -> None:
     )
     what = p.add_mutually_exclusive_group()
     what.add_argument("--result", metavar="FILE.npz", help="a result saved with Result.save to animate")
-    what.add_argument("--case", metavar="NAME", help="run one of the paper's cases and animate it")
+    what.add_argument(
+        "--case", metavar="NAME", help="run one of the paper's cases (e.g. case1, case2-dahl) and animate it"
+    )
     what.add_argument("--q", type=float, nargs="+", metavar="Q", help="configuration to show [rad or m], nq values")
     p.add_argument("--html", metavar="FILE", help="write a self-contained HTML file (plays offline) and exit")
     p.add_argument("--port", type=int, default=None, help="first port to try (default 7000; the next ones while taken)")
@@ -44,6 +46,7 @@ def register(subparsers) -> None:
     p.add_argument(
         "--duration", type=float, default=None, help=f"simulated time of --case [s] (default {DEFAULT_CASE_DURATION:g})"
     )
+    p.add_argument("--controller", default=None, help="controller of --case (default robust-pid)")
     p.add_argument("--no-ghost", action="store_true", help="do not draw the reference as a translucent arm")
     p.add_argument("--no-paths", action="store_true", help="do not draw the end-effector paths")
     p.add_argument("--open", action="store_true", help="also open the page in the default web browser")
@@ -56,8 +59,9 @@ def cmd_view(args: argparse.Namespace) -> int:
     from ..robot import load_robot
     from . import meshcat as mv
 
-    if args.duration is not None and args.case is None:
-        raise ParameterError("--duration applies to --case only")
+    for option in ("duration", "controller"):
+        if getattr(args, option) is not None and args.case is None:
+            raise ParameterError(f"--{option} applies to --case only")
     result, robot_source = _result_and_robot(args)
     robot = load_robot(robot_source)
     animation = {"speed": args.speed, "ghost": not args.no_ghost, "paths": not args.no_paths}
@@ -126,36 +130,40 @@ def _result_and_robot(args):
         if args.robot not in (None, "paper"):
             raise ParameterError(f"--case runs the paper arm; drop --robot {args.robot!r}")
         duration = DEFAULT_CASE_DURATION if args.duration is None else args.duration
-        return run_paper_case(args.case, duration), "paper"
+        return run_paper_case(args.case, duration, args.controller or "robust-pid"), "paper"
     if args.robot is None:
         raise ParameterError("give --robot SOURCE, --result FILE.npz or --case NAME")
     return None, args.robot
 
 
-def run_paper_case(name: str, duration: float):
+def run_paper_case(name: str, duration: float, controller: str = "robust-pid"):
     """The :class:`~pidrobust.result.Result` of the paper's case ``name`` over ``duration`` [s].
 
     Uses ``pidrobust.paper.run_case`` when this version has it; otherwise (clearly labelled)
-    a robust-PID run of the paper arm on the paper's trajectory, without friction or disturbance.
+    a run of ``controller`` on the paper arm and trajectory, without friction or disturbance.
     """
     from .. import paper
-    from ..result import Result
 
     run_case = getattr(paper, "run_case", None)
     if run_case is not None:
-        out = run_case(name, duration=duration)
-        return out if isinstance(out, Result) else out.result
+        return run_case(name, controller, duration=duration)
     from ..controllers import make_controller
     from ..robot import load_robot
     from ..simulate import Scenario, simulate
 
-    label = f"case {name!r} (fallback: robust PID on the paper trajectory, no friction or disturbance)"
+    label = f"case {name!r} (fallback: {controller} on the paper trajectory, no friction or disturbance)"
     print(
         f"note: this version has no pidrobust.paper.run_case; showing {label}",
         file=sys.stderr,
     )
     robot = load_robot("paper")
     scenario = Scenario(
-        robot, make_controller("robust-pid"), paper.trajectory(), duration=duration, dt=1e-4, log_every=100, label=label
+        robot,
+        make_controller(controller, nominal=robot.copy()),
+        paper.trajectory(),
+        duration=duration,
+        dt=1e-4,
+        log_every=100,
+        label=label,
     )
     return simulate(scenario)
