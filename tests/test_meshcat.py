@@ -196,3 +196,26 @@ def test_view_result_file_infers_the_robot(paper_result, tmp_path):
     saved = paper_result.save(tmp_path / "run.npz")
     assert main(["view", "--result", str(saved), "--speed", "2", "--html", str(tmp_path / "run.html")]) == 0
     assert main(["view", "--robot", "ur5", "--result", str(saved), "--html", str(tmp_path / "x.html")]) == 2
+
+
+def test_open_needs_a_live_view(paper_robot):
+    """open() on a recorded view says to use live=True or save_html instead of failing obscurely."""
+    with pytest.raises(ViewerError, match="live=True"):
+        mv.show(paper_robot).open()
+
+
+def test_recording_follows_meshcat_server_semantics():
+    """The recorded tree replaces objects, appends properties and deletes subtrees as meshcat's server does."""
+    import meshcat
+    import meshcat.geometry as g
+
+    window = RecordingWindow()
+    vis = meshcat.Visualizer(window=window)
+    vis["a/b"].set_object(g.Box([1, 1, 1]))
+    vis["a/b"].set_property("visible", False)
+    vis["a/b"].set_object(g.Sphere(1.0))  # replaces the object and clears its properties
+    vis["a/c"].set_object(g.Box([1, 2, 3]))
+    vis["a/c"].delete()
+    kinds = [(c["type"], c["path"]) for c in map(umsgpack.unpackb, window.commands())]
+    assert kinds == [("set_object", "/meshcat/a/b")]
+    assert umsgpack.unpackb(window.commands()[0])["object"]["geometries"][0]["type"] == "SphereGeometry"

@@ -77,8 +77,8 @@ class RecordingWindow:
     web_url: str | None = None
 
     def __init__(self):
-        self._umsgpack, SceneTree, self._find_node, self._walk, self._viewer_root = _meshcat()
-        self.tree = SceneTree()
+        self._umsgpack, self._new_tree, self._find_node, self._walk, self._viewer_root = _meshcat()
+        self.tree = self._new_tree()
 
     # ------------------------------------------------------------------ meshcat's window protocol
     def send(self, command) -> None:
@@ -95,7 +95,7 @@ class RecordingWindow:
                 parent = self._find_node(self.tree, path[:-1])
                 parent.pop(path[-1], None)
             else:
-                self.tree = type(self.tree)(self.tree.default_factory)
+                self.tree = self._new_tree()
             return
         node = self._find_node(self.tree, path)
         if kind == "set_object":

@@ -191,15 +191,6 @@ class InlineHTML:
     def __init__(self, html: str | None = None, url: str | None = None, height: int = 480):
         self.html, self.url, self.height = html, url, int(height)
 
-    def open(self) -> MeshcatView:
-        """Open :attr:`url` in the default web browser (live views only)."""
-        if self.url is None:
-            raise ViewerError("this view is recorded only; use MeshcatView(robot, live=True) or save_html()")
-        import webbrowser
-
-        webbrowser.open(self.url, new=2)
-        return self
-
     def _repr_html_(self) -> str:
         import html as html_lib
 
@@ -321,7 +312,7 @@ class MeshcatView:
         meshcat 0.3.2's orbit controls always look at and turn about the viewer's origin, and
         Pinocchio's camera helpers fail with it; so the scene (robot, grid, axes) is shifted by
         ``-target`` and the camera (``/Cameras/default/rotated/<object>``) placed at
-        ``eye - target``. The grid (the floor) stays at world height ``grid_height`` [m].
+        ``eye - target``. The floor grid keeps its height in the world.
         """
         eye, target = np.asarray(eye, dtype=float), np.asarray(target, dtype=float)
         if eye.shape != (3,) or target.shape != (3,) or not (np.all(np.isfinite(eye)) and np.all(np.isfinite(target))):
