@@ -216,6 +216,7 @@ def build_parser() -> argparse.ArgumentParser:
 _COMMAND_MODULES: list[str] = [
     ".reproduce",
     ".sweep",
+    ".viz.meshcat_cli",
 ]
 
 
