@@ -199,6 +199,9 @@ class Robot:
     def potential_energy(self, q) -> float:
         """Gravitational potential energy [J] (zero at the world origin height)."""
         q = self._vec(q, self.nq, "q")
+        if self.has_mimic:  # computePotentialEnergy rejects mimic joints: -m_total g . c_com is the same
+            com = pin.centerOfMass(self.model, self.data, q)
+            return -float(self.data.mass[0] * self.model.gravity.linear @ com)
         return float(pin.computePotentialEnergy(self.model, self.data, q))
 
     def frame_position(self, q, frame: str) -> np.ndarray:
