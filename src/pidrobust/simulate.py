@@ -246,6 +246,7 @@ def simulate(s: Scenario) -> Result:
         raise DimensionError(f"the trajectory has {s.trajectory.nq} joints, the plant {plant.name!r} has nq = {nq}")
     if s.controller is None or not isinstance(s.controller, Controller):
         raise ParameterError(f"controller must be a pidrobust Controller, got {type(s.controller).__name__}")
+    s.controller.check_joints(nv)
     s.friction.check_joints(nv)
     limit = _torque_limit(s)
     bytes_needed = timing.samples * (1 + _LOGGED_CHANNELS * nv) * 8
