@@ -182,7 +182,12 @@ def _torque_limit(s: Scenario) -> np.ndarray | None:
                 f"the URDF of {s.plant.name!r} gives no positive effort limit for every joint: {limit.tolist()}"
             )
         return limit
-    limit = np.broadcast_to(np.asarray(s.torque_limit, dtype=float), (s.plant.nv,)).copy()
+    limit = np.asarray(s.torque_limit, dtype=float)
+    if limit.ndim > 1 or limit.size not in (1, s.plant.nv):
+        raise DimensionError(
+            f"torque_limit must be one value or nv = {s.plant.nv} values [N m], got shape {limit.shape}"
+        )
+    limit = np.broadcast_to(limit, (s.plant.nv,)).copy()
     if not np.all(limit > 0):
         raise ParameterError(f"torque_limit must be > 0 [N m], got {limit.tolist()}")
     return limit
