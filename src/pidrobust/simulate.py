@@ -268,7 +268,10 @@ def simulate(s: Scenario) -> Result:
     t_control = np.arange(0, timing.steps, timing.ratio) * dt
     q_ref_c, v_ref_c, a_ref_c = s.trajectory.sample(t_control)
     t_steps = np.arange(timing.steps) * dt
-    disturbance = np.broadcast_to(s.disturbance.values(t_steps), (timing.steps, nv))
+    disturbance = s.disturbance.values(t_steps)
+    if disturbance.shape[-1] not in (1, nv):
+        raise DimensionError(f"the disturbance has {disturbance.shape[-1]} torques per step, the plant has nv = {nv}")
+    disturbance = np.broadcast_to(disturbance, (timing.steps, nv))
     if not np.all(np.isfinite(disturbance)):
         raise ParameterError("the disturbance is not finite on the simulated horizon")
     log_steps = np.arange(0, timing.steps, timing.log_every)
