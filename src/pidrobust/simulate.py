@@ -256,7 +256,7 @@ def simulate(s: Scenario) -> Result:
     limit = _torque_limit(s)
     bytes_needed = timing.samples * (1 + _LOGGED_CHANNELS * nv) * 8
     if bytes_needed > s.max_log_bytes:
-        fit = math.ceil(timing.steps * (1 + _LOGGED_CHANNELS * nv) * 8 / s.max_log_bytes)
+        fit = math.ceil(timing.steps / max(1, s.max_log_bytes // ((1 + _LOGGED_CHANNELS * nv) * 8)))
         raise ParameterError(
             f"the log would need {bytes_needed / 1e9:.3g} GB ({timing.samples} samples), more than "
             f"max_log_bytes = {s.max_log_bytes / 1e9:.3g} GB; use log_every >= {fit}"
