@@ -29,6 +29,18 @@ def per_joint(value, name: str, *, nonnegative: bool = False, positive: bool = F
     return arr
 
 
+def scalar(value, name: str, **checks) -> float:
+    """A single-number parameter as a float, with the checks of :func:`per_joint`.
+
+    Raises:
+        ParameterError: as :func:`per_joint`; DimensionError: more than one number.
+    """
+    arr = per_joint(value, name, **checks)
+    if arr.size != 1:
+        raise DimensionError(f"{name} must be a single number, got shape {arr.shape}")
+    return float(arr.reshape(-1)[0])
+
+
 def check_joint_count(arr: np.ndarray, nv: int, name: str) -> None:
     """Check that a per-joint parameter broadcasts to nv joints (scalar, (nv,) or (batch, nv))."""
     if arr.ndim >= 1 and arr.shape[-1] not in (1, nv):

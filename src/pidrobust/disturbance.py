@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._checks import as_list, per_joint
+from ._checks import as_list, per_joint, scalar
 from .exceptions import ParameterError
 
 
@@ -73,7 +73,7 @@ class StepDisturbance(Disturbance):
 
     def __post_init__(self):
         object.__setattr__(self, "value", np.atleast_1d(per_joint(self.value, "step disturbance value")))
-        object.__setattr__(self, "start", float(per_joint(self.start, "step start", nonnegative=True)))
+        object.__setattr__(self, "start", scalar(self.start, "step start", nonnegative=True))
 
     def values(self, t):
         t = np.asarray(t, dtype=float).reshape(-1, 1)
@@ -147,9 +147,9 @@ class RandomDisturbance(Disturbance):
     def __post_init__(self):
         amp = np.broadcast_to(per_joint(self.amplitude, "random amplitude", nonnegative=True), (int(self.nv),))
         object.__setattr__(self, "amplitude", np.array(amp))
-        object.__setattr__(self, "hold", float(per_joint(self.hold, "random hold", positive=True)))
+        object.__setattr__(self, "hold", scalar(self.hold, "random hold", positive=True))
         if self.bandwidth is not None:
-            object.__setattr__(self, "bandwidth", float(per_joint(self.bandwidth, "random bandwidth", positive=True)))
+            object.__setattr__(self, "bandwidth", scalar(self.bandwidth, "random bandwidth", positive=True))
         if int(self.components) < 1:
             raise ParameterError(f"random components must be >= 1, got {self.components}")
         seed = self.seed

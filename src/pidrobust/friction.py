@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._checks import as_list, per_joint
+from ._checks import as_list, per_joint, scalar
 
 
 class Friction:
@@ -83,7 +83,7 @@ class ViscousCoulomb(Friction):
     def __post_init__(self):
         object.__setattr__(self, "viscous", per_joint(self.viscous, "viscous (Fv)", nonnegative=True))
         object.__setattr__(self, "coulomb", per_joint(self.coulomb, "coulomb (Fc)", nonnegative=True))
-        object.__setattr__(self, "smoothing", float(per_joint(self.smoothing, "smoothing", nonnegative=True)))
+        object.__setattr__(self, "smoothing", scalar(self.smoothing, "smoothing", nonnegative=True))
 
     @classmethod
     def from_urdf(cls, robot, smoothing: float = 0.0) -> ViscousCoulomb:
@@ -122,7 +122,7 @@ class Stribeck(Friction):
     def __post_init__(self):
         _stribeck_params(self)
         object.__setattr__(self, "viscous", per_joint(self.viscous, "viscous (Fv)", nonnegative=True))
-        object.__setattr__(self, "smoothing", float(per_joint(self.smoothing, "smoothing", nonnegative=True)))
+        object.__setattr__(self, "smoothing", scalar(self.smoothing, "smoothing", nonnegative=True))
 
     def curve(self, v):
         """The Stribeck curve g(v) [N m] (positive), shape of ``v``."""
