@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ._checks import as_list, per_joint, scalar
-from .exceptions import ParameterError
+from .exceptions import DimensionError, ParameterError
 
 
 class Disturbance:
@@ -145,7 +145,10 @@ class RandomDisturbance(Disturbance):
     name = "random"
 
     def __post_init__(self):
-        amp = np.broadcast_to(per_joint(self.amplitude, "random amplitude", nonnegative=True), (int(self.nv),))
+        amp = per_joint(self.amplitude, "random amplitude", nonnegative=True)
+        if amp.ndim > 1 or amp.size not in (1, int(self.nv)):
+            raise DimensionError(f"random amplitude must be one value or nv = {self.nv} values, got shape {amp.shape}")
+        amp = np.broadcast_to(amp, (int(self.nv),))
         object.__setattr__(self, "amplitude", np.array(amp))
         object.__setattr__(self, "hold", scalar(self.hold, "random hold", positive=True))
         if self.bandwidth is not None:
