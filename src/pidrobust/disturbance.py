@@ -172,7 +172,7 @@ class RandomDisturbance(Disturbance):
         t = np.asarray(t, dtype=float).reshape(-1)
         nv = self.amplitude.shape[0]
         if self.bandwidth is None:
-            index = np.floor(t / self.hold).astype(np.int64)
+            index = np.floor(t / self.hold + 1e-9).astype(np.int64)  # n dt rounding must not delay a switch
             n = int(index.max(initial=0)) + 1
             # row-major draws: the first rows are the same whatever n is
             levels = self._generator(0).uniform(-1.0, 1.0, size=(n, nv))
