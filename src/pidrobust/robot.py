@@ -220,8 +220,9 @@ class Robot:
 
     @property
     def end_effector_frame(self) -> str:
-        """Name of the last frame in the model (the tip of the chain), used for paths."""
-        return self.model.frames[len(self.model.frames) - 1].name
+        """Name of the last frame in the model not carried by a mimic joint (the tip of the chain), used for paths."""
+        mimic = {j for j, joint in enumerate(self.model.joints) if joint.shortname() == "JointModelMimic"}
+        return next(f.name for f in reversed(self.model.frames) if f.parentJoint not in mimic)
 
     # ------------------------------------------------------------------ copies
     def copy(self) -> Robot:
