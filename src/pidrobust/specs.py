@@ -15,6 +15,8 @@ mass at the link frame's origin), ``LINK:2@0,0,0.05`` (at that point of the link
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from .exceptions import ParameterError
@@ -68,7 +70,7 @@ def parse_disturbance(texts: list[str] | str | None, nv: int, seed: int = 0):
         return NoDisturbance()
     if isinstance(texts, str):
         texts = [texts]
-    parts = [p for text in texts for p in text.split("+") if p.strip()]
+    parts = [p for text in texts for p in re.split(r"\+(?=\s*[A-Za-z])", text) if p.strip()]  # not 1e+3, +5
     terms = []
     for i, part in enumerate(parts):
         name, pos, kw = parse_spec(part)
