@@ -119,7 +119,7 @@ class Result:
         arrays = {name: getattr(self, name) for name in ARRAYS}
 
         def write(f):
-            np.savez(f, meta=np.array(json.dumps(meta)), **arrays)
+            np.savez(f, meta=np.array(json.dumps(meta, default=_json_numpy)), **arrays)
 
         atomic_write(path, write, binary=True)
         return path
@@ -161,6 +161,13 @@ class Result:
 
         atomic_write(path, write)
         return path
+
+
+def _json_numpy(obj):
+    """NumPy scalars / arrays in the settings (e.g. ``log_every=np.int64(10)`` from a sweep grid) as JSON values."""
+    if isinstance(obj, np.generic | np.ndarray):
+        return obj.tolist()
+    raise TypeError(f"setting {obj!r} of type {type(obj).__name__} cannot be saved as JSON")
 
 
 def atomic_write(path: str | os.PathLike, write, binary: bool = False) -> None:
