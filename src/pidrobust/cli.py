@@ -84,7 +84,7 @@ def cmd_simulate(args) -> int:
     if args.torque_limit is not None:
         torque_limit = "urdf" if args.torque_limit == "urdf" else _joint_values(args.torque_limit)
     dt = args.dt
-    log_every = args.log_every or max(1, round(0.01 / dt))
+    log_every = args.log_every if args.log_every is not None else max(1, round(0.01 / dt))
     scenario = Scenario(
         plant,
         controller,
