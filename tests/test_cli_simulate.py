@@ -1,0 +1,82 @@
+"""`pidrobust simulate` as a user runs it (a subprocess): JSON output, saved results, bad arguments."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pidrobust.result import Result
+
+METRICS = ("max_abs_error", "norm2", "l2", "rms_error", "peak_torque", "rms_torque", "saturated_fraction")
+
+
+def _run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "pidrobust", "simulate", *args], capture_output=True, text=True, timeout=120
+    )
+
+
+def test_json_prints_one_object_with_settings_and_per_joint_metrics(tmp_path):
+    """--json prints exactly one JSON object: the settings and each metric as a per-joint list, equal to the saved result's."""
+    out = tmp_path / "run.npz"
+    proc = _run(
+        "--duration", "0.05", "--disturbance", "constant:-10,20", "--friction", "dahl", "--seed", "3",
+        "--json", "--out", str(out),
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.count("\n") == 1
+    data = json.loads(proc.stdout)
+    assert set(data) >= {"settings", "metrics"}
+    for key in METRICS:
+        assert isinstance(data["metrics"][key], list) and len(data["metrics"][key]) == 2, key
+    settings = data["settings"]
+    assert settings["duration"] == 0.05 and settings["dt"] == 1e-4
+    assert settings["controller"]["type"] == "robust-pid"
+    assert settings["disturbance"] == {"type": "constant", "value": [-10.0, 20.0]}
+    assert settings["friction"]["type"] == "dahl"
+    saved = Result.load(out)
+    assert saved.settings == settings
+    for key in METRICS:
+        np.testing.assert_array_equal(getattr(saved.metrics(), key), data["metrics"][key])
+    assert max(data["metrics"]["max_abs_error"]) < 1e-3
+
+
+def test_text_output_is_a_table_per_joint():
+    """Without --json the command prints a header line and a metrics table with one row per joint."""
+    proc = _run("--duration", "0.02", "--controller", "computed-torque")
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].startswith("paper, computed-torque, 0.02 s at dt = 0.0001 s")
+    assert [line.split()[0] for line in lines[2:]] == ["joint1", "joint2"]
+
+
+BAD = [
+    (["--duration", "-1"], "duration"),
+    (["--controller", "lqr"], "invalid choice: 'lqr'"),
+    (["--dt", "1e-3"], "largest stable period is 0.66"),
+    (["--control-dt", "1.5e-4"], "integer multiple of dt"),
+    (["--gamma", "0"], "gamma must be > 0"),
+    (["--kp", "100", "--kv", "10"], r"kv^2 > 2 kp"),
+    (["--kv", "20,20,20"], "gain kv has 3 entries"),
+    (["--Kp", "5"], "takes --kp, --kv, --gamma, --m-hat"),
+    (["--torque-limit", "1,2,3"], "torque_limit"),
+    (["--disturbance", "random:amp=1,2,3"], "random amplitude"),
+    (["--disturbance", "wind:3"], "unknown disturbance 'wind'"),
+    (["--friction", "dahl:sigma0=-1"], "sigma0 must be > 0"),
+    (["--payload", "gripper:1"], "no link or frame 'gripper'"),
+    (["--log-every", "0"], "log_every"),
+    (["--robot", "no_such_robot"], "unknown robot 'no_such_robot'"),
+]
+
+
+@pytest.mark.parametrize("args, reason", BAD, ids=[" ".join(a) for a, _ in BAD])
+def test_bad_arguments_exit_2_with_one_line(args, reason):
+    """A bad argument exits with status 2 and one stderr line giving the reason, with no traceback."""
+    proc = _run("--duration", "0.01", *args)
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("pidrobust simulate: error: ")
+    assert reason in proc.stderr
+    assert proc.stdout == ""
