@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._checks import as_list, per_joint
-from .exceptions import ParameterError
+from ._checks import as_list, per_joint, scalar
+from .exceptions import DimensionError, ParameterError
 
 
 class Disturbance:
@@ -73,7 +73,7 @@ class StepDisturbance(Disturbance):
 
     def __post_init__(self):
         object.__setattr__(self, "value", np.atleast_1d(per_joint(self.value, "step disturbance value")))
-        object.__setattr__(self, "start", float(per_joint(self.start, "step start", nonnegative=True)))
+        object.__setattr__(self, "start", scalar(self.start, "step start", nonnegative=True))
 
     def values(self, t):
         t = np.asarray(t, dtype=float).reshape(-1, 1)
@@ -145,11 +145,14 @@ class RandomDisturbance(Disturbance):
     name = "random"
 
     def __post_init__(self):
-        amp = np.broadcast_to(per_joint(self.amplitude, "random amplitude", nonnegative=True), (int(self.nv),))
+        amp = per_joint(self.amplitude, "random amplitude", nonnegative=True)
+        if amp.ndim > 1 or amp.size not in (1, int(self.nv)):
+            raise DimensionError(f"random amplitude must be one value or nv = {self.nv} values, got shape {amp.shape}")
+        amp = np.broadcast_to(amp, (int(self.nv),))
         object.__setattr__(self, "amplitude", np.array(amp))
-        object.__setattr__(self, "hold", float(per_joint(self.hold, "random hold", positive=True)))
+        object.__setattr__(self, "hold", scalar(self.hold, "random hold", positive=True))
         if self.bandwidth is not None:
-            object.__setattr__(self, "bandwidth", float(per_joint(self.bandwidth, "random bandwidth", positive=True)))
+            object.__setattr__(self, "bandwidth", scalar(self.bandwidth, "random bandwidth", positive=True))
         if int(self.components) < 1:
             raise ParameterError(f"random components must be >= 1, got {self.components}")
         seed = self.seed
@@ -169,7 +172,7 @@ class RandomDisturbance(Disturbance):
         t = np.asarray(t, dtype=float).reshape(-1)
         nv = self.amplitude.shape[0]
         if self.bandwidth is None:
-            index = np.floor(t / self.hold).astype(np.int64)
+            index = np.floor(t / self.hold + 1e-9).astype(np.int64)  # n dt rounding must not delay a switch
             n = int(index.max(initial=0)) + 1
             # row-major draws: the first rows are the same whatever n is
             levels = self._generator(0).uniform(-1.0, 1.0, size=(n, nv))

@@ -186,7 +186,12 @@ def _torque_limit(s: Scenario) -> np.ndarray | None:
                 f"the URDF of {s.plant.name!r} gives no positive effort limit for every joint: {limit.tolist()}"
             )
         return limit
-    limit = np.broadcast_to(np.asarray(s.torque_limit, dtype=float), (s.plant.nv,)).copy()
+    limit = np.asarray(s.torque_limit, dtype=float)
+    if limit.ndim > 1 or limit.size not in (1, s.plant.nv):
+        raise DimensionError(
+            f"torque_limit must be one value or nv = {s.plant.nv} values [N m], got shape {limit.shape}"
+        )
+    limit = np.broadcast_to(limit, (s.plant.nv,)).copy()
     if not np.all(limit > 0):
         raise ParameterError(f"torque_limit must be > 0 [N m], got {limit.tolist()}")
     return limit
@@ -445,7 +450,7 @@ def _prepare(s: Scenario):
     limit = _torque_limit(s)
     bytes_needed = timing.samples * (1 + _LOGGED_CHANNELS * plant.nv) * 8
     if bytes_needed > s.max_log_bytes:
-        fit = math.ceil(timing.steps * (1 + _LOGGED_CHANNELS * plant.nv) * 8 / s.max_log_bytes)
+        fit = math.ceil(timing.steps / max(1, s.max_log_bytes // ((1 + _LOGGED_CHANNELS * plant.nv) * 8)))
         raise ParameterError(
             f"the log would need {bytes_needed / 1e9:.3g} GB ({timing.samples} samples), more than "
             f"max_log_bytes = {s.max_log_bytes / 1e9:.3g} GB; use log_every >= {fit}"
@@ -491,7 +496,12 @@ def _disturbance_rows(disturbances, t, nv):
     parts = []
     for d in disturbances:
         if id(d) not in cache:
-            values = np.broadcast_to(d.values(t), (t.shape[0], nv))
+            values = d.values(t)
+            if values.shape[-1] not in (1, nv):
+                raise DimensionError(
+                    f"the disturbance has {values.shape[-1]} torques per step, the plant has nv = {nv}"
+                )
+            values = np.broadcast_to(values, (t.shape[0], nv))
             if not np.all(np.isfinite(values)):
                 raise ParameterError("the disturbance is not finite on the simulated horizon")
             cache[id(d)] = values
