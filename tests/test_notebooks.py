@@ -6,7 +6,11 @@ import nbformat
 import pytest
 from nbclient import NotebookClient
 
-NOTEBOOKS = sorted((Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb"))
+#: notebooks with a dedicated test of their own (more specific assertions) are not run twice
+DEDICATED = {"02_meshcat_view.ipynb"}
+NOTEBOOKS = sorted(
+    p for p in (Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb") if p.name not in DEDICATED
+)
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.name for p in NOTEBOOKS])

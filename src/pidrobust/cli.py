@@ -228,6 +228,10 @@ def main(argv: list[str] | None = None) -> int:
     except PidRobustError as exc:
         print(f"pidrobust {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # e.g. an unwritable --out: say which file and why, no traceback
+        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        print(f"pidrobust {args.command}: error: cannot access{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"pidrobust {args.command}: interrupted", file=sys.stderr)
         return 130

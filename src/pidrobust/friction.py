@@ -112,8 +112,8 @@ class Stribeck(Friction):
         viscous: Fv [N m s/rad] >= 0; smoothing: as in :class:`ViscousCoulomb`.
     """
 
-    coulomb: np.ndarray = 0.0
-    static: np.ndarray = 0.0
+    coulomb: np.ndarray = 1.0
+    static: np.ndarray = 1.5
     stribeck_velocity: np.ndarray = 0.1
     viscous: np.ndarray = 0.0
     smoothing: float = 0.0

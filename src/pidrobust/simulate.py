@@ -87,7 +87,8 @@ class Scenario:
         control_period: controller period [s], an integer multiple of dt (default dt).
         friction, disturbance: the plant's friction model and disturbance torque.
         q0, v0: initial state, shapes (nq,), (nv,).
-        delay: apply each control torque one period late.
+        delay: apply each control torque one period late (the first period applies the first
+            command: there is no earlier one).
         measurement: noise / quantization of what the controller sees (None: exact).
         torque_limit: None, ``"urdf"`` (the plant's effort limits) or per-joint limits [N m].
         log_every: log every N-th physics step.
@@ -129,11 +130,15 @@ class Scenario:
             "dt": self.dt,
             "control_period": self.control_period or self.dt,
             "delay": self.delay,
-            "measurement": None if self.measurement is None else vars(self.measurement),
+            "measurement": None if self.measurement is None else dict(vars(self.measurement)),
             "torque_limit": self.torque_limit
             if isinstance(self.torque_limit, str | type(None))
             else np.asarray(self.torque_limit).tolist(),
             "log_every": self.log_every,
+            "q0": None if self.q0 is None else np.asarray(self.q0, dtype=float).tolist(),
+            "v0": None if self.v0 is None else np.asarray(self.v0, dtype=float).tolist(),
+            "stability_check": self.stability_check,
+            "divergence_bound": self.divergence_bound,
         }
 
 
@@ -263,7 +268,9 @@ def simulate(s: Scenario) -> Result:
         ParameterError / DimensionError: invalid settings (before any step is taken).
         UnstableSettingsError: the stability check failed (before any step is taken).
         SimulationDiverged: the state became non-finite or exceeded ``divergence_bound``; the
-            exception carries the time, step, state and ``partial_result`` (the log so far).
+            exception carries the time, step, state and ``partial_result`` (the log so far). The
+            state is checked every 100 steps, so the reported time is that of the check that found
+            it, at most 99 steps after the first bad step.
     """
     return simulate_batch([s], on_error="raise")[0]
 
