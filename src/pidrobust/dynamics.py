@@ -92,8 +92,9 @@ class BatchDynamics:
         b = tau - h
         if nv == 2:  # M = [[m00, m01], [m01, m11]], closed-form solve
             m00, m01, m11 = cols[0][:, 0], cols[1][:, 0], cols[1][:, 1]
-            det = m00 * m11 - m01 * m01
-            return np.stack([(m11 * b[:, 0] - m01 * b[:, 1]) / det, (m00 * b[:, 1] - m01 * b[:, 0]) / det], axis=1)
+            with np.errstate(invalid="ignore", divide="ignore"):  # diverged rows: NaN, reported by the simulator
+                det = m00 * m11 - m01 * m01
+                return np.stack([(m11 * b[:, 0] - m01 * b[:, 1]) / det, (m00 * b[:, 1] - m01 * b[:, 0]) / det], axis=1)
         M = np.stack(cols, axis=2)  # M[:, i, j] = column j, row i
         M = 0.5 * (M + np.swapaxes(M, 1, 2))
         return np.linalg.solve(M, b[:, :, None])[:, :, 0]
