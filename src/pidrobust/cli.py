@@ -43,15 +43,13 @@ def cmd_simulate(args) -> int:
     """Simulate one scenario; print metrics (text or JSON), optionally save the result."""
     import json
 
-    from . import paper
+    from . import arms_cli
     from .controllers import make_controller
-    from .robot import load_robot
     from .simulate import Measurement, Scenario, simulate
-    from .specs import apply_payload, parse_disturbance, parse_friction
-    from .trajectory import default_reference
+    from .specs import parse_disturbance
 
-    robot = load_robot(args.robot)
-    plant = apply_payload(robot, args.payload)
+    robot = arms_cli.load_for_simulate(args)
+    plant = arms_cli.plant_for_simulate(args, robot)
     gains = {
         "kp": args.kp,
         "kv": args.kv,
@@ -75,8 +73,11 @@ def cmd_simulate(args) -> int:
             f"controller {args.controller!r} takes {', '.join('--' + k.replace('_', '-') for k in accepted)}; "
             f"got {', '.join('--' + k.replace('_', '-') for k in sorted(given - set(accepted)))}"
         )
-    controller = make_controller(args.controller, nominal=robot.copy(), **{k: _joint_values(gains[k]) for k in given})
-    trajectory = paper.trajectory() if robot.name == "paper" else default_reference(robot)
+    trajectory, duration = arms_cli.reference_for_simulate(args, robot)
+    chosen, design = {k: _joint_values(gains[k]) for k in given}, None
+    if arms_cli.wants_design(args, robot, given):
+        chosen, design = arms_cli.robust_pid_gains(args, robot, trajectory, duration, chosen)
+    controller = make_controller(args.controller, nominal=robot.copy(), **chosen)
     measurement = None
     if args.noise or args.resolution:
         measurement = Measurement(q_noise=args.noise or 0.0, q_resolution=args.resolution or 0.0, seed=args.seed)
@@ -89,10 +90,10 @@ def cmd_simulate(args) -> int:
         plant,
         controller,
         trajectory,
-        duration=args.duration,
+        duration=duration,
         dt=dt,
         control_period=args.control_dt,
-        friction=parse_friction(args.friction, robot),
+        friction=arms_cli.friction_for_simulate(args, robot),
         disturbance=parse_disturbance(args.disturbance, robot.nv, args.seed),
         delay=args.delay,
         measurement=measurement,
@@ -112,14 +113,18 @@ def cmd_simulate(args) -> int:
     if args.json:
         print(
             json.dumps(
-                {"settings": result.settings, "joint_names": list(result.joint_names), "metrics": metrics.to_dict()}
+                {
+                    "settings": result.settings,
+                    "joint_names": list(result.joint_names),
+                    "metrics": metrics.to_dict(),
+                    "design": None if design is None else design.to_dict(),
+                }
             )
         )
     else:
-        print(
-            f"{robot.name}, {args.controller}, {args.duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)"
-        )
+        print(f"{robot.name}, {args.controller}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)")
         print(_metrics_table(result.joint_names, metrics))
+        print("\n".join(arms_cli.report_lines(result, plant, design)))
     return 0
 
 
@@ -162,7 +167,7 @@ def _add_simulate(sub) -> None:
     p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
     p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS)
-    p.add_argument("--duration", type=float, default=20.0, help="simulated time [s]")
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (20, or the --trajectory length)")
     p.add_argument("--dt", type=float, default=1e-4, help="physics step [s]")
     p.add_argument("--control-dt", type=float, default=None, help="control period [s], a multiple of --dt")
     p.add_argument("--delay", action="store_true", help="apply each torque one control period late")
@@ -176,14 +181,16 @@ def _add_simulate(sub) -> None:
         ("Kd", "PID derivative gain"),
     ):
         p.add_argument(f"--{name}", default=None, help=f"{text}; one value or one per joint, comma-separated")
-    p.add_argument("--friction", default=None, help="none|static|stribeck|dahl|lugre[:key=values,...]")
+    p.add_argument("--friction", default=None, help="none|static|stribeck|dahl|lugre|typical[:key=values,...]")
     p.add_argument(
         "--disturbance",
         action="append",
         default=None,
         help="e.g. constant:-10,20 or random:amp=1,2,hold=0.05 (repeat or join with + to sum)",
     )
-    p.add_argument("--payload", default=None, help="LINK:+10%%, LINK:KG or LINK:KG@x,y,z (plant only)")
+    p.add_argument(
+        "--payload", default=None, help="LINK:+10%%, LINK:KG or LINK:KG@x,y,z (plant only; LINK 'flange' ok)"
+    )
     p.add_argument("--torque-limit", default=None, help="'urdf' (effort limits) or values [N m]")
     p.add_argument("--noise", type=float, default=None, help="position measurement noise std [rad]")
     p.add_argument("--resolution", type=float, default=None, help="encoder resolution [rad]")
@@ -213,7 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Modules that define register(subparsers); one line each.
-_COMMAND_MODULES: list[str] = []
+_COMMAND_MODULES: list[str] = [".arms_cli"]
 
 
 def main(argv: list[str] | None = None) -> int:

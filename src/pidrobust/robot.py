@@ -9,7 +9,7 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 
@@ -45,6 +45,8 @@ class Description:
         urdf_xml: the URDF text.
         urdf_path: the URDF file, if there is one.
         package_dirs: directories that resolve ``package://`` mesh paths.
+        locked_joints: ``(joint name, value)`` pairs removed by :meth:`Robot.with_locked_joints`
+            (rebuild a geometry model from the URDF, then reduce it with the same locks).
     """
 
     name: str
@@ -52,6 +54,7 @@ class Description:
     urdf_xml: str
     urdf_path: str | None = None
     package_dirs: tuple[str, ...] = ()
+    locked_joints: tuple[tuple[str, float], ...] = ()
 
 
 class Robot:
@@ -282,6 +285,80 @@ class Robot:
             out.model.inertias[j] = pin.Inertia(Y.mass * scale, Y.lever, Y.inertia * scale)
         out.data = out.model.createData()
         return out
+
+    def with_locked_joints(self, locks: dict[str, float]) -> Robot:
+        """A copy with some joints locked (removed) at fixed values: Pinocchio's reduced model.
+
+        The locked joints become rigid: their bodies ride on their parents at the given value,
+        so the reduced M, C and G are the rows and columns of the full model's free joints at
+        that value with zero velocity on the locked ones. Limits, damping and friction of the
+        free joints are kept; ``q_home`` keeps the free joints' entries.
+
+        Args:
+            locks: joint name -> value [rad or m] (an angle [rad] for a continuous joint); each
+                value must lie within the joint's position limits.
+
+        Raises:
+            ParameterError: unknown joint name (the message lists the valid ones), a value outside
+                the joint's limits, a joint Pinocchio cannot lock, or every joint locked.
+        """
+        if not locks:
+            return self.copy()
+        q = np.array(self.q_home, dtype=float)
+        valid = self.joint_names
+        ids = []
+        for name, value in locks.items():
+            if name not in valid:
+                raise ParameterError(
+                    f"cannot lock joint {name!r}: robot {self.name!r} has no such joint; valid: {valid}"
+                )
+            value = float(value)
+            if not np.isfinite(value):
+                raise ParameterError(f"lock value of joint {name!r} must be finite, got {value!r}")
+            jid = self.model.getJointId(name)
+            joint = self.model.joints[jid]
+            i = joint.idx_q
+            if joint.nq == 1:
+                lo, hi = self.model.lowerPositionLimit[i], self.model.upperPositionLimit[i]
+                if hi > lo and not (lo - 1e-9 <= value <= hi + 1e-9):
+                    raise ParameterError(
+                        f"lock value {value:g} of joint {name!r} is outside its limits [{lo:g}, {hi:g}]; "
+                        "give a value within them"
+                    )
+                q[i] = value
+            elif joint.nq == 2 and joint.nv == 1:  # continuous joint stored as (cos, sin)
+                q[i : i + 2] = np.cos(value), np.sin(value)
+            else:
+                raise ParameterError(f"joint {name!r} ({joint.shortname()}) cannot be locked at one value")
+            ids.append(jid)
+        if len(ids) == len(valid):
+            raise ParameterError(f"locking every joint of {self.name!r} leaves nothing to control; keep at least one")
+        # Pinocchio 4.1 refuses to lock a joint whose name is also a link's name (SO-100's
+        # "gripper"): lock renamed copies, then give the new fixed frames their names back.
+        work = pin.Model(self.model)
+        temporary = {}
+        for jid in ids:
+            name = work.names[jid]
+            temporary[f"{name}__pidrobust_locked"] = name
+            work.names[jid] = f"{name}__pidrobust_locked"
+            for frame in work.frames:
+                if frame.name == name and frame.type == pin.FrameType.JOINT:
+                    frame.name = f"{name}__pidrobust_locked"
+        try:
+            model = pin.buildReducedModel(work, sorted(ids), q)
+        except (RuntimeError, ValueError) as exc:
+            raise ParameterError(f"Pinocchio cannot lock joints {sorted(locks)} of {self.name!r}: {exc}") from None
+        for frame in model.frames:
+            if frame.name in temporary:
+                frame.name = temporary[frame.name]
+        q_home = np.concatenate(
+            [
+                q[self.model.joints[self.model.getJointId(model.names[j])].idx_q :][: model.joints[j].nq]
+                for j in range(1, model.njoints)
+            ]
+        )
+        locked = self.description.locked_joints + tuple((n, float(v)) for n, v in locks.items())
+        return Robot(model, replace(self.description, locked_joints=locked), q_home)
 
 
 # ---------------------------------------------------------------------- loading

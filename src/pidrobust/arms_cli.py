@@ -1,0 +1,248 @@
+"""Command-line pieces for arms: ``pidrobust robots`` and the arm options of ``pidrobust simulate``
+(``--lock``, ``--lock-fingers``, ``--trajectory``, ``--reference``, ``--auto-gains``).
+
+:func:`register` adds the ``robots`` command and the options; ``cli.cmd_simulate`` calls
+:func:`load_for_simulate`, :func:`reference_for_simulate`, :func:`robust_pid_gains` and
+:func:`report_lines`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from .exceptions import ParameterError
+
+
+# ---------------------------------------------------------------------------------- simulate
+def add_simulate_options(p: argparse.ArgumentParser) -> None:
+    """The arm options of ``pidrobust simulate``."""
+    p.add_argument(
+        "--lock",
+        action="append",
+        default=None,
+        metavar="JOINT=VALUE,...",
+        help="lock joints at values [rad or m] (Pinocchio reduced model); repeatable",
+    )
+    p.add_argument(
+        "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
+    )
+    p.add_argument(
+        "--trajectory", default=None, metavar="FILE.csv", help="reference from a CSV of t, q1..qn (cubic spline)"
+    )
+    p.add_argument(
+        "--reference",
+        choices=("sines", "quintic"),
+        default=None,
+        help="default reference shape for arms (sines; the paper arm uses its Eq. 9 unless given)",
+    )
+    p.add_argument(
+        "--auto-gains",
+        action="store_true",
+        help="design robust-pid gains from the arm's M(q) for the control period (default on arms other "
+        "than 'paper' unless --gamma and --m-hat are both given)",
+    )
+
+
+def parse_locks(texts: list[str] | None) -> dict[str, float]:
+    """``["a=0.1,b=0", "c=2"]`` -> ``{"a": 0.1, "b": 0.0, "c": 2.0}``."""
+    out: dict[str, float] = {}
+    for text in texts or []:
+        for token in filter(None, (t.strip() for t in text.split(","))):
+            name, sep, value = token.partition("=")
+            if not sep or not name.strip():
+                raise ParameterError(f"--lock {text!r}: write JOINT=VALUE[,JOINT=VALUE...], e.g. panda_finger_joint1=0")
+            try:
+                out[name.strip()] = float(value)
+            except ValueError:
+                raise ParameterError(f"--lock {token!r}: {value!r} is not a number") from None
+    return out
+
+
+def load_for_simulate(args):
+    """The robot of ``--robot`` with ``--lock`` / ``--lock-fingers`` applied (see :func:`pidrobust.arms.load_arm`)."""
+    from .arms import load_arm
+
+    return load_arm(
+        args.robot, lock=parse_locks(getattr(args, "lock", None)), lock_fingers=getattr(args, "lock_fingers", False)
+    )
+
+
+def plant_for_simulate(args, robot):
+    """The plant: ``robot`` with ``--payload`` applied; the link name ``flange`` means the arm's
+    flange (:func:`pidrobust.arms.flange_frame`)."""
+    from .arms import flange_frame
+    from .specs import apply_payload
+
+    text = args.payload
+    if text is not None and text.split(":", 1)[0].strip() == "flange":
+        text = flange_frame(robot) + ":" + text.split(":", 1)[1]
+    return apply_payload(robot, text)
+
+
+def friction_for_simulate(args, robot):
+    """``--friction``: the specs grammar plus ``typical[:coulomb=F,viscous=F]``, Fc and Fv as
+    fractions of each joint's URDF effort limit (:func:`pidrobust.arms.typical_friction`)."""
+    from .arms import typical_friction
+    from .specs import parse_friction, parse_spec
+
+    if args.friction is not None and args.friction.strip().lower().startswith("typical"):
+        name, pos, kw = parse_spec(args.friction)
+        unknown = set(kw) - {"coulomb", "viscous"}
+        if pos or unknown or any(len(v) != 1 for v in kw.values()):
+            raise ParameterError(
+                f"--friction {args.friction!r}: write typical[:coulomb=FRACTION,viscous=FRACTION], e.g. "
+                "typical:coulomb=0.02,viscous=0.01"
+            )
+        return typical_friction(robot, **{k: v[0] for k, v in kw.items()})
+    return parse_friction(args.friction, robot)
+
+
+def reference_for_simulate(args, robot):
+    """(trajectory, duration [s]) from ``--trajectory`` / ``--reference`` / the paper's Eq. 9."""
+    from . import paper
+    from .trajectory import default_reference, load_trajectory_csv
+
+    path = getattr(args, "trajectory", None)
+    shape = getattr(args, "reference", None)
+    if path is not None:
+        trajectory = load_trajectory_csv(path, robot)
+        duration = args.duration if args.duration is not None else trajectory.duration
+    else:
+        duration = args.duration if args.duration is not None else 20.0
+        if robot.name == "paper" and shape is None and not robot.description.locked_joints:
+            trajectory = paper.trajectory()
+        else:
+            trajectory = default_reference(robot, duration, shape=shape or "sines")
+    return trajectory, duration
+
+
+def wants_design(args, robot, given: set[str]) -> bool:
+    """Whether robust-pid gains are designed: ``--auto-gains``, or any arm but the paper's unless
+    both ``--gamma`` and ``--m-hat`` are given."""
+    if args.controller != "robust-pid":
+        return False
+    if getattr(args, "auto_gains", False):
+        return True
+    return robot.name != "paper" and not {"gamma", "m_hat"} <= given
+
+
+def robust_pid_gains(args, robot, trajectory, duration: float, gains: dict):
+    """(gains for make_controller, :class:`~pidrobust.design.RobustPIDDesign`) designed along the
+    reference for the control period (``--control-dt`` or ``--dt``); given gains are kept."""
+    from .design import design_robust_pid
+
+    period = args.control_dt if args.control_dt is not None else args.dt
+    design = design_robust_pid(
+        robot,
+        period,
+        kp=gains.get("kp", 100.0),
+        kv=gains.get("kv", 20.0),
+        gamma=gains.get("gamma"),
+        m_hat=gains.get("m_hat"),
+        delay=args.delay,
+        trajectory=trajectory,
+        duration=duration,
+    )
+    return design.gains(), design
+
+
+def report_lines(result, robot, design=None) -> list[str]:
+    """Text lines for ``pidrobust simulate``: the design table and the torque-limit usage."""
+    lines = [design.table()] if design is not None else []
+    m = result.metrics()
+    effort = robot.effort_limit
+    names = list(result.joint_names)
+    if np.all(np.isfinite(result.torque_limit)):
+        j = int(np.argmax(m.saturated_fraction))
+        lines.append(
+            f"torque limit {np.round(result.torque_limit, 4).tolist()} N m: saturated on "
+            f"{m.saturated_fraction[j]:.1%} of the samples at worst ({names[j]})"
+        )
+    elif effort.shape == m.peak_torque.shape and np.all(np.isfinite(effort) & (effort > 0)):
+        ratio = m.peak_torque / effort
+        j = int(np.argmax(ratio))
+        lines.append(
+            f"no torque limit applied; peak |tau| reaches {ratio[j]:.0%} of the URDF effort limit at worst "
+            f"({names[j]}); --torque-limit urdf clips to the limits"
+        )
+    return lines
+
+
+# ---------------------------------------------------------------------------------- robots
+def check_arm(name: str, duration: float = 0.5, dt: float = 5e-4) -> dict:
+    """Load ``name`` (fingers locked when it has them), design robust-pid gains along its default
+    reference and simulate ``duration`` [s]; returns ``{"name", "nv", "max_error", "ok"}``.
+
+    A short smoke run: the proof that the arm loads, designs and tracks, not a benchmark.
+    """
+    from .arms import load_arm
+    from .design import design_robust_pid
+    from .simulate import Scenario, simulate
+    from .trajectory import default_reference
+
+    try:
+        robot = load_arm(name, lock_fingers=True)
+    except ParameterError:  # no finger or gripper joint
+        robot = load_arm(name)
+    trajectory = default_reference(robot, duration)
+    design = design_robust_pid(robot, dt, trajectory=trajectory, duration=duration)
+    result = simulate(Scenario(robot, design.controller(), trajectory, duration=duration, dt=dt, log_every=10))
+    err = float(np.abs(result.error).max())
+    return {"name": name, "nv": robot.nv, "max_error": err, "ok": bool(np.isfinite(err) and err < 0.05)}
+
+
+def cmd_robots(args) -> int:
+    """List the bundled and example-robot-data arms that ``pidrobust simulate --robot`` takes."""
+    from .arms import list_arms
+
+    arms = list_arms()
+    checks = {a.name: check_arm(a.name) for a in arms} if args.check else {}
+    if args.json:
+        out = [{**a.to_dict(), **({"check": checks[a.name]} if checks else {})} for a in arms]
+        print(json.dumps(out))
+        return 0 if all(c["ok"] for c in checks.values()) else 1
+    rows = [
+        ("robot", "source", "nq", "nv", "dof", "locked", "serial", "effort", "flange", *(("check",) if checks else ()))
+    ]
+    for a in arms:
+        row = (
+            a.name,
+            a.source,
+            str(a.nq),
+            str(a.nv),
+            str(a.dof),
+            str(a.dof_locked),
+            "yes" if a.serial else "no",
+            "yes" if a.effort_limits else "no",
+            a.flange,
+        )
+        if checks:
+            c = checks[a.name]
+            row = (*row, f"{'ok' if c['ok'] else 'FAIL'} {c['max_error']:.1e} rad")
+        rows.append(row)
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
+    print(
+        "\ndof: joints simulated by `pidrobust simulate --robot NAME` (continuous joints become unbounded "
+        "revolute ones); locked: with --lock-fingers. Notes:"
+    )
+    for a in arms:
+        if a.note:
+            print(f"  {a.name}: {a.note}")
+    print("A URDF file works too: pidrobust simulate --robot path/to/arm.urdf")
+    return 0 if all(c["ok"] for c in checks.values()) else 1
+
+
+def register(sub) -> None:
+    """Add ``pidrobust robots`` and the arm options of ``pidrobust simulate``."""
+    p = sub.add_parser("robots", help="list the arms that can be simulated (bundled and example-robot-data)")
+    p.add_argument("--json", action="store_true", help="print a JSON list")
+    p.add_argument("--check", action="store_true", help="also load, design and simulate each arm for 0.5 s")
+    p.set_defaults(func=cmd_robots)
+    simulate = sub.choices.get("simulate")
+    if simulate is not None:
+        add_simulate_options(simulate)
