@@ -220,7 +220,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 # Modules that define register(subparsers); one line each.
-_COMMAND_MODULES: list[str] = [".arms_cli"]
+_COMMAND_MODULES: list[str] = [
+    ".reproduce",
+    ".sweep",
+    ".viz.meshcat_cli",
+    ".arms_cli",
+]
 
 
 def main(argv: list[str] | None = None) -> int:

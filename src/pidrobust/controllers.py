@@ -33,6 +33,8 @@ class Controller:
 
     name = "controller"
     uses_integral = True
+    #: True when damping_matrix(q) does not depend on q (decentralized laws)
+    constant_damping = False
 
     def __init__(self):
         self._integral = None
@@ -108,6 +110,7 @@ class RobustPID(Controller):
     """
 
     name = "robust-pid"
+    constant_damping = True
 
     def __init__(self, kp=100.0, kv=20.0, gamma=0.0275, m_hat=1.0):
         super().__init__()
@@ -162,10 +165,12 @@ class _ModelBased(Controller):
         super().check_joints(nv)
 
     def _rows(self, fn, *arrays):
-        """Apply a single-state Pinocchio call to (nv,) arrays or row by row to (batch, nv)."""
+        """Apply ``fn(model, data, *row)`` (one Pinocchio call per state) to (nv,) arrays, or row by row
+        to (batch, nv) arrays; a batch built by stacking controllers may hold one nominal per row."""
         if arrays[0].ndim == 1:
-            return fn(*arrays)
-        return np.stack([fn(*row) for row in zip(*arrays, strict=True)])
+            return fn(self.nominal.model, self.nominal.data, *arrays)
+        nominals = getattr(self, "nominals", None) or [self.nominal] * arrays[0].shape[0]
+        return np.stack([fn(r.model, r.data, *row) for r, *row in zip(nominals, *arrays, strict=True)])
 
     def describe(self):
         return {**super().describe(), "nominal": self.nominal.name}
@@ -189,9 +194,8 @@ class ComputedTorque(_ModelBased):
         self.kv = per_joint(kv, "kv", positive=True)
 
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
-        model, data = self.nominal.model, self.nominal.data
         acc = a_ref + self.kv * de + self.kp * e
-        return self._rows(lambda qq, vv, aa: pin.rnea(model, data, qq, vv, aa), q, v, acc)
+        return self._rows(pin.rnea, q, v, acc)
 
     def damping_matrix(self, q):
         return self.nominal.mass_matrix(q) * self.kv  # M diag(kv): column j scaled by kv_j
@@ -221,11 +225,10 @@ class ReferenceErrorLaw(_ModelBased):
         self.name = "paper-eq5" if gamma is None else "nonlinear-hinf"
 
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
-        model, data = self.nominal.model, self.nominal.data
         qd_r = v_ref + self.kv * e + self.kp * integral
         qdd_r = a_ref + self.kv * de + self.kp * e
 
-        def one(qq, vv, vr, ar):
+        def one(model, data, qq, vv, vr, ar):
             # rnea gives M ar + C(q, v) v + G; add C(q, v) (vr - v)
             C = pin.computeCoriolisMatrix(model, data, qq, vv)
             return pin.rnea(model, data, qq, vv, ar) + C @ (vr - vv)
@@ -250,6 +253,7 @@ class PID(Controller):
     """Independent joint PID: ``tau = Kp e + Ki I + Kd de``; gains [N m/rad], [N m/(rad s)], [N m s/rad]."""
 
     name = "pid"
+    constant_damping = True
 
     def __init__(self, Kp=2000.0, Ki=1000.0, Kd=100.0):
         super().__init__()
@@ -272,6 +276,7 @@ class PDGravity(_ModelBased):
 
     name = "pd-gravity"
     uses_integral = False
+    constant_damping = True
 
     def __init__(self, nominal, Kp=2000.0, Kd=100.0):
         super().__init__(nominal)
@@ -279,8 +284,7 @@ class PDGravity(_ModelBased):
         self.Kd = per_joint(Kd, "Kd", nonnegative=True)
 
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
-        model, data = self.nominal.model, self.nominal.data
-        g = self._rows(lambda qq: pin.computeGeneralizedGravity(model, data, qq), q)
+        g = self._rows(pin.computeGeneralizedGravity, q)
         return self.Kp * e + self.Kd * de + g
 
     def damping_matrix(self, q):
