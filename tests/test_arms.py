@@ -361,12 +361,29 @@ def test_simulate_panda_with_locks_and_csv(tmp_path, capsys):
     assert "stable up to" in capsys.readouterr().out
 
 
-def test_lock_option_errors(capsys):
-    """A bad --lock names the problem."""
+def test_arm_option_errors(capsys):
+    """A bad --lock, --auto-gains on a model-based controller and a bad --friction typical name the problem."""
     assert main(["simulate", "--robot", "panda", "--lock", "panda_finger_joint1"]) == 2
     assert "JOINT=VALUE" in capsys.readouterr().err
     assert main(["simulate", "--robot", "ur5", "--lock", "elbow=0"]) == 2
     assert "no such joint" in capsys.readouterr().err
+    assert main(["simulate", "--robot", "ur5", "--controller", "computed-torque", "--auto-gains"]) == 2
+    assert "--auto-gains designs robust-pid gains" in capsys.readouterr().err
+    assert main(["simulate", "--robot", "ur5", "--friction", "typical:stiction=1"]) == 2
+    assert "typical[:coulomb=FRACTION,viscous=FRACTION]" in capsys.readouterr().err
+
+
+def test_fast_csv_reference_is_warned_about(tmp_path, capsys):
+    """A CSV reference beyond the velocity limit runs, with a warning naming the joint."""
+    from pidrobust.trajectory import save_trajectory_csv
+
+    robot = arms.load_arm("ur5")
+    home = reference_home(robot)
+    q = np.vstack([home, home + np.r_[1.5, 0, 0, 0, 0, 0]])
+    path = save_trajectory_csv(tmp_path / "fast.csv", [0.0, 0.5], q, robot.joint_names)
+    assert main(["simulate", "--robot", "ur5", "--trajectory", str(path), "--dt", "5e-4", "--json"]) == 0
+    err = capsys.readouterr().err
+    assert "warning" in err and "'shoulder_pan_joint' peaks at 1.43 x its velocity limit" in err
 
 
 def test_typical_friction_needs_effort_limits():

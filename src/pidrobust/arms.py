@@ -113,9 +113,13 @@ def _example_robot_files(name: str) -> tuple[Path, Path | None, type]:
 def _fast_example_robot(name: str) -> Robot:
     """Equal to ``load_robot(name)`` (same model and q_home), built straight from the URDF text
     and the SRDF reference posture: no mesh is loaded (about 20x faster)."""
+    from example_robot_data.utils import RobotLoader
+
     from .robot import _build_model
 
     urdf, srdf, cls = _example_robot_files(name)
+    if cls.__init__ is not RobotLoader.__init__:  # a loader with its own post-processing (panda_collision)
+        return load_robot(name)
     text = urdf.read_text()
     model = _build_model(text, f"example-robot-data {name!r} ({urdf.name})", None)
     q_home = None

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 
 import numpy as np
 
@@ -103,13 +104,15 @@ def friction_for_simulate(args, robot):
 def reference_for_simulate(args, robot):
     """(trajectory, duration [s]) from ``--trajectory`` / ``--reference`` / the paper's Eq. 9."""
     from . import paper
-    from .trajectory import default_reference, load_trajectory_csv
+    from .trajectory import check_limits, default_reference, load_trajectory_csv
 
     path = getattr(args, "trajectory", None)
     shape = getattr(args, "reference", None)
     if path is not None:
         trajectory = load_trajectory_csv(path, robot)
         duration = args.duration if args.duration is not None else trajectory.duration
+        for problem in check_limits(robot, trajectory, duration).problems():
+            print(f"pidrobust simulate: warning: {path}: {problem}", file=sys.stderr)
     else:
         duration = args.duration if args.duration is not None else 20.0
         if robot.name == "paper" and shape is None and not robot.description.locked_joints:
@@ -123,6 +126,8 @@ def wants_design(args, robot, given: set[str]) -> bool:
     """Whether robust-pid gains are designed: ``--auto-gains``, or any arm but the paper's unless
     both ``--gamma`` and ``--m-hat`` are given."""
     if args.controller != "robust-pid":
+        if getattr(args, "auto_gains", False):
+            raise ParameterError(f"--auto-gains designs robust-pid gains; controller {args.controller!r} takes its own")
         return False
     if getattr(args, "auto_gains", False):
         return True
