@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ParameterError, RobotLoadError
+from .friction import ViscousCoulomb
 from .robot import PAPER_GRAVITY, Description, Robot, load_robot
 
 _UR_HOME = (0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0)
@@ -323,7 +324,9 @@ def with_flange_payload(robot: Robot, mass: float, com=(0.0, 0.0, 0.0), inertia=
     return robot.with_payload(flange_frame(robot), mass, com=com, inertia=inertia)
 
 
-def typical_friction(robot: Robot, coulomb: float = 0.02, viscous: float = 0.01, smoothing: float = 0.0):
+def typical_friction(
+    robot: Robot, coulomb: float = 0.02, viscous: float = 0.01, smoothing: float = 0.0
+) -> ViscousCoulomb:
     """Viscous + Coulomb friction scaled to each joint's size by its URDF effort limit.
 
     CHOICE (URDFs rarely carry friction): ``Fc_j = coulomb * effort_j`` [N m] and
@@ -334,8 +337,6 @@ def typical_friction(robot: Robot, coulomb: float = 0.02, viscous: float = 0.01,
     Raises:
         ParameterError: a joint without a positive effort limit (named): give Fv, Fc yourself.
     """
-    from .friction import ViscousCoulomb
-
     effort = robot.effort_limit
     missing = [robot.joint_names[j] for j in np.flatnonzero(~(np.isfinite(effort) & (effort > 0)))]
     if missing:

@@ -11,10 +11,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .exceptions import ParameterError
+
+if TYPE_CHECKING:
+    from .design import RobustPIDDesign
+    from .friction import Friction
+    from .result import Result
+    from .robot import Robot
+    from .trajectory import Trajectory
 
 
 # ---------------------------------------------------------------------------------- simulate
@@ -62,7 +70,7 @@ def parse_locks(texts: list[str] | None) -> dict[str, float]:
     return out
 
 
-def load_for_simulate(args):
+def load_for_simulate(args: argparse.Namespace) -> Robot:
     """The robot of ``--robot`` with ``--lock`` / ``--lock-fingers`` applied (see :func:`pidrobust.arms.load_arm`)."""
     from .arms import load_arm
 
@@ -71,7 +79,7 @@ def load_for_simulate(args):
     )
 
 
-def plant_for_simulate(args, robot):
+def plant_for_simulate(args: argparse.Namespace, robot: Robot) -> Robot:
     """The plant: ``robot`` with ``--payload`` applied; the link name ``flange`` means the arm's
     flange (:func:`pidrobust.arms.flange_frame`)."""
     from .arms import flange_frame
@@ -83,7 +91,7 @@ def plant_for_simulate(args, robot):
     return apply_payload(robot, text)
 
 
-def friction_for_simulate(args, robot):
+def friction_for_simulate(args: argparse.Namespace, robot: Robot) -> Friction:
     """``--friction``: the specs grammar plus ``typical[:coulomb=F,viscous=F]``, Fc and Fv as
     fractions of each joint's URDF effort limit (:func:`pidrobust.arms.typical_friction`)."""
     from .arms import typical_friction
@@ -101,7 +109,7 @@ def friction_for_simulate(args, robot):
     return parse_friction(args.friction, robot)
 
 
-def reference_for_simulate(args, robot):
+def reference_for_simulate(args: argparse.Namespace, robot: Robot) -> tuple[Trajectory, float]:
     """(trajectory, duration [s]) from ``--trajectory`` / ``--reference`` / the paper's Eq. 9."""
     from . import paper
     from .trajectory import check_limits, default_reference, load_trajectory_csv
@@ -122,7 +130,7 @@ def reference_for_simulate(args, robot):
     return trajectory, duration
 
 
-def wants_design(args, robot, given: set[str]) -> bool:
+def wants_design(args: argparse.Namespace, robot: Robot, given: set[str]) -> bool:
     """Whether robust-pid gains are designed: ``--auto-gains``, or any arm but the paper's unless
     both ``--gamma`` and ``--m-hat`` are given."""
     if args.controller != "robust-pid":
@@ -134,7 +142,9 @@ def wants_design(args, robot, given: set[str]) -> bool:
     return robot.name != "paper" and not {"gamma", "m_hat"} <= given
 
 
-def robust_pid_gains(args, robot, trajectory, duration: float, gains: dict):
+def robust_pid_gains(
+    args: argparse.Namespace, robot: Robot, trajectory: Trajectory, duration: float, gains: dict
+) -> tuple[dict, RobustPIDDesign]:
     """(gains for make_controller, :class:`~pidrobust.design.RobustPIDDesign`) designed along the
     reference for the control period (``--control-dt`` or ``--dt``); given gains are kept."""
     from .design import design_robust_pid
@@ -154,7 +164,7 @@ def robust_pid_gains(args, robot, trajectory, duration: float, gains: dict):
     return design.gains(), design
 
 
-def report_lines(result, robot, design=None) -> list[str]:
+def report_lines(result: Result, robot: Robot, design: RobustPIDDesign | None = None) -> list[str]:
     """Text lines for ``pidrobust simulate``: the design table and the torque-limit usage."""
     lines = [design.table()] if design is not None else []
     m = result.metrics()
@@ -199,7 +209,7 @@ def check_arm(name: str, duration: float = 0.5, dt: float = 5e-4) -> dict:
     return {"name": name, "nv": robot.nv, "max_error": err, "ok": bool(np.isfinite(err) and err < 0.05)}
 
 
-def cmd_robots(args) -> int:
+def cmd_robots(args: argparse.Namespace) -> int:
     """List the bundled and example-robot-data arms that ``pidrobust simulate --robot`` takes."""
     from .arms import list_arms
 

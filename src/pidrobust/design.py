@@ -32,6 +32,8 @@ import numpy as np
 from ._checks import as_list, per_joint
 from .controllers import ComputedTorque, Controller, RobustPID
 from .exceptions import DimensionError, ParameterError
+from .robot import Robot
+from .trajectory import Trajectory
 
 #: CHOICE: the designed gains are stable up to this multiple of the requested control period.
 DEFAULT_MARGIN = 2.0
@@ -47,7 +49,7 @@ def _need_vector_space(robot) -> None:
         )
 
 
-def sample_configurations(robot, samples: int = DEFAULT_SAMPLES, seed: int = 0) -> np.ndarray:
+def sample_configurations(robot: Robot, samples: int = DEFAULT_SAMPLES, seed: int = 0) -> np.ndarray:
     """Seeded configurations spread over the joint ranges, shape (samples + 1, nq).
 
     Row 0 is the reference home (:func:`pidrobust.trajectory.reference_home`); the others are
@@ -113,7 +115,7 @@ class InertiaBounds:
         }
 
 
-def inertia_bounds(robot, samples: int = DEFAULT_SAMPLES, seed: int = 0, configurations=None) -> InertiaBounds:
+def inertia_bounds(robot: Robot, samples: int = DEFAULT_SAMPLES, seed: int = 0, configurations=None) -> InertiaBounds:
     """Bounds of diag M(q) and of the effective inertias over the joint ranges (seeded sampling).
 
     Args:
@@ -130,7 +132,7 @@ def inertia_bounds(robot, samples: int = DEFAULT_SAMPLES, seed: int = 0, configu
     return InertiaBounds(diag.min(axis=0), diag.max(axis=0), (1.0 / inv_diag).min(axis=0), len(Q), int(seed))
 
 
-def max_stable_period(robot, controller: Controller, configurations, delay: bool = False) -> float:
+def max_stable_period(robot: Robot, controller: Controller, configurations, delay: bool = False) -> float:
     """Largest stable control period [s] of ``controller`` on ``robot`` over ``configurations``.
 
     ``(1 or 2) / max_q lambda_max(M(q)^-1 D(q))`` with ``D`` the controller's velocity gain (the
@@ -255,7 +257,13 @@ def _short(x: np.ndarray) -> str:
     return f"{float(x.flat[0]):g}" if np.all(x == x.flat[0]) else ",".join(f"{v:g}" for v in x)
 
 
-def design_configurations(robot, trajectory=None, duration: float | None = None, samples=DEFAULT_SAMPLES, seed=0):
+def design_configurations(
+    robot: Robot,
+    trajectory: Trajectory | None = None,
+    duration: float | None = None,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+) -> tuple[np.ndarray, str]:
     """The configurations a design holds on, shape (S, nq), and the region's name.
 
     With a ``trajectory``: ``samples + 1`` points along it on [0, duration] [s] (the simulator's
@@ -273,7 +281,7 @@ def design_configurations(robot, trajectory=None, duration: float | None = None,
 
 
 def design_robust_pid(
-    robot,
+    robot: Robot,
     control_period: float = 1e-3,
     *,
     kp=100.0,
@@ -282,11 +290,11 @@ def design_robust_pid(
     m_hat=None,
     margin: float = DEFAULT_MARGIN,
     delay: bool = False,
-    trajectory=None,
+    trajectory: Trajectory | None = None,
     duration: float | None = None,
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
-    plant=None,
+    plant: Robot | None = None,
 ) -> RobustPIDDesign:
     """Robust PID gains for ``robot`` at ``control_period`` (see the module notes).
 
@@ -430,7 +438,7 @@ class ComputedTorqueDesign:
 
 
 def design_computed_torque(
-    robot,
+    robot: Robot,
     wn=10.0,
     zeta=1.0,
     control_period: float = 1e-3,
@@ -438,7 +446,7 @@ def design_computed_torque(
     delay: bool = False,
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
-    plant=None,
+    plant: Robot | None = None,
 ) -> ComputedTorqueDesign:
     """Computed-torque gains ``kp = wn^2``, ``kv = 2 zeta wn`` and their stable control period.
 
