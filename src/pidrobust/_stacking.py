@@ -24,7 +24,7 @@ def stack(objects: list, nv: int, what: str):
     """One object of the members' class whose numeric attributes are (B, nv) where they differ."""
     first = objects[0]
     if len(objects) == 1:
-        return copy.copy(first)
+        return first  # a single run uses the caller's object (its state is inspectable afterwards)
     kinds = {type(o) for o in objects}
     if len(kinds) > 1:
         raise ParameterError(

@@ -85,7 +85,7 @@ def cmd_simulate(args) -> int:
     if args.torque_limit is not None:
         torque_limit = "urdf" if args.torque_limit == "urdf" else _joint_values(args.torque_limit)
     dt = args.dt
-    log_every = args.log_every or max(1, round(0.01 / dt))
+    log_every = args.log_every if args.log_every is not None else max(1, round(0.01 / dt))
     scenario = Scenario(
         plant,
         controller,
@@ -235,6 +235,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except PidRobustError as exc:
         print(f"pidrobust {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # e.g. an unwritable --out: say which file and why, no traceback
+        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
+        print(f"pidrobust {args.command}: error: cannot access{where}: {exc.strerror or exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"pidrobust {args.command}: interrupted", file=sys.stderr)

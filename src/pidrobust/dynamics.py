@@ -74,6 +74,8 @@ class BatchDynamics:
                 b0, b1 = tau[0].tolist()
                 b0, b1 = b0 - h0, b1 - h1
                 det = m00 * m11 - m01 * m01
+                if det == 0.0:  # only for a non-finite (diverged) state; the simulator reports it
+                    return np.full((1, 2), np.nan)
                 return np.array([[(m11 * b0 - m01 * b1) / det, (m00 * b1 - m01 * b0) / det]])
             h = h[None, :]
             cols = [pin.rnea(model, data, q0, v0, self._unit[j])[None, :] - h for j in range(nv)]

@@ -202,6 +202,9 @@ class Robot:
     def potential_energy(self, q) -> float:
         """Gravitational potential energy [J] (zero at the world origin height)."""
         q = self._vec(q, self.nq, "q")
+        if self.has_mimic:  # computePotentialEnergy rejects mimic joints: -m_total g . c_com is the same
+            com = pin.centerOfMass(self.model, self.data, q)
+            return -float(self.data.mass[0] * self.model.gravity.linear @ com)
         return float(pin.computePotentialEnergy(self.model, self.data, q))
 
     def frame_position(self, q, frame: str) -> np.ndarray:
@@ -220,8 +223,9 @@ class Robot:
 
     @property
     def end_effector_frame(self) -> str:
-        """Name of the last frame in the model (the tip of the chain), used for paths."""
-        return self.model.frames[len(self.model.frames) - 1].name
+        """Name of the last frame in the model not carried by a mimic joint (the tip of the chain), used for paths."""
+        mimic = {j for j, joint in enumerate(self.model.joints) if joint.shortname() == "JointModelMimic"}
+        return next(f.name for f in reversed(self.model.frames) if f.parentJoint not in mimic)
 
     # ------------------------------------------------------------------ copies
     def copy(self) -> Robot:

@@ -87,7 +87,8 @@ class Scenario:
         control_period: controller period [s], an integer multiple of dt (default dt).
         friction, disturbance: the plant's friction model and disturbance torque.
         q0, v0: initial state, shapes (nq,), (nv,).
-        delay: apply each control torque one period late.
+        delay: apply each control torque one period late (the first period applies the first
+            command: there is no earlier one).
         measurement: noise / quantization of what the controller sees (None: exact).
         torque_limit: None, ``"urdf"`` (the plant's effort limits) or per-joint limits [N m].
         log_every: log every N-th physics step.
@@ -129,11 +130,15 @@ class Scenario:
             "dt": self.dt,
             "control_period": self.control_period or self.dt,
             "delay": self.delay,
-            "measurement": None if self.measurement is None else vars(self.measurement),
+            "measurement": None if self.measurement is None else dict(vars(self.measurement)),
             "torque_limit": self.torque_limit
             if isinstance(self.torque_limit, str | type(None))
             else np.asarray(self.torque_limit).tolist(),
             "log_every": self.log_every,
+            "q0": None if self.q0 is None else np.asarray(self.q0, dtype=float).tolist(),
+            "v0": None if self.v0 is None else np.asarray(self.v0, dtype=float).tolist(),
+            "stability_check": self.stability_check,
+            "divergence_bound": self.divergence_bound,
         }
 
 
@@ -186,7 +191,12 @@ def _torque_limit(s: Scenario) -> np.ndarray | None:
                 f"the URDF of {s.plant.name!r} gives no positive effort limit for every joint: {limit.tolist()}"
             )
         return limit
-    limit = np.broadcast_to(np.asarray(s.torque_limit, dtype=float), (s.plant.nv,)).copy()
+    limit = np.asarray(s.torque_limit, dtype=float)
+    if limit.ndim > 1 or limit.size not in (1, s.plant.nv):
+        raise DimensionError(
+            f"torque_limit must be one value or nv = {s.plant.nv} values [N m], got shape {limit.shape}"
+        )
+    limit = np.broadcast_to(limit, (s.plant.nv,)).copy()
     if not np.all(limit > 0):
         raise ParameterError(f"torque_limit must be > 0 [N m], got {limit.tolist()}")
     return limit
@@ -258,7 +268,9 @@ def simulate(s: Scenario) -> Result:
         ParameterError / DimensionError: invalid settings (before any step is taken).
         UnstableSettingsError: the stability check failed (before any step is taken).
         SimulationDiverged: the state became non-finite or exceeded ``divergence_bound``; the
-            exception carries the time, step, state and ``partial_result`` (the log so far).
+            exception carries the time, step, state and ``partial_result`` (the log so far). The
+            state is checked every 100 steps, so the reported time is that of the check that found
+            it, at most 99 steps after the first bad step.
     """
     return simulate_batch([s], on_error="raise")[0]
 
@@ -445,7 +457,7 @@ def _prepare(s: Scenario):
     limit = _torque_limit(s)
     bytes_needed = timing.samples * (1 + _LOGGED_CHANNELS * plant.nv) * 8
     if bytes_needed > s.max_log_bytes:
-        fit = math.ceil(timing.steps * (1 + _LOGGED_CHANNELS * plant.nv) * 8 / s.max_log_bytes)
+        fit = math.ceil(timing.steps / max(1, s.max_log_bytes // ((1 + _LOGGED_CHANNELS * plant.nv) * 8)))
         raise ParameterError(
             f"the log would need {bytes_needed / 1e9:.3g} GB ({timing.samples} samples), more than "
             f"max_log_bytes = {s.max_log_bytes / 1e9:.3g} GB; use log_every >= {fit}"
@@ -491,7 +503,12 @@ def _disturbance_rows(disturbances, t, nv):
     parts = []
     for d in disturbances:
         if id(d) not in cache:
-            values = np.broadcast_to(d.values(t), (t.shape[0], nv))
+            values = d.values(t)
+            if values.shape[-1] not in (1, nv):
+                raise DimensionError(
+                    f"the disturbance has {values.shape[-1]} torques per step, the plant has nv = {nv}"
+                )
+            values = np.broadcast_to(values, (t.shape[0], nv))
             if not np.all(np.isfinite(values)):
                 raise ParameterError("the disturbance is not finite on the simulated horizon")
             cache[id(d)] = values
