@@ -164,24 +164,17 @@ def robust_pid_gains(
     return design.gains(), design
 
 
-def report_lines(result: Result, robot: Robot, design: RobustPIDDesign | None = None) -> list[str]:
-    """Text lines for ``pidrobust simulate``: the design table and the torque-limit usage."""
+def report_lines(result: Result, design: RobustPIDDesign | None = None) -> list[str]:
+    """Text lines printed after ``pidrobust simulate``'s metrics table: the design table (when
+    gains were designed) and how often the torque limit was hit (when one was applied)."""
     lines = [design.table()] if design is not None else []
     m = result.metrics()
-    effort = robot.effort_limit
     names = list(result.joint_names)
     if np.all(np.isfinite(result.torque_limit)):
         j = int(np.argmax(m.saturated_fraction))
         lines.append(
             f"torque limit {np.round(result.torque_limit, 4).tolist()} N m: saturated on "
             f"{m.saturated_fraction[j]:.1%} of the samples at worst ({names[j]})"
-        )
-    elif effort.shape == m.peak_torque.shape and np.all(np.isfinite(effort) & (effort > 0)):
-        ratio = m.peak_torque / effort
-        j = int(np.argmax(ratio))
-        lines.append(
-            f"no torque limit applied; peak |tau| reaches {ratio[j]:.0%} of the URDF effort limit at worst "
-            f"({names[j]}); --torque-limit urdf clips to the limits"
         )
     return lines
 

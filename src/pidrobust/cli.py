@@ -124,7 +124,8 @@ def cmd_simulate(args) -> int:
     else:
         print(f"{robot.name}, {args.controller}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)")
         print(_metrics_table(result.joint_names, metrics))
-        print("\n".join(arms_cli.report_lines(result, plant, design)))
+        for line in arms_cli.report_lines(result, design):
+            print(line)
     return 0
 
 
