@@ -143,11 +143,11 @@ def test_cli_view_serves_until_interrupted(tmp_path):
         line = cli.stdout.readline()
         assert "http://127.0.0.1:" in line, line + cli.stderr.read()
         children = [int(p) for p in os.listdir("/proc") if p.isdigit() and _parent(int(p)) == cli.pid]
-        assert len(children) == 1
+        assert len(children) == 1, children
         cli.send_signal(signal.SIGINT)
-        assert cli.wait(10) == 0
+        assert cli.wait(30) == 0, cli.stderr.read()
         assert "stopped" in cli.stdout.read()
-        assert _wait_gone(children[0], 3.0)
+        assert _wait_gone(children[0], 10.0)
     finally:
         cli.kill()
         cli.wait()

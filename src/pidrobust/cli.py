@@ -59,14 +59,9 @@ def cmd_simulate(args) -> int:
         "Ki": args.Ki,
         "Kd": args.Kd,
     }
-    accepted = {
-        "robust-pid": ("kp", "kv", "gamma", "m_hat"),
-        "computed-torque": ("kp", "kv"),
-        "paper-eq5": ("kp", "kv"),
-        "nonlinear-hinf": ("kp", "kv", "gamma"),
-        "pid": ("Kp", "Ki", "Kd"),
-        "pd-gravity": ("Kp", "Kd"),
-    }.get(args.controller, ())
+    from .scenario_spec import GAINS
+
+    accepted = GAINS.get(args.controller, ())
     given = {k for k, v in gains.items() if v is not None}
     if given - set(accepted):
         raise ParameterError(

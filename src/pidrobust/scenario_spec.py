@@ -2,9 +2,13 @@
 
 Keys (all optional; defaults in ``DEFAULTS``):
 
-    robot        "paper", an example-robot-data name or a URDF path
+    robot        "paper", an example-robot-data name or a URDF path (loaded with
+                 pidrobust.arms.load_arm; grippers locked with lock_fingers = true)
+    lock_fingers lock gripper / finger joints (Panda's fingers, ...)
     controller   a name of pidrobust.controllers.CONTROLLERS
-    kp, kv, gamma, m_hat, Kp, Ki, Kd     controller gains (number or list per joint)
+    kp, kv, gamma, m_hat, Kp, Ki, Kd     controller gains (number or list per joint); for the
+                 robust PID on an arm other than the paper's, gamma and m_hat not given are
+                 designed along the reference for the control period (pidrobust.design)
     friction     "none|static|stribeck|dahl|lugre[:key=values,...]"  (see pidrobust.specs)
     disturbance  a spec string or a list of them (summed), e.g. "constant:-10,20"
     payload      "LINK:+10%", "LINK:KG" or "LINK:KG@x,y,z" (plant only), or null
@@ -29,6 +33,7 @@ from .exceptions import ParameterError
 
 DEFAULTS = {
     "robot": "paper",
+    "lock_fingers": False,
     "controller": "robust-pid",
     "friction": "none",
     "disturbance": None,
@@ -57,23 +62,23 @@ ALL_GAINS = sorted({g for names in GAINS.values() for g in names})
 
 
 @lru_cache(maxsize=16)
-def _robot(source: str):
-    from .robot import load_robot
+def _robot(source: str, lock_fingers: bool = False):
+    from .arms import load_arm
 
-    return load_robot(source)
+    return load_arm(source, lock_fingers=lock_fingers)
 
 
 @lru_cache(maxsize=16)
-def _nominal(source: str):
+def _nominal(source: str, lock_fingers: bool):
     """The controllers' model: a copy with its own Data, never the plant object."""
-    return _robot(source).copy()
+    return _robot(source, lock_fingers).copy()
 
 
 @lru_cache(maxsize=256)
-def _plant(source: str, payload: str | None, payload_kg: float | None):
+def _plant(source: str, lock_fingers: bool, payload: str | None, payload_kg: float | None):
     from .specs import apply_payload
 
-    robot = _robot(source)
+    robot = _robot(source, lock_fingers)
     plant = apply_payload(robot, payload)
     if payload_kg:
         plant = plant.with_payload(plant.end_effector_frame, float(payload_kg))
@@ -104,8 +109,9 @@ def build_scenario(spec: dict):
             f"unknown scenario key(s) {sorted(unknown)}; valid: {sorted(set(DEFAULTS) | set(ALL_GAINS))}"
         )
     s = {**DEFAULTS, **spec}
-    robot = _robot(str(s["robot"]))
-    plant = _plant(str(s["robot"]), s["payload"], s["payload_kg"])
+    source, locked = str(s["robot"]), bool(s["lock_fingers"])
+    robot = _robot(source, locked)
+    plant = _plant(source, locked, s["payload"], s["payload_kg"])
     name = s["controller"]
     if name not in GAINS:
         from .controllers import CONTROLLERS
@@ -115,15 +121,31 @@ def build_scenario(spec: dict):
     wrong = set(given) - set(GAINS[name])
     if wrong:
         raise ParameterError(f"controller {name!r} takes gains {list(GAINS[name])}, got {sorted(wrong)}")
-    controller = make_controller(name, nominal=_nominal(str(s["robot"])), **given)
     trajectory = paper.trajectory() if robot.name == "paper" else default_reference(robot)
+    dt = float(s["dt"])
+    period = dt if s["control_dt"] is None else float(s["control_dt"])
+    if name == "robust-pid" and robot.name != "paper" and not ("gamma" in given and "m_hat" in given):
+        from .design import design_robust_pid
+
+        design = design_robust_pid(
+            robot,
+            period,
+            kp=given.get("kp", 100.0),
+            kv=given.get("kv", 20.0),
+            gamma=given.get("gamma"),
+            m_hat=given.get("m_hat"),
+            delay=bool(s["delay"]),
+            trajectory=trajectory,
+            duration=float(s["duration"]),
+        )
+        given = design.gains()
+    controller = make_controller(name, nominal=_nominal(source, locked), **given)
     measurement = None
     if s["noise"] or s["resolution"]:
         measurement = Measurement(q_noise=float(s["noise"]), q_resolution=float(s["resolution"]), seed=int(s["seed"]))
     limit = s["torque_limit"]
     if isinstance(limit, list | tuple):
         limit = np.array(limit, dtype=float)
-    dt = float(s["dt"])
     log_every = int(s["log_every"]) if s["log_every"] else max(1, round(0.01 / dt))
     disturbance = s["disturbance"]
     return Scenario(
@@ -133,7 +155,7 @@ def build_scenario(spec: dict):
         duration=float(s["duration"]),
         dt=dt,
         control_period=None if s["control_dt"] is None else float(s["control_dt"]),
-        friction=_friction(s["friction"], robot),
+        friction=_friction(s["friction"], source, locked),
         disturbance=parse_disturbance(disturbance, robot.nv, int(s["seed"])),
         delay=bool(s["delay"]),
         measurement=measurement,
@@ -145,11 +167,8 @@ def build_scenario(spec: dict):
 
 
 @lru_cache(maxsize=256)
-def _friction_cached(text: str, source: str):
+def _friction(text, source: str, lock_fingers: bool):
+    """Friction models are immutable: scenarios with the same spec share one."""
     from .specs import parse_friction
 
-    return parse_friction(text, _robot(source))
-
-
-def _friction(text, robot):
-    return _friction_cached(str(text), robot.description.source if robot.name != "paper" else "paper")
+    return parse_friction(str(text), _robot(source, lock_fingers))
