@@ -16,6 +16,10 @@ is a median over ``--repeat`` repetitions:
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as pidrobust sets it; before Pinocchio loads OpenMP
+
 import argparse
 import json
 import platform
@@ -95,7 +99,7 @@ def per_step(run, steps: int) -> float:
 
 def measure(repeat: int, quick: bool) -> dict:
     single_steps = 5000 if quick else 20000
-    batch_steps = 100 if quick else 400
+    batch_steps = 200 if quick else 2000
     paper_arm = pidrobust.load_robot("paper")
     pendulum = pidrobust.load_robot("double_pendulum")
     panda = panda_locked()
