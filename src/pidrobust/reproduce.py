@@ -41,8 +41,24 @@ class Study:
     controllers: tuple[str, ...] = field(default_factory=tuple)
 
 
-def _run_one(case_key: str, controller: str, duration: float, dt: float, log_interval: float) -> Result:
-    return paper.run_case(case_key, controller, duration=duration, dt=dt, log_interval=log_interval)
+def _run_group(keys: list[tuple[str, str]], duration: float, dt: float, log_interval: float) -> list[Result]:
+    """Simulate (case, controller) pairs that can share a batch (one controller, one friction class)."""
+    from .robot import load_robot
+    from .simulate import simulate_batch
+
+    robot = load_robot("paper")
+    scenarios = [
+        paper.scenario(k, c, robot=robot, duration=duration, dt=dt, log_interval=log_interval) for k, c in keys
+    ]
+    return simulate_batch(scenarios)
+
+
+def _groups(tasks: list[tuple[str, str]]) -> list[list[tuple[str, str]]]:
+    """Tasks grouped by controller and friction model: each group advances as one batch."""
+    groups: dict[tuple[str, str], list] = {}
+    for k, c in tasks:
+        groups.setdefault((c, paper.case(k).friction), []).append((k, c))
+    return list(groups.values())
 
 
 def select_cases(spec: str | Sequence[str] | None) -> tuple[str, ...]:
@@ -89,22 +105,25 @@ def run_study(
 
         s = paper.scenario(k, c, duration=duration, dt=dt, log_interval=log_interval)
         check_stability(s, s.control_period or s.dt)
-    jobs = min(os.cpu_count() or 1, len(tasks)) if jobs is None else max(1, int(jobs))
+    groups = _groups(tasks)
+    jobs = min(os.cpu_count() or 1, len(groups)) if jobs is None else max(1, int(jobs))
     start = time.perf_counter()
     results: dict[tuple[str, str], Result] = {}
+
+    def record(group, outcomes):
+        for key, outcome in zip(group, outcomes, strict=True):
+            results[key] = outcome
+        if progress:
+            progress(len(results), len(tasks), f"{group[0][1]} ({len(group)} cases)")
+
     if jobs == 1:
-        for i, (k, c) in enumerate(tasks):
-            results[(k, c)] = _run_one(k, c, duration, dt, log_interval)
-            if progress:
-                progress(i + 1, len(tasks), f"{k} / {c}")
+        for group in groups:
+            record(group, _run_group(group, duration, dt, log_interval))
     else:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_run_one, k, c, duration, dt, log_interval): (k, c) for k, c in tasks}
-            for i, future in enumerate(_as_completed(futures)):
-                key = futures[future]
-                results[key] = future.result()
-                if progress:
-                    progress(i + 1, len(tasks), f"{key[0]} / {key[1]}")
+            futures = {pool.submit(_run_group, group, duration, dt, log_interval): group for group in groups}
+            for future in _as_completed(futures):
+                record(futures[future], future.result())
     results = {key: results[key] for key in tasks}
     settings = {
         "duration_s": duration,
