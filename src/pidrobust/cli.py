@@ -215,6 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
 # Modules that define register(subparsers); one line each.
 _COMMAND_MODULES: list[str] = [
     ".reproduce",
+    ".analysis.cli",
 ]
 
 

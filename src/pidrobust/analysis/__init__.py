@@ -1,0 +1,39 @@
+"""Beyond the paper: tuning gamma, sampling limits, the attenuation check, robustness statistics.
+
+One module per study, each with a function returning a frozen result object that has
+``summary()`` (JSON-friendly), ``rows()`` (table), ``figure()`` (a matplotlib Figure) and
+``write(out_dir)`` (CSV, JSON, PNG):
+
+- :mod:`.gamma`: :func:`gamma_sweep`, :func:`select_gamma`.
+- :mod:`.sampling`: :func:`sampling_limit`, :func:`sampling_curve`, :func:`sampling_study`.
+- :mod:`.attenuation`: :func:`attenuation_study`.
+- :mod:`.montecarlo`: :func:`monte_carlo`.
+
+Batches run through :func:`.runner.run_scenarios` (optional ``concurrent.futures.Executor``,
+failures recorded). The command line is ``pidrobust analyze gamma|sampling|attenuation|montecarlo``.
+"""
+
+from .attenuation import AttenuationStudy, attenuation_study
+from .gamma import GammaSelection, GammaSweep, gamma_sweep, select_gamma
+from .montecarlo import Distributions, MonteCarloStudy, monte_carlo
+from .runner import RunRecord, run_scenarios
+from .sampling import SamplingLimit, SamplingStudy, sampling_curve, sampling_limit, sampling_study
+
+__all__ = [
+    "AttenuationStudy",
+    "Distributions",
+    "GammaSelection",
+    "GammaSweep",
+    "MonteCarloStudy",
+    "RunRecord",
+    "SamplingLimit",
+    "SamplingStudy",
+    "attenuation_study",
+    "gamma_sweep",
+    "monte_carlo",
+    "run_scenarios",
+    "sampling_curve",
+    "sampling_limit",
+    "sampling_study",
+    "select_gamma",
+]
