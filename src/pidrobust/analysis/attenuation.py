@@ -466,25 +466,31 @@ class AttenuationStudy:
     def claim(self) -> str:
         """What the measurements say about the paper's "gamma is the L2 gain"."""
         ratio = self.measured_gain / self.bound
-        verb = "bounds it" if ratio <= 1 else "does not bound it"
-        text = (
-            f"worst measured ||s||/||w|| = {self.measured_gain:.4g} = {ratio:.4f} gamma^2 (gamma = {self.gamma:.4g}, "
-            f"{self.search_gain / self.bound:.4f} gamma^2 by the search, {self.random_gain / self.bound:.4f} gamma^2 "
-            f"over the random signals). gamma^2 = 1/k = {self.bound:.4g} {verb} and is nearly reached at low "
-            f"frequency: the L2 gain from w to s is gamma^2, {1 / self.gamma:.3g} times smaller than gamma. The "
-            f"paper's 'gamma is the L2 gain' holds for the weighted output z = s/gamma (worst ||z||/||w|| = "
-            f"{self.measured_gain / self.gamma:.4g} vs gamma = {self.gamma:.4g}), not for s itself; for the tracking "
-            f"error the worst ||e||/||w|| was {self.e_gain_max / self.e_bound:.3f} of gamma^2/kv."
+        found = (
+            f"worst measured ||s||/||w|| = {self.measured_gain:.4g} = {ratio:.4f} gamma^2 (gamma = {self.gamma:.4g}; "
+            f"search {self.search_gain / self.bound:.4f} gamma^2, random signals {self.random_gain / self.bound:.4f} "
+            "gamma^2)."
         )
-        if not self.exact_model:
-            worst_ap = max(x.a_posteriori for x in self.samples if x.status == "ok")
-            text += (
-                f" With model mismatch (the decentralized robust PID: M^ = m_hat I, no C^, no G^) the guarantee "
-                f"covers w + delta: worst ||s||/||w + delta|| = {worst_ap / self.bound:.4f} gamma^2 "
-                f"({'within' if worst_ap <= self.bound else 'beyond'} the bound). The disturbance's own effect "
-                f"s(w) - s(0) has no guarantee because delta reacts to w; it reached {ratio:.4f} gamma^2."
+        weighted = (
+            f"The paper's 'gamma is the L2 gain' holds for the weighted output z = s/gamma (worst ||z||/||w|| = "
+            f"{self.measured_gain / self.gamma:.4g} vs gamma = {self.gamma:.4g}), not for s, whose gain is about "
+            f"gamma^2, {1 / self.gamma:.3g} times smaller than gamma. The tracking error's worst ||e||/||w|| was "
+            f"{self.e_gain_max / self.e_bound:.3f} of gamma^2/kv."
+        )
+        if self.exact_model:
+            verdict = "bounds every signal and is nearly reached" if ratio <= 1 else "is EXCEEDED"
+            return (
+                f"{found} The passivity bound gamma^2 = 1/k = {self.bound:.4g} {verdict} (at low frequency, along "
+                f"the lightest inertia direction). {weighted}"
             )
-        return text
+        worst_ap = max(x.a_posteriori for x in self.samples if x.status == "ok")
+        return (
+            f"{found} With model mismatch (the decentralized robust PID: M^ = m_hat I, no C^, no G^) the passivity "
+            f"bound covers w + delta: worst ||s||/||w + delta|| = {worst_ap / self.bound:.4f} gamma^2 "
+            f"({'within' if worst_ap <= self.bound else 'BEYOND'} the bound). The disturbance's own effect "
+            f"s(w) - s(0) has no guarantee because delta reacts to w: it reached {ratio:.4f} gamma^2"
+            f"{' (above gamma^2)' if ratio > 1 else ''}. {weighted}"
+        )
 
     @property
     def e_gain_max(self) -> float:

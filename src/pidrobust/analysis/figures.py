@@ -35,6 +35,11 @@ def gamma_figure(sweep, selection=None):
         ax_e.axvline(p.gamma, color="red", alpha=0.3, lw=6)
     if selection is not None:
         ax_e.axhline(selection.target_error, color="black", ls="--", lw=1, label="target")
+        extra = [p for p in selection.tried if p.status == "ok"]
+        if extra:
+            tg = [p.gamma for p in extra]
+            ax_e.loglog(tg, [p.error(selection.metric) for p in extra], "k.", label="refinement")
+            ax_t.loglog(tg, [float(np.max(p.peak_torque)) for p in extra], "k.", label="refinement (max joint)")
         if selection.found:
             for ax in (ax_e, ax_t):
                 ax.axvline(selection.gamma, color="black", lw=1.5, alpha=0.6)
@@ -124,35 +129,39 @@ def attenuation_figure(study):
         if x.status == "ok":
             groups.setdefault(x.source, []).append(x)
     markers = {"search": "x", "power-iteration": "*"}
+    ratios = [x.gain / study.bound for x in study.samples if x.status == "ok"]
+    if not study.exact_model:
+        ratios += [x.a_posteriori / study.bound for x in study.samples if x.status == "ok"]
+    bottom = max(min(ratios) - 0.005, 0.9)
+    top = max(max(ratios), 1.0) + 0.2 * (max(max(ratios), 1.0) - bottom)
+
+    def shown(values):
+        values = np.asarray(values)
+        return np.maximum(values, bottom), values < bottom
+
     for i, (source, xs) in enumerate(sorted(groups.items())):
-        f = [max(x.centroid_hz, floor) for x in xs]
-        ax.semilogx(
-            f,
-            [x.gain / study.bound for x in xs],
-            markers.get(source, "o"),
-            color=_COLORS[i % len(_COLORS)],
-            ms=9 if source == "power-iteration" else 5,
-            label=source,
-        )
+        f = np.array([max(x.centroid_hz, floor) for x in xs])
+        y, clipped = shown([x.gain / study.bound for x in xs])
+        color = _COLORS[i % len(_COLORS)]
+        size = 10 if source == "power-iteration" else 5
+        ax.semilogx(f[~clipped], y[~clipped], markers.get(source, "o"), color=color, ms=size, label=source)
+        if np.any(clipped):
+            ax.semilogx(f[clipped], y[clipped], "v", color=color, ms=size)
     ax.axhline(1.0, color="black", lw=1.2, label="bound gamma^2 = 1/k")
     if not study.exact_model:
         ap = [x for x in study.samples if x.status == "ok"]
-        ax.semilogx(
-            [max(x.centroid_hz, floor) for x in ap],
-            [x.a_posteriori / study.bound for x in ap],
-            ".",
-            color="black",
-            ms=3,
-            label="||s|| / ||w + delta||",
-        )
+        y, _ = shown([x.a_posteriori / study.bound for x in ap])
+        ax.semilogx([max(x.centroid_hz, floor) for x in ap], y, ".", color="black", ms=3, label="||s|| / ||w + delta||")
+    ax.set_ylim(bottom, top)
     ax.set_ylabel("||s|| / ||w||  /  gamma^2")
-    ax.set_xlabel("power-weighted mean frequency of w [Hz]")
+    ax.set_xlabel("power-weighted mean frequency of w [Hz] (v: below the axis)")
     ax.set_title(
-        f"{study.controller}, gamma = {study.gamma:.4g}: worst {study.measured_gain / study.bound:.4f} gamma^2 "
-        f"(gamma itself is {1 / study.gamma:.3g} gamma^2)"
+        f"{study.controller}, gamma = {study.gamma:.4g}: worst ||s||/||w|| = {study.measured_gain / study.bound:.4f} "
+        f"gamma^2\n(the paper's 'L2 gain' gamma itself is {study.gamma / study.bound:.3g} gamma^2, off the axis)",
+        fontsize="medium",
     )
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize="x-small", ncol=3)
+    ax.legend(fontsize="x-small", ncol=3, loc="lower right")
     series = study.worst_signals
     if series:
         t, w, s = series["t"], series["w"], series["s"]
@@ -176,28 +185,29 @@ def montecarlo_figure(study):
     errors = [study.values(c, "max_abs_error") for c in names]
     torques = [study.values(c, "peak_torque") for c in names]
     positions = np.arange(1, len(names) + 1)
+    rows = {r["controller"]: r for r in study.summary_rows()}
+    labels = [
+        f"{c}\ndiverged {rows[c]['diverged_fraction']:.0%}, saturated {rows[c]['saturated_fraction']:.0%}"
+        for c in names
+    ]
     for ax, data in ((ax_e, errors), (ax_t, torques)):
         shown = [d if d.size else np.array([np.nan]) for d in data]
         ax.boxplot(shown, positions=positions, whis=(5, 95), showfliers=True)
-        ax.set_xticks(positions, names, rotation=15, fontsize="small")
+        ax.set_xticks(positions, labels, fontsize="x-small")
         ax.grid(True, axis="y", which="both", alpha=0.3)
     ax_e.set_yscale("log")
     ax_e.set_ylabel("max |e| over joints [rad]")
     ax_t.set_ylabel("peak |tau| over joints [N m]")
+    finite = [d.max() for d in torques if d.size]
     if study.torque_limit is not None:
-        ax_t.axhline(max(study.torque_limit), color="red", ls="--", lw=1, label="largest torque limit")
-        ax_t.legend(fontsize="x-small")
-    rows = {r["controller"]: r for r in study.summary_rows()}
-    for x, c in zip(positions, names, strict=True):
-        r = rows[c]
-        ax_e.annotate(
-            f"div {r['diverged_fraction']:.0%}\nsat {r['saturated_fraction']:.0%}",
-            (x, 1.0),
-            xycoords=("data", "axes fraction"),
-            ha="center",
-            va="top",
-            fontsize="x-small",
-        )
+        limit = max(study.torque_limit)
+        if finite and limit < 3 * max(finite):
+            ax_t.axhline(limit, color="red", ls="--", lw=1, label="largest torque limit")
+            ax_t.legend(fontsize="x-small")
+        else:
+            ax_t.set_title(
+                f"torque limits {', '.join(f'{x:g}' for x in study.torque_limit)} N m (off the axis)", fontsize="small"
+            )
     n = len(study.samples)
     fig.suptitle(
         f"Monte Carlo, {study.settings.get('robot', '')}: {n} samples x {len(names)} controllers (whiskers 5-95 %)"

@@ -384,6 +384,7 @@ class GammaSelection:
         closest: when none meets both, the point nearest to meeting them (smallest worst ratio
             of error / target and peak torque / limit over the joints); else None.
         feasible: the grid gammas that meet both.
+        tried: the points simulated between grid gammas by the refinement.
         target_error [rad or rad s^0.5], metric, torque_limit [N m] (nv,): the request.
         message: one sentence saying what was found.
     """
@@ -397,6 +398,7 @@ class GammaSelection:
     metric: str
     torque_limit: np.ndarray
     message: str
+    tried: tuple[GammaPoint, ...] = ()
 
     def summary(self) -> dict:
         return _common.jsonable(
@@ -406,6 +408,7 @@ class GammaSelection:
                 "point": None if self.point is None else self.point.row(),
                 "closest": None if self.closest is None else self.closest.row(),
                 "feasible_grid_gammas": list(self.feasible),
+                "tried": [p.row() for p in self.tried],
                 "target_error": self.target_error,
                 "metric": self.metric,
                 "torque_limit": self.torque_limit,
@@ -467,24 +470,27 @@ def select_gamma(
     feasible = [p for p in points if _meets(p, target, metric, limit)]
     unit = "rad s^0.5" if metric == "l2" else "rad"
     best = max(feasible, key=lambda p: p.gamma) if feasible else None
+    tried: list[GammaPoint] = []
     if best is None and steps:
         # the error grows with gamma and the torque need shrinks: between a grid point that only
         # misses the torque limit and its neighbour that only misses the error target, a gamma
         # may meet both
-        best, steps = _search_between(points, target, metric, limit, sweeper, steps)
+        best, steps = _search_between(points, target, metric, limit, sweeper, steps, tried)
     if best is None:
-        closest = min(points, key=lambda p: _violation(p, target, metric, limit))
+        closest = min(points + tried, key=lambda p: _violation(p, target, metric, limit))
         reason = _why(closest, target, metric, limit, unit)
+        between = f" (and {len(tried)} gammas between grid points)" if tried else ""
         message = (
-            f"no gamma in [{points[0].gamma:.4g}, {points[-1].gamma:.4g}] meets {metric} <= {target:.4g} {unit} "
-            f"with |tau| <= {_fmt(limit)} N m; the closest is gamma = {closest.gamma:.4g} ({reason})"
+            f"no gamma in [{points[0].gamma:.4g}, {points[-1].gamma:.4g}]{between} meets {metric} <= {target:.4g} "
+            f"{unit} with |tau| <= {_fmt(limit)} N m; the closest is gamma = {closest.gamma:.4g} ({reason})"
         )
-        return GammaSelection(False, None, None, closest, (), target, metric, limit, message)
+        return GammaSelection(False, None, None, closest, (), target, metric, limit, message, tuple(tried))
     above = [p for p in points if p.gamma > best.gamma]
     if above and steps > 0:
         lo, hi = best, above[0]
         for _ in range(steps):
             mid = sweeper.run([math.sqrt(lo.gamma * hi.gamma)])[0]
+            tried.append(mid)
             lo, hi = (mid, hi) if _meets(mid, target, metric, limit) else (lo, mid)
         best = lo
     grid = ", ".join(f"{p.gamma:.4g}" for p in feasible) or "none (found between grid points)"
@@ -493,12 +499,14 @@ def select_gamma(
         f"{_fmt(best.peak_torque)} <= {_fmt(limit)} N m; grid gammas meeting both: {grid}"
     )
     return GammaSelection(
-        True, best.gamma, best, None, tuple(p.gamma for p in feasible), target, metric, limit, message
+        True, best.gamma, best, None, tuple(p.gamma for p in feasible), target, metric, limit, message, tuple(tried)
     )
 
 
-def _search_between(points, target, metric, limit, sweeper, steps) -> tuple[GammaPoint | None, int]:
-    """Bisect the first adjacent pair (torque-only miss, error-only miss); returns (meeting point or None, steps left)."""
+def _search_between(points, target, metric, limit, sweeper, steps, tried) -> tuple[GammaPoint | None, int]:
+    """Bisect the first adjacent pair (torque-only miss, error-only miss); returns (meeting point or None, steps left).
+
+    Every simulated point is appended to ``tried``."""
     for a, b in zip(points, points[1:], strict=False):
         if a.status != "ok" or b.status != "ok":
             continue
@@ -510,6 +518,7 @@ def _search_between(points, target, metric, limit, sweeper, steps) -> tuple[Gamm
         while steps > 0:
             steps -= 1
             mid = sweeper.run([math.sqrt(lo.gamma * hi.gamma)])[0]
+            tried.append(mid)
             if _meets(mid, target, metric, limit):
                 return mid, steps
             error_ok = mid.status == "ok" and mid.error(metric) <= target
