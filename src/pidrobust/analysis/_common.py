@@ -141,6 +141,7 @@ def base_scenario(
     if robot.name == "paper" and case is not None:
         s = paper.scenario(case, "robust-pid", robot=robot, duration=duration, dt=dt, log_interval=dt * log_every)
         changes = {"controller": controller, "label": f"{case}/{controller.name}", **options}
+        options = {}
         if friction is not None:
             changes["friction"] = friction
         if disturbance is not None:
@@ -155,8 +156,7 @@ def base_scenario(
         friction=NoFriction() if friction is None else friction,
         disturbance=NoDisturbance() if disturbance is None else disturbance,
         log_every=log_every,
-        label=f"{robot.name}/{controller.name}",
-        **options,
+        **{"label": f"{robot.name}/{controller.name}", **options},
     )
 
 

@@ -411,7 +411,9 @@ class AttenuationStudy:
         samples: every measured signal; worst: the sample with the largest gain;
         worst_signals: t, w and s(w) - s(0) of the worst run (for the figure).
         linear_gain: the gain of the linearized loop found by power iteration.
-        settings: duration, dt, seed, counts.
+        settings: duration, dt, seed, counts, and ``baseline_s_norm`` = ||s(0)|| [rad s^-0.5], the
+            reference error without disturbance (the mismatch's effect; for an exact model the
+            residue of the time discretization).
     """
 
     controller: str
@@ -560,7 +562,7 @@ def attenuation_study(
     search_steps: int = 10,
     power_iterations: int = 6,
     duration: float = 1.0,
-    dt: float = 1e-4,
+    dt: float | None = None,
     amplitude_range=(0.1, 50.0),
     friction=None,
     seed: int = 0,
@@ -573,7 +575,8 @@ def attenuation_study(
         signals: random signals (families cycle through :data:`FAMILIES`).
         search_starts, search_steps: random starts and (1+1)-ES steps of the multi-sine search.
         power_iterations: block power (Krylov) steps on the linearized loop (0: skip).
-        duration [s], dt [s]: horizon and physics step (= control period); dt must be stable.
+        duration [s], dt [s]: horizon and physics step (= control period); default 1e-4 s, or half
+            the predicted stable limit when that is smaller (UR5 with the paper's gains needs ~12 us).
         amplitude_range: RMS torque range [N m] of the signals (log-uniform).
         friction: optional plant friction (its torque counts as part of w).
         seed: the study's seed (same seed, same signals, same numbers).
@@ -593,6 +596,11 @@ def attenuation_study(
         raise ParameterError(f"amplitude_range must be 0 < lo <= hi [N m], got {amplitude_range!r}")
     plant = _common.resolve_robot(robot)
     gains = dict(gamma=gamma, kp=kp, kv=kv, m_hat=m_hat)
+    if dt is None:
+        from ..simulate import stability_limit
+
+        probe = _common.build_controller(controller, plant, **gains)
+        dt = min(1e-4, 0.5 * stability_limit(plant, probe, _common.reference_for(plant), duration))
     bench = _Bench(plant, controller, gains, duration, dt, friction, "case1" if plant.name == "paper" else None)
     k = float(np.min(bench.k))
     kv_min = float(np.min(bench.kv))
@@ -662,5 +670,6 @@ def attenuation_study(
             "amplitude_range_N_m": [lo, hi],
             "friction": None if friction is None else friction.describe(),
             "runs": bench.runs,
+            "baseline_s_norm": _common.l2(bench.s0, bench.dt),
         },
     )

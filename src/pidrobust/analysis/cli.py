@@ -252,7 +252,12 @@ def cmd_attenuation(args) -> int:
         ("  random signals", f"{study.random_gain:.5g}", f"{study.random_gain / study.bound:.5f}"),
         ("  search", f"{study.search_gain:.5g}", f"{study.search_gain / study.bound:.5f}"),
         ("  linearized loop", f"{study.linear_gain:.5g}", f"{study.linear_gain / study.bound:.5f}"),
-        ("max ||s||/||w + delta||", f"{s['a_posteriori_max']:.5g}", f"{s['a_posteriori_max'] / study.bound:.5f}"),
+        (
+            "max ||s(w)||/||w|| incl. s(0)" if study.exact_model else "max ||s||/||w + delta||",
+            f"{s['a_posteriori_max']:.5g}",
+            f"{s['a_posteriori_max'] / study.bound:.5f}",
+        ),
+        ("||s(0)|| (no disturbance)", f"{study.settings['baseline_s_norm']:.3g}", ""),
         ("gamma (the paper's 'L2 gain')", f"{study.gamma:.5g}", f"{study.gamma / study.bound:.4g}"),
     ]
     text = (
@@ -394,7 +399,9 @@ def register(sub) -> None:
     p.add_argument("--search-steps", type=_nonnegative_int, default=10, help="local refinement steps")
     p.add_argument("--power-steps", type=_nonnegative_int, default=6, help="block power steps on the linearized loop")
     p.add_argument("--duration", type=_positive, default=1.0, help="horizon [s]")
-    p.add_argument("--dt", type=_positive, default=1e-4, help="physics step = control period [s]")
+    p.add_argument(
+        "--dt", type=_positive, default=None, help="physics step = control period [s] (default 1e-4, or stable)"
+    )
     p.add_argument("--amplitude", type=_range, default=(0.1, 50.0), help="RMS torque range LO,HI [N m]")
     p.set_defaults(func=cmd_attenuation)
 

@@ -21,6 +21,7 @@ def gamma_figure(sweep, selection=None):
     ax_e, ax_t = axes[0, 0], axes[1, 0]
     ok = [p for p in sweep.points if p.status == "ok"]
     g = np.array([p.gamma for p in ok])
+    limits = sweep.torque_limit if selection is None else selection.torque_limit
     for j, name in enumerate(sweep.joint_names):
         color = _COLORS[j % len(_COLORS)]
         if ok:
@@ -28,8 +29,8 @@ def gamma_figure(sweep, selection=None):
             ax_e.loglog(g, [p.l2[j] for p in ok], "s:", color=color, ms=3, label=f"{name} L2")
             ax_t.loglog(g, [p.peak_torque[j] for p in ok], "o-", color=color, label=f"{name} peak")
             ax_t.loglog(g, [p.rms_torque[j] for p in ok], "s:", color=color, ms=3, label=f"{name} RMS")
-        if math.isfinite(sweep.torque_limit[j]):
-            ax_t.axhline(sweep.torque_limit[j], color=color, ls="--", lw=1, label=f"{name} limit")
+        if math.isfinite(limits[j]):
+            ax_t.axhline(limits[j], color=color, ls="--", lw=1, label=f"{name} limit")
     bad = [p for p in sweep.points if p.status != "ok"]
     for p in bad:
         ax_e.axvline(p.gamma, color="red", alpha=0.3, lw=6)
@@ -187,7 +188,7 @@ def montecarlo_figure(study):
     positions = np.arange(1, len(names) + 1)
     rows = {r["controller"]: r for r in study.summary_rows()}
     labels = [
-        f"{c}\ndiverged {rows[c]['diverged_fraction']:.0%}, saturated {rows[c]['saturated_fraction']:.0%}"
+        f"{c}\ndiverged {rows[c]['diverged_fraction']:.0%}\nsaturated {rows[c]['saturated_fraction']:.0%}"
         for c in names
     ]
     for ax, data in ((ax_e, errors), (ax_t, torques)):

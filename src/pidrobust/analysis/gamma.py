@@ -7,7 +7,7 @@ against the arm's effort limits.
 
 Why a sensor model by default: with perfect measurements the torque a tracking controller needs
 is the inverse dynamics plus the disturbance whatever gamma is (measured: the peak torque on the
-paper arm changes by < 1 % from gamma = 0.01 to 0.5). What grows as gamma shrinks is the gain
+paper arm changes by about 1 % from gamma = 0.005 to 0.5). What grows as gamma shrinks is the gain
 k = 1/gamma^2 applied to measurement noise. The default :data:`DEFAULT_SENSOR` is a 16-bit-per-
 turn encoder (quantization 2 pi / 2^16 rad) and velocity noise of standard deviation 0.01 rad/s;
 pass ``measurement=None`` for ideal sensors.
