@@ -35,12 +35,15 @@ def _cached_robot(source: str) -> Robot:
 
 
 def resolve_robot(robot: str | Robot) -> Robot:
-    """A Robot from a source string (cached per process: never mutate it) or a Robot unchanged."""
+    """An independent Robot (own Model and Data, safe in a thread) from a source string or a Robot.
+
+    Source strings are parsed once per process (cached) and copied on each call.
+    """
     if isinstance(robot, Robot):
-        return robot
+        return robot.copy()
     if not isinstance(robot, str):
         raise ParameterError(f"robot must be a source string or a pidrobust Robot, got {type(robot).__name__}")
-    return _cached_robot(robot)
+    return _cached_robot(robot).copy()
 
 
 def robot_source(robot: str | Robot) -> str | Robot:
