@@ -4,20 +4,24 @@ One module per study, each with a function returning a frozen result object that
 ``summary()`` (JSON-friendly), ``rows()`` (table), ``figure()`` (a matplotlib Figure) and
 ``write(out_dir)`` (CSV, JSON, PNG):
 
-- :mod:`.gamma`: :func:`gamma_sweep`, :func:`select_gamma`.
+- :mod:`.gamma`: :func:`gamma_sweep`; :mod:`.selection`: :func:`select_gamma`.
 - :mod:`.sampling`: :func:`sampling_limit`, :func:`sampling_curve`, :func:`sampling_study`.
-- :mod:`.attenuation`: :func:`attenuation_study`.
+- :mod:`.attenuation`: :func:`attenuation_study` (signals in :mod:`.signals`, the linearized
+  worst case in :mod:`.linear`).
 - :mod:`.montecarlo`: :func:`monte_carlo`.
+
+Figures are in :mod:`.figures`, shared helpers in :mod:`._common`.
 
 Batches run through :func:`.runner.run_scenarios` (optional ``concurrent.futures.Executor``,
 failures recorded). The command line is ``pidrobust analyze gamma|sampling|attenuation|montecarlo``.
 """
 
 from .attenuation import AttenuationStudy, attenuation_study
-from .gamma import GammaSelection, GammaSweep, gamma_sweep, select_gamma
+from .gamma import GammaSweep, gamma_sweep
 from .montecarlo import Distributions, MonteCarloStudy, monte_carlo
 from .runner import RunRecord, run_scenarios
 from .sampling import SamplingLimit, SamplingStudy, sampling_curve, sampling_limit, sampling_study
+from .selection import GammaSelection, select_gamma
 
 __all__ = [
     "AttenuationStudy",

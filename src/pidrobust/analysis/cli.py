@@ -124,7 +124,8 @@ def cmd_gamma(args) -> int:
     from ..simulate import Measurement
     from ..specs import parse_disturbance, parse_friction
     from ._common import resolve_robot
-    from .gamma import gamma_sweep, select_gamma
+    from .gamma import gamma_sweep
+    from .selection import select_gamma
 
     robot = resolve_robot(args.robot)
     measurement = None
