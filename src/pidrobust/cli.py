@@ -221,6 +221,7 @@ _COMMAND_MODULES: list[str] = [
     ".sweep",
     ".viz.meshcat_cli",
     ".arms_cli",
+    ".analysis.cli",
 ]
 
 
