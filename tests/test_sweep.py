@@ -150,3 +150,12 @@ def test_dask_local_cluster_equals_local():
         with distributed.Client(cluster) as client:
             remote = sweep(BASE, grid, executor=client.get_executor(), chunk_size=1)
     assert remote.rows == local.rows
+
+
+def test_batch_of_used_and_fresh_models_equals_single_runs(paper_robot):
+    """Models that already ran (cached state) and fresh ones stack into a batch with the same results."""
+    scenarios = [_scenario(i, paper_robot) for i in range(3)]
+    alone = [simulate(s) for s in scenarios[:1]]  # scenario 0's controller and friction now hold state
+    batch = simulate_batch(scenarios)
+    np.testing.assert_array_equal(alone[0].q, batch[0].q)
+    np.testing.assert_array_equal(simulate(scenarios[2]).q, batch[2].q)

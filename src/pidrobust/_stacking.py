@@ -2,7 +2,8 @@
 parameters have shape (B, nv), so the same class advances a whole batch.
 
 Parameters equal across the batch keep their original value (hence the same arithmetic as a
-single run); others are stacked row by row. Non-numeric attributes must be the same object in
+single run); others are stacked row by row. Private attributes (state, caches) are dropped:
+``reset()`` and the models recompute them. Non-numeric attributes must be the same object in
 every member, except a controller's ``nominal`` model, which may differ per row (kept as
 ``nominals``).
 """
@@ -32,7 +33,11 @@ def stack(objects: list, nv: int, what: str):
             "split the batch by class"
         )
     out = copy.copy(first)
+    for name in [n for n in vars(first) if n.startswith("_")]:
+        object.__delattr__(out, name)  # private state and caches: reset / recomputed for the batch
     for name, value in vars(first).items():
+        if name.startswith("_"):
+            continue
         values = [vars(o)[name] for o in objects]
         if _numeric(value):
             arrays = [np.asarray(x, dtype=float) for x in values]
@@ -46,7 +51,7 @@ def stack(objects: list, nv: int, what: str):
         elif name == "nominal":
             if any(x is not value for x in values):
                 object.__setattr__(out, "nominals", values)
-        elif name.startswith("_") or value is None or isinstance(value, str | bool):
+        elif value is None or isinstance(value, str | bool):
             if any(x != value for x in values if isinstance(x, str | bool)):
                 raise ParameterError(f"{what} setting {name!r} differs across the batch; split the batch")
         elif any(x is not value for x in values):

@@ -186,8 +186,14 @@ class Dahl(Friction):
         return self.sigma0 * (v - np.abs(v) * z / self.coulomb)
 
     def advance(self, v, z, dt):
+        # exact for v held over dt: z -> z_ss + (z - z_ss) exp(-sigma0 |v| dt / Fc), z_ss = Fc sgn(v)
+        if dt != self._rate_dt:  # -sigma0 dt / Fc, computed once per step size
+            object.__setattr__(self, "_rate", -(self.sigma0 / self.coulomb) * dt)
+            object.__setattr__(self, "_rate_dt", dt)
         z_ss = self.coulomb * np.sign(v)
-        return z_ss + (z - z_ss) * np.exp(-(self.sigma0 / self.coulomb) * np.abs(v) * dt)
+        return z_ss + (z - z_ss) * np.exp(self._rate * np.abs(v))
+
+    _rate_dt = None
 
     def describe(self):
         return {
