@@ -57,15 +57,10 @@ def bare_aba_step(robot, steps: int) -> float:
 
 
 def panda_locked():
-    """Panda with both fingers locked at 0.02 m (7 arm joints)."""
-    panda = pidrobust.load_robot("panda")
-    if hasattr(panda, "with_locked_joints"):
-        return panda.with_locked_joints({"panda_finger_joint1": 0.02, "panda_finger_joint2": 0.02})
-    model = panda.model
-    lock = [model.getJointId(n) for n in ("panda_finger_joint1", "panda_finger_joint2")]
-    q = pin.neutral(model)
-    reduced = pin.buildReducedModel(model, lock, q)
-    return pidrobust.Robot(reduced, panda.description)
+    """Panda with both fingers locked (7 arm joints)."""
+    from pidrobust.arms import load_arm
+
+    return load_arm("panda", lock_fingers=True)
 
 
 def paper_scenario(robot, i: int, steps: int, dt: float = 1e-4) -> Scenario:

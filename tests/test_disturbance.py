@@ -155,3 +155,14 @@ def test_adding_a_non_disturbance_is_a_type_error():
     """disturbance + number is not defined (TypeError), so a typo cannot silently add a scalar."""
     with pytest.raises(TypeError):
         ConstantDisturbance(1.0) + 3.0
+
+
+def test_random_disturbance_accepts_a_seed_sequence():
+    """A numpy SeedSequence seeds the signal like an int does: same sequence, same signal."""
+    from pidrobust.disturbance import RandomDisturbance
+
+    t = np.linspace(0, 1, 50)
+    a = RandomDisturbance(1.0, nv=2, seed=np.random.SeedSequence(5)).values(t)
+    b = RandomDisturbance(1.0, nv=2, seed=np.random.SeedSequence(5)).values(t)
+    np.testing.assert_array_equal(a, b)
+    assert np.abs(a).max() <= 1.0

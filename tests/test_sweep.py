@@ -159,3 +159,53 @@ def test_batch_of_used_and_fresh_models_equals_single_runs(paper_robot):
     batch = simulate_batch(scenarios)
     np.testing.assert_array_equal(alone[0].q, batch[0].q)
     np.testing.assert_array_equal(simulate(scenarios[2]).q, batch[2].q)
+
+
+def test_batch_with_per_row_smoothing_matches_single(paper_robot):
+    """Friction smoothing that differs per scenario stacks and gives each scenario's own result."""
+    from pidrobust.friction import ViscousCoulomb
+
+    scenarios = [
+        Scenario(
+            paper_robot,
+            RobustPID(),
+            paper.trajectory(),
+            duration=0.05,
+            dt=1e-4,
+            friction=ViscousCoulomb(1.0, [5.0, 1.0], smoothing=sm),
+        )
+        for sm in (0.0, 0.01)
+    ]
+    for s, b in zip(scenarios, simulate_batch(scenarios), strict=True):
+        np.testing.assert_array_equal(simulate(s).q, b.q)
+
+
+def test_batch_refuses_different_encoder_resolutions(paper_robot):
+    """Scenarios quantized with different encoder resolutions cannot share a batch."""
+    from pidrobust.simulate import Measurement
+
+    a, b = (
+        Scenario(paper_robot, RobustPID(), paper.trajectory(), duration=0.01, measurement=Measurement(q_resolution=r))
+        for r in (1e-3, 1e-4)
+    )
+    with pytest.raises(ValueError, match="measurement resolution"):
+        simulate_batch([a, b])
+
+
+def test_paper_scenario_builds_every_controller():
+    """paper.scenario passes each controller only the gains it takes (pid and pd-gravity included)."""
+    for name in pidrobust.controllers.CONTROLLERS:
+        assert paper.scenario("case1", name, duration=0.01).controller.name == name
+
+
+def test_saved_settings_rebuild_a_locked_arm(tmp_path):
+    """A result's settings name the plant's source and locked joints, enough to rebuild the arm."""
+    from pidrobust.arms import load_arm
+    from pidrobust.controllers import ComputedTorque
+    from pidrobust.trajectory import default_reference
+
+    arm = load_arm("panda", lock_fingers=True)
+    res = simulate(Scenario(arm, ComputedTorque(arm.copy()), default_reference(arm), duration=0.01, dt=1e-3))
+    loaded = pidrobust.result.Result.load(res.save(tmp_path / "r.npz"))
+    rebuilt = load_arm(loaded.settings["plant_source"], lock=dict(loaded.settings["locked_joints"]))
+    assert rebuilt.nq == arm.nq == 7

@@ -53,7 +53,7 @@ class Controller:
         e = q_ref - q
         de = v_ref - v
         previous = self._integral
-        integral = previous + e * self._period
+        integral = previous + e * self._period if self.uses_integral else previous
         tau = self.torque(q, v, e, de, integral, q_ref, v_ref, a_ref)
         if self._limit is not None:
             clipped = np.clip(tau, -self._limit, self._limit)

@@ -166,7 +166,11 @@ class RandomDisturbance(Disturbance):
         object.__setattr__(self, "rng", None)
 
     def _generator(self, stream: int) -> np.random.Generator:
-        return np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(stream,)))
+        if isinstance(self.seed, np.random.SeedSequence):
+            seq = np.random.SeedSequence(self.seed.entropy, spawn_key=(*self.seed.spawn_key, stream))
+        else:
+            seq = np.random.SeedSequence(self.seed, spawn_key=(stream,))
+        return np.random.default_rng(seq)
 
     def values(self, t):
         t = np.asarray(t, dtype=float).reshape(-1)

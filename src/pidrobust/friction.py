@@ -56,6 +56,14 @@ class Friction:
         return {"type": self.name}
 
 
+def _sign(v, smoothing):
+    """sgn(v), or tanh(v / smoothing) where smoothing > 0 (a float, or per row in a batch)."""
+    if isinstance(smoothing, float):
+        return np.tanh(v / smoothing) if smoothing > 0 else np.sign(v)
+    smooth = smoothing > 0
+    return np.where(smooth, np.tanh(v / np.where(smooth, smoothing, 1.0)), np.sign(v))
+
+
 class NoFriction(Friction):
     """No friction."""
 
@@ -91,8 +99,7 @@ class ViscousCoulomb(Friction):
         return cls(robot.urdf_damping, robot.urdf_friction, smoothing)
 
     def torque(self, v, z):
-        sign = np.tanh(v / self.smoothing) if self.smoothing > 0 else np.sign(v)
-        return self.viscous * v + self.coulomb * sign
+        return self.viscous * v + self.coulomb * _sign(v, self.smoothing)
 
     def describe(self):
         return {
@@ -129,8 +136,7 @@ class Stribeck(Friction):
         return self.coulomb + (self.static - self.coulomb) * np.exp(-((v / self.stribeck_velocity) ** 2))
 
     def torque(self, v, z):
-        sign = np.tanh(v / self.smoothing) if self.smoothing > 0 else np.sign(v)
-        return self.curve(v) * sign + self.viscous * v
+        return self.curve(v) * _sign(v, self.smoothing) + self.viscous * v
 
     def describe(self):
         return {

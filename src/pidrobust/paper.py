@@ -202,9 +202,10 @@ def scenario(
     c = case(case_key)
     robot = load_robot("paper") if robot is None else robot
     plant = perturbed_plant(robot) if c.payload else robot
-    gains = {"kp": KP, "kv": KV}
-    if controller in ("robust-pid", "nonlinear-hinf"):
-        gains["gamma"] = GAMMA
+    from .scenario_spec import GAINS
+
+    paper_gains = {"kp": KP, "kv": KV, "gamma": GAMMA}
+    gains = {k: v for k, v in paper_gains.items() if k in GAINS.get(controller, ())}
     ctrl = make_controller(controller, nominal=robot.copy(), **gains)
     disturbance = ConstantDisturbance(TD)
     if c.random:

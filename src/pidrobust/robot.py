@@ -172,7 +172,7 @@ class Robot:
         """Joint acceleration a = M(q)^-1 (tau - C(q, v) v - G(q)) [rad/s^2], shape (nv,).
 
         ABA where Pinocchio supports it; for models with mimic joints (the paper arm's geared
-        rotor) CRBA plus Pinocchio's sparse Cholesky solve.
+        rotor) CRBA plus a linear solve (closed form for two joints).
         """
         q, v, tau = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v"), self._vec(tau, self.nv, "tau")
         return self._forward_dynamics_unchecked(q, v, tau)

@@ -122,6 +122,8 @@ class Scenario:
         return {
             "label": self.label,
             "plant": self.plant.name,
+            "plant_source": self.plant.description.source,
+            "locked_joints": [list(x) for x in self.plant.description.locked_joints],
             "controller": self.controller.describe(),
             "trajectory": self.trajectory.describe(),
             "friction": self.friction.describe(),
@@ -317,11 +319,16 @@ def simulate_batch(
             and s.plant.nq == nq
             and s.plant.nv == nv
             and (s.measurement is None) == (first.measurement is None)
+            and (
+                s.measurement is None
+                or (s.measurement.q_resolution, s.measurement.v_resolution)
+                == (first.measurement.q_resolution, first.measurement.v_resolution)
+            )
         )
         if not same:
             raise ParameterError(
                 f"scenario {i} differs from scenario 0 in dt, duration, control period, log_every, delay, joint "
-                "count or measurement use; a batch shares these (split it into batches)"
+                "count or measurement resolution; a batch shares these (split it into batches)"
             )
     samples_total = timing.samples * B * (1 + _LOGGED_CHANNELS * nv) * 8
     budget = max(s.max_log_bytes for s in scenarios)

@@ -63,7 +63,13 @@ def cmd_view(args: argparse.Namespace) -> int:
         if getattr(args, option) is not None and args.case is None:
             raise ParameterError(f"--{option} applies to --case only")
     result, robot_source = _result_and_robot(args)
-    robot = load_robot(robot_source)
+    if result is not None and args.robot is None:
+        from ..arms import load_arm
+
+        # rebuild the simulated arm as it was: same source, same locked joints
+        robot = load_arm(robot_source, lock=dict(result.settings.get("locked_joints") or []))
+    else:
+        robot = load_robot(robot_source)
     animation = {"speed": args.speed, "ghost": not args.no_ghost, "paths": not args.no_paths}
 
     if args.html:
@@ -122,7 +128,9 @@ def _result_and_robot(args):
 
     if args.result:
         result = Result.load(args.result)
-        source = args.robot or result.settings.get("plant")
+        source = args.robot or result.settings.get("plant_source") or result.settings.get("plant")
+        if source == "URDF text":
+            raise ParameterError(f"{args.result!r} was simulated from URDF text; pass --robot FILE.urdf")
         if not source:
             raise ParameterError(f"{args.result!r} does not name its robot; pass --robot SOURCE")
         return result, source
