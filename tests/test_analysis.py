@@ -17,7 +17,7 @@ from pidrobust.analysis import (
     sampling_limit,
     select_gamma,
 )
-from pidrobust.analysis._common import robot_source
+from pidrobust.analysis._common import jsonable, robot_source
 from pidrobust.analysis.gamma import DEFAULT_SENSOR
 from pidrobust.analysis.sampling import linear_feedback, sampled_loop_matrix
 from pidrobust.controllers import RobustPID
@@ -193,6 +193,56 @@ def test_runner_records_failures_in_order(paper_robot):
         assert "unstable" in records[1].message and "diverged" in records[2].message
     with pytest.raises(ParameterError, match="mimic"):
         robot_source(paper_robot)
+
+
+def _final_q(result):
+    return result.q[-1].tolist()
+
+
+def test_runner_batches_like_single_runs_and_applies_measure():
+    """Chunks simulated batched give the same records as one run per chunk; measure(result) lands in value."""
+    base = paper.scenario("case1", "robust-pid", duration=0.05)
+    items = [dataclasses.replace(base, controller=RobustPID(gamma=g)) for g in (0.0275, 0.03, 0.04)]
+    batched = run_scenarios(items, measure=_final_q)
+    alone = run_scenarios(items, measure=_final_q, chunk_size=1)
+    assert [r.index for r in batched] == [0, 1, 2] and all(r.ok for r in batched)
+    assert [r.value for r in batched] == [r.value for r in alone] == [simulate(s).q[-1].tolist() for s in items]
+    assert [r.metrics.to_dict() for r in batched] == [r.metrics.to_dict() for r in alone]
+
+
+def test_monte_carlo_sample_spec_carries_the_draw(paper_robot):
+    """A sample's spec builds its plant (mass scale, then payload), friction and disturbance, seed included."""
+    from pidrobust.analysis.montecarlo import draw_samples, sample_spec
+    from pidrobust.scenario_spec import build_scenario
+
+    robot_mass = sum(paper_robot.model.inertias[j].mass for j in range(1, paper_robot.model.njoints))
+    samples = draw_samples(paper_robot, 40, seed=4)
+    for sample in samples:
+        s = build_scenario({"robot": "paper", "duration": 0.1, **sample_spec(paper_robot, sample)})
+        mass = sum(s.plant.model.inertias[j].mass for j in range(1, s.plant.model.njoints))
+        assert mass == pytest.approx(sample.mass_scale * robot_mass + sample.payload_mass, rel=1e-12)
+        expected = "none" if sample.friction_scale == 0 else sample.friction
+        assert s.friction.name == expected
+        terms = s.disturbance.describe().get("terms", [s.disturbance.describe()])
+        assert terms[0]["value"] == list(sample.td)
+        if len(terms) > 1:
+            assert terms[1]["seed"] == sample.random_seed and terms[1]["hold"] == sample.random_hold
+    assert {x.friction for x in samples} == {"none", "static", "dahl", "lugre", "stribeck"}
+
+
+def test_monte_carlo_on_worker_processes_equals_local(paper_robot):
+    """Workers get specs (the paper arm's mimic model never travels): same statistics as in process."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    kwargs = dict(samples=2, controllers=("robust-pid", "nonlinear-hinf"), duration=0.1, seed=2)
+    local = monte_carlo("paper", **kwargs)
+    with ProcessPoolExecutor(max_workers=2, mp_context=multiprocessing.get_context("spawn")) as executor:
+        remote = monte_carlo("paper", executor=executor, **kwargs)
+        with pytest.raises(ParameterError, match="mimic"):
+            monte_carlo(paper_robot, executor=executor, **kwargs)
+    assert remote.summary_rows() == local.summary_rows()
+    assert jsonable(remote.run_rows()) == jsonable(local.run_rows())
 
 
 def test_monte_carlo_is_seeded_and_shares_samples():

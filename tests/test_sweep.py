@@ -73,6 +73,17 @@ def test_batch_records_divergence_without_stopping_others(paper_robot):
     assert isinstance(out[0], pidrobust.result.Result) and len(out[0].t) == 400
 
 
+def test_batch_returns_refused_scenarios_and_runs_the_others(paper_robot):
+    """With on_error='return' a scenario refused before running gives its error; the others run as alone."""
+    good = Scenario(paper_robot, RobustPID(), paper.trajectory(), duration=0.2, dt=5e-4)
+    unstable = Scenario(paper_robot, RobustPID(gamma=0.01), paper.trajectory(), duration=0.2, dt=5e-4)
+    out = simulate_batch([unstable, good], on_error="return")
+    assert isinstance(out[0], pidrobust.UnstableSettingsError)
+    np.testing.assert_array_equal(out[1].q, simulate(good).q)
+    with pytest.raises(pidrobust.UnstableSettingsError):
+        simulate_batch([unstable, good])
+
+
 def test_batch_rejects_mixed_timing(paper_robot):
     """Scenarios with different dt cannot share a batch; the message says to split it."""
     a = Scenario(paper_robot, RobustPID(), paper.trajectory(), duration=0.1, dt=1e-4)
@@ -117,6 +128,32 @@ def test_sweep_records_failures_and_resumes(tmp_path):
         sweep(BASE, {"gamma": [0.04]}, out=out)
 
 
+def test_sweep_statuses_unstable_and_diverged():
+    """A point the stability check refuses is 'unstable', one that blows up 'diverged' (with its time)."""
+    base = {**BASE, "disturbance": None, "friction": "none", "dt": 5e-4}
+    grid = {"gamma": [0.0275, 0.01], "stability_check": [True, False]}
+    rows = sweep(base, grid).rows
+    assert [r["status"] for r in rows] == ["ok", "ok", "unstable", "diverged"]
+    assert "unstable" in rows[2]["error"] and rows[2]["metrics"] is None and rows[2]["failed_at_s"] is None
+    assert 0 < rows[3]["failed_at_s"] <= base["duration"]
+    assert rows[0]["failed_at_s"] is None and rows[0]["metrics"]["max_abs_error"]
+
+
+def test_mass_scale_and_exact_seed_keys(paper_robot):
+    """mass_scale scales every body before the payload; a 64-bit random seed in a spec string stays exact."""
+    from pidrobust.scenario_spec import build_scenario
+
+    seed = 2**62 + 1
+    s = build_scenario({**BASE, "mass_scale": 1.2, "payload": "link2:0.5", "disturbance": f"random:amp=1,seed={seed}"})
+    masses = [paper_robot.model.inertias[j].mass for j in range(1, paper_robot.model.njoints)]
+    assert sum(s.plant.model.inertias[j].mass for j in range(1, s.plant.model.njoints)) == pytest.approx(
+        1.2 * sum(masses) + 0.5
+    )
+    assert s.disturbance.seed == seed
+    with pytest.raises(ValueError, match="mass scale"):
+        build_scenario({**BASE, "mass_scale": -1.0})
+
+
 def test_sweep_file_and_cli(tmp_path):
     """`pidrobust sweep FILE.toml --json` runs the file's points and reports counts."""
     spec = tmp_path / "s.toml"
@@ -133,7 +170,7 @@ def test_sweep_file_and_cli(tmp_path):
     with contextlib.redirect_stdout(buf):
         assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--json"]) == 0
     data = json.loads(buf.getvalue())
-    assert data["counts"] == {"ok": 2, "diverged": 0, "error": 0}
+    assert data["counts"] == {"ok": 2, "diverged": 0, "unstable": 0, "error": 0}
     bad = tmp_path / "bad.toml"
     bad.write_text("[base\n")
     assert cli.main(["sweep", str(bad)]) == 2

@@ -49,6 +49,11 @@ class TrackingMetrics:
     def to_dict(self) -> dict:
         return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(self).items()}
 
+    @classmethod
+    def from_dict(cls, data: dict) -> TrackingMetrics:
+        """The inverse of :meth:`to_dict` (lists become float arrays)."""
+        return cls(**{k: (np.array(v, dtype=float) if isinstance(v, list) else v) for k, v in data.items()})
+
     def to_json(self, **kwargs) -> str:
         return json.dumps(self.to_dict(), **kwargs)
 

@@ -3,7 +3,9 @@
 Keys (all optional; defaults in ``DEFAULTS``):
 
     robot        "paper", an example-robot-data name or a URDF path (loaded with
-                 pidrobust.arms.load_arm; grippers locked with lock_fingers = true)
+                 pidrobust.arms.load_arm; grippers locked with lock_fingers = true); from
+                 Python also a Robot object (copied, used as it is; not with lock_fingers,
+                 and not JSON: a sweep with ``out`` needs a source string)
     lock_fingers lock gripper / finger joints (Panda's fingers, ...)
     controller   a name of pidrobust.controllers.CONTROLLERS
     kp, kv, gamma, m_hat, Kp, Ki, Kd     controller gains (number or list per joint); for the
@@ -13,18 +15,22 @@ Keys (all optional; defaults in ``DEFAULTS``):
     disturbance  a spec string or a list of them (summed), e.g. "constant:-10,20"
     payload      "LINK:+10%", "LINK:KG" or "LINK:KG@x,y,z" (plant only), or null
     payload_kg   a point mass [kg] at the end-effector frame (plant only), convenient for sampling
+    mass_scale   a factor > 0 on every body's mass and rotational inertia (plant only, applied
+                 before the payloads), or null
     duration, dt, control_dt, log_every [s, s, s, steps]
     seed         seed of random disturbances and of the measurement noise
     noise, resolution   measurement noise std [rad] and encoder resolution [rad]
     torque_limit "urdf", a number or a list per joint, or null
     delay, stability_check   booleans
 
-Robots are loaded once per process and plants with the same payload are shared, so a batch of
-scenarios on one plant groups its dynamics calls.
+Robots are loaded once per process and thread (threads never share a Robot's Data) and plants
+with the same payload and mass scale are shared, so a batch of scenarios on one plant groups its
+dynamics calls.
 """
 
 from __future__ import annotations
 
+import threading
 from functools import lru_cache
 
 import numpy as np
@@ -39,6 +45,7 @@ DEFAULTS = {
     "disturbance": None,
     "payload": None,
     "payload_kg": None,
+    "mass_scale": None,
     "duration": 20.0,
     "dt": 1e-4,
     "control_dt": None,
@@ -61,28 +68,55 @@ GAINS = {
 ALL_GAINS = sorted({g for names in GAINS.values() for g in names})
 
 
+# The caches take the calling thread's id: each thread of a thread pool gets its own robots.
 @lru_cache(maxsize=16)
-def _robot(source: str, lock_fingers: bool = False):
+def _robot(source, lock_fingers: bool, thread: int):
+    """The robot of a source string (loaded) or of a Robot object (copied)."""
     from .arms import load_arm
+    from .robot import Robot
 
+    if isinstance(source, Robot):
+        if lock_fingers:
+            raise ParameterError("lock_fingers applies to a robot loaded from a source string, not a Robot object")
+        return source.copy()
     return load_arm(source, lock_fingers=lock_fingers)
 
 
 @lru_cache(maxsize=16)
-def _nominal(source: str, lock_fingers: bool):
+def _nominal(source, lock_fingers: bool, thread: int):
     """The controllers' model: a copy with its own Data, never the plant object."""
-    return _robot(source, lock_fingers).copy()
+    return _robot(source, lock_fingers, thread).copy()
 
 
 @lru_cache(maxsize=256)
-def _plant(source: str, lock_fingers: bool, payload: str | None, payload_kg: float | None):
+def _plant(source, lock_fingers: bool, payload, payload_kg, mass_scale, thread: int):
     from .specs import apply_payload
 
-    robot = _robot(source, lock_fingers)
-    plant = apply_payload(robot, payload)
+    plant = _robot(source, lock_fingers, thread)
+    if mass_scale is not None:
+        plant = plant.with_mass_scale(_number(mass_scale, "mass_scale"))
+    plant = apply_payload(plant, payload)
     if payload_kg:
-        plant = plant.with_payload(plant.end_effector_frame, float(payload_kg))
+        plant = plant.with_payload(plant.end_effector_frame, _number(payload_kg, "payload_kg"))
     return plant
+
+
+def spec_robot(robot, lock_fingers: bool = False):
+    """The Robot a spec's ``robot`` key names, loaded as :func:`build_scenario` loads it (a copy)."""
+    return _robot(_source(robot), bool(lock_fingers), threading.get_ident()).copy()
+
+
+def _source(robot):
+    from .robot import Robot
+
+    return robot if isinstance(robot, Robot) else str(robot)
+
+
+def _number(value, key: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"scenario key {key!r} must be a number, got {value!r}") from None
 
 
 def _gain(value):
@@ -109,9 +143,10 @@ def build_scenario(spec: dict):
             f"unknown scenario key(s) {sorted(unknown)}; valid: {sorted(set(DEFAULTS) | set(ALL_GAINS))}"
         )
     s = {**DEFAULTS, **spec}
-    source, locked = str(s["robot"]), bool(s["lock_fingers"])
-    robot = _robot(source, locked)
-    plant = _plant(source, locked, s["payload"], s["payload_kg"])
+    source = _source(s["robot"])
+    locked, thread = bool(s["lock_fingers"]), threading.get_ident()
+    robot = _robot(source, locked, thread)
+    plant = _plant(source, locked, s["payload"], s["payload_kg"], s["mass_scale"], thread)
     name = s["controller"]
     if name not in GAINS:
         from .controllers import CONTROLLERS
@@ -139,7 +174,7 @@ def build_scenario(spec: dict):
             duration=float(s["duration"]),
         )
         given = design.gains()
-    controller = make_controller(name, nominal=_nominal(source, locked), **given)
+    controller = make_controller(name, nominal=_nominal(source, locked, thread), **given)
     measurement = None
     if s["noise"] or s["resolution"]:
         measurement = Measurement(q_noise=float(s["noise"]), q_resolution=float(s["resolution"]), seed=int(s["seed"]))
@@ -155,7 +190,7 @@ def build_scenario(spec: dict):
         duration=float(s["duration"]),
         dt=dt,
         control_period=None if s["control_dt"] is None else float(s["control_dt"]),
-        friction=_friction(s["friction"], source, locked),
+        friction=_friction(s["friction"], source, locked, thread),
         disturbance=parse_disturbance(disturbance, robot.nv, int(s["seed"])),
         delay=bool(s["delay"]),
         measurement=measurement,
@@ -167,8 +202,8 @@ def build_scenario(spec: dict):
 
 
 @lru_cache(maxsize=256)
-def _friction(text, source: str, lock_fingers: bool):
+def _friction(text, source, lock_fingers: bool, thread: int):
     """Friction models are immutable: scenarios with the same spec share one."""
     from .specs import parse_friction
 
-    return parse_friction(str(text), _robot(source, lock_fingers))
+    return parse_friction(str(text), _robot(source, lock_fingers, thread))

@@ -26,7 +26,7 @@ from ._stacking import stack
 from .controllers import Controller
 from .disturbance import Disturbance, NoDisturbance
 from .dynamics import BatchDynamics
-from .exceptions import DimensionError, ParameterError, SimulationDiverged, UnstableSettingsError
+from .exceptions import DimensionError, ParameterError, PidRobustError, SimulationDiverged, UnstableSettingsError
 from .friction import Friction, NoFriction
 from .result import Result
 from .robot import Robot
@@ -287,26 +287,43 @@ def simulate_batch(
 
     Args:
         scenarios: the B scenarios.
-        on_error: ``"raise"`` (the first divergence raises) or ``"return"`` (a diverged scenario's
-            entry is its :class:`SimulationDiverged`, with ``partial_result``; the others go on).
+        on_error: ``"raise"`` (the first invalid or diverged scenario raises) or ``"return"``: a
+            scenario refused before running gives its error (``UnstableSettingsError``,
+            ``ParameterError``, ...) and a diverged one its :class:`SimulationDiverged` (with
+            ``partial_result``) as its entry; the others go on. Errors of the batch as a whole
+            (members that cannot share a batch) raise either way.
         threads: C++ threads of Pinocchio's parallel dynamics.
         chunk_steps: physics steps whose references and disturbances are sampled at once.
 
     Returns:
-        One entry per scenario: a Result, or (with ``on_error="return"``) a SimulationDiverged.
+        One entry per scenario: a Result, or (with ``on_error="return"``) the error that stopped it.
     """
     if on_error not in ("raise", "return"):
         raise ParameterError(f"on_error must be 'raise' or 'return', got {on_error!r}")
     if not scenarios:
         raise ParameterError("simulate_batch needs at least one scenario")
+    prepared, refused = [], {}
+    for i, s in enumerate(scenarios):
+        try:
+            prepared.append(_prepare(s))
+        except PidRobustError as exc:
+            if on_error == "raise":
+                raise
+            refused[i] = exc
+    if not refused:
+        return _run_batch(scenarios, prepared, on_error, threads, chunk_steps)
+    kept = [s for i, s in enumerate(scenarios) if i not in refused]
+    ran = iter(_run_batch(kept, prepared, on_error, threads, chunk_steps) if kept else ())
+    return [refused[i] if i in refused else next(ran) for i in range(len(scenarios))]
+
+
+def _run_batch(scenarios: list[Scenario], prepared: list, on_error: str, threads, chunk_steps: int) -> list:
+    """simulate_batch on validated scenarios (``prepared``: their (timing, torque limit) pairs)."""
     B = len(scenarios)
     first = scenarios[0]
     nq, nv = first.plant.nq, first.plant.nv
-    timings, limits = [], []
-    for s in scenarios:
-        timing, limit = _prepare(s)
-        timings.append(timing)
-        limits.append(limit)
+    timings = [p[0] for p in prepared]
+    limits = [p[1] for p in prepared]
     timing = timings[0]
     dt = float(first.dt)
     for i, s in enumerate(scenarios[1:], start=1):

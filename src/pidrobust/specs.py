@@ -9,6 +9,8 @@ per-joint values read naturally:
     dahl:sigma0=1,1.2,coulomb=5,1      Dahl friction with overrides
     constant:-10,20+random:amp=1       a sum of disturbances ('+' or a repeated option)
 
+Values are floats, except integers beyond 2**53 (64-bit seeds), which are kept exact.
+
 Payloads: ``LINK:+10%`` (the link body's mass and inertia scaled by 1.1), ``LINK:2`` (a 2 kg point
 mass at the link frame's origin), ``LINK:2@0,0,0.05`` (at that point of the link frame [m]).
 """
@@ -38,11 +40,19 @@ def parse_spec(text: str) -> tuple[str, list[float], dict[str, list[float]]]:
             if not key or key in keywords:
                 raise ParameterError(f"{text!r}: keyword {key!r} is empty or repeated")
             current = keywords.setdefault(key, [])
-        try:
-            current.append(float(token))
-        except ValueError:
-            raise ParameterError(f"{text!r}: {token!r} is not a number") from None
+        current.append(_number(token, text))
     return name.strip().lower(), positional, keywords
+
+
+def _number(token: str, text: str) -> float | int:
+    """A float; an integer too large for a float to hold exactly (a 64-bit seed) stays an int."""
+    try:
+        value = float(token)
+    except ValueError:
+        raise ParameterError(f"{text!r}: {token!r} is not a number") from None
+    if abs(value) > 2**53 and re.fullmatch(r"[+-]?\d+", token.strip()):
+        return int(token)
+    return value
 
 
 def _value(values: list[float]):

@@ -4,9 +4,14 @@ Each point is a scenario spec (see :mod:`pidrobust.scenario_spec`). Points are c
 a chunk runs batched in one process (:func:`~pidrobust.simulate.simulate_batch`), locally by
 default or on any ``concurrent.futures.Executor`` (a ``dask.distributed`` client's
 ``get_executor()`` spreads chunks over a cluster). Every point gives one row: its parameters,
-its status (``ok``, ``diverged`` or ``error`` with the message) and its metrics per joint; no
-point is dropped. With ``out`` the rows are appended to ``out/rows.jsonl`` as chunks finish,
-so an interrupted sweep resumes without recomputing what is done.
+its status (:data:`STATUSES`, with the message) and its metrics per joint; no point is dropped.
+With ``out`` the rows are appended to ``out/rows.jsonl`` as chunks finish, so an interrupted
+sweep resumes without recomputing what is done.
+
+The execution pieces serve every batch of the toolkit, spec points here and Python-built
+scenarios in :func:`pidrobust.analysis.runner.run_scenarios`: :func:`run_chunks` (here or on an
+executor), :func:`run_batched` (build, group, simulate batched, keep failures) and
+:func:`outcome_status` (the one classification of an outcome).
 """
 
 from __future__ import annotations
@@ -23,10 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .exceptions import ParameterError, PidRobustError, SimulationDiverged
+from .exceptions import ParameterError, PidRobustError, SimulationDiverged, UnstableSettingsError
 from .result import atomic_write
 
 _DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice", "integers")
+#: Status of a point: finished; diverged (SimulationDiverged); refused by the pre-run stability
+#: check (UnstableSettingsError); refused for another pidrobust reason (invalid settings).
+STATUSES = ("ok", "diverged", "unstable", "error")
 
 
 def expand_points(
@@ -78,12 +86,14 @@ def _draw(rng, key, spec):
 
 
 def _batch_key(scenario) -> tuple:
+    """What scenarios must share to run in one batch (see simulate_batch)."""
     return (
         float(scenario.dt),
         float(scenario.duration),
         scenario.control_period,
         scenario.log_every,
         scenario.delay,
+        scenario.plant.nq,
         scenario.plant.nv,
         type(scenario.controller),
         type(scenario.friction),
@@ -91,42 +101,99 @@ def _batch_key(scenario) -> tuple:
     )
 
 
+def outcome_status(outcome) -> tuple[str, str, float | None]:
+    """(status, message, failed_at_s) of an outcome: a Result or the pidrobust error that stopped the run.
+
+    failed_at_s is the simulation time [s] of a divergence, else None.
+    """
+    if isinstance(outcome, SimulationDiverged):
+        return "diverged", str(outcome), outcome.time
+    if isinstance(outcome, UnstableSettingsError):
+        return "unstable", str(outcome), None
+    if isinstance(outcome, PidRobustError):
+        return "error", str(outcome), None
+    return "ok", "", None
+
+
+def run_batched(items: list, build: Callable) -> list:
+    """Build every item (``build(item) -> Scenario``) and simulate them batched; one outcome per item, in order.
+
+    Scenarios that can share a batch (same timing, joints, controller and friction classes) run
+    in one :func:`~pidrobust.simulate.simulate_batch`. An outcome is the item's Result or the
+    pidrobust error that stopped it (while building, refused before running, or diverged); any
+    other exception is a bug and propagates.
+    """
+    outcomes: list = [None] * len(items)
+    groups: dict[tuple, list] = {}
+    for k, item in enumerate(items):
+        try:
+            scenario = build(item)
+        except PidRobustError as exc:
+            outcomes[k] = exc
+            continue
+        groups.setdefault(_batch_key(scenario), []).append((k, scenario))
+    for members in groups.values():
+        for (k, _), outcome in zip(members, _simulate_group([sc for _, sc in members]), strict=True):
+            outcomes[k] = outcome
+    return outcomes
+
+
+def _simulate_group(scenarios: list) -> list:
+    """simulate_batch with failures returned; if the batch as a whole fails, each member runs alone."""
+    from .simulate import simulate_batch
+
+    try:
+        return simulate_batch(scenarios, on_error="return")
+    except PidRobustError as exc:
+        if len(scenarios) == 1:
+            return [exc]
+        return [_simulate_group([sc])[0] for sc in scenarios]
+
+
+def run_chunks(work: Callable, chunks: list, executor: Executor | None, record: Callable) -> None:
+    """``record(work(chunk))`` for every chunk, in order here (executor None) or as the executor's workers finish."""
+    if executor is None:
+        for chunk in chunks:
+            record(work(chunk))
+        return
+    futures = [executor.submit(work, chunk) for chunk in chunks]
+    for future in as_completed(futures):
+        record(future.result())
+
+
+def auto_chunk_size(n: int, executor: Executor | None) -> int:
+    """Items per chunk: 64 in this process; with an executor, about 8 chunks (at most 64 items each)."""
+    return 64 if executor is None else max(1, min(64, -(-n // 8)))
+
+
 def run_points(indexed_points: list[tuple[int, dict]]) -> list[dict]:
     """Run a chunk of (index, spec) points batched; one row per point (picklable: runs on workers)."""
     from .scenario_spec import build_scenario
-    from .simulate import simulate_batch
 
-    rows: dict[int, dict] = {}
-    built = []
-    for index, spec in indexed_points:
-        try:
-            built.append((index, spec, build_scenario(spec)))
-        except PidRobustError as exc:
-            rows[index] = _row(index, spec, "error", str(exc))
-    groups: dict[tuple, list] = {}
-    for item in built:
-        groups.setdefault(_batch_key(item[2]), []).append(item)
-    for items in groups.values():
-        outcomes = simulate_batch([sc for _, _, sc in items], on_error="return")
-        for (index, spec, _), outcome in zip(items, outcomes, strict=True):
-            if isinstance(outcome, SimulationDiverged):
-                rows[index] = _row(index, spec, "diverged", str(outcome))
-            else:
-                rows[index] = _row(index, spec, "ok", "", outcome.metrics().to_dict())
-    return [rows[i] for i, _ in indexed_points]
+    outcomes = run_batched([spec for _, spec in indexed_points], build_scenario)
+    return [_row(index, spec, outcome) for (index, spec), outcome in zip(indexed_points, outcomes, strict=True)]
 
 
 def _flat(value):
     return value if isinstance(value, str | int | float) or value is None else json.dumps(value)
 
 
-def _row(index, spec, status, error, metrics=None) -> dict:
-    return {"index": index, "params": spec, "status": status, "error": error, "metrics": metrics}
+def _row(index, spec, outcome) -> dict:
+    status, error, failed_at = outcome_status(outcome)
+    metrics = outcome.metrics().to_dict() if status == "ok" else None
+    return {
+        "index": index,
+        "params": spec,
+        "status": status,
+        "error": error,
+        "failed_at_s": failed_at,
+        "metrics": metrics,
+    }
 
 
 @dataclass
 class SweepResult:
-    """All rows of a sweep, in point order. ``rows[i]`` = {index, params, status, error, metrics}."""
+    """All rows of a sweep, in point order. ``rows[i]`` = {index, params, status, error, failed_at_s, metrics}."""
 
     rows: list[dict]
 
@@ -134,7 +201,7 @@ class SweepResult:
         return [r for r in self.rows if r["status"] == "ok"]
 
     def table(self) -> tuple[list[str], list[list]]:
-        """Header and flat rows: index, status, error, each varied parameter, each metric per joint."""
+        """Header and flat rows: index, status, error, failed_at_s, each varied parameter, each metric per joint."""
         keys = sorted({k for r in self.rows for k in r["params"]})
         varied = [k for k in keys if len({json.dumps(r["params"].get(k)) for r in self.rows}) > 1]
         metric_names = []
@@ -142,10 +209,11 @@ class SweepResult:
             if r["metrics"]:
                 metric_names = [(m, j) for m, v in r["metrics"].items() if isinstance(v, list) for j in range(len(v))]
                 break
-        header = ["index", "status", "error"] + varied + [f"{m}[{j}]" for m, j in metric_names]
+        header = ["index", "status", "error", "failed_at_s"] + varied + [f"{m}[{j}]" for m, j in metric_names]
         body = []
         for r in self.rows:
-            values = [r["index"], r["status"], r["error"]] + [_flat(r["params"].get(k)) for k in varied]
+            values = [r["index"], r["status"], r["error"], r.get("failed_at_s")]
+            values += [_flat(r["params"].get(k)) for k in varied]
             values += [(r["metrics"][m][j] if r["metrics"] else "") for m, j in metric_names]
             body.append(values)
         return header, body
@@ -174,7 +242,7 @@ def sweep(
     *,
     seed: int = 0,
     executor: Executor | None = None,
-    chunk_size: int = 64,
+    chunk_size: int | None = 64,
     out: str | os.PathLike | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
@@ -182,15 +250,34 @@ def sweep(
 
     Args:
         base, grid, samples, n_samples, seed: the points.
+        executor, chunk_size, out, progress: see :func:`run_sweep`.
+    """
+    points = expand_points(base, grid, samples, n_samples, seed)
+    return run_sweep(points, executor=executor, chunk_size=chunk_size, out=out, progress=progress)
+
+
+def run_sweep(
+    points: list[dict],
+    *,
+    executor: Executor | None = None,
+    chunk_size: int | None = 64,
+    out: str | os.PathLike | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Run given point specs (a grid of :func:`sweep`, or points drawn by a study); rows in point order.
+
+    Args:
+        points: scenario specs (:mod:`pidrobust.scenario_spec`), picklable for an executor.
         executor: ``None`` runs the chunks here, one after the other (each chunk batched); any
             ``concurrent.futures.Executor`` runs them on its workers.
-        chunk_size: points per chunk (per batch).
+        chunk_size: points per chunk (per batch); None: :func:`auto_chunk_size`.
         out: a directory for ``rows.jsonl`` (resume), ``results.csv`` and ``results.json``.
         progress: called as progress(points done, points total).
     """
+    if chunk_size is None:
+        chunk_size = auto_chunk_size(len(points), executor)
     if chunk_size < 1:
         raise ParameterError(f"chunk_size must be >= 1, got {chunk_size}")
-    points = expand_points(base, grid, samples, n_samples, seed)
     done: dict[int, dict] = {}
     journal = None
     if out is not None:
@@ -226,13 +313,7 @@ def sweep(
 
     if progress:
         progress(len(done), total)
-    if executor is None:
-        for chunk in chunks:
-            record(run_points(chunk))
-    else:
-        futures = [executor.submit(run_points, chunk) for chunk in chunks]
-        for future in as_completed(futures):
-            record(future.result())
+    run_chunks(run_points, chunks, executor, record)
     result = SweepResult([done[i] for i in range(total)])
     if out is not None:
         result.to_csv(out / "results.csv")
@@ -324,12 +405,13 @@ def cmd_sweep(args) -> int:
         close()
     if interactive:
         sys.stderr.write("\n")
-    counts = {s: sum(r["status"] == s for r in result.rows) for s in ("ok", "diverged", "error")}
+    counts = {s: sum(r["status"] == s for r in result.rows) for s in STATUSES}
     if args.json:
         print(json.dumps({"out": str(out), "counts": counts, "rows": result.rows}))
     else:
         print(
-            f"{len(result.rows)} points: {counts['ok']} ok, {counts['diverged']} diverged, {counts['error']} errors; "
+            f"{len(result.rows)} points: {counts['ok']} ok, {counts['diverged']} diverged, {counts['unstable']} unstable, "
+            f"{counts['error']} errors; "
             f"table: {out / 'results.csv'}"
         )
     return 0

@@ -12,8 +12,10 @@ One module per study, each with a function returning a frozen result object that
 
 Figures are in :mod:`.figures`, shared helpers in :mod:`._common`.
 
-Batches run through :func:`.runner.run_scenarios` (optional ``concurrent.futures.Executor``,
-failures recorded). The command line is ``pidrobust analyze gamma|sampling|attenuation|montecarlo``.
+Batches run on :mod:`pidrobust.sweep`'s machinery (batched, optional ``concurrent.futures.Executor``,
+failures recorded): the Monte Carlo study as scenario specs through :func:`pidrobust.sweep.run_sweep`,
+the gamma sweep's Python-built scenarios through :func:`.runner.run_scenarios`. The command line is
+``pidrobust analyze gamma|sampling|attenuation|montecarlo``.
 """
 
 from .attenuation import AttenuationStudy, attenuation_study

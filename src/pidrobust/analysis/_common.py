@@ -70,6 +70,28 @@ def reference_for(robot: Robot):
     return paper.trajectory() if robot.name == "paper" else default_reference(robot)
 
 
+def study_gains(
+    name: str, *, gamma: float | None = None, kp: float | None = None, kv: float | None = None, m_hat=None
+) -> dict:
+    """Every gain of a study controller, the paper's unless given (see :func:`build_controller`).
+
+    Raises:
+        ParameterError: a gain the controller does not take, or a controller the studies do not use.
+    """
+    gains: dict = {"kp": paper.KP if kp is None else kp, "kv": paper.KV if kv is None else kv}
+    if name in GAMMA_LAWS:
+        gains["gamma"] = paper.GAMMA if gamma is None else gamma
+    elif gamma is not None:
+        raise ParameterError(f"controller {name!r} has no gamma; gamma applies to {', '.join(GAMMA_LAWS)}")
+    if name == "robust-pid":
+        gains["m_hat"] = 1.0 if m_hat is None else m_hat
+    elif m_hat is not None:
+        raise ParameterError(f"m_hat applies to robust-pid only, not {name!r}")
+    if name in ("pid", "pd-gravity"):
+        raise ParameterError(f"the analysis studies use kp/kv/gamma laws; {name!r} is not one of them")
+    return gains
+
+
 def build_controller(
     name: str,
     robot: Robot,
@@ -88,17 +110,7 @@ def build_controller(
         kp [1/s^2], kv [1/s]: reference-error gains, default the paper's 100 and 20.
         m_hat: robust PID nominal inertias [kg m^2], scalar or (nv,), default 1.
     """
-    gains: dict = {"kp": paper.KP if kp is None else kp, "kv": paper.KV if kv is None else kv}
-    if name in GAMMA_LAWS:
-        gains["gamma"] = paper.GAMMA if gamma is None else gamma
-    elif gamma is not None:
-        raise ParameterError(f"controller {name!r} has no gamma; gamma applies to {', '.join(GAMMA_LAWS)}")
-    if name == "robust-pid" and m_hat is not None:
-        gains["m_hat"] = m_hat
-    elif m_hat is not None:
-        raise ParameterError(f"m_hat applies to robust-pid only, not {name!r}")
-    if name in ("pid", "pd-gravity"):
-        raise ParameterError(f"the analysis studies use kp/kv/gamma laws; {name!r} is not one of them")
+    gains = study_gains(name, gamma=gamma, kp=kp, kv=kv, m_hat=m_hat)
     return make_controller(name, nominal=robot.copy(), **gains)
 
 

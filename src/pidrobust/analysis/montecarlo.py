@@ -6,7 +6,9 @@ UR5's ``tool0``) with its centre of mass offset in that frame, a scale of every 
 inertia, a friction model with scaled parameters, a constant torque and a piecewise-constant
 random torque. The controllers' models stay nominal (the unperturbed robot). Every run is
 recorded, including those that diverge or that the stability check refuses; saturation is
-counted on runs that finish.
+counted on runs that finish. Each run is a scenario spec (:func:`sample_spec`,
+:mod:`pidrobust.scenario_spec`) and the runs go through :func:`pidrobust.sweep.run_sweep`
+(batched, optional executor).
 
 Base values: on the paper arm its Td = [-10, 20] N m, random torque amplitude [1, 2] N m, and
 friction (Fc = [5, 1] N m, sigma1 = [1, 1] N m s/rad, Dahl sigma0 = [1, 1.2]). On other arms,
@@ -27,7 +29,7 @@ from .. import paper
 from ..exceptions import ParameterError
 from ..robot import Robot
 from . import _common
-from .runner import RunRecord, run_scenarios
+from .runner import RunRecord
 
 #: Controllers compared by default.
 DEFAULT_CONTROLLERS = ("robust-pid", "nonlinear-hinf", "computed-torque")
@@ -164,73 +166,52 @@ def draw_samples(robot: Robot, n: int, distributions: Distributions | None = Non
     return out
 
 
-def sample_friction(robot: Robot, sample: Sample):
-    """The friction model of a sample."""
-    from ..friction import Dahl, LuGre, NoFriction, Stribeck, ViscousCoulomb
+def _values(x) -> str:
+    """Numbers as a spec's comma-separated list (repr: read back exactly)."""
+    return ",".join(repr(float(v)) for v in np.atleast_1d(x))
 
+
+def sample_friction(robot: Robot, sample: Sample) -> str:
+    """The friction spec of a sample (:func:`pidrobust.specs.parse_friction`): base parameters scaled."""
     base = _bases(robot)
     c = sample.friction_scale
-    fc, fv = base["coulomb"] * c, base["viscous"] * c
+    fc, fv = _values(base["coulomb"] * c), _values(base["viscous"] * c)
+    fs = _values(1.5 * base["coulomb"] * c)
     if sample.friction == "none" or c == 0:
-        return NoFriction()
+        return "none"
     if sample.friction == "static":
-        return ViscousCoulomb(viscous=fv, coulomb=fc)
+        return f"static:viscous={fv},coulomb={fc}"
     if sample.friction == "dahl":
-        return Dahl(sigma0=base["sigma0"] * c, sigma1=fv, coulomb=fc)
+        return f"dahl:sigma0={_values(base['sigma0'] * c)},sigma1={fv},coulomb={fc}"
     if sample.friction == "lugre":
-        return LuGre(sigma0=1e3, sigma1=1.0, sigma2=fv, coulomb=fc, static=1.5 * fc, stribeck_velocity=0.1)
-    return Stribeck(coulomb=fc, static=1.5 * fc, stribeck_velocity=0.1, viscous=fv)
+        return f"lugre:sigma0=1000.0,sigma1=1.0,sigma2={fv},coulomb={fc},static={fs},stribeck_velocity=0.1"
+    return f"stribeck:coulomb={fc},static={fs},stribeck_velocity=0.1,viscous={fv}"
 
 
-def sample_plant(robot: Robot, sample: Sample) -> Robot:
-    """The perturbed plant of a sample: mass scale on every body, then the payload."""
-    plant = robot.with_mass_scale(sample.mass_scale)
-    if sample.payload_mass > 0:
-        plant = plant.with_payload(sample.payload_link, sample.payload_mass, com=sample.payload_com)
-    return plant
+def sample_payload(sample: Sample) -> str | None:
+    """The payload spec of a sample: ``LINK:KG@x,y,z`` (None without payload)."""
+    if sample.payload_mass <= 0:
+        return None
+    return f"{sample.payload_link}:{sample.payload_mass!r}@{_values(sample.payload_com)}"
 
 
-def sample_disturbance(robot: Robot, sample: Sample):
-    """Constant plus piecewise-constant random torque of a sample."""
-    from ..disturbance import ConstantDisturbance, RandomDisturbance
-
-    total = ConstantDisturbance(np.array(sample.td))
-    amp = np.array(sample.random_amplitude)
-    if np.any(amp > 0):
-        total = total + RandomDisturbance(amp, robot.nv, hold=sample.random_hold, seed=sample.random_seed)
-    return total
+def sample_disturbance(sample: Sample) -> list[str]:
+    """The disturbance specs of a sample: constant plus piecewise-constant random torque."""
+    specs = [f"constant:{_values(sample.td)}"]
+    if any(a > 0 for a in sample.random_amplitude):
+        amp = _values(sample.random_amplitude)
+        specs.append(f"random:amp={amp},hold={sample.random_hold!r},seed={sample.random_seed}")
+    return specs
 
 
-@dataclass(frozen=True)
-class _MonteCarloRun:
-    """Picklable factory of one (sample, controller) scenario, built where it runs."""
-
-    robot: object
-    sample: Sample
-    controller: str
-    gains: tuple
-    duration: float
-    dt: float
-    log_every: int
-    torque_limit: object
-
-    def __call__(self):
-        from ..simulate import Scenario
-
-        robot = _common.resolve_robot(self.robot)
-        controller = _common.build_controller(self.controller, robot, **dict(self.gains))
-        return Scenario(
-            sample_plant(robot, self.sample),
-            controller,
-            _common.reference_for(robot),
-            duration=self.duration,
-            dt=self.dt,
-            friction=sample_friction(robot, self.sample),
-            disturbance=sample_disturbance(robot, self.sample),
-            log_every=self.log_every,
-            torque_limit=self.torque_limit,
-            label=f"sample {self.sample.index} / {self.controller}",
-        )
+def sample_spec(robot: Robot, sample: Sample) -> dict:
+    """The plant part of a sample's scenario spec: mass scale, payload, friction, disturbance."""
+    return {
+        "mass_scale": sample.mass_scale,
+        "payload": sample_payload(sample),
+        "friction": sample_friction(robot, sample),
+        "disturbance": sample_disturbance(sample),
+    }
 
 
 @dataclass(frozen=True)
@@ -346,12 +327,14 @@ def monte_carlo(
     percentiles: Sequence[float] = (5.0, 50.0, 95.0),
     seed: int = 0,
     executor=None,
+    chunk_size: int | None = None,
     progress=None,
 ) -> MonteCarloStudy:
     """Run every controller on the same ``samples`` drawn plants and disturbances.
 
     Args:
-        robot: a source string or a Robot (a string with an executor, for robots with mimic joints).
+        robot: a source string (loaded as the specs load it, :func:`pidrobust.arms.load_arm`) or a
+            Robot (a string with an executor, for robots with mimic joints).
         samples: number of draws; controllers: names (gamma laws use ``gamma``, default the paper's).
         distributions: what is drawn (:class:`Distributions`).
         duration [s]; dt [s]: physics step = control period (default: at most half the nominal
@@ -359,12 +342,17 @@ def monte_carlo(
         torque_limit: applied in the runs (saturation): ``"urdf"``, values [N m] or None.
         percentiles: reported percentiles (0-100).
         seed: the draws' seed; executor: optional ``concurrent.futures.Executor``.
-        progress: ``progress(done, total)`` after each run.
+        chunk_size: runs per batch (None: :func:`pidrobust.sweep.auto_chunk_size`).
+        progress: ``progress(done, total)`` after each batch of runs.
     """
+    from ..scenario_spec import spec_robot
+    from ..simulate import stability_limit
+    from ..sweep import run_sweep
+
     controllers = tuple(controllers)
     if not controllers:
         raise ParameterError("give at least one controller")
-    plant = _common.resolve_robot(robot)
+    plant = spec_robot(robot)
     pct = tuple(float(p) for p in percentiles)
     if not all(0 <= p <= 100 for p in pct):
         raise ParameterError(f"percentiles must lie in [0, 100], got {list(percentiles)}")
@@ -372,8 +360,6 @@ def monte_carlo(
     gains_of = {}
     limit = math.inf
     trajectory = _common.reference_for(plant)
-    from ..simulate import stability_limit
-
     for c in controllers:
         gains = {"kp": kp, "kv": kv}
         if c in _common.GAMMA_LAWS:
@@ -388,15 +374,34 @@ def monte_carlo(
         applied = "urdf" if np.all(plant.effort_limit > 0) else None
     else:
         applied = torque_limit
-    source = _common.robot_source(robot) if executor is not None else robot
-    items = [
-        _MonteCarloRun(source, sample, c, gains_of[c], float(duration), step, log_every, applied)
-        for c in controllers
-        for sample in drawn
+    base = {
+        "robot": _common.robot_source(robot) if executor is not None else robot,
+        "duration": float(duration),
+        "dt": step,
+        "log_every": log_every,
+        "torque_limit": applied if applied is None or isinstance(applied, str) else np.asarray(applied).tolist(),
+    }
+    plants = [sample_spec(plant, sample) for sample in drawn]
+    # one point per (controller, sample), ordered by controller and friction model so that the
+    # runs of a chunk share batches; the records come back in (controller, sample) order
+    runs = sorted(
+        ((k, sample) for k in range(len(controllers)) for sample in drawn),
+        key=lambda run: (run[0], run[1].friction, run[1].index),
+    )
+    points = [
+        {
+            **base,
+            "controller": controllers[k],
+            **_common.study_gains(controllers[k], **dict(gains_of[controllers[k]])),
+            **plants[sample.index],
+        }
+        for k, sample in runs
     ]
-    records = run_scenarios(items, executor, progress=progress)
+    rows = run_sweep(points, executor=executor, chunk_size=chunk_size, progress=progress).rows
     n = len(drawn)
-    by_controller = {c: records[i * n : (i + 1) * n] for i, c in enumerate(controllers)}
+    by_controller: dict = {c: [None] * n for c in controllers}
+    for (k, sample), row in zip(runs, rows, strict=True):
+        by_controller[controllers[k]][sample.index] = RunRecord.from_row(row, sample.index)
     shown_limit = None
     if applied is not None:
         shown_limit = tuple(

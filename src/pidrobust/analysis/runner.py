@@ -1,27 +1,29 @@
-"""Run many scenarios, in process or on any ``concurrent.futures.Executor``, keeping failures.
+"""Run many Python-built scenarios on the machinery of :mod:`pidrobust.sweep`, keeping failures.
 
-This is the one place the studies run batches; it is meant to be swapped for ``pidrobust.sweep``
-when that exists (same inputs: scenarios or picklable scenario factories, an optional executor).
+``sweep`` runs plain-data specs; this runs Scenarios, or factories building them, for studies
+whose scenarios are no specs (a paper case with a sensor model, ...), with an optional
+``measure(result)`` applied where the run happens. Both cut the items into chunks run here or on
+an executor (``run_chunks``), build and simulate each chunk batched (``run_batched``) and
+classify every outcome in one place (``outcome_status``).
 
 Pinocchio 4.1 pickles a model with mimic joints (the paper arm's geared rotor) but the copy
 crashes the interpreter when used, so a Scenario of the paper arm cannot go to a worker process.
 Give executors *factories* instead: picklable zero-argument callables that build the Scenario in
-the worker (the studies' factories carry a robot source string such as ``"paper"``).
+the worker (the studies' factories carry a robot source string such as ``"paper"``), or specs.
 """
 
 from __future__ import annotations
 
-import time
+import functools
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 
-from ..exceptions import PidRobustError, SimulationDiverged, UnstableSettingsError
+from ..exceptions import ParameterError
 from ..result import TrackingMetrics
+from ..sweep import STATUSES, auto_chunk_size, outcome_status, run_batched, run_chunks
 
-#: Status of a run: finished, diverged (SimulationDiverged), refused by the pre-run stability
-#: check (UnstableSettingsError), or refused for another pidrobust reason (bad settings).
-STATUSES = ("ok", "diverged", "unstable", "error")
+__all__ = ["STATUSES", "RunRecord", "make_executor", "run_scenarios"]
 
 
 @dataclass(frozen=True)
@@ -29,54 +31,56 @@ class RunRecord:
     """The outcome of one scenario.
 
     Attributes:
-        index: position in the input list; label: the scenario's label.
-        status: one of :data:`STATUSES`.
+        index: position in the input list.
+        status: one of :data:`~pidrobust.sweep.STATUSES` (ok, diverged, unstable, error).
         metrics: the run's TrackingMetrics (None unless ``status == "ok"``).
         value: what ``measure(result)`` returned (None unless ok or no ``measure``).
         message: the error message of a failed run ("" when ok).
         failed_at_s: simulation time [s] of the divergence (None otherwise).
-        seconds: wall time of the run [s].
     """
 
     index: int
-    label: str
     status: str
     metrics: TrackingMetrics | None = None
     value: object = None
     message: str = ""
     failed_at_s: float | None = None
-    seconds: float = 0.0
 
     @property
     def ok(self) -> bool:
         return self.status == "ok"
 
+    @classmethod
+    def from_outcome(cls, index: int, outcome, measure: Callable | None = None) -> RunRecord:
+        """The record of an outcome of :func:`~pidrobust.sweep.run_batched` (a Result or an error)."""
+        status, message, failed_at = outcome_status(outcome)
+        if status != "ok":
+            return cls(index, status, message=message, failed_at_s=failed_at)
+        return cls(index, status, outcome.metrics(), None if measure is None else measure(outcome))
 
-def run_one(index: int, item, measure: Callable | None = None) -> RunRecord:
-    """Build (if ``item`` is a factory) and simulate one scenario; failures become records.
-
-    Only pidrobust's own errors are recorded; anything else is a bug and propagates.
-    """
-    from ..simulate import Scenario, simulate
-
-    start = time.perf_counter()
-    label = ""
-    try:
-        scenario = item if isinstance(item, Scenario) else item()
-        label = scenario.label
-        result = simulate(scenario)
-    except SimulationDiverged as exc:
-        return RunRecord(index, label, "diverged", message=str(exc), failed_at_s=exc.time, seconds=_since(start))
-    except UnstableSettingsError as exc:
-        return RunRecord(index, label, "unstable", message=str(exc), seconds=_since(start))
-    except PidRobustError as exc:
-        return RunRecord(index, label, "error", message=str(exc), seconds=_since(start))
-    value = None if measure is None else measure(result)
-    return RunRecord(index, label, "ok", result.metrics(), value, seconds=_since(start))
+    @classmethod
+    def from_row(cls, row: dict, index: int | None = None) -> RunRecord:
+        """The record of a sweep row (``index`` replaces the row's point index)."""
+        metrics = None if row["metrics"] is None else TrackingMetrics.from_dict(row["metrics"])
+        return cls(
+            row["index"] if index is None else index,
+            row["status"],
+            metrics,
+            message=row["error"],
+            failed_at_s=row.get("failed_at_s"),
+        )
 
 
-def _since(start: float) -> float:
-    return time.perf_counter() - start
+def _build(item):
+    from ..simulate import Scenario
+
+    return item if isinstance(item, Scenario) else item()
+
+
+def _run_chunk(chunk: list, measure: Callable | None = None) -> list[RunRecord]:
+    """Records of a chunk of (index, item) pairs, simulated batched (picklable: runs on workers)."""
+    outcomes = run_batched([item for _, item in chunk], _build)
+    return [RunRecord.from_outcome(i, o, measure) for (i, _), o in zip(chunk, outcomes, strict=True)]
 
 
 def run_scenarios(
@@ -85,38 +89,44 @@ def run_scenarios(
     *,
     measure: Callable | None = None,
     progress: Callable[[int, int], None] | None = None,
+    chunk_size: int | None = None,
 ) -> list[RunRecord]:
     """Simulate every item and return one :class:`RunRecord` per item, in input order.
 
     Args:
         items: Scenarios, or zero-argument callables returning a Scenario (needed with a process
             executor for robots with mimic joints, see the module doc).
-        executor: None runs in this process, one after the other; else any
-            ``concurrent.futures.Executor`` (a ``ProcessPoolExecutor``, a Dask client's executor).
-            Items, ``measure`` and its return values must then be picklable.
+        executor: None runs in this process; else any ``concurrent.futures.Executor`` (a
+            ``ProcessPoolExecutor``, a Dask client's executor). Items, ``measure`` and its return
+            values must then be picklable.
         measure: optional ``measure(result) -> value`` applied where the run happens (so big
             Results need not travel back); its value lands in ``RunRecord.value``.
-        progress: called as ``progress(done, total)`` after each run.
+        progress: called as ``progress(done, total)`` after each chunk.
+        chunk_size: items per chunk, each chunk simulated batched (None:
+            :func:`~pidrobust.sweep.auto_chunk_size`).
 
     Diverged and refused runs are recorded (status, message, time), never dropped.
     """
     items = list(items)
     total = len(items)
-    records: list[RunRecord | None] = [None] * total
-    if executor is None:
-        for i, item in enumerate(items):
-            records[i] = run_one(i, item, measure)
-            if progress:
-                progress(i + 1, total)
-    else:
-        from concurrent.futures import as_completed
+    size = auto_chunk_size(total, executor) if chunk_size is None else int(chunk_size)
+    if size < 1:
+        raise ParameterError(f"chunk_size must be >= 1, got {chunk_size}")
+    indexed = list(enumerate(items))
+    chunks = [indexed[k : k + size] for k in range(0, total, size)]
+    records: list = [None] * total
+    done = 0
 
-        futures = {executor.submit(run_one, i, item, measure): i for i, item in enumerate(items)}
-        for done, future in enumerate(as_completed(futures), start=1):
-            records[futures[future]] = future.result()
-            if progress:
-                progress(done, total)
-    return [r for r in records if r is not None]
+    def record(batch: list[RunRecord]) -> None:
+        nonlocal done
+        for r in batch:
+            records[r.index] = r
+        done += len(batch)
+        if progress:
+            progress(done, total)
+
+    run_chunks(functools.partial(_run_chunk, measure=measure), chunks, executor, record)
+    return records
 
 
 def make_executor(jobs: int | None):
