@@ -183,10 +183,16 @@ def test_select_gamma_validates_its_inputs(sweep):
 # ----------------------------------------------------------------------------- runner and Monte Carlo
 def test_runner_records_failures_in_order(paper_robot):
     """Diverged and refused runs are recorded with their reason, in input order, with or without an executor."""
-    good = paper.scenario("case1", "robust-pid", duration=0.05)
-    unstable = dataclasses.replace(good, control_period=2e-3)  # > 0.67 ms: refused by the stability check
-    diverging = dataclasses.replace(unstable, stability_check=False, divergence_bound=100.0, duration=0.5)
     for executor in (None, ThreadPoolExecutor(max_workers=2)):
+        # each scenario has its own plant and controller: stateful objects are not shared across threads
+        good = paper.scenario("case1", "robust-pid", duration=0.05)
+        unstable = dataclasses.replace(paper.scenario("case1", "robust-pid", duration=0.05), control_period=2e-3)
+        diverging = dataclasses.replace(
+            paper.scenario("case1", "robust-pid", duration=0.5),
+            control_period=2e-3,
+            stability_check=False,
+            divergence_bound=100.0,
+        )
         records = run_scenarios([good, unstable, diverging], executor)
         assert [r.status for r in records] == ["ok", "unstable", "diverged"]
         assert records[0].metrics is not None and records[2].failed_at_s < 0.5
