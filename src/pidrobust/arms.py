@@ -313,7 +313,11 @@ def flange_frame(robot: Robot) -> str:
     if entry is not None and robot.model.existFrame(entry.flange):
         return entry.flange
     grippers = set(gripper_joints(robot))
-    joints = [j for j in range(1, robot.model.njoints) if robot.model.names[j] not in grippers]
+    joints = [  # moving joints (mimic joints have nv = 0: the paper arm's rotor is not its tip)
+        j
+        for j in range(1, robot.model.njoints)
+        if robot.model.joints[j].nv > 0 and robot.model.names[j] not in grippers
+    ]
     last = max(joints) if joints else robot.model.njoints - 1
     frames = [f.name for f in robot.model.frames if f.parentJoint == last]
     return frames[-1] if frames else robot.end_effector_frame

@@ -1,16 +1,15 @@
 """Command-line pieces for arms: ``pidrobust robots`` and the arm options of ``pidrobust simulate``
 (``--lock``, ``--lock-fingers``, ``--trajectory``, ``--reference``, ``--auto-gains``).
 
-:func:`register` adds the ``robots`` command and the options; ``cli.cmd_simulate`` calls
-:func:`load_for_simulate`, :func:`reference_for_simulate`, :func:`robust_pid_gains` and
-:func:`report_lines`.
+:func:`register` adds the ``robots`` command and the options; ``cli.cmd_simulate`` turns them
+into a scenario spec (:func:`pidrobust.scenario_spec.build_scenario`, with :func:`parse_locks`)
+and prints :func:`report_lines` after the metrics.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import sys
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -19,10 +18,7 @@ from .exceptions import ParameterError
 
 if TYPE_CHECKING:
     from .design import RobustPIDDesign
-    from .friction import Friction
     from .result import Result
-    from .robot import Robot
-    from .trajectory import Trajectory
 
 
 # ---------------------------------------------------------------------------------- simulate
@@ -68,100 +64,6 @@ def parse_locks(texts: list[str] | None) -> dict[str, float]:
             except ValueError:
                 raise ParameterError(f"--lock {token!r}: {value!r} is not a number") from None
     return out
-
-
-def load_for_simulate(args: argparse.Namespace) -> Robot:
-    """The robot of ``--robot`` with ``--lock`` / ``--lock-fingers`` applied (see :func:`pidrobust.arms.load_arm`)."""
-    from .arms import load_arm
-
-    return load_arm(
-        args.robot, lock=parse_locks(getattr(args, "lock", None)), lock_fingers=getattr(args, "lock_fingers", False)
-    )
-
-
-def plant_for_simulate(args: argparse.Namespace, robot: Robot) -> Robot:
-    """The plant: ``robot`` with ``--payload`` applied; the link name ``flange`` means the arm's
-    flange (:func:`pidrobust.arms.flange_frame`)."""
-    from .arms import flange_frame
-    from .specs import apply_payload
-
-    text = args.payload
-    if text is not None and text.split(":", 1)[0].strip() == "flange":
-        text = flange_frame(robot) + ":" + text.split(":", 1)[1]
-    return apply_payload(robot, text)
-
-
-def friction_for_simulate(args: argparse.Namespace, robot: Robot) -> Friction:
-    """``--friction``: the specs grammar plus ``typical[:coulomb=F,viscous=F]``, Fc and Fv as
-    fractions of each joint's URDF effort limit (:func:`pidrobust.arms.typical_friction`)."""
-    from .arms import typical_friction
-    from .specs import parse_friction, parse_spec
-
-    if args.friction is not None and args.friction.strip().lower().startswith("typical"):
-        name, pos, kw = parse_spec(args.friction)
-        unknown = set(kw) - {"coulomb", "viscous"}
-        if pos or unknown or any(len(v) != 1 for v in kw.values()):
-            raise ParameterError(
-                f"--friction {args.friction!r}: write typical[:coulomb=FRACTION,viscous=FRACTION], e.g. "
-                "typical:coulomb=0.02,viscous=0.01"
-            )
-        return typical_friction(robot, **{k: v[0] for k, v in kw.items()})
-    return parse_friction(args.friction, robot)
-
-
-def reference_for_simulate(args: argparse.Namespace, robot: Robot) -> tuple[Trajectory, float]:
-    """(trajectory, duration [s]) from ``--trajectory`` / ``--reference`` / the paper's Eq. 9."""
-    from . import paper
-    from .trajectory import check_limits, default_reference, load_trajectory_csv
-
-    path = getattr(args, "trajectory", None)
-    shape = getattr(args, "reference", None)
-    if path is not None:
-        trajectory = load_trajectory_csv(path, robot)
-        duration = args.duration if args.duration is not None else trajectory.duration
-        for problem in check_limits(robot, trajectory, duration).problems():
-            print(f"pidrobust simulate: warning: {path}: {problem}", file=sys.stderr)
-    else:
-        duration = args.duration if args.duration is not None else 20.0
-        if robot.name == "paper" and shape is None and not robot.description.locked_joints:
-            trajectory = paper.trajectory()
-        else:
-            trajectory = default_reference(robot, duration, shape=shape or "sines")
-    return trajectory, duration
-
-
-def wants_design(args: argparse.Namespace, robot: Robot, given: set[str]) -> bool:
-    """Whether robust-pid gains are designed: ``--auto-gains``, or any arm but the paper's unless
-    both ``--gamma`` and ``--m-hat`` are given."""
-    if args.controller != "robust-pid":
-        if getattr(args, "auto_gains", False):
-            raise ParameterError(f"--auto-gains designs robust-pid gains; controller {args.controller!r} takes its own")
-        return False
-    if getattr(args, "auto_gains", False):
-        return True
-    return robot.name != "paper" and not {"gamma", "m_hat"} <= given
-
-
-def robust_pid_gains(
-    args: argparse.Namespace, robot: Robot, trajectory: Trajectory, duration: float, gains: dict
-) -> tuple[dict, RobustPIDDesign]:
-    """(gains for make_controller, :class:`~pidrobust.design.RobustPIDDesign`) designed along the
-    reference for the control period (``--control-dt`` or ``--dt``); given gains are kept."""
-    from .design import design_robust_pid
-
-    period = args.control_dt if args.control_dt is not None else args.dt
-    design = design_robust_pid(
-        robot,
-        period,
-        kp=gains.get("kp", 100.0),
-        kv=gains.get("kv", 20.0),
-        gamma=gains.get("gamma"),
-        m_hat=gains.get("m_hat"),
-        delay=args.delay,
-        trajectory=trajectory,
-        duration=duration,
-    )
-    return design.gains(), design
 
 
 def report_lines(result: Result, design: RobustPIDDesign | None = None) -> list[str]:

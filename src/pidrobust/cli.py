@@ -44,12 +44,10 @@ def cmd_simulate(args) -> int:
     import json
 
     from . import arms_cli
-    from .controllers import make_controller
-    from .simulate import Measurement, Scenario, simulate
-    from .specs import parse_disturbance
+    from .scenario_spec import GAINS, build_scenario
+    from .simulate import simulate
+    from .trajectory import check_limits
 
-    robot = arms_cli.load_for_simulate(args)
-    plant = arms_cli.plant_for_simulate(args, robot)
     gains = {
         "kp": args.kp,
         "kv": args.kv,
@@ -59,8 +57,6 @@ def cmd_simulate(args) -> int:
         "Ki": args.Ki,
         "Kd": args.Kd,
     }
-    from .scenario_spec import GAINS
-
     accepted = GAINS.get(args.controller, ())
     given = {k for k, v in gains.items() if v is not None}
     if given - set(accepted):
@@ -68,35 +64,38 @@ def cmd_simulate(args) -> int:
             f"controller {args.controller!r} takes {', '.join('--' + k.replace('_', '-') for k in accepted)}; "
             f"got {', '.join('--' + k.replace('_', '-') for k in sorted(given - set(accepted)))}"
         )
-    trajectory, duration = arms_cli.reference_for_simulate(args, robot)
-    chosen, design = {k: _joint_values(gains[k]) for k in given}, None
-    if arms_cli.wants_design(args, robot, given):
-        chosen, design = arms_cli.robust_pid_gains(args, robot, trajectory, duration, chosen)
-    controller = make_controller(args.controller, nominal=robot.copy(), **chosen)
-    measurement = None
-    if args.noise or args.resolution:
-        measurement = Measurement(q_noise=args.noise or 0.0, q_resolution=args.resolution or 0.0, seed=args.seed)
-    torque_limit = None
-    if args.torque_limit is not None:
-        torque_limit = "urdf" if args.torque_limit == "urdf" else _joint_values(args.torque_limit)
-    dt = args.dt
-    log_every = args.log_every if args.log_every is not None else max(1, round(0.01 / dt))
-    scenario = Scenario(
-        plant,
-        controller,
-        trajectory,
-        duration=duration,
-        dt=dt,
-        control_period=args.control_dt,
-        friction=arms_cli.friction_for_simulate(args, robot),
-        disturbance=parse_disturbance(args.disturbance, robot.nv, args.seed),
-        delay=args.delay,
-        measurement=measurement,
-        torque_limit=torque_limit,
-        log_every=log_every,
-        stability_check=not args.no_stability_check,
-        label=f"simulate {args.robot} {args.controller}",
-    )
+    if args.auto_gains and args.controller != "robust-pid":
+        raise ParameterError(f"--auto-gains designs robust-pid gains; controller {args.controller!r} takes its own")
+    spec = {
+        "robot": args.robot,
+        "controller": args.controller,
+        "lock": arms_cli.parse_locks(args.lock) or None,
+        "lock_fingers": args.lock_fingers,
+        "trajectory": args.trajectory,
+        "reference": args.reference,
+        "auto_gains": args.auto_gains,
+        "friction": args.friction or "none",
+        "disturbance": args.disturbance,
+        "payload": args.payload,
+        "duration": args.duration,
+        "dt": args.dt,
+        "control_dt": args.control_dt,
+        "log_every": args.log_every,
+        "seed": args.seed,
+        "noise": args.noise or 0.0,
+        "resolution": args.resolution or 0.0,
+        "delay": args.delay,
+        "stability_check": not args.no_stability_check,
+        "torque_limit": None
+        if args.torque_limit is None
+        else ("urdf" if args.torque_limit == "urdf" else _joint_values(args.torque_limit)),
+        **{k: _joint_values(gains[k]) for k in given},
+    }
+    scenario, design = build_scenario(spec, with_design=True)
+    if args.trajectory is not None:
+        for problem in check_limits(scenario.plant, scenario.trajectory, scenario.duration).problems():
+            print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
+    robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
     result = simulate(scenario)
     metrics = result.metrics()
     if args.out:

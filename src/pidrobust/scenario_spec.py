@@ -14,10 +14,15 @@ Keys (all optional; defaults in ``DEFAULTS``):
     friction     "none|static|stribeck|dahl|lugre[:key=values,...]"  (see pidrobust.specs)
     disturbance  a spec string or a list of them (summed), e.g. "constant:-10,20"
     payload      "LINK:+10%", "LINK:KG" or "LINK:KG@x,y,z" (plant only), or null
-    payload_kg   a point mass [kg] at the end-effector frame (plant only), convenient for sampling
+    payload_kg   a point mass [kg] at the arm's flange (plant only), convenient for sampling
+    lock         joints to lock, {"joint": value} or "joint=value,..." (Pinocchio's reduced model)
+    trajectory   a CSV file of t, q1..qn (cubic spline); duration defaults to its length
+    reference    "sines" or "quintic": the arm's default reference shape (the paper arm: Eq. 9)
+    auto_gains   design robust-pid gains from the arm's M(q) (always on arms other than the
+                 paper's unless gamma and m_hat are both given)
     mass_scale   a factor > 0 on every body's mass and rotational inertia (plant only, applied
                  before the payloads), or null
-    duration, dt, control_dt, log_every [s, s, s, steps]
+    duration, dt, control_dt, log_every [s, s, s, steps]; duration defaults to 20 s
     seed         seed of random disturbances and of the measurement noise
     noise, resolution   measurement noise std [rad] and encoder resolution [rad]
     torque_limit "urdf", a number or a list per joint, or null
@@ -39,14 +44,18 @@ from .exceptions import ParameterError
 
 DEFAULTS = {
     "robot": "paper",
+    "lock": None,
     "lock_fingers": False,
+    "trajectory": None,
+    "reference": None,
+    "auto_gains": False,
     "controller": "robust-pid",
     "friction": "none",
     "disturbance": None,
     "payload": None,
     "payload_kg": None,
     "mass_scale": None,
-    "duration": 20.0,
+    "duration": None,
     "dt": 1e-4,
     "control_dt": None,
     "log_every": None,
@@ -70,26 +79,28 @@ ALL_GAINS = sorted({g for names in GAINS.values() for g in names})
 
 # The caches take the calling thread's id: each thread of a thread pool gets its own robots.
 @lru_cache(maxsize=16)
-def _robot(source, lock_fingers: bool, thread: int):
-    """The robot of a source string (loaded) or of a Robot object (copied)."""
+def _robot(source, lock_fingers, thread: int):
+    """The robot of a source string (loaded) or of a Robot object (copied). ``lock_fingers`` is a
+    bool, or a tuple ``(lock_fingers, ((joint, value), ...))`` with joints to lock as well."""
     from .arms import load_arm
     from .robot import Robot
 
+    fingers, locks = lock_fingers if isinstance(lock_fingers, tuple) else (lock_fingers, ())
     if isinstance(source, Robot):
-        if lock_fingers:
-            raise ParameterError("lock_fingers applies to a robot loaded from a source string, not a Robot object")
+        if fingers or locks:
+            raise ParameterError("lock / lock_fingers apply to a robot loaded from a source string, not a Robot object")
         return source.copy()
-    return load_arm(source, lock_fingers=lock_fingers)
+    return load_arm(source, lock=dict(locks) or None, lock_fingers=fingers)
 
 
 @lru_cache(maxsize=16)
-def _nominal(source, lock_fingers: bool, thread: int):
+def _nominal(source, lock_fingers, thread: int):
     """The controllers' model: a copy with its own Data, never the plant object."""
     return _robot(source, lock_fingers, thread).copy()
 
 
 @lru_cache(maxsize=256)
-def _plant(source, lock_fingers: bool, payload, payload_kg, mass_scale, thread: int):
+def _plant(source, lock_fingers, payload, payload_kg, mass_scale, thread: int):
     from .specs import apply_payload
 
     plant = _robot(source, lock_fingers, thread)
@@ -97,7 +108,7 @@ def _plant(source, lock_fingers: bool, payload, payload_kg, mass_scale, thread: 
         plant = plant.with_mass_scale(_number(mass_scale, "mass_scale"))
     plant = apply_payload(plant, payload)
     if payload_kg:
-        plant = plant.with_payload(plant.end_effector_frame, _number(payload_kg, "payload_kg"))
+        plant = apply_payload(plant, f"flange:{_number(payload_kg, 'payload_kg')!r}")
     return plant
 
 
@@ -125,8 +136,41 @@ def _gain(value):
     return value
 
 
-def build_scenario(spec: dict):
+def _locks(value) -> tuple:
+    """``lock`` as a hashable tuple of (joint, value) pairs, from a dict or ``"J=V,..."`` text."""
+    if value is None:
+        return ()
+    if isinstance(value, str):
+        from .arms_cli import parse_locks
+
+        value = parse_locks([value])
+    if not isinstance(value, dict):
+        raise ParameterError(f"scenario key 'lock' must map joint names to values, got {value!r}")
+    return tuple(sorted((str(k), _number(v, f"lock {k}")) for k, v in value.items()))
+
+
+def _reference(s: dict, robot):
+    """(trajectory, duration [s]): a CSV file, the paper's Eq. 9 on the paper arm, else the arm's default."""
+    from . import paper
+    from .trajectory import default_reference, load_trajectory_csv
+
+    if s["trajectory"] is not None:
+        trajectory = load_trajectory_csv(s["trajectory"], robot)
+        duration = trajectory.duration if s["duration"] is None else _number(s["duration"], "duration")
+        return trajectory, duration
+    duration = 20.0 if s["duration"] is None else _number(s["duration"], "duration")
+    if robot.name == "paper" and s["reference"] is None and not robot.description.locked_joints:
+        return paper.trajectory(), duration
+    return default_reference(robot, duration, shape=s["reference"] or "sines"), duration
+
+
+def build_scenario(spec: dict, *, with_design: bool = False):
     """The :class:`~pidrobust.simulate.Scenario` described by ``spec`` (see the module doc).
+
+    With ``with_design``, returns ``(scenario, design)`` where ``design`` is the
+    :class:`~pidrobust.design.RobustPIDDesign` of designed gains (None when none were designed).
+    Robust-PID gains are designed with ``auto_gains``, or on any arm but the paper's unless both
+    ``gamma`` and ``m_hat`` are given.
 
     Raises:
         ParameterError: an unknown key (the message lists the valid ones) or an invalid value.
@@ -135,7 +179,6 @@ def build_scenario(spec: dict):
     from .controllers import make_controller
     from .simulate import Measurement, Scenario
     from .specs import parse_disturbance
-    from .trajectory import default_reference
 
     unknown = set(spec) - set(DEFAULTS) - set(ALL_GAINS)
     if unknown:
@@ -144,9 +187,9 @@ def build_scenario(spec: dict):
         )
     s = {**DEFAULTS, **spec}
     source = _source(s["robot"])
-    locked, thread = bool(s["lock_fingers"]), threading.get_ident()
-    robot = _robot(source, locked, thread)
-    plant = _plant(source, locked, s["payload"], s["payload_kg"], s["mass_scale"], thread)
+    locks, thread = (bool(s["lock_fingers"]), _locks(s["lock"])), threading.get_ident()
+    robot = _robot(source, locks, thread)
+    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
     name = s["controller"]
     if name not in GAINS:
         from .controllers import CONTROLLERS
@@ -156,42 +199,44 @@ def build_scenario(spec: dict):
     wrong = set(given) - set(GAINS[name])
     if wrong:
         raise ParameterError(f"controller {name!r} takes gains {list(GAINS[name])}, got {sorted(wrong)}")
-    trajectory = paper.trajectory() if robot.name == "paper" else default_reference(robot)
+    trajectory, duration = _reference(s, robot)
     dt = float(s["dt"])
     period = dt if s["control_dt"] is None else float(s["control_dt"])
-    if name == "robust-pid" and robot.name != "paper" and not ("gamma" in given and "m_hat" in given):
+    if s["auto_gains"] and name != "robust-pid":
+        raise ParameterError(f"auto_gains designs robust-pid gains; controller {name!r} takes its own")
+    design = None
+    if name == "robust-pid" and (s["auto_gains"] or (robot.name != "paper" and not {"gamma", "m_hat"} <= set(given))):
         from .design import design_robust_pid
 
         design = design_robust_pid(
             robot,
             period,
-            kp=given.get("kp", 100.0),
-            kv=given.get("kv", 20.0),
+            kp=given.get("kp", paper.KP),
+            kv=given.get("kv", paper.KV),
             gamma=given.get("gamma"),
             m_hat=given.get("m_hat"),
             delay=bool(s["delay"]),
             trajectory=trajectory,
-            duration=float(s["duration"]),
+            duration=duration,
         )
         given = design.gains()
-    controller = make_controller(name, nominal=_nominal(source, locked, thread), **given)
+    controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
     measurement = None
     if s["noise"] or s["resolution"]:
         measurement = Measurement(q_noise=float(s["noise"]), q_resolution=float(s["resolution"]), seed=int(s["seed"]))
     limit = s["torque_limit"]
     if isinstance(limit, list | tuple):
         limit = np.array(limit, dtype=float)
-    log_every = int(s["log_every"]) if s["log_every"] else max(1, round(0.01 / dt))
-    disturbance = s["disturbance"]
-    return Scenario(
+    log_every = int(s["log_every"]) if s["log_every"] is not None else max(1, round(0.01 / dt))
+    scenario = Scenario(
         plant,
         controller,
         trajectory,
-        duration=float(s["duration"]),
+        duration=duration,
         dt=dt,
         control_period=None if s["control_dt"] is None else float(s["control_dt"]),
-        friction=_friction(s["friction"], source, locked, thread),
-        disturbance=parse_disturbance(disturbance, robot.nv, int(s["seed"])),
+        friction=_friction(s["friction"], source, locks, thread),
+        disturbance=parse_disturbance(s["disturbance"], robot.nv, int(s["seed"])),
         delay=bool(s["delay"]),
         measurement=measurement,
         torque_limit=limit,
@@ -199,10 +244,11 @@ def build_scenario(spec: dict):
         stability_check=bool(s["stability_check"]),
         label=str(spec),
     )
+    return (scenario, design) if with_design else scenario
 
 
 @lru_cache(maxsize=256)
-def _friction(text, source, lock_fingers: bool, thread: int):
+def _friction(text, source, lock_fingers, thread: int):
     """Friction models are immutable: scenarios with the same spec share one."""
     from .specs import parse_friction
 

@@ -11,6 +11,7 @@ per-joint values read naturally:
 
 Values are floats, except integers beyond 2**53 (64-bit seeds), which are kept exact.
 
+Friction also takes ``typical[:coulomb=F,viscous=F]`` (fractions of each joint's effort limit).
 Payloads: ``LINK:+10%`` (the link body's mass and inertia scaled by 1.1), ``LINK:2`` (a 2 kg point
 mass at the link frame's origin), ``LINK:2@0,0,0.05`` (at that point of the link frame [m]).
 """
@@ -145,6 +146,15 @@ def parse_friction(text: str | None, robot):
     if text is None:
         text = "none"
     name, pos, kw = parse_spec(text)
+    if name == "typical":
+        from .arms import typical_friction
+
+        if pos or set(kw) - {"coulomb", "viscous"} or any(len(v) != 1 for v in kw.values()):
+            raise ParameterError(
+                f"friction {text!r}: write typical[:coulomb=FRACTION,viscous=FRACTION], e.g. "
+                "typical:coulomb=0.02,viscous=0.01 (fractions of each joint's URDF effort limit)"
+            )
+        return typical_friction(robot, **{k: v[0] for k, v in kw.items()})
     if pos:
         raise ParameterError(f"friction {text!r}: give parameters as key=values, e.g. dahl:sigma0=1,1.2")
     if name not in FRICTION_MODELS:
@@ -162,12 +172,17 @@ def parse_friction(text: str | None, robot):
 
 
 def apply_payload(robot, text: str | None):
-    """The plant with a payload spec applied (``None``: the robot unchanged)."""
+    """The plant with a payload spec applied (``None``: the robot unchanged). The link name
+    ``flange`` (and no link at all) means the arm's flange (:func:`pidrobust.arms.flange_frame`)."""
+    from .arms import flange_frame
+
     if text is None:
         return robot
     link, sep, amount = text.partition(":")
     if not sep:
-        link, amount = robot.end_effector_frame, text
+        link, amount = "flange", text
+    if link.strip() == "flange":
+        link = flange_frame(robot)
     amount = amount.strip()
     try:
         if amount.endswith("%"):
