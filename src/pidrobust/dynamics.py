@@ -41,6 +41,13 @@ class BatchDynamics:
         self.single_group = len(self.groups) == 1
         self._unit = np.eye(self.nv)
         self._zero = np.zeros(self.nv)
+        self._acc_cache: dict[int, np.ndarray] = {}
+
+    def _accelerations(self, n: int) -> np.ndarray:
+        """Rows 0 (n times), then e_1 (n times), ..., e_nv: shape ((nv + 1) n, nv), cached per n."""
+        if n not in self._acc_cache:
+            self._acc_cache[n] = np.repeat(np.vstack([np.zeros(self.nv), self._unit]), n, axis=0)
+        return self._acc_cache[n]
 
     def __call__(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations [rad/s^2], shape (B, nv), for q (B, nq), v (B, nv), tau (B, nv)."""
@@ -80,15 +87,15 @@ class BatchDynamics:
             h = h[None, :]
             cols = [pin.rnea(model, data, q0, v0, self._unit[j])[None, :] - h for j in range(nv)]
         else:
+            # one parallel call for h and the nv columns: the rows repeated nv + 1 times, with
+            # accelerations 0, e_1, ..., e_nv (each parallel call costs a thread wake-up)
             n = q.shape[0]
-            qT, vT = q.T, v.T
-            zero = np.zeros((nv, n), order="F")
-            h = pin.rneaInParallel(self.threads, pool, qT, vT, zero).T
-            cols = []
-            for j in range(nv):
-                unit = np.zeros((nv, n), order="F")
-                unit[j] = 1.0
-                cols.append(pin.rneaInParallel(self.threads, pool, qT, vT, unit).T - h)
+            reps = nv + 1
+            out = pin.rneaInParallel(
+                self.threads, pool, np.tile(q, (reps, 1)).T, np.tile(v, (reps, 1)).T, self._accelerations(n).T
+            ).T
+            h = out[:n]
+            cols = [out[(j + 1) * n : (j + 2) * n] - h for j in range(nv)]
         b = tau - h
         if nv == 2:  # M = [[m00, m01], [m01, m11]], closed-form solve
             m00, m01, m11 = cols[0][:, 0], cols[1][:, 0], cols[1][:, 1]
