@@ -21,7 +21,7 @@ import numpy as np
 from .. import paper
 from ..controllers import Controller, ReferenceErrorLaw, RobustPID, make_controller
 from ..exceptions import ParameterError
-from ..robot import Robot, load_robot
+from ..robot import Robot
 
 #: Controllers with the reference-error structure ``tau = M^ qdd_r + C^ qd_r + G^ + k s``.
 REFERENCE_ERROR_LAWS = ("robust-pid", "nonlinear-hinf")
@@ -31,7 +31,9 @@ GAMMA_LAWS = REFERENCE_ERROR_LAWS
 
 @functools.lru_cache(maxsize=8)
 def _cached_robot(source: str) -> Robot:
-    return load_robot(source)
+    from ..arms import load_arm
+
+    return load_arm(source)  # as sweeps and `pidrobust simulate` load arms (UR home, continuous joints)
 
 
 def resolve_robot(robot: str | Robot) -> Robot:

@@ -60,7 +60,7 @@ class AttenuationSample:
         status: ``ok`` or ``diverged``.
         w_rms: RMS of |w| [N m]; centroid_hz: power-weighted mean frequency of w [Hz].
         gain: ||s(w) - s(0)|| / ||w|| [rad/s per N m] (the disturbance's own effect).
-        raw_gain: ||s(w)|| / ||w||; e_gain: ||e(w) - e(0)|| / ||w|| [rad per N m s].
+        raw_gain: ||s(w)|| / ||w||; e_gain: ||e(w) - e(0)|| / ||w|| [rad/(N m)].
         a_posteriori: ||s(w)|| / ||w + delta|| (the quantity the passivity bound covers).
         mismatch_ratio: ||delta|| / ||w|| (0 for an exact full-model law).
     """
@@ -247,7 +247,7 @@ class AttenuationStudy:
         """The ratio the passivity bound covers for one sample.
 
         Exact model: ||s(w) - s(0)|| / ||w||; s(0), a residue of the time discretization of the
-        sampled loop (~1e-6 rad s^0.5 on the paper arm at dt = 1e-4 s), is not caused by w.
+        sampled loop (~1e-6 rad s^-0.5 on the paper arm at dt = 1e-4 s), is not caused by w.
         Model mismatch: ||s|| / ||w + delta||.
         """
         return sample.gain if self.exact_model else sample.a_posteriori
