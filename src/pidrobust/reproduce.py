@@ -181,6 +181,21 @@ def _cell(ours: float, theirs: float | None) -> str:
     return f"{ours:.4g} ({theirs:.4g})" if theirs is not None else f"{ours:.4g} (-)"
 
 
+def _table_cells(r: dict, controller_label: str) -> tuple[str, ...]:
+    """One table row as text cells: case, controller, then 'ours (paper)' max|e| and 2-norm per joint, L2."""
+    pm, pn = r["paper_max_abs_error"] or (None, None), r["paper_norm2"] or (None, None)
+    return (
+        r["case"],
+        controller_label,
+        _cell(r["max_abs_error"][0], pm[0]),
+        _cell(r["max_abs_error"][1], pm[1]),
+        _cell(r["norm2"][0], pn[0]),
+        _cell(r["norm2"][1], pn[1]),
+        f"{r['l2'][0]:.4g}",
+        f"{r['l2'][1]:.4g}",
+    )
+
+
 def format_tables(study: Study) -> str:
     """Tables 1-3 as text, like the paper's: each cell 'ours (paper)', plus our L2 norm."""
     lines = []
@@ -189,19 +204,7 @@ def format_tables(study: Study) -> str:
     for table in sorted({r["table"] for r in rows}):
         body = [header]
         for r in (r for r in rows if r["table"] == table):
-            pm, pn = r["paper_max_abs_error"] or (None, None), r["paper_norm2"] or (None, None)
-            body.append(
-                (
-                    r["case"],
-                    r["controller"],
-                    _cell(r["max_abs_error"][0], pm[0]),
-                    _cell(r["max_abs_error"][1], pm[1]),
-                    _cell(r["norm2"][0], pn[0]),
-                    _cell(r["norm2"][1], pn[1]),
-                    f"{r['l2'][0]:.4g}",
-                    f"{r['l2'][1]:.4g}",
-                )
-            )
+            body.append(_table_cells(r, r["controller"]))
         widths = [max(len(row[i]) for row in body) for i in range(len(header))]
         lines.append(
             f"Table {table}: ours (paper) — max |e| [rad], 2-norm [rad] over samples every "
@@ -436,17 +439,7 @@ def _html_table(rows: list[dict], table: int) -> str:
     )
     body = []
     for r in (r for r in rows if r["table"] == table):
-        pm, pn = r["paper_max_abs_error"] or (None, None), r["paper_norm2"] or (None, None)
-        cells = [
-            r["case"],
-            CONTROLLER_LABELS.get(r["controller"], r["controller"]),
-            _cell(r["max_abs_error"][0], pm[0]),
-            _cell(r["max_abs_error"][1], pm[1]),
-            _cell(r["norm2"][0], pn[0]),
-            _cell(r["norm2"][1], pn[1]),
-            f"{r['l2'][0]:.4g}",
-            f"{r['l2'][1]:.4g}",
-        ]
+        cells = _table_cells(r, CONTROLLER_LABELS.get(r["controller"], r["controller"]))
         body.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
     return f"<table>{head}{''.join(body)}</table>"
 
