@@ -106,15 +106,10 @@ class Sample:
 
 
 def payload_frame(robot: Robot) -> str:
-    """The last moving joint's outermost body frame (largest offset from the joint)."""
-    joints = [j for j in range(1, robot.model.njoints) if robot.model.joints[j].shortname() != "JointModelMimic"]
-    last = max(j for j in joints if robot.model.joints[j].nv > 0)
-    frames = [
-        f for f in robot.model.frames if f.parentJoint == last and str(f.type).endswith("BODY") and f.name != "universe"
-    ]
-    if not frames:
-        return robot.model.names[last]
-    return max(frames, key=lambda f: float(np.linalg.norm(f.placement.translation))).name
+    """Where the sampled payload is mounted: the arm's flange (:func:`pidrobust.arms.flange_frame`)."""
+    from ..arms import flange_frame
+
+    return flange_frame(robot)
 
 
 def _bases(robot: Robot) -> dict:

@@ -166,17 +166,8 @@ class _Kinematics:
 
 
 def tip_frame_id(robot: Robot) -> int:
-    """Index of the frame at the tip of the chain: deepest parent joint, then farthest from it.
-
-    (The model's last frame is not always the tip: the paper arm's geared rotor comes last.)
-    """
-    model = robot.model
-
-    def key(i: int):
-        f = model.frames[i]
-        return (len(model.supports[f.parentJoint]), float(np.linalg.norm(f.placement.translation)), i)
-
-    return max(range(len(model.frames)), key=key)
+    """Index of the frame at the tip of the chain (:attr:`pidrobust.robot.Robot.end_effector_frame`)."""
+    return robot.frame_id(robot.end_effector_frame)
 
 
 # ---------------------------------------------------------------------- inline HTML
