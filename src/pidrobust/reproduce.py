@@ -477,8 +477,8 @@ def _write_report_files(study: Study, folder: Path) -> None:
     ]
     for c in claims:
         md.append(
-            f"| {c.text} | {'PASS' if c.passed else 'FAIL'} | "
-            f"{'-' if c.paper_passed is None else ('PASS' if c.paper_passed else 'FAIL')} | {c.evidence} | {c.figure} |"
+            f"| {_md(c.text)} | {'PASS' if c.passed else 'FAIL'} | "
+            f"{'-' if c.paper_passed is None else ('PASS' if c.paper_passed else 'FAIL')} | {_md(c.evidence)} | {c.figure} |"
         )
     md += ["", "## Tables (ours (paper))", "", "```", text_tables, "```", "", "## Interpretation choices", ""]
     md += [f"- **{k}**: {v}" for k, v in choices]
@@ -509,6 +509,11 @@ figure{{display:inline-block;margin:4px}}img{{max-width:520px}}</style></head><b
 <h2>Figures</h2>{figs_html}
 </body></html>"""
     (folder / "report.html").write_text(page)
+
+
+def _md(text: str) -> str:
+    """Text for a Markdown table cell (pipes escaped)."""
+    return text.replace("|", "\\|")
 
 
 def prepare_output(out: str | os.PathLike) -> Path:
