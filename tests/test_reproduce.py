@@ -4,6 +4,7 @@ import csv
 import json
 import os
 
+import numpy as np
 import pytest
 
 from pidrobust import cli, reproduce
@@ -85,3 +86,14 @@ def test_case_selection():
         reproduce.select_cases("case2-lugre")
     with pytest.raises(ValueError, match="Tables 1-3"):
         reproduce.select_cases("4")
+
+
+def test_default_step_is_converged():
+    """At the study's dt the metrics agree with a 4x finer step to 0.5 % (robust PID and computed torque)."""
+    from pidrobust import paper
+
+    for controller in ("robust-pid", "computed-torque"):
+        coarse = paper.run_case("case2-static", controller, duration=2.0).metrics()
+        fine = paper.run_case("case2-static", controller, duration=2.0, dt=paper.DT / 4).metrics()
+        np.testing.assert_allclose(coarse.max_abs_error, fine.max_abs_error, rtol=5e-3)
+        np.testing.assert_allclose(coarse.l2, fine.l2, rtol=5e-3)

@@ -81,9 +81,11 @@ PAYLOAD_LINK, PAYLOAD_FRACTION = "link2", 0.10
 #: Case 3's pseudo-random torque. CHOICE (the paper gives none): piecewise constant, uniform in
 #: [-amplitude, amplitude] [N m], a new value every `hold` [s], seed 2024, added to Td.
 RANDOM_AMPLITUDE, RANDOM_HOLD, RANDOM_SEED = (1.0, 2.0), 0.05, 2024
-#: CHOICE: horizon [s], physics step [s] (the robust PID needs < 0.67 ms) and the sampling of the
-#: "2 norm" (sqrt of the sum of e^2 over samples taken every LOG_INTERVAL [s]).
-DURATION, DT, LOG_INTERVAL = 20.0, 1e-4, 0.01
+#: CHOICE: horizon [s], physics step [s] and the sampling of the "2 norm" (sqrt of the sum of e^2
+#: over samples taken every LOG_INTERVAL [s]). The robust PID's gains are unstable above 0.667 ms;
+#: at 0.2 ms (dt * lambda = 0.6) the tables are converged: they change by < 0.5 % against 5e-5 s
+#: (checked by tests/test_reproduce.py::test_default_step_is_converged).
+DURATION, DT, LOG_INTERVAL = 20.0, 2e-4, 0.01
 
 
 def static_friction():

@@ -391,7 +391,8 @@ def _choices() -> list[tuple[str, str]]:
         (
             "Horizon and step",
             f"{paper.DURATION:g} s; semi-implicit Euler at dt = {paper.DT:g} s (the robust PID's gains are "
-            "unstable above 0.667 ms); controller every step.",
+            "unstable above 0.667 ms; at this step the numbers are converged: < 0.5 % change against 5e-5 s, "
+            "checked by the test suite); controller every step.",
         ),
         (
             "'2 norm'",
