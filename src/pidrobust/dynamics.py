@@ -37,7 +37,9 @@ class BatchDynamics:
         for key, rows in order.items():
             robot = robots[key]
             pool = pin.ModelPool(robot.model, self.threads) if len(rows) > 1 else None
-            self.groups.append((np.array(rows), robot, pool))
+            contiguous = rows == list(range(rows[0], rows[0] + len(rows)))
+            index = slice(rows[0], rows[0] + len(rows)) if contiguous else np.array(rows)  # a slice is a view
+            self.groups.append((index, robot, pool))
         self.single_group = len(self.groups) == 1
         self._unit = np.eye(self.nv)
         self._zero = np.zeros(self.nv)
