@@ -138,12 +138,10 @@ def max_stable_period(robot: Robot, controller: Controller, configurations, dela
     ``(1 or 2) / max_q lambda_max(M(q)^-1 D(q))`` with ``D`` the controller's velocity gain (the
     simulator's rule; 1 with a one-period delay, 2 without).
     """
+    from .simulate import stable_period
+
     Q = np.atleast_2d(np.asarray(configurations, dtype=float))
-    lam = 0.0
-    for q, M in zip(Q, _mass_matrices(robot, Q), strict=True):
-        D = controller.damping_matrix(q)
-        lam = max(lam, float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, D))))))
-    return math.inf if lam <= 0 else (1.0 if delay else 2.0) / lam
+    return stable_period(_mass_matrices(robot, Q), np.stack([controller.damping_matrix(q) for q in Q]), delay)
 
 
 def _diagonal_lambda_max(M: np.ndarray, d: np.ndarray) -> float:

@@ -225,6 +225,16 @@ def stability_limit(
     else:
         q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
         D = np.stack([controller.damping_matrix(q) for q in q_ref])
+    return stable_period(M, D, delay)
+
+
+def stable_period(M: np.ndarray, D: np.ndarray, delay: bool = False) -> float:
+    """The explicit / zero-order-hold stability rule: ``(1 or 2) / max lambda(M^-1 D)`` [s].
+
+    Args:
+        M: mass matrices [kg m^2], shape (S, nv, nv); D: velocity gains [N m s/rad], shape (S, nv, nv)
+            or (1, nv, nv); delay: a one-period delay (limit 1 / lambda instead of 2 / lambda).
+    """
     lam = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, D)))))
     if lam <= 0:
         return math.inf
