@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from ._checks import as_list, check_joint_count, per_joint
 from .exceptions import ParameterError
+from .paper import GAMMA, KP, KV  # the paper's design gains are every law's defaults
 
 
 class Controller:
@@ -112,7 +113,7 @@ class RobustPID(Controller):
     name = "robust-pid"
     constant_damping = True
 
-    def __init__(self, kp=100.0, kv=20.0, gamma=0.0275, m_hat=1.0):
+    def __init__(self, kp=KP, kv=KV, gamma=GAMMA, m_hat=1.0):
         super().__init__()
         self.kp = per_joint(kp, "kp", positive=True)
         self.kv = per_joint(kv, "kv", positive=True)
@@ -188,7 +189,7 @@ class ComputedTorque(_ModelBased):
     name = "computed-torque"
     uses_integral = False
 
-    def __init__(self, nominal, kp=100.0, kv=20.0):
+    def __init__(self, nominal, kp=KP, kv=KV):
         super().__init__(nominal)
         self.kp = per_joint(kp, "kp", positive=True)
         self.kv = per_joint(kv, "kv", positive=True)
@@ -215,7 +216,7 @@ class ReferenceErrorLaw(_ModelBased):
         Eq. 5 alone, else the L2-gain parameter (> 0).
     """
 
-    def __init__(self, nominal, kp=100.0, kv=20.0, gamma=None):
+    def __init__(self, nominal, kp=KP, kv=KV, gamma=None):
         super().__init__(nominal)
         self.kp = per_joint(kp, "kp", positive=True)
         self.kv = per_joint(kv, "kv", positive=True)
@@ -313,7 +314,7 @@ def make_controller(name: str, nominal=None, **gains) -> Controller:
         "robust-pid": lambda: RobustPID(**gains),
         "computed-torque": lambda: ComputedTorque(nominal, **gains),
         "paper-eq5": lambda: ReferenceErrorLaw(nominal, **gains),
-        "nonlinear-hinf": lambda: ReferenceErrorLaw(nominal, **{"gamma": 0.0275, **gains}),
+        "nonlinear-hinf": lambda: ReferenceErrorLaw(nominal, **{"gamma": GAMMA, **gains}),
         "pid": lambda: PID(**gains),
         "pd-gravity": lambda: PDGravity(nominal, **gains),
     }

@@ -32,6 +32,7 @@ import numpy as np
 from ._checks import as_list, per_joint
 from .controllers import ComputedTorque, Controller, RobustPID
 from .exceptions import DimensionError, ParameterError
+from .paper import KP, KV
 from .robot import Robot
 from .trajectory import Trajectory
 
@@ -282,8 +283,8 @@ def design_robust_pid(
     robot: Robot,
     control_period: float = 1e-3,
     *,
-    kp=100.0,
-    kv=20.0,
+    kp=KP,
+    kv=KV,
     gamma=None,
     m_hat=None,
     margin: float = DEFAULT_MARGIN,
