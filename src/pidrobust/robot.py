@@ -476,7 +476,8 @@ def load_robot(source: str | os.PathLike, *, gravity: float | None = None, mimic
             if str(source) not in names:
                 raise RobotLoadError(
                     f"unknown robot {str(source)!r}: give a URDF path, URDF text, 'paper' or one of the "
-                    f"example-robot-data names: {', '.join(names)}"
+                    f"example-robot-data names: {', '.join(names)} (`pidrobust robots` lists the arms that can be "
+                    "simulated)"
                 )
             robot = _load_example_robot(str(source), mimic)
     if gravity is not None:
