@@ -402,6 +402,7 @@ def _run_batch(scenarios: list[Scenario], prepared: list, on_error: str, threads
     errors: list = [None] * B
     tau = held = zero
     i_log = 0
+    delay, last_step, check_every = first.delay, timing.steps - 1, _DIVERGENCE_CHECK_EVERY
     for n0 in range(0, timing.steps, chunk):
         n1 = min(n0 + chunk, timing.steps)
         t_chunk = np.arange(n0, n1) * dt
@@ -421,19 +422,20 @@ def _run_batch(scenarios: list[Scenario], prepared: list, on_error: str, threads
                 else:
                     qm, vm = q, v
                 command = controller(n * dt, qm, vm, q_ref[k], v_ref[k], a_ref[k])
-                if first.delay:
+                if delay:
                     tau, held = (command if n == 0 else held), command
                 else:
                     tau = command
             F = friction.torque(v, z) if has_friction else zero
+            d = dist[local]
             if n % log_every == 0:
                 log_q[i_log] = q
                 log_v[i_log] = v
                 log_tau[i_log] = tau
                 log_fric[i_log] = F
-                log_dist[i_log] = dist[local]
+                log_dist[i_log] = d
                 i_log += 1
-            a = dynamics(q, v, tau - F - dist[local])
+            a = dynamics(q, v, (tau - F - d) if has_friction else (tau - d))
             if stateful:
                 z = friction.advance(v, z, dt)
             v = v + dt * a
@@ -441,7 +443,7 @@ def _run_batch(scenarios: list[Scenario], prepared: list, on_error: str, threads
                 q = q + dt * v
             else:
                 q = np.stack([pin.integrate(s.plant.model, q[i], v[i] * dt) for i, s in enumerate(scenarios)])
-            if n % _DIVERGENCE_CHECK_EVERY == 0 or n == timing.steps - 1:
+            if n % check_every == 0 or n == last_step:
                 ok = (np.abs(v).max(axis=1) < bound) & (np.abs(q).max(axis=1) < bound)
                 bad = alive & ~ok
                 if bad.any():
