@@ -58,7 +58,13 @@ def _groups(tasks: list[tuple[str, str]]) -> list[list[tuple[str, str]]]:
     groups: dict[tuple[str, str], list] = {}
     for k, c in tasks:
         groups.setdefault((c, paper.case(k).friction), []).append((k, c))
-    return list(groups.values())
+    # longest first, so the worker processes finish together (relative costs measured on the paper arm)
+    cost = {"paper-eq5": 3.0, "computed-torque": 2.0}
+    friction_cost = {"dahl": 1.0, "static": 0.7}
+    return sorted(
+        groups.values(),
+        key=lambda g: -len(g) * (cost.get(g[0][1], 1.0) + friction_cost.get(paper.case(g[0][0]).friction, 0.0)),
+    )
 
 
 def select_cases(spec: str | Sequence[str] | None) -> tuple[str, ...]:
