@@ -226,18 +226,15 @@ class ReferenceErrorLaw(_ModelBased):
         self.name = "paper-eq5" if gamma is None else "nonlinear-hinf"
 
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
-        qd_r = v_ref + self.kv * e + self.kp * integral
+        s = de + self.kv * e + self.kp * integral  # the reference error; qd_r = v + s
         qdd_r = a_ref + self.kv * de + self.kp * e
 
-        def one(model, data, qq, vv, vr, ar):
-            # rnea gives M ar + C(q, v) v + G; add C(q, v) (vr - v)
-            C = pin.computeCoriolisMatrix(model, data, qq, vv)
-            return pin.rnea(model, data, qq, vv, ar) + C @ (vr - vv)
+        def one(model, data, qq, vv, ss, ar):
+            # rnea gives M qdd_r + C(q, v) v + G; C(q, v) (qd_r - v) = C(q, v) s completes Eq. 5
+            return pin.rnea(model, data, qq, vv, ar) + pin.computeCoriolisMatrix(model, data, qq, vv) @ ss
 
-        tau = self._rows(one, q, v, qd_r, qdd_r)
-        if self.gamma is not None:
-            tau = tau + self.k * (de + self.kv * e + self.kp * integral)
-        return tau
+        tau = self._rows(one, q, v, s, qdd_r)
+        return tau if self.gamma is None else tau + self.k * s
 
     def damping_matrix(self, q):
         nv = q.shape[-1]
