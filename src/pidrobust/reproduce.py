@@ -13,7 +13,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -128,7 +128,7 @@ def run_study(
     else:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = {pool.submit(_run_group, group, duration, dt, log_interval): group for group in groups}
-            for future in _as_completed(futures):
+            for future in as_completed(futures):
                 record(futures[future], future.result())
     results = {key: results[key] for key in tasks}
     settings = {
@@ -151,12 +151,6 @@ def run_study(
         "gravity": paper.GRAVITY,
     }
     return Study(results, settings, time.perf_counter() - start, keys, tuple(controllers))
-
-
-def _as_completed(futures):
-    from concurrent.futures import as_completed
-
-    return as_completed(futures)
 
 
 # ----------------------------------------------------------------------------- tables

@@ -7,6 +7,7 @@ torques applied from ``t[i]`` for one physics step.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import json
 import os
@@ -188,14 +189,6 @@ def atomic_write(path: str | os.PathLike, write, binary: bool = False) -> None:
             write(f)
         os.replace(tmp, path)
     except BaseException:
-        with _ignore():
+        with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
-
-
-class _ignore:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return True

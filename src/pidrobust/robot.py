@@ -17,10 +17,9 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import DimensionError, ParameterError, RobotLoadError
+from .paper import GRAVITY as PAPER_GRAVITY  # the paper's constants are round with g = 9.8
 from .urdf_check import check_urdf_physics, parse_urdf_xml
 
-#: Gravity of the paper's constants (they come out round with g = 9.8 m/s^2).
-PAPER_GRAVITY = 9.8
 PAPER_URDF_NAME = "paper_two_link.urdf"
 
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import signal
-import sys
 import time
 
 #: Simulated time of ``--case`` runs unless ``--duration`` says otherwise [s].
@@ -145,33 +144,7 @@ def _result_and_robot(args):
 
 
 def run_paper_case(name: str, duration: float, controller: str = "robust-pid"):
-    """The :class:`~pidrobust.result.Result` of the paper's case ``name`` over ``duration`` [s].
-
-    Uses ``pidrobust.paper.run_case`` when this version has it; otherwise (clearly labelled)
-    a run of ``controller`` on the paper arm and trajectory, without friction or disturbance.
-    """
+    """The :class:`~pidrobust.result.Result` of the paper's case ``name`` over ``duration`` [s]."""
     from .. import paper
 
-    run_case = getattr(paper, "run_case", None)
-    if run_case is not None:
-        return run_case(name, controller, duration=duration)
-    from ..controllers import make_controller
-    from ..robot import load_robot
-    from ..simulate import Scenario, simulate
-
-    label = f"case {name!r} (fallback: {controller} on the paper trajectory, no friction or disturbance)"
-    print(
-        f"note: this version has no pidrobust.paper.run_case; showing {label}",
-        file=sys.stderr,
-    )
-    robot = load_robot("paper")
-    scenario = Scenario(
-        robot,
-        make_controller(controller, nominal=robot.copy()),
-        paper.trajectory(),
-        duration=duration,
-        dt=1e-4,
-        log_every=100,
-        label=label,
-    )
-    return simulate(scenario)
+    return paper.run_case(name, controller, duration=duration)
