@@ -165,13 +165,21 @@ class _ModelBased(Controller):
             raise DimensionError(f"{self.name}: nominal model has nv = {self.nominal.nv}, the plant has nv = {nv}")
         super().check_joints(nv)
 
+    def reset(self, shape, period, torque_limit=None):
+        super().reset(shape, period, torque_limit)
+        rows = shape[0] if len(shape) > 1 else 1
+        nominals = getattr(self, "nominals", None) or [self.nominal] * rows
+        self._row_models = [(r.model, r.data) for r in nominals]  # one (model, data) per batch row
+
     def _rows(self, fn, *arrays):
         """Apply ``fn(model, data, *row)`` (one Pinocchio call per state) to (nv,) arrays, or row by row
         to (batch, nv) arrays; a batch built by stacking controllers may hold one nominal per row."""
         if arrays[0].ndim == 1:
             return fn(self.nominal.model, self.nominal.data, *arrays)
-        nominals = getattr(self, "nominals", None) or [self.nominal] * arrays[0].shape[0]
-        return np.stack([fn(r.model, r.data, *row) for r, *row in zip(nominals, *arrays, strict=True)])
+        models = getattr(self, "_row_models", None) or [(self.nominal.model, self.nominal.data)] * arrays[0].shape[0]
+        if len(models) == 1:
+            return fn(*models[0], *(a[0] for a in arrays))[None, :]
+        return np.stack([fn(model, data, *row) for (model, data), *row in zip(models, *arrays, strict=True)])
 
     def describe(self):
         return {**super().describe(), "nominal": self.nominal.name}

@@ -133,7 +133,7 @@ class Stribeck(Friction):
 
     def curve(self, v):
         """The Stribeck curve g(v) [N m] (positive), shape of ``v``."""
-        return self.coulomb + (self.static - self.coulomb) * np.exp(-((v / self.stribeck_velocity) ** 2))
+        return _stribeck_curve(self, v)
 
     def torque(self, v, z):
         return self.curve(v) * _sign(v, self.smoothing) + self.viscous * v
@@ -147,6 +147,11 @@ class Stribeck(Friction):
             "viscous": as_list(self.viscous),
             "smoothing": self.smoothing,
         }
+
+
+def _stribeck_curve(model, v):
+    """g(v) = Fc + (Fs - Fc) exp(-(v / vs)^2) [N m] of a model with coulomb, static, stribeck_velocity."""
+    return model.coulomb + (model.static - model.coulomb) * np.exp(-((v / model.stribeck_velocity) ** 2))
 
 
 def _stribeck_params(model) -> None:
@@ -240,7 +245,7 @@ class LuGre(Friction):
 
     def curve(self, v):
         """The Stribeck curve g(v) [N m], shape of ``v``."""
-        return self.coulomb + (self.static - self.coulomb) * np.exp(-((v / self.stribeck_velocity) ** 2))
+        return _stribeck_curve(self, v)
 
     def state_derivative(self, v, z):
         return v - self.sigma0 * np.abs(v) * z / self.curve(v)
