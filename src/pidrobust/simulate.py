@@ -182,23 +182,39 @@ def _timing(s: Scenario) -> _Timing:
 
 
 def _torque_limit(s: Scenario) -> np.ndarray | None:
-    if s.torque_limit is None:
+    return parse_torque_limit(s.torque_limit, s.plant.nv, s.plant.effort_limit, robot_name=s.plant.name)
+
+
+def parse_torque_limit(
+    value, nv: int, effort_limit, *, robot_name: str = "the robot", no_effort_limit_is_unlimited: bool = False
+) -> np.ndarray | None:
+    """A torque-limit setting as per-joint limits [N m], shape (nv,), or None for no limit.
+
+    Args:
+        value: None, ``"urdf"`` (the URDF effort limits ``effort_limit``) or one / nv values > 0.
+        no_effort_limit_is_unlimited: with ``"urdf"``, a joint without a positive effort limit is
+            unlimited (inf) instead of an error.
+    """
+    if value is None:
         return None
-    if isinstance(s.torque_limit, str):
-        if s.torque_limit != "urdf":
-            raise ParameterError(f"torque_limit must be None, 'urdf' or per-joint values [N m], got {s.torque_limit!r}")
-        limit = s.plant.effort_limit
+    if isinstance(value, str):
+        if value != "urdf":
+            raise ParameterError(f"torque_limit must be None, 'urdf' or per-joint values [N m], got {value!r}")
+        limit = np.asarray(effort_limit, dtype=float)
         if not np.all(limit > 0):
+            if no_effort_limit_is_unlimited:
+                return np.where(limit > 0, limit, np.inf)
             raise ParameterError(
-                f"the URDF of {s.plant.name!r} gives no positive effort limit for every joint: {limit.tolist()}"
+                f"the URDF of {robot_name!r} gives no positive effort limit for every joint: {limit.tolist()}"
             )
-        return limit
-    limit = np.asarray(s.torque_limit, dtype=float)
-    if limit.ndim > 1 or limit.size not in (1, s.plant.nv):
-        raise DimensionError(
-            f"torque_limit must be one value or nv = {s.plant.nv} values [N m], got shape {limit.shape}"
-        )
-    limit = np.broadcast_to(limit, (s.plant.nv,)).copy()
+        return limit.copy()
+    try:
+        limit = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"torque_limit must be numbers [N m], got {value!r}") from None
+    if limit.ndim > 1 or limit.size not in (1, nv):
+        raise DimensionError(f"torque_limit must be one value or nv = {nv} values [N m], got shape {limit.shape}")
+    limit = np.broadcast_to(limit, (nv,)).copy()
     if not np.all(limit > 0):
         raise ParameterError(f"torque_limit must be > 0 [N m], got {limit.tolist()}")
     return limit

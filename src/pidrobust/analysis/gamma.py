@@ -175,17 +175,13 @@ class _GammaRun:
 
 
 def _limit(robot: Robot, torque_limit) -> np.ndarray:
-    if torque_limit is None:
-        return np.full(robot.nv, np.inf)
-    if isinstance(torque_limit, str):
-        if torque_limit != "urdf":
-            raise ParameterError(f"torque_limit must be None, 'urdf' or values [N m], got {torque_limit!r}")
-        limit = robot.effort_limit
-        return np.where(limit > 0, limit, np.inf)
-    limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (robot.nv,)).copy()
-    if not np.all(limit > 0):
-        raise ParameterError(f"torque_limit must be > 0 [N m], got {limit.tolist()}")
-    return limit
+    """Per-joint limits [N m] (inf where none), as the simulator parses them."""
+    from ..simulate import parse_torque_limit
+
+    limit = parse_torque_limit(
+        torque_limit, robot.nv, robot.effort_limit, robot_name=robot.name, no_effort_limit_is_unlimited=True
+    )
+    return np.full(robot.nv, np.inf) if limit is None else limit
 
 
 class _Sweeper:

@@ -179,20 +179,12 @@ def _search_between(points, target, metric, limit, sweeper, steps, tried) -> tup
 
 
 def _as_limit(torque_limit, sweep: GammaSweep) -> np.ndarray:
+    """Per-joint limits [N m] (inf where none), as the simulator parses them."""
+    from ..simulate import parse_torque_limit
+
     nv = len(sweep.joint_names)
-    if torque_limit is None:
-        return np.full(nv, np.inf)
-    if isinstance(torque_limit, str):
-        if torque_limit == "urdf":
-            return np.asarray(sweep.effort_limit, dtype=float)
-        raise ParameterError(f"torque_limit must be None, 'urdf' or values [N m], got {torque_limit!r}")
-    try:
-        limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (nv,)).copy()
-    except ValueError:
-        raise ParameterError(f"torque_limit must be one value or {nv} values [N m], got {torque_limit!r}") from None
-    if not np.all(limit > 0):
-        raise ParameterError(f"torque_limit must be > 0 [N m], got {limit.tolist()}")
-    return limit
+    limit = parse_torque_limit(torque_limit, nv, sweep.effort_limit, no_effort_limit_is_unlimited=True)
+    return np.full(nv, np.inf) if limit is None else limit
 
 
 def _why(p: GammaPoint, target, metric, limit, unit) -> str:
