@@ -191,9 +191,11 @@ def test_lock_fingers_finds_grippers():
 
 # ----------------------------------------------------------------------------- loading arms
 def test_fast_loader_equals_load_robot(ur5, panda):
-    """load_arm's mesh-free loader builds the same model and home as load_robot."""
-    for name, slow in (("ur5", ur5), ("panda", panda)):
-        fast = arms._fast_example_robot(name)
+    """The mesh-free example-robot-data loader builds the same model and home as example-robot-data's own loader."""
+    from pidrobust.robot import _load_example_robot_with_loader
+
+    for name, fast in (("ur5", ur5), ("panda", panda)):
+        slow = _load_example_robot_with_loader(name, None)
         np.testing.assert_array_equal(fast.q_home, slow.q_home)
         q = np.random.default_rng(1).uniform(-1, 1, slow.nq)
         np.testing.assert_array_equal(fast.mass_matrix(q), slow.mass_matrix(q))

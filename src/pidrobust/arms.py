@@ -27,14 +27,13 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, replace
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
 from .exceptions import ParameterError, RobotLoadError
 from .friction import ViscousCoulomb
-from .robot import PAPER_GRAVITY, Description, Robot, load_robot
+from .robot import PAPER_GRAVITY, Robot, load_robot
 
 _UR_HOME = (0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0)
 _PANDA_HOME = (0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4, 0.0, 0.0)
@@ -97,44 +96,6 @@ GRIPPER_PATTERN = re.compile(r"finger|gripper|jaw", re.IGNORECASE)
 
 
 # ---------------------------------------------------------------------------------- loading
-def _example_robot_files(name: str) -> tuple[Path, Path | None, type]:
-    """(URDF path, SRDF path or None, loader class) of an example-robot-data robot, without
-    building the loader (which loads every mesh)."""
-    import example_robot_data
-    from example_robot_data.utils import getModelPath
-
-    cls = example_robot_data.robots_loader.ROBOTS[name]
-    sub = os.path.join(cls.path, cls.urdf_subpath, cls.urdf_filename)
-    model_path = getModelPath(sub)
-    urdf = Path(model_path) / sub
-    srdf = Path(model_path) / cls.path / cls.srdf_subpath / cls.srdf_filename if cls.srdf_filename else None
-    return urdf, srdf, cls
-
-
-def _fast_example_robot(name: str) -> Robot:
-    """Equal to ``load_robot(name)`` (same model and q_home), built straight from the URDF text
-    and the SRDF reference posture: no mesh is loaded (about 20x faster)."""
-    from example_robot_data.utils import RobotLoader
-
-    from .robot import _build_model
-
-    urdf, srdf, cls = _example_robot_files(name)
-    if cls.__init__ is not RobotLoader.__init__:  # a loader with its own post-processing (panda_collision)
-        return load_robot(name)
-    text = urdf.read_text()
-    model = _build_model(text, f"example-robot-data {name!r} ({urdf.name})", None)
-    q_home = None
-    if srdf is not None and not cls.free_flyer:  # load_robot drops free-flyer postures (wrong size)
-        pin.loadReferenceConfigurations(model, str(srdf), False)
-        if cls.ref_posture is not None and cls.ref_posture in model.referenceConfigurations:
-            q_home = pin.normalize(model, model.referenceConfigurations[cls.ref_posture].copy())
-        elif cls.ref_posture is None:
-            q_home = pin.neutral(model)
-    model_path = urdf.parents[len(Path(cls.path, cls.urdf_subpath).parts)]
-    package_dirs = (str(model_path), str(model_path.parent))
-    return Robot(model, Description(name, name, text, str(urdf), package_dirs), q_home)
-
-
 def _angles(model: pin.Model, q: np.ndarray) -> list[float]:
     """Per joint: its value, or the angle of a continuous joint's (cos, sin)."""
     out = []
@@ -277,7 +238,7 @@ def load_arm(
     """
     name = str(source)
     if name in EXAMPLE_ROBOT_ARMS:
-        robot = _fast_example_robot(name)
+        robot = load_robot(name)
         entry = EXAMPLE_ROBOT_ARMS[name]
         if gravity is not None:
             robot.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
@@ -408,5 +369,5 @@ def list_arms() -> tuple[ArmInfo, ...]:
     paper = load_robot("paper", gravity=PAPER_GRAVITY)
     out = [_info("paper", "bundled", paper, "link2", "the paper's 2-link arm (geared rotor as a mimic joint)")]
     for name, entry in EXAMPLE_ROBOT_ARMS.items():
-        out.append(_info(name, "example-robot-data", _fast_example_robot(name), entry.flange, entry.note))
+        out.append(_info(name, "example-robot-data", load_robot(name), entry.flange, entry.note))
     return tuple(out)

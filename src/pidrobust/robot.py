@@ -409,7 +409,45 @@ def example_robot_names() -> list[str]:
     return sorted(example_robot_data.robots_loader.ROBOTS)
 
 
+def _example_robot_files(name: str):
+    """(URDF path, SRDF path or None, loader class) of an example-robot-data robot, without
+    building the loader (which loads every mesh)."""
+    import example_robot_data
+    from example_robot_data.utils import getModelPath
+
+    cls = example_robot_data.robots_loader.ROBOTS[name]
+    sub = os.path.join(cls.path, cls.urdf_subpath, cls.urdf_filename)
+    model_path = getModelPath(sub)
+    urdf = Path(model_path) / sub
+    srdf = Path(model_path) / cls.path / cls.srdf_subpath / cls.srdf_filename if cls.srdf_filename else None
+    return urdf, srdf, cls
+
+
 def _load_example_robot(name: str, mimic: bool | None) -> Robot:
+    """An example-robot-data robot built straight from its URDF text and SRDF reference posture:
+    no mesh is loaded (about 20x faster than the loader). Loaders with their own post-processing
+    (panda_collision) go through :func:`_load_example_robot_with_loader`."""
+    from example_robot_data.utils import RobotLoader
+
+    urdf, srdf, cls = _example_robot_files(name)
+    if cls.__init__ is not RobotLoader.__init__:
+        return _load_example_robot_with_loader(name, mimic)
+    text = urdf.read_text()
+    model = _build_model(text, f"example-robot-data {name!r} ({urdf.name})", mimic)
+    q_home = None
+    if srdf is not None and not cls.free_flyer:  # the loader drops free-flyer postures (wrong size)
+        pin.loadReferenceConfigurations(model, str(srdf), False)
+        if cls.ref_posture is not None and cls.ref_posture in model.referenceConfigurations:
+            q_home = pin.normalize(model, model.referenceConfigurations[cls.ref_posture].copy())
+        elif cls.ref_posture is None:
+            q_home = pin.neutral(model)
+    model_path = urdf.parents[len(Path(cls.path, cls.urdf_subpath).parts)]
+    package_dirs = (str(model_path), str(model_path.parent))
+    return Robot(model, Description(name, name, text, str(urdf), package_dirs), q_home)
+
+
+def _load_example_robot_with_loader(name: str, mimic: bool | None) -> Robot:
+    """The same robot through example-robot-data's own loader (it loads every mesh)."""
     import example_robot_data
 
     loader_cls = example_robot_data.robots_loader.ROBOTS[name]
