@@ -165,22 +165,28 @@ class RandomDisturbance(Disturbance):
         object.__setattr__(self, "seed", seed)
         object.__setattr__(self, "rng", None)
 
-    def _generator(self, stream: int) -> np.random.Generator:
+    def _generator(self, stream: int, skip: int = 0) -> np.random.Generator:
+        """The stream's generator, advanced by ``skip`` draws (each uniform double is one draw)."""
         if isinstance(self.seed, np.random.SeedSequence):
             seq = np.random.SeedSequence(self.seed.entropy, spawn_key=(*self.seed.spawn_key, stream))
         else:
             seq = np.random.SeedSequence(self.seed, spawn_key=(stream,))
-        return np.random.default_rng(seq)
+        bits = np.random.PCG64(seq)  # what default_rng uses
+        if skip:
+            bits.advance(skip)
+        return np.random.Generator(bits)
 
     def values(self, t):
         t = np.asarray(t, dtype=float).reshape(-1)
         nv = self.amplitude.shape[0]
         if self.bandwidth is None:
-            index = np.floor(t / self.hold + 1e-9).astype(np.int64)  # n dt rounding must not delay a switch
-            n = int(index.max(initial=0)) + 1
-            # row-major draws: the first rows are the same whatever n is
-            levels = self._generator(0).uniform(-1.0, 1.0, size=(n, nv))
-            return self.amplitude * levels[np.clip(index, 0, None)]
+            index = np.clip(np.floor(t / self.hold + 1e-9).astype(np.int64), 0, None)  # n dt rounding: no late switch
+            if index.size == 0:
+                return np.zeros((0, nv))
+            first, last = int(index.min()), int(index.max())
+            # level k is row k of one row-major stream of draws: draw only the rows this window needs
+            levels = self._generator(0, skip=first * nv).uniform(-1.0, 1.0, size=(last - first + 1, nv))
+            return self.amplitude * levels[index - first]
         g = self._generator(1)
         freq = g.uniform(0.0, self.bandwidth, size=(self.components, nv))
         freq = np.where(freq == 0.0, self.bandwidth, freq)
