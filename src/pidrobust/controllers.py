@@ -213,6 +213,14 @@ class ComputedTorque(_ModelBased):
         return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
 
 
+def reference_torque(model, data, q, v, s, qdd_r) -> np.ndarray:
+    """Eq. 5's model term ``M(q) qdd_r + C(q, v) qd_r + G(q)`` [N m], shape (nv,), with ``qd_r = v + s``.
+
+    RNEA gives ``M qdd_r + C(q, v) v + G``; ``C(q, v) (qd_r - v) = C(q, v) s`` completes it.
+    """
+    return pin.rnea(model, data, q, v, qdd_r) + pin.computeCoriolisMatrix(model, data, q, v) @ s
+
+
 class ReferenceErrorLaw(_ModelBased):
     """The paper's Eq. 5 (u = 0, ``paper-eq5``) or Eq. 5 + Eq. 7 (``nonlinear-hinf``, gamma given).
 
@@ -237,11 +245,7 @@ class ReferenceErrorLaw(_ModelBased):
         s = de + self.kv * e + self.kp * integral  # the reference error; qd_r = v + s
         qdd_r = a_ref + self.kv * de + self.kp * e
 
-        def one(model, data, qq, vv, ss, ar):
-            # rnea gives M qdd_r + C(q, v) v + G; C(q, v) (qd_r - v) = C(q, v) s completes Eq. 5
-            return pin.rnea(model, data, qq, vv, ar) + pin.computeCoriolisMatrix(model, data, qq, vv) @ ss
-
-        tau = self._rows(one, q, v, s, qdd_r)
+        tau = self._rows(reference_torque, q, v, s, qdd_r)
         return tau if self.gamma is None else tau + self.k * s
 
     def damping_matrix(self, q):

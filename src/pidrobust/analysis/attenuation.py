@@ -37,9 +37,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
-from ..controllers import ReferenceErrorLaw, RobustPID
+from ..controllers import ReferenceErrorLaw, RobustPID, reference_torque
 from ..disturbance import Disturbance, NoDisturbance
 from ..exceptions import ParameterError, SimulationDiverged
 from ..robot import Robot
@@ -156,28 +155,22 @@ def mismatch_torque(plant: Robot, controller, result) -> np.ndarray:
     ``qdd_r = a_ref + kv de + kp e`` (I as in :func:`_common.reference_error`).
     """
     kp, kv, _ = _common.reference_gains(controller)
-    e, de = result.error, result.v_ref - result.v
-    integral = np.cumsum(e, axis=0) * result.log_interval
-    qd_r = result.v_ref + kv * e + kp * integral
-    qdd_r = result.a_ref + kv * de + kp * e
-
-    def reference_torque(model, data, q, v, vr, ar):
-        C = pin.computeCoriolisMatrix(model, data, q, v)
-        return pin.rnea(model, data, q, v, ar) + C @ (vr - v)
+    s = _common.reference_error(result, kp, kv)  # qd_r - v
+    qdd_r = result.a_ref + kv * (result.v_ref - result.v) + kp * result.error
 
     model, data = plant.model, plant.model.createData()
-    out = np.empty_like(qd_r)
+    out = np.empty_like(s)
     nominal = None
     if isinstance(controller, ReferenceErrorLaw):
         nominal = (controller.nominal.model, controller.nominal.model.createData())
     elif not isinstance(controller, RobustPID):
         raise ParameterError(f"no model mismatch defined for controller {controller.name!r}")
     m_hat = None if nominal is not None else np.asarray(controller.m_hat)
-    for i in range(qd_r.shape[0]):
+    for i in range(s.shape[0]):
         q, v = result.q[i], result.v[i]
-        out[i] = reference_torque(model, data, q, v, qd_r[i], qdd_r[i])
+        out[i] = reference_torque(model, data, q, v, s[i], qdd_r[i])
         if nominal is not None:
-            out[i] -= reference_torque(*nominal, q, v, qd_r[i], qdd_r[i])
+            out[i] -= reference_torque(*nominal, q, v, s[i], qdd_r[i])
         else:
             out[i] -= m_hat * qdd_r[i]
     return out
