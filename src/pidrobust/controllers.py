@@ -69,12 +69,18 @@ class Controller:
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref) -> np.ndarray:
         raise NotImplementedError
 
+    def linear_feedback(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The linear feedback about the reference at configuration q: ``(P, Ki, D)``, each (nv, nv),
+        such that the error-dependent torque is ``P e + Ki I + D de`` [N m] (velocity-product terms
+        of the model-based laws, small near the reference, are left out)."""
+        raise NotImplementedError
+
     def damping_matrix(self, q) -> np.ndarray:
         """The velocity-feedback gain D(q) [N m s/rad], shape (nv, nv): tau contains -D v.
 
         The simulator's stability check uses it: with a control period h the loop is stable
         only while ``h * lambda_max(M(q)^-1 D(q)) < 2``."""
-        raise NotImplementedError
+        return self.linear_feedback(q)[2]
 
     def gains(self) -> dict:
         """The gains, JSON-friendly."""
@@ -128,8 +134,9 @@ class RobustPID(Controller):
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
         return self.m_hat * a_ref + self.Kd * de + self.Kp * e + self.Ki * integral
 
-    def damping_matrix(self, q):
-        return _diag(self.Kd, q.shape[-1])
+    def linear_feedback(self, q):
+        nv = q.shape[-1]
+        return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
 
     def gains(self):
         return {
@@ -206,8 +213,9 @@ class ComputedTorque(_ModelBased):
         acc = a_ref + self.kv * de + self.kp * e
         return self._rows(pin.rnea, q, v, acc)
 
-    def damping_matrix(self, q):
-        return self.nominal.mass_matrix(q) * self.kv  # M diag(kv): column j scaled by kv_j
+    def linear_feedback(self, q):
+        M, nv = self.nominal.mass_matrix(q), q.shape[-1]
+        return M @ _diag(self.kp, nv), np.zeros((nv, nv)), M @ _diag(self.kv, nv)
 
     def gains(self):
         return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
@@ -248,9 +256,10 @@ class ReferenceErrorLaw(_ModelBased):
         tau = self._rows(reference_torque, q, v, s, qdd_r)
         return tau if self.gamma is None else tau + self.k * s
 
-    def damping_matrix(self, q):
-        nv = q.shape[-1]
-        return self.nominal.mass_matrix(q) * self.kv + _diag(self.k, nv)
+    def linear_feedback(self, q):
+        M, nv = self.nominal.mass_matrix(q), q.shape[-1]
+        kp, kv, k = _diag(self.kp, nv), _diag(self.kv, nv), _diag(self.k, nv)
+        return M @ kp + k @ kv, k @ kp, M @ kv + k
 
     def gains(self):
         out = {"kp": as_list(self.kp), "kv": as_list(self.kv)}
@@ -274,8 +283,9 @@ class PID(Controller):
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
         return self.Kp * e + self.Ki * integral + self.Kd * de
 
-    def damping_matrix(self, q):
-        return _diag(self.Kd, q.shape[-1])
+    def linear_feedback(self, q):
+        nv = q.shape[-1]
+        return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
 
     def gains(self):
         return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
@@ -297,8 +307,9 @@ class PDGravity(_ModelBased):
         g = self._rows(pin.computeGeneralizedGravity, q)
         return self.Kp * e + self.Kd * de + g
 
-    def damping_matrix(self, q):
-        return _diag(self.Kd, q.shape[-1])
+    def linear_feedback(self, q):
+        nv = q.shape[-1]
+        return _diag(self.Kp, nv), np.zeros((nv, nv)), _diag(self.Kd, nv)
 
     def gains(self):
         return {"Kp": as_list(self.Kp), "Kd": as_list(self.Kd)}

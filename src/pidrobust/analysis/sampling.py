@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..controllers import PID, ComputedTorque, Controller, PDGravity, ReferenceErrorLaw, RobustPID
+from ..controllers import Controller
 from ..exceptions import ParameterError, SimulationDiverged
 from ..robot import Robot
 from ..simulate import stability_limit
@@ -50,25 +50,10 @@ def linear_feedback(controller: Controller, q: np.ndarray) -> tuple[np.ndarray, 
     Raises:
         ParameterError: a controller type this function does not know.
     """
-    nv = q.shape[-1]
-
-    def diag(x):
-        return np.diag(np.broadcast_to(np.asarray(x, dtype=float), (nv,)))
-
-    if isinstance(controller, RobustPID):
-        return diag(controller.Kp), diag(controller.Ki), diag(controller.Kd)
-    if isinstance(controller, ReferenceErrorLaw):
-        Mh = controller.nominal.mass_matrix(q)
-        kp, kv, k = diag(controller.kp), diag(controller.kv), diag(controller.k)
-        return Mh @ kp + k @ kv, k @ kp, Mh @ kv + k
-    if isinstance(controller, ComputedTorque):
-        Mh = controller.nominal.mass_matrix(q)
-        return Mh @ diag(controller.kp), np.zeros((nv, nv)), Mh @ diag(controller.kv)
-    if isinstance(controller, PID):
-        return diag(controller.Kp), diag(controller.Ki), diag(controller.Kd)
-    if isinstance(controller, PDGravity):
-        return diag(controller.Kp), np.zeros((nv, nv)), diag(controller.Kd)
-    raise ParameterError(f"no linear feedback model for controller {controller.name!r}")
+    try:
+        return controller.linear_feedback(q)
+    except NotImplementedError:
+        raise ParameterError(f"no linear feedback model for controller {controller.name!r}") from None
 
 
 def sampled_loop_matrix(
