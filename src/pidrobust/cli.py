@@ -14,6 +14,17 @@ import numpy as np
 from .exceptions import ParameterError, PidRobustError
 
 
+def _at_least_one(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, status 2, no usage dump
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -202,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pidrobust", description="Robust PID tracking control of robot arms on Pinocchio.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     p = sub.add_parser("check", help="cross-check the paper arm's URDF dynamics against the paper")
-    p.add_argument("--samples", type=int, default=1000)
+    p.add_argument("--samples", type=_at_least_one, default=1000, help="random states to compare (>= 1)")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=cmd_check)
     _add_simulate(sub)

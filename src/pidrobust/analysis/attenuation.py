@@ -253,10 +253,13 @@ class AttenuationStudy:
     def claim(self) -> str:
         """What the measurements say about the paper's "gamma is the L2 gain"."""
         ratio = self.measured_gain / self.bound
+        randoms = self.random_gain
+        random_text = (
+            "no random signals" if math.isnan(randoms) else f"random signals {randoms / self.bound:.4f} gamma^2"
+        )
         found = (
             f"worst measured ||s||/||w|| = {self.measured_gain:.4g} = {ratio:.4f} gamma^2 (gamma = {self.gamma:.4g}; "
-            f"search {self.search_gain / self.bound:.4f} gamma^2, random signals {self.random_gain / self.bound:.4f} "
-            "gamma^2)."
+            f"search {self.search_gain / self.bound:.4f} gamma^2, {random_text})."
         )
         weighted = (
             f"The paper's 'gamma is the L2 gain' holds for the weighted output z = s/gamma (worst ||z||/||w|| = "
