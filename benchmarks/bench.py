@@ -30,12 +30,12 @@ import numpy as np
 import pinocchio as pin
 
 import pidrobust
-from pidrobust import paper
-from pidrobust.controllers import RobustPID
-from pidrobust.disturbance import ConstantDisturbance, RandomDisturbance
-from pidrobust.friction import Dahl, ViscousCoulomb
-from pidrobust.simulate import Scenario, simulate, simulate_batch
-from pidrobust.trajectory import default_reference
+from pidrobust.control.laws import RobustPID
+from pidrobust.model.trajectory import default_reference
+from pidrobust.plant.disturbance import ConstantDisturbance, RandomDisturbance
+from pidrobust.plant.friction import Dahl, ViscousCoulomb
+from pidrobust.sim.simulate import Scenario, simulate, simulate_batch
+from pidrobust.studies import paper
 
 TARGETS = {
     "single_paper_ratio": ("<=", 5.0),
@@ -58,9 +58,9 @@ def bare_aba_step(robot, steps: int) -> float:
 
 def panda_locked():
     """Panda with both fingers locked (7 arm joints)."""
-    from pidrobust.arms import load_arm
+    from pidrobust.model.loader import load_robot
 
-    return load_arm("panda", lock_fingers=True)
+    return load_robot("panda", lock_fingers=True)
 
 
 def paper_scenario(robot, i: int, steps: int, dt: float = 1e-4) -> Scenario:
@@ -117,7 +117,7 @@ def measure(repeat: int, quick: bool) -> dict:
     for _ in range(max(1, repeat // 2)):
         rates["paper"].append(n * batch_steps / (per_step(lambda: simulate_batch(paper_batch), 1)))
         rates["panda"].append(n * batch_steps / (per_step(lambda: simulate_batch(panda_batch), 1)))
-    from pidrobust.reproduce import run_study
+    from pidrobust.studies.paper.reproduce import run_study
 
     start = time.perf_counter()
     run_study(duration=2.0 if quick else paper.DURATION)

@@ -55,4 +55,4 @@ def cartesian_robot():
 
 @pytest.fixture(scope="session")
 def paper_reference():
-    return pidrobust.paper.trajectory()
+    return pidrobust.studies.paper.cases.trajectory()

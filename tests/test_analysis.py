@@ -1,4 +1,4 @@
-"""`pidrobust.analysis`: sampling limits, the attenuation check, gamma selection, Monte Carlo, the CLI."""
+"""`pidrobust.studies.analysis`: sampling limits, the attenuation check, gamma selection, Monte Carlo, the CLI."""
 
 import dataclasses
 import json
@@ -8,8 +8,12 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from pidrobust import cli, paper
-from pidrobust.analysis import (
+from pidrobust.cli import main as cli
+from pidrobust.control.laws import RobustPID
+from pidrobust.exceptions import ParameterError
+from pidrobust.sim.simulate import simulate
+from pidrobust.studies import paper
+from pidrobust.studies.analysis import (
     attenuation_study,
     gamma_sweep,
     monte_carlo,
@@ -17,12 +21,9 @@ from pidrobust.analysis import (
     sampling_limit,
     select_gamma,
 )
-from pidrobust.analysis._common import jsonable, robot_source
-from pidrobust.analysis.gamma import DEFAULT_SENSOR
-from pidrobust.analysis.sampling import linear_feedback, sampled_loop_matrix
-from pidrobust.controllers import RobustPID
-from pidrobust.exceptions import ParameterError
-from pidrobust.simulate import simulate
+from pidrobust.studies.analysis._common import jsonable, robot_source
+from pidrobust.studies.analysis.gamma import DEFAULT_SENSOR
+from pidrobust.studies.analysis.sampling import linear_feedback, sampled_loop_matrix
 
 
 def run_cli(argv, capsys):
@@ -218,8 +219,8 @@ def test_runner_batches_like_single_runs_and_applies_measure():
 
 def test_monte_carlo_sample_spec_carries_the_draw(paper_robot):
     """A sample's spec builds its plant (mass scale, then payload), friction and disturbance, seed included."""
-    from pidrobust.analysis.montecarlo import draw_samples, sample_spec
-    from pidrobust.scenario_spec import build_scenario
+    from pidrobust.io.scenario_spec import build_scenario
+    from pidrobust.studies.analysis.montecarlo import draw_samples, sample_spec
 
     robot_mass = sum(paper_robot.model.inertias[j].mass for j in range(1, paper_robot.model.njoints))
     samples = draw_samples(paper_robot, 40, seed=4)

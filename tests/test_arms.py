@@ -7,20 +7,23 @@ import pinocchio as pin
 import pytest
 
 import pidrobust
-from pidrobust import RobotLoadError, arms
-from pidrobust.cli import main
-from pidrobust.controllers import ComputedTorque
-from pidrobust.design import (
+from pidrobust import RobotLoadError
+from pidrobust.cli.main import main
+from pidrobust.control.design import (
     design_computed_torque,
     design_robust_pid,
     inertia_bounds,
     max_stable_period,
     sample_configurations,
 )
+from pidrobust.control.laws import ComputedTorque
 from pidrobust.exceptions import ParameterError, SimulationDiverged
-from pidrobust.friction import NoFriction
-from pidrobust.simulate import Scenario, simulate, stability_limit
-from pidrobust.trajectory import Constant, check_limits, default_reference, reference_home
+from pidrobust.model import arms
+from pidrobust.model.loader import load_robot
+from pidrobust.model.registry import REGISTRY
+from pidrobust.model.trajectory import Constant, check_limits, default_reference, reference_home
+from pidrobust.plant.friction import NoFriction, typical_friction
+from pidrobust.sim.simulate import Scenario, simulate, stability_limit
 
 #: The tracking tests' settings (see docs_snippets/arms.md): 3 s, dt = 0.5 ms, gains designed
 #: along the reference with a stability margin of 2, 2 kg at the flange, typical friction.
@@ -29,12 +32,12 @@ DT, DURATION, PAYLOAD = 5e-4, 3.0, 2.0
 
 @pytest.fixture(scope="module")
 def ur5_arm():
-    return arms.load_arm("ur5")
+    return load_robot("ur5")
 
 
 @pytest.fixture(scope="module")
 def panda_arm():
-    return arms.load_arm("panda", lock_fingers=True)
+    return load_robot("panda", lock_fingers=True)
 
 
 def _arm(name, request):
@@ -48,7 +51,7 @@ def test_robust_pid_tracks_with_payload_and_friction(name, request):
     flange, viscous + Coulomb friction and URDF torque limits."""
     robot = _arm(name, request)
     plant = arms.with_flange_payload(robot, PAYLOAD)
-    friction = arms.typical_friction(robot)
+    friction = typical_friction(robot)
     assert np.all(friction.coulomb > 0) and np.all(friction.viscous > 0)
     reference = default_reference(robot, DURATION)
     design = design_robust_pid(robot, DT, trajectory=reference, duration=DURATION)
@@ -181,20 +184,21 @@ def test_locked_joint_errors(panda):
 
 def test_lock_fingers_finds_grippers():
     """--lock-fingers locks Panda's fingers and SO-100's jaw (a joint named like a link), and refuses a UR5."""
-    assert arms.load_arm("panda", lock_fingers=True).nv == 7
-    so100 = arms.load_arm("so100", lock_fingers=True)
+    assert load_robot("panda", lock_fingers=True).nv == 7
+    so100 = load_robot("so100", lock_fingers=True)
     assert so100.nv == 5 and "gripper" not in so100.joint_names
     assert [f.name for f in so100.model.frames].count("gripper") == 2  # the link and the locked joint's frame
     with pytest.raises(ParameterError, match="no finger or gripper joint"):
-        arms.load_arm("ur5", lock_fingers=True)
+        load_robot("ur5", lock_fingers=True)
 
 
 # ----------------------------------------------------------------------------- loading arms
-def test_fast_loader_equals_load_robot(ur5, panda):
+def test_fast_loader_equals_example_robot_data_loader():
     """The mesh-free example-robot-data loader builds the same model and home as example-robot-data's own loader."""
-    from pidrobust.robot import _load_example_robot_with_loader
+    from pidrobust.model.loader import _load_example_robot, _load_example_robot_with_loader
 
-    for name, fast in (("ur5", ur5), ("panda", panda)):
+    for name in ("ur5", "panda"):
+        fast = _load_example_robot(name, None)
         slow = _load_example_robot_with_loader(name, None)
         np.testing.assert_array_equal(fast.q_home, slow.q_home)
         q = np.random.default_rng(1).uniform(-1, 1, slow.nq)
@@ -204,9 +208,11 @@ def test_fast_loader_equals_load_robot(ur5, panda):
 
 
 def test_continuous_joints_become_revolute():
-    """Kinova's continuous joints are unbounded revolute joints with the same dynamics."""
-    raw = pidrobust.load_robot("kinova")
-    arm = arms.load_arm("kinova")
+    """Kinova's continuous joints are unbounded revolute joints with the same dynamics as Pinocchio's (cos, sin) joints."""
+    from pidrobust.model.loader import _load_source
+
+    raw = _load_source("kinova", REGISTRY["kinova"], None)
+    arm = load_robot("kinova")
     assert (raw.nq, raw.nv) == (9, 6) and (arm.nq, arm.nv) == (6, 6)
     angles = np.random.default_rng(2).uniform(0.5, 2.5, 6)
     q_raw = []
@@ -221,7 +227,7 @@ def test_continuous_joints_become_revolute():
 def test_every_listed_arm_is_a_serial_chain_and_tracks():
     """Every listed example-robot-data arm loads, is one chain (fingers locked) and tracks a 0.5 s
     default reference with designed robust-PID gains."""
-    from pidrobust.arms_cli import check_arm
+    from pidrobust.cli.arms import check_arm
 
     infos = {a.name: a for a in arms.list_arms()}
     assert {"ur5", "panda", "so100", "so101", "kinova", "z1", "xarm7"} <= set(infos)
@@ -233,14 +239,14 @@ def test_every_listed_arm_is_a_serial_chain_and_tracks():
         assert check["ok"], check
 
 
-@pytest.mark.parametrize("name", sorted(arms.EXAMPLE_ROBOT_ARMS))
+@pytest.mark.parametrize("name", sorted(k for k, e in REGISTRY.items() if e.origin == "example-robot-data"))
 def test_default_reference_within_limits(name):
     """The default reference (sines and quintic) starts at rest at home and keeps position, velocity and
     acceleration within the limits; the flange frame exists."""
     try:
-        robot = arms.load_arm(name)
+        robot = load_robot(name)
     except RobotLoadError:  # massless fingers (bravo7_gripper)
-        robot = arms.load_arm(name, lock_fingers=True)
+        robot = load_robot(name, lock_fingers=True)
     assert robot.model.existFrame(arms.flange_frame(robot))
     for shape in ("sines", "quintic"):
         reference = default_reference(robot, 10.0, shape=shape)
@@ -257,7 +263,7 @@ def test_home_moves_off_the_limits(panda):
     lo, hi = panda.lower_position_limit, panda.upper_position_limit
     assert np.all(home > lo) and np.all(home < hi)
     np.testing.assert_allclose(home[:7], panda.q_home[:7])
-    collision = arms.load_arm("panda_collision")
+    collision = load_robot("panda_collision")
     h = reference_home(collision)
     assert np.all(h > collision.lower_position_limit) and np.all(h < collision.upper_position_limit)
 
@@ -320,7 +326,7 @@ def test_user_urdf_with_a_problem_fails_clearly(tmp_path, capsys, old, new, mess
     path = tmp_path / "broken.urdf"
     path.write_text(_USER_ARM.replace(old, new, 1))
     with pytest.raises(RobotLoadError, match=message):
-        arms.load_arm(path)
+        load_robot(path)
     assert main(["simulate", "--robot", str(path), "--duration", "0.1"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("pidrobust simulate: error:") and len(err.strip().splitlines()) == 1
@@ -342,9 +348,9 @@ def test_robots_command_lists_ur5_and_panda(capsys):
 
 def test_simulate_panda_with_locks_and_csv(tmp_path, capsys):
     """`simulate --robot panda --lock-fingers --trajectory FILE.csv` tracks the CSV reference for its length."""
-    from pidrobust.trajectory import save_trajectory_csv
+    from pidrobust.model.trajectory import save_trajectory_csv
 
-    robot = arms.load_arm("panda", lock_fingers=True)
+    robot = load_robot("panda", lock_fingers=True)
     t = np.linspace(0, 1.5, 16)
     q = reference_home(robot) + 0.2 * np.sin(np.pi * t / 1.5)[:, None] * np.linspace(1, 0.4, 7)
     path = save_trajectory_csv(tmp_path / "ref.csv", t, q, robot.joint_names)
@@ -377,9 +383,9 @@ def test_arm_option_errors(capsys):
 
 def test_fast_csv_reference_is_warned_about(tmp_path, capsys):
     """A CSV reference beyond the velocity limit runs, with a warning naming the joint."""
-    from pidrobust.trajectory import save_trajectory_csv
+    from pidrobust.model.trajectory import save_trajectory_csv
 
-    robot = arms.load_arm("ur5")
+    robot = load_robot("ur5")
     home = reference_home(robot)
     q = np.vstack([home, home + np.r_[1.5, 0, 0, 0, 0, 0]])
     path = save_trajectory_csv(tmp_path / "fast.csv", [0.0, 0.5], q, robot.joint_names)
@@ -391,8 +397,8 @@ def test_fast_csv_reference_is_warned_about(tmp_path, capsys):
 def test_typical_friction_needs_effort_limits():
     """Friction scaled from effort limits refuses a URDF without them, naming the joints."""
     with pytest.raises(ParameterError, match=r"joints \['joint1', 'joint2'\] have no effort limit"):
-        arms.typical_friction(arms.load_arm("double_pendulum"))
-    f = arms.typical_friction(arms.load_arm("ur5"))
+        typical_friction(load_robot("double_pendulum"))
+    f = typical_friction(load_robot("ur5"))
     np.testing.assert_allclose(f.coulomb, 0.02 * np.array([150, 150, 150, 28, 28, 28.0]))
 
 

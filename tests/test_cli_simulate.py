@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from pidrobust.result import Result
+from pidrobust.sim.result import Result
 
 METRICS = ("max_abs_error", "norm2", "l2", "rms_error", "peak_torque", "rms_torque", "saturated_fraction")
 

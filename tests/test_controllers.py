@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pidrobust import DimensionError, ParameterError
-from pidrobust.controllers import CONTROLLERS, PID, ComputedTorque, RobustPID, make_controller
+from pidrobust.control.laws import CONTROLLERS, PID, ComputedTorque, RobustPID, make_controller
 
 PERIOD = 1e-4
 

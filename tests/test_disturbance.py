@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from pidrobust import DimensionError, ParameterError, paper
-from pidrobust.disturbance import (
+from pidrobust import DimensionError, ParameterError
+from pidrobust.plant.disturbance import (
     ConstantDisturbance,
     NoDisturbance,
     RandomDisturbance,
@@ -12,6 +12,7 @@ from pidrobust.disturbance import (
     StepDisturbance,
     Sum,
 )
+from pidrobust.studies import paper
 
 T = np.arange(20000) * 1e-3  # 20 s at 1 ms, built as the simulator builds its times (n dt) [s]
 
@@ -159,7 +160,7 @@ def test_adding_a_non_disturbance_is_a_type_error():
 
 def test_random_disturbance_accepts_a_seed_sequence():
     """A numpy SeedSequence seeds the signal like an int does: same sequence, same signal."""
-    from pidrobust.disturbance import RandomDisturbance
+    from pidrobust.plant.disturbance import RandomDisturbance
 
     t = np.linspace(0, 1, 50)
     a = RandomDisturbance(1.0, nv=2, seed=np.random.SeedSequence(5)).values(t)

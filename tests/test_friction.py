@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from pidrobust import DimensionError, ParameterError, paper
-from pidrobust.friction import (
+from pidrobust import DimensionError, ParameterError
+from pidrobust.plant.friction import (
     FRICTION_MODELS,
     Dahl,
     LuGre,
@@ -13,6 +13,7 @@ from pidrobust.friction import (
     ViscousCoulomb,
     friction_from_name,
 )
+from pidrobust.studies import paper
 
 LUGRE = dict(sigma0=1e4, sigma1=50.0, sigma2=0.4, coulomb=1.0, static=1.5, stribeck_velocity=0.1)
 

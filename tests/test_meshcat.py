@@ -10,9 +10,9 @@ import pytest
 import umsgpack
 
 import pidrobust
-from pidrobust.controllers import make_controller
+from pidrobust.control.laws import make_controller
 from pidrobust.exceptions import DimensionError, ParameterError, ViewerError
-from pidrobust.simulate import Scenario, simulate
+from pidrobust.sim.simulate import Scenario, simulate
 from pidrobust.viz import meshcat as mv
 from pidrobust.viz._window import LiveWindow, RecordingWindow
 
@@ -23,7 +23,7 @@ def paper_result(paper_robot):
         Scenario(
             paper_robot,
             make_controller("robust-pid"),
-            pidrobust.paper.trajectory(),
+            pidrobust.studies.paper.cases.trajectory(),
             duration=4.0,
             dt=1e-4,
             log_every=100,
@@ -182,7 +182,7 @@ def test_export_html_function_writes_result_or_configuration(paper_robot, paper_
 
 def test_case_option_runs_a_paper_case(tmp_path, capsys):
     """`pidrobust view --case ... --html` simulates the paper arm and exports its animation."""
-    from pidrobust.cli import main
+    from pidrobust.cli.main import main
 
     out = tmp_path / "case.html"
     assert main(["view", "--case", "case1", "--duration", "0.5", "--html", str(out)]) == 0
@@ -191,7 +191,7 @@ def test_case_option_runs_a_paper_case(tmp_path, capsys):
 
 def test_view_result_file_infers_the_robot(paper_result, tmp_path):
     """`pidrobust view --result FILE --html` loads the robot the result names and exports it."""
-    from pidrobust.cli import main
+    from pidrobust.cli.main import main
 
     saved = paper_result.save(tmp_path / "run.npz")
     assert main(["view", "--result", str(saved), "--speed", "2", "--html", str(tmp_path / "run.html")]) == 0

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 import pidrobust
-from pidrobust.controllers import make_controller
-from pidrobust.simulate import Scenario, simulate
+from pidrobust.control.laws import make_controller
+from pidrobust.sim.simulate import Scenario, simulate
 from pidrobust.viz import meshcat as mv
 
 CHROMIUM = "/usr/bin/chromium"
@@ -59,7 +59,12 @@ def browser(tmp_path_factory):
 @pytest.fixture(scope="module")
 def paper_result(paper_robot):
     scenario = Scenario(
-        paper_robot, make_controller("robust-pid"), pidrobust.paper.trajectory(), duration=4.0, dt=1e-4, log_every=100
+        paper_robot,
+        make_controller("robust-pid"),
+        pidrobust.studies.paper.cases.trajectory(),
+        duration=4.0,
+        dt=1e-4,
+        log_every=100,
     )
     return simulate(scenario)
 

@@ -134,7 +134,7 @@ def test_dies_when_parent_exits_without_closing():
 def test_cli_view_serves_until_interrupted(tmp_path):
     """`pidrobust view` prints a 127.0.0.1 URL, and Ctrl-C (SIGINT) stops it and its server cleanly."""
     cli = subprocess.Popen(
-        [sys.executable, "-m", "pidrobust.cli", "view", "--robot", "paper", "--port", "0"],
+        [sys.executable, "-m", "pidrobust.cli.main", "view", "--robot", "paper", "--port", "0"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -4,9 +4,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pidrobust import DimensionError, ParameterError, load_robot, paper
-from pidrobust.controllers import make_controller
-from pidrobust.simulate import Scenario, simulate
+from pidrobust import DimensionError, ParameterError, load_robot
+from pidrobust.control.laws import make_controller
+from pidrobust.sim.simulate import Scenario, simulate
+from pidrobust.studies import paper
 
 PAYLOAD_INERTIA = np.array([[0.03, 0.001, 0.0], [0.001, 0.025, 0.002], [0.0, 0.002, 0.02]])  # physical: PD, triangle OK
 

@@ -7,7 +7,8 @@ import os
 import numpy as np
 import pytest
 
-from pidrobust import cli, reproduce
+from pidrobust.cli import main as cli
+from pidrobust.studies.paper import reproduce
 
 
 @pytest.fixture(scope="module")
@@ -90,7 +91,7 @@ def test_case_selection():
 
 def test_default_step_is_converged():
     """At the study's dt the metrics agree with a 4x finer step to 0.5 % (robust PID and computed torque)."""
-    from pidrobust import paper
+    from pidrobust.studies import paper
 
     for controller in ("robust-pid", "computed-torque"):
         coarse = paper.run_case("case2-static", controller, duration=2.0).metrics()

@@ -6,11 +6,13 @@ import json
 import numpy as np
 import pytest
 
-from pidrobust import ResultFileError, paper
-from pidrobust.controllers import make_controller
-from pidrobust.disturbance import ConstantDisturbance, RandomDisturbance
-from pidrobust.result import ARRAYS, Result
-from pidrobust.simulate import Measurement, Scenario, simulate
+from pidrobust import ResultFileError
+from pidrobust.control.laws import make_controller
+from pidrobust.plant.disturbance import ConstantDisturbance, RandomDisturbance
+from pidrobust.plant.measurement import Measurement
+from pidrobust.sim.result import ARRAYS, Result
+from pidrobust.sim.simulate import Scenario, simulate
+from pidrobust.studies import paper
 
 GROUPS = ("q", "v", "q_ref", "v_ref", "a_ref", "tau", "tau_friction", "tau_disturbance")
 

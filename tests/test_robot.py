@@ -7,8 +7,9 @@ import pinocchio as pin
 import pytest
 
 import pidrobust
-from pidrobust import RobotLoadError, paper
-from pidrobust.robot import bundled_urdf_path
+from pidrobust import RobotLoadError
+from pidrobust.model.loader import bundled_urdf_path
+from pidrobust.studies import paper
 
 
 def _random_states(robot, rng, n):
@@ -52,7 +53,7 @@ def test_closed_form_batches():
 
 def test_paper_urdf_bodies_are_physical():
     """Every body of the paper URDF has mass > 0 and a PD inertia obeying the triangle inequality."""
-    model = pin.buildModelFromUrdf(str(bundled_urdf_path()), mimic=True)
+    model = pin.buildModelFromUrdf(str(bundled_urdf_path("paper_two_link.urdf")), mimic=True)
     for Y in list(model.inertias)[1:]:
         assert Y.mass > 0
         e = np.sort(np.linalg.eigvalsh(Y.inertia))
@@ -113,7 +114,7 @@ def test_mass_scale_copy(paper_robot):
 
 def test_load_from_text_and_path_agree(paper_robot, tmp_path):
     """Loading the same URDF from text, from a path, and as 'paper' gives the same dynamics."""
-    text = bundled_urdf_path().read_text()
+    text = bundled_urdf_path("paper_two_link.urdf").read_text()
     from_text = pidrobust.load_robot(text, gravity=9.8)
     path = tmp_path / "arm.urdf"
     path.write_text(text)
@@ -126,7 +127,7 @@ def test_load_from_text_and_path_agree(paper_robot, tmp_path):
 
 def test_bundled_urdf_is_in_package_data():
     """The wheel carries the URDF (hatch force-include), so non-editable installs find it."""
-    assert bundled_urdf_path().is_file()
+    assert bundled_urdf_path("paper_two_link.urdf").is_file()
     pyproject = (Path(__file__).resolve().parents[1] / "pyproject.toml").read_text()
     assert '"urdf" = "pidrobust/urdf"' in pyproject
 
@@ -141,7 +142,7 @@ def test_dimension_errors(paper_robot):
 
 # ----------------------------------------------------------------------------- bad input
 def _paper_text():
-    return bundled_urdf_path().read_text()
+    return bundled_urdf_path("paper_two_link.urdf").read_text()
 
 
 @pytest.mark.parametrize(

@@ -6,12 +6,14 @@ import re
 import numpy as np
 import pytest
 
-from pidrobust import DimensionError, ParameterError, SimulationDiverged, UnstableSettingsError, paper
-from pidrobust.controllers import Controller, RobustPID, make_controller
-from pidrobust.disturbance import ConstantDisturbance, RandomDisturbance
-from pidrobust.friction import Dahl, ViscousCoulomb
-from pidrobust.simulate import Measurement, Scenario, check_stability, simulate
-from pidrobust.trajectory import Constant
+from pidrobust import DimensionError, ParameterError, SimulationDiverged, UnstableSettingsError
+from pidrobust.control.laws import Controller, RobustPID, make_controller
+from pidrobust.model.trajectory import Constant
+from pidrobust.plant.disturbance import ConstantDisturbance, RandomDisturbance
+from pidrobust.plant.friction import Dahl, ViscousCoulomb
+from pidrobust.plant.measurement import Measurement
+from pidrobust.sim.simulate import Scenario, check_stability, simulate
+from pidrobust.studies import paper
 
 TD = ConstantDisturbance(paper.TD)
 

@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
-from pidrobust import DimensionError, ParameterError, paper
-from pidrobust.disturbance import ConstantDisturbance, NoDisturbance, RandomDisturbance, Sum
-from pidrobust.friction import Dahl, LuGre, NoFriction, Stribeck, ViscousCoulomb
-from pidrobust.specs import DISTURBANCE_NAMES, apply_payload, parse_disturbance, parse_friction, parse_spec
+from pidrobust import DimensionError, ParameterError
+from pidrobust.io.spec_text import DISTURBANCE_NAMES, apply_payload, parse_disturbance, parse_friction, parse_spec
+from pidrobust.plant.disturbance import ConstantDisturbance, NoDisturbance, RandomDisturbance, Sum
+from pidrobust.plant.friction import Dahl, LuGre, NoFriction, Stribeck, ViscousCoulomb
+from pidrobust.studies import paper
 
 T = np.arange(2000) * 1e-3
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 import pidrobust
-from pidrobust import paper
-from pidrobust.controllers import RobustPID
-from pidrobust.disturbance import ConstantDisturbance, RandomDisturbance
-from pidrobust.friction import Dahl
-from pidrobust.simulate import Scenario, simulate, simulate_batch
-from pidrobust.sweep import expand_points, load_spec, sweep
+from pidrobust.batch.sweep import expand_points, load_spec, sweep
+from pidrobust.control.laws import RobustPID
+from pidrobust.plant.disturbance import ConstantDisturbance, RandomDisturbance
+from pidrobust.plant.friction import Dahl
+from pidrobust.sim.simulate import Scenario, simulate, simulate_batch
+from pidrobust.studies import paper
 
 BASE = {
     "robot": "paper",
@@ -53,8 +53,8 @@ def test_batch_equals_each_scenario_alone(paper_robot):
 
 def test_batch_on_aba_models_equals_single(ur5):
     """For ABA models the batch (abaInParallel) equals the single run (aba) exactly."""
-    from pidrobust.controllers import ComputedTorque
-    from pidrobust.trajectory import default_reference
+    from pidrobust.control.laws import ComputedTorque
+    from pidrobust.model.trajectory import default_reference
 
     ref = default_reference(ur5)
     scenarios = [
@@ -70,7 +70,7 @@ def test_batch_records_divergence_without_stopping_others(paper_robot):
     bad = Scenario(paper_robot, RobustPID(gamma=0.01), paper.trajectory(), duration=0.2, dt=5e-4, stability_check=False)
     out = simulate_batch([good, bad], on_error="return")
     assert isinstance(out[1], pidrobust.SimulationDiverged) and out[1].partial_result is not None
-    assert isinstance(out[0], pidrobust.result.Result) and len(out[0].t) == 400
+    assert isinstance(out[0], pidrobust.sim.result.Result) and len(out[0].t) == 400
 
 
 def test_batch_returns_refused_scenarios_and_runs_the_others(paper_robot):
@@ -113,7 +113,7 @@ def test_sweep_records_failures_and_resumes(tmp_path):
     lines = (out / "rows.jsonl").read_text().splitlines()
     (out / "rows.jsonl").write_text("\n".join(lines[:1]) + '\n{"index": 1, "trunc')  # interrupted mid-write
     calls = []
-    import pidrobust.sweep as sw
+    import pidrobust.batch.sweep as sw
 
     original = sw.run_points
     sw.run_points = lambda chunk: calls.append([i for i, _ in chunk]) or original(chunk)
@@ -141,7 +141,7 @@ def test_sweep_statuses_unstable_and_diverged():
 
 def test_mass_scale_and_exact_seed_keys(paper_robot):
     """mass_scale scales every body before the payload; a 64-bit random seed in a spec string stays exact."""
-    from pidrobust.scenario_spec import build_scenario
+    from pidrobust.io.scenario_spec import build_scenario
 
     seed = 2**62 + 1
     s = build_scenario({**BASE, "mass_scale": 1.2, "payload": "link2:0.5", "disturbance": f"random:amp=1,seed={seed}"})
@@ -164,7 +164,7 @@ def test_sweep_file_and_cli(tmp_path):
     import contextlib
     import io
 
-    from pidrobust import cli
+    from pidrobust.cli import main as cli
 
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
@@ -200,7 +200,7 @@ def test_batch_of_used_and_fresh_models_equals_single_runs(paper_robot):
 
 def test_batch_with_per_row_smoothing_matches_single(paper_robot):
     """Friction smoothing that differs per scenario stacks and gives each scenario's own result."""
-    from pidrobust.friction import ViscousCoulomb
+    from pidrobust.plant.friction import ViscousCoulomb
 
     scenarios = [
         Scenario(
@@ -219,7 +219,7 @@ def test_batch_with_per_row_smoothing_matches_single(paper_robot):
 
 def test_batch_refuses_different_encoder_resolutions(paper_robot):
     """Scenarios quantized with different encoder resolutions cannot share a batch."""
-    from pidrobust.simulate import Measurement
+    from pidrobust.plant.measurement import Measurement
 
     a, b = (
         Scenario(paper_robot, RobustPID(), paper.trajectory(), duration=0.01, measurement=Measurement(q_resolution=r))
@@ -231,18 +231,18 @@ def test_batch_refuses_different_encoder_resolutions(paper_robot):
 
 def test_paper_scenario_builds_every_controller():
     """paper.scenario passes each controller only the gains it takes (pid and pd-gravity included)."""
-    for name in pidrobust.controllers.CONTROLLERS:
+    for name in pidrobust.control.laws.CONTROLLERS:
         assert paper.scenario("case1", name, duration=0.01).controller.name == name
 
 
 def test_saved_settings_rebuild_a_locked_arm(tmp_path):
     """A result's settings name the plant's source and locked joints, enough to rebuild the arm."""
-    from pidrobust.arms import load_arm
-    from pidrobust.controllers import ComputedTorque
-    from pidrobust.trajectory import default_reference
+    from pidrobust.control.laws import ComputedTorque
+    from pidrobust.model.loader import load_robot
+    from pidrobust.model.trajectory import default_reference
 
-    arm = load_arm("panda", lock_fingers=True)
+    arm = load_robot("panda", lock_fingers=True)
     res = simulate(Scenario(arm, ComputedTorque(arm.copy()), default_reference(arm), duration=0.01, dt=1e-3))
-    loaded = pidrobust.result.Result.load(res.save(tmp_path / "r.npz"))
-    rebuilt = load_arm(loaded.settings["plant_source"], lock=dict(loaded.settings["locked_joints"]))
+    loaded = pidrobust.sim.result.Result.load(res.save(tmp_path / "r.npz"))
+    rebuilt = load_robot(loaded.settings["plant_source"], lock=dict(loaded.settings["locked_joints"]))
     assert rebuilt.nq == arm.nq == 7

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from pidrobust import DimensionError, ParameterError, paper
-from pidrobust.trajectory import Constant, QuinticSegments, SumOfSines, default_reference
+from pidrobust import DimensionError, ParameterError
+from pidrobust.model.trajectory import Constant, QuinticSegments, SumOfSines, default_reference
+from pidrobust.studies import paper
 
 QUINTIC = QuinticSegments(times=[0.0, 1.0, 2.5, 4.0], positions=[[0.0, 1.0], [0.5, -1.0], [0.5, 0.0], [-0.2, 0.3]])
 

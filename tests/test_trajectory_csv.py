@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from pidrobust import arms
 from pidrobust.exceptions import DimensionError, ParameterError
-from pidrobust.trajectory import (
+from pidrobust.model.loader import load_robot
+from pidrobust.model.trajectory import (
     CubicSpline,
     default_reference,
     load_trajectory_csv,
@@ -16,7 +16,7 @@ from pidrobust.trajectory import (
 
 @pytest.fixture(scope="module")
 def ur5_arm():
-    return arms.load_arm("ur5")
+    return load_robot("ur5")
 
 
 def _finite_difference_errors(trajectory, t0, t1, n=20001):

@@ -1,5 +1,19 @@
 """pidrobust: joint-space tracking of robot arms under friction, disturbances and payload
-uncertainty, with the decentralized robust H-infinity PID of the paper, on Pinocchio."""
+uncertainty, with the decentralized robust H-infinity PID of the paper, on Pinocchio.
+
+The package is layered; each folder imports only from those below it (checked in CI):
+
+    cli       one module per command (nothing imports it)
+    studies   the paper (constants, closed forms, cases, reproduction) and the analyses
+    viz       Meshcat and matplotlib            batch   many scenarios: executors, sweeps
+    io        the spec grammar (text, TOML, dict) and files
+    sim       Scenario, the step loop, results
+    control   laws, gain schema, design         plant   friction, disturbances, measurement
+    dynamics  forward dynamics of many rows, the stability rule
+    model     Robot, the one loader and its registry, URDF checks, references
+
+This module is the public façade: what the README's examples need.
+"""
 
 import os as _os
 
@@ -9,8 +23,9 @@ import os as _os
 # this when Pinocchio is first imported; set OMP_WAIT_POLICY yourself to override.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-from . import paper  # noqa: E402
-from .exceptions import (
+from pidrobust.batch.sweep import sweep  # noqa: E402
+from pidrobust.control.laws import CONTROLLERS, Controller, make_controller  # noqa: E402
+from pidrobust.exceptions import (  # noqa: E402
     DimensionError,
     ParameterError,
     PidRobustError,
@@ -20,20 +35,33 @@ from .exceptions import (
     UnstableSettingsError,
     ViewerError,
 )
-from .robot import Robot, load_robot
+from pidrobust.model.loader import load_robot  # noqa: E402
+from pidrobust.model.robot import Robot  # noqa: E402
+from pidrobust.sim.result import Result  # noqa: E402
+from pidrobust.sim.simulate import Scenario, simulate, simulate_batch  # noqa: E402
+from pidrobust.studies import analysis, paper  # noqa: E402
 
 __version__ = "0.1.0"
 
 __all__ = [
+    "CONTROLLERS",
+    "Controller",
     "DimensionError",
     "ParameterError",
     "PidRobustError",
+    "Result",
     "ResultFileError",
     "Robot",
     "RobotLoadError",
+    "Scenario",
     "SimulationDiverged",
     "UnstableSettingsError",
     "ViewerError",
+    "analysis",
     "load_robot",
+    "make_controller",
     "paper",
+    "simulate",
+    "simulate_batch",
+    "sweep",
 ]

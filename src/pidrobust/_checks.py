@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .exceptions import DimensionError, ParameterError
+from pidrobust.exceptions import DimensionError, ParameterError
 
 
 def per_joint(value, name: str, *, nonnegative: bool = False, positive: bool = False) -> np.ndarray:

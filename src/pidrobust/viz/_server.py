@@ -26,6 +26,7 @@ import selectors
 import signal
 import subprocess
 import sys
+import types
 import tempfile
 import threading
 import time
@@ -60,7 +61,7 @@ class MeshcatServer:
     """
 
     def __init__(self, port: int = DEFAULT_PORT, *, tries: int = DEFAULT_PORT_TRIES, timeout: float = 20.0):
-        from ..exceptions import ParameterError
+        from pidrobust.exceptions import ParameterError
 
         if not isinstance(port, int) or isinstance(port, bool) or not 0 <= port <= 65535:
             raise ParameterError(f"port must be an integer in [0, 65535] (0: any free port), got {port!r}")
@@ -108,7 +109,7 @@ class MeshcatServer:
 
     # ------------------------------------------------------------------ startup
     def _read_startup_line(self, timeout: float) -> dict:
-        from ..exceptions import ViewerError
+        from pidrobust.exceptions import ViewerError
 
         deadline = time.monotonic() + timeout
         buffer = b""
@@ -234,14 +235,17 @@ def _bind_loopback(port: int, tries: int):
     raise OSError(f"no free port on {LOOPBACK} in [{port}, {port + tries}): {last_error}")
 
 
-def _child_main(argv: list[str]) -> int:
-    import argparse
+def _child_arguments(argv: list[str]) -> dict[str, int]:
+    """``--port N --tries N --parent-pid N`` (written by :class:`MeshcatServer`, never by a user)."""
+    names = ("--port", "--tries", "--parent-pid")
+    values = dict(zip(argv[::2], argv[1::2], strict=False))
+    if len(argv) != 2 * len(names) or set(values) != set(names):
+        raise SystemExit(f"usage: python -m pidrobust.viz._server {' '.join(n + ' N' for n in names)}; got {argv}")
+    return {name[2:].replace("-", "_"): int(values[name]) for name in names}
 
-    parser = argparse.ArgumentParser(description="loopback-only Meshcat server (started by pidrobust)")
-    parser.add_argument("--port", type=int, required=True)
-    parser.add_argument("--tries", type=int, required=True)
-    parser.add_argument("--parent-pid", type=int, required=True)
-    args = parser.parse_args(argv)
+
+def _child_main(argv: list[str]) -> int:
+    args = types.SimpleNamespace(**_child_arguments(argv))
     _arm_parent_death_signal(args.parent_pid)
 
     def report(payload: dict) -> None:

@@ -17,7 +17,7 @@ import base64
 import html
 import os
 
-from ..exceptions import ViewerError
+from pidrobust.exceptions import ViewerError
 
 #: How long a live window waits for the server to acknowledge one command [s].
 COMMAND_TIMEOUT = 15.0

@@ -1,4 +1,4 @@
-"""Meshcat view of a robot: a configuration, or a :class:`~pidrobust.result.Result` as an animation.
+"""Meshcat view of a robot: a configuration, or a :class:`~pidrobust.sim.result.Result` as an animation.
 
 The animation is a Meshcat animation (play / pause / scrub / time scale in the viewer's
 "Animations" panel) of
@@ -32,11 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..exceptions import DimensionError, ParameterError, RobotLoadError, ViewerError
-from ..result import Result, atomic_write
-from ..robot import Robot, load_robot
-from ._server import DEFAULT_PORT, MeshcatServer
-from ._window import LiveWindow, RecordingWindow
+from pidrobust._files import atomic_write
+from pidrobust.exceptions import DimensionError, ParameterError, RobotLoadError, ViewerError
+from pidrobust.model.loader import load_robot
+from pidrobust.model.robot import Robot
+from pidrobust.sim.result import Result
+from pidrobust.viz._server import DEFAULT_PORT, MeshcatServer
+from pidrobust.viz._window import LiveWindow, RecordingWindow
 
 #: Default viewing direction (from the scene centre towards the camera), world frame.
 DEFAULT_VIEW_DIRECTION = (0.55, -1.6, 0.55)
@@ -166,7 +168,7 @@ class _Kinematics:
 
 
 def tip_frame_id(robot: Robot) -> int:
-    """Index of the frame at the tip of the chain (:attr:`pidrobust.robot.Robot.end_effector_frame`)."""
+    """Index of the frame at the tip of the chain (:attr:`pidrobust.model.robot.Robot.end_effector_frame`)."""
     return robot.frame_id(robot.end_effector_frame)
 
 
@@ -201,7 +203,7 @@ class MeshcatView:
     """A Meshcat scene of one robot.
 
     Args:
-        robot: a :class:`~pidrobust.robot.Robot` or a source for :func:`~pidrobust.load_robot`
+        robot: a :class:`~pidrobust.model.robot.Robot` or a source for :func:`~pidrobust.load_robot`
             (``"paper"``, ``"ur5"``, a URDF path).
         live: also serve the scene from a loopback-only Meshcat server (see :attr:`url`).
         port: first port the live server tries (the next ones while taken; 0: any free port).
@@ -363,7 +365,7 @@ class MeshcatView:
         """Animate a simulation result.
 
         Args:
-            result: a :class:`~pidrobust.result.Result` of this robot (``q`` of shape (T, nq)).
+            result: a :class:`~pidrobust.sim.result.Result` of this robot (``q`` of shape (T, nq)).
             speed: playback speed, > 0 (1: real time, 0.5: half speed); the viewer's
                 ``timeScale`` scales it further.
             ghost: show the reference ``q_ref`` as a translucent arm.

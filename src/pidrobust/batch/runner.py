@@ -1,0 +1,138 @@
+"""Run many Python-built scenarios on the machinery of :mod:`pidrobust.batch.sweep`, keeping failures.
+
+``sweep`` runs plain-data specs; this runs Scenarios, or factories building them, for studies
+whose scenarios are no specs (a paper case with a sensor model, ...), with an optional
+``measure(result)`` applied where the run happens. Both cut the items into chunks run here or on
+an executor (``run_chunks``), build and simulate each chunk batched (``run_batched``) and
+classify every outcome in one place (``outcome_status``).
+
+Pinocchio 4.1 pickles a model with mimic joints (the paper arm's geared rotor) but the copy
+crashes the interpreter when used, so a Scenario of the paper arm cannot go to a worker process.
+Give executors *factories* instead: picklable zero-argument callables that build the Scenario in
+the worker (the studies' factories carry a robot source string such as ``"paper"``), or specs.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor
+from dataclasses import dataclass
+
+from pidrobust.batch.sweep import STATUSES, auto_chunk_size, outcome_status, run_batched, run_chunks
+from pidrobust.exceptions import ParameterError
+from pidrobust.sim.result import TrackingMetrics
+
+__all__ = ["STATUSES", "RunRecord", "make_executor", "run_scenarios"]
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """The outcome of one scenario.
+
+    Attributes:
+        index: position in the input list.
+        status: one of :data:`~pidrobust.batch.sweep.STATUSES` (ok, diverged, unstable, error).
+        metrics: the run's TrackingMetrics (None unless ``status == "ok"``).
+        value: what ``measure(result)`` returned (None unless ok or no ``measure``).
+        message: the error message of a failed run ("" when ok).
+        failed_at_s: simulation time [s] of the divergence (None otherwise).
+    """
+
+    index: int
+    status: str
+    metrics: TrackingMetrics | None = None
+    value: object = None
+    message: str = ""
+    failed_at_s: float | None = None
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @classmethod
+    def from_outcome(cls, index: int, outcome, measure: Callable | None = None) -> RunRecord:
+        """The record of an outcome of :func:`~pidrobust.batch.sweep.run_batched` (a Result or an error)."""
+        status, message, failed_at = outcome_status(outcome)
+        if status != "ok":
+            return cls(index, status, message=message, failed_at_s=failed_at)
+        return cls(index, status, outcome.metrics(), None if measure is None else measure(outcome))
+
+    @classmethod
+    def from_row(cls, row: dict, index: int | None = None) -> RunRecord:
+        """The record of a sweep row (``index`` replaces the row's point index)."""
+        metrics = None if row["metrics"] is None else TrackingMetrics.from_dict(row["metrics"])
+        return cls(
+            row["index"] if index is None else index,
+            row["status"],
+            metrics,
+            message=row["error"],
+            failed_at_s=row.get("failed_at_s"),
+        )
+
+
+def _build(item):
+    from pidrobust.sim.simulate import Scenario
+
+    return item if isinstance(item, Scenario) else item()
+
+
+def _run_chunk(chunk: list, measure: Callable | None = None) -> list[RunRecord]:
+    """Records of a chunk of (index, item) pairs, simulated batched (picklable: runs on workers)."""
+    outcomes = run_batched([item for _, item in chunk], _build)
+    return [RunRecord.from_outcome(i, o, measure) for (i, _), o in zip(chunk, outcomes, strict=True)]
+
+
+def run_scenarios(
+    items: Sequence,
+    executor: Executor | None = None,
+    *,
+    measure: Callable | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    chunk_size: int | None = None,
+) -> list[RunRecord]:
+    """Simulate every item and return one :class:`RunRecord` per item, in input order.
+
+    Args:
+        items: Scenarios, or zero-argument callables returning a Scenario (needed with a process
+            executor for robots with mimic joints, see the module doc).
+        executor: None runs in this process; else any ``concurrent.futures.Executor`` (a
+            ``ProcessPoolExecutor``, a Dask client's executor). Items, ``measure`` and its return
+            values must then be picklable.
+        measure: optional ``measure(result) -> value`` applied where the run happens (so big
+            Results need not travel back); its value lands in ``RunRecord.value``.
+        progress: called as ``progress(done, total)`` after each chunk.
+        chunk_size: items per chunk, each chunk simulated batched (None:
+            :func:`~pidrobust.batch.sweep.auto_chunk_size`).
+
+    Diverged and refused runs are recorded (status, message, time), never dropped.
+    """
+    items = list(items)
+    total = len(items)
+    size = auto_chunk_size(total, executor) if chunk_size is None else int(chunk_size)
+    if size < 1:
+        raise ParameterError(f"chunk_size must be >= 1, got {chunk_size}")
+    indexed = list(enumerate(items))
+    chunks = [indexed[k : k + size] for k in range(0, total, size)]
+    records: list = [None] * total
+    done = 0
+
+    def record(batch: list[RunRecord]) -> None:
+        nonlocal done
+        for r in batch:
+            records[r.index] = r
+        done += len(batch)
+        if progress:
+            progress(done, total)
+
+    run_chunks(functools.partial(_run_chunk, measure=measure), chunks, executor, record)
+    return records
+
+
+def make_executor(jobs: int | None):
+    """None for ``jobs`` in (None, 0, 1) (run in process), else a ProcessPoolExecutor of ``jobs`` workers."""
+    if jobs is None or int(jobs) <= 1:
+        return None
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=int(jobs))

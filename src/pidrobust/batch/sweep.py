@@ -1,0 +1,382 @@
+"""Sweeps: many scenarios from a base spec, a grid and / or Monte-Carlo samples.
+
+Each point is a scenario spec (see :mod:`pidrobust.io.scenario_spec`). Points are cut into chunks;
+a chunk runs batched in one process (:func:`~pidrobust.sim.simulate.simulate_batch`), locally by
+default or on any ``concurrent.futures.Executor`` (a ``dask.distributed`` client's
+``get_executor()`` spreads chunks over a cluster). Every point gives one row: its parameters,
+its status (:data:`STATUSES`, with the message) and its metrics per joint; no point is dropped.
+With ``out`` the rows are appended to ``out/rows.jsonl`` as chunks finish, so an interrupted
+sweep resumes without recomputing what is done.
+
+The execution pieces serve every batch of the toolkit, spec points here and Python-built
+scenarios in :func:`pidrobust.batch.runner.run_scenarios`: :func:`run_chunks` (here or on an
+executor), :func:`run_batched` (build, group, simulate batched, keep failures) and
+:func:`outcome_status` (the one classification of an outcome).
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import itertools
+import json
+import os
+from collections.abc import Callable
+from concurrent.futures import Executor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pidrobust._files import atomic_write
+from pidrobust.exceptions import ParameterError, PidRobustError, SimulationDiverged, UnstableSettingsError
+
+_DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice", "integers")
+#: Status of a point: finished; diverged (SimulationDiverged); refused by the pre-run stability
+#: check (UnstableSettingsError); refused for another pidrobust reason (invalid settings).
+STATUSES = ("ok", "diverged", "unstable", "error")
+
+
+def expand_points(
+    base: dict, grid: dict | None = None, samples: dict | None = None, n_samples: int = 0, seed: int = 0
+) -> list[dict]:
+    """The list of point specs: the grid's Cartesian product, each combined with ``n_samples`` draws.
+
+    Args:
+        base: the spec every point starts from.
+        grid: key -> list of values (all combinations).
+        samples: key -> ``[distribution, *args]``: ``["uniform", lo, hi]``, ``["normal", mean, std]``,
+            ``["loguniform", lo, hi]``, ``["integers", lo, hi]`` (hi exclusive), ``["choice", [values]]``.
+        n_samples: Monte-Carlo draws per grid point (0: none; the grid alone).
+        seed: seed of the draws (the same seed gives the same points).
+    """
+    grid = grid or {}
+    samples = samples or {}
+    for key, values in grid.items():
+        if not isinstance(values, list | tuple) or not values:
+            raise ParameterError(f"grid {key!r} must be a non-empty list of values, got {values!r}")
+    if samples and n_samples < 1:
+        raise ParameterError("samples are given but n_samples < 1; set n_samples")
+    rng = np.random.default_rng(seed)
+    combos = [dict(zip(grid, combo, strict=True)) for combo in itertools.product(*grid.values())] or [{}]
+    points = []
+    for combo in combos:
+        for _ in range(max(1, n_samples) if samples else 1):
+            drawn = {key: _draw(rng, key, spec) for key, spec in samples.items()}
+            points.append({**base, **combo, **drawn})
+    return points
+
+
+def _draw(rng, key, spec):
+    if not isinstance(spec, list | tuple) or not spec or spec[0] not in _DISTRIBUTIONS:
+        raise ParameterError(f"sample {key!r}: write [distribution, args...] with a distribution in {_DISTRIBUTIONS}")
+    kind, *args = spec
+    try:
+        if kind == "uniform":
+            return float(rng.uniform(*args))
+        if kind == "normal":
+            return float(rng.normal(*args))
+        if kind == "loguniform":
+            return float(np.exp(rng.uniform(np.log(args[0]), np.log(args[1]))))
+        if kind == "integers":
+            return int(rng.integers(*args))
+        return args[0][int(rng.integers(len(args[0])))]
+    except (TypeError, ValueError, IndexError) as exc:
+        raise ParameterError(f"sample {key!r} = {spec!r}: {exc}") from None
+
+
+def _batch_key(scenario) -> tuple:
+    """What scenarios must share to run in one batch (see simulate_batch)."""
+    return (
+        float(scenario.dt),
+        float(scenario.duration),
+        scenario.control_period,
+        scenario.log_every,
+        scenario.delay,
+        scenario.plant.nq,
+        scenario.plant.nv,
+        type(scenario.controller),
+        type(scenario.friction),
+        scenario.measurement is None,
+    )
+
+
+def outcome_status(outcome) -> tuple[str, str, float | None]:
+    """(status, message, failed_at_s) of an outcome: a Result or the pidrobust error that stopped the run.
+
+    failed_at_s is the simulation time [s] of a divergence, else None.
+    """
+    if isinstance(outcome, SimulationDiverged):
+        return "diverged", str(outcome), outcome.time
+    if isinstance(outcome, UnstableSettingsError):
+        return "unstable", str(outcome), None
+    if isinstance(outcome, PidRobustError):
+        return "error", str(outcome), None
+    return "ok", "", None
+
+
+def run_batched(items: list, build: Callable) -> list:
+    """Build every item (``build(item) -> Scenario``) and simulate them batched; one outcome per item, in order.
+
+    Scenarios that can share a batch (same timing, joints, controller and friction classes) run
+    in one :func:`~pidrobust.sim.simulate.simulate_batch`. An outcome is the item's Result or the
+    pidrobust error that stopped it (while building, refused before running, or diverged); any
+    other exception is a bug and propagates.
+    """
+    outcomes: list = [None] * len(items)
+    groups: dict[tuple, list] = {}
+    for k, item in enumerate(items):
+        try:
+            scenario = build(item)
+        except PidRobustError as exc:
+            outcomes[k] = exc
+            continue
+        groups.setdefault(_batch_key(scenario), []).append((k, scenario))
+    for members in groups.values():
+        for (k, _), outcome in zip(members, _simulate_group([sc for _, sc in members]), strict=True):
+            outcomes[k] = outcome
+    return outcomes
+
+
+def _simulate_group(scenarios: list) -> list:
+    """simulate_batch with failures returned; if the batch as a whole fails, each member runs alone."""
+    from pidrobust.sim.simulate import simulate_batch
+
+    try:
+        return simulate_batch(scenarios, on_error="return")
+    except PidRobustError as exc:
+        if len(scenarios) == 1:
+            return [exc]
+        return [_simulate_group([sc])[0] for sc in scenarios]
+
+
+def run_chunks(work: Callable, chunks: list, executor: Executor | None, record: Callable) -> None:
+    """``record(work(chunk))`` for every chunk, in order here (executor None) or as the executor's workers finish."""
+    if executor is None:
+        for chunk in chunks:
+            record(work(chunk))
+        return
+    futures = [executor.submit(work, chunk) for chunk in chunks]
+    for future in as_completed(futures):
+        record(future.result())
+
+
+def auto_chunk_size(n: int, executor: Executor | None) -> int:
+    """Items per chunk: 64 in this process; with an executor, about 8 chunks (at most 64 items each)."""
+    return 64 if executor is None else max(1, min(64, -(-n // 8)))
+
+
+def run_points(indexed_points: list[tuple[int, dict]]) -> list[dict]:
+    """Run a chunk of (index, spec) points batched; one row per point (picklable: runs on workers)."""
+    from pidrobust.io.scenario_spec import build_scenario
+
+    outcomes = run_batched([spec for _, spec in indexed_points], build_scenario)
+    return [_row(index, spec, outcome) for (index, spec), outcome in zip(indexed_points, outcomes, strict=True)]
+
+
+def _flat(value):
+    return value if isinstance(value, str | int | float) or value is None else json.dumps(value)
+
+
+def _row(index, spec, outcome) -> dict:
+    status, error, failed_at = outcome_status(outcome)
+    metrics = outcome.metrics().to_dict() if status == "ok" else None
+    return {
+        "index": index,
+        "params": spec,
+        "status": status,
+        "error": error,
+        "failed_at_s": failed_at,
+        "metrics": metrics,
+    }
+
+
+@dataclass
+class SweepResult:
+    """All rows of a sweep, in point order. ``rows[i]`` = {index, params, status, error, failed_at_s, metrics}."""
+
+    rows: list[dict]
+
+    def ok(self) -> list[dict]:
+        return [r for r in self.rows if r["status"] == "ok"]
+
+    def table(self) -> tuple[list[str], list[list]]:
+        """Header and flat rows: index, status, error, failed_at_s, each varied parameter, each metric per joint."""
+        keys = sorted({k for r in self.rows for k in r["params"]})
+        varied = [k for k in keys if len({json.dumps(r["params"].get(k)) for r in self.rows}) > 1]
+        metric_names = []
+        for r in self.rows:
+            if r["metrics"]:
+                metric_names = [(m, j) for m, v in r["metrics"].items() if isinstance(v, list) for j in range(len(v))]
+                break
+        header = ["index", "status", "error", "failed_at_s"] + varied + [f"{m}[{j}]" for m, j in metric_names]
+        body = []
+        for r in self.rows:
+            values = [r["index"], r["status"], r["error"], r.get("failed_at_s")]
+            values += [_flat(r["params"].get(k)) for k in varied]
+            values += [(r["metrics"][m][j] if r["metrics"] else "") for m, j in metric_names]
+            body.append(values)
+        return header, body
+
+    def to_csv(self, path) -> Path:
+        header, body = self.table()
+
+        def write(f):
+            w = csv.writer(f)
+            w.writerow(header)
+            w.writerows(body)
+
+        atomic_write(path, write)
+        return Path(path)
+
+    def to_json(self, path) -> Path:
+        atomic_write(path, lambda f: json.dump({"rows": self.rows}, f))
+        return Path(path)
+
+
+def sweep(
+    base: dict,
+    grid: dict | None = None,
+    samples: dict | None = None,
+    n_samples: int = 0,
+    *,
+    seed: int = 0,
+    executor: Executor | None = None,
+    chunk_size: int | None = 64,
+    out: str | os.PathLike | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Run a sweep (see :func:`expand_points`); rows come back in point order.
+
+    Args:
+        base, grid, samples, n_samples, seed: the points.
+        executor, chunk_size, out, progress: see :func:`run_sweep`.
+    """
+    points = expand_points(base, grid, samples, n_samples, seed)
+    return run_sweep(points, executor=executor, chunk_size=chunk_size, out=out, progress=progress)
+
+
+def run_sweep(
+    points: list[dict],
+    *,
+    executor: Executor | None = None,
+    chunk_size: int | None = 64,
+    out: str | os.PathLike | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Run given point specs (a grid of :func:`sweep`, or points drawn by a study); rows in point order.
+
+    Args:
+        points: scenario specs (:mod:`pidrobust.io.scenario_spec`), picklable for an executor.
+        executor: ``None`` runs the chunks here, one after the other (each chunk batched); any
+            ``concurrent.futures.Executor`` runs them on its workers.
+        chunk_size: points per chunk (per batch); None: :func:`auto_chunk_size`.
+        out: a directory for ``rows.jsonl`` (resume), ``results.csv`` and ``results.json``.
+        progress: called as progress(points done, points total).
+    """
+    if chunk_size is None:
+        chunk_size = auto_chunk_size(len(points), executor)
+    if chunk_size < 1:
+        raise ParameterError(f"chunk_size must be >= 1, got {chunk_size}")
+    done: dict[int, dict] = {}
+    journal = None
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        fingerprint = hashlib.sha256(json.dumps(points, sort_keys=True, default=str).encode()).hexdigest()
+        meta = out / "sweep.json"
+        if meta.exists() and json.loads(meta.read_text()).get("fingerprint") != fingerprint:
+            raise ParameterError(f"{str(out)!r} holds a different sweep; choose another --out or delete it")
+        atomic_write(meta, lambda f: json.dump({"fingerprint": fingerprint, "points": len(points)}, f))
+        journal = out / "rows.jsonl"
+        if journal.exists():
+            for line in journal.read_text().splitlines():
+                try:
+                    row = json.loads(line)
+                except json.JSONDecodeError:
+                    continue  # a line cut by an interruption: recomputed
+                done[row["index"]] = row
+    todo = [(i, p) for i, p in enumerate(points) if i not in done]
+    chunks = [todo[k : k + chunk_size] for k in range(0, len(todo), chunk_size)]
+    total = len(points)
+
+    def record(rows):
+        for row in rows:
+            done[row["index"]] = row
+        if journal is not None:
+            with open(journal, "a") as f:
+                f.write("".join(json.dumps(r) + "\n" for r in rows))
+                f.flush()
+                os.fsync(f.fileno())
+        if progress:
+            progress(len(done), total)
+
+    if progress:
+        progress(len(done), total)
+    run_chunks(run_points, chunks, executor, record)
+    result = SweepResult([done[i] for i in range(total)])
+    if out is not None:
+        result.to_csv(out / "results.csv")
+        result.to_json(out / "results.json")
+    return result
+
+
+def load_spec(path: str | os.PathLike) -> dict:
+    """Read a sweep file (TOML): ``[base]``, ``[grid]``, ``[samples]``, and ``n_samples``, ``seed``,
+    ``chunk_size`` at the top level."""
+    try:
+        import tomllib
+    except ImportError:  # Python 3.10
+        import tomli as tomllib
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"sweep file {str(path)!r} does not exist")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{str(path)!r} is not valid TOML: {exc}") from None
+    unknown = set(data) - {"base", "grid", "samples", "n_samples", "seed", "chunk_size"}
+    if unknown:
+        raise ParameterError(
+            f"{str(path)!r}: unknown section(s) {sorted(unknown)}; valid: base, grid, samples, "
+            "n_samples, seed, chunk_size"
+        )
+    return data
+
+
+def dask_executor(address: str | None = None, local_workers: int | None = None):
+    """A ``concurrent.futures.Executor`` on Dask and the function that closes it.
+
+    Args:
+        address: a running dask.distributed scheduler's address; or
+        local_workers: start a local cluster of that many worker processes, on 127.0.0.1 only
+            (its dashboard too).
+
+    Returns:
+        ``(executor, close)``; ``(None, no-op)`` when neither is given (run in this process).
+    """
+    if address is None and local_workers is None:
+        return None, lambda: None
+    try:
+        from dask.distributed import Client, LocalCluster
+    except ImportError:
+        raise ParameterError("--dask / --local-cluster need dask.distributed: pip install 'pidrobust[dask]'") from None
+    if address is not None:
+        client = Client(address)
+        return client.get_executor(), client.close
+    if local_workers < 1:
+        raise ParameterError(f"a local Dask cluster needs at least 1 worker (--local-cluster), got {local_workers}")
+    cluster = LocalCluster(
+        n_workers=local_workers,
+        threads_per_worker=1,
+        host="127.0.0.1",
+        dashboard_address="127.0.0.1:0",
+        processes=True,
+    )
+    client = Client(cluster)
+
+    def close():
+        client.close()
+        cluster.close()
+
+    return client.get_executor(), close

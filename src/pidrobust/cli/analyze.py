@@ -1,0 +1,425 @@
+"""``pidrobust analyze gamma|sampling|attenuation|montecarlo``: the four studies from the command line.
+
+Each prints a short table (or one JSON object with ``--json``) and, with ``--out DIR``, writes its
+CSV table(s), a JSON file and a PNG figure into DIR. Bad arguments exit with status 2 and a
+one-line message; ``gamma --target-error`` exits 1 when no gamma meets the target.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+
+# ----------------------------------------------------------------------------- argument types
+def _floats(text: str) -> list[float]:
+    try:
+        values = [float(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r} needs finite numbers")
+    return values
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return value
+
+
+def _nonnegative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    value = _nonnegative_int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def _gammas(text: str):
+    """``lo:hi:n`` (n log-spaced values), ``a,b,c``, or ``none``."""
+    if text.strip().lower() == "none":
+        return None
+    if ":" in text:
+        parts = text.split(":")
+        try:
+            lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
+        except (ValueError, IndexError):
+            raise argparse.ArgumentTypeError(f"{text!r}: write LO:HI:N, e.g. 0.01:0.3:8") from None
+        if len(parts) != 3 or not (0 < lo < hi and n >= 2):
+            raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO < HI and N >= 2")
+        return [float(g) for g in np.geomspace(lo, hi, n)]
+    values = _floats(text)
+    if any(v <= 0 for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r}: gammas must be > 0")
+    return values
+
+
+def _range(text: str) -> tuple[float, float]:
+    values = _floats(text)
+    if len(values) != 2 or values[0] > values[1]:
+        raise argparse.ArgumentTypeError(f"{text!r}: write LO,HI with LO <= HI")
+    return values[0], values[1]
+
+
+def _torque_limit(text: str):
+    if text.strip().lower() == "none":
+        return None
+    if text.strip().lower() == "urdf":
+        return "urdf"
+    values = _floats(text)
+    if any(v <= 0 for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r}: torque limits must be > 0 [N m]")
+    return values[0] if len(values) == 1 else values
+
+
+def _joint_values(values):
+    if values is None:
+        return None
+    return values[0] if len(values) == 1 else np.array(values)
+
+
+# ----------------------------------------------------------------------------- output
+def _emit(args, summary: dict, study, text: str) -> None:
+    paths = study.write(args.out) if args.out else []
+    if args.json:
+        from pidrobust.studies.analysis._common import jsonable
+
+        print(json.dumps(jsonable(summary)))
+        return
+    print(text)
+    for path in paths:
+        print(f"wrote {path}")
+
+
+def _table(rows: list[tuple]) -> str:
+    widths = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(str(c).rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows)
+
+
+def _v(x, fmt=".3g") -> str:
+    arr = np.atleast_1d(np.asarray(x, dtype=float))
+    return ",".join(format(v, fmt) for v in arr)
+
+
+# ----------------------------------------------------------------------------- commands
+def cmd_gamma(args) -> int:
+    from pidrobust.io.spec_text import parse_disturbance, parse_friction
+    from pidrobust.plant.measurement import Measurement
+    from pidrobust.studies.analysis._common import resolve_robot
+    from pidrobust.studies.analysis.gamma import gamma_sweep
+    from pidrobust.studies.analysis.selection import select_gamma
+
+    robot = resolve_robot(args.robot)
+    measurement = None
+    if args.encoder_bits or args.v_noise:
+        measurement = Measurement(
+            q_resolution=2 * math.pi / 2**args.encoder_bits if args.encoder_bits else 0.0,
+            v_noise=args.v_noise,
+            seed=args.seed,
+        )
+    sweep = gamma_sweep(
+        args.robot,
+        args.gammas,
+        controller=args.controller,
+        kp=args.kp,
+        kv=args.kv,
+        m_hat=_joint_values(args.m_hat),
+        case=args.case,
+        duration=args.duration,
+        dt=args.dt,
+        control_period=args.control_period,
+        measurement=measurement,
+        friction=None if args.friction is None else parse_friction(args.friction, robot),
+        disturbance=None if args.disturbance is None else parse_disturbance(args.disturbance, robot.nv, args.seed),
+        torque_limit=args.torque_limit,
+    )
+    selection = None
+    if args.target_error is not None:
+        selection = select_gamma(
+            args.target_error, args.torque_limit, sweep=sweep, metric=args.metric, refine=args.refine
+        )
+    summary = sweep.summary()
+    if selection is not None:
+        summary["selection"] = selection.summary()
+    rows = [("gamma", "status", "max|e| [rad]", "L2 [rad s^.5]", "peak tau [N m]", "rms tau [N m]", "h_max [ms]")]
+    for p in sweep.points:
+        rows.append(
+            (
+                f"{p.gamma:.4g}",
+                p.status,
+                _v(p.max_abs_error),
+                _v(p.l2),
+                _v(p.peak_torque),
+                _v(p.rms_torque),
+                f"{p.predicted_period_s * 1e3:.3g}",
+            )
+        )
+    text = f"{robot.name}, {args.controller}: per joint, torque limit {_v(sweep.torque_limit)} N m\n" + _table(rows)
+    if selection is not None:
+        text += "\n" + selection.message
+    _emit(args, summary, _WithSelection(sweep, selection), text)
+    return 1 if selection is not None and not selection.found else 0
+
+
+class _WithSelection:
+    def __init__(self, sweep, selection):
+        self.sweep, self.selection = sweep, selection
+
+    def write(self, out):
+        return self.sweep.write(out, self.selection)
+
+
+def cmd_sampling(args) -> int:
+    from pidrobust.studies.analysis.sampling import sampling_study
+
+    study = sampling_study(
+        args.robot,
+        args.controller,
+        gamma=args.gamma,
+        gammas=args.gammas,
+        kp=args.kp,
+        kv=args.kv,
+        m_hat=_joint_values(args.m_hat),
+        duration=args.duration,
+        periods=args.periods,
+        substeps=args.substeps,
+        rtol=args.rtol,
+        delay=args.delay,
+    )
+    p = study.point
+    rows = [("gamma", "predicted [ms]", "sampled loop [ms]", "simulated [ms]", "diff", "frozen unstable")]
+    for q in study.curve.points if study.curve is not None else [p]:
+        rows.append(
+            (
+                "-" if q.gamma is None else f"{q.gamma:.4g}",
+                f"{q.predicted_period_s * 1e3:.4g}",
+                f"{q.refined_period_s * 1e3:.4g}",
+                f"[{q.simulated_period_s * 1e3:.4g}, {q.simulated_unstable_period_s * 1e3:.4g})",
+                f"{q.relative_difference:+.1%}",
+                f"{q.frozen_unstable_fraction:.0%}",
+            )
+        )
+    text = (
+        f"{study.robot}, {p.controller}: largest stable control period (zero-order hold, dt = period / {p.substeps}, "
+        f"bisection to {p.rtol:.0%}); lambda_min(M) = {p.lambda_min_M:.4g} kg m^2 at t = {p.lambda_min_t_s:.3g} s\n"
+        + _table(rows)
+    )
+    _emit(args, study.summary(), study, text)
+    return 0
+
+
+def cmd_attenuation(args) -> int:
+    from pidrobust.studies.analysis.attenuation import attenuation_study
+
+    study = attenuation_study(
+        args.robot,
+        args.controller,
+        gamma=args.gamma,
+        kp=args.kp,
+        kv=args.kv,
+        m_hat=_joint_values(args.m_hat),
+        signals=args.signals,
+        search_starts=args.search_starts,
+        search_steps=args.search_steps,
+        power_iterations=args.power_steps,
+        duration=args.duration,
+        dt=args.dt,
+        amplitude_range=args.amplitude,
+        seed=args.seed,
+    )
+    s = study.summary()
+    rows = [
+        ("quantity", "value", "/ gamma^2"),
+        ("bound gamma^2 = 1/k", f"{study.bound:.5g}", "1"),
+        ("measured max ||s||/||w||", f"{study.measured_gain:.5g}", f"{study.measured_gain / study.bound:.5f}"),
+        ("  random signals", f"{study.random_gain:.5g}", f"{study.random_gain / study.bound:.5f}"),
+        ("  search", f"{study.search_gain:.5g}", f"{study.search_gain / study.bound:.5f}"),
+        ("  linearized loop", f"{study.linear_gain:.5g}", f"{study.linear_gain / study.bound:.5f}"),
+        (
+            "max ||s(w)||/||w|| incl. s(0)" if study.exact_model else "max ||s||/||w + delta||",
+            f"{s['a_posteriori_max']:.5g}",
+            f"{s['a_posteriori_max'] / study.bound:.5f}",
+        ),
+        ("||s(0)|| (no disturbance)", f"{study.settings['baseline_s_norm']:.3g}", ""),
+        ("gamma (the paper's 'L2 gain')", f"{study.gamma:.5g}", f"{study.gamma / study.bound:.4g}"),
+    ]
+    text = (
+        f"{study.settings['robot']}, {study.controller}: {len(study.samples)} signals, "
+        f"bound {'holds' if study.holds else 'VIOLATED'}\n" + _table(rows) + "\n" + study.claim()
+    )
+    _emit(args, s, study, text)
+    return 0
+
+
+def cmd_montecarlo(args) -> int:
+    from pidrobust.batch.runner import make_executor
+    from pidrobust.studies.analysis.montecarlo import Distributions, monte_carlo
+
+    d = Distributions()
+    changes = {}
+    if args.payload_mass is not None:
+        changes["payload_mass"] = args.payload_mass
+    if args.mass_scale is not None:
+        changes["mass_scale"] = args.mass_scale
+    if args.friction_scale is not None:
+        changes["friction_scale"] = args.friction_scale
+    if args.friction_models is not None:
+        changes["friction_models"] = tuple(x.strip() for x in args.friction_models.split(",") if x.strip())
+    import dataclasses
+
+    d = dataclasses.replace(d, **changes)
+    controllers = tuple(x.strip() for x in args.controllers.split(",") if x.strip())
+    executor = make_executor(args.jobs)
+    interactive = sys.stderr.isatty()
+
+    def progress(done, total):
+        if interactive:
+            sys.stderr.write(f"\r[{done}/{total}]")
+            sys.stderr.flush()
+
+    try:
+        study = monte_carlo(
+            args.robot,
+            args.samples,
+            controllers,
+            distributions=d,
+            gamma=args.gamma,
+            duration=args.duration,
+            dt=args.dt,
+            torque_limit=args.torque_limit,
+            seed=args.seed,
+            executor=executor,
+            progress=progress,
+        )
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if interactive:
+            sys.stderr.write("\n")
+    rows = [("controller", "ok", "diverged", "saturated", "max|e| p5/p50/p95 [rad]", "peak tau p5/p50/p95 [N m]")]
+    for r in study.summary_rows():
+        pct = study.percentiles
+
+        def triple(metric, r=r, pct=pct):
+            vals = [r.get(f"{metric}_p{p:g}") for p in pct]
+            return "/".join("-" if v is None else f"{v:.3g}" for v in vals)
+
+        rows.append(
+            (
+                r["controller"],
+                f"{r['finished']}/{r['runs']}",
+                f"{r['diverged_fraction']:.0%}",
+                f"{r['saturated_fraction']:.0%}",
+                triple("max_abs_error"),
+                triple("peak_torque"),
+            )
+        )
+    text = f"{study.settings['robot']}: {len(study.samples)} samples, torque limit {study.torque_limit}\n" + _table(
+        rows
+    )
+    _emit(args, study.summary(), study, text)
+    return 0
+
+
+# ----------------------------------------------------------------------------- parsers
+def _common_options(p, controllers, default_controller, seed=True) -> None:
+    p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name (ur5, ...) or a URDF path")
+    p.add_argument("--controller", default=default_controller, choices=controllers)
+    p.add_argument("--kp", type=_positive, default=None, help="reference-error gain kp [1/s^2] (paper: 100)")
+    p.add_argument("--kv", type=_positive, default=None, help="reference-error gain kv [1/s] (paper: 20)")
+    p.add_argument("--m-hat", type=_floats, default=None, help="robust PID nominal inertias [kg m^2], one or per joint")
+    if seed:
+        p.add_argument("--seed", type=int, default=0, help="seed of the random parts")
+    p.add_argument("--out", default=None, help="directory for the CSV / JSON tables and the PNG figure")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def register(sub) -> None:
+    """Add ``analyze`` and its four sub-commands to the ``pidrobust`` parser."""
+    analyze = sub.add_parser("analyze", help="tuning gamma, sampling limits, attenuation check, Monte Carlo")
+    studies = analyze.add_subparsers(dest="study", required=True, parser_class=type(analyze))
+    gamma_laws = ("robust-pid", "nonlinear-hinf")
+
+    p = studies.add_parser("gamma", help="error and torque against gamma; pick gamma for an error target")
+    _common_options(p, gamma_laws, "robust-pid")
+    p.add_argument("--gammas", type=_gammas, default="0.01:0.3:8", help="LO:HI:N (log-spaced) or a,b,c")
+    p.add_argument("--case", default="case1", help="paper case of the setting (paper arm only)")
+    p.add_argument("--duration", type=_positive, default=3.0, help="horizon [s]")
+    p.add_argument(
+        "--dt", type=_positive, default=None, help="physics step [s] (default: stable for the smallest gamma)"
+    )
+    p.add_argument("--control-period", type=_positive, default=None, help="fixed control period [s] (multiple of dt)")
+    p.add_argument("--encoder-bits", type=_nonnegative_int, default=16, help="encoder bits per turn (0: exact q)")
+    p.add_argument("--v-noise", type=float, default=0.01, help="velocity noise std [rad/s] (0: exact v)")
+    p.add_argument(
+        "--friction", default=None, help="none|static|stribeck|dahl|lugre[:key=values] (replaces the case's)"
+    )
+    p.add_argument("--disturbance", action="append", default=None, help="e.g. constant:-10,20 (replaces the case's)")
+    p.add_argument("--torque-limit", type=_torque_limit, default="urdf", help="'urdf', 'none' or values [N m]")
+    p.add_argument("--target-error", type=_positive, default=None, help="select the largest gamma meeting this error")
+    p.add_argument("--metric", default="max_abs_error", choices=("max_abs_error", "norm2", "l2"))
+    p.add_argument("--refine", type=_nonnegative_int, default=4, help="bisection steps between grid gammas")
+    p.set_defaults(func=cmd_gamma)
+
+    from pidrobust.control.laws import CONTROLLERS
+
+    p = studies.add_parser("sampling", help="largest stable control period: predicted, refined, simulated")
+    _common_options(p, tuple(c for c in CONTROLLERS if c not in ("pid", "pd-gravity")), "robust-pid", seed=False)
+    p.add_argument("--gamma", type=_positive, default=None, help="gamma of the headline numbers (paper: 0.0275)")
+    p.add_argument("--gammas", type=_gammas, default="0.01,0.05,0.1,0.2", help="curve gammas (LO:HI:N, a,b,c or none)")
+    p.add_argument("--duration", type=_positive, default=1.0, help="shortest simulated horizon [s]")
+    p.add_argument("--periods", type=_positive_int, default=2000, help="horizon at least this many predicted periods")
+    p.add_argument("--substeps", type=_positive_int, default=10, help="physics steps per control period")
+    p.add_argument("--rtol", type=_positive, default=0.01, help="bisection tolerance (relative bracket width)")
+    p.add_argument("--delay", action="store_true", help="apply each torque one period late")
+    p.set_defaults(func=cmd_sampling)
+
+    p = studies.add_parser("attenuation", help="measured ||s||/||w|| against the bound gamma^2")
+    _common_options(p, gamma_laws, "nonlinear-hinf")
+    p.add_argument("--gamma", type=_positive, default=None, help="gamma (paper: 0.0275)")
+    p.add_argument("--signals", type=_nonnegative_int, default=15, help="random signals")
+    p.add_argument("--search-starts", type=_nonnegative_int, default=5, help="random starts of the multi-sine search")
+    p.add_argument("--search-steps", type=_nonnegative_int, default=10, help="local refinement steps")
+    p.add_argument("--power-steps", type=_nonnegative_int, default=6, help="block power steps on the linearized loop")
+    p.add_argument("--duration", type=_positive, default=1.0, help="horizon [s]")
+    p.add_argument(
+        "--dt", type=_positive, default=None, help="physics step = control period [s] (default 1e-4, or stable)"
+    )
+    p.add_argument("--amplitude", type=_range, default=(0.1, 50.0), help="RMS torque range LO,HI [N m]")
+    p.set_defaults(func=cmd_attenuation)
+
+    p = studies.add_parser("montecarlo", help="percentiles over payload, mass, friction and disturbance draws")
+    p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
+    p.add_argument("--controllers", default="robust-pid,nonlinear-hinf,computed-torque", help="comma-separated names")
+    p.add_argument("--samples", type=_positive_int, default=8, help="number of draws")
+    p.add_argument("--gamma", type=_positive, default=None, help="gamma of the gamma laws (paper: 0.0275)")
+    p.add_argument("--duration", type=_positive, default=2.0, help="horizon [s]")
+    p.add_argument("--dt", type=_positive, default=None, help="physics step [s] (default: stable for every controller)")
+    p.add_argument("--torque-limit", type=_torque_limit, default="urdf", help="applied limit: 'urdf', 'none' or values")
+    p.add_argument("--payload-mass", type=_range, default=None, help="LO,HI [kg] (default 0,1)")
+    p.add_argument("--mass-scale", type=_range, default=None, help="LO,HI (default 0.9,1.1)")
+    p.add_argument("--friction-models", default=None, help="subset of none,static,dahl,lugre,stribeck")
+    p.add_argument("--friction-scale", type=_range, default=None, help="LO,HI (default 0.5,1.5)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the draws")
+    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (1: in process)")
+    p.add_argument("--out", default=None, help="directory for the CSV / JSON tables and the PNG figure")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_montecarlo)

@@ -1,0 +1,50 @@
+"""``pidrobust reproduce``: the paper's study, its tables, claims and report."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+from pidrobust.studies import paper
+from pidrobust.studies.paper.reproduce import (
+    check_claims,
+    format_tables,
+    prepare_output,
+    run_study,
+    select_cases,
+    write_report,
+)
+
+
+def cmd_reproduce(args) -> int:
+    out = prepare_output(args.out)
+    cases = select_cases(args.cases)
+    interactive = sys.stderr.isatty() and not os.environ.get("CI")
+
+    def progress(done, total, label):
+        if interactive:
+            sys.stderr.write(f"\r[{done}/{total}] {label:<40}")
+            sys.stderr.flush()
+
+    study = run_study(cases, duration=args.duration, dt=args.dt, jobs=args.jobs, progress=progress)
+    if interactive:
+        sys.stderr.write("\n")
+    print(format_tables(study))
+    for claim in check_claims(study):
+        paper_verdict = (
+            "" if claim.paper_passed is None else f" (published numbers: {'PASS' if claim.paper_passed else 'FAIL'})"
+        )
+        print(f"[{'PASS' if claim.passed else 'FAIL'}] {claim.text}{paper_verdict}\n       {claim.evidence}")
+    folder = write_report(study, out)
+    print(f"\n{len(study.results)} runs in {study.seconds:.1f} s; report: {folder / 'report.html'}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("reproduce", help="reproduce the paper's Tables 1-3 and Figs. 1-10, with a report")
+    p.add_argument("--out", default="pidrobust-report", help="report directory (replaced atomically)")
+    p.add_argument("--cases", default=None, help="tables '1,2,3' or case keys " + ",".join(c.key for c in paper.CASES))
+    p.add_argument("--duration", type=float, default=paper.DURATION, help="horizon [s]")
+    p.add_argument("--dt", type=float, default=paper.DT, help="physics step [s]")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes (default: one per core)")
+    p.set_defaults(func=cmd_reproduce)

@@ -1,0 +1,482 @@
+"""Gain design for an n-joint arm: the robust PID (Eq. 8) and computed torque.
+
+The robust PID needs no model to *run*, but its gains need a scale: the paper's ``m_hat = 1`` and
+``gamma = 0.0275`` suit its 2-link arm and nothing else (on a UR5 wrist they would need a step
+below 25 us). :func:`design_robust_pid` takes the scale from the arm's own mass matrix:
+
+- ``m_hat_j``: the middle of the range of ``M_jj(q)`` over the joint ranges (seeded sampling),
+  which minimizes the worst ``|M_jj - m_hat_j|`` the H-infinity design treats as disturbance;
+  CHOICE: capped so that ``kv_j m_hat_j`` takes at most half of the stable ``Kd_j`` (the rest,
+  ``k_j = 1/gamma_j^2``, is the robust part). The cap binds on strongly coupled joints such as
+  Panda's first joint, whose effective inertia falls to 1 % of ``M_11`` with the arm folded;
+- ``gamma_j``: the smallest (stiffest) value the control period ``h`` allows with a safety
+  ``margin``. A zero-order-hold / explicit loop with velocity gain ``D = diag(Kd)`` is stable
+  only while ``h * lambda_max(M(q)^-1 D) < 2``; ``Kd_j`` is taken proportional to the joint's
+  *effective* inertia ``1 / (M^-1)_jj`` (what it feels when the other joints move freely), the
+  common factor is the largest with ``margin * h * lambda_max(M(q)^-1 D) <= 2`` at every sampled
+  configuration, and ``gamma_j = 1 / sqrt(Kd_j - kv_j m_hat_j)``.
+
+Then Eq. 8: ``k = 1/gamma^2``, ``Kd = kv m_hat + k``, ``Kp = kp m_hat + kv k``, ``Ki = kp k``.
+
+Units: inertias [kg m^2] for revolute joints ([kg] for prismatic ones), ``kp`` [1/s^2],
+``kv`` [1/s], ``Kp`` [N m/rad], ``Ki`` [N m/(rad s)], ``Kd`` [N m s/rad], periods [s].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pidrobust._checks import as_list, per_joint
+from pidrobust.control.gains import DEFAULT_KP as KP
+from pidrobust.control.gains import DEFAULT_KV as KV
+from pidrobust.control.laws import ComputedTorque, Controller, RobustPID
+from pidrobust.exceptions import DimensionError, ParameterError
+from pidrobust.model.robot import Robot
+from pidrobust.model.trajectory import Trajectory
+
+#: CHOICE: the designed gains are stable up to this multiple of the requested control period.
+DEFAULT_MARGIN = 2.0
+#: CHOICE: number of seeded joint-space samples (plus the home configuration).
+DEFAULT_SAMPLES = 256
+
+
+def _need_vector_space(robot) -> None:
+    if robot.nq != robot.nv:
+        raise DimensionError(
+            f"robot {robot.name!r} has nq = {robot.nq} != nv = {robot.nv} (continuous joints); load it with "
+            "pidrobust.load_robot, which makes them unbounded revolute joints"
+        )
+
+
+def sample_configurations(robot: Robot, samples: int = DEFAULT_SAMPLES, seed: int = 0) -> np.ndarray:
+    """Seeded configurations spread over the joint ranges, shape (samples + 1, nq).
+
+    Row 0 is the reference home (:func:`pidrobust.model.trajectory.reference_home`); the others are
+    uniform within each joint's limits, or within home +- pi [rad] (+- 0.5 m for a prismatic
+    joint) where the joint has no limits. The same seed gives the same configurations.
+    """
+    from pidrobust.model.trajectory import _finite_limits, reference_home
+
+    _need_vector_space(robot)
+    if not isinstance(samples, int | np.integer) or samples < 1:
+        raise ParameterError(f"samples must be an integer >= 1, got {samples!r}")
+    home = reference_home(robot, 0.0)
+    lo, hi, bounded = _finite_limits(robot)
+    prismatic = np.array(
+        [robot.model.joints[j].shortname().startswith("JointModelP") for j in range(1, robot.model.njoints)]
+        if robot.model.njoints - 1 == robot.nq
+        else [False] * robot.nq
+    )
+    half = np.where(prismatic, 0.5, np.pi)
+    low = np.where(bounded, lo, home - half)
+    high = np.where(bounded, hi, home + half)
+    rng = np.random.default_rng(seed)
+    return np.vstack([home, rng.uniform(low, high, size=(int(samples), robot.nq))])
+
+
+def _mass_matrices(robot, configurations: np.ndarray) -> np.ndarray:
+    configurations = np.atleast_2d(np.asarray(configurations, dtype=float))
+    if configurations.shape[1] != robot.nq:
+        raise DimensionError(f"configurations must have shape (S, {robot.nq}), got {configurations.shape}")
+    return np.stack([robot.mass_matrix(q) for q in configurations])
+
+
+@dataclass(frozen=True)
+class InertiaBounds:
+    """The joint-space inertia of an arm over sampled configurations.
+
+    Attributes:
+        lower, upper: min and max of the diagonal ``M_jj(q)`` [kg m^2, or kg for prismatic
+            joints], shape (nv,).
+        effective: min of ``1 / (M(q)^-1)_jj``, the inertia joint j feels when the other joints
+            are free [kg m^2 or kg], shape (nv,); it sets the stable derivative gain.
+        samples: number of configurations used; seed: their seed.
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    effective: np.ndarray
+    samples: int
+    seed: int
+
+    @property
+    def middle(self) -> np.ndarray:
+        """(lower + upper) / 2, shape (nv,)."""
+        return 0.5 * (self.lower + self.upper)
+
+    def to_dict(self) -> dict:
+        return {
+            "lower": as_list(self.lower),
+            "upper": as_list(self.upper),
+            "effective": as_list(self.effective),
+            "samples": self.samples,
+            "seed": self.seed,
+        }
+
+
+def inertia_bounds(robot: Robot, samples: int = DEFAULT_SAMPLES, seed: int = 0, configurations=None) -> InertiaBounds:
+    """Bounds of diag M(q) and of the effective inertias over the joint ranges (seeded sampling).
+
+    Args:
+        robot: the arm (nq == nv).
+        samples, seed: for :func:`sample_configurations` when ``configurations`` is None.
+        configurations: explicit configurations [rad], shape (S, nq).
+    """
+    Q = sample_configurations(robot, samples, seed) if configurations is None else configurations
+    M = _mass_matrices(robot, Q)
+    diag = np.diagonal(M, axis1=1, axis2=2)
+    inv_diag = np.diagonal(np.linalg.inv(M), axis1=1, axis2=2)
+    if not (np.all(diag > 0) and np.all(inv_diag > 0)):
+        raise ParameterError(f"robot {robot.name!r}: M(q) is not positive definite at some sampled configuration")
+    return InertiaBounds(diag.min(axis=0), diag.max(axis=0), (1.0 / inv_diag).min(axis=0), len(Q), int(seed))
+
+
+def max_stable_period(robot: Robot, controller: Controller, configurations, delay: bool = False) -> float:
+    """Largest stable control period [s] of ``controller`` on ``robot`` over ``configurations``.
+
+    ``(1 or 2) / max_q lambda_max(M(q)^-1 D(q))`` with ``D`` the controller's velocity gain (the
+    simulator's rule; 1 with a one-period delay, 2 without).
+    """
+    from pidrobust.dynamics.stability import stable_period
+
+    Q = np.atleast_2d(np.asarray(configurations, dtype=float))
+    return stable_period(_mass_matrices(robot, Q), np.stack([controller.damping_matrix(q) for q in Q]), delay)
+
+
+def _diagonal_lambda_max(M: np.ndarray, d: np.ndarray) -> float:
+    """max over the stack M (S, nv, nv) of lambda_max(M^-1 diag(d)), via the symmetric form."""
+    s = np.sqrt(d)
+    sym = s[:, None] * np.linalg.inv(M) * s[None, :]
+    return float(np.linalg.eigvalsh(sym)[:, -1].max())
+
+
+def _joint_table(names, columns: dict[str, np.ndarray]) -> str:
+    rows = [("joint", *columns)]
+    for j, name in enumerate(names):
+        rows.append((name, *(f"{col[j]:.4g}" for col in columns.values())))
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join(
+        "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
+        for r in rows
+    )
+
+
+@dataclass(frozen=True)
+class RobustPIDDesign:
+    """Designed gains of the robust PID (Eq. 8) for one arm; arrays have shape (nv,).
+
+    Attributes:
+        kp: reference-error gain [1/s^2]; kv: [1/s] (kv^2 > 2 kp).
+        gamma: L2-gain parameter per joint (> 0); k = 1/gamma^2 [N m s/rad].
+        m_hat: nominal inertias [kg m^2].
+        Kp [N m/rad], Ki [N m/(rad s)], Kd [N m s/rad]: the PID gains of Eq. 8.
+        control_period: the period the design is for [s].
+        max_stable_period: the largest stable control period of these gains over the design
+            region [s] (``margin * control_period`` when gamma was designed).
+        margin: requested max_stable_period / control_period.
+        inertia: the :class:`InertiaBounds` the design used.
+        m_hat_capped: joints whose ``m_hat`` was lowered below the middle of M_jj's range to keep
+            ``kv m_hat <= Kd / 2`` (bool, (nv,)).
+        region: where the stability budget holds: ``"joint ranges"`` or ``"reference"``.
+        max_stable_period_ranges: the largest stable period anywhere in the joint ranges [s].
+        joint_names: the nv joints.
+    """
+
+    kp: np.ndarray
+    kv: np.ndarray
+    gamma: np.ndarray
+    m_hat: np.ndarray
+    k: np.ndarray
+    Kp: np.ndarray
+    Ki: np.ndarray
+    Kd: np.ndarray
+    control_period: float
+    max_stable_period: float
+    margin: float
+    inertia: InertiaBounds
+    joint_names: tuple[str, ...]
+    m_hat_capped: np.ndarray | None = None
+    region: str = "joint ranges"
+    max_stable_period_ranges: float | None = None
+
+    def controller(self) -> RobustPID:
+        """A :class:`~pidrobust.control.laws.RobustPID` with these gains."""
+        return RobustPID(kp=self.kp, kv=self.kv, gamma=self.gamma, m_hat=self.m_hat)
+
+    def gains(self) -> dict:
+        """``kp, kv, gamma, m_hat`` for :func:`pidrobust.control.laws.make_controller`."""
+        return {"kp": self.kp, "kv": self.kv, "gamma": self.gamma, "m_hat": self.m_hat}
+
+    def to_dict(self) -> dict:
+        out = {k: as_list(getattr(self, k)) for k in ("kp", "kv", "gamma", "m_hat", "k", "Kp", "Ki", "Kd")}
+        out.update(
+            control_period=self.control_period,
+            max_stable_period=self.max_stable_period,
+            margin=self.margin,
+            inertia=self.inertia.to_dict(),
+            joint_names=list(self.joint_names),
+            m_hat_capped=None if self.m_hat_capped is None else self.m_hat_capped.tolist(),
+            region=self.region,
+            max_stable_period_ranges=self.max_stable_period_ranges,
+        )
+        return out
+
+    def table(self) -> str:
+        """A per-joint text table of the design and its stability line."""
+        body = _joint_table(
+            self.joint_names,
+            {
+                "M_jj min": self.inertia.lower,
+                "M_jj max": self.inertia.upper,
+                "m_hat": self.m_hat,
+                "gamma": self.gamma,
+                "Kp [N m/rad]": self.Kp,
+                "Ki [N m/(rad s)]": self.Ki,
+                "Kd [N m s/rad]": self.Kd,
+            },
+        )
+        note = ""
+        if self.m_hat_capped is not None and np.any(self.m_hat_capped):
+            capped = [n for n, c in zip(self.joint_names, self.m_hat_capped, strict=True) if c]
+            note = f"\nm_hat capped at Kd / (2 kv) on {', '.join(capped)} (stability budget)"
+        anywhere = ""
+        if self.region != "joint ranges" and self.max_stable_period_ranges is not None:
+            anywhere = f" ({self.max_stable_period_ranges * 1e3:.4g} ms anywhere in the joint ranges)"
+        return (
+            f"robust PID design (kp = {_short(self.kp)} 1/s^2, kv = {_short(self.kv)} 1/s) for a control period "
+            f"of {self.control_period * 1e3:.4g} ms: stable up to {self.max_stable_period * 1e3:.4g} ms over the "
+            f"{self.region}{anywhere}\n{body}{note}"
+        )
+
+
+def _short(x: np.ndarray) -> str:
+    x = np.asarray(x)
+    return f"{float(x.flat[0]):g}" if np.all(x == x.flat[0]) else ",".join(f"{v:g}" for v in x)
+
+
+def design_configurations(
+    robot: Robot,
+    trajectory: Trajectory | None = None,
+    duration: float | None = None,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+) -> tuple[np.ndarray, str]:
+    """The configurations a design holds on, shape (S, nq), and the region's name.
+
+    With a ``trajectory``: ``samples + 1`` points along it on [0, duration] [s] (the simulator's
+    stability check looks there too); without: :func:`sample_configurations` over the joint ranges.
+    """
+    if trajectory is None:
+        return sample_configurations(robot, samples, seed), "joint ranges"
+    duration = 10.0 if duration is None else float(duration)
+    if not (math.isfinite(duration) and duration > 0):
+        raise ParameterError(f"duration must be a finite number > 0 [s], got {duration!r}")
+    if trajectory.nq != robot.nq:
+        raise DimensionError(f"the trajectory has {trajectory.nq} joints, robot {robot.name!r} has nq = {robot.nq}")
+    q, _, _ = trajectory.sample(np.linspace(0.0, duration, int(samples) + 1))
+    return q, "reference"
+
+
+def design_robust_pid(
+    robot: Robot,
+    control_period: float = 1e-3,
+    *,
+    kp=KP,
+    kv=KV,
+    gamma=None,
+    m_hat=None,
+    margin: float = DEFAULT_MARGIN,
+    delay: bool = False,
+    trajectory: Trajectory | None = None,
+    duration: float | None = None,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+    plant: Robot | None = None,
+) -> RobustPIDDesign:
+    """Robust PID gains for ``robot`` at ``control_period`` (see the module notes).
+
+    ``m_hat`` always comes from M's diagonal over the joint ranges. The stability budget that
+    sets ``gamma`` holds over the joint ranges by default, or, with a ``trajectory``, along it
+    (stiffer gains, e.g. Panda's joint 3 is 4x stiffer along its default reference than in the
+    worst folded configuration); the design reports the stable period over both.
+
+    Args:
+        robot: the arm the designer knows (nq == nv); its M(q) gives ``m_hat`` and ``gamma``.
+        control_period: controller period h [s] > 0 (the simulation step when they are equal).
+        kp [1/s^2], kv [1/s]: reference-error gains, scalars or (nv,); kv^2 > 2 kp.
+        gamma: given L2-gain parameters (scalar or (nv,)); None designs them.
+        m_hat: given nominal inertias [kg m^2] (scalar or (nv,)); None: the middle of M_jj's range
+            (capped, see the module notes).
+        margin: designed gains are stable up to ``margin * control_period`` (> 1).
+        delay: design for a one-period torque delay (stability needs ``h lambda < 1``).
+        trajectory, duration: design for the configurations along this reference on
+            [0, duration] [s] instead of the whole joint ranges.
+        samples, seed: the configuration sampling (:func:`design_configurations`).
+        plant: the robot whose M(q) the stability is evaluated on (default ``robot``).
+
+    Raises:
+        ParameterError: bad gains, or a control period too long for kv m_hat alone (the message
+            names the joint and says what to change).
+    """
+    _need_vector_space(robot)
+    h = float(control_period)
+    if not (math.isfinite(h) and h > 0):
+        raise ParameterError(f"control_period must be a finite number > 0 [s], got {control_period!r}")
+    margin = float(margin)
+    if not (math.isfinite(margin) and margin > 1.0):
+        raise ParameterError(f"margin must be a finite number > 1, got {margin!r}")
+    nv = robot.nv
+    names = tuple(robot.joint_names)
+    kp_arr = np.broadcast_to(per_joint(kp, "kp", positive=True), (nv,)).copy()
+    kv_arr = np.broadcast_to(per_joint(kv, "kv", positive=True), (nv,)).copy()
+    Q_ranges = sample_configurations(robot, samples, seed)
+    bounds = inertia_bounds(robot, configurations=Q_ranges)
+    Q, region_name = design_configurations(robot, trajectory, duration, samples, seed)
+    region = bounds if trajectory is None else inertia_bounds(robot, configurations=Q)
+    stability_robot = robot if plant is None else plant
+    M = _mass_matrices(stability_robot, Q)
+    rule = 1.0 if delay else 2.0
+    budget = rule / (margin * h)  # allowed lambda_max(M^-1 Kd)
+    shape = region.effective
+    Kd_budget = shape * (budget / _diagonal_lambda_max(M, shape))
+    capped = np.zeros(nv, dtype=bool)
+    if m_hat is None:
+        m = bounds.middle
+        if gamma is None:
+            cap = 0.5 * Kd_budget / kv_arr
+            capped = m > cap
+            m = np.minimum(m, cap)
+    else:
+        m = np.broadcast_to(per_joint(m_hat, "m_hat", positive=True), (nv,)).copy()
+    if gamma is None:
+        k = Kd_budget - kv_arr * m
+        if np.any(k <= 0):
+            j = int(np.argmin(k))
+            raise ParameterError(
+                f"joint {names[j]!r}: a control period of {h * 1e3:.4g} ms (margin {margin:g}) allows "
+                f"Kd <= {Kd_budget[j]:.4g} N m s/rad, but kv m_hat = {kv_arr[j] * m[j]:.4g} already; lower kv "
+                "or m_hat, or shorten the control period"
+            )
+        gamma_arr = 1.0 / np.sqrt(k)
+    else:
+        gamma_arr = np.broadcast_to(per_joint(gamma, "gamma", positive=True), (nv,)).copy()
+    ctrl = RobustPID(kp=kp_arr, kv=kv_arr, gamma=gamma_arr, m_hat=m)
+    Kd = np.broadcast_to(ctrl.Kd, (nv,))
+    limit = rule / _diagonal_lambda_max(M, Kd)
+    limit_ranges = (
+        limit if trajectory is None else rule / _diagonal_lambda_max(_mass_matrices(stability_robot, Q_ranges), Kd)
+    )
+    return RobustPIDDesign(
+        kp=kp_arr,
+        kv=kv_arr,
+        gamma=gamma_arr,
+        m_hat=np.array(m, dtype=float),
+        k=np.broadcast_to(ctrl.k, (nv,)).copy(),
+        Kp=np.broadcast_to(ctrl.Kp, (nv,)).copy(),
+        Ki=np.broadcast_to(ctrl.Ki, (nv,)).copy(),
+        Kd=Kd.copy(),
+        control_period=h,
+        max_stable_period=float(limit),
+        margin=margin,
+        inertia=bounds,
+        joint_names=names,
+        m_hat_capped=capped,
+        region=region_name,
+        max_stable_period_ranges=float(limit_ranges),
+    )
+
+
+@dataclass(frozen=True)
+class ComputedTorqueDesign:
+    """Computed-torque gains from a natural frequency and damping ratio; arrays (nv,).
+
+    ``kp = wn^2`` [1/s^2], ``kv = 2 zeta wn`` [1/s]: with an exact model each joint's error obeys
+    ``e'' + kv e' + kp e = 0``.
+
+    Attributes:
+        wn: natural frequency [rad/s]; zeta: damping ratio; kp, kv: the gains.
+        control_period: the period the design is checked for [s].
+        max_stable_period: largest stable control period over the sampled configurations [s]
+            (``2 / kv`` with an exact model).
+        joint_names: the nv joints.
+    """
+
+    wn: np.ndarray
+    zeta: np.ndarray
+    kp: np.ndarray
+    kv: np.ndarray
+    control_period: float
+    max_stable_period: float
+    joint_names: tuple[str, ...]
+
+    def controller(self, nominal) -> ComputedTorque:
+        """A :class:`~pidrobust.control.laws.ComputedTorque` on ``nominal`` with these gains."""
+        return ComputedTorque(nominal, kp=self.kp, kv=self.kv)
+
+    def gains(self) -> dict:
+        """``kp, kv`` for :func:`pidrobust.control.laws.make_controller`."""
+        return {"kp": self.kp, "kv": self.kv}
+
+    def to_dict(self) -> dict:
+        out = {k: as_list(getattr(self, k)) for k in ("wn", "zeta", "kp", "kv")}
+        out.update(
+            control_period=self.control_period,
+            max_stable_period=self.max_stable_period,
+            joint_names=list(self.joint_names),
+        )
+        return out
+
+    def table(self) -> str:
+        body = _joint_table(self.joint_names, {"wn [rad/s]": self.wn, "zeta": self.zeta, "kp": self.kp, "kv": self.kv})
+        return (
+            f"computed-torque design for a control period of {self.control_period * 1e3:.4g} ms: stable up to "
+            f"{self.max_stable_period * 1e3:.4g} ms\n{body}"
+        )
+
+
+def design_computed_torque(
+    robot: Robot,
+    wn=10.0,
+    zeta=1.0,
+    control_period: float = 1e-3,
+    *,
+    delay: bool = False,
+    samples: int = DEFAULT_SAMPLES,
+    seed: int = 0,
+    plant: Robot | None = None,
+) -> ComputedTorqueDesign:
+    """Computed-torque gains ``kp = wn^2``, ``kv = 2 zeta wn`` and their stable control period.
+
+    Args:
+        robot: the controller's nominal model (nq == nv).
+        wn: natural frequency [rad/s] > 0, scalar or (nv,); zeta: damping ratio > 0.
+        control_period: the period to check [s]; delay: with a one-period torque delay.
+        samples, seed: configuration sampling; plant: robot the stability is evaluated on
+            (default ``robot``: an exact model).
+
+    Raises:
+        UnstableSettingsError: ``control_period`` is not below the stable period.
+    """
+    from pidrobust.exceptions import UnstableSettingsError
+
+    _need_vector_space(robot)
+    nv = robot.nv
+    wn_arr = np.broadcast_to(per_joint(wn, "wn", positive=True), (nv,)).copy()
+    zeta_arr = np.broadcast_to(per_joint(zeta, "zeta", positive=True), (nv,)).copy()
+    h = float(control_period)
+    if not (math.isfinite(h) and h > 0):
+        raise ParameterError(f"control_period must be a finite number > 0 [s], got {control_period!r}")
+    kp, kv = wn_arr**2, 2.0 * zeta_arr * wn_arr
+    ctrl = ComputedTorque(robot, kp=kp, kv=kv)
+    Q = sample_configurations(robot, samples, seed)
+    limit = max_stable_period(robot if plant is None else plant, ctrl, Q, delay)
+    if h >= limit:
+        raise UnstableSettingsError(
+            f"computed torque with wn = {_short(wn_arr)} rad/s, zeta = {_short(zeta_arr)} is stable only below "
+            f"{limit * 1e3:.4g} ms, not at {h * 1e3:.4g} ms; lower wn or zeta, or the period",
+            limit,
+        )
+    return ComputedTorqueDesign(wn_arr, zeta_arr, kp, kv, h, float(limit), tuple(robot.joint_names))

@@ -1,0 +1,30 @@
+"""The gain schema: which gains each built-in law takes, and their defaults.
+
+This is the one place that says which keyword gains a law accepts; the factory, the spec
+grammar, the CLI and the studies all read it.
+
+The defaults are the design of the paper's Case 1 (kp = 100 1/s^2, kv = 20 1/s, gamma = 0.0275),
+a sane starting point on any arm whose joints carry a few kg m^2; `pidrobust.studies.paper`
+checks that they equal the paper's values.
+"""
+
+from __future__ import annotations
+
+__all__ = ["ALL_GAINS", "DEFAULT_GAMMA", "DEFAULT_KP", "DEFAULT_KV", "GAINS", "MODEL_FREE"]
+
+#: Reference-error gains kp [1/s^2], kv [1/s] and the L2-gain parameter gamma (> 0).
+DEFAULT_KP, DEFAULT_KV, DEFAULT_GAMMA = 100.0, 20.0, 0.0275
+
+#: Law name -> the keyword gains it takes (``make_controller(name, **gains)``).
+GAINS: dict[str, tuple[str, ...]] = {
+    "robust-pid": ("kp", "kv", "gamma", "m_hat"),
+    "computed-torque": ("kp", "kv"),
+    "paper-eq5": ("kp", "kv"),
+    "nonlinear-hinf": ("kp", "kv", "gamma"),
+    "pid": ("Kp", "Ki", "Kd"),
+    "pd-gravity": ("Kp", "Kd"),
+}
+#: Every gain name of any law.
+ALL_GAINS: list[str] = sorted({g for names in GAINS.values() for g in names})
+#: Laws that use no robot model (no ``nominal`` needed).
+MODEL_FREE: tuple[str, ...] = ("robust-pid", "pid")

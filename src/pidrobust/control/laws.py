@@ -1,0 +1,351 @@
+"""Joint-space tracking controllers.
+
+Every controller follows one protocol: ``reset(shape, period, torque_limit)`` clears its
+internal state before a run; ``__call__(t, q, v, q_ref, v_ref, a_ref) -> tau`` returns the joint
+torque [N m]. Arrays have a trailing joint axis, shape (..., nv); the tracking error is
+``e = q_ref - q``, ``de = v_ref - v``, and the integral ``I = sum(e) * period`` (rectangle rule,
+including the current sample). Gains are scalars or shape (nv,).
+
+With a ``torque_limit`` the torque is clipped to [-limit, limit] and the integral is frozen on
+the saturated joints (conditional-integration anti-windup).
+
+Names (``CONTROLLERS``):
+- ``robust-pid``: the paper's decentralized robust H-infinity PID, Eq. 8 (no robot model).
+- ``computed-torque``: the classical computed torque ``M^(q)(a_ref + Kv de + Kp e) + n^(q, v)``.
+- ``paper-eq5``: the paper's Eq. 5 with u = 0, the law its tables call "computed torque law":
+  ``M^ qdd_r + C^(q, v) qd_r + G^`` with ``qd_r = v_ref + kv e + kp I`` (a passivity-based law).
+- ``nonlinear-hinf``: Eq. 5 + Eq. 7, the nonlinear H-infinity law with the full nominal model:
+  paper-eq5 plus ``k s``, ``s = de + kv e + kp I``, ``k = 1/gamma^2``.
+- ``pid``: independent joint PID; ``pd-gravity``: PD plus the nominal gravity.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from pidrobust._checks import as_list, check_joint_count, per_joint
+from pidrobust.control.gains import DEFAULT_GAMMA as GAMMA
+from pidrobust.control.gains import DEFAULT_KP as KP
+from pidrobust.control.gains import DEFAULT_KV as KV
+from pidrobust.control.gains import GAINS, MODEL_FREE
+from pidrobust.exceptions import ParameterError
+
+
+class Controller:
+    """Base class: integral state handling, torque limits, validation and description."""
+
+    name = "controller"
+    uses_integral = True
+    #: True when damping_matrix(q) does not depend on q (decentralized laws)
+    constant_damping = False
+
+    def __init__(self):
+        self._integral = None
+        self._period = None
+        self._limit = None
+
+    # -- protocol ----------------------------------------------------------------
+    def reset(self, shape: tuple[int, ...], period: float, torque_limit=None) -> None:
+        """Clear the state for a run of joint-array ``shape`` (..., nv) at control ``period`` [s]."""
+        self.check_joints(shape[-1])
+        self._integral = np.zeros(shape)
+        self._period = float(period)
+        self._limit = None if torque_limit is None else np.asarray(torque_limit, dtype=float)
+
+    def __call__(self, t, q, v, q_ref, v_ref, a_ref) -> np.ndarray:
+        e = q_ref - q
+        de = v_ref - v
+        previous = self._integral
+        integral = previous + e * self._period if self.uses_integral else previous
+        tau = self.torque(q, v, e, de, integral, q_ref, v_ref, a_ref)
+        if self._limit is not None:
+            clipped = np.clip(tau, -self._limit, self._limit)
+            saturated = clipped != tau
+            if np.any(saturated):
+                integral = np.where(saturated, previous, integral)
+                tau = clipped
+        self._integral = integral
+        return tau
+
+    # -- to implement ------------------------------------------------------------
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref) -> np.ndarray:
+        raise NotImplementedError
+
+    def linear_feedback(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The linear feedback about the reference at configuration q: ``(P, Ki, D)``, each (nv, nv),
+        such that the error-dependent torque is ``P e + Ki I + D de`` [N m] (velocity-product terms
+        of the model-based laws, small near the reference, are left out)."""
+        raise NotImplementedError
+
+    def damping_matrix(self, q) -> np.ndarray:
+        """The velocity-feedback gain D(q) [N m s/rad], shape (nv, nv): tau contains -D v.
+
+        The simulator's stability check uses it: with a control period h the loop is stable
+        only while ``h * lambda_max(M(q)^-1 D(q)) < 2``."""
+        return self.linear_feedback(q)[2]
+
+    def gains(self) -> dict:
+        """The gains, JSON-friendly."""
+        return {}
+
+    def check_joints(self, nv: int) -> None:
+        """Raise DimensionError when a gain does not fit ``nv`` joints."""
+        for key, value in self.gains().items():
+            check_joint_count(np.asarray(value), nv, f"{self.name} gain {key}")
+
+    def describe(self) -> dict:
+        return {"type": self.name, **self.gains()}
+
+    @property
+    def integral(self) -> np.ndarray | None:
+        """The current integral of the error [rad s], shape (..., nv)."""
+        return self._integral
+
+
+def _diag(x, nv: int) -> np.ndarray:
+    return np.diag(np.broadcast_to(np.asarray(x, dtype=float), (nv,)))
+
+
+class RobustPID(Controller):
+    """The paper's decentralized robust H-infinity PID (Eq. 8); it uses no robot model.
+
+    ``tau = m_hat a_ref + Kd de + Kp e + Ki I`` with ``k = 1/gamma^2``, ``Kd = kv m_hat + k``,
+    ``Kp = kp m_hat + kv k``, ``Ki = kp k``.
+
+    Args:
+        kp [1/s^2], kv [1/s]: the reference-error design gains, ``kv^2 > 2 kp``.
+        gamma: the L2-gain design parameter (> 0).
+        m_hat: nominal inertias [kg m^2] (> 0), default 1 (the paper's M^ = I).
+    """
+
+    name = "robust-pid"
+    constant_damping = True
+
+    def __init__(self, kp=KP, kv=KV, gamma=GAMMA, m_hat=1.0):
+        super().__init__()
+        self.kp = per_joint(kp, "kp", positive=True)
+        self.kv = per_joint(kv, "kv", positive=True)
+        self.gamma = per_joint(gamma, "gamma", positive=True)
+        self.m_hat = per_joint(m_hat, "m_hat", positive=True)
+        _check_reference_error_gains(self.kp, self.kv)
+        self.k = 1.0 / self.gamma**2
+        self.Kd = self.kv * self.m_hat + self.k
+        self.Kp = self.kp * self.m_hat + self.kv * self.k
+        self.Ki = self.kp * self.k
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        return self.m_hat * a_ref + self.Kd * de + self.Kp * e + self.Ki * integral
+
+    def linear_feedback(self, q):
+        nv = q.shape[-1]
+        return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
+
+    def gains(self):
+        return {
+            "kp": as_list(self.kp),
+            "kv": as_list(self.kv),
+            "gamma": as_list(self.gamma),
+            "m_hat": as_list(self.m_hat),
+            "Kp": as_list(self.Kp),
+            "Ki": as_list(self.Ki),
+            "Kd": as_list(self.Kd),
+        }
+
+
+def _check_reference_error_gains(kp, kv) -> None:
+    if np.any(kv**2 <= 2 * kp):
+        raise ParameterError(
+            f"the paper's condition kv^2 > 2 kp fails: kv = {as_list(kv)}, kp = {as_list(kp)} "
+            f"(kv^2 = {as_list(kv**2)}, 2 kp = {as_list(2 * kp)}); raise kv or lower kp"
+        )
+
+
+class _ModelBased(Controller):
+    """A controller that holds a nominal ``Robot`` (never the plant object itself)."""
+
+    def __init__(self, nominal):
+        super().__init__()
+        self.nominal = nominal
+
+    def check_joints(self, nv):
+        if self.nominal.nv != nv:
+            from pidrobust.exceptions import DimensionError
+
+            raise DimensionError(f"{self.name}: nominal model has nv = {self.nominal.nv}, the plant has nv = {nv}")
+        super().check_joints(nv)
+
+    def reset(self, shape, period, torque_limit=None):
+        super().reset(shape, period, torque_limit)
+        rows = shape[0] if len(shape) > 1 else 1
+        nominals = getattr(self, "nominals", None) or [self.nominal] * rows
+        self._row_models = [(r.model, r.data) for r in nominals]  # one (model, data) per batch row
+
+    def _rows(self, fn, *arrays):
+        """Apply ``fn(model, data, *row)`` (one Pinocchio call per state) to (nv,) arrays, or row by row
+        to (batch, nv) arrays; a batch built by stacking controllers may hold one nominal per row."""
+        if arrays[0].ndim == 1:
+            return fn(self.nominal.model, self.nominal.data, *arrays)
+        models = getattr(self, "_row_models", None) or [(self.nominal.model, self.nominal.data)] * arrays[0].shape[0]
+        if len(models) == 1:
+            return fn(*models[0], *(a[0] for a in arrays))[None, :]
+        return np.stack([fn(model, data, *row) for (model, data), *row in zip(models, *arrays, strict=True)])
+
+    def describe(self):
+        return {**super().describe(), "nominal": self.nominal.name}
+
+
+class ComputedTorque(_ModelBased):
+    """Classical computed torque: ``tau = M^(q) (a_ref + Kv de + Kp e) + C^(q, v) v + G^(q)``
+    (one RNEA call on the nominal model).
+
+    Args:
+        nominal: the controller's model (a ``Robot``).
+        kp [1/s^2], kv [1/s]: gains, > 0.
+    """
+
+    name = "computed-torque"
+    uses_integral = False
+
+    def __init__(self, nominal, kp=KP, kv=KV):
+        super().__init__(nominal)
+        self.kp = per_joint(kp, "kp", positive=True)
+        self.kv = per_joint(kv, "kv", positive=True)
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        acc = a_ref + self.kv * de + self.kp * e
+        return self._rows(pin.rnea, q, v, acc)
+
+    def linear_feedback(self, q):
+        M, nv = self.nominal.mass_matrix(q), q.shape[-1]
+        return M @ _diag(self.kp, nv), np.zeros((nv, nv)), M @ _diag(self.kv, nv)
+
+    def gains(self):
+        return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
+
+
+def reference_torque(model, data, q, v, s, qdd_r) -> np.ndarray:
+    """Eq. 5's model term ``M(q) qdd_r + C(q, v) qd_r + G(q)`` [N m], shape (nv,), with ``qd_r = v + s``.
+
+    RNEA gives ``M qdd_r + C(q, v) v + G``; ``C(q, v) (qd_r - v) = C(q, v) s`` completes it.
+    """
+    return pin.rnea(model, data, q, v, qdd_r) + pin.computeCoriolisMatrix(model, data, q, v) @ s
+
+
+class ReferenceErrorLaw(_ModelBased):
+    """The paper's Eq. 5 (u = 0, ``paper-eq5``) or Eq. 5 + Eq. 7 (``nonlinear-hinf``, gamma given).
+
+    ``tau = M^(q) qdd_r + C^(q, v) qd_r + G^(q) + k s`` with ``qd_r = v_ref + kv e + kp I``,
+    ``qdd_r = a_ref + kv de + kp e``, ``s = de + kv e + kp I`` and ``k = 1/gamma^2`` (0 without gamma).
+
+    Args:
+        nominal: the controller's model; kp, kv: design gains (kv^2 > 2 kp); gamma: None for
+        Eq. 5 alone, else the L2-gain parameter (> 0).
+    """
+
+    def __init__(self, nominal, kp=KP, kv=KV, gamma=None):
+        super().__init__(nominal)
+        self.kp = per_joint(kp, "kp", positive=True)
+        self.kv = per_joint(kv, "kv", positive=True)
+        _check_reference_error_gains(self.kp, self.kv)
+        self.gamma = None if gamma is None else per_joint(gamma, "gamma", positive=True)
+        self.k = 0.0 if gamma is None else 1.0 / self.gamma**2
+        self.name = "paper-eq5" if gamma is None else "nonlinear-hinf"
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        s = de + self.kv * e + self.kp * integral  # the reference error; qd_r = v + s
+        qdd_r = a_ref + self.kv * de + self.kp * e
+
+        tau = self._rows(reference_torque, q, v, s, qdd_r)
+        return tau if self.gamma is None else tau + self.k * s
+
+    def linear_feedback(self, q):
+        M, nv = self.nominal.mass_matrix(q), q.shape[-1]
+        kp, kv, k = _diag(self.kp, nv), _diag(self.kv, nv), _diag(self.k, nv)
+        return M @ kp + k @ kv, k @ kp, M @ kv + k
+
+    def gains(self):
+        out = {"kp": as_list(self.kp), "kv": as_list(self.kv)}
+        if self.gamma is not None:
+            out["gamma"] = as_list(self.gamma)
+        return out
+
+
+class PID(Controller):
+    """Independent joint PID: ``tau = Kp e + Ki I + Kd de``; gains [N m/rad], [N m/(rad s)], [N m s/rad]."""
+
+    name = "pid"
+    constant_damping = True
+
+    def __init__(self, Kp=2000.0, Ki=1000.0, Kd=100.0):
+        super().__init__()
+        self.Kp = per_joint(Kp, "Kp", nonnegative=True)
+        self.Ki = per_joint(Ki, "Ki", nonnegative=True)
+        self.Kd = per_joint(Kd, "Kd", nonnegative=True)
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        return self.Kp * e + self.Ki * integral + self.Kd * de
+
+    def linear_feedback(self, q):
+        nv = q.shape[-1]
+        return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
+
+    def gains(self):
+        return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
+
+
+class PDGravity(_ModelBased):
+    """PD plus nominal gravity compensation: ``tau = Kp e + Kd de + G^(q)``."""
+
+    name = "pd-gravity"
+    uses_integral = False
+    constant_damping = True
+
+    def __init__(self, nominal, Kp=2000.0, Kd=100.0):
+        super().__init__(nominal)
+        self.Kp = per_joint(Kp, "Kp", nonnegative=True)
+        self.Kd = per_joint(Kd, "Kd", nonnegative=True)
+
+    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
+        g = self._rows(pin.computeGeneralizedGravity, q)
+        return self.Kp * e + self.Kd * de + g
+
+    def linear_feedback(self, q):
+        nv = q.shape[-1]
+        return _diag(self.Kp, nv), np.zeros((nv, nv)), _diag(self.Kd, nv)
+
+    def gains(self):
+        return {"Kp": as_list(self.Kp), "Kd": as_list(self.Kd)}
+
+
+#: Controller names accepted by :func:`make_controller` and ``--controller``.
+CONTROLLERS = tuple(GAINS)
+
+
+def make_controller(name: str, nominal=None, **gains) -> Controller:
+    """Build a controller by name.
+
+    Args:
+        name: one of :data:`CONTROLLERS`.
+        nominal: the controller's model (a ``Robot``), needed by the model-based laws.
+        gains: keyword gains of that controller (``kp, kv, gamma, m_hat`` for robust-pid; ``kp, kv``
+            for computed-torque and paper-eq5; plus ``gamma`` for nonlinear-hinf; ``Kp, Ki, Kd`` for
+            pid; ``Kp, Kd`` for pd-gravity). Unset gains take the paper's values.
+    """
+    gains = {k: v for k, v in gains.items() if v is not None}
+    builders = {
+        "robust-pid": lambda: RobustPID(**gains),
+        "computed-torque": lambda: ComputedTorque(nominal, **gains),
+        "paper-eq5": lambda: ReferenceErrorLaw(nominal, **gains),
+        "nonlinear-hinf": lambda: ReferenceErrorLaw(nominal, **{"gamma": GAMMA, **gains}),
+        "pid": lambda: PID(**gains),
+        "pd-gravity": lambda: PDGravity(nominal, **gains),
+    }
+    if name not in builders:
+        raise ParameterError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}")
+    if name not in MODEL_FREE and nominal is None:
+        raise ParameterError(f"controller {name!r} needs a nominal model (nominal=<Robot>)")
+    try:
+        return builders[name]()
+    except TypeError as exc:
+        raise ParameterError(f"controller {name!r}: {exc}") from None

@@ -1,0 +1,22 @@
+"""The stability rule of an explicit / zero-order-hold loop with velocity feedback."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["stable_period"]
+
+
+def stable_period(M: np.ndarray, D: np.ndarray, delay: bool = False) -> float:
+    """The explicit / zero-order-hold stability rule: ``(1 or 2) / max lambda(M^-1 D)`` [s].
+
+    Args:
+        M: mass matrices [kg m^2], shape (S, nv, nv); D: velocity gains [N m s/rad], shape (S, nv, nv)
+            or (1, nv, nv); delay: a one-period delay (limit 1 / lambda instead of 2 / lambda).
+    """
+    lam = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, D)))))
+    if lam <= 0:
+        return math.inf
+    return (1.0 if delay else 2.0) / lam

@@ -1,0 +1,250 @@
+"""A Scenario from plain data: the dictionary form used by sweeps, TOML files and the CLI.
+
+Keys (all optional; defaults in ``DEFAULTS``):
+
+    robot        "paper", an example-robot-data name or a URDF path (loaded with
+                 pidrobust.load_robot; grippers locked with lock_fingers = true); from
+                 Python also a Robot object (copied, used as it is; not with lock_fingers,
+                 and not JSON: a sweep with ``out`` needs a source string)
+    lock_fingers lock gripper / finger joints (Panda's fingers, ...)
+    controller   a name of pidrobust.control.laws.CONTROLLERS
+    kp, kv, gamma, m_hat, Kp, Ki, Kd     controller gains (number or list per joint); for the
+                 robust PID on an arm other than the paper's, gamma and m_hat not given are
+                 designed along the reference for the control period (pidrobust.control.design)
+    friction     "none|static|stribeck|dahl|lugre[:key=values,...]"  (see pidrobust.io.spec_text)
+    disturbance  a spec string or a list of them (summed), e.g. "constant:-10,20"
+    payload      "LINK:+10%", "LINK:KG" or "LINK:KG@x,y,z" (plant only), or null
+    payload_kg   a point mass [kg] at the arm's flange (plant only), convenient for sampling
+    lock         joints to lock, {"joint": value} or "joint=value,..." (Pinocchio's reduced model)
+    trajectory   a CSV file of t, q1..qn (cubic spline); duration defaults to its length
+    reference    "sines" or "quintic": the arm's default reference shape (the paper arm: Eq. 9)
+    auto_gains   design robust-pid gains from the arm's M(q) (always on arms other than the
+                 paper's unless gamma and m_hat are both given)
+    mass_scale   a factor > 0 on every body's mass and rotational inertia (plant only, applied
+                 before the payloads), or null
+    duration, dt, control_dt, log_every [s, s, s, steps]; duration defaults to 20 s
+    seed         seed of random disturbances and of the measurement noise
+    noise, resolution   measurement noise std [rad] and encoder resolution [rad]
+    torque_limit "urdf", a number or a list per joint, or null
+    delay, stability_check   booleans
+
+Robots are loaded once per process and thread (threads never share a Robot's Data) and plants
+with the same payload and mass scale are shared, so a batch of scenarios on one plant groups its
+dynamics calls.
+"""
+
+from __future__ import annotations
+
+import threading
+from functools import lru_cache
+
+import numpy as np
+
+from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS
+from pidrobust.exceptions import ParameterError
+
+DEFAULTS = {
+    "robot": "paper",
+    "lock": None,
+    "lock_fingers": False,
+    "trajectory": None,
+    "reference": None,
+    "auto_gains": False,
+    "controller": "robust-pid",
+    "friction": "none",
+    "disturbance": None,
+    "payload": None,
+    "payload_kg": None,
+    "mass_scale": None,
+    "duration": None,
+    "dt": 1e-4,
+    "control_dt": None,
+    "log_every": None,
+    "seed": 0,
+    "noise": 0.0,
+    "resolution": 0.0,
+    "torque_limit": None,
+    "delay": False,
+    "stability_check": True,
+}
+
+
+# The caches take the calling thread's id: each thread of a thread pool gets its own robots.
+@lru_cache(maxsize=16)
+def _robot(source, lock_fingers, thread: int):
+    """The robot of a source string (loaded) or of a Robot object (copied). ``lock_fingers`` is a
+    bool, or a tuple ``(lock_fingers, ((joint, value), ...))`` with joints to lock as well."""
+    from pidrobust.model.loader import load_robot
+    from pidrobust.model.robot import Robot
+
+    fingers, locks = lock_fingers if isinstance(lock_fingers, tuple) else (lock_fingers, ())
+    if isinstance(source, Robot):
+        if fingers or locks:
+            raise ParameterError("lock / lock_fingers apply to a robot loaded from a source string, not a Robot object")
+        return source.copy()
+    return load_robot(source, lock=dict(locks) or None, lock_fingers=fingers)
+
+
+@lru_cache(maxsize=16)
+def _nominal(source, lock_fingers, thread: int):
+    """The controllers' model: a copy with its own Data, never the plant object."""
+    return _robot(source, lock_fingers, thread).copy()
+
+
+@lru_cache(maxsize=256)
+def _plant(source, lock_fingers, payload, payload_kg, mass_scale, thread: int):
+    from pidrobust.io.spec_text import apply_payload
+
+    plant = _robot(source, lock_fingers, thread)
+    if mass_scale is not None:
+        plant = plant.with_mass_scale(_number(mass_scale, "mass_scale"))
+    plant = apply_payload(plant, payload)
+    if payload_kg:
+        plant = apply_payload(plant, f"flange:{_number(payload_kg, 'payload_kg')!r}")
+    return plant
+
+
+def spec_robot(robot, lock_fingers: bool = False):
+    """The Robot a spec's ``robot`` key names, loaded as :func:`build_scenario` loads it (a copy)."""
+    return _robot(_source(robot), bool(lock_fingers), threading.get_ident()).copy()
+
+
+def _source(robot):
+    from pidrobust.model.robot import Robot
+
+    return robot if isinstance(robot, Robot) else str(robot)
+
+
+def _number(value, key: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"scenario key {key!r} must be a number, got {value!r}") from None
+
+
+def _gain(value):
+    if isinstance(value, list | tuple):
+        return np.array(value, dtype=float)
+    return value
+
+
+def _locks(value) -> tuple:
+    """``lock`` as a hashable tuple of (joint, value) pairs, from a dict or ``"J=V,..."`` text."""
+    if value is None:
+        return ()
+    if isinstance(value, str):
+        from pidrobust.io.spec_text import parse_locks
+
+        value = parse_locks([value])
+    if not isinstance(value, dict):
+        raise ParameterError(f"scenario key 'lock' must map joint names to values, got {value!r}")
+    return tuple(sorted((str(k), _number(v, f"lock {k}")) for k, v in value.items()))
+
+
+def _reference(s: dict, robot):
+    """(trajectory, duration [s]): a CSV file, the paper's Eq. 9 on the paper arm, else the arm's default."""
+    from pidrobust.model.trajectory import default_reference, load_trajectory_csv, registry_reference
+
+    if s["trajectory"] is not None:
+        trajectory = load_trajectory_csv(s["trajectory"], robot)
+        duration = trajectory.duration if s["duration"] is None else _number(s["duration"], "duration")
+        return trajectory, duration
+    duration = 20.0 if s["duration"] is None else _number(s["duration"], "duration")
+    preset = registry_reference(robot.entry)
+    if preset is not None and s["reference"] is None and preset.nq == robot.nq:
+        return preset, duration
+    return default_reference(robot, duration, shape=s["reference"] or "sines"), duration
+
+
+def build_scenario(spec: dict, *, with_design: bool = False):
+    """The :class:`~pidrobust.sim.simulate.Scenario` described by ``spec`` (see the module doc).
+
+    With ``with_design``, returns ``(scenario, design)`` where ``design`` is the
+    :class:`~pidrobust.control.design.RobustPIDDesign` of designed gains (None when none were designed).
+    Robust-PID gains are designed with ``auto_gains``, or on any arm but the paper's unless both
+    ``gamma`` and ``m_hat`` are given.
+
+    Raises:
+        ParameterError: an unknown key (the message lists the valid ones) or an invalid value.
+    """
+    from pidrobust.control.laws import make_controller
+    from pidrobust.io.spec_text import parse_disturbance
+    from pidrobust.plant.measurement import Measurement
+    from pidrobust.sim.simulate import Scenario
+
+    unknown = set(spec) - set(DEFAULTS) - set(ALL_GAINS)
+    if unknown:
+        raise ParameterError(
+            f"unknown scenario key(s) {sorted(unknown)}; valid: {sorted(set(DEFAULTS) | set(ALL_GAINS))}"
+        )
+    s = {**DEFAULTS, **spec}
+    source = _source(s["robot"])
+    locks, thread = (bool(s["lock_fingers"]), _locks(s["lock"])), threading.get_ident()
+    robot = _robot(source, locks, thread)
+    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
+    name = s["controller"]
+    if name not in GAINS:
+        from pidrobust.control.laws import CONTROLLERS
+
+        raise ParameterError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}")
+    given = {k: _gain(spec[k]) for k in ALL_GAINS if spec.get(k) is not None}
+    wrong = set(given) - set(GAINS[name])
+    if wrong:
+        raise ParameterError(f"controller {name!r} takes gains {list(GAINS[name])}, got {sorted(wrong)}")
+    trajectory, duration = _reference(s, robot)
+    dt = float(s["dt"])
+    period = dt if s["control_dt"] is None else float(s["control_dt"])
+    if s["auto_gains"] and name != "robust-pid":
+        raise ParameterError(f"auto_gains designs robust-pid gains; controller {name!r} takes its own")
+    design = None
+    preset = (robot.entry.gains if robot.entry is not None else {}).get(name)
+    if preset is not None and not s["auto_gains"]:
+        given = {**preset, **given}  # the arm's published gains (the paper arm's Eq. 8), overridden by the spec's
+    if name == "robust-pid" and (s["auto_gains"] or (preset is None and not {"gamma", "m_hat"} <= set(given))):
+        from pidrobust.control.design import design_robust_pid
+
+        design = design_robust_pid(
+            robot,
+            period,
+            kp=given.get("kp", DEFAULT_KP),
+            kv=given.get("kv", DEFAULT_KV),
+            gamma=given.get("gamma"),
+            m_hat=given.get("m_hat"),
+            delay=bool(s["delay"]),
+            trajectory=trajectory,
+            duration=duration,
+        )
+        given = design.gains()
+    controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
+    measurement = None
+    if s["noise"] or s["resolution"]:
+        measurement = Measurement(q_noise=float(s["noise"]), q_resolution=float(s["resolution"]), seed=int(s["seed"]))
+    limit = s["torque_limit"]
+    if isinstance(limit, list | tuple):
+        limit = np.array(limit, dtype=float)
+    log_every = int(s["log_every"]) if s["log_every"] is not None else max(1, round(0.01 / dt))
+    scenario = Scenario(
+        plant,
+        controller,
+        trajectory,
+        duration=duration,
+        dt=dt,
+        control_period=None if s["control_dt"] is None else float(s["control_dt"]),
+        friction=_friction(s["friction"], source, locks, thread),
+        disturbance=parse_disturbance(s["disturbance"], robot.nv, int(s["seed"])),
+        delay=bool(s["delay"]),
+        measurement=measurement,
+        torque_limit=limit,
+        log_every=log_every,
+        stability_check=bool(s["stability_check"]),
+        label=str(spec),
+    )
+    return (scenario, design) if with_design else scenario
+
+
+@lru_cache(maxsize=256)
+def _friction(text, source, lock_fingers, thread: int):
+    """Friction models are immutable: scenarios with the same spec share one."""
+    from pidrobust.io.spec_text import parse_friction
+
+    return parse_friction(str(text), _robot(source, lock_fingers, thread))

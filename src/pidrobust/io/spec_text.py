@@ -1,0 +1,212 @@
+"""Text specifications of models, as written on the command line and in sweep files.
+
+Grammar: ``NAME[:ARGS]``; ARGS is a comma-separated list where a token ``key=value`` starts a
+keyword and plain tokens add values to the current keyword (or to the positional list), so
+per-joint values read naturally:
+
+    constant:-10,20                    positional values (one per joint)
+    random:amp=1,2,hold=0.05,seed=3    amp = [1, 2], hold = 0.05, seed = 3
+    dahl:sigma0=1,1.2,coulomb=5,1      Dahl friction with overrides
+    constant:-10,20+random:amp=1       a sum of disturbances ('+' or a repeated option)
+
+Values are floats, except integers beyond 2**53 (64-bit seeds), which are kept exact.
+
+Friction also takes ``typical[:coulomb=F,viscous=F]`` (fractions of each joint's effort limit).
+Payloads: ``LINK:+10%`` (the link body's mass and inertia scaled by 1.1), ``LINK:2`` (a 2 kg point
+mass at the link frame's origin), ``LINK:2@0,0,0.05`` (at that point of the link frame [m]).
+"""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+
+from pidrobust.exceptions import ParameterError
+
+
+def parse_spec(text: str) -> tuple[str, list[float], dict[str, list[float]]]:
+    """Split ``NAME[:ARGS]`` into (name, positional values, keyword values)."""
+    text = text.strip()
+    if not text:
+        raise ParameterError("empty specification; write NAME or NAME:ARGS, e.g. constant:-10,20")
+    name, _, args = text.partition(":")
+    positional: list[float] = []
+    keywords: dict[str, list[float]] = {}
+    current = positional
+    for token in filter(None, (t.strip() for t in args.split(","))):
+        if "=" in token:
+            key, _, token = token.partition("=")
+            key = key.strip()
+            if not key or key in keywords:
+                raise ParameterError(f"{text!r}: keyword {key!r} is empty or repeated")
+            current = keywords.setdefault(key, [])
+        current.append(_number(token, text))
+    return name.strip().lower(), positional, keywords
+
+
+def _number(token: str, text: str) -> float | int:
+    """A float; an integer too large for a float to hold exactly (a 64-bit seed) stays an int."""
+    try:
+        value = float(token)
+    except ValueError:
+        raise ParameterError(f"{text!r}: {token!r} is not a number") from None
+    if abs(value) > 2**53 and re.fullmatch(r"[+-]?\d+", token.strip()):
+        return int(token)
+    return value
+
+
+def _value(values: list[float]):
+    return values[0] if len(values) == 1 else np.array(values)
+
+
+DISTURBANCE_NAMES = ("none", "constant", "step", "sinusoid", "random")
+
+
+def parse_disturbance(texts: list[str] | str | None, nv: int, seed: int = 0):
+    """A Disturbance from one or more specs (summed); ``seed`` feeds ``random`` without its own seed.
+
+    ``constant:V..``; ``step:V..,start=S``; ``sinusoid:amp=A..,freq=HZ..,phase=P..``;
+    ``random:amp=A..,hold=S,bandwidth=HZ,seed=N``.
+    """
+    from pidrobust.plant.disturbance import (
+        ConstantDisturbance,
+        NoDisturbance,
+        RandomDisturbance,
+        SinusoidDisturbance,
+        StepDisturbance,
+    )
+
+    if texts is None:
+        return NoDisturbance()
+    if isinstance(texts, str):
+        texts = [texts]
+    parts = [p for text in texts for p in re.split(r"\+(?=\s*[A-Za-z])", text) if p.strip()]  # not 1e+3, +5
+    terms = []
+    for i, part in enumerate(parts):
+        name, pos, kw = parse_spec(part)
+        try:
+            if name == "none":
+                continue
+            if name == "constant":
+                terms.append(ConstantDisturbance(_need(pos, part, "one value per joint")))
+            elif name == "step":
+                terms.append(StepDisturbance(_need(pos, part, "one value per joint"), **_kw(kw, part, start="start")))
+            elif name == "sinusoid":
+                terms.append(SinusoidDisturbance(**_kw(kw, part, amp="amplitude", freq="frequency", phase="phase")))
+            elif name == "random":
+                args = _kw(
+                    kw, part, amp="amplitude", hold="hold", bandwidth="bandwidth", seed="seed", components="components"
+                )
+                args.setdefault("seed", seed + i)
+                args["seed"] = int(args["seed"])
+                if "components" in args:
+                    args["components"] = int(args["components"])
+                terms.append(RandomDisturbance(nv=nv, **args))
+            else:
+                raise ParameterError(f"unknown disturbance {name!r} in {part!r}; valid: {', '.join(DISTURBANCE_NAMES)}")
+        except TypeError as exc:
+            raise ParameterError(f"disturbance {part!r}: {exc}") from None
+    for term in terms:
+        value = np.asarray(term.bound())
+        if value.ndim and value.shape[-1] not in (1, nv):
+            raise ParameterError(
+                f"disturbance {term.describe()['type']!r} has {value.shape[-1]} values, the robot has {nv} joints"
+            )
+    if not terms:
+        return NoDisturbance()
+    total = terms[0]
+    for term in terms[1:]:
+        total = total + term
+    return total
+
+
+def _need(values, part, what):
+    if not values:
+        raise ParameterError(f"{part!r} needs {what}, e.g. constant:-10,20")
+    return np.array(values)
+
+
+def _kw(kw: dict, part: str, **names) -> dict:
+    unknown = set(kw) - set(names)
+    if unknown:
+        raise ParameterError(f"{part!r}: unknown keyword(s) {sorted(unknown)}; valid: {sorted(names)}")
+    return {names[k]: _value(v) for k, v in kw.items()}
+
+
+def parse_friction(text: str | None, robot):
+    """A Friction model from ``none|static|stribeck|dahl|lugre[:key=values,...]``.
+
+    Defaults: the paper's parameters on the paper arm; elsewhere ``static`` reads the URDF
+    ``<dynamics damping friction>`` and the other models need their parameters.
+    """
+    from pidrobust.plant.friction import FRICTION_MODELS, ViscousCoulomb, friction_from_name
+
+    if text is None:
+        text = "none"
+    name, pos, kw = parse_spec(text)
+    if name == "typical":
+        from pidrobust.plant.friction import typical_friction
+
+        if pos or set(kw) - {"coulomb", "viscous"} or any(len(v) != 1 for v in kw.values()):
+            raise ParameterError(
+                f"friction {text!r}: write typical[:coulomb=FRACTION,viscous=FRACTION], e.g. "
+                "typical:coulomb=0.02,viscous=0.01 (fractions of each joint's URDF effort limit)"
+            )
+        return typical_friction(robot, **{k: v[0] for k, v in kw.items()})
+    if pos:
+        raise ParameterError(f"friction {text!r}: give parameters as key=values, e.g. dahl:sigma0=1,1.2")
+    if name not in FRICTION_MODELS:
+        raise ParameterError(f"unknown friction model {name!r}; valid names: {', '.join(FRICTION_MODELS)}")
+    params = {k: _value(v) for k, v in kw.items()}
+    defaults = robot.entry.friction.get(name) if robot.entry is not None else None
+    if defaults is not None:  # the arm's own parameters (the paper arm's section IV values)
+        params = {**defaults, **params}
+    elif name == "static" and not params:
+        return ViscousCoulomb.from_urdf(robot)
+    model = friction_from_name(name, **params)
+    model.check_joints(robot.nv)
+    return model
+
+
+def apply_payload(robot, text: str | None):
+    """The plant with a payload spec applied (``None``: the robot unchanged). The link name
+    ``flange`` (and no link at all) means the arm's flange (:func:`pidrobust.model.arms.flange_frame`)."""
+    from pidrobust.model.arms import flange_frame
+
+    if text is None:
+        return robot
+    link, sep, amount = text.partition(":")
+    if not sep:
+        link, amount = "flange", text
+    if link.strip() == "flange":
+        link = flange_frame(robot)
+    amount = amount.strip()
+    try:
+        if amount.endswith("%"):
+            fraction = float(amount[:-1]) / 100.0
+            return robot.with_mass_scale(1.0 + fraction, links=[link])
+        mass, _, com = amount.partition("@")
+        com_xyz = [float(x) for x in com.split(",")] if com else [0.0, 0.0, 0.0]
+        return robot.with_payload(link, float(mass), com=com_xyz)
+    except ValueError as exc:
+        if isinstance(exc, ParameterError):
+            raise
+        raise ParameterError(
+            f"payload {text!r}: write LINK:+10% (mass scale), LINK:KG or LINK:KG@x,y,z (point mass [kg] at [m])"
+        ) from None
+
+
+def parse_locks(texts: list[str] | None) -> dict[str, float]:
+    """Joint locks ``["a=0.1,b=0", "c=2"]`` -> ``{"a": 0.1, "b": 0.0, "c": 2.0}`` [rad or m]."""
+    out: dict[str, float] = {}
+    for text in texts or []:
+        for token in filter(None, (t.strip() for t in text.split(","))):
+            name, sep, value = token.partition("=")
+            if not sep or not name.strip():
+                raise ParameterError(f"--lock {text!r}: write JOINT=VALUE[,JOINT=VALUE...], e.g. panda_finger_joint1=0")
+            try:
+                out[name.strip()] = float(value)
+            except ValueError:
+                raise ParameterError(f"--lock {token!r}: {value!r} is not a number") from None
+    return out

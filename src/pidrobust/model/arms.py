@@ -1,0 +1,123 @@
+"""Arm helpers on top of the loader: the flange, payloads at it, gripper locking, the listing
+that ``pidrobust robots`` prints."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from pidrobust.exceptions import ParameterError
+from pidrobust.model.loader import _home_value, _load_source, _unwrap_continuous, gripper_joints
+from pidrobust.model.registry import GRIPPER_PATTERN, REGISTRY
+from pidrobust.model.robot import Robot
+
+__all__ = ["ArmInfo", "flange_frame", "is_serial_chain", "list_arms", "lock_grippers", "with_flange_payload"]
+
+
+def is_serial_chain(robot: Robot) -> bool:
+    """True when every joint's parent is the previous joint (one chain from the base)."""
+    m = robot.model
+    return all(m.parents[j] == j - 1 for j in range(1, m.njoints))
+
+
+def lock_grippers(robot: Robot, value: float | None = None) -> Robot:
+    """``robot`` with its finger / gripper joints locked (Panda's fingers, z1's gripper, ...).
+
+    Args:
+        robot: the arm.
+        value: the lock value [rad or m] of every gripper joint; default each joint's home value
+            clipped into its limits (Panda: fingers closed, 0 m).
+
+    Raises:
+        ParameterError: the robot has no joint that looks like a gripper (the joints are listed).
+    """
+    names = gripper_joints(robot)
+    if not names:
+        raise ParameterError(
+            f"robot {robot.name!r} has no finger or gripper joint (names matching {GRIPPER_PATTERN.pattern!r}); "
+            f"its joints: {robot.joint_names}; lock joints by name instead"
+        )
+    return robot.with_locked_joints({n: _home_value(robot, n) if value is None else value for n in names})
+
+
+# ---------------------------------------------------------------------------------- helpers
+def flange_frame(robot: Robot) -> str:
+    """The frame where a payload is mounted: the registered flange of a known arm, else the last
+    frame attached to the last non-gripper joint of the chain (``tool0`` on a UR URDF)."""
+    entry = robot.entry
+    if entry is not None and robot.model.existFrame(entry.flange):
+        return entry.flange
+    grippers = set(gripper_joints(robot))
+    joints = [  # moving joints (mimic joints have nv = 0: the paper arm's rotor is not its tip)
+        j
+        for j in range(1, robot.model.njoints)
+        if robot.model.joints[j].nv > 0 and robot.model.names[j] not in grippers
+    ]
+    last = max(joints) if joints else robot.model.njoints - 1
+    frames = [f.name for f in robot.model.frames if f.parentJoint == last]
+    return frames[-1] if frames else robot.end_effector_frame
+
+
+def with_flange_payload(robot: Robot, mass: float, com=(0.0, 0.0, 0.0), inertia=None) -> Robot:
+    """A copy with a payload [kg] at the flange (:func:`flange_frame`); com [m] in its frame."""
+    return robot.with_payload(flange_frame(robot), mass, com=com, inertia=inertia)
+
+
+# ---------------------------------------------------------------------------------- listing
+@dataclass(frozen=True)
+class ArmInfo:
+    """One simulable arm, as ``pidrobust robots`` lists it.
+
+    Attributes:
+        name: what ``--robot`` takes; source: ``"bundled"`` or ``"example-robot-data"``.
+        nq, nv: as Pinocchio loads the URDF (continuous joints count 2 in nq).
+        dof: joints controlled after :func:`~pidrobust.model.loader.load_robot` (continuous joints unwrapped) and, with
+            ``dof_locked``, after ``--lock-fingers``.
+        serial: a single chain (after locking the fingers when it has them).
+        effort_limits: the URDF gives a positive effort limit for every joint.
+        flange: payload frame; note: remarks.
+    """
+
+    name: str
+    source: str
+    nq: int
+    nv: int
+    dof: int
+    dof_locked: int
+    serial: bool
+    effort_limits: bool
+    flange: str
+    note: str
+
+    def to_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+def _info(name: str, source: str, robot: Robot, flange: str, note: str) -> ArmInfo:
+    unwrapped = _unwrap_continuous(robot)
+    grippers = gripper_joints(unwrapped)
+    locked = unwrapped.with_locked_joints({n: _home_value(unwrapped, n) for n in grippers}) if grippers else unwrapped
+    effort = robot.effort_limit
+    return ArmInfo(
+        name=name,
+        source=source,
+        nq=robot.nq,
+        nv=robot.nv,
+        dof=unwrapped.nv,
+        dof_locked=locked.nv,
+        serial=is_serial_chain(locked),
+        effort_limits=bool(np.all(np.isfinite(effort) & (effort > 0))),
+        flange=flange,
+        note=note,
+    )
+
+
+@lru_cache(maxsize=1)
+def list_arms() -> tuple[ArmInfo, ...]:
+    """Every arm of the registry (:data:`pidrobust.model.registry.REGISTRY`), with its sizes (no mesh loaded)."""
+    return tuple(
+        _info(key, entry.origin, _load_source(key, entry, None), entry.flange, entry.note)
+        for key, entry in REGISTRY.items()
+    )

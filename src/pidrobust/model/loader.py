@@ -1,0 +1,348 @@
+"""The one loader: ``load_robot(source)`` for a registry name, an example-robot-data name, a URDF
+file or URDF text, ready for joint-space tracking (see :func:`load_robot`).
+
+URDF physics is checked before Pinocchio sees the file (:mod:`pidrobust.model.urdf_check`);
+Pinocchio's own parse errors are captured from stderr into the :class:`RobotLoadError` message.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import tempfile
+import xml.etree.ElementTree as ET
+from dataclasses import replace
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from pidrobust.exceptions import ParameterError, RobotLoadError
+from pidrobust.model.registry import GRIPPER_PATTERN, REGISTRY, ArmEntry, entry_for
+from pidrobust.model.robot import Description, Robot
+from pidrobust.model.trajectory import reference_home
+from pidrobust.model.urdf_check import check_urdf_physics, parse_urdf_xml
+
+__all__ = ["bundled_urdf_path", "check_moving_mass", "example_robot_names", "gripper_joints", "load_robot"]
+
+
+def bundled_urdf_path(name: str) -> Path:
+    """Path of a URDF bundled with pidrobust (works for editable and plain installs)."""
+    packaged = resources.files("pidrobust") / "urdf" / name
+    if packaged.is_file():
+        return Path(str(packaged))
+    in_repo = Path(__file__).resolve().parents[3] / "urdf" / name
+    if in_repo.is_file():
+        return in_repo
+    raise RobotLoadError(f"bundled URDF {name!r} not found; reinstall pidrobust (pip install .)")
+
+
+@contextlib.contextmanager
+def _captured_stderr():
+    """Capture what C++ code writes to file descriptor 2; yields a callable returning the text."""
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        text: list[str] = []
+        try:
+            yield lambda: "".join(text)
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text.append(tmp.read().decode(errors="replace").strip())
+
+
+def _honour_mimic_by_default(root) -> bool:
+    mimics = [j for j in root.iter("joint") if j.find("mimic") is not None]
+    return all(j.get("type") in ("revolute", "continuous") for j in mimics)
+
+
+def _build_model(urdf_xml: str, origin: str, mimic: bool | None) -> pin.Model:
+    root = parse_urdf_xml(urdf_xml, origin)
+    check_urdf_physics(root)
+    mimic = _honour_mimic_by_default(root) if mimic is None else bool(mimic)
+    reason = ""
+    try:
+        with _captured_stderr() as stderr_text:
+            model = pin.buildModelFromXML(urdf_xml, mimic=mimic)
+    except (ValueError, RuntimeError) as exc:
+        reason = stderr_text() or str(exc)
+        raise RobotLoadError(f"{origin}: Pinocchio could not build a model: {reason}") from None
+    if model.nv == 0:
+        raise RobotLoadError(f"{origin}: the URDF has no moving joint; nothing to control")
+    return model
+
+
+def example_robot_names() -> list[str]:
+    """Names example-robot-data knows (not all are fixed-base arms)."""
+    import example_robot_data
+
+    return sorted(example_robot_data.robots_loader.ROBOTS)
+
+
+def _example_robot_files(name: str):
+    """(URDF path, SRDF path or None, loader class) of an example-robot-data robot, without
+    building the loader (which loads every mesh)."""
+    import example_robot_data
+    from example_robot_data.utils import getModelPath
+
+    cls = example_robot_data.robots_loader.ROBOTS[name]
+    sub = os.path.join(cls.path, cls.urdf_subpath, cls.urdf_filename)
+    model_path = getModelPath(sub)
+    urdf = Path(model_path) / sub
+    srdf = Path(model_path) / cls.path / cls.srdf_subpath / cls.srdf_filename if cls.srdf_filename else None
+    return urdf, srdf, cls
+
+
+def _load_example_robot(name: str, mimic: bool | None) -> Robot:
+    """An example-robot-data robot built straight from its URDF text and SRDF reference posture:
+    no mesh is loaded (about 20x faster than the loader). Loaders with their own post-processing
+    (panda_collision) go through :func:`_load_example_robot_with_loader`."""
+    from example_robot_data.utils import RobotLoader
+
+    urdf, srdf, cls = _example_robot_files(name)
+    if cls.__init__ is not RobotLoader.__init__:
+        return _load_example_robot_with_loader(name, mimic)
+    text = urdf.read_text()
+    model = _build_model(text, f"example-robot-data {name!r} ({urdf.name})", mimic)
+    q_home = None
+    if srdf is not None and not cls.free_flyer:  # the loader drops free-flyer postures (wrong size)
+        pin.loadReferenceConfigurations(model, str(srdf), False)
+        if cls.ref_posture is not None and cls.ref_posture in model.referenceConfigurations:
+            q_home = pin.normalize(model, model.referenceConfigurations[cls.ref_posture].copy())
+        elif cls.ref_posture is None:
+            q_home = pin.neutral(model)
+    model_path = urdf.parents[len(Path(cls.path, cls.urdf_subpath).parts)]
+    package_dirs = (str(model_path), str(model_path.parent))
+    return Robot(model, Description(name, name, text, str(urdf), package_dirs), q_home)
+
+
+def _load_example_robot_with_loader(name: str, mimic: bool | None) -> Robot:
+    """The same robot through example-robot-data's own loader (it loads every mesh)."""
+    import example_robot_data
+
+    loader_cls = example_robot_data.robots_loader.ROBOTS[name]
+    loader = loader_cls()  # pidrobust always builds a fixed-base model from the loader's URDF
+    path = Path(loader.df_path)
+    text = path.read_text()
+    model = _build_model(text, f"example-robot-data {name!r} ({path.name})", mimic)
+    package_dirs = (str(Path(loader.model_path)), str(Path(loader.model_path).parent))
+    q_home = None
+    if getattr(loader, "robot", None) is not None and getattr(loader.robot, "q0", None) is not None:
+        q0 = np.asarray(loader.robot.q0, dtype=float)
+        if q0.shape == (model.nq,):
+            q_home = q0
+    robot = Robot(model, Description(name, name, text, str(path), package_dirs), q_home)
+    return robot
+
+
+def _load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool | None) -> Robot:
+    """The robot as Pinocchio builds it from a source (no unwrapping, home, locks or checks)."""
+    text_source = isinstance(source, str) and source.lstrip().startswith("<")
+    if text_source:
+        return Robot(_build_model(source, "URDF text", mimic), Description(_urdf_name(source), "URDF text", source))
+    if entry is not None and entry.origin == "bundled":
+        path = bundled_urdf_path(entry.urdf)
+        text = path.read_text()
+        return Robot(
+            _build_model(text, path.name, mimic), Description(entry.key, entry.key, text, str(path), entry=entry)
+        )
+    path = Path(source)
+    looks_like_path = path.suffix.lower() in (".urdf", ".xml") or os.sep in str(source)
+    if entry is None and path.is_file():
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise RobotLoadError(f"cannot read URDF file {str(path)!r}: {exc}") from None
+        model = _build_model(text, str(path), mimic)
+        return Robot(
+            model, Description(_urdf_name(text), str(source), text, str(path.resolve()), (str(path.resolve().parent),))
+        )
+    if entry is None and looks_like_path:
+        raise RobotLoadError(f"URDF file {str(source)!r} does not exist; check the path")
+    names = example_robot_names()
+    if str(source) not in names:
+        raise RobotLoadError(
+            f"unknown robot {str(source)!r}: give a URDF path, URDF text or a registered name: "
+            f"{', '.join(sorted(REGISTRY))} (`pidrobust robots` lists them), or another example-robot-data name: "
+            f"{', '.join(n for n in names if n not in REGISTRY)}"
+        )
+    robot = _load_example_robot(str(source), mimic)
+    if entry is not None:
+        robot.description = replace(robot.description, entry=entry)
+    return robot
+
+
+def load_robot(
+    source: str | os.PathLike,
+    *,
+    lock: dict[str, float] | None = None,
+    lock_fingers: bool = False,
+    gravity: float | None = None,
+    home=None,
+    mimic: bool | None = None,
+) -> Robot:
+    """Load a robot, ready for joint-space tracking: the one loader every command uses.
+
+    What it does beyond Pinocchio's URDF parser:
+
+    - a name of the registry (:data:`pidrobust.model.registry.REGISTRY`: ``"paper"``, ``"ur5"``,
+      ``"panda"``, ...) takes that entry's gravity and home posture, and the robot carries the entry
+      (``robot.entry``: its flange, default friction, reference and preset gains);
+    - continuous joints (stored by Pinocchio as cos/sin, nq > nv) become unbounded revolute joints,
+      so that ``q`` is a vector of angles and ``e = q_ref - q`` is meaningful (Kinova, Bravo 7);
+    - joints locked at a value (Pinocchio's reduced model), fingers with ``lock_fingers``;
+    - a check that every controlled joint moves some mass (a massless finger makes M(q) singular).
+
+    Args:
+        source: a registry name, another example-robot-data name, a URDF file path, or URDF text
+            (a string starting with ``<``).
+        lock: joints to lock, name -> value [rad or m] (angles for continuous joints).
+        lock_fingers: also lock the finger / gripper joints at their home value.
+        gravity: gravity magnitude [m/s^2] along -z; default the entry's (9.8 for the paper arm,
+            whose constants are round with it), else Pinocchio's 9.81.
+        home: a home configuration [rad] of the loaded (unwrapped, unlocked) model, shape (nq,).
+        mimic: honour URDF ``<mimic>`` joints (the paper arm's geared rotor is one). Default:
+            honour them unless one is prismatic, where they become independent joints as in
+            example-robot-data's loaders: Pinocchio 4.1's Coriolis matrix is wrong for prismatic
+            mimic joints such as Panda's fingers (checked by the test suite).
+
+    Returns:
+        A :class:`~pidrobust.model.robot.Robot` with nq == nv.
+
+    Raises:
+        RobotLoadError: missing file, malformed XML, unknown name (the message lists the valid
+            names), a physically invalid link or joint (named in the message), a joint that moves
+            no mass.
+        ParameterError: an unknown joint to lock, a value outside its limits, a bad home or gravity.
+    """
+    if not isinstance(source, str | os.PathLike):
+        raise RobotLoadError(
+            f"robot source must be a name, a URDF path or URDF text (a string), got {type(source).__name__}"
+        )
+    text_source = isinstance(source, str) and source.lstrip().startswith("<")
+    entry = None if text_source else entry_for(str(source))
+    robot = _load_source(source, entry, mimic)
+    gravity = entry.gravity if gravity is None and entry is not None else gravity
+    if gravity is not None:
+        if not np.isfinite(gravity):
+            raise ParameterError(f"gravity must be a finite number [m/s^2], got {gravity!r}")
+        robot.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        robot.data = robot.model.createData()
+    robot = _unwrap_continuous(robot)
+    chosen = home if home is not None else (entry.home if entry is not None else None)
+    if chosen is not None:
+        chosen = np.array(chosen, dtype=float)
+        if chosen.shape != (robot.nq,):
+            raise ParameterError(f"home must have shape ({robot.nq},) for {robot.name!r}, got {chosen.shape}")
+        robot.q_home = chosen
+    locks: dict[str, float] = {}
+    if lock_fingers:
+        names = gripper_joints(robot)
+        if not names:
+            raise ParameterError(
+                f"robot {robot.name!r} has no finger or gripper joint (names matching {GRIPPER_PATTERN.pattern!r}); "
+                f"its joints: {robot.joint_names}; lock joints by name instead"
+            )
+        locks.update({n: _home_value(robot, n) for n in names})
+    locks.update(lock or {})
+    if locks:
+        robot = robot.with_locked_joints(locks)
+    check_moving_mass(robot)
+    return robot
+
+
+def _urdf_name(text: str) -> str:
+    try:
+        import xml.etree.ElementTree as ET
+
+        return ET.fromstring(text).get("name") or "urdf"
+    except Exception:  # noqa: BLE001 - the name is cosmetic; the parse error is raised elsewhere
+        return "urdf"
+
+
+def _angles(model: pin.Model, q: np.ndarray) -> list[float]:
+    """Per joint: its value, or the angle of a continuous joint's (cos, sin)."""
+    out = []
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.nq == 1:
+            out.append(float(q[joint.idx_q]))
+        elif joint.nq == 2 and joint.nv == 1:
+            c, s = q[joint.idx_q : joint.idx_q + 2]
+            out.append(float(np.arctan2(s, c)))
+        elif joint.nq:
+            raise RobotLoadError(f"joint {model.names[j]!r} ({joint.shortname()}) is not a 1-DoF joint")
+    return out
+
+
+def _unwrap_continuous(robot: Robot) -> Robot:
+    """The same robot with its continuous joints as revolute joints without position limits."""
+    model = robot.model
+    continuous = [
+        model.names[j]
+        for j in range(1, model.njoints)
+        if model.joints[j].nq == 2
+        and model.joints[j].nv == 1
+        and model.joints[j].shortname().startswith("JointModelRUB")
+    ]
+    if not continuous:
+        return robot
+    root = ET.fromstring(robot.description.urdf_xml)
+    for joint in root.iter("joint"):
+        if joint.get("name") in continuous and joint.get("type") == "continuous":
+            joint.set("type", "revolute")
+            limit = joint.find("limit")
+            if limit is None:
+                limit = ET.SubElement(joint, "limit", effort="0", velocity="0")
+            # URDF needs finite numbers; the model's limits are set to +-inf below
+            limit.set("lower", "-1e9")
+            limit.set("upper", "1e9")
+    text = ET.tostring(root, encoding="unicode")
+    new = _build_model(text, f"{robot.name} (continuous joints made revolute)", robot.has_mimic or None)
+    for name in continuous:
+        i = new.joints[new.getJointId(name)].idx_q
+        new.lowerPositionLimit[i] = -np.inf
+        new.upperPositionLimit[i] = np.inf
+    new.gravity = robot.model.gravity
+    q_home = np.array(_angles(model, np.asarray(robot.q_home)))
+    desc = replace(robot.description, urdf_xml=text, urdf_path=None)
+    return Robot(new, desc, q_home)
+
+
+def gripper_joints(robot: Robot) -> list[str]:
+    """Names of the joints that look like fingers or grippers (:data:`pidrobust.model.registry.GRIPPER_PATTERN`)."""
+    return [n for n in robot.joint_names if GRIPPER_PATTERN.search(n)]
+
+
+def _home_value(robot: Robot, name: str) -> float:
+    joint = robot.model.joints[robot.model.getJointId(name)]
+    i = joint.idx_q
+    lo, hi = robot.model.lowerPositionLimit[i], robot.model.upperPositionLimit[i]
+    value = float(robot.q_home[i])
+    return float(np.clip(value, lo, hi)) if hi > lo else value
+
+
+def check_moving_mass(robot: Robot) -> None:
+    """Raise when a controlled joint moves no mass (M(q) singular): a massless finger, say.
+
+    Raises:
+        RobotLoadError: naming the joints and suggesting to lock them.
+    """
+    q = reference_home(robot, 0.0)
+    M = robot.mass_matrix(q)
+    diag = np.diag(M)
+    scale = max(float(diag.max()), 1e-300)
+    dead = [robot.joint_names[j] for j in np.flatnonzero(diag <= 1e-12 * scale)]
+    if dead:
+        raise RobotLoadError(
+            f"robot {robot.name!r}: joints {dead} move no mass (their links have zero mass and inertia), so "
+            f"M(q) is singular and the arm cannot be simulated; lock them (--lock {dead[0]}=0 or --lock-fingers, "
+            "Robot.with_locked_joints) or give their links an <inertial>"
+        )
+    try:
+        np.linalg.cholesky(M)
+    except np.linalg.LinAlgError:
+        raise RobotLoadError(f"robot {robot.name!r}: M(q) is not positive definite at its home configuration") from None

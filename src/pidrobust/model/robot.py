@@ -1,0 +1,352 @@
+"""`Robot`: a Pinocchio model with its own data, dynamics queries and perturbed copies.
+
+Shapes: ``q`` is (nq,), ``v``, ``a`` and ``tau`` are (nv,); matrices are (nv, nv). Units are SI:
+rad, rad/s, rad/s^2, N m, kg, m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+import pinocchio as pin
+
+from pidrobust.exceptions import DimensionError, ParameterError
+from pidrobust.model.registry import ArmEntry
+
+
+@dataclass(frozen=True)
+class Description:
+    """Where a robot came from: enough to rebuild its visual geometry.
+
+    Attributes:
+        name: robot name (``"paper"``, an example-robot-data name, or the URDF's name).
+        source: the string passed to :func:`load_robot`.
+        urdf_xml: the URDF text.
+        urdf_path: the URDF file, if there is one.
+        package_dirs: directories that resolve ``package://`` mesh paths.
+        locked_joints: ``(joint name, value)`` pairs removed by :meth:`Robot.with_locked_joints`
+            (rebuild a geometry model from the URDF, then reduce it with the same locks).
+        entry: the registry entry it was loaded by name from (None for a URDF file or text).
+    """
+
+    name: str
+    source: str
+    urdf_xml: str
+    urdf_path: str | None = None
+    package_dirs: tuple[str, ...] = ()
+    locked_joints: tuple[tuple[str, float], ...] = ()
+    entry: ArmEntry | None = None
+
+
+class Robot:
+    """A rigid-body model (Pinocchio ``Model``) that owns its own ``Data``.
+
+    Two ``Robot`` objects never share a ``Data``: the simulated plant and a controller's nominal
+    model are separate objects (see :meth:`copy`, :meth:`with_payload`, :meth:`with_mass_scale`).
+
+    Attributes:
+        model: the ``pinocchio.Model``.
+        data: its ``pinocchio.Data``.
+        description: where it came from (:class:`Description`).
+        q_home: a home configuration, shape (nq,).
+    """
+
+    def __init__(self, model: pin.Model, description: Description, q_home: np.ndarray | None = None):
+        self.model = model
+        self.data = model.createData()
+        self.description = description
+        self.has_mimic = any(j.shortname() == "JointModelMimic" for j in model.joints)
+        self.q_home = pin.neutral(model) if q_home is None else np.array(q_home, dtype=float)
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def name(self) -> str:
+        return self.description.name
+
+    @property
+    def entry(self) -> ArmEntry | None:
+        """The registry entry this robot was loaded from by name (None for a URDF file or text)."""
+        return self.description.entry
+
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> list[str]:
+        """Names of the joints that carry a degree of freedom, in ``v`` order (mimic joints excluded)."""
+        return [self.model.names[j] for j in range(1, self.model.njoints) if self.model.joints[j].nv > 0]
+
+    @property
+    def lower_position_limit(self) -> np.ndarray:
+        """Lower joint limits [rad or m], shape (nq,)."""
+        return np.array(self.model.lowerPositionLimit[: self.nq])
+
+    @property
+    def upper_position_limit(self) -> np.ndarray:
+        """Upper joint limits [rad or m], shape (nq,)."""
+        return np.array(self.model.upperPositionLimit[: self.nq])
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        """Joint velocity limits [rad/s], shape (nv,)."""
+        return np.array(self.model.velocityLimit[: self.nv])
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        """Joint effort (torque) limits [N m], shape (nv,)."""
+        return np.array(self.model.effortLimit[: self.nv])
+
+    @property
+    def urdf_damping(self) -> np.ndarray:
+        """URDF ``<dynamics damping>`` per joint [N m s/rad], shape (nv,)."""
+        return np.array(self.model.damping[: self.nv])
+
+    @property
+    def urdf_friction(self) -> np.ndarray:
+        """URDF ``<dynamics friction>`` per joint (Coulomb level) [N m], shape (nv,)."""
+        return np.array(self.model.friction[: self.nv])
+
+    @property
+    def gravity_vector(self) -> np.ndarray:
+        """Gravity acceleration in the world frame [m/s^2], shape (3,)."""
+        return np.array(self.model.gravity.linear)
+
+    def __repr__(self) -> str:
+        return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, joints={self.joint_names})"
+
+    # ------------------------------------------------------------------ checks
+    def _vec(self, x, size: int, name: str) -> np.ndarray:
+        arr = np.asarray(x, dtype=float)
+        if arr.shape != (size,):
+            raise DimensionError(f"{name} must have shape ({size},) for robot {self.name!r}, got {arr.shape}")
+        return arr
+
+    # ------------------------------------------------------------------ dynamics
+    def mass_matrix(self, q) -> np.ndarray:
+        """Joint-space inertia matrix M(q) [kg m^2] by CRBA, symmetric, shape (nv, nv)."""
+        q = self._vec(q, self.nq, "q")
+        M = pin.crba(self.model, self.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+    def coriolis_matrix(self, q, v) -> np.ndarray:
+        """Coriolis and centripetal matrix C(q, v) [kg m^2/s], shape (nv, nv); C(q, v) v is the
+        velocity-product torque, and Mdot - 2C is skew-symmetric."""
+        q, v = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v")
+        return np.array(pin.computeCoriolisMatrix(self.model, self.data, q, v))
+
+    def gravity(self, q) -> np.ndarray:
+        """Generalized gravity torque G(q) [N m], shape (nv,)."""
+        q = self._vec(q, self.nq, "q")
+        return np.array(pin.computeGeneralizedGravity(self.model, self.data, q))
+
+    def nonlinear_effects(self, q, v) -> np.ndarray:
+        """C(q, v) v + G(q) [N m], shape (nv,)."""
+        q, v = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v")
+        return np.array(pin.nonLinearEffects(self.model, self.data, q, v))
+
+    def inverse_dynamics(self, q, v, a) -> np.ndarray:
+        """Joint torque tau = M(q) a + C(q, v) v + G(q) [N m] by RNEA, shape (nv,)."""
+        q, v, a = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v"), self._vec(a, self.nv, "a")
+        return np.array(pin.rnea(self.model, self.data, q, v, a))
+
+    def forward_dynamics(self, q, v, tau) -> np.ndarray:
+        """Joint acceleration a = M(q)^-1 (tau - C(q, v) v - G(q)) [rad/s^2], shape (nv,).
+
+        ABA where Pinocchio supports it; for models with mimic joints (the paper arm's geared
+        rotor) CRBA plus a linear solve (closed form for two joints).
+        """
+        q, v, tau = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v"), self._vec(tau, self.nv, "tau")
+        return self._forward_dynamics_unchecked(q, v, tau)
+
+    def _forward_dynamics_unchecked(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        if not self.has_mimic:
+            return pin.aba(self.model, self.data, q, v, tau)
+        M = pin.crba(self.model, self.data, q)  # Pinocchio >= 3 returns the full symmetric matrix
+        b = tau - pin.nonLinearEffects(self.model, self.data, q, v)
+        if self.nv == 2:  # closed-form 2x2 solve: 5x cheaper than LAPACK for the paper arm
+            (m00, m01), (_, m11) = M.tolist()
+            b0, b1 = b.tolist()
+            det = m00 * m11 - m01 * m01
+            return np.array([(m11 * b0 - m01 * b1) / det, (m00 * b1 - m01 * b0) / det])
+        return np.linalg.solve(M, b)
+
+    def integrate(self, q, v, dt: float) -> np.ndarray:
+        """Configuration reached from q moving at velocity v [rad/s] for dt [s], shape (nq,)."""
+        q, v = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v")
+        return pin.integrate(self.model, q, v * float(dt))
+
+    def kinetic_energy(self, q, v) -> float:
+        """Kinetic energy 1/2 v^T M(q) v [J]."""
+        v = self._vec(v, self.nv, "v")
+        return 0.5 * float(v @ self.mass_matrix(q) @ v)
+
+    def potential_energy(self, q) -> float:
+        """Gravitational potential energy [J] (zero at the world origin height)."""
+        q = self._vec(q, self.nq, "q")
+        if self.has_mimic:  # computePotentialEnergy rejects mimic joints: -m_total g . c_com is the same
+            com = pin.centerOfMass(self.model, self.data, q)
+            return -float(self.data.mass[0] * self.model.gravity.linear @ com)
+        return float(pin.computePotentialEnergy(self.model, self.data, q))
+
+    def frame_position(self, q, frame: str) -> np.ndarray:
+        """World position [m] of a frame (link or joint name), shape (3,)."""
+        q = self._vec(q, self.nq, "q")
+        fid = self.frame_id(frame)
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return np.array(self.data.oMf[fid].translation)
+
+    def frame_id(self, frame: str) -> int:
+        """Index of a frame by name; unknown names raise with the list of valid ones."""
+        if not self.model.existFrame(frame):
+            names = sorted({f.name for f in self.model.frames})
+            raise ParameterError(f"robot {self.name!r} has no link or frame {frame!r}; valid names: {names}")
+        return self.model.getFrameId(frame)
+
+    @property
+    def end_effector_frame(self) -> str:
+        """Name of the last frame in the model not carried by a mimic joint (the tip of the chain), used for paths."""
+        mimic = {j for j, joint in enumerate(self.model.joints) if joint.shortname() == "JointModelMimic"}
+        return next(f.name for f in reversed(self.model.frames) if f.parentJoint not in mimic)
+
+    # ------------------------------------------------------------------ copies
+    def copy(self) -> Robot:
+        """An independent copy (own ``Model`` and ``Data``)."""
+        return Robot(pin.Model(self.model), self.description, self.q_home)
+
+    def with_payload(self, link: str, mass: float, com=(0.0, 0.0, 0.0), inertia=None) -> Robot:
+        """A copy with a rigid payload attached to ``link``.
+
+        Args:
+            link: name of the link (frame) that carries the payload.
+            mass: payload mass [kg], > 0 (a negative value removes mass, allowed while the
+                resulting body stays physical).
+            com: payload centre of mass in the link frame [m], shape (3,).
+            inertia: payload rotational inertia about its centre of mass [kg m^2], shape (3, 3);
+                default zero (a point mass).
+
+        Returns:
+            A new ``Robot`` whose joint inertia is Pinocchio's sum of the body and the payload.
+        """
+        mass = float(mass)
+        if not np.isfinite(mass) or mass == 0.0:
+            raise ParameterError(f"payload mass must be finite and non-zero [kg], got {mass!r}")
+        com = np.asarray(com, dtype=float)
+        if com.shape != (3,) or not np.all(np.isfinite(com)):
+            raise DimensionError(f"payload com must be three finite numbers [m], got {com!r}")
+        inertia = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
+        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+            raise DimensionError(f"payload inertia must be a finite (3, 3) matrix [kg m^2], got shape {inertia.shape}")
+        frame = self.model.frames[self.frame_id(link)]
+        added = frame.placement.act(pin.Inertia(mass, com, inertia))
+        out = self.copy()
+        joint = frame.parentJoint
+        total = out.model.inertias[joint] + added
+        if total.mass <= 0.0 or np.linalg.eigvalsh(total.inertia)[0] < -1e-12:
+            raise ParameterError(
+                f"payload of {mass:g} kg on {link!r} leaves a body with mass {total.mass:g} kg or a "
+                "non-positive inertia; use a smaller negative change"
+            )
+        out.model.inertias[joint] = total
+        out.data = out.model.createData()
+        return out
+
+    def with_mass_scale(self, scale: float, links: list[str] | None = None) -> Robot:
+        """A copy whose bodies' masses and rotational inertias are multiplied by ``scale`` (> 0).
+
+        Args:
+            scale: the factor, > 0 (1.1 is a 10 % heavier robot).
+            links: names of the links to scale (their parent joints' bodies); default all.
+        """
+        scale = float(scale)
+        if not np.isfinite(scale) or scale <= 0.0:
+            raise ParameterError(f"mass scale must be a finite number > 0, got {scale!r}")
+        out = self.copy()
+        if links is None:
+            joints = range(1, out.model.njoints)
+        else:
+            joints = sorted({self.model.frames[self.frame_id(name)].parentJoint for name in links})
+        for j in joints:
+            Y = out.model.inertias[j]
+            out.model.inertias[j] = pin.Inertia(Y.mass * scale, Y.lever, Y.inertia * scale)
+        out.data = out.model.createData()
+        return out
+
+    def with_locked_joints(self, locks: dict[str, float]) -> Robot:
+        """A copy with some joints locked (removed) at fixed values: Pinocchio's reduced model.
+
+        The locked joints become rigid: their bodies ride on their parents at the given value,
+        so the reduced M, C and G are the rows and columns of the full model's free joints at
+        that value with zero velocity on the locked ones. Limits, damping and friction of the
+        free joints are kept; ``q_home`` keeps the free joints' entries.
+
+        Args:
+            locks: joint name -> value [rad or m] (an angle [rad] for a continuous joint); each
+                value must lie within the joint's position limits.
+
+        Raises:
+            ParameterError: unknown joint name (the message lists the valid ones), a value outside
+                the joint's limits, a joint Pinocchio cannot lock, or every joint locked.
+        """
+        if not locks:
+            return self.copy()
+        q = np.array(self.q_home, dtype=float)
+        valid = self.joint_names
+        ids = []
+        for name, value in locks.items():
+            if name not in valid:
+                raise ParameterError(
+                    f"cannot lock joint {name!r}: robot {self.name!r} has no such joint; valid: {valid}"
+                )
+            value = float(value)
+            if not np.isfinite(value):
+                raise ParameterError(f"lock value of joint {name!r} must be finite, got {value!r}")
+            jid = self.model.getJointId(name)
+            joint = self.model.joints[jid]
+            i = joint.idx_q
+            if joint.nq == 1:
+                lo, hi = self.model.lowerPositionLimit[i], self.model.upperPositionLimit[i]
+                if hi > lo and not (lo - 1e-9 <= value <= hi + 1e-9):
+                    raise ParameterError(
+                        f"lock value {value:g} of joint {name!r} is outside its limits [{lo:g}, {hi:g}]; "
+                        "give a value within them"
+                    )
+                q[i] = value
+            elif joint.nq == 2 and joint.nv == 1:  # continuous joint stored as (cos, sin)
+                q[i : i + 2] = np.cos(value), np.sin(value)
+            else:
+                raise ParameterError(f"joint {name!r} ({joint.shortname()}) cannot be locked at one value")
+            ids.append(jid)
+        if len(ids) == len(valid):
+            raise ParameterError(f"locking every joint of {self.name!r} leaves nothing to control; keep at least one")
+        # Pinocchio 4.1 refuses to lock a joint whose name is also a link's name (SO-100's
+        # "gripper"): lock renamed copies, then give the new fixed frames their names back.
+        work = pin.Model(self.model)
+        temporary = {}
+        for jid in ids:
+            name = work.names[jid]
+            temporary[f"{name}__pidrobust_locked"] = name
+            work.names[jid] = f"{name}__pidrobust_locked"
+            for frame in work.frames:
+                if frame.name == name and frame.type == pin.FrameType.JOINT:
+                    frame.name = f"{name}__pidrobust_locked"
+        try:
+            model = pin.buildReducedModel(work, sorted(ids), q)
+        except (RuntimeError, ValueError) as exc:
+            raise ParameterError(f"Pinocchio cannot lock joints {sorted(locks)} of {self.name!r}: {exc}") from None
+        for frame in model.frames:
+            if frame.name in temporary:
+                frame.name = temporary[frame.name]
+        q_home = np.concatenate(
+            [
+                q[self.model.joints[self.model.getJointId(model.names[j])].idx_q :][: model.joints[j].nq]
+                for j in range(1, model.njoints)
+            ]
+        )
+        locked = self.description.locked_joints + tuple((n, float(v)) for n, v in locks.items())
+        return Robot(model, replace(self.description, locked_joints=locked), q_home)

@@ -1,0 +1,612 @@
+"""Reference trajectories: ``sample(t) -> (q, v, a)`` for an array of times.
+
+Shapes: ``t`` is (T,) [s]; ``q``, ``v``, ``a`` are (T, nq) [rad], [rad/s], [rad/s^2]. Sampling
+the whole run up front keeps the simulation step free of trajectory code.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from pidrobust._checks import as_list
+from pidrobust.exceptions import DimensionError, ParameterError
+
+
+@runtime_checkable
+class Trajectory(Protocol):
+    """A joint-space reference."""
+
+    nq: int
+
+    def sample(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position, velocity, acceleration at times ``t`` (T,), each shape (T, nq)."""
+        ...
+
+    def describe(self) -> dict:
+        """JSON-friendly settings."""
+        ...
+
+
+@dataclass(frozen=True)
+class SumOfSines:
+    """q_j(t) = offset_j + sum_k amplitude_kj sin(omega_kj t + phase_kj).
+
+    Attributes:
+        amplitude: [rad], shape (K, nq).
+        omega: angular frequencies [rad/s], shape (K, nq).
+        phase: [rad], shape (K, nq).
+        offset: [rad], shape (nq,).
+    """
+
+    amplitude: np.ndarray
+    omega: np.ndarray
+    phase: np.ndarray
+    offset: np.ndarray
+
+    def __post_init__(self):
+        arrays = {}
+        for name in ("amplitude", "omega", "phase"):
+            arr = np.atleast_2d(np.array(getattr(self, name), dtype=float))
+            arrays[name] = arr
+        offset = np.atleast_1d(np.array(self.offset, dtype=float))
+        shapes = {a.shape for a in arrays.values()}
+        if len(shapes) != 1 or next(iter(shapes))[1] != offset.shape[0]:
+            raise DimensionError(
+                "amplitude, omega and phase must share shape (K, nq) with offset shape (nq,), got "
+                f"{[a.shape for a in arrays.values()]} and {offset.shape}"
+            )
+        for name, arr in {**arrays, "offset": offset}.items():
+            if not np.all(np.isfinite(arr)):
+                raise ParameterError(f"trajectory {name} must be finite, got {arr.tolist()}")
+            object.__setattr__(self, name, arr)
+
+    @property
+    def nq(self) -> int:
+        return self.offset.shape[0]
+
+    def sample(self, t):
+        t = np.asarray(t, dtype=float).reshape(-1, 1, 1)
+        arg = self.omega * t + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        q = self.offset + (self.amplitude * s).sum(axis=1)
+        v = (self.amplitude * self.omega * c).sum(axis=1)
+        a = -(self.amplitude * self.omega**2 * s).sum(axis=1)
+        return q, v, a
+
+    def describe(self) -> dict:
+        return {
+            "type": "sum_of_sines",
+            "amplitude": as_list(self.amplitude),
+            "omega": as_list(self.omega),
+            "phase": as_list(self.phase),
+            "offset": as_list(self.offset),
+        }
+
+
+@dataclass(frozen=True)
+class QuinticSegments:
+    """Rest-to-rest quintic segments through waypoints (zero velocity and acceleration at each).
+
+    After the last waypoint the reference holds it.
+
+    Attributes:
+        times: waypoint times [s], strictly increasing, shape (W,).
+        positions: waypoints [rad], shape (W, nq).
+    """
+
+    times: np.ndarray
+    positions: np.ndarray
+    _dt: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        times = np.array(self.times, dtype=float)
+        positions = np.array(self.positions, dtype=float)
+        if times.ndim != 1 or positions.ndim != 2 or positions.shape[0] != times.shape[0] or len(times) < 2:
+            raise DimensionError(
+                f"times must be (W,) and positions (W, nq) with W >= 2, got {times.shape} and {positions.shape}"
+            )
+        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(positions))):
+            raise ParameterError("waypoint times and positions must be finite")
+        if np.any(np.diff(times) <= 0):
+            raise ParameterError(f"waypoint times must be strictly increasing, got {times.tolist()}")
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "positions", positions)
+        object.__setattr__(self, "_dt", np.diff(times))
+
+    @property
+    def nq(self) -> int:
+        return self.positions.shape[1]
+
+    def sample(self, t):
+        t = np.asarray(t, dtype=float).reshape(-1)
+        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2)
+        T = self._dt[k][:, None]
+        s = np.clip((t - self.times[k])[:, None] / T, 0.0, 1.0)
+        dq = self.positions[k + 1] - self.positions[k]
+        blend = 10 * s**3 - 15 * s**4 + 6 * s**5
+        dblend = (30 * s**2 - 60 * s**3 + 30 * s**4) / T
+        ddblend = (60 * s - 180 * s**2 + 120 * s**3) / T**2
+        return self.positions[k] + dq * blend, dq * dblend, dq * ddblend
+
+    def describe(self) -> dict:
+        return {"type": "quintic", "times": as_list(self.times), "positions": as_list(self.positions)}
+
+
+@dataclass(frozen=True)
+class Constant:
+    """A constant set point [rad], shape (nq,)."""
+
+    position: np.ndarray
+
+    def __post_init__(self):
+        object.__setattr__(self, "position", np.atleast_1d(np.array(self.position, dtype=float)))
+
+    @property
+    def nq(self) -> int:
+        return self.position.shape[0]
+
+    def sample(self, t):
+        n = np.asarray(t).reshape(-1).shape[0]
+        q = np.broadcast_to(self.position, (n, self.nq)).copy()
+        return q, np.zeros_like(q), np.zeros_like(q)
+
+    def describe(self) -> dict:
+        return {"type": "constant", "position": as_list(self.position)}
+
+
+# ----------------------------------------------------------------------------- limits and home
+#: CHOICE: URDF gives no acceleration limit; by default a joint may reach its velocity limit in
+#: this time [s], i.e. a_max = v_max / ACCELERATION_TIME (Panda: 10.9 rad/s^2, UR5: 15.8 rad/s^2).
+ACCELERATION_TIME = 0.2
+#: Fraction of the velocity and acceleration limits a default reference may use.
+LIMIT_FRACTION = 0.8
+#: URDF velocity limits at or above this [rad/s or m/s] are placeholders for "no limit".
+_NO_VELOCITY_LIMIT = 1e3
+
+
+def _finite_limits(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lower, upper, bounded) per coordinate; a joint with upper <= lower (URDF without limits) is unbounded."""
+    lo, hi = robot.lower_position_limit, robot.upper_position_limit
+    bounded = np.isfinite(lo) & np.isfinite(hi) & (hi > lo) & (np.abs(hi - lo) < 1e6)
+    return lo, hi, bounded
+
+
+def velocity_limits(robot) -> np.ndarray:
+    """The URDF velocity limits [rad/s or m/s], shape (nv,); ``inf`` where the URDF gives none
+    (0, negative or a placeholder >= 1000)."""
+    v = robot.velocity_limit
+    return np.where((v > 0) & (v < _NO_VELOCITY_LIMIT), v, np.inf)
+
+
+def acceleration_limits(robot, acceleration_limit=None) -> np.ndarray:
+    """Acceleration limits [rad/s^2 or m/s^2], shape (nv,).
+
+    Args:
+        robot: the arm.
+        acceleration_limit: given limits (scalar or (nv,)); default: the URDF has none, so
+            ``velocity limit / ACCELERATION_TIME`` (``inf`` without a velocity limit).
+    """
+    if acceleration_limit is not None:
+        a = np.broadcast_to(np.asarray(acceleration_limit, dtype=float), (robot.nv,)).copy()
+        if not np.all(a > 0):
+            raise ParameterError(f"acceleration_limit must be > 0 [rad/s^2], got {a.tolist()}")
+        return a
+    return velocity_limits(robot) / ACCELERATION_TIME
+
+
+def reference_home(robot, margin: float = 0.1) -> np.ndarray:
+    """A home configuration for a reference, shape (nq,): ``robot.q_home`` moved inside the joint
+    limits by ``margin`` (a fraction of each joint's range) where it is at or beyond a limit.
+
+    Example: Panda's fingers (home 0 m at their lower limit, range 0.04 m) move to 0.004 m;
+    joints without limits keep their home value.
+    """
+    if not 0 <= margin < 0.5:
+        raise ParameterError(f"margin must be in [0, 0.5) (a fraction of the joint range), got {margin!r}")
+    if robot.nq != robot.nv:
+        raise DimensionError(
+            f"robot {robot.name!r} has nq = {robot.nq} != nv = {robot.nv} (continuous joints); load it with "
+            "pidrobust.load_robot, which makes them unbounded revolute joints"
+        )
+    lo, hi, bounded = _finite_limits(robot)
+    home = np.array(robot.q_home, dtype=float)
+    span = np.where(bounded, hi - lo, 0.0)
+    return np.where(bounded, np.clip(home, lo + margin * span, hi - margin * span), home)
+
+
+def default_reference(
+    robot,
+    duration: float = 10.0,
+    amplitude: float = 0.3,
+    speed: float = 1.0,
+    *,
+    shape: str = "sines",
+    acceleration_limit=None,
+    home=None,
+    margin: float = 0.1,
+) -> SumOfSines | QuinticSegments:
+    """A smooth reference for any arm, inside its position, velocity and acceleration limits.
+
+    Starts at rest at the home configuration (:func:`reference_home`, or ``home``) and moves each
+    joint towards the side with more room:
+
+    - ``shape="sines"``: like the paper's Eq. 9, per joint two sinusoids,
+      ``q_j = home_j + d_j sum_k A_kj (1 - cos(w_kj t))`` (``d_j = +-1``), with frequencies
+      ``speed * (0.5 .. 0.9)`` [rad/s] and 2.3 times that, amplitudes 0.6 and 0.4 of ``amplitude``;
+    - ``shape="quintic"``: rest-to-rest quintic segments home -> home + d A -> home -> ... with
+      one segment time for all joints.
+
+    Guarantees (checked by the test suite): ``q`` stays within the limits minus 10 % of the room
+    between home and the limit; peak |v| and |a| are at most :data:`LIMIT_FRACTION` of the
+    velocity limit and of :func:`acceleration_limits` (frequencies or segment times are
+    stretched per joint, or for all joints with quintic segments).
+
+    Args:
+        robot: the arm (its ``q_home`` and limits are used); nq must equal nv.
+        duration: horizon [s] the quintic waypoints must cover (sinusoids go on for ever).
+        amplitude: largest excursion scale [rad or m] > 0 (shrunk to fit the limits).
+        speed: frequency scale > 0 (1: the slowest joint at 0.5 rad/s).
+        shape: ``"sines"`` or ``"quintic"``.
+        acceleration_limit: [rad/s^2], scalar or (nv,); default see :func:`acceleration_limits`.
+        home: start configuration [rad], shape (nq,); default :func:`reference_home`.
+        margin: fraction of each joint's range kept between ``home`` and the limits.
+    """
+    if not (amplitude > 0 and speed > 0 and math.isfinite(amplitude) and math.isfinite(speed)):
+        raise ParameterError(f"amplitude and speed must be finite and > 0, got {amplitude!r} and {speed!r}")
+    if shape not in ("sines", "quintic"):
+        raise ParameterError(f"shape must be 'sines' or 'quintic', got {shape!r}")
+    nq = robot.nq
+    home = reference_home(robot, margin) if home is None else np.array(home, dtype=float)
+    if home.shape != (nq,):
+        raise DimensionError(f"home must have shape ({nq},), got {home.shape}")
+    lo, hi, bounded = _finite_limits(robot)
+    if np.any(bounded & ((home < lo) | (home > hi))):
+        bad = [robot.joint_names[j] for j in np.flatnonzero(bounded & ((home < lo) | (home > hi)))]
+        raise ParameterError(f"home is outside the joint limits of {bad}")
+    up = np.where(bounded, (hi - home) >= (home - lo), True)
+    room = np.where(bounded, np.where(up, hi - home, home - lo), np.inf) * 0.9
+    direction = np.where(up, 1.0, -1.0)
+    vmax = LIMIT_FRACTION * velocity_limits(robot)
+    amax = LIMIT_FRACTION * acceleration_limits(robot, acceleration_limit)
+    if shape == "quintic":
+        excursion = np.minimum(amplitude, room)  # each segment moves by this much
+        # rest-to-rest quintic over T: peak v = 1.875 d / T, peak a = 5.7735 d / T^2
+        T = np.maximum.reduce(
+            [
+                np.full(nq, 1.0 / speed),
+                1.875 * excursion / vmax,
+                np.sqrt(10.0 / math.sqrt(3.0) * excursion / amax),
+            ]
+        ).max()
+        n_seg = max(2, math.ceil(float(duration) / T))
+        times = np.arange(n_seg + 1) * T
+        targets = np.where(np.arange(n_seg + 1) % 2 == 1, 1.0, 0.0)[:, None]
+        return QuinticSegments(times, home + targets * (direction * excursion))
+    omega0 = speed * (np.linspace(0.5, 0.9, nq) if nq > 1 else np.array([0.7]))
+    omega = np.stack([omega0, 2.3 * omega0])  # (2, nq)
+    weights = np.array([[0.6], [0.4]])
+    total = np.minimum(amplitude, room / 2.0)  # q - home spans [0, 2 * total]
+    amp = weights * total  # (2, nq)
+    # time-scale each joint so sum A w <= vmax and sum A w^2 <= amax
+    v_peak = (amp * omega).sum(axis=0)
+    a_peak = (amp * omega**2).sum(axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.minimum.reduce(
+            [np.ones(nq), np.where(v_peak > 0, vmax / v_peak, 1.0), np.sqrt(np.where(a_peak > 0, amax / a_peak, 1.0))]
+        )
+    omega = omega * scale
+    amp = amp * direction
+    return SumOfSines(
+        amplitude=amp,
+        omega=omega,
+        phase=np.full((2, nq), -np.pi / 2),
+        offset=home + amp.sum(axis=0),
+    )
+
+
+@dataclass(frozen=True)
+class LimitReport:
+    """How a reference uses the joint limits over a horizon (each shape (nq,)).
+
+    Attributes:
+        position_excess: how far the reference goes beyond the position limits [rad or m] (0 inside).
+        velocity_ratio: peak |v| / velocity limit (0 where there is no limit).
+        acceleration_ratio: peak |a| / acceleration limit (see :func:`acceleration_limits`).
+        joint_names: the joints.
+    """
+
+    position_excess: np.ndarray
+    velocity_ratio: np.ndarray
+    acceleration_ratio: np.ndarray
+    joint_names: tuple[str, ...]
+
+    @property
+    def ok(self) -> bool:
+        """Inside every limit."""
+        return bool(
+            np.all(self.position_excess <= 1e-12)
+            and np.all(self.velocity_ratio <= 1 + 1e-12)
+            and np.all(self.acceleration_ratio <= 1 + 1e-12)
+        )
+
+    def problems(self) -> list[str]:
+        """One line per violated limit, naming the joint."""
+        out = []
+        for j, name in enumerate(self.joint_names):
+            if self.position_excess[j] > 1e-12:
+                out.append(f"joint {name!r} goes {self.position_excess[j]:.4g} beyond its position limit")
+            if self.velocity_ratio[j] > 1 + 1e-12:
+                out.append(f"joint {name!r} peaks at {self.velocity_ratio[j]:.3g} x its velocity limit")
+            if self.acceleration_ratio[j] > 1 + 1e-12:
+                out.append(f"joint {name!r} peaks at {self.acceleration_ratio[j]:.3g} x its acceleration limit")
+        return out
+
+
+def check_limits(robot, trajectory: Trajectory, duration: float, samples: int = 4001, acceleration_limit=None):
+    """A :class:`LimitReport` of ``trajectory`` on [0, duration] [s] for ``robot``'s limits."""
+    t = np.linspace(0.0, float(duration), int(samples))
+    q, v, a = trajectory.sample(t)
+    lo, hi, bounded = _finite_limits(robot)
+    excess = np.where(bounded, np.maximum(np.maximum(q - hi, lo - q).max(axis=0), 0.0), 0.0)
+    vlim = velocity_limits(robot)
+    alim = acceleration_limits(robot, acceleration_limit)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vr = np.where(np.isfinite(vlim), np.abs(v).max(axis=0) / vlim, 0.0)
+        ar = np.where(np.isfinite(alim), np.abs(a).max(axis=0) / alim, 0.0)
+    return LimitReport(excess, vr, ar, tuple(robot.joint_names))
+
+
+# ----------------------------------------------------------------------------- user trajectories
+@dataclass(frozen=True)
+class CubicSpline:
+    """A C2 cubic spline through samples ``(times, positions)``, per joint.
+
+    Position, velocity and acceleration are continuous (the acceleration is piecewise linear), and
+    ``v``, ``a`` are the exact derivatives of ``q``. Before the first sample and after the last the
+    reference holds that sample with zero velocity and acceleration (smooth with ``bc="clamped"``).
+
+    Attributes:
+        times: sample times [s], strictly increasing, shape (K,), K >= 2.
+        positions: samples [rad or m], shape (K, nq).
+        bc: ``"clamped"`` (zero velocity at both ends: rest to rest) or ``"natural"`` (zero
+            acceleration at both ends).
+        source: where the samples came from (a file name), kept in ``describe()``.
+    """
+
+    times: np.ndarray
+    positions: np.ndarray
+    bc: str = "clamped"
+    source: str = ""
+    _second: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        times = np.array(self.times, dtype=float)
+        positions = np.array(self.positions, dtype=float)
+        if positions.ndim == 1:
+            positions = positions[:, None]
+        if times.ndim != 1 or positions.ndim != 2 or positions.shape[0] != times.shape[0] or len(times) < 2:
+            raise DimensionError(
+                f"times must be (K,) and positions (K, nq) with K >= 2, got {times.shape} and {positions.shape}"
+            )
+        if not (np.all(np.isfinite(times)) and np.all(np.isfinite(positions))):
+            raise ParameterError("spline times and positions must be finite")
+        bad = np.flatnonzero(np.diff(times) <= 0)
+        if bad.size:
+            raise ParameterError(
+                f"spline times must be strictly increasing; sample {bad[0] + 1} (t = {times[bad[0] + 1]:g} s) "
+                f"does not come after t = {times[bad[0]]:g} s"
+            )
+        if self.bc not in ("clamped", "natural"):
+            raise ParameterError(f"bc must be 'clamped' or 'natural', got {self.bc!r}")
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "positions", positions)
+        object.__setattr__(self, "_second", _spline_second_derivatives(times, positions, self.bc))
+
+    @property
+    def nq(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def duration(self) -> float:
+        """Time of the last sample [s]."""
+        return float(self.times[-1])
+
+    def sample(self, t):
+        t = np.asarray(t, dtype=float).reshape(-1)
+        x, y, m = self.times, self.positions, self._second
+        k = np.clip(np.searchsorted(x, t, side="right") - 1, 0, len(x) - 2)
+        h = (x[k + 1] - x[k])[:, None]
+        tc = np.clip(t, x[0], x[-1])[:, None]
+        A = (x[k + 1][:, None] - tc) / h
+        B = 1.0 - A
+        y0, y1, m0, m1 = y[k], y[k + 1], m[k], m[k + 1]
+        q = A * y0 + B * y1 + ((A**3 - A) * m0 + (B**3 - B) * m1) * h**2 / 6.0
+        v = (y1 - y0) / h + (-(3 * A**2 - 1) * m0 + (3 * B**2 - 1) * m1) * h / 6.0
+        a = A * m0 + B * m1
+        outside = ((t < x[0]) | (t > x[-1]))[:, None]
+        return q, np.where(outside, 0.0, v), np.where(outside, 0.0, a)
+
+    def describe(self) -> dict:
+        return {
+            "type": "cubic_spline",
+            "bc": self.bc,
+            "source": self.source,
+            "times": as_list(self.times),
+            "positions": as_list(self.positions),
+        }
+
+
+def _spline_second_derivatives(x: np.ndarray, y: np.ndarray, bc: str) -> np.ndarray:
+    """Second derivatives at the knots, shape (K, nq), by the Thomas algorithm (tridiagonal solve)."""
+    K = len(x)
+    h = np.diff(x)
+    slope = np.diff(y, axis=0) / h[:, None]  # (K-1, nq)
+    sub = np.zeros(K)
+    diag = np.ones(K)
+    sup = np.zeros(K)
+    rhs = np.zeros_like(y)
+    sub[1:-1], diag[1:-1], sup[1:-1] = h[:-1], 2.0 * (h[:-1] + h[1:]), h[1:]
+    rhs[1:-1] = 6.0 * (slope[1:] - slope[:-1])
+    if bc == "clamped":  # zero end velocities
+        diag[0], sup[0], rhs[0] = 2.0 * h[0], h[0], 6.0 * slope[0]
+        sub[-1], diag[-1], rhs[-1] = h[-1], 2.0 * h[-1], -6.0 * slope[-1]
+    # natural: rows 0 and K-1 read M = 0 (diag 1, rhs 0)
+    c = np.zeros(K)
+    d = np.zeros_like(y)
+    c[0], d[0] = sup[0] / diag[0], rhs[0] / diag[0]
+    for i in range(1, K):
+        denom = diag[i] - sub[i] * c[i - 1]
+        c[i] = sup[i] / denom
+        d[i] = (rhs[i] - sub[i] * d[i - 1]) / denom
+    m = np.empty_like(y)
+    m[-1] = d[-1]
+    for i in range(K - 2, -1, -1):
+        m[i] = d[i] - c[i] * m[i + 1]
+    return m
+
+
+def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamped", check: bool = True) -> CubicSpline:
+    """A user trajectory from a CSV file of ``t, q_1, ..., q_nq`` rows, interpolated by a
+    :class:`CubicSpline`.
+
+    Format: comma-separated numbers, one sample per row, time [s] first, then one position
+    [rad or m] per joint; lines starting with ``#`` are comments. An optional header row names
+    the columns: if every position column is a joint name of ``robot`` the columns are matched
+    by name (any order); otherwise they are taken in the robot's joint order.
+
+    Args:
+        path: the CSV file.
+        robot: the arm; when given, the column count (or names) must fit it and, with ``check``,
+            the interpolated reference must stay within its position limits.
+        bc: spline end condition, ``"clamped"`` (start and end at rest) or ``"natural"``.
+        check: refuse a reference that leaves the position limits.
+
+    Raises:
+        ParameterError: unreadable file, a bad row (its line number is given), times not strictly
+            increasing, wrong column count or names, a position-limit violation (joint named).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(f"cannot read trajectory file {str(path)!r}: {exc}") from None
+    rows = [
+        (n, row)
+        for n, row in enumerate(csv.reader(text.splitlines()), start=1)
+        if row and not row[0].lstrip().startswith("#") and any(c.strip() for c in row)
+    ]
+    if not rows:
+        raise ParameterError(f"{path}: no samples; write rows of t, q_1, ..., q_n")
+    header = None
+    first_line, first = rows[0]
+    try:
+        [float(c) for c in first]
+    except ValueError:
+        header = [c.strip() for c in first]
+        rows = rows[1:]
+    values = []
+    width = len(header) if header else len(rows[0][1]) if rows else 0
+    for line, row in rows:
+        if len(row) != width:
+            raise ParameterError(f"{path}, line {line}: {len(row)} columns, expected {width} (t and one per joint)")
+        try:
+            values.append([float(c) for c in row])
+        except ValueError:
+            raise ParameterError(f"{path}, line {line}: {row!r} is not all numbers") from None
+    if len(values) < 2:
+        raise ParameterError(f"{path}: needs at least 2 samples, got {len(values)}")
+    table = np.array(values)
+    if width < 2:
+        raise ParameterError(f"{path}: needs a time column and at least one joint column")
+    times, positions = table[:, 0], table[:, 1:]
+    bad = np.flatnonzero(~np.all(np.isfinite(table), axis=1))
+    if bad.size:
+        raise ParameterError(f"{path}: sample {bad[0] + 1} has a non-finite value")
+    if robot is not None:
+        names = list(robot.joint_names)
+        if header is not None and set(header[1:]) & set(names):
+            missing = [n for n in names if n not in header[1:]]
+            unknown = [n for n in header[1:] if n not in names]
+            if missing or unknown:
+                raise ParameterError(
+                    f"{path}: header columns {unknown} are not joints of {robot.name!r} and/or joints {missing} "
+                    f"have no column; valid joint names: {names}"
+                )
+            positions = positions[:, [header[1:].index(n) for n in names]]
+        if positions.shape[1] != robot.nq:
+            raise ParameterError(
+                f"{path}: {positions.shape[1]} position columns, robot {robot.name!r} has nq = {robot.nq} "
+                f"({', '.join(names)})"
+            )
+    try:
+        spline = CubicSpline(times, positions, bc=bc, source=str(path))
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+    if robot is not None and check:
+        t0, t1 = float(times[0]), float(times[-1])
+        dense = np.linspace(t0, t1, max(4001, 10 * len(times)))
+        report = check_limits(robot, _Shifted(spline, t0), t1 - t0, samples=len(dense))
+        over = [p for p in report.problems() if "position" in p]
+        if over:
+            raise ParameterError(
+                f"{path}: the interpolated reference leaves the position limits of {robot.name!r}: {'; '.join(over)}"
+            )
+    return spline
+
+
+@dataclass(frozen=True)
+class _Shifted:
+    inner: Trajectory
+    t0: float
+
+    @property
+    def nq(self) -> int:
+        return self.inner.nq
+
+    def sample(self, t):
+        return self.inner.sample(np.asarray(t, dtype=float) + self.t0)
+
+
+def save_trajectory_csv(path: str | os.PathLike, times, positions, joint_names=None) -> Path:
+    """Write ``t, q_1..q_nq`` rows (exact float text, header ``t,<joint names>``). Returns the path.
+
+    Args:
+        path: the file; times: [s], shape (K,); positions: [rad or m], shape (K, nq);
+        joint_names: nq column names (default ``q1 .. qn``).
+    """
+    from pidrobust._files import atomic_write
+
+    times = np.asarray(times, dtype=float).reshape(-1)
+    positions = np.asarray(positions, dtype=float)
+    if positions.ndim != 2 or positions.shape[0] != times.shape[0]:
+        raise DimensionError(f"positions must have shape ({times.shape[0]}, nq), got {positions.shape}")
+    names = list(joint_names) if joint_names is not None else [f"q{j + 1}" for j in range(positions.shape[1])]
+    if len(names) != positions.shape[1]:
+        raise DimensionError(f"{len(names)} joint names for {positions.shape[1]} position columns")
+
+    def write(f):
+        writer = csv.writer(f)
+        writer.writerow(["t", *names])
+        writer.writerows([[repr(float(t)), *map(repr, row.tolist())] for t, row in zip(times, positions, strict=True)])
+
+    path = Path(path)
+    atomic_write(path, write)
+    return path
+
+
+def registry_reference(entry) -> SumOfSines | None:
+    """The reference motion a registry entry carries (the paper arm's Eq. 9), or None.
+
+    Args:
+        entry: an :class:`~pidrobust.model.registry.ArmEntry` or None.
+    """
+    if entry is None or entry.reference is None:
+        return None
+    return SumOfSines(**entry.reference)

@@ -1,0 +1,561 @@
+"""Reproduce the paper: run its cases, lay out Tables 1-3 beside the published values, check its
+claims, draw its figures and write a self-contained report (``pidrobust reproduce``).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pidrobust.exceptions import ParameterError
+from pidrobust.sim.result import Result
+from pidrobust.studies import paper
+
+CONTROLLER_LABELS = {
+    "paper-eq5": "Computed torque law (paper's Eq. 5, u = 0)",
+    "computed-torque": "Classical computed torque",
+    "robust-pid": "Robust PID (Eq. 8)",
+}
+
+
+@dataclass
+class Study:
+    """All runs of a reproduction: (case key, controller) -> Result, with its settings."""
+
+    results: dict[tuple[str, str], Result]
+    settings: dict
+    seconds: float = 0.0
+    cases: tuple[str, ...] = field(default_factory=tuple)
+    controllers: tuple[str, ...] = field(default_factory=tuple)
+
+
+def _run_group(keys: list[tuple[str, str]], duration: float, dt: float, log_interval: float) -> list[Result]:
+    """Simulate (case, controller) pairs that can share a batch (one controller, one friction class)."""
+    from pidrobust.model.loader import load_robot
+    from pidrobust.sim.simulate import simulate_batch
+
+    robot = load_robot("paper")
+    scenarios = [
+        paper.scenario(k, c, robot=robot, duration=duration, dt=dt, log_interval=log_interval) for k, c in keys
+    ]
+    return simulate_batch(scenarios)
+
+
+def _groups(tasks: list[tuple[str, str]]) -> list[list[tuple[str, str]]]:
+    """Tasks grouped by controller and friction model: each group advances as one batch."""
+    groups: dict[tuple[str, str], list] = {}
+    for k, c in tasks:
+        groups.setdefault((c, paper.case(k).friction), []).append((k, c))
+    # longest first, so the worker processes finish together (relative costs measured on the paper arm)
+    cost = {"paper-eq5": 3.0, "computed-torque": 2.0}
+    friction_cost = {"dahl": 1.0, "static": 0.7}
+    return sorted(
+        groups.values(),
+        key=lambda g: -len(g) * (cost.get(g[0][1], 1.0) + friction_cost.get(paper.case(g[0][0]).friction, 0.0)),
+    )
+
+
+def select_cases(spec: str | Sequence[str] | None) -> tuple[str, ...]:
+    """Case keys from ``None`` (all), ``"1,3"`` (tables), ``"case2-dahl"`` or a list of either."""
+    if spec is None:
+        return tuple(c.key for c in paper.CASES)
+    items = spec.split(",") if isinstance(spec, str) else list(spec)
+    keys: list[str] = []
+    for item in (i.strip() for i in items if i.strip()):
+        table = item[4:] if item.startswith("case") and item[4:].isdigit() else item
+        if table.isdigit():
+            matched = [c.key for c in paper.CASES if c.table == int(table)]
+            if not matched:
+                raise ParameterError(f"the paper has Tables 1-3; got case/table {item!r}")
+        else:
+            matched = [paper.case(item).key]
+        keys.extend(k for k in matched if k not in keys)
+    return tuple(k for k in (c.key for c in paper.CASES) if k in keys)
+
+
+def run_study(
+    cases=None,
+    controllers: Sequence[str] = paper.CONTROLLERS,
+    *,
+    duration: float = paper.DURATION,
+    dt: float = paper.DT,
+    log_interval: float = paper.LOG_INTERVAL,
+    jobs: int | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> Study:
+    """Simulate every selected case with every controller.
+
+    Args:
+        cases: see :func:`select_cases`; controllers: names (default the paper's study).
+        duration, dt, log_interval: horizon, physics step and "2 norm" sampling [s].
+        jobs: worker processes (default: one per core, at most the number of runs; 1 = in process).
+        progress: called as progress(done, total, label) after each run.
+    """
+    keys = select_cases(cases)
+    tasks = [(k, c) for k in keys for c in controllers]
+    # validate everything before any long run (bad names, unstable settings)
+    for k, c in tasks[: len(controllers)]:
+        from pidrobust.sim.simulate import check_stability
+
+        s = paper.scenario(k, c, duration=duration, dt=dt, log_interval=log_interval)
+        check_stability(s, s.control_period or s.dt)
+    groups = _groups(tasks)
+    jobs = min(os.cpu_count() or 1, len(groups)) if jobs is None else max(1, int(jobs))
+    start = time.perf_counter()
+    results: dict[tuple[str, str], Result] = {}
+
+    def record(group, outcomes):
+        for key, outcome in zip(group, outcomes, strict=True):
+            results[key] = outcome
+        if progress:
+            progress(len(results), len(tasks), f"{group[0][1]} ({len(group)} cases)")
+
+    if jobs == 1:
+        for group in groups:
+            record(group, _run_group(group, duration, dt, log_interval))
+    else:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {pool.submit(_run_group, group, duration, dt, log_interval): group for group in groups}
+            for future in as_completed(futures):
+                record(futures[future], future.result())
+    results = {key: results[key] for key in tasks}
+    settings = {
+        "duration_s": duration,
+        "dt_s": dt,
+        "log_interval_s": log_interval,
+        "kp": paper.KP,
+        "kv": paper.KV,
+        "gamma": paper.GAMMA,
+        "Td": list(paper.TD),
+        "sigma0": list(paper.SIGMA0),
+        "sigma1": list(paper.SIGMA1),
+        "Fc": list(paper.FC),
+        "payload": f"{paper.PAYLOAD_LINK} mass and inertia x {1 + paper.PAYLOAD_FRACTION:g}",
+        "random_torque": {
+            "amplitude": list(paper.RANDOM_AMPLITUDE),
+            "hold_s": paper.RANDOM_HOLD,
+            "seed": paper.RANDOM_SEED,
+        },
+        "gravity": paper.GRAVITY,
+    }
+    return Study(results, settings, time.perf_counter() - start, keys, tuple(controllers))
+
+
+# ----------------------------------------------------------------------------- tables
+def table_rows(study: Study) -> list[dict]:
+    """One row per (case, controller): our max |e|, 2-norm and L2 per joint, and the paper's."""
+    rows = []
+    for (k, c), result in study.results.items():
+        m = result.metrics()
+        published = paper.PUBLISHED.get((k, c))
+        rows.append(
+            {
+                "table": paper.case(k).table,
+                "case": k,
+                "case_title": paper.case(k).title,
+                "controller": c,
+                "max_abs_error": m.max_abs_error.tolist(),
+                "norm2": m.norm2.tolist(),
+                "l2": m.l2.tolist(),
+                "peak_torque": m.peak_torque.tolist(),
+                "paper_max_abs_error": None if published is None else list(published[0]),
+                "paper_norm2": None if published is None else list(published[1]),
+            }
+        )
+    return rows
+
+
+def _cell(ours: float, theirs: float | None) -> str:
+    return f"{ours:.4g} ({theirs:.4g})" if theirs is not None else f"{ours:.4g} (-)"
+
+
+def _table_cells(r: dict, controller_label: str) -> tuple[str, ...]:
+    """One table row as text cells: case, controller, then 'ours (paper)' max|e| and 2-norm per joint, L2."""
+    pm, pn = r["paper_max_abs_error"] or (None, None), r["paper_norm2"] or (None, None)
+    return (
+        r["case"],
+        controller_label,
+        _cell(r["max_abs_error"][0], pm[0]),
+        _cell(r["max_abs_error"][1], pm[1]),
+        _cell(r["norm2"][0], pn[0]),
+        _cell(r["norm2"][1], pn[1]),
+        f"{r['l2'][0]:.4g}",
+        f"{r['l2'][1]:.4g}",
+    )
+
+
+def format_tables(study: Study) -> str:
+    """Tables 1-3 as text, like the paper's: each cell 'ours (paper)', plus our L2 norm."""
+    lines = []
+    header = ("case", "controller", "max|e1|", "max|e2|", "2-norm e1", "2-norm e2", "L2 e1", "L2 e2")
+    rows = table_rows(study)
+    for table in sorted({r["table"] for r in rows}):
+        body = [header]
+        for r in (r for r in rows if r["table"] == table):
+            body.append(_table_cells(r, r["controller"]))
+        widths = [max(len(row[i]) for row in body) for i in range(len(header))]
+        lines.append(
+            f"Table {table}: ours (paper) — max |e| [rad], 2-norm [rad] over samples every "
+            f"{study.settings['log_interval_s']:g} s, L2 = sqrt(int e^2 dt) [rad s^0.5]"
+        )
+        for i, row in enumerate(body):
+            lines.append("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)))
+            if i == 0:
+                lines.append("  ".join("-" * w for w in widths))
+        lines.append("")
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- claims
+@dataclass(frozen=True)
+class Claim:
+    """A claim of the paper checked on numbers: ours (``passed``) and the published ones (``paper_passed``)."""
+
+    text: str
+    passed: bool
+    evidence: str
+    paper_passed: bool | None
+    figure: str
+
+
+def _worst(values) -> float:
+    return float(np.max(values))
+
+
+def check_claims(study: Study, far_below: float = 0.1, about_same: float = 1.5) -> list[Claim]:
+    """Evaluate the paper's claims from the computed (and the published) numbers.
+
+    1. The robust PID's max |e| is far below (< ``far_below`` x) each computed-torque law's, in every case.
+    2. The robust PID's max |e| stays about the same (max/min over cases < ``about_same``, per joint)
+       with friction, disturbance and payload.
+    3. Each computed-torque law's max |e| grows (exceeds its Case-1 value) with friction or payload.
+    """
+    res = study.results
+    ours = {key: r.metrics().max_abs_error for key, r in res.items()}
+    published = {key: np.array(v[0]) for key, v in paper.PUBLISHED.items()}
+    claims = []
+    ct_laws = [c for c in ("paper-eq5", "computed-torque") if c in study.controllers]
+    if "robust-pid" in study.controllers and ct_laws:
+        ratios, paper_ratios = [], []
+        for k in study.cases:
+            for c in ct_laws:
+                ratios.append((k, c, _worst(ours[(k, "robust-pid")]) / _worst(ours[(k, c)])))
+                if (k, "robust-pid") in published and (k, c) in published:
+                    paper_ratios.append(_worst(published[(k, "robust-pid")]) / _worst(published[(k, c)]))
+        worst = max(ratios, key=lambda x: x[2])
+        claims.append(
+            Claim(
+                f"The robust PID's max tracking error is far below (< {far_below:g} x) the computed torque's in every case.",
+                worst[2] < far_below,
+                f"largest ratio robust-PID / computed-torque max|e| = {worst[2]:.3g} ({worst[0]}, {worst[1]}); "
+                f"published numbers: largest ratio {max(paper_ratios):.3g}"
+                if paper_ratios
+                else f"largest ratio {worst[2]:.3g}",
+                (max(paper_ratios) < far_below) if paper_ratios else None,
+                "compare_<case>_q1.png, compare_<case>_q2.png",
+            )
+        )
+    if "robust-pid" in study.controllers and len(study.cases) > 1:
+        values = np.array([ours[(k, "robust-pid")] for k in study.cases])
+        spread = values.max(axis=0) / values.min(axis=0)
+        pub = np.array([published[(k, "robust-pid")] for k in study.cases if (k, "robust-pid") in published])
+        pub_spread = pub.max(axis=0) / pub.min(axis=0) if len(pub) > 1 else None
+        claims.append(
+            Claim(
+                f"The robust PID's error stays about the same (max/min over cases < {about_same:g}) with friction, "
+                "disturbance and payload.",
+                bool(np.all(spread < about_same)),
+                f"max/min of robust-PID max|e| over {len(study.cases)} cases per joint = {np.round(spread, 3).tolist()}"
+                + (f"; published: {np.round(pub_spread, 3).tolist()}" if pub_spread is not None else ""),
+                None if pub_spread is None else bool(np.all(pub_spread < about_same)),
+                "fig05-06, fig09-10",
+            )
+        )
+    others = [k for k in study.cases if k != "case1"]
+    if "case1" in study.cases and others:
+        for c in ct_laws:
+            grows = {k: _worst(ours[(k, c)]) > _worst(ours[("case1", c)]) for k in others}
+            pub_keys = [k for k in others if (k, c) in published]
+            paper_grows = (
+                [_worst(published[(k, c)]) > _worst(published[("case1", c)]) for k in pub_keys]
+                if ("case1", c) in published
+                else []
+            )
+            claims.append(
+                Claim(
+                    f"The {CONTROLLER_LABELS[c].lower()}'s max error grows with friction and payload (above its Case 1 value).",
+                    all(grows.values()),
+                    "; ".join(
+                        f"{k}: {_worst(ours[(k, c)]):.4g} vs case1 {_worst(ours[('case1', c)]):.4g}" for k in others
+                    ),
+                    all(paper_grows) if paper_grows else None,
+                    "fig03-04, fig07-08" if c == "paper-eq5" else "compare_<case>_q*.png",
+                )
+            )
+    return claims
+
+
+# ----------------------------------------------------------------------------- figures
+def _figures(study: Study) -> dict[str, object]:
+    """File name -> matplotlib Figure: the paper's Figs. 1-10 and per-case comparisons."""
+    from pidrobust.viz import plots
+
+    figs: dict[str, object] = {}
+    first = next(iter(study.results.values()))
+    for j in range(2):
+        figs[f"fig{j + 1:02d}_desired_q{j + 1}.png"] = plots.reference(
+            first, joints=[j], title=f"Fig. {j + 1}: desired trajectory"
+        )
+    numbered = [
+        (3, "paper-eq5", ("case2-static", "case2-dahl"), "with friction, computed torque law (Eq. 5)"),
+        (5, "robust-pid", ("case2-static", "case2-dahl"), "with friction, robust PID"),
+        (
+            7,
+            "paper-eq5",
+            ("case3-none", "case3-static", "case3-dahl"),
+            "friction + parametric variation, computed torque law (Eq. 5)",
+        ),
+        (9, "robust-pid", ("case3-none", "case3-static", "case3-dahl"), "friction + parametric variation, robust PID"),
+    ]
+    for number, controller, keys, text in numbered:
+        runs = {k: study.results[(k, controller)] for k in keys if (k, controller) in study.results}
+        if not runs:
+            continue
+        for j in range(2):
+            figs[f"fig{number + j:02d}_error_q{j + 1}_{controller}.png"] = plots.tracking_error(
+                runs, j, f"Fig. {number + j}: tracking error, joint {j + 1}, {text}"
+            )
+    for k in study.cases:
+        runs = {CONTROLLER_LABELS.get(c, c): study.results[(k, c)] for c in study.controllers}
+        for j in range(2):
+            figs[f"compare_{k}_q{j + 1}.png"] = plots.tracking_error(
+                runs, j, f"{paper.case(k).title}: |e{j + 1}|, all controllers", log=True
+            )
+    return figs
+
+
+# ----------------------------------------------------------------------------- report
+def _choices() -> list[tuple[str, str]]:
+    return [
+        (
+            "Arm",
+            "urdf/paper_two_link.urdf: Pinocchio's M, V, G equal the printed closed forms to 1e-14 with g = 9.8 "
+            "(a geared rotor, a mimic joint at ratio 0.5, supplies the M12 term a bare chain cannot).",
+        ),
+        ("Typo in V", "the printed V has q2 and q1 + q2 where the velocities are meant; we use dq2, dq1 + dq2."),
+        (
+            "Sign of Td and friction",
+            "as in Eq. 1: M a = tau - V v - G - F - Td, with Td = [-10, 20] N m in every case.",
+        ),
+        (
+            "Computed torque law",
+            "the paper's Eq. 5 with u = 0 (its tables' 'computed torque law'); the classical "
+            "computed torque M^(a_d + kv de + kp e) + n^ is shown beside it, with no published value.",
+        ),
+        (
+            "Robust PID",
+            f"Eq. 8 with M^ = I, kp = {paper.KP:g}, kv = {paper.KV:g}, gamma = {paper.GAMMA:g} "
+            "(k = 1/gamma^2 ≈ 1322, Kd ≈ 1342, Kp ≈ 26546, Ki ≈ 132231).",
+        ),
+        (
+            "Static friction",
+            f"Eq. 2 with Fv = sigma1 = {list(paper.SIGMA1)} (the paper gives no Fv) and Fc = {list(paper.FC)}; "
+            "sgn(0) = 0.",
+        ),
+        (
+            "Dynamic friction",
+            f"Dahl: F = sigma1 v + z, dz/dt = sigma0 (v - |v| z / Fc), sigma0 = {list(paper.SIGMA0)}, z(0) = 0.",
+        ),
+        (
+            "Payload (Case 3)",
+            f"link 2's body mass and inertia x {1 + paper.PAYLOAD_FRACTION:g} (m2 1.26 -> 1.386 kg) in the plant "
+            "through Pinocchio's inertia; the controllers keep the nominal m2.",
+        ),
+        (
+            "Pseudo-random torque (Case 3)",
+            f"piecewise constant, uniform in ±{list(paper.RANDOM_AMPLITUDE)} N m, new value every "
+            f"{paper.RANDOM_HOLD:g} s, seed {paper.RANDOM_SEED}, added to Td.",
+        ),
+        (
+            "Horizon and step",
+            f"{paper.DURATION:g} s; semi-implicit Euler at dt = {paper.DT:g} s (the robust PID's gains are "
+            "unstable above 0.667 ms; at this step the numbers are converged: < 0.5 % change against 5e-5 s, "
+            "checked by the test suite); controller every step.",
+        ),
+        (
+            "'2 norm'",
+            f"sqrt of the sum of e^2 over samples every {paper.LOG_INTERVAL:g} s; it scales with 1/sqrt(interval), "
+            "so we also give L2 = sqrt(integral e^2 dt), which does not depend on the sampling.",
+        ),
+        ("Initial state", "q(0) = q_d(0), dq(0) = dq_d(0), integral 0, Dahl state 0."),
+    ]
+
+
+def _differences(study: Study) -> list[str]:
+    notes = []
+    if "paper-eq5" in study.controllers:
+        for k in study.cases:
+            r = study.results[(k, "paper-eq5")]
+            e = np.abs(r.error)
+            n = len(r.t)
+            growth = [float(e[: max(1, n * f // 4)].max()) for f in (1, 2, 4)]
+            notes.append(
+                f"{k}, Eq. 5 (u = 0): max|e| over the first quarter / half / whole horizon = "
+                f"{growth[0]:.3g} / {growth[1]:.3g} / {growth[2]:.3g} rad. With u = 0, the reference error "
+                "s = de + kv e + kp ∫e obeys M ds/dt + V s = Td + F (for an exact model): a constant Td makes s, hence e, "
+                "grow, so this law's numbers depend on the horizon, which the paper does not state."
+            )
+            break
+    if "robust-pid" in study.controllers:
+        ours = max(float(study.results[(k, "robust-pid")].metrics().max_abs_error.max()) for k in study.cases)
+        notes.append(
+            f"Robust PID: our largest max|e| is {ours:.3g} rad, below the paper's 0.005-0.019 rad. With Kd ≈ 1342 and "
+            "Ki ≈ 132231 the closed loop is stiff; a fine fixed step (1e-4 s) resolves it. The paper's larger errors are "
+            "consistent with a coarser or variable-step integration, or a different horizon; its claims (the ordering and "
+            "the insensitivity to friction and payload) are what the checks above test."
+        )
+    notes.append(
+        "2-norms: the paper's '2 norm' depends on how many samples it sums (not stated). Ours sums samples every "
+        f"{study.settings['log_interval_s']:g} s; values scale as 1/sqrt(interval), so only ratios between rows compare."
+    )
+    return notes
+
+
+def _html_table(rows: list[dict], table: int) -> str:
+    head = (
+        "<tr><th>case</th><th>controller</th><th>max|e1|</th><th>max|e2|</th><th>2-norm e1</th><th>2-norm e2</th>"
+        "<th>L2 e1</th><th>L2 e2</th></tr>"
+    )
+    body = []
+    for r in (r for r in rows if r["table"] == table):
+        cells = _table_cells(r, CONTROLLER_LABELS.get(r["controller"], r["controller"]))
+        body.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
+    return f"<table>{head}{''.join(body)}</table>"
+
+
+def _write_report_files(study: Study, folder: Path) -> None:
+    rows = table_rows(study)
+    claims = check_claims(study)
+    (folder / "tables.json").write_text(
+        json.dumps({"settings": study.settings, "rows": rows, "claims": [vars(c) for c in claims]}, indent=2)
+    )
+    with open(folder / "tables.csv", "w") as f:
+        f.write(
+            "table,case,controller,max_e1,max_e2,norm2_e1,norm2_e2,l2_e1,l2_e2,paper_max_e1,paper_max_e2,"
+            "paper_norm2_e1,paper_norm2_e2\n"
+        )
+        for r in rows:
+            pm, pn = r["paper_max_abs_error"] or ("", ""), r["paper_norm2"] or ("", "")
+            values = [r["table"], r["case"], r["controller"], *r["max_abs_error"], *r["norm2"], *r["l2"], *pm, *pn]
+            f.write(",".join(str(v) for v in values) + "\n")
+    figures = _figures(study)
+    images = {}
+    for name, fig in figures.items():
+        fig.savefig(folder / name, dpi=90)
+        images[name] = base64.b64encode((folder / name).read_bytes()).decode()
+    text_tables = format_tables(study)
+    (folder / "tables.txt").write_text(text_tables)
+    choices = _choices()
+    differences = _differences(study)
+    md = [
+        "# pidrobust: reproduction of the paper\n",
+        f"{len(study.results)} runs in {study.seconds:.1f} s.\n",
+        "## Claims\n",
+        "| claim | ours | published numbers | evidence | figure |",
+        "|---|---|---|---|---|",
+    ]
+    for c in claims:
+        md.append(
+            f"| {_md(c.text)} | {'PASS' if c.passed else 'FAIL'} | "
+            f"{'-' if c.paper_passed is None else ('PASS' if c.paper_passed else 'FAIL')} | {_md(c.evidence)} | {c.figure} |"
+        )
+    md += ["", "## Tables (ours (paper))", "", "```", text_tables, "```", "", "## Interpretation choices", ""]
+    md += [f"- **{k}**: {v}" for k, v in choices]
+    md += ["", "## Where and why our numbers differ", ""] + [f"- {d}" for d in differences]
+    md += ["", "## Figures", ""] + [f"![{n}]({n})" for n in figures]
+    (folder / "report.md").write_text("\n".join(md) + "\n")
+    claim_rows = "".join(
+        f"<tr><td>{html.escape(c.text)}</td><td class='{'pass' if c.passed else 'fail'}'>{'PASS' if c.passed else 'FAIL'}</td>"
+        f"<td>{'-' if c.paper_passed is None else ('PASS' if c.paper_passed else 'FAIL')}</td>"
+        f"<td>{html.escape(c.evidence)}</td><td>{html.escape(c.figure)}</td></tr>"
+        for c in claims
+    )
+    tables_html = "".join(f"<h3>Table {t}</h3>{_html_table(rows, t)}" for t in sorted({r["table"] for r in rows}))
+    figs_html = "".join(
+        f"<figure><img alt='{n}' src='data:image/png;base64,{b}'><figcaption>{n}</figcaption></figure>"
+        for n, b in images.items()
+    )
+    page = f"""<!doctype html><html><head><meta charset="utf-8"><title>pidrobust: paper reproduction</title>
+<style>body{{font-family:sans-serif;max-width:1100px;margin:2em auto;line-height:1.4}}table{{border-collapse:collapse;margin:1em 0}}
+td,th{{border:1px solid #ccc;padding:3px 8px;font-size:90%}}.pass{{color:#080;font-weight:bold}}.fail{{color:#b00;font-weight:bold}}
+figure{{display:inline-block;margin:4px}}img{{max-width:520px}}</style></head><body>
+<h1>Reproduction of "Tracking control of robots using decentralized robust PID control for friction and uncertainty compensation"</h1>
+<p>{len(study.results)} runs in {study.seconds:.1f} s. Each table cell is <b>ours (paper)</b>.</p>
+<h2>Claims</h2><table><tr><th>claim</th><th>ours</th><th>published numbers</th><th>evidence</th><th>figure</th></tr>{claim_rows}</table>
+<h2>Tables</h2><p>max |e| [rad]; 2-norm over samples every {study.settings["log_interval_s"]:g} s [rad]; L2 = sqrt(∫e² dt).</p>{tables_html}
+<h2>Interpretation choices</h2><ul>{"".join(f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>" for k, v in choices)}</ul>
+<h2>Where and why our numbers differ</h2><ul>{"".join(f"<li>{html.escape(d)}</li>" for d in differences)}</ul>
+<h2>Figures</h2>{figs_html}
+</body></html>"""
+    (folder / "report.html").write_text(page)
+
+
+def _md(text: str) -> str:
+    """Text for a Markdown table cell (pipes escaped)."""
+    return text.replace("|", "\\|")
+
+
+def prepare_output(out: str | os.PathLike) -> Path:
+    """Check that ``out`` can be written (before any simulation): returns its absolute path.
+
+    Raises:
+        ParameterError: ``out`` is a file, or its parent cannot be created or written.
+    """
+    out = Path(out).absolute()
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out {str(out)!r} is a file; give a directory for the report")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        probe = tempfile.mkdtemp(prefix=f".{out.name}.probe-", dir=out.parent)
+        os.rmdir(probe)
+    except OSError as exc:
+        raise ParameterError(
+            f"cannot write the report to {str(out)!r}: {exc.strerror or exc}; choose a writable --out"
+        ) from None
+    return out
+
+
+def write_report(study: Study, out: str | os.PathLike) -> Path:
+    """Write the report into ``out`` atomically: built in a sibling temporary directory, then swapped in.
+
+    An interrupted run leaves ``out`` as it was (the temporary directory is removed).
+    """
+    out = prepare_output(out)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    old = None
+    try:
+        _write_report_files(study, tmp)
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+            os.rmdir(old)
+            os.replace(out, old)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if old is not None and old.exists() and not out.exists():
+            os.replace(old, out)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return out
