@@ -26,10 +26,10 @@ import selectors
 import signal
 import subprocess
 import sys
-import types
 import tempfile
 import threading
 import time
+import types
 import weakref
 
 LOOPBACK = "127.0.0.1"
