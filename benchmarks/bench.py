@@ -11,7 +11,11 @@ is a median over ``--repeat`` repetitions:
   Coulomb friction), divided by a bare ``pinocchio.aba`` loop step on the same model.
 - ``batch_paper_rate`` / ``batch_panda_rate``: scenario-steps per second of simulate_batch for
   1000 scenarios (10 plants with different payloads x 100 gain / friction / seed variations).
-- ``reproduce_seconds``: wall time of the full paper study (18 runs of 20 s at dt = 1e-4).
+- ``batch_ct_panda_rate``: the same Panda batch with the classical computed torque (its nominal
+  RNEA terms from one ``rneaInParallel`` call per nominal model per control tick).
+- ``reproduce_seconds``: wall time of the whole ``pidrobust reproduce`` command (a subprocess, the
+  numba cache warm); ``reproduce_cold_seconds``: the same with an empty numba cache (a fresh
+  ``NUMBA_CACHE_DIR``), i.e. the first run after ``pip install .``.
 """
 
 from __future__ import annotations
@@ -38,11 +42,13 @@ from pidrobust.sim.simulate import Scenario, simulate, simulate_batch
 from pidrobust.studies import paper
 
 TARGETS = {
-    "single_paper_ratio": ("<=", 5.0),
-    "single_panda_ratio": ("<=", 2.5),
+    "single_paper_ratio": ("<=", 3.0),
+    "single_panda_ratio": ("<=", 2.0),
     "batch_paper_rate": (">=", 1.0e6),
     "batch_panda_rate": (">=", 0.4e6),
-    "reproduce_seconds": ("<=", 15.0),
+    "batch_ct_panda_rate": (">=", 0.25e6),
+    "reproduce_seconds": ("<=", 8.0),
+    "reproduce_cold_seconds": ("<=", 20.0),
 }
 
 
@@ -86,6 +92,37 @@ def panda_scenario(robot, reference, i: int, steps: int, dt: float = 1e-3) -> Sc
     )
 
 
+def panda_ct_scenario(robot, plant, reference, i: int, steps: int, dt: float = 1e-3) -> Scenario:
+    from pidrobust.control.laws import ComputedTorque
+
+    return Scenario(
+        plant,
+        ComputedTorque(robot, kp=100.0 * (1 + 0.001 * (i % 100)), kv=20.0),
+        reference,
+        duration=steps * dt,
+        dt=dt,
+        friction=ViscousCoulomb(viscous=0.5, coulomb=0.5 * (1 + 0.001 * i)),
+    )
+
+
+def reproduce_command_seconds(cold: bool, quick: bool) -> float:
+    """Wall time of ``pidrobust reproduce`` in a subprocess (cold: an empty numba cache)."""
+    import subprocess
+    import sys
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ)
+        if cold:
+            env["NUMBA_CACHE_DIR"] = os.path.join(tmp, "numba-cache")
+        cmd = [sys.executable, "-m", "pidrobust", "reproduce", "--out", os.path.join(tmp, "report")]
+        if quick:
+            cmd += ["--duration", "2"]
+        start = time.perf_counter()
+        subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - start
+
+
 def per_step(run, steps: int) -> float:
     start = time.perf_counter()
     run()
@@ -113,21 +150,22 @@ def measure(repeat: int, quick: bool) -> dict:
     panda_plants = [panda.with_payload(panda.end_effector_frame, 0.2 * (j + 1)) for j in range(10)]
     paper_batch = [paper_scenario(paper_plants[i % 10], i, batch_steps) for i in range(n)]
     panda_batch = [panda_scenario(panda_plants[i % 10], panda_ref, i, batch_steps) for i in range(n)]
-    rates = {"paper": [], "panda": []}
+    ct_batch = [panda_ct_scenario(panda, panda_plants[i % 10], panda_ref, i, batch_steps) for i in range(n)]
+    rates = {"paper": [], "panda": [], "ct": []}
     for _ in range(max(1, repeat // 2)):
         rates["paper"].append(n * batch_steps / (per_step(lambda: simulate_batch(paper_batch), 1)))
         rates["panda"].append(n * batch_steps / (per_step(lambda: simulate_batch(panda_batch), 1)))
-    from pidrobust.studies.paper.reproduce import run_study
-
-    start = time.perf_counter()
-    run_study(duration=2.0 if quick else paper.DURATION)
-    reproduce_seconds = time.perf_counter() - start
+        rates["ct"].append(n * batch_steps / (per_step(lambda: simulate_batch(ct_batch), 1)))
+    reproduce_cold_seconds = reproduce_command_seconds(True, quick)
+    reproduce_seconds = statistics.median(reproduce_command_seconds(False, quick) for _ in range(3))
     return {
         "single_paper_ratio": med["paper"] / med["aba2"],
         "single_panda_ratio": med["panda"] / med["aba7"],
         "batch_paper_rate": statistics.median(rates["paper"]),
         "batch_panda_rate": statistics.median(rates["panda"]),
+        "batch_ct_panda_rate": statistics.median(rates["ct"]),
         "reproduce_seconds": reproduce_seconds,
+        "reproduce_cold_seconds": reproduce_cold_seconds,
         "baseline_us": {"aba_double_pendulum": med["aba2"] * 1e6, "aba_panda": med["aba7"] * 1e6},
         "step_us": {"paper": med["paper"] * 1e6, "panda": med["panda"] * 1e6},
         "scenarios_per_batch": n,

@@ -8,51 +8,28 @@ one-line message; ``gamma --target-error`` exits 1 when no gamma meets the targe
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
-import sys
 
 import numpy as np
 
+from pidrobust.cli.common import (
+    Progress,
+    at_least_one,
+    float_list,
+    format_table,
+    joint_numbers,
+    nonnegative_int,
+    number_range,
+    positive_float,
+    torque_limit,
+)
+
+__all__ = ["register"]
+
 
 # ----------------------------------------------------------------------------- argument types
-def _floats(text: str) -> list[float]:
-    try:
-        values = [float(x) for x in str(text).split(",") if x.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
-    if not values or not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r} needs finite numbers")
-    return values
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value > 0 and math.isfinite(value)):
-        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
-    return value
-
-
-def _nonnegative_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return value
-
-
-def _positive_int(text: str) -> int:
-    value = _nonnegative_int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return value
-
-
 def _gammas(text: str):
     """``lo:hi:n`` (n log-spaced values), ``a,b,c``, or ``none``."""
     if text.strip().lower() == "none":
@@ -66,38 +43,15 @@ def _gammas(text: str):
         if len(parts) != 3 or not (0 < lo < hi and n >= 2):
             raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO < HI and N >= 2")
         return [float(g) for g in np.geomspace(lo, hi, n)]
-    values = _floats(text)
+    values = float_list(text)
     if any(v <= 0 for v in values):
         raise argparse.ArgumentTypeError(f"{text!r}: gammas must be > 0")
     return values
 
 
-def _range(text: str) -> tuple[float, float]:
-    values = _floats(text)
-    if len(values) != 2 or values[0] > values[1]:
-        raise argparse.ArgumentTypeError(f"{text!r}: write LO,HI with LO <= HI")
-    return values[0], values[1]
-
-
-def _torque_limit(text: str):
-    if text.strip().lower() == "none":
-        return None
-    if text.strip().lower() == "urdf":
-        return "urdf"
-    values = _floats(text)
-    if any(v <= 0 for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r}: torque limits must be > 0 [N m]")
-    return values[0] if len(values) == 1 else values
-
-
-def _joint_values(values):
-    if values is None:
-        return None
-    return values[0] if len(values) == 1 else np.array(values)
-
-
 # ----------------------------------------------------------------------------- output
 def _emit(args, summary: dict, study, text: str) -> None:
+    """Write the study's files into ``--out`` (if given), then print ``summary`` as JSON or ``text``."""
     paths = study.write(args.out) if args.out else []
     if args.json:
         from pidrobust.studies.analysis._common import jsonable
@@ -109,18 +63,15 @@ def _emit(args, summary: dict, study, text: str) -> None:
         print(f"wrote {path}")
 
 
-def _table(rows: list[tuple]) -> str:
-    widths = [max(len(str(r[i])) for r in rows) for i in range(len(rows[0]))]
-    return "\n".join("  ".join(str(c).rjust(w) for c, w in zip(r, widths, strict=True)) for r in rows)
-
-
 def _v(x, fmt=".3g") -> str:
+    """A per-joint value (or one for all joints) as ``'a,b,...'``."""
     arr = np.atleast_1d(np.asarray(x, dtype=float))
     return ",".join(format(v, fmt) for v in arr)
 
 
 # ----------------------------------------------------------------------------- commands
-def cmd_gamma(args) -> int:
+def cmd_gamma(args: argparse.Namespace) -> int:
+    """Error and torque against gamma; with ``--target-error`` the largest gamma meeting it (exit 1 if none)."""
     from pidrobust.io.spec_text import parse_disturbance, parse_friction
     from pidrobust.plant.measurement import Measurement
     from pidrobust.studies.analysis._common import resolve_robot
@@ -141,7 +92,7 @@ def cmd_gamma(args) -> int:
         controller=args.controller,
         kp=args.kp,
         kv=args.kv,
-        m_hat=_joint_values(args.m_hat),
+        m_hat=args.m_hat,
         case=args.case,
         duration=args.duration,
         dt=args.dt,
@@ -172,7 +123,8 @@ def cmd_gamma(args) -> int:
                 f"{p.predicted_period_s * 1e3:.3g}",
             )
         )
-    text = f"{robot.name}, {args.controller}: per joint, torque limit {_v(sweep.torque_limit)} N m\n" + _table(rows)
+    header = f"{robot.name}, {args.controller}: per joint, torque limit {_v(sweep.torque_limit)} N m"
+    text = header + "\n" + format_table(rows)
     if selection is not None:
         text += "\n" + selection.message
     _emit(args, summary, _WithSelection(sweep, selection), text)
@@ -180,6 +132,8 @@ def cmd_gamma(args) -> int:
 
 
 class _WithSelection:
+    """A gamma sweep whose ``write(out)`` also writes the gamma selection."""
+
     def __init__(self, sweep, selection):
         self.sweep, self.selection = sweep, selection
 
@@ -187,7 +141,8 @@ class _WithSelection:
         return self.sweep.write(out, self.selection)
 
 
-def cmd_sampling(args) -> int:
+def cmd_sampling(args: argparse.Namespace) -> int:
+    """The largest stable control period [s]: predicted, refined on the sampled loop, simulated."""
     from pidrobust.studies.analysis.sampling import sampling_study
 
     study = sampling_study(
@@ -197,7 +152,7 @@ def cmd_sampling(args) -> int:
         gammas=args.gammas,
         kp=args.kp,
         kv=args.kv,
-        m_hat=_joint_values(args.m_hat),
+        m_hat=args.m_hat,
         duration=args.duration,
         periods=args.periods,
         substeps=args.substeps,
@@ -220,13 +175,14 @@ def cmd_sampling(args) -> int:
     text = (
         f"{study.robot}, {p.controller}: largest stable control period (zero-order hold, dt = period / {p.substeps}, "
         f"bisection to {p.rtol:.0%}); lambda_min(M) = {p.lambda_min_M:.4g} kg m^2 at t = {p.lambda_min_t_s:.3g} s\n"
-        + _table(rows)
+        + format_table(rows)
     )
     _emit(args, study.summary(), study, text)
     return 0
 
 
-def cmd_attenuation(args) -> int:
+def cmd_attenuation(args: argparse.Namespace) -> int:
+    """The measured disturbance attenuation ||s||/||w|| against the bound gamma^2."""
     from pidrobust.studies.analysis.attenuation import attenuation_study
 
     study = attenuation_study(
@@ -235,7 +191,7 @@ def cmd_attenuation(args) -> int:
         gamma=args.gamma,
         kp=args.kp,
         kv=args.kv,
-        m_hat=_joint_values(args.m_hat),
+        m_hat=args.m_hat,
         signals=args.signals,
         search_starts=args.search_starts,
         search_steps=args.search_steps,
@@ -263,13 +219,14 @@ def cmd_attenuation(args) -> int:
     ]
     text = (
         f"{study.settings['robot']}, {study.controller}: {len(study.samples)} signals, "
-        f"bound {'holds' if study.holds else 'VIOLATED'}\n" + _table(rows) + "\n" + study.claim()
+        f"bound {'holds' if study.holds else 'VIOLATED'}\n" + format_table(rows) + "\n" + study.claim()
     )
     _emit(args, s, study, text)
     return 0
 
 
-def cmd_montecarlo(args) -> int:
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    """Percentiles of error and torque over payload, mass, friction and disturbance draws."""
     from pidrobust.batch.runner import make_executor
     from pidrobust.studies.analysis.montecarlo import Distributions, monte_carlo
 
@@ -283,18 +240,13 @@ def cmd_montecarlo(args) -> int:
         changes["friction_scale"] = args.friction_scale
     if args.friction_models is not None:
         changes["friction_models"] = tuple(x.strip() for x in args.friction_models.split(",") if x.strip())
-    import dataclasses
-
     d = dataclasses.replace(d, **changes)
     controllers = tuple(x.strip() for x in args.controllers.split(",") if x.strip())
+    limit = args.torque_limit
+    if isinstance(limit, np.ndarray):  # monte_carlo compares the limit with 'urdf': give it a list
+        limit = limit.tolist()
     executor = make_executor(args.jobs)
-    interactive = sys.stderr.isatty()
-
-    def progress(done, total):
-        if interactive:
-            sys.stderr.write(f"\r[{done}/{total}]")
-            sys.stderr.flush()
-
+    progress = Progress()
     try:
         study = monte_carlo(
             args.robot,
@@ -304,7 +256,7 @@ def cmd_montecarlo(args) -> int:
             gamma=args.gamma,
             duration=args.duration,
             dt=args.dt,
-            torque_limit=args.torque_limit,
+            torque_limit=limit,
             seed=args.seed,
             executor=executor,
             progress=progress,
@@ -312,8 +264,7 @@ def cmd_montecarlo(args) -> int:
     finally:
         if executor is not None:
             executor.shutdown()
-        if interactive:
-            sys.stderr.write("\n")
+        progress.close()
     rows = [("controller", "ok", "diverged", "saturated", "max|e| p5/p50/p95 [rad]", "peak tau p5/p50/p95 [N m]")]
     for r in study.summary_rows():
         pct = study.percentiles
@@ -332,8 +283,9 @@ def cmd_montecarlo(args) -> int:
                 triple("peak_torque"),
             )
         )
-    text = f"{study.settings['robot']}: {len(study.samples)} samples, torque limit {study.torque_limit}\n" + _table(
-        rows
+    text = (
+        f"{study.settings['robot']}: {len(study.samples)} samples, torque limit {study.torque_limit}\n"
+        + format_table(rows)
     )
     _emit(args, study.summary(), study, text)
     return 0
@@ -341,11 +293,14 @@ def cmd_montecarlo(args) -> int:
 
 # ----------------------------------------------------------------------------- parsers
 def _common_options(p, controllers, default_controller, seed=True) -> None:
+    """The options of gamma, sampling and attenuation: robot, controller, its gains, seed and output."""
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name (ur5, ...) or a URDF path")
     p.add_argument("--controller", default=default_controller, choices=controllers)
-    p.add_argument("--kp", type=_positive, default=None, help="reference-error gain kp [1/s^2] (paper: 100)")
-    p.add_argument("--kv", type=_positive, default=None, help="reference-error gain kv [1/s] (paper: 20)")
-    p.add_argument("--m-hat", type=_floats, default=None, help="robust PID nominal inertias [kg m^2], one or per joint")
+    p.add_argument("--kp", type=positive_float, default=None, help="reference-error gain kp [1/s^2] (paper: 100)")
+    p.add_argument("--kv", type=positive_float, default=None, help="reference-error gain kv [1/s] (paper: 20)")
+    p.add_argument(
+        "--m-hat", type=joint_numbers, default=None, help="robust PID nominal inertias [kg m^2], one or per joint"
+    )
     if seed:
         p.add_argument("--seed", type=int, default=0, help="seed of the random parts")
     p.add_argument("--out", default=None, help="directory for the CSV / JSON tables and the PNG figure")
@@ -362,64 +317,70 @@ def register(sub) -> None:
     _common_options(p, gamma_laws, "robust-pid")
     p.add_argument("--gammas", type=_gammas, default="0.01:0.3:8", help="LO:HI:N (log-spaced) or a,b,c")
     p.add_argument("--case", default="case1", help="paper case of the setting (paper arm only)")
-    p.add_argument("--duration", type=_positive, default=3.0, help="horizon [s]")
+    p.add_argument("--duration", type=positive_float, default=3.0, help="horizon [s]")
     p.add_argument(
-        "--dt", type=_positive, default=None, help="physics step [s] (default: stable for the smallest gamma)"
+        "--dt", type=positive_float, default=None, help="physics step [s] (default: stable for the smallest gamma)"
     )
-    p.add_argument("--control-period", type=_positive, default=None, help="fixed control period [s] (multiple of dt)")
-    p.add_argument("--encoder-bits", type=_nonnegative_int, default=16, help="encoder bits per turn (0: exact q)")
+    p.add_argument(
+        "--control-period", type=positive_float, default=None, help="fixed control period [s] (multiple of dt)"
+    )
+    p.add_argument("--encoder-bits", type=nonnegative_int, default=16, help="encoder bits per turn (0: exact q)")
     p.add_argument("--v-noise", type=float, default=0.01, help="velocity noise std [rad/s] (0: exact v)")
     p.add_argument(
         "--friction", default=None, help="none|static|stribeck|dahl|lugre[:key=values] (replaces the case's)"
     )
     p.add_argument("--disturbance", action="append", default=None, help="e.g. constant:-10,20 (replaces the case's)")
-    p.add_argument("--torque-limit", type=_torque_limit, default="urdf", help="'urdf', 'none' or values [N m]")
-    p.add_argument("--target-error", type=_positive, default=None, help="select the largest gamma meeting this error")
+    p.add_argument("--torque-limit", type=torque_limit, default="urdf", help="'urdf', 'none' or values [N m]")
+    p.add_argument(
+        "--target-error", type=positive_float, default=None, help="select the largest gamma meeting this error"
+    )
     p.add_argument("--metric", default="max_abs_error", choices=("max_abs_error", "norm2", "l2"))
-    p.add_argument("--refine", type=_nonnegative_int, default=4, help="bisection steps between grid gammas")
+    p.add_argument("--refine", type=nonnegative_int, default=4, help="bisection steps between grid gammas")
     p.set_defaults(func=cmd_gamma)
 
     from pidrobust.control.laws import CONTROLLERS
 
     p = studies.add_parser("sampling", help="largest stable control period: predicted, refined, simulated")
     _common_options(p, tuple(c for c in CONTROLLERS if c not in ("pid", "pd-gravity")), "robust-pid", seed=False)
-    p.add_argument("--gamma", type=_positive, default=None, help="gamma of the headline numbers (paper: 0.0275)")
+    p.add_argument("--gamma", type=positive_float, default=None, help="gamma of the headline numbers (paper: 0.0275)")
     p.add_argument("--gammas", type=_gammas, default="0.01,0.05,0.1,0.2", help="curve gammas (LO:HI:N, a,b,c or none)")
-    p.add_argument("--duration", type=_positive, default=1.0, help="shortest simulated horizon [s]")
-    p.add_argument("--periods", type=_positive_int, default=2000, help="horizon at least this many predicted periods")
-    p.add_argument("--substeps", type=_positive_int, default=10, help="physics steps per control period")
-    p.add_argument("--rtol", type=_positive, default=0.01, help="bisection tolerance (relative bracket width)")
+    p.add_argument("--duration", type=positive_float, default=1.0, help="shortest simulated horizon [s]")
+    p.add_argument("--periods", type=at_least_one, default=2000, help="horizon at least this many predicted periods")
+    p.add_argument("--substeps", type=at_least_one, default=10, help="physics steps per control period")
+    p.add_argument("--rtol", type=positive_float, default=0.01, help="bisection tolerance (relative bracket width)")
     p.add_argument("--delay", action="store_true", help="apply each torque one period late")
     p.set_defaults(func=cmd_sampling)
 
     p = studies.add_parser("attenuation", help="measured ||s||/||w|| against the bound gamma^2")
     _common_options(p, gamma_laws, "nonlinear-hinf")
-    p.add_argument("--gamma", type=_positive, default=None, help="gamma (paper: 0.0275)")
-    p.add_argument("--signals", type=_nonnegative_int, default=15, help="random signals")
-    p.add_argument("--search-starts", type=_nonnegative_int, default=5, help="random starts of the multi-sine search")
-    p.add_argument("--search-steps", type=_nonnegative_int, default=10, help="local refinement steps")
-    p.add_argument("--power-steps", type=_nonnegative_int, default=6, help="block power steps on the linearized loop")
-    p.add_argument("--duration", type=_positive, default=1.0, help="horizon [s]")
+    p.add_argument("--gamma", type=positive_float, default=None, help="gamma (paper: 0.0275)")
+    p.add_argument("--signals", type=nonnegative_int, default=15, help="random signals")
+    p.add_argument("--search-starts", type=nonnegative_int, default=5, help="random starts of the multi-sine search")
+    p.add_argument("--search-steps", type=nonnegative_int, default=10, help="local refinement steps")
+    p.add_argument("--power-steps", type=nonnegative_int, default=6, help="block power steps on the linearized loop")
+    p.add_argument("--duration", type=positive_float, default=1.0, help="horizon [s]")
     p.add_argument(
-        "--dt", type=_positive, default=None, help="physics step = control period [s] (default 1e-4, or stable)"
+        "--dt", type=positive_float, default=None, help="physics step = control period [s] (default 1e-4, or stable)"
     )
-    p.add_argument("--amplitude", type=_range, default=(0.1, 50.0), help="RMS torque range LO,HI [N m]")
+    p.add_argument("--amplitude", type=number_range, default=(0.1, 50.0), help="RMS torque range LO,HI [N m]")
     p.set_defaults(func=cmd_attenuation)
 
     p = studies.add_parser("montecarlo", help="percentiles over payload, mass, friction and disturbance draws")
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
     p.add_argument("--controllers", default="robust-pid,nonlinear-hinf,computed-torque", help="comma-separated names")
-    p.add_argument("--samples", type=_positive_int, default=8, help="number of draws")
-    p.add_argument("--gamma", type=_positive, default=None, help="gamma of the gamma laws (paper: 0.0275)")
-    p.add_argument("--duration", type=_positive, default=2.0, help="horizon [s]")
-    p.add_argument("--dt", type=_positive, default=None, help="physics step [s] (default: stable for every controller)")
-    p.add_argument("--torque-limit", type=_torque_limit, default="urdf", help="applied limit: 'urdf', 'none' or values")
-    p.add_argument("--payload-mass", type=_range, default=None, help="LO,HI [kg] (default 0,1)")
-    p.add_argument("--mass-scale", type=_range, default=None, help="LO,HI (default 0.9,1.1)")
+    p.add_argument("--samples", type=at_least_one, default=8, help="number of draws")
+    p.add_argument("--gamma", type=positive_float, default=None, help="gamma of the gamma laws (paper: 0.0275)")
+    p.add_argument("--duration", type=positive_float, default=2.0, help="horizon [s]")
+    p.add_argument(
+        "--dt", type=positive_float, default=None, help="physics step [s] (default: stable for every controller)"
+    )
+    p.add_argument("--torque-limit", type=torque_limit, default="urdf", help="applied limit: 'urdf', 'none' or values")
+    p.add_argument("--payload-mass", type=number_range, default=None, help="LO,HI [kg] (default 0,1)")
+    p.add_argument("--mass-scale", type=number_range, default=None, help="LO,HI (default 0.9,1.1)")
     p.add_argument("--friction-models", default=None, help="subset of none,static,dahl,lugre,stribeck")
-    p.add_argument("--friction-scale", type=_range, default=None, help="LO,HI (default 0.5,1.5)")
+    p.add_argument("--friction-scale", type=number_range, default=None, help="LO,HI (default 0.5,1.5)")
     p.add_argument("--seed", type=int, default=0, help="seed of the draws")
-    p.add_argument("--jobs", type=_positive_int, default=1, help="worker processes (1: in process)")
+    p.add_argument("--jobs", type=at_least_one, default=1, help="worker processes (1: in process)")
     p.add_argument("--out", default=None, help="directory for the CSV / JSON tables and the PNG figure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_montecarlo)

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-import os
-import sys
+import argparse
 
+from pidrobust.cli.common import Progress
 from pidrobust.studies import paper
 from pidrobust.studies.paper.reproduce import (
     check_claims,
@@ -15,20 +15,15 @@ from pidrobust.studies.paper.reproduce import (
     write_report,
 )
 
+__all__ = ["register"]
 
-def cmd_reproduce(args) -> int:
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run the paper's cases, print the tables and the claims' verdicts, write the report."""
     out = prepare_output(args.out)
     cases = select_cases(args.cases)
-    interactive = sys.stderr.isatty() and not os.environ.get("CI")
-
-    def progress(done, total, label):
-        if interactive:
-            sys.stderr.write(f"\r[{done}/{total}] {label:<40}")
-            sys.stderr.flush()
-
-    study = run_study(cases, duration=args.duration, dt=args.dt, jobs=args.jobs, progress=progress)
-    if interactive:
-        sys.stderr.write("\n")
+    with Progress() as progress:
+        study = run_study(cases, duration=args.duration, dt=args.dt, jobs=args.jobs, progress=progress)
     print(format_tables(study))
     for claim in check_claims(study):
         paper_verdict = (
@@ -41,6 +36,7 @@ def cmd_reproduce(args) -> int:
 
 
 def register(sub) -> None:
+    """Add ``pidrobust reproduce`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("reproduce", help="reproduce the paper's Tables 1-3 and Figs. 1-10, with a report")
     p.add_argument("--out", default="pidrobust-report", help="report directory (replaced atomically)")
     p.add_argument("--cases", default=None, help="tables '1,2,3' or case keys " + ",".join(c.key for c in paper.CASES))

@@ -2,43 +2,39 @@
 
 from __future__ import annotations
 
+import argparse
 import json
-import os
-import sys
 from pathlib import Path
 
 from pidrobust.batch.sweep import STATUSES, dask_executor, load_spec, sweep
+from pidrobust.cli.common import Progress
+
+__all__ = ["register"]
+
+#: Characters of the progress bar on a terminal.
+BAR_WIDTH = 30
 
 
-def cmd_sweep(args) -> int:
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run the sweep of ``args.spec`` into ``--out`` (resuming what is there); print the counts."""
     spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path(args.spec).with_suffix("")
-    interactive = sys.stderr.isatty() and not os.environ.get("CI")
-
-    def progress(done, total):
-        if interactive:
-            width = 30
-            filled = int(width * done / max(total, 1))
-            sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total}")
-            sys.stderr.flush()
-
-    executor, close = dask_executor(args.dask, args.local_cluster)
-    try:
-        result = sweep(
-            spec.get("base", {}),
-            spec.get("grid"),
-            spec.get("samples"),
-            int(spec.get("n_samples", 0)),
-            seed=int(spec.get("seed", 0)),
-            executor=executor,
-            chunk_size=int(spec.get("chunk_size", 64)),
-            out=out,
-            progress=progress,
-        )
-    finally:
-        close()
-    if interactive:
-        sys.stderr.write("\n")
+    with Progress(bar_width=BAR_WIDTH) as progress:
+        executor, close = dask_executor(args.dask, args.local_cluster)
+        try:
+            result = sweep(
+                spec.get("base", {}),
+                spec.get("grid"),
+                spec.get("samples"),
+                int(spec.get("n_samples", 0)),
+                seed=int(spec.get("seed", 0)),
+                executor=executor,
+                chunk_size=int(spec.get("chunk_size", 64)),
+                out=out,
+                progress=progress,
+            )
+        finally:
+            close()
     counts = {s: sum(r["status"] == s for r in result.rows) for s in STATUSES}
     if args.json:
         print(json.dumps({"out": str(out), "counts": counts, "rows": result.rows}))
@@ -52,6 +48,7 @@ def cmd_sweep(args) -> int:
 
 
 def register(sub) -> None:
+    """Add ``pidrobust sweep`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("sweep", help="run a grid / Monte-Carlo sweep described by a TOML file")
     p.add_argument("spec", help="TOML file with [base], [grid], [samples], n_samples, seed, chunk_size")
     p.add_argument("--out", default=None, help="result directory (default: the spec's name); re-running resumes")

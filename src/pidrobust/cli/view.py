@@ -15,6 +15,8 @@ import argparse
 import signal
 import time
 
+__all__ = ["DEFAULT_CASE_DURATION", "register", "run_paper_case"]
+
 #: Simulated time of ``--case`` runs unless ``--duration`` says otherwise [s].
 DEFAULT_CASE_DURATION = 10.0
 
@@ -63,8 +65,6 @@ def cmd_view(args: argparse.Namespace) -> int:
             raise ParameterError(f"--{option} applies to --case only")
     result, robot_source = _result_and_robot(args)
     if result is not None and args.robot is None:
-        from pidrobust.model.loader import load_robot
-
         # rebuild the simulated arm as it was: same source, same locked joints
         robot = load_robot(robot_source, lock=dict(result.settings.get("locked_joints") or []))
     else:

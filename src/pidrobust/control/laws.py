@@ -89,6 +89,11 @@ class Controller:
         """The gains, JSON-friendly."""
         return {}
 
+    def kernel_parameters(self) -> tuple[str, tuple] | None:
+        """``(kind, (L0, L1, L2, L3))`` for the compiled step (:mod:`pidrobust.sim.kernel`), or None:
+        a law the kernel does not know (a user's subclass) runs through the generic Python path."""
+        return None
+
     def check_joints(self, nv: int) -> None:
         """Raise DimensionError when a gain does not fit ``nv`` joints."""
         for key, value in self.gains().items():
@@ -140,6 +145,9 @@ class RobustPID(Controller):
     def linear_feedback(self, q):
         nv = q.shape[-1]
         return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
+
+    def kernel_parameters(self):
+        return ("robust-pid", (self.m_hat, self.Kd, self.Kp, self.Ki)) if type(self) is RobustPID else None
 
     def gains(self):
         return {
@@ -223,6 +231,9 @@ class ComputedTorque(_ModelBased):
     def gains(self):
         return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
 
+    def kernel_parameters(self):
+        return ("computed-torque", (self.kp, self.kv, 0.0, 0.0)) if type(self) is ComputedTorque else None
+
 
 def reference_torque(model, data, q, v, s, qdd_r) -> np.ndarray:
     """Eq. 5's model term ``M(q) qdd_r + C(q, v) qd_r + G(q)`` [N m], shape (nv,), with ``qd_r = v + s``.
@@ -270,6 +281,9 @@ class ReferenceErrorLaw(_ModelBased):
             out["gamma"] = as_list(self.gamma)
         return out
 
+    def kernel_parameters(self):
+        return ("reference-error", (self.kp, self.kv, self.k, 0.0)) if type(self) is ReferenceErrorLaw else None
+
 
 class PID(Controller):
     """Independent joint PID: ``tau = Kp e + Ki I + Kd de``; gains [N m/rad], [N m/(rad s)], [N m s/rad]."""
@@ -292,6 +306,9 @@ class PID(Controller):
 
     def gains(self):
         return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
+
+    def kernel_parameters(self):
+        return ("pid", (0.0, self.Kd, self.Kp, self.Ki)) if type(self) is PID else None
 
 
 class PDGravity(_ModelBased):
@@ -316,6 +333,9 @@ class PDGravity(_ModelBased):
 
     def gains(self):
         return {"Kp": as_list(self.Kp), "Kd": as_list(self.Kd)}
+
+    def kernel_parameters(self):
+        return ("pd-gravity", (0.0, self.Kd, self.Kp, 0.0)) if type(self) is PDGravity else None
 
 
 #: Controller names accepted by :func:`make_controller` and ``--controller``.

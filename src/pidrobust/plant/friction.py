@@ -60,6 +60,10 @@ class Friction:
         """JSON-friendly settings."""
         return {"type": self.name}
 
+    def kernel_parameters(self) -> tuple[str, tuple] | None:
+        """``(kind, (F0, ..., F5))`` for the compiled step (:mod:`pidrobust.sim.kernel`)."""
+        return ("none", ()) if type(self) in (Friction, NoFriction) else None
+
 
 def _sign(v, smoothing):
     """sgn(v), or tanh(v / smoothing) where smoothing > 0 (a float, or per row in a batch)."""
@@ -106,6 +110,9 @@ class ViscousCoulomb(Friction):
     def torque(self, v, z):
         return self.viscous * v + self.coulomb * _sign(v, self.smoothing)
 
+    def kernel_parameters(self):
+        return "static", (self.viscous, self.coulomb, self.smoothing)
+
     def describe(self):
         return {
             "type": self.name,
@@ -142,6 +149,9 @@ class Stribeck(Friction):
 
     def torque(self, v, z):
         return self.curve(v) * _sign(v, self.smoothing) + self.viscous * v
+
+    def kernel_parameters(self):
+        return "stribeck", (self.coulomb, self.static, self.stribeck_velocity, self.viscous, self.smoothing)
 
     def describe(self):
         return {
@@ -197,6 +207,9 @@ class Dahl(Friction):
 
     def torque(self, v, z):
         return self.sigma1 * v + z
+
+    def kernel_parameters(self):
+        return "dahl", (self.sigma0, self.sigma1, self.coulomb)
 
     def state_derivative(self, v, z):
         return self.sigma0 * (v - np.abs(v) * z / self.coulomb)
@@ -257,6 +270,9 @@ class LuGre(Friction):
 
     def torque(self, v, z):
         return self.sigma0 * z + self.sigma1 * self.state_derivative(v, z) + self.sigma2 * v
+
+    def kernel_parameters(self):
+        return "lugre", (self.sigma0, self.sigma1, self.sigma2, self.coulomb, self.static, self.stribeck_velocity)
 
     def advance(self, v, z, dt):
         g = self.curve(v)

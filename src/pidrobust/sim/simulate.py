@@ -20,10 +20,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from pidrobust.control.laws import Controller
-from pidrobust.dynamics.forward import BatchDynamics
+from pidrobust.dynamics.forward import NominalTerms, PlantOutputs
 from pidrobust.dynamics.stability import stable_period
 from pidrobust.exceptions import (
     DimensionError,
@@ -37,11 +36,11 @@ from pidrobust.model.trajectory import Trajectory
 from pidrobust.plant.disturbance import Disturbance, NoDisturbance
 from pidrobust.plant.friction import Friction, NoFriction
 from pidrobust.plant.measurement import Measurement
+from pidrobust.sim import kernel
 from pidrobust.sim.result import Result
 from pidrobust.sim.stacking import stack
 
 _LOGGED_CHANNELS = 8  # q, v, q_ref, v_ref, a_ref, tau, tau_friction, tau_disturbance
-_DIVERGENCE_CHECK_EVERY = 100
 
 
 @dataclass(frozen=True, eq=False)
@@ -253,16 +252,25 @@ def simulate(s: Scenario) -> Result:
         ParameterError / DimensionError: invalid settings (before any step is taken).
         UnstableSettingsError: the stability check failed (before any step is taken).
         SimulationDiverged: the state became non-finite or exceeded ``divergence_bound``; the
-            exception carries the time, step, state and ``partial_result`` (the log so far). The
-            state is checked every 100 steps, so the reported time is that of the check that found
-            it, at most 99 steps after the first bad step.
+            exception carries the time and step of the first bad state (checked every step), the
+            state and ``partial_result`` (the log so far).
+
+    The scenario and its objects are not modified (built-in laws and friction models hold
+    parameters only; the run's state lives in the compiled step): one Scenario can be simulated
+    on several threads at once. A user's controller (a Python subclass of ``Controller``) is
+    called once per control tick instead of the compiled law, and keeps its state on itself.
     """
     return simulate_batch([s], on_error="raise")[0]
 
 
 def simulate_batch(
-    scenarios: list[Scenario], *, on_error: str = "raise", threads: int | None = None, chunk_steps: int = 2048
-) -> list:
+    scenarios: list[Scenario],
+    *,
+    on_error: str = "raise",
+    threads: int | None = None,
+    chunk_steps: int = 2048,
+    return_state: bool = False,
+):
     """Advance many scenarios together; each gives the same Result as :func:`simulate` alone.
 
     The scenarios must share dt, duration, control period, delay and log_every, the plant's joint
@@ -279,9 +287,11 @@ def simulate_batch(
             (members that cannot share a batch) raise either way.
         threads: C++ threads of Pinocchio's parallel dynamics.
         chunk_steps: physics steps whose references and disturbances are sampled at once.
+        return_state: also return the final :class:`State` of the rows that ran.
 
     Returns:
-        One entry per scenario: a Result, or (with ``on_error="return"``) the error that stopped it.
+        One entry per scenario: a Result, or (with ``on_error="return"``) the error that stopped it;
+        with ``return_state``, the pair (that list, the State of the scenarios that ran).
     """
     if on_error not in ("raise", "return"):
         raise ParameterError(f"on_error must be 'raise' or 'return', got {on_error!r}")
@@ -296,14 +306,83 @@ def simulate_batch(
                 raise
             refused[i] = exc
     if not refused:
-        return _run_batch(scenarios, prepared, on_error, threads, chunk_steps)
+        return _run_batch(scenarios, prepared, on_error, threads, chunk_steps, return_state)
     kept = [s for i, s in enumerate(scenarios) if i not in refused]
-    ran = iter(_run_batch(kept, prepared, on_error, threads, chunk_steps) if kept else ())
-    return [refused[i] if i in refused else next(ran) for i in range(len(scenarios))]
+    results, state = _run_batch(kept, prepared, on_error, threads, chunk_steps, True) if kept else ([], None)
+    ran = iter(results)
+    out = [refused[i] if i in refused else next(ran) for i in range(len(scenarios))]
+    return (out, state) if return_state else out
 
 
-def _run_batch(scenarios: list[Scenario], prepared: list, on_error: str, threads, chunk_steps: int) -> list:
-    """simulate_batch on validated scenarios (``prepared``: their (timing, torque limit) pairs)."""
+#: Names of the entries of :func:`batch_key`, for messages.
+BATCH_KEY_FIELDS = (
+    "timing (duration, control period, log_every)",
+    "dt",
+    "delay",
+    "nq",
+    "nv",
+    "mimic joints",
+    "measurement resolution",
+    "controller class",
+    "friction class",
+)
+
+
+def batch_key(s: Scenario, timing: _Timing) -> tuple:
+    """What scenarios must share to run in one batch (the one rule; :mod:`pidrobust.batch` groups by it).
+
+    Timing (dt, steps, control period, log_every), the delay, the joint count, whether and at
+    which resolution the state is measured, the law and friction kinds (their parameters may
+    differ), and whether the plant has mimic joints.
+    """
+    law = s.controller.kernel_parameters()
+    friction = s.friction.kernel_parameters()
+    m = s.measurement
+    return (
+        timing,
+        float(s.dt),
+        bool(s.delay),
+        s.plant.nq,
+        s.plant.nv,
+        s.plant.has_mimic,
+        None if m is None else (m.q_resolution, m.v_resolution),
+        type(s.controller).__name__ if law is None else law[0],
+        None if friction is None else friction[0],
+    )
+
+
+def _parameters(scenarios: list[Scenario], limits: list, nv: int) -> tuple[np.ndarray, str, str]:
+    """The stacked parameter array P (N_PARAM, B, nv), the law kind and the friction kind."""
+    B = len(scenarios)
+    P = np.zeros((kernel.N_PARAM, B, nv))
+    laws = [s.controller.kernel_parameters() for s in scenarios]
+    frictions = [s.friction.kernel_parameters() for s in scenarios]
+    for b, s in enumerate(scenarios):
+        if frictions[b] is None:
+            raise ParameterError(
+                f"friction model {type(s.friction).__name__} is not a built-in model; the compiled step runs "
+                f"{', '.join(kernel.FRICTION_KINDS)} (pidrobust.plant.friction)"
+            )
+        if laws[b] is not None:
+            for slot, value in zip((kernel.L0, kernel.L1, kernel.L2, kernel.L3), laws[b][1], strict=True):
+                P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+        for slot, value in zip(range(kernel.F0, kernel.F0 + 6), frictions[b][1], strict=False):
+            P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+        P[kernel.LIMIT, b] = np.inf if limits[b] is None else limits[b]
+        P[kernel.BOUND, b] = float(s.divergence_bound)
+    law = "python" if laws[0] is None else laws[0][0]
+    return P, law, frictions[0][0]
+
+
+def _run_batch(
+    scenarios: list[Scenario], prepared: list, on_error: str, threads, chunk_steps: int, return_state: bool = False
+) -> list:
+    """simulate_batch on validated scenarios (``prepared``: their (timing, torque limit) pairs).
+
+    The loop: per physics step one compiled call (:func:`pidrobust.sim.kernel.step`, or
+    ``start`` and ``finish`` around the model terms of a model-based or Python law) and the
+    plant's Pinocchio calls (:class:`~pidrobust.dynamics.forward.PlantOutputs`).
+    """
     B = len(scenarios)
     first = scenarios[0]
     nq, nv = first.plant.nq, first.plant.nv
@@ -311,25 +390,27 @@ def _run_batch(scenarios: list[Scenario], prepared: list, on_error: str, threads
     limits = [p[1] for p in prepared]
     timing = timings[0]
     dt = float(first.dt)
+    key = batch_key(first, timing)
     for i, s in enumerate(scenarios[1:], start=1):
-        same = (
-            timings[i] == timing
-            and float(s.dt) == dt
-            and s.delay == first.delay
-            and s.plant.nq == nq
-            and s.plant.nv == nv
-            and (s.measurement is None) == (first.measurement is None)
-            and (
-                s.measurement is None
-                or (s.measurement.q_resolution, s.measurement.v_resolution)
-                == (first.measurement.q_resolution, first.measurement.v_resolution)
+        other = batch_key(s, timings[i])
+        if other != key:
+            fields = [name for name, a, b in zip(BATCH_KEY_FIELDS, key, other, strict=True) if a != b]
+            hint = (
+                "split the batch by class"
+                if set(fields) <= {"controller class", "friction class"}
+                else "split it into batches"
             )
-        )
-        if not same:
             raise ParameterError(
-                f"scenario {i} differs from scenario 0 in dt, duration, control period, log_every, delay, joint "
-                "count or measurement resolution; a batch shares these (split it into batches)"
+                f"scenario {i} differs from scenario 0 in {', '.join(fields)}; a batch shares dt, duration, control "
+                f"period, log_every, delay, joint count, mimic joints, measurement resolution and the controller and "
+                f"friction classes ({hint})"
             )
+    if nq != nv or not all(_is_vector_space(s.plant) for s in scenarios):
+        raise ParameterError(
+            f"plant {first.plant.name!r} has joints whose configuration is not a vector of angles / positions "
+            f"(nq = {nq}, nv = {nv}); the step integrates q += v dt: load it with pidrobust.load_robot, which "
+            "makes continuous joints unbounded revolute joints"
+        )
     samples_total = timing.samples * B * (1 + _LOGGED_CHANNELS * nv) * 8
     budget = max(s.max_log_bytes for s in scenarios)
     if B > 1 and samples_total > budget:
@@ -338,117 +419,137 @@ def _run_batch(scenarios: list[Scenario], prepared: list, on_error: str, threads
             f"raise log_every (>= {math.ceil(timing.log_every * samples_total / budget)}) or split the batch"
         )
 
-    controller = stack([s.controller for s in scenarios], nv, "controller")
-    friction = stack([s.friction for s in scenarios], nv, "friction")
-    dynamics = BatchDynamics([s.plant for s in scenarios], threads)
+    P, law, friction_kind = _parameters(scenarios, limits, nv)
     any_limit = any(limit is not None for limit in limits)
-    limit = np.stack([np.full(nv, np.inf) if x is None else x for x in limits]) if any_limit else None
-    controller.reset((B, nv), timing.control_period, limit)
-
-    q = np.empty((B, nq))
-    v = np.empty((B, nv))
+    S = np.zeros((kernel.N_STATE, B, nv))
     q_start, v_start, _ = _sample_rows([s.trajectory for s in scenarios], np.zeros(1))
     for i, s in enumerate(scenarios):
         qi = q_start[0, i] if s.q0 is None else np.asarray(s.q0, dtype=float)
         vi = v_start[0, i] if s.v0 is None else np.asarray(s.v0, dtype=float)
         if qi.shape != (nq,) or vi.shape != (nv,):
             raise DimensionError(f"q0 must have shape ({nq},) and v0 ({nv},), got {qi.shape} and {vi.shape}")
-        q[i], v[i] = qi, vi
-    z = friction.initial_state((B, nv))
+        S[kernel.Q, i], S[kernel.V, i] = qi, vi
+    python_law = None
+    if law == "python":  # a user's controller: the generic path, one Python call per control tick
+        python_law = stack([s.controller for s in scenarios], nv, "controller")
+        python_law.reset((B, nv), timing.control_period, np.stack(P[kernel.LIMIT]) if any_limit else None)
     measuring = first.measurement is not None
+    m0 = first.measurement
+    K = np.zeros(kernel.N_INT, dtype=np.int64)
+    K[kernel.K_LAW] = kernel.LAW_KINDS.index(law)
+    K[kernel.K_FRICTION] = kernel.FRICTION_KINDS.index(friction_kind)
+    K[kernel.K_RATIO] = timing.ratio
+    K[kernel.K_LOG_EVERY] = timing.log_every
+    K[kernel.K_DELAY] = int(bool(first.delay))
+    K[kernel.K_LIMITED] = int(any_limit)
+    K[kernel.K_MEASURING] = int(measuring)
+    K[kernel.K_USES_INTEGRAL] = int(bool(getattr(first.controller, "uses_integral", True)))
+    FS = np.array(
+        [dt, timing.control_period, m0.q_resolution if measuring else 0.0, m0.v_resolution if measuring else 0.0]
+    )
+    plant = PlantOutputs([s.plant for s in scenarios], S[kernel.Q], S[kernel.V], S[kernel.TOTAL], threads)
+    K[kernel.K_DYN] = plant.kind
+    nominal = None
+    if law in ("pd-gravity", "computed-torque", "reference-error"):
+        nominal = NominalTerms([s.controller.nominal for s in scenarios], law, threads)
+    fused = nominal is None and python_law is None
     noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
-
-    log_q = np.empty((timing.samples, B, nq))
-    log_v = np.empty((timing.samples, B, nv))
-    log_tau = np.empty((timing.samples, B, nv))
-    log_fric = np.empty((timing.samples, B, nv))
-    log_dist = np.empty((timing.samples, B, nv))
-
-    vector_space = all(_is_vector_space(s.plant) for s in scenarios)
-    has_friction = not isinstance(friction, NoFriction)
-    stateful = friction.state_size > 0
-    zero = np.zeros((B, nv))
-    ratio, log_every, bound = timing.ratio, timing.log_every, np.array([s.divergence_bound for s in scenarios])
-    chunk = ratio * max(1, -(-chunk_steps // ratio))
-    alive = np.ones(B, dtype=bool)
-    died_at = np.full(B, -1)
+    LOG = np.empty((5, timing.samples, B, nv))
+    alive = np.ones(B, dtype=np.bool_)
+    died = np.full(B, -1, dtype=np.int64)
     errors: list = [None] * B
-    tau = held = zero
-    i_log = 0
-    delay, last_step, check_every = first.delay, timing.steps - 1, _DIVERGENCE_CHECK_EVERY
+    logged = np.full(B, timing.samples, dtype=np.int64)
+    ratio = timing.ratio
+    chunk = ratio * max(1, -(-chunk_steps // ratio))
+    NZ = np.zeros((2, 1, B, nv))
+    D0, D1, D2 = plant.D
+    S_QM, S_VM, S_PRE, S_SREF, S_MODEL = (S[x] for x in (kernel.QM, kernel.VM, kernel.PRE, kernel.SREF, kernel.MODEL))
+    step, start, finish = kernel.step, kernel.start, kernel.finish
+    trajectories = [s.trajectory for s in scenarios]
+    disturbances = [s.disturbance for s in scenarios]
+
+    def diverged(n: int, R: np.ndarray, k: int) -> None:
+        """Record the rows that diverged at step n; raise or park them."""
+        for i in np.flatnonzero(died == n):
+            q_i, v_i = S[kernel.Q, i].copy(), S[kernel.V, i].copy()
+            finite = bool(np.all(np.isfinite(q_i)) and np.all(np.isfinite(v_i)))
+            bound = P[kernel.BOUND, i, 0]
+            reason = "non-finite state" if not finite else f"|q| or |v| exceeded divergence_bound = {bound:g}"
+            errors[i] = SimulationDiverged(n * dt, n, reason, q_i, v_i)
+            logged[i] = (n - 1) // timing.log_every + 1
+            if on_error == "raise":
+                errors[i].partial_result = _result(scenarios[i], timing, limits[i], i, logged[i], LOG)
+                raise errors[i]
+            S[kernel.Q, i] = R[0, min(k, R.shape[1] - 1), i]  # park at rest on the reference: finite numbers
+            S[kernel.V, i] = 0.0
+            S[kernel.Z, i] = 0.0
+            S[kernel.TOTAL, i] = 0.0
+
+    n0 = 0
+    R = None
     for n0 in range(0, timing.steps, chunk):
         n1 = min(n0 + chunk, timing.steps)
         t_chunk = np.arange(n0, n1) * dt
         t_ctrl = t_chunk[::ratio]
-        q_ref, v_ref, a_ref = _sample_rows([s.trajectory for s in scenarios], t_ctrl)
-        dist = _disturbance_rows([s.disturbance for s in scenarios], t_chunk, nv)
+        R = np.stack(_sample_rows(trajectories, t_ctrl))
+        DIST = np.ascontiguousarray(_disturbance_rows(disturbances, t_chunk, nv))
         if measuring:
             noise = [s.measurement.draw(rng, len(t_ctrl), nq, nv) for s, rng in zip(scenarios, noise_rngs, strict=True)]
-            q_noise = np.stack([x[0] for x in noise], axis=1)
-            v_noise = np.stack([x[1] for x in noise], axis=1)
+            NZ = np.stack([np.stack([x[0] for x in noise], axis=1), np.stack([x[1] for x in noise], axis=1)])
         for n in range(n0, n1):
-            local = n - n0
-            if local % ratio == 0:
-                k = local // ratio
-                if measuring:
-                    qm, vm = first.measurement.quantize(q + q_noise[k], v + v_noise[k])
-                else:
-                    qm, vm = q, v
-                command = controller(n * dt, qm, vm, q_ref[k], v_ref[k], a_ref[k])
-                if delay:
-                    tau, held = (command if n == 0 else held), command
-                else:
-                    tau = command
-            F = friction.torque(v, z) if has_friction else zero
-            d = dist[local]
-            if n % log_every == 0:
-                log_q[i_log] = q
-                log_v[i_log] = v
-                log_tau[i_log] = tau
-                log_fric[i_log] = F
-                log_dist[i_log] = d
-                i_log += 1
-            a = dynamics(q, v, (tau - F - d) if has_friction else (tau - d))
-            if stateful:
-                z = friction.advance(v, z, dt)
-            v = v + dt * a
-            if vector_space:
-                q = q + dt * v
+            if fused:
+                newly = step(n, n0, K, FS, S, P, R, NZ, DIST, LOG, D0, D1, D2, alive, died)
             else:
-                q = np.stack([pin.integrate(s.plant.model, q[i], v[i] * dt) for i, s in enumerate(scenarios)])
-            if n % check_every == 0 or n == last_step:
-                ok = (np.abs(v).max(axis=1) < bound) & (np.abs(q).max(axis=1) < bound)
-                bad = alive & ~ok
-                if bad.any():
-                    for i in np.flatnonzero(bad):
-                        finite = bool(np.all(np.isfinite(q[i])) and np.all(np.isfinite(v[i])))
-                        reason = (
-                            "non-finite state" if not finite else f"|q| or |v| exceeded divergence_bound = {bound[i]:g}"
-                        )
-                        exc = SimulationDiverged((n + 1) * dt, n + 1, reason, q[i], v[i])
-                        errors[i] = exc
-                        died_at[i] = i_log
-                    if on_error == "raise":
-                        i = int(np.flatnonzero(bad)[0])
-                        errors[i].partial_result = _result(
-                            scenarios[i], timing, limits[i], i, i_log, log_q, log_v, log_tau, log_fric, log_dist
-                        )
-                        raise errors[i]
-                    alive &= ok
-                    q[bad] = q_ref[-1][bad]  # park diverged rows at a finite state; their log ends here
-                    v[bad] = 0.0
-                    if stateful:
-                        z[bad] = 0.0
+                newly = start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died)
+                local = n - n0
+                if local % ratio == 0:
+                    k = local // ratio
+                    if python_law is not None:
+                        S_MODEL[:] = python_law(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k])
+                    else:
+                        nominal(S_QM, S_VM, S_PRE, S_SREF, S_MODEL)
+                finish(n, n0, K, FS, S, P, R, DIST, LOG)
+            if newly:
+                diverged(n, R, (n - n0) // ratio)
+            plant()
+    newly = start(timing.steps, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, False)
+    if newly:
+        diverged(timing.steps, R, R.shape[1] - 1)
     out = []
     for i, s in enumerate(scenarios):
+        result = _result(s, timing, limits[i], i, logged[i], LOG)
         if errors[i] is not None:
-            errors[i].partial_result = _result(
-                s, timing, limits[i], i, died_at[i], log_q, log_v, log_tau, log_fric, log_dist
-            )
+            errors[i].partial_result = result
             out.append(errors[i])
         else:
-            out.append(_result(s, timing, limits[i], i, i_log, log_q, log_v, log_tau, log_fric, log_dist))
+            out.append(result)
+    if return_state:
+        return out, State.from_array(S)
     return out
+
+
+@dataclass(frozen=True)
+class State:
+    """The state of a run after its last step, one row per scenario, each array (B, nv).
+
+    Attributes:
+        q [rad], v [rad/s]: the plant; z: the friction state (Dahl / LuGre); integral [rad s]: the
+        controller's integral of the error; held [N m]: the delayed command; tau [N m]: the last
+        applied torque.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    z: np.ndarray
+    integral: np.ndarray
+    held: np.ndarray
+    tau: np.ndarray
+
+    @classmethod
+    def from_array(cls, S: np.ndarray) -> State:
+        return cls(
+            *(S[slot].copy() for slot in (kernel.Q, kernel.V, kernel.Z, kernel.INTEGRAL, kernel.HELD, kernel.TAU))
+        )
 
 
 def _prepare(s: Scenario):
@@ -525,20 +626,20 @@ def _disturbance_rows(disturbances, t, nv):
     return np.stack(parts, axis=1)
 
 
-def _result(s, timing, limit, row, n, log_q, log_v, log_tau, log_fric, log_dist):
+def _result(s, timing, limit, row, n, LOG):
     nv = s.plant.nv
     t = np.arange(n) * timing.log_every * float(s.dt)
     q_ref, v_ref, a_ref = s.trajectory.sample(t)
     return Result(
         t=t,
-        q=log_q[:n, row].copy(),
-        v=log_v[:n, row].copy(),
+        q=LOG[kernel.LOG_Q, :n, row].copy(),
+        v=LOG[kernel.LOG_V, :n, row].copy(),
         q_ref=q_ref,
         v_ref=v_ref,
         a_ref=a_ref,
-        tau=log_tau[:n, row].copy(),
-        tau_friction=log_fric[:n, row].copy(),
-        tau_disturbance=log_dist[:n, row].copy(),
+        tau=LOG[kernel.LOG_TAU, :n, row].copy(),
+        tau_friction=LOG[kernel.LOG_FRICTION, :n, row].copy(),
+        tau_disturbance=LOG[kernel.LOG_DISTURBANCE, :n, row].copy(),
         torque_limit=np.full(nv, np.inf) if limit is None else limit.copy(),
         joint_names=tuple(s.plant.joint_names),
         settings=s.describe(),

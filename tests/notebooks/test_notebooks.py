@@ -9,7 +9,7 @@ from nbclient import NotebookClient
 #: notebooks with a dedicated test of their own (more specific assertions) are not run twice
 DEDICATED = {"02_meshcat_view.ipynb"}
 NOTEBOOKS = sorted(
-    p for p in (Path(__file__).resolve().parents[1] / "notebooks").glob("*.ipynb") if p.name not in DEDICATED
+    p for p in (Path(__file__).resolve().parents[2] / "notebooks").glob("*.ipynb") if p.name not in DEDICATED
 )
 
 

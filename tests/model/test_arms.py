@@ -227,7 +227,7 @@ def test_continuous_joints_become_revolute():
 def test_every_listed_arm_is_a_serial_chain_and_tracks():
     """Every listed example-robot-data arm loads, is one chain (fingers locked) and tracks a 0.5 s
     default reference with designed robust-PID gains."""
-    from pidrobust.cli.arms import check_arm
+    from pidrobust.cli.robots import check_arm
 
     infos = {a.name: a for a in arms.list_arms()}
     assert {"ur5", "panda", "so100", "so101", "kinova", "z1", "xarm7"} <= set(infos)

@@ -128,7 +128,7 @@ def test_load_from_text_and_path_agree(paper_robot, tmp_path):
 def test_bundled_urdf_is_in_package_data():
     """The wheel carries the URDF (hatch force-include), so non-editable installs find it."""
     assert bundled_urdf_path("paper_two_link.urdf").is_file()
-    pyproject = (Path(__file__).resolve().parents[1] / "pyproject.toml").read_text()
+    pyproject = (Path(__file__).resolve().parents[2] / "pyproject.toml").read_text()
     assert '"urdf" = "pidrobust/urdf"' in pyproject
 
 

@@ -1,5 +1,6 @@
 """The simulator: accuracy and order, stability check, divergence, energy, determinism, timing options, bad input."""
 
+import dataclasses
 import math
 import re
 
@@ -12,7 +13,7 @@ from pidrobust.model.trajectory import Constant
 from pidrobust.plant.disturbance import ConstantDisturbance, RandomDisturbance
 from pidrobust.plant.friction import Dahl, ViscousCoulomb
 from pidrobust.plant.measurement import Measurement
-from pidrobust.sim.simulate import Scenario, check_stability, simulate
+from pidrobust.sim.simulate import Scenario, check_stability, simulate, simulate_batch
 from pidrobust.studies import paper
 
 TD = ConstantDisturbance(paper.TD)
@@ -277,12 +278,13 @@ def test_saturation_clips_torque_and_freezes_integral(paper_robot):
     """With a 5 N m limit and a far set point the torque stays at the limit and the integral stays exactly zero."""
     far = Constant([0.5, 0.5])
     pid = make_controller("robust-pid")
-    res = simulate(Scenario(paper_robot, pid, far, duration=0.05, q0=np.zeros(2), torque_limit=5.0))
+    scenario = Scenario(paper_robot, pid, far, duration=0.05, q0=np.zeros(2), torque_limit=5.0)
+    (res,), state = simulate_batch([scenario], return_state=True)
     np.testing.assert_array_equal(np.abs(res.tau), 5.0)
     np.testing.assert_array_equal(res.metrics().saturated_fraction, [1.0, 1.0])
-    np.testing.assert_array_equal(pid.integral.reshape(-1), np.zeros(2))  # state of a batch of one: (1, nv)
-    simulate(Scenario(paper_robot, pid, far, duration=0.05, q0=np.zeros(2)))
-    assert np.all(pid.integral > 0)  # without a limit the same run integrates
+    np.testing.assert_array_equal(state.integral.reshape(-1), np.zeros(2))  # state of a batch of one: (1, nv)
+    _, free = simulate_batch([dataclasses.replace(scenario, torque_limit=None)], return_state=True)
+    assert np.all(free.integral > 0)  # without a limit the same run integrates
 
 
 def test_urdf_torque_limit(paper_robot):

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "02_meshcat_view.ipynb"
+NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "02_meshcat_view.ipynb"
 
 
 def test_meshcat_notebook_shows_views_inline_and_exports(tmp_path, monkeypatch):

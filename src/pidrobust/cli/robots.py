@@ -1,75 +1,23 @@
-"""Command-line pieces for arms: ``pidrobust robots`` and the arm options of ``pidrobust simulate``
-(``--lock``, ``--lock-fingers``, ``--trajectory``, ``--reference``, ``--auto-gains``).
-
-:func:`register` adds the ``robots`` command and the options; ``cli.cmd_simulate`` turns them
-into a scenario spec (:func:`pidrobust.io.scenario_spec.build_scenario`, with :func:`parse_locks`)
-and prints :func:`report_lines` after the metrics.
-"""
+"""``pidrobust robots``: the bundled and example-robot-data arms that ``simulate --robot`` takes;
+with ``--check`` each is loaded, given designed gains and simulated for a short smoke run."""
 
 from __future__ import annotations
 
 import argparse
 import json
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pidrobust.cli.common import format_table
 from pidrobust.exceptions import ParameterError
 
-if TYPE_CHECKING:
-    from pidrobust.control.design import RobustPIDDesign
-    from pidrobust.sim.result import Result
+__all__ = ["check_arm", "register"]
 
 
-# ---------------------------------------------------------------------------------- simulate
-def add_simulate_options(p: argparse.ArgumentParser) -> None:
-    """The arm options of ``pidrobust simulate``."""
-    p.add_argument(
-        "--lock",
-        action="append",
-        default=None,
-        metavar="JOINT=VALUE,...",
-        help="lock joints at values [rad or m] (Pinocchio reduced model); repeatable",
-    )
-    p.add_argument(
-        "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
-    )
-    p.add_argument(
-        "--trajectory", default=None, metavar="FILE.csv", help="reference from a CSV of t, q1..qn (cubic spline)"
-    )
-    p.add_argument(
-        "--reference",
-        choices=("sines", "quintic"),
-        default=None,
-        help="default reference shape for arms (sines; the paper arm uses its Eq. 9 unless given)",
-    )
-    p.add_argument(
-        "--auto-gains",
-        action="store_true",
-        help="design robust-pid gains from the arm's M(q) for the control period (default on arms other "
-        "than 'paper' unless --gamma and --m-hat are both given)",
-    )
-
-
-def report_lines(result: Result, design: RobustPIDDesign | None = None) -> list[str]:
-    """Text lines printed after ``pidrobust simulate``'s metrics table: the design table (when
-    gains were designed) and how often the torque limit was hit (when one was applied)."""
-    lines = [design.table()] if design is not None else []
-    m = result.metrics()
-    names = list(result.joint_names)
-    if np.all(np.isfinite(result.torque_limit)):
-        j = int(np.argmax(m.saturated_fraction))
-        lines.append(
-            f"torque limit {np.round(result.torque_limit, 4).tolist()} N m: saturated on "
-            f"{m.saturated_fraction[j]:.1%} of the samples at worst ({names[j]})"
-        )
-    return lines
-
-
-# ---------------------------------------------------------------------------------- robots
 def check_arm(name: str, duration: float = 0.5, dt: float = 5e-4) -> dict:
     """Load ``name`` (fingers locked when it has them), design robust-pid gains along its default
-    reference and simulate ``duration`` [s]; returns ``{"name", "nv", "max_error", "ok"}``.
+    reference and simulate ``duration`` [s] at step ``dt`` [s]; returns ``{"name", "nv",
+    "max_error" [rad], "ok"}``.
 
     A short smoke run: the proof that the arm loads, designs and tracks, not a benchmark.
     """
@@ -118,9 +66,7 @@ def cmd_robots(args: argparse.Namespace) -> int:
             c = checks[a.name]
             row = (*row, f"{'ok' if c['ok'] else 'FAIL'} {c['max_error']:.1e} rad")
         rows.append(row)
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    for r in rows:
-        print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
+    print(format_table(rows, align="l"))
     print(
         "\ndof: joints simulated by `pidrobust simulate --robot NAME` (continuous joints become unbounded "
         "revolute ones); locked: with --lock-fingers. Notes:"
@@ -133,11 +79,8 @@ def cmd_robots(args: argparse.Namespace) -> int:
 
 
 def register(sub) -> None:
-    """Add ``pidrobust robots`` and the arm options of ``pidrobust simulate``."""
+    """Add ``pidrobust robots`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("robots", help="list the arms that can be simulated (bundled and example-robot-data)")
     p.add_argument("--json", action="store_true", help="print a JSON list")
     p.add_argument("--check", action="store_true", help="also load, design and simulate each arm for 0.5 s")
     p.set_defaults(func=cmd_robots)
-    simulate = sub.choices.get("simulate")
-    if simulate is not None:
-        add_simulate_options(simulate)

@@ -1,0 +1,232 @@
+"""Helpers shared by the ``pidrobust`` commands: the parser, argument types, deprecated option
+aliases, table formatting and a progress printer.
+
+Every command module builds its options from these, so that one option is spelled, parsed and
+reported the same way in every command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from collections.abc import Sequence
+from typing import Any, NoReturn
+
+import numpy as np
+
+__all__ = [
+    "Parser",
+    "Progress",
+    "add_deprecated_alias",
+    "at_least_one",
+    "deprecation_notes",
+    "float_list",
+    "format_table",
+    "joint_metrics_table",
+    "joint_numbers",
+    "nonnegative_int",
+    "number_range",
+    "positive_float",
+    "torque_limit",
+]
+
+
+# ----------------------------------------------------------------------------- the parser
+class Parser(argparse.ArgumentParser):
+    """An :class:`argparse.ArgumentParser` whose errors are one line on stderr and exit status 2
+    (``pidrobust simulate: error: argument --dt: ...``), without the usage dump."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+# ----------------------------------------------------------------------------- argument types
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
+    return value
+
+
+def nonnegative_int(text: str) -> int:
+    """argparse type: an integer >= 0."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return value
+
+
+def at_least_one(text: str) -> int:
+    """argparse type: an integer >= 1 (a count: samples, steps, worker processes)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return value
+
+
+def float_list(text: str) -> list[float]:
+    """argparse type: ``'1,2.5'`` -> ``[1.0, 2.5]``; at least one number, all finite."""
+    try:
+        values = [float(x) for x in str(text).split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r} needs finite numbers")
+    return values
+
+
+def joint_numbers(text: str) -> float | np.ndarray:
+    """argparse type of a per-joint quantity: one value for every joint (``'3'`` -> ``3.0``) or one
+    per joint (``'1,2'`` -> ``array([1., 2.])``, shape (nv,)); the unit is the option's."""
+    values = float_list(text)
+    return values[0] if len(values) == 1 else np.array(values)
+
+
+def number_range(text: str) -> tuple[float, float]:
+    """argparse type: ``'LO,HI'`` with LO <= HI -> ``(LO, HI)``."""
+    values = float_list(text)
+    if len(values) != 2 or values[0] > values[1]:
+        raise argparse.ArgumentTypeError(f"{text!r}: write LO,HI with LO <= HI")
+    return values[0], values[1]
+
+
+def torque_limit(text: str) -> str | float | np.ndarray | None:
+    """argparse type of a torque limit: ``'urdf'`` (the URDF effort limits), ``'none'`` (no limit,
+    None) or positive values [N m], one for every joint (a float) or one per joint (shape (nv,))."""
+    word = text.strip().lower()
+    if word == "none":
+        return None
+    if word == "urdf":
+        return "urdf"
+    values = joint_numbers(text)
+    if np.any(np.asarray(values) <= 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: torque limits must be > 0 [N m]")
+    return values
+
+
+# ----------------------------------------------------------------------------- renamed options
+#: Attribute of the parsed arguments that collects the deprecation notes.
+_NOTES = "deprecation_notes"
+
+
+class _DeprecatedAlias(argparse.Action):
+    """Stores like the option it stands for and records a one-line deprecation note."""
+
+    def __init__(self, option_strings, dest, new: str, **kwargs):
+        super().__init__(option_strings, dest, **kwargs)
+        self.new = new
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        note = f"{parser.prog}: warning: {option_string} is deprecated and will be removed; use {self.new}"
+        notes = list(getattr(namespace, _NOTES, None) or [])
+        setattr(namespace, _NOTES, notes if note in notes else [*notes, note])
+        setattr(namespace, self.dest, values)
+
+
+def deprecation_notes(args: argparse.Namespace) -> list[str]:
+    """The one-line notes of the deprecated option spellings used in ``args``. ``main`` prints them
+    on stderr after the command has run, so that a failing command still prints one line only."""
+    return list(getattr(args, _NOTES, None) or [])
+
+
+def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, action: argparse.Action) -> None:
+    """Accept ``old`` as a hidden, deprecated spelling of the value-taking option ``action`` (what
+    ``parser.add_argument`` returned): same destination, type and choices; using it records a
+    one-line note naming the new spelling (:func:`deprecation_notes`). Kept for one release."""
+    parser.add_argument(
+        old,
+        dest=action.dest,
+        type=action.type,
+        choices=action.choices,
+        metavar=action.metavar,
+        default=argparse.SUPPRESS,  # the new option's default stands
+        help=argparse.SUPPRESS,  # hidden from --help
+        action=_DeprecatedAlias,
+        new=max(action.option_strings, key=len),
+    )
+
+
+# ----------------------------------------------------------------------------- output
+def format_table(rows: Sequence[Sequence[Any]], align: str = "r") -> str:
+    """Rows of cells as text columns two spaces apart. ``align`` gives one ``'l'`` or ``'r'`` per
+    column (a shorter string repeats its last letter); lines ending in a left-aligned column are
+    stripped of trailing spaces."""
+    cells = [[str(c) for c in r] for r in rows]
+    ncol = len(cells[0])
+    align = (align + align[-1] * ncol)[:ncol]
+    widths = [max(len(r[i]) for r in cells) for i in range(ncol)]
+    lines = []
+    for r in cells:
+        line = "  ".join(c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(r, widths, align, strict=True))
+        lines.append(line.rstrip() if align[-1] == "l" else line)
+    return "\n".join(lines)
+
+
+def joint_metrics_table(joint_names: Sequence[str], metrics) -> str:
+    """A :class:`~pidrobust.sim.result.Metrics` as one row per joint: max |e| [rad], the sampled
+    2-norm [rad], L2 [rad s^0.5], peak and RMS torque [N m] and the fraction of saturated samples."""
+    rows = [("joint", "max|e| [rad]", "2-norm [rad]", "L2 [rad s^.5]", "peak tau [N m]", "rms tau [N m]", "saturated")]
+    for j, name in enumerate(joint_names):
+        rows.append(
+            (
+                name,
+                f"{metrics.max_abs_error[j]:.4g}",
+                f"{metrics.norm2[j]:.4g}",
+                f"{metrics.l2[j]:.4g}",
+                f"{metrics.peak_torque[j]:.4g}",
+                f"{metrics.rms_torque[j]:.4g}",
+                f"{metrics.saturated_fraction[j]:.1%}",
+            )
+        )
+    return format_table(rows, align="lr")
+
+
+class Progress:
+    """A progress line on stderr, ``[done/total] label`` or with ``bar_width`` a bar
+    ``[####....] done/total``, redrawn in place; silent unless stderr is a terminal and the ``CI``
+    environment variable is unset. Call it as ``progress(done, total)`` or
+    ``progress(done, total, label)``; :meth:`close` (or leaving the ``with`` block) ends the line."""
+
+    def __init__(self, bar_width: int = 0):
+        self.bar_width = bar_width
+        self.interactive = sys.stderr.isatty() and not os.environ.get("CI")
+        self._drawn = False
+
+    def __call__(self, done: int, total: int, label: str | None = None) -> None:
+        if not self.interactive:
+            return
+        if self.bar_width:
+            filled = int(self.bar_width * done / max(total, 1))
+            text = f"[{'#' * filled}{'.' * (self.bar_width - filled)}] {done}/{total}"
+        else:
+            text = f"[{done}/{total}]"
+        if label is not None:
+            text += f" {label:<40}"
+        sys.stderr.write("\r" + text)
+        sys.stderr.flush()
+        self._drawn = True
+
+    def close(self) -> None:
+        """End the progress line (a newline, if anything was drawn)."""
+        if self._drawn:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+            self._drawn = False
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

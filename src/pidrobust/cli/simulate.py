@@ -1,0 +1,212 @@
+"""``pidrobust simulate``: one arm, controller, friction, disturbance and payload; prints the
+per-joint metrics (a table, or one JSON object with ``--json``), optionally saves the result.
+
+The options become a scenario spec (:func:`spec_from_args`) that
+:func:`pidrobust.io.scenario_spec.build_scenario` turns into a scenario.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from pidrobust.cli.common import (
+    add_deprecated_alias,
+    joint_metrics_table,
+    joint_numbers,
+    positive_float,
+    torque_limit,
+)
+from pidrobust.exceptions import ParameterError
+
+if TYPE_CHECKING:
+    from pidrobust.control.design import RobustPIDDesign
+    from pidrobust.sim.result import Result
+
+__all__ = ["GAIN_OPTIONS", "register", "report_lines", "spec_from_args"]
+
+#: Gain key of the scenario spec -> (its option, its deprecated spellings, help). Each option takes
+#: one value or one per joint, comma-separated.
+GAIN_OPTIONS: dict[str, tuple[str, tuple[str, ...], str]] = {
+    "kp": ("--kp", (), "reference-error gain kp [1/s^2]"),
+    "kv": ("--kv", (), "reference-error gain kv [1/s]"),
+    "gamma": ("--gamma", (), "L2-gain parameter gamma"),
+    "m_hat": ("--m-hat", (), "robust PID nominal inertias [kg m^2]"),
+    "Kp": ("--pid-kp", ("--Kp",), "PID proportional gain"),
+    "Ki": ("--pid-ki", ("--Ki",), "PID integral gain"),
+    "Kd": ("--pid-kd", ("--Kd",), "PID derivative gain"),
+}
+
+
+def spec_from_args(args: argparse.Namespace) -> dict:
+    """The scenario spec (``build_scenario``'s dict) of parsed ``simulate`` options; raises
+    :class:`ParameterError` when a gain does not belong to the controller."""
+    from pidrobust.control.gains import GAINS
+    from pidrobust.io.spec_text import parse_locks
+
+    gains = {key: getattr(args, key) for key in GAIN_OPTIONS}
+    accepted = GAINS.get(args.controller, ())
+    given = {k for k, v in gains.items() if v is not None}
+    if given - set(accepted):
+        raise ParameterError(
+            f"controller {args.controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in accepted)}; "
+            f"got {', '.join(GAIN_OPTIONS[k][0] for k in sorted(given - set(accepted)))}"
+        )
+    if args.auto_gains and args.controller != "robust-pid":
+        raise ParameterError(f"--auto-gains designs robust-pid gains; controller {args.controller!r} takes its own")
+    return {
+        "robot": args.robot,
+        "controller": args.controller,
+        "lock": parse_locks(args.lock) or None,
+        "lock_fingers": args.lock_fingers,
+        "trajectory": args.trajectory,
+        "reference": args.reference,
+        "auto_gains": args.auto_gains,
+        "friction": args.friction or "none",
+        "disturbance": args.disturbance,
+        "payload": args.payload,
+        "duration": args.duration,
+        "dt": args.dt,
+        "control_dt": args.control_period,
+        "log_every": args.log_every,
+        "seed": args.seed,
+        "noise": args.noise or 0.0,
+        "resolution": args.resolution or 0.0,
+        "delay": args.delay,
+        "stability_check": not args.no_stability_check,
+        "torque_limit": args.torque_limit,
+        **{k: gains[k] for k in GAIN_OPTIONS if k in given},
+    }
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Simulate one scenario; print metrics (text or JSON), optionally save the result."""
+    from pidrobust.io.scenario_spec import build_scenario
+    from pidrobust.model.trajectory import check_limits
+    from pidrobust.sim.simulate import simulate
+
+    scenario, design = build_scenario(spec_from_args(args), with_design=True)
+    if args.trajectory is not None:
+        for problem in check_limits(scenario.plant, scenario.trajectory, scenario.duration).problems():
+            print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
+    robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
+    result = simulate(scenario)
+    metrics = result.metrics()
+    if args.out:
+        path = result.save(args.out)
+        if not args.json:
+            print(f"saved {path}")
+    if args.csv:
+        result.to_csv(args.csv)
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    "settings": result.settings,
+                    "joint_names": list(result.joint_names),
+                    "metrics": metrics.to_dict(),
+                    "design": None if design is None else design.to_dict(),
+                }
+            )
+        )
+    else:
+        print(f"{robot.name}, {args.controller}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)")
+        print(joint_metrics_table(result.joint_names, metrics))
+        for line in report_lines(result, design):
+            print(line)
+    return 0
+
+
+def report_lines(result: Result, design: RobustPIDDesign | None = None) -> list[str]:
+    """Text lines printed after the metrics table: the design table (when gains were designed)
+    and how often the torque limit [N m] was hit (when one was applied)."""
+    lines = [design.table()] if design is not None else []
+    m = result.metrics()
+    names = list(result.joint_names)
+    if np.all(np.isfinite(result.torque_limit)):
+        j = int(np.argmax(m.saturated_fraction))
+        lines.append(
+            f"torque limit {np.round(result.torque_limit, 4).tolist()} N m: saturated on "
+            f"{m.saturated_fraction[j]:.1%} of the samples at worst ({names[j]})"
+        )
+    return lines
+
+
+def register(sub) -> None:
+    """Add ``pidrobust simulate`` to the sub-command parsers ``sub``."""
+    from pidrobust.control.laws import CONTROLLERS
+
+    p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
+    p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
+    p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS)
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (20, or the --trajectory length)")
+    p.add_argument("--dt", type=float, default=1e-4, help="physics step [s]")
+    period = p.add_argument(
+        "--control-period", type=positive_float, default=None, help="control period [s], a multiple of --dt"
+    )
+    add_deprecated_alias(p, "--control-dt", period)
+    p.add_argument("--delay", action="store_true", help="apply each torque one control period late")
+    for key, (option, old_names, text) in GAIN_OPTIONS.items():
+        action = p.add_argument(
+            option,
+            dest=key,
+            type=joint_numbers,
+            default=None,
+            help=f"{text}; one value or one per joint, comma-separated",
+        )
+        for old in old_names:
+            add_deprecated_alias(p, old, action)
+    p.add_argument("--friction", default=None, help="none|static|stribeck|dahl|lugre|typical[:key=values,...]")
+    p.add_argument(
+        "--disturbance",
+        action="append",
+        default=None,
+        help="e.g. constant:-10,20 or random:amp=1,2,hold=0.05 (repeat or join with + to sum)",
+    )
+    p.add_argument(
+        "--payload", default=None, help="LINK:+10%%, LINK:KG or LINK:KG@x,y,z (plant only; LINK 'flange' ok)"
+    )
+    p.add_argument("--torque-limit", type=torque_limit, default=None, help="'urdf' (effort limits) or values [N m]")
+    p.add_argument("--noise", type=float, default=None, help="position measurement noise std [rad]")
+    p.add_argument("--resolution", type=float, default=None, help="encoder resolution [rad]")
+    p.add_argument("--seed", type=int, default=0, help="seed of random disturbances and noise")
+    p.add_argument("--log-every", type=int, default=None, help="log every N-th step (default: every 10 ms)")
+    p.add_argument("--no-stability-check", action="store_true", help="run even if the gains are too stiff for the step")
+    p.add_argument("--out", default=None, help="save the result (.npz, lossless)")
+    p.add_argument("--csv", default=None, help="export the logged signals as CSV")
+    p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
+    _add_arm_options(p)
+    p.set_defaults(func=cmd_simulate)
+
+
+def _add_arm_options(p: argparse.ArgumentParser) -> None:
+    """The options for arms other than the paper's: locked joints, a CSV reference, designed gains."""
+    p.add_argument(
+        "--lock",
+        action="append",
+        default=None,
+        metavar="JOINT=VALUE,...",
+        help="lock joints at values [rad or m] (Pinocchio reduced model); repeatable",
+    )
+    p.add_argument(
+        "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
+    )
+    p.add_argument(
+        "--trajectory", default=None, metavar="FILE.csv", help="reference from a CSV of t, q1..qn (cubic spline)"
+    )
+    p.add_argument(
+        "--reference",
+        choices=("sines", "quintic"),
+        default=None,
+        help="default reference shape for arms (sines; the paper arm uses its Eq. 9 unless given)",
+    )
+    p.add_argument(
+        "--auto-gains",
+        action="store_true",
+        help="design robust-pid gains from the arm's M(q) for the control period (default on arms other "
+        "than 'paper' unless --gamma and --m-hat are both given)",
+    )

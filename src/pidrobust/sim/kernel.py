@@ -1,0 +1,311 @@
+"""The compiled step: every built-in law, friction model, measurement, saturation with anti-windup,
+the delay, semi-implicit Euler, the divergence check and the logging, written once as
+numba-compiled functions over stacked (B, nv) arrays.
+
+A run's whole state is one array ``S`` of shape (N_STATE, B, nv) (slots below); its parameters are
+one array ``P`` of shape (N_PARAM, B, nv), the integer settings ``K`` and the float settings
+``FS``. Nothing here touches a Python object. Per physics step n the loop in
+:mod:`pidrobust.sim.simulate` calls
+
+    start(...)    finish step n - 1 from the plant's Pinocchio outputs (accelerations, friction
+                  state, v, q, divergence), then on a control tick measure and form the law's
+                  pre-terms
+    finish(...)   on a control tick the law, saturation, anti-windup and delay; then the friction
+                  torque, the log and the torque the plant receives (S[TOTAL])
+
+or :func:`step` (both in one call) when the law needs no Pinocchio term between them (robust
+PID, PID). Between the calls Python makes the Pinocchio calls the plant and the model-based laws
+need. ``NUMBA_DISABLE_JIT=1`` runs the same code as plain Python; compiled functions are cached
+on disk (numba's ``cache=True``).
+
+The plant's Pinocchio outputs arrive as three 2-D arrays ``D0, D1, D2``, by ``K[K_DYN]``:
+``DYN_ACC``: D0 holds the accelerations, shape (nv, B) (ABA); ``DYN_RNEA3``: D0, D1, D2 hold
+``RNEA(q, v, 0)``, ``RNEA(q, v, e_1)``, ``RNEA(q, v, e_2)`` of one row, each (2, 1) (a 2-joint
+mimic model alone); ``DYN_RNEA_COLUMNS``: D0 holds, for every row b, ``h`` in column b and the
+mass-matrix column j + h in column (j + 1) B + b, shape (nv, (nv + 1) B) (mimic models).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["FRICTION_KINDS", "LAW_KINDS", "N_INT", "N_PARAM", "N_STATE", "finish", "start", "step"]
+
+# -- state slots S[slot, row, joint]
+Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL = range(13)
+N_STATE = 13
+# -- parameter slots P[slot, row, joint]
+L0, L1, L2, L3, F0, F1, F2, F3, F4, F5, LIMIT, BOUND = range(12)
+N_PARAM = 12
+# -- integer settings K[...]
+K_LAW, K_FRICTION, K_DYN, K_RATIO, K_LOG_EVERY, K_DELAY, K_LIMITED, K_MEASURING, K_USES_INTEGRAL = range(9)
+N_INT = 9
+# -- float settings FS[...]: physics step [s], control period [s], encoder / velocity resolution
+FS_DT, FS_PERIOD, FS_QRES, FS_VRES = range(4)
+
+#: Law kinds. The robust PID (L0 = m_hat, L1 = Kd, L2 = Kp, L3 = Ki): m_hat a_ref + Kd de + Kp e + Ki I;
+#: PID (L1 = Kd, L2 = Kp, L3 = Ki); PD + gravity (L1 = Kd, L2 = Kp, model term G^); computed torque
+#: (L0 = kp, L1 = kv; model term RNEA^(q, v, a_ref + kv de + kp e)); Eq. 5 (+ 7) (L0 = kp, L1 = kv,
+#: L2 = k; model term M^ qdd_r + C^ qd_r + G^); a Python controller (its torque is the model term).
+LAW_ROBUST_PID, LAW_PID, LAW_PD_GRAVITY, LAW_COMPUTED_TORQUE, LAW_REFERENCE_ERROR, LAW_PYTHON = range(6)
+LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-error", "python")
+#: Friction kinds (parameters F0.. as in :func:`_friction_torque`).
+FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE = range(5)
+FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre")
+#: Plant output layouts (module notes).
+DYN_ACC, DYN_RNEA3, DYN_RNEA_COLUMNS = range(3)
+#: Log channels of ``LOG`` (5, samples, B, nv).
+LOG_Q, LOG_V, LOG_TAU, LOG_FRICTION, LOG_DISTURBANCE = range(5)
+
+
+@njit(cache=True)
+def _sign(x, smoothing):
+    """sgn(x) (sgn(0) = 0), or tanh(x / smoothing) for smoothing > 0."""
+    if smoothing > 0.0:
+        return math.tanh(x / smoothing)
+    if x > 0.0:
+        return 1.0
+    if x < 0.0:
+        return -1.0
+    return x  # 0 (or nan)
+
+
+@njit(cache=True)
+def _stribeck(v, fc, fs, vs):
+    """The Stribeck curve g(v) = Fc + (Fs - Fc) exp(-(v / vs)^2) [N m]."""
+    return fc + (fs - fc) * math.exp(-((v / vs) ** 2))
+
+
+@njit(cache=True)
+def _friction_torque(kind, P, S, b, j):
+    """Friction torque [N m] of row b, joint j at the plant's v and z (Eq. 1's sign convention)."""
+    v = S[V, b, j]
+    if kind == FR_VISCOUS_COULOMB:  # F0 viscous, F1 coulomb, F2 smoothing
+        return P[F0, b, j] * v + P[F1, b, j] * _sign(v, P[F2, b, j])
+    if kind == FR_STRIBECK:  # F0 coulomb, F1 static, F2 stribeck velocity, F3 viscous, F4 smoothing
+        return _stribeck(v, P[F0, b, j], P[F1, b, j], P[F2, b, j]) * _sign(v, P[F4, b, j]) + P[F3, b, j] * v
+    if kind == FR_DAHL:  # F0 sigma0, F1 sigma1, F2 coulomb
+        return P[F1, b, j] * v + S[Z, b, j]
+    if kind == FR_LUGRE:  # F0 sigma0, F1 sigma1, F2 sigma2, F3 coulomb, F4 static, F5 stribeck velocity
+        g = _stribeck(v, P[F3, b, j], P[F4, b, j], P[F5, b, j])
+        z = S[Z, b, j]
+        dz = v - P[F0, b, j] * abs(v) * z / g
+        return P[F0, b, j] * z + P[F1, b, j] * dz + P[F2, b, j] * v
+    return 0.0
+
+
+@njit(cache=True)
+def _advance_friction_state(kind, P, S, b, j, dt):
+    """The exact solution of Dahl's / LuGre's state equation for v held over dt (stable at any dt)."""
+    v = S[V, b, j]
+    if kind == FR_DAHL:
+        z_ss = P[F2, b, j] * _sign(v, 0.0)
+        S[Z, b, j] = z_ss + (S[Z, b, j] - z_ss) * math.exp((-(P[F0, b, j] / P[F2, b, j]) * dt) * abs(v))
+    elif kind == FR_LUGRE:
+        g = _stribeck(v, P[F3, b, j], P[F4, b, j], P[F5, b, j])
+        z_ss = _sign(v, 0.0) * g / P[F0, b, j]
+        S[Z, b, j] = z_ss + (S[Z, b, j] - z_ss) * math.exp(-(P[F0, b, j] / g) * abs(v) * dt)
+
+
+@njit(cache=True)
+def _quantize(x, resolution):
+    if resolution > 0.0:
+        return np.round(x / resolution) * resolution
+    return x
+
+
+@njit(cache=True)
+def _accelerations(K, S, D0, D1, D2, b, a):
+    """Row b's joint accelerations [rad/s^2] into a (nv,) from the plant's Pinocchio outputs."""
+    nv = S.shape[2]
+    kind = K[K_DYN]
+    if kind == DYN_ACC:
+        for j in range(nv):
+            a[j] = D0[j, b]
+        return
+    B = S.shape[1]
+    if kind == DYN_RNEA3:
+        h0, h1 = D0[0, 0], D0[1, 0]
+        m00, m01, m11 = D1[0, 0] - h0, D2[0, 0] - h0, D2[1, 0] - h1
+    else:
+        h0, h1 = D0[0, b], D0[1 % nv, b]
+        m00 = D0[0, B + b] - h0
+        m01 = D0[0, 2 * B + b] - h0 if nv > 1 else 0.0
+        m11 = D0[1, 2 * B + b] - h1 if nv > 1 else 0.0
+    if nv == 2:  # M = [[m00, m01], [m01, m11]], closed-form solve
+        b0 = S[TOTAL, b, 0] - h0
+        b1 = S[TOTAL, b, 1] - h1
+        det = m00 * m11 - m01 * m01
+        a[0] = (m11 * b0 - m01 * b1) / det
+        a[1] = (m00 * b1 - m01 * b0) / det
+        return
+    M = np.empty((nv, nv))
+    rhs = np.empty(nv)
+    for i in range(nv):
+        rhs[i] = S[TOTAL, b, i] - D0[i, b]
+        for j in range(nv):
+            M[i, j] = D0[i, (j + 1) * B + b] - D0[i, b]
+    M = 0.5 * (M + M.T)
+    a[:] = np.linalg.solve(M, rhs)
+
+
+@njit(cache=True)
+def start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed=True):
+    """Finish physics step n - 1 (n >= 1), then, on a control tick, measure and form pre-terms.
+
+    Finishing: the accelerations from the Pinocchio outputs D0..D2, the friction state, then
+    ``v += dt a`` and ``q += dt v``; a live row whose state is non-finite or beyond P[BOUND] is
+    marked ``alive[b] = False``, ``died[b] = n`` and parked at rest on its reference (its log ends).
+    On a tick (``(n - n0) % ratio == 0``): S[QM], S[VM] = the state + noise NZ[:, k], quantized;
+    computed torque's acceleration or Eq. 5's qdd_r into S[PRE] and its s into S[SREF].
+
+    Args:
+        n: the physics step to start; n0: the first step of this chunk; tick_allowed: False for
+            the call that only finishes the last step.
+        R: the chunk's references at control rate, (3, T_ctrl, B, nv): q_ref, v_ref, a_ref.
+        NZ: the chunk's measurement noise, (2, T_ctrl, B, nv) (q, v), or any array when not measuring.
+    Returns:
+        the number of rows that diverged at this step.
+    """
+    B, nv = S.shape[1], S.shape[2]
+    dt = FS[FS_DT]
+    local = n - n0
+    k = min(local // K[K_RATIO], R.shape[1] - 1)
+    newly = 0
+    if n > 0:
+        fkind = K[K_FRICTION]
+        a = np.empty(nv)
+        for b in range(B):
+            if not alive[b]:
+                continue
+            _accelerations(K, S, D0, D1, D2, b, a)
+            bound = P[BOUND, b, 0]
+            ok = True
+            for j in range(nv):
+                if fkind >= FR_DAHL:
+                    _advance_friction_state(fkind, P, S, b, j, dt)
+                vj = S[V, b, j] + dt * a[j]
+                qj = S[Q, b, j] + dt * vj
+                S[V, b, j] = vj
+                S[Q, b, j] = qj
+                if not (abs(vj) < bound and abs(qj) < bound):
+                    ok = False
+            if not ok:
+                alive[b] = False
+                died[b] = n
+                newly += 1
+                for j in range(nv):  # park at a finite state
+                    S[Q, b, j] = R[0, k, b, j]
+                    S[V, b, j] = 0.0
+                    S[Z, b, j] = 0.0
+    if not tick_allowed or local % K[K_RATIO] != 0:
+        return newly
+    law = K[K_LAW]
+    measuring = K[K_MEASURING] != 0
+    period = FS[FS_PERIOD]
+    for b in range(B):
+        for j in range(nv):
+            if measuring:
+                qm = _quantize(S[Q, b, j] + NZ[0, k, b, j], FS[FS_QRES])
+                vm = _quantize(S[V, b, j] + NZ[1, k, b, j], FS[FS_VRES])
+            else:
+                qm = S[Q, b, j]
+                vm = S[V, b, j]
+            S[QM, b, j] = qm
+            S[VM, b, j] = vm
+            if law == LAW_COMPUTED_TORQUE or law == LAW_REFERENCE_ERROR:
+                e = R[0, k, b, j] - qm
+                de = R[1, k, b, j] - vm
+                kp, kv = P[L0, b, j], P[L1, b, j]
+                S[PRE, b, j] = R[2, k, b, j] + kv * de + kp * e
+                if law == LAW_REFERENCE_ERROR:
+                    S[SREF, b, j] = de + kv * e + kp * (S[INTEGRAL, b, j] + e * period)
+    return newly
+
+
+@njit(cache=True)
+def finish(n, n0, K, FS, S, P, R, DIST, LOG):
+    """The law on a control tick (from S[QM], S[VM], S[MODEL]), then friction, logging, S[TOTAL].
+
+    The integral is ``I + e period`` (rectangle rule, the current sample included) and is frozen
+    on joints whose torque is clipped to P[LIMIT] (conditional-integration anti-windup); with the
+    delay the command made now is applied over the next period (the first period applies the
+    first command). The friction torque is that of the plant's true v and z; logged every
+    ``log_every`` steps: q, v, tau, friction, disturbance.
+
+    Args:
+        DIST: the chunk's disturbance torques [N m], (T, B, nv).
+        LOG: the run's log, (5, samples, B, nv).
+    """
+    B, nv = S.shape[1], S.shape[2]
+    local = n - n0
+    ratio = K[K_RATIO]
+    if local % ratio == 0:
+        k = local // ratio
+        law = K[K_LAW]
+        period = FS[FS_PERIOD]
+        integrate = K[K_USES_INTEGRAL] != 0
+        limited = K[K_LIMITED] != 0
+        delay = K[K_DELAY] != 0
+        for b in range(B):
+            for j in range(nv):
+                previous = S[INTEGRAL, b, j]
+                if law == LAW_PYTHON:
+                    command = S[MODEL, b, j]
+                    integral = previous
+                else:
+                    e = R[0, k, b, j] - S[QM, b, j]
+                    de = R[1, k, b, j] - S[VM, b, j]
+                    integral = previous + e * period if integrate else previous
+                    if law == LAW_ROBUST_PID:
+                        command = (
+                            P[L0, b, j] * R[2, k, b, j] + P[L1, b, j] * de + P[L2, b, j] * e + P[L3, b, j] * integral
+                        )
+                    elif law == LAW_PID:
+                        command = P[L2, b, j] * e + P[L3, b, j] * integral + P[L1, b, j] * de
+                    elif law == LAW_PD_GRAVITY:
+                        command = P[L2, b, j] * e + P[L1, b, j] * de + S[MODEL, b, j]
+                    elif law == LAW_COMPUTED_TORQUE:
+                        command = S[MODEL, b, j]
+                    else:  # LAW_REFERENCE_ERROR: model term + k s
+                        command = S[MODEL, b, j] + P[L2, b, j] * S[SREF, b, j]
+                    if limited:
+                        limit = P[LIMIT, b, j]
+                        clipped = min(max(command, -limit), limit)
+                        if clipped != command:
+                            integral = previous
+                            command = clipped
+                S[INTEGRAL, b, j] = integral
+                if delay:
+                    S[TAU, b, j] = command if n == 0 else S[HELD, b, j]
+                    S[HELD, b, j] = command
+                else:
+                    S[TAU, b, j] = command
+    fkind = K[K_FRICTION]
+    log_every = K[K_LOG_EVERY]
+    logging = n % log_every == 0
+    i_log = n // log_every
+    for b in range(B):
+        for j in range(nv):
+            f = _friction_torque(fkind, P, S, b, j)
+            d = DIST[local, b, j]
+            S[FRICTION, b, j] = f
+            S[TOTAL, b, j] = S[TAU, b, j] - f - d
+            if logging:
+                LOG[LOG_Q, i_log, b, j] = S[Q, b, j]
+                LOG[LOG_V, i_log, b, j] = S[V, b, j]
+                LOG[LOG_TAU, i_log, b, j] = S[TAU, b, j]
+                LOG[LOG_FRICTION, i_log, b, j] = f
+                LOG[LOG_DISTURBANCE, i_log, b, j] = d
+
+
+@njit(cache=True)
+def step(n, n0, K, FS, S, P, R, NZ, DIST, LOG, D0, D1, D2, alive, died):
+    """:func:`start` then :func:`finish`: one compiled call per physics step for laws that need no
+    Pinocchio term in between. Returns the number of rows that diverged at step n."""
+    newly = start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died)
+    finish(n, n0, K, FS, S, P, R, DIST, LOG)
+    return newly

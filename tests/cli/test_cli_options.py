@@ -1,0 +1,167 @@
+"""`pidrobust` option names: the renamed options, their deprecated aliases, no case-only twins, bad values."""
+
+import argparse
+import json
+import re
+
+import pytest
+
+from pidrobust.cli import common
+from pidrobust.cli.main import build_parser, main
+
+SHORT = ["simulate", "--duration", "0.05"]
+
+
+def run(argv, capsys):
+    """(exit status, stdout, stderr) of ``pidrobust <argv>`` in process, argparse exits included."""
+    try:
+        code = main(argv)
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def commands(parser=None, prefix=()):
+    """Every runnable command as (words, parser): ``("simulate",)``, ``("analyze", "gamma")``, ..."""
+    parser = parser or build_parser()
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        return [(prefix, parser)]
+    return [found for name, p in subs[0].choices.items() for found in commands(p, (*prefix, name))]
+
+
+def test_pid_gain_options_set_the_pid_gains(capsys):
+    """--pid-kp/--pid-ki/--pid-kd set the PID law's Kp, Ki, Kd (one value or one per joint), with no note."""
+    argv = [*SHORT, "--controller", "pid", "--pid-kp", "100,200", "--pid-ki", "10", "--pid-kd", "20", "--json"]
+    code, out, err = run(argv, capsys)
+    assert code == 0 and err == ""
+    controller = json.loads(out)["settings"]["controller"]
+    assert controller == {"type": "pid", "Kp": [100.0, 200.0], "Ki": 10.0, "Kd": 20.0}
+
+
+def test_control_period_option_sets_the_control_period(capsys):
+    """--control-period sets the scenario's control period [s], with no note."""
+    code, out, err = run([*SHORT, "--control-period", "2e-4", "--json"], capsys)
+    assert code == 0 and err == ""
+    assert json.loads(out)["settings"]["control_period"] == 2e-4
+
+
+@pytest.mark.parametrize(
+    "new, old",
+    [
+        (["--controller", "pid", "--pid-kp", "100,200", "--pid-ki", "10", "--pid-kd", "20"],
+         ["--controller", "pid", "--Kp", "100,200", "--Ki", "10", "--Kd", "20"]),
+        (["--controller", "pd-gravity", "--pid-kp", "100", "--pid-kd", "20"],
+         ["--controller", "pd-gravity", "--Kp", "100", "--Kd", "20"]),
+        (["--control-period", "2e-4"], ["--control-dt", "2e-4"]),
+    ],
+    ids=["pid", "pd-gravity", "control-period"],
+)  # fmt: skip
+def test_deprecated_alias_gives_the_same_result_and_a_note(new, old, capsys):
+    """A deprecated spelling gives the same output as the new one, plus one stderr note per alias naming both."""
+    code_new, out_new, err_new = run([*SHORT, *new, "--json"], capsys)
+    code_old, out_old, err_old = run([*SHORT, *old, "--json"], capsys)
+    assert code_new == code_old == 0 and err_new == ""
+    assert json.loads(out_old) == json.loads(out_new)
+    aliases = [a for a in old if a.startswith("--") and a not in new]
+    lines = err_old.splitlines()
+    assert len(lines) == len(aliases)
+    for line, alias in zip(lines, aliases, strict=True):
+        replacement = new[old.index(alias)]
+        assert line.startswith("pidrobust simulate: warning: ")
+        assert f"{alias} is deprecated" in line and f"use {replacement}" in line
+
+
+def test_failing_command_with_deprecated_alias_prints_one_line(capsys):
+    """A failing command prints only its one-line error, even when a deprecated spelling was used."""
+    code, out, err = run(["simulate", "--duration", "0.01", "--Kp", "5"], capsys)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and err.startswith("pidrobust simulate: error: ")
+    assert "got --pid-kp" in err
+
+
+@pytest.mark.parametrize("words", [w for w, _ in commands()], ids=lambda w: " ".join(w))
+def test_help_lists_no_two_options_differing_only_by_case(words, capsys):
+    """--help of every command lists no two options that differ only by case, and no deprecated alias."""
+    code, out, _ = run([*words, "--help"], capsys)
+    assert code == 0
+    options = set(re.findall(r"(?<![\w-])--[A-Za-z][\w-]*", out))
+    assert len({o.lower() for o in options}) == len(options), sorted(options)
+    assert not options & {"--Kp", "--Ki", "--Kd", "--control-dt"}
+
+
+def test_no_command_accepts_options_differing_only_by_case():
+    """Apart from the deprecated --Kp/--Ki/--Kd, no command accepts two options that differ only by case."""
+    deprecated = {"--Kp", "--Ki", "--Kd"}
+    for words, parser in commands():
+        options = [o for a in parser._actions for o in a.option_strings if o not in deprecated]
+        assert len({o.lower() for o in options}) == len(options), words
+
+
+def test_control_period_is_the_one_spelling_in_help(capsys):
+    """Every command with a control period spells it --control-period in its --help."""
+    spelled = []
+    for words, _ in commands():
+        _, out, _ = run([*words, "--help"], capsys)
+        assert "--control-dt" not in out and "--control_period" not in out
+        if "--control-period" in out:
+            spelled.append(words)
+    assert ("simulate",) in spelled and ("analyze", "gamma") in spelled
+
+
+@pytest.mark.parametrize(
+    "argv, option",
+    [
+        (["simulate", "--control-period", "-1"], "--control-period"),
+        (["simulate", "--control-period", "abc"], "--control-period"),
+        (["simulate", "--controller", "pid", "--pid-kp", "abc"], "--pid-kp"),
+        (["simulate", "--controller", "pid", "--pid-ki", "1,x"], "--pid-ki"),
+        (["simulate", "--controller", "pid", "--pid-kd", "nan"], "--pid-kd"),
+        (["analyze", "gamma", "--control-period", "0"], "--control-period"),
+    ],
+    ids=lambda v: " ".join(v) if isinstance(v, list) else None,
+)
+def test_bad_value_of_a_new_option_exits_2_naming_it(argv, option, capsys):
+    """A bad value of a renamed option exits 2 with one stderr line that names the option, before any run."""
+    code, out, err = run(argv, capsys)
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and "error: " in err and f"argument {option}:" in err
+
+
+def test_progress_is_silent_off_a_terminal_or_on_ci(monkeypatch, capsys):
+    """The progress printer writes nothing when stderr is not a TTY, nor on a TTY when CI is set."""
+    monkeypatch.delenv("CI", raising=False)
+    with common.Progress() as progress:  # capsys: not a TTY
+        progress(1, 2, "case1")
+    monkeypatch.setattr("sys.stderr.isatty", lambda: True, raising=False)
+    monkeypatch.setenv("CI", "true")
+    with common.Progress(bar_width=10) as progress:
+        progress(1, 2)
+    assert capsys.readouterr().err == ""
+
+
+def test_progress_on_a_terminal_redraws_one_line(monkeypatch, capsys):
+    """On a TTY without CI, the progress printer redraws one line in place and ends it with a newline."""
+    monkeypatch.delenv("CI", raising=False)
+    monkeypatch.setattr("sys.stderr.isatty", lambda: True, raising=False)
+    with common.Progress(bar_width=4) as progress:
+        progress(1, 2)
+        progress(2, 2, "done")
+    assert capsys.readouterr().err == "\r[##..] 1/2\r[####] 2/2 " + "done".ljust(40) + "\n"
+
+
+def test_joint_numbers_is_one_value_or_one_per_joint():
+    """joint_numbers gives a float for one value and an (n,) array for n comma-separated values."""
+    assert common.joint_numbers("3") == 3.0
+    assert common.joint_numbers("1, 2").tolist() == [1.0, 2.0]
+    for bad in ("", "a", "1,inf"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            common.joint_numbers(bad)
+
+
+def test_format_table_aligns_columns():
+    """format_table pads every column to its widest cell, left or right as asked, two spaces apart."""
+    rows = [("joint", "e"), ("j1", "0.25")]
+    assert common.format_table(rows, align="lr") == "joint     e\nj1     0.25"
+    assert common.format_table(rows, align="l") == "joint  e\nj1     0.25"

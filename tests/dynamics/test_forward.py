@@ -1,0 +1,111 @@
+"""BatchDynamics: a = FD(q, v, tau) for many rows, on mimic (paper arm) and ABA (UR5, double pendulum) models."""
+
+import numpy as np
+import pytest
+
+import pidrobust
+from pidrobust.dynamics.forward import BatchDynamics
+
+ARMS = ("paper", "ur5", "double_pendulum")
+B = 6
+
+
+@pytest.fixture(scope="module", params=ARMS)
+def arm(request):
+    return pidrobust.load_robot(request.param)
+
+
+def _states(robot, n, seed=0):
+    """n random (q [rad], v [rad/s], tau [N m]) rows: shapes (n, nq), (n, nv), (n, nv)."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, (n, robot.nq))
+    v = rng.normal(0.0, 2.0, (n, robot.nv))
+    tau = rng.normal(0.0, 20.0, (n, robot.nv))
+    return q, v, tau
+
+
+def _one_by_one(plants, q, v, tau):
+    """Each row through its own single-row BatchDynamics, stacked to shape (n, nv)."""
+    return np.vstack([BatchDynamics([p])(q[i : i + 1], v[i : i + 1], tau[i : i + 1]) for i, p in enumerate(plants)])
+
+
+def test_paper_arm_is_a_mimic_model_and_the_others_are_not(arm):
+    """The paper arm takes the mimic (RNEA-column) path, UR5 and the double pendulum take ABA."""
+    assert arm.has_mimic == (arm.entry.key == "paper")
+
+
+@pytest.mark.parametrize("rows", [1, B])
+def test_accelerations_satisfy_inverse_dynamics(arm, rows):
+    """RNEA(q, v, FD(q, v, tau)) == tau for every row, alone and in a batch (rel. 1e-9)."""
+    q, v, tau = _states(arm, rows)
+    a = BatchDynamics([arm] * rows)(q, v, tau)
+    assert a.shape == (rows, arm.nv)
+    for i in range(rows):
+        back = arm.inverse_dynamics(q[i], v[i], a[i])
+        np.testing.assert_allclose(back, tau[i], rtol=1e-9, atol=1e-9 * (1 + np.abs(tau[i]).max()))
+
+
+def test_accelerations_equal_robot_forward_dynamics(arm):
+    """BatchDynamics agrees with Robot.forward_dynamics (ABA, or CRBA + solve for mimic) to rounding."""
+    q, v, tau = _states(arm, B, seed=1)
+    a = BatchDynamics([arm] * B)(q, v, tau)
+    for i in range(B):
+        np.testing.assert_allclose(a[i], arm.forward_dynamics(q[i], v[i], tau[i]), rtol=1e-9, atol=1e-9)
+
+
+def test_batch_equals_single_rows_bit_for_bit(arm):
+    """A batch of B rows gives exactly the bits of B single-row calls."""
+    q, v, tau = _states(arm, B, seed=2)
+    np.testing.assert_array_equal(BatchDynamics([arm] * B)(q, v, tau), _one_by_one([arm] * B, q, v, tau))
+
+
+def test_thread_count_does_not_change_the_bits(arm):
+    """One C++ thread or several give the same accelerations exactly."""
+    q, v, tau = _states(arm, B, seed=3)
+    one = BatchDynamics([arm] * B, threads=1)(q, v, tau)
+    np.testing.assert_array_equal(one, BatchDynamics([arm] * B, threads=3)(q, v, tau))
+
+
+@pytest.mark.parametrize("layout", ["interleaved", "contiguous"])
+def test_rows_on_different_plants_are_grouped_by_object(arm, layout):
+    """Rows holding the same plant object form one group; each row is computed on its own plant."""
+    heavy = arm.with_payload(arm.entry.flange, 2.0)
+    twin = arm.copy()  # equal to `arm` but another object: its own group
+    if layout == "interleaved":
+        plants = [arm, heavy, arm, twin, heavy, arm]
+    else:
+        plants = [arm, arm, arm, heavy, heavy, twin]
+    dynamics = BatchDynamics(plants)
+    assert len(dynamics.groups) == 3 and not dynamics.single_group
+    covered = sorted(i for rows, _, _ in dynamics.groups for i in np.arange(len(plants))[rows])
+    assert covered == list(range(len(plants)))
+    for rows, robot, _ in dynamics.groups:
+        assert all(plants[i] is robot for i in np.arange(len(plants))[rows])
+    q, v, tau = _states(arm, len(plants), seed=4)
+    a = dynamics(q, v, tau)
+    np.testing.assert_array_equal(a, _one_by_one(plants, q, v, tau))
+    i_arm, i_heavy = plants.index(arm), plants.index(heavy)
+    assert not np.array_equal(a[i_arm], heavy.forward_dynamics(q[i_arm], v[i_arm], tau[i_arm]))
+    np.testing.assert_allclose(
+        a[i_heavy], heavy.forward_dynamics(q[i_heavy], v[i_heavy], tau[i_heavy]), rtol=1e-9, atol=1e-9
+    )
+
+
+def test_mimic_and_aba_plants_share_a_batch():
+    """A batch mixing a mimic plant and an ABA plant of the same size gives each row its own plant's dynamics."""
+    paper, pendulum = pidrobust.load_robot("paper"), pidrobust.load_robot("double_pendulum")
+    plants = [paper, pendulum, paper, pendulum]
+    q, v, tau = _states(paper, len(plants), seed=5)
+    a = BatchDynamics(plants)(q, v, tau)
+    np.testing.assert_array_equal(a, _one_by_one(plants, q, v, tau))
+    for i, p in enumerate(plants):
+        np.testing.assert_allclose(p.inverse_dynamics(q[i], v[i], a[i]), tau[i], rtol=1e-9, atol=1e-8)
+
+
+def test_inputs_are_not_modified(arm):
+    """The call reads q, v, tau and writes only its output."""
+    q, v, tau = _states(arm, B, seed=6)
+    copies = [x.copy() for x in (q, v, tau)]
+    BatchDynamics([arm, arm.copy()] * (B // 2))(q, v, tau)
+    for x, c in zip((q, v, tau), copies, strict=True):
+        np.testing.assert_array_equal(x, c)

@@ -1,0 +1,104 @@
+"""stable_period(M, D, delay): the explicit / zero-order-hold rule (1 or 2) / lambda_max(M^-1 D)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from pidrobust.control.laws import RobustPID
+from pidrobust.dynamics.stability import stable_period
+
+
+def _spd(rng, n, scale=1.0):
+    """A random symmetric positive definite (n, n) matrix."""
+    a = rng.normal(size=(n, n))
+    return scale * (a @ a.T + 0.5 * np.eye(n))
+
+
+def _lambda_max(M, D):
+    return max(np.linalg.eigvals(np.linalg.solve(m, d)).real.max() for m, d in zip(M, D, strict=True))
+
+
+@pytest.mark.parametrize("delay, rule", [(False, 2.0), (True, 1.0)])
+def test_period_is_rule_over_lambda_max(rng, delay, rule):
+    """The period is 2 / lambda_max(M^-1 D) without delay and 1 / lambda_max with a one-period delay."""
+    M = np.stack([_spd(rng, 3) for _ in range(5)])
+    D = np.stack([_spd(rng, 3, 50.0) for _ in range(5)])
+    assert stable_period(M, D, delay) == pytest.approx(rule / _lambda_max(M, D), rel=1e-12)
+
+
+def test_diagonal_case_is_the_smallest_mass_over_gain():
+    """For diagonal M and D the period is 2 min_j m_j / d_j [s]."""
+    M = np.diag([2.0, 0.5, 4.0])[None]
+    D = np.diag([100.0, 80.0, 10.0])[None]
+    assert stable_period(M, D) == pytest.approx(2 * 0.5 / 80.0, rel=1e-14)
+
+
+def test_delay_halves_the_period(rng):
+    """A one-period delay halves the stable period."""
+    M, D = _spd(rng, 4)[None], _spd(rng, 4, 30.0)[None]
+    assert stable_period(M, D, delay=True) == pytest.approx(stable_period(M, D) / 2, rel=1e-14)
+
+
+@pytest.mark.parametrize("delay", [False, True])
+def test_zero_damping_is_stable_at_any_period(rng, delay):
+    """With D = 0 the velocity loop has nothing to overshoot: the period is inf."""
+    M = np.stack([_spd(rng, 2) for _ in range(3)])
+    assert stable_period(M, np.zeros((1, 2, 2)), delay) == math.inf
+    assert stable_period(M, np.zeros((3, 2, 2)), delay) == math.inf
+
+
+@pytest.mark.parametrize("c", [0.25, 3.0, 1000.0])
+def test_scaling_damping_by_c_divides_the_period_by_c(rng, c):
+    """stable_period(M, c D) == stable_period(M, D) / c."""
+    M = np.stack([_spd(rng, 3) for _ in range(4)])
+    D = np.stack([_spd(rng, 3, 20.0) for _ in range(4)])
+    assert stable_period(M, c * D) == pytest.approx(stable_period(M, D) / c, rel=1e-12)
+
+
+def test_scaling_mass_by_c_multiplies_the_period_by_c(rng):
+    """A c times heavier arm holds the same gains up to a c times longer period."""
+    M, D = _spd(rng, 3)[None], _spd(rng, 3, 20.0)[None]
+    assert stable_period(3.0 * M, D) == pytest.approx(3.0 * stable_period(M, D), rel=1e-12)
+
+
+def test_the_stack_gives_its_worst_configuration(rng):
+    """Over a stack of configurations the period is the smallest of the single-configuration periods."""
+    M = np.stack([_spd(rng, 2) for _ in range(6)])
+    D = np.stack([_spd(rng, 2, 10.0) for _ in range(6)])
+    singles = [stable_period(M[i : i + 1], D[i : i + 1]) for i in range(6)]
+    assert stable_period(M, D) == pytest.approx(min(singles), rel=1e-14)
+
+
+def test_one_damping_matrix_broadcasts_over_the_stack(rng):
+    """D of shape (1, nv, nv) applies to every M of the stack: same as repeating it."""
+    M = np.stack([_spd(rng, 3) for _ in range(5)])
+    D = _spd(rng, 3, 10.0)[None]
+    assert stable_period(M, D) == stable_period(M, np.repeat(D, 5, axis=0))
+
+
+@pytest.mark.parametrize("delay", [False, True])
+def test_period_is_the_boundary_of_the_sampled_velocity_loop(rng, delay):
+    """Just below the period the sampled loop v+ = v - h M^-1 D v (delayed: by one sample) is stable, just above not."""
+    M, D = _spd(rng, 3), _spd(rng, 3, 40.0)
+    h_max = stable_period(M[None], D[None], delay)
+    A = np.linalg.solve(M, D)
+    n = len(A)
+
+    def radius(h):
+        if delay:  # state (v_k, v_{k-1}): v_{k+1} = v_k - h A v_{k-1}
+            loop = np.block([[np.eye(n), -h * A], [np.eye(n), np.zeros((n, n))]])
+        else:
+            loop = np.eye(n) - h * A
+        return np.abs(np.linalg.eigvals(loop)).max()
+
+    assert radius(0.999 * h_max) < 1 < radius(1.001 * h_max)
+
+
+def test_paper_gains_give_two_thirds_of_a_millisecond(paper_robot):
+    """For the paper's Kd ~ 1342 at q = 0 the period is 2 lambda_min(M) / Kd ~ 0.667 ms."""
+    Kd = float(RobustPID(kp=100, kv=20, gamma=0.0275, m_hat=1.0).Kd)
+    M = paper_robot.mass_matrix(np.zeros(2))
+    period = stable_period(M[None], (Kd * np.eye(2))[None])
+    assert period == pytest.approx(2 * np.linalg.eigvalsh(M)[0] / Kd, rel=1e-12)
+    assert period == pytest.approx(0.667e-3, rel=2e-3)
