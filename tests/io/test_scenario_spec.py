@@ -176,12 +176,6 @@ def test_bad_lock_is_refused(lock, pattern):
 
 
 # ------------------------------------------------------------------- values of the wrong type
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="build_scenario converts dt, control_dt, seed, noise, log_every with bare float() / int(): "
-    "a ValueError naming no key",
-)
 @pytest.mark.parametrize("key", ["dt", "control_dt", "seed", "noise", "log_every"])
 def test_non_numeric_value_is_refused_naming_its_key(key):
     """A number key given as non-numeric text raises ParameterError naming the key."""
@@ -189,7 +183,6 @@ def test_non_numeric_value_is_refused_naming_its_key(key):
         build_scenario({"robot": "paper", "duration": 0.01, key: "abc"})
 
 
-@pytest.mark.xfail(strict=True, reason="build_scenario reads flags with bool(): the text 'false' turns them on")
 @pytest.mark.parametrize("key", ["delay", "stability_check", "auto_gains"])
 def test_flag_given_as_text_false_is_never_read_as_true(key):
     """A flag written as the text "false" is refused naming the key, or read as False: never silently True."""

@@ -122,6 +122,20 @@ def _number(value, key: str) -> float:
         raise ParameterError(f"scenario key {key!r} must be a number, got {value!r}") from None
 
 
+def _integer(value, key: str) -> int:
+    """An integer key: a whole number (bools and fractions are refused, not truncated)."""
+    if isinstance(value, bool) or not isinstance(value, int | np.integer | float) or value != int(value):
+        raise ParameterError(f"scenario key {key!r} must be an integer, got {value!r}")
+    return int(value)
+
+
+def _flag(value, key: str) -> bool:
+    """A boolean key: true / false (or 0 / 1); text such as "false" is refused, never read as True."""
+    if isinstance(value, bool | np.bool_) or (isinstance(value, int | np.integer) and value in (0, 1)):
+        return bool(value)
+    raise ParameterError(f"scenario key {key!r} must be true or false, got {value!r}")
+
+
 def _gain(value):
     if isinstance(value, list | tuple):
         return np.array(value, dtype=float)
@@ -179,7 +193,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         )
     s = {**DEFAULTS, **spec}
     source = _source(s["robot"])
-    locks, thread = (bool(s["lock_fingers"]), _locks(s["lock"])), threading.get_ident()
+    for key in ("delay", "stability_check", "auto_gains", "lock_fingers"):
+        s[key] = _flag(s[key], key)
+    locks, thread = (s["lock_fingers"], _locks(s["lock"])), threading.get_ident()
     robot = _robot(source, locks, thread)
     plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
     name = s["controller"]
@@ -192,8 +208,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     if wrong:
         raise ParameterError(f"controller {name!r} takes gains {list(GAINS[name])}, got {sorted(wrong)}")
     trajectory, duration = _reference(s, robot)
-    dt = float(s["dt"])
-    period = dt if s["control_dt"] is None else float(s["control_dt"])
+    dt = _number(s["dt"], "dt")
+    period = dt if s["control_dt"] is None else _number(s["control_dt"], "control_dt")
+    seed = _integer(s["seed"], "seed")
     if s["auto_gains"] and name != "robust-pid":
         raise ParameterError(f"auto_gains designs robust-pid gains; controller {name!r} takes its own")
     design = None
@@ -210,7 +227,7 @@ def build_scenario(spec: dict, *, with_design: bool = False):
             kv=given.get("kv", DEFAULT_KV),
             gamma=given.get("gamma"),
             m_hat=given.get("m_hat"),
-            delay=bool(s["delay"]),
+            delay=s["delay"],
             trajectory=trajectory,
             duration=duration,
         )
@@ -218,25 +235,27 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
     measurement = None
     if s["noise"] or s["resolution"]:
-        measurement = Measurement(q_noise=float(s["noise"]), q_resolution=float(s["resolution"]), seed=int(s["seed"]))
+        measurement = Measurement(
+            q_noise=_number(s["noise"], "noise"), q_resolution=_number(s["resolution"], "resolution"), seed=seed
+        )
     limit = s["torque_limit"]
     if isinstance(limit, list | tuple):
         limit = np.array(limit, dtype=float)
-    log_every = int(s["log_every"]) if s["log_every"] is not None else max(1, round(0.01 / dt))
+    log_every = _integer(s["log_every"], "log_every") if s["log_every"] is not None else max(1, round(0.01 / dt))
     scenario = Scenario(
         plant,
         controller,
         trajectory,
         duration=duration,
         dt=dt,
-        control_period=None if s["control_dt"] is None else float(s["control_dt"]),
+        control_period=None if s["control_dt"] is None else period,
         friction=_friction(s["friction"], source, locks, thread),
-        disturbance=parse_disturbance(s["disturbance"], robot.nv, int(s["seed"])),
-        delay=bool(s["delay"]),
+        disturbance=parse_disturbance(s["disturbance"], robot.nv, seed),
+        delay=s["delay"],
         measurement=measurement,
         torque_limit=limit,
         log_every=log_every,
-        stability_check=bool(s["stability_check"]),
+        stability_check=s["stability_check"],
         label=str(spec),
     )
     return (scenario, design) if with_design else scenario
