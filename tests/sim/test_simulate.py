@@ -125,6 +125,29 @@ def test_stability_check_uses_the_control_period_and_delay(paper_robot, paper_re
     assert delayed.value.max_stable_period == pytest.approx(plain.value.max_stable_period / 2, rel=1e-12)
 
 
+def test_divergence_reports_the_bad_state_at_the_first_bad_step(paper_robot, paper_reference):
+    """The state carried by SimulationDiverged is the one that failed the check, and the step before it passed."""
+    dt, bound = 1e-3, 50.0
+    scenario = Scenario(
+        paper_robot,
+        make_controller("robust-pid"),
+        paper_reference,
+        duration=2.0,
+        dt=dt,
+        stability_check=False,
+        divergence_bound=bound,
+        log_every=1,
+    )
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(scenario)
+    exc = info.value
+    bad = ~(np.abs(exc.q) < bound).all() or ~(np.abs(exc.v) < bound).all()
+    assert bad, f"the reported state {exc.q}, {exc.v} is within the bound"
+    last = exc.partial_result
+    assert len(last.t) == exc.step  # every step before the bad one was logged (log_every = 1)
+    assert np.all(np.abs(last.q[-1]) < bound) and np.all(np.abs(last.v[-1]) < bound)
+
+
 def test_unchecked_1ms_run_diverges_with_details(paper_robot, paper_reference):
     """With stability_check=False the 1 ms run diverges: SimulationDiverged with time, step, reason and a partial result."""
     dt = 1e-3

@@ -30,6 +30,7 @@ import numpy as np
 
 from pidrobust._files import atomic_write
 from pidrobust.exceptions import ParameterError, PidRobustError, SimulationDiverged, UnstableSettingsError
+from pidrobust.sim.simulate import batch_key, simulate_batch
 
 _DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice", "integers")
 #: Status of a point: finished; diverged (SimulationDiverged); refused by the pre-run stability
@@ -85,22 +86,6 @@ def _draw(rng, key, spec):
         raise ParameterError(f"sample {key!r} = {spec!r}: {exc}") from None
 
 
-def _batch_key(scenario) -> tuple:
-    """What scenarios must share to run in one batch (see simulate_batch)."""
-    return (
-        float(scenario.dt),
-        float(scenario.duration),
-        scenario.control_period,
-        scenario.log_every,
-        scenario.delay,
-        scenario.plant.nq,
-        scenario.plant.nv,
-        type(scenario.controller),
-        type(scenario.friction),
-        scenario.measurement is None,
-    )
-
-
 def outcome_status(outcome) -> tuple[str, str, float | None]:
     """(status, message, failed_at_s) of an outcome: a Result or the pidrobust error that stopped the run.
 
@@ -118,8 +103,8 @@ def outcome_status(outcome) -> tuple[str, str, float | None]:
 def run_batched(items: list, build: Callable) -> list:
     """Build every item (``build(item) -> Scenario``) and simulate them batched; one outcome per item, in order.
 
-    Scenarios that can share a batch (same timing, joints, controller and friction classes) run
-    in one :func:`~pidrobust.sim.simulate.simulate_batch`. An outcome is the item's Result or the
+    Scenarios that can share a batch (the same :func:`~pidrobust.sim.simulate.batch_key`) run in
+    one :func:`~pidrobust.sim.simulate.simulate_batch`. An outcome is the item's Result or the
     pidrobust error that stopped it (while building, refused before running, or diverged); any
     other exception is a bug and propagates.
     """
@@ -131,7 +116,7 @@ def run_batched(items: list, build: Callable) -> list:
         except PidRobustError as exc:
             outcomes[k] = exc
             continue
-        groups.setdefault(_batch_key(scenario), []).append((k, scenario))
+        groups.setdefault(batch_key(scenario), []).append((k, scenario))
     for members in groups.values():
         for (k, _), outcome in zip(members, _simulate_group([sc for _, sc in members]), strict=True):
             outcomes[k] = outcome
@@ -140,8 +125,6 @@ def run_batched(items: list, build: Callable) -> list:
 
 def _simulate_group(scenarios: list) -> list:
     """simulate_batch with failures returned; if the batch as a whole fails, each member runs alone."""
-    from pidrobust.sim.simulate import simulate_batch
-
     try:
         return simulate_batch(scenarios, on_error="return")
     except PidRobustError as exc:

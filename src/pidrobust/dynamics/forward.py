@@ -14,6 +14,52 @@ import os
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
+
+__all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "solve_rnea_columns", "solve_rnea_row"]
+
+
+# -- the one solve of M(q) a = tau - h from RNEA outputs (compiled; the simulator's step calls it too)
+@njit(cache=True, error_model="numpy")
+def _solve2(m00, m01, m11, b0, b1, a):
+    """M = [[m00, m01], [m01, m11]], closed form: a = M^-1 b (NaN for a singular / non-finite M)."""
+    det = m00 * m11 - m01 * m01
+    a[0] = (m11 * b0 - m01 * b1) / det
+    a[1] = (m00 * b1 - m01 * b0) / det
+
+
+@njit(cache=True, error_model="numpy")
+def solve_rnea_row(D0, D1, D2, layout, B, b, tau, a):
+    """Row b's accelerations a (nv,) [rad/s^2] from RNEA outputs and its torque tau (nv,) [N m].
+
+    ``layout`` OUT_RNEA3: D0, D1, D2 are RNEA(q, v, 0), RNEA(q, v, e_1), RNEA(q, v, e_2) of one row,
+    each (2, 1); OUT_RNEA_COLUMNS: D0 holds h in column b and ``M e_j + h`` in column (j + 1) B + b
+    (shape (nv, (nv + 1) B); D1, D2 unused). ``M`` is symmetrized for nv > 2 (closed form for 2).
+    """
+    nv = a.shape[0]
+    if layout == OUT_RNEA3:
+        h0, h1 = D0[0, 0], D0[1, 0]
+        _solve2(D1[0, 0] - h0, D2[0, 0] - h0, D2[1, 0] - h1, tau[0] - h0, tau[1] - h1, a)
+        return
+    if nv == 2:
+        h0, h1 = D0[0, b], D0[1, b]
+        _solve2(D0[0, B + b] - h0, D0[0, 2 * B + b] - h0, D0[1, 2 * B + b] - h1, tau[0] - h0, tau[1] - h1, a)
+        return
+    M = np.empty((nv, nv))
+    rhs = np.empty(nv)
+    for i in range(nv):
+        rhs[i] = tau[i] - D0[i, b]
+        for j in range(nv):
+            M[i, j] = D0[i, (j + 1) * B + b] - D0[i, b]
+    a[:] = np.linalg.solve(0.5 * (M + M.T), rhs)
+
+
+@njit(cache=True, error_model="numpy")
+def solve_rnea_columns(columns, tau, a):
+    """Every row's accelerations a (B, nv) from the OUT_RNEA_COLUMNS layout and torques tau (B, nv)."""
+    B = tau.shape[0]
+    for b in range(B):
+        solve_rnea_row(columns, columns, columns, OUT_RNEA_COLUMNS, B, b, tau[b], a[b])
 
 
 class BatchDynamics:
@@ -53,60 +99,51 @@ class BatchDynamics:
 
     def __call__(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations [rad/s^2], shape (B, nv), for q (B, nq), v (B, nv), tau (B, nv)."""
-        if self.single_group:
-            _, robot, pool = self.groups[0]
-            return self._group(robot, pool, q, v, tau)
         a = np.empty((self.B, self.nv))
         for rows, robot, pool in self.groups:
-            a[rows] = self._group(robot, pool, q[rows], v[rows], tau[rows])
+            if robot.has_mimic:
+                n = len(np.arange(self.B)[rows])
+                columns = np.empty((self.nv, (self.nv + 1) * n))
+                self.rnea_columns(robot, pool, q[rows], v[rows], columns, np.arange(n), n)
+                a_rows = np.empty((n, self.nv))
+                solve_rnea_columns(columns, np.ascontiguousarray(tau[rows]), a_rows)
+                a[rows] = a_rows
+            else:
+                self.aba(rows, robot, pool, q, v, tau, a)
         return a
 
-    def _group(self, robot, pool, q, v, tau):
-        model, data = robot.model, robot.data
-        if not robot.has_mimic:
-            if pool is None:
-                # the WORLD convention is what abaInParallel uses: bit-identical single and batched rows
-                return pin.aba(model, data, q[0], v[0], tau[0], pin.Convention.WORLD)[None, :]
-            return pin.abaInParallel(self.threads, pool, q.T, v.T, tau.T).T
-        return self._mimic(robot, pool, q, v, tau)
+    def aba(self, rows, robot, pool, q, v, tau, out: np.ndarray) -> None:
+        """ABA of one group's rows of q, v, tau (B, nv) into ``out[rows]`` (B, nv) [rad/s^2].
 
-    def _mimic(self, robot, pool, q, v, tau):
-        nv = self.nv
+        The WORLD convention is what ``abaInParallel`` uses: a row alone and in a batch agree bit for bit.
+        """
         if pool is None:
-            model, data, q0, v0 = robot.model, robot.data, q[0], v[0]
-            h = pin.rnea(model, data, q0, v0, self._zero)
-            if nv == 2:  # the same arithmetic as the batched closed form below, on Python floats
-                h0, h1 = h.tolist()
-                c00, c01 = pin.rnea(model, data, q0, v0, self._unit[0]).tolist()
-                c10, c11 = pin.rnea(model, data, q0, v0, self._unit[1]).tolist()
-                m00, m01, m11 = c00 - h0, c10 - h0, c11 - h1
-                b0, b1 = tau[0].tolist()
-                b0, b1 = b0 - h0, b1 - h1
-                det = m00 * m11 - m01 * m01
-                if det == 0.0:  # only for a non-finite (diverged) state; the simulator reports it
-                    return np.full((1, 2), np.nan)
-                return np.array([[(m11 * b0 - m01 * b1) / det, (m00 * b1 - m01 * b0) / det]])
-            h = h[None, :]
-            cols = [pin.rnea(model, data, q0, v0, self._unit[j])[None, :] - h for j in range(nv)]
+            i = rows.start if isinstance(rows, slice) else int(rows[0])
+            out[i] = pin.aba(robot.model, robot.data, q[i], v[i], tau[i], pin.Convention.WORLD)
         else:
-            # one parallel call for h and the nv columns: the rows repeated nv + 1 times, with
-            # accelerations 0, e_1, ..., e_nv (each parallel call costs a thread wake-up)
-            n = q.shape[0]
-            reps = nv + 1
-            out = pin.rneaInParallel(
-                self.threads, pool, np.tile(q, (reps, 1)).T, np.tile(v, (reps, 1)).T, self._accelerations(n).T
-            ).T
-            h = out[:n]
-            cols = [out[(j + 1) * n : (j + 2) * n] - h for j in range(nv)]
-        b = tau - h
-        if nv == 2:  # M = [[m00, m01], [m01, m11]], closed-form solve
-            m00, m01, m11 = cols[0][:, 0], cols[1][:, 0], cols[1][:, 1]
-            with np.errstate(invalid="ignore", divide="ignore"):  # diverged rows: NaN, reported by the simulator
-                det = m00 * m11 - m01 * m01
-                return np.stack([(m11 * b[:, 0] - m01 * b[:, 1]) / det, (m00 * b[:, 1] - m01 * b[:, 0]) / det], axis=1)
-        M = np.stack(cols, axis=2)  # M[:, i, j] = column j, row i
-        M = 0.5 * (M + np.swapaxes(M, 1, 2))
-        return np.linalg.solve(M, b[:, :, None])[:, :, 0]
+            out[rows] = pin.abaInParallel(self.threads, pool, q[rows].T, v[rows].T, tau[rows].T).T
+
+    def rnea_columns(self, robot, pool, q, v, out: np.ndarray, index: np.ndarray, B: int) -> None:
+        """``h = RNEA(q, v, 0)`` of row i into ``out[:, index[i]]`` and ``M e_j + h = RNEA(q, v, e_j)``
+        into ``out[:, (j + 1) B + index[i]]``, for the n rows of q, v (n, nv) on one plant.
+
+        One ``rneaInParallel`` call for the rows repeated nv + 1 times (accelerations 0, e_1, ...,
+        e_nv; each parallel call costs a thread wake-up), or nv + 1 ``rnea`` calls for one row: the
+        same algorithm either way, so a row gives the same numbers alone and in a batch.
+        """
+        nv, n = self.nv, q.shape[0]
+        if pool is None:
+            for r in range(n):
+                out[:, index[r]] = pin.rnea(robot.model, robot.data, q[r], v[r], self._zero)
+                for j in range(nv):
+                    out[:, (j + 1) * B + index[r]] = pin.rnea(robot.model, robot.data, q[r], v[r], self._unit[j])
+            return
+        reps = nv + 1
+        res = pin.rneaInParallel(
+            self.threads, pool, np.tile(q, (reps, 1)).T, np.tile(v, (reps, 1)).T, self._accelerations(n).T
+        )
+        for j in range(reps):
+            out[:, j * B + index] = res[:, j * n : (j + 1) * n]
 
 
 #: Layouts of :meth:`BatchDynamics.outputs` (as :mod:`pidrobust.sim.kernel` reads them).
@@ -143,7 +180,8 @@ class PlantOutputs:
             from pidrobust.exceptions import ParameterError
 
             raise ParameterError("a batch cannot mix plants with and without mimic joints; split it")
-        self._rows = [(q[0], v[0], tau[0])]  # persistent (nv,) views of row 0
+        self._row0 = (q[0], v[0], tau[0])  # persistent (nv,) views of row 0
+        self._index = {id(robot): np.arange(B)[rows] for rows, robot, _ in self.base.groups}
         robot = plants[0]
         if not mimic:
             self.kind = OUT_ACC
@@ -151,8 +189,8 @@ class PlantOutputs:
                 self._data = robot.model.createData()
                 self.D = (self._data.ddq.reshape(nv, 1),) * 3
             else:
-                self._buffer = np.empty((nv, B))
-                self.D = (self._buffer,) * 3
+                self._acc = np.empty((B, nv))
+                self.D = (self._acc.T,) * 3  # (nv, B) views
         elif B == 1 and nv == 2:
             self.kind = OUT_RNEA3
             self._datas = [robot.model.createData() for _ in range(3)]
@@ -167,49 +205,22 @@ class PlantOutputs:
     def __call__(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Make this step's Pinocchio calls on the current q, v, tau; returns (D0, D1, D2)."""
         if self.kind == OUT_RNEA3:
-            q0, v0, _ = self._rows[0]
+            q0, v0, _ = self._row0
             model = self._model
             for data, a in zip(self._datas, self._unit, strict=True):
                 pin.rnea(model, data, q0, v0, a)
             return self.D
         if self.kind == OUT_ACC:
             if self.base.B == 1:
-                q0, v0, t0 = self._rows[0]
+                q0, v0, t0 = self._row0
                 pin.aba(self._model, self._data, q0, v0, t0, pin.Convention.WORLD)
                 return self.D
-            out = self._buffer
             for rows, robot, pool in self.base.groups:
-                if pool is None:
-                    i = rows.start if isinstance(rows, slice) else int(rows[0])
-                    out[:, i] = pin.aba(
-                        robot.model, robot.data, self.q[i], self.v[i], self.tau[i], pin.Convention.WORLD
-                    )
-                else:
-                    out[:, rows] = pin.abaInParallel(
-                        self.base.threads, pool, self.q[rows].T, self.v[rows].T, self.tau[rows].T
-                    )
+                self.base.aba(rows, robot, pool, self.q, self.v, self.tau, self._acc)
             return self.D
-        out, B, nv = self._buffer, self.base.B, self.base.nv
-        zero, unit = self.base._zero, self.base._unit
+        B = self.base.B
         for rows, robot, pool in self.base.groups:
-            index = np.arange(B)[rows]
-            if pool is None:
-                for i in index:
-                    out[:, i] = pin.rnea(robot.model, robot.data, self.q[i], self.v[i], zero)
-                    for j in range(nv):
-                        out[:, (j + 1) * B + i] = pin.rnea(robot.model, robot.data, self.q[i], self.v[i], unit[j])
-                continue
-            n = len(index)
-            reps = nv + 1
-            res = pin.rneaInParallel(
-                self.base.threads,
-                pool,
-                np.tile(self.q[rows], (reps, 1)).T,
-                np.tile(self.v[rows], (reps, 1)).T,
-                self.base._accelerations(n).T,
-            )
-            for j in range(reps):
-                out[:, j * B + index] = res[:, j * n : (j + 1) * n]
+            self.base.rnea_columns(robot, pool, self.q[rows], self.v[rows], self._buffer, self._index[id(robot)], B)
         return self.D
 
 
@@ -229,18 +240,19 @@ class NominalTerms:
         self.kind = kind
         self.base = BatchDynamics(nominals, threads)
         self.nv, self.B = self.base.nv, self.base.B
+        self._zero = np.zeros((self.B, self.nv))
+        self._index = [np.arange(self.B)[rows] for rows, _, _ in self.base.groups]
 
     def __call__(self, qm: np.ndarray, vm: np.ndarray, pre: np.ndarray, sref: np.ndarray, out: np.ndarray) -> None:
         """Write the terms [N m] of every row into ``out`` (B, nv); qm, vm, pre, sref are (B, nv)."""
-        zero = np.zeros_like(vm)
-        v = zero if self.kind == "pd-gravity" else vm
-        a = zero if self.kind == "pd-gravity" else pre
-        for rows, robot, pool in self.base.groups:
+        v = self._zero if self.kind == "pd-gravity" else vm
+        a = self._zero if self.kind == "pd-gravity" else pre
+        for (rows, robot, pool), index in zip(self.base.groups, self._index, strict=True):
             if pool is None:
-                for i in np.arange(self.B)[rows]:
+                for i in index:
                     out[i] = pin.rnea(robot.model, robot.data, qm[i], v[i], a[i])
             else:
                 out[rows] = pin.rneaInParallel(self.base.threads, pool, qm[rows].T, v[rows].T, a[rows].T).T
             if self.kind == "reference-error":
-                for i in np.arange(self.B)[rows]:
+                for i in index:
                     out[i] += pin.computeCoriolisMatrix(robot.model, robot.data, qm[i], vm[i]) @ sref[i]

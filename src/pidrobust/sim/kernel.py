@@ -32,6 +32,8 @@ import math
 import numpy as np
 from numba import njit
 
+from pidrobust.dynamics.forward import OUT_ACC, OUT_RNEA3, OUT_RNEA_COLUMNS, solve_rnea_row
+
 __all__ = ["FRICTION_KINDS", "LAW_KINDS", "N_INT", "N_PARAM", "N_STATE", "finish", "start", "step"]
 
 # -- state slots S[slot, row, joint]
@@ -56,12 +58,12 @@ LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-er
 FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE = range(5)
 FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre")
 #: Plant output layouts (module notes).
-DYN_ACC, DYN_RNEA3, DYN_RNEA_COLUMNS = range(3)
+DYN_ACC, DYN_RNEA3, DYN_RNEA_COLUMNS = OUT_ACC, OUT_RNEA3, OUT_RNEA_COLUMNS
 #: Log channels of ``LOG`` (5, samples, B, nv).
 LOG_Q, LOG_V, LOG_TAU, LOG_FRICTION, LOG_DISTURBANCE = range(5)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sign(x, smoothing):
     """sgn(x) (sgn(0) = 0), or tanh(x / smoothing) for smoothing > 0."""
     if smoothing > 0.0:
@@ -73,13 +75,13 @@ def _sign(x, smoothing):
     return x  # 0 (or nan)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _stribeck(v, fc, fs, vs):
     """The Stribeck curve g(v) = Fc + (Fs - Fc) exp(-(v / vs)^2) [N m]."""
     return fc + (fs - fc) * math.exp(-((v / vs) ** 2))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _friction_torque(kind, P, S, b, j):
     """Friction torque [N m] of row b, joint j at the plant's v and z (Eq. 1's sign convention)."""
     v = S[V, b, j]
@@ -97,7 +99,7 @@ def _friction_torque(kind, P, S, b, j):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _advance_friction_state(kind, P, S, b, j, dt):
     """The exact solution of Dahl's / LuGre's state equation for v held over dt (stable at any dt)."""
     v = S[V, b, j]
@@ -110,55 +112,30 @@ def _advance_friction_state(kind, P, S, b, j, dt):
         S[Z, b, j] = z_ss + (S[Z, b, j] - z_ss) * math.exp(-(P[F0, b, j] / g) * abs(v) * dt)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _quantize(x, resolution):
     if resolution > 0.0:
         return np.round(x / resolution) * resolution
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _accelerations(K, S, D0, D1, D2, b, a):
     """Row b's joint accelerations [rad/s^2] into a (nv,) from the plant's Pinocchio outputs."""
-    nv = S.shape[2]
-    kind = K[K_DYN]
-    if kind == DYN_ACC:
-        for j in range(nv):
+    if K[K_DYN] == DYN_ACC:
+        for j in range(S.shape[2]):
             a[j] = D0[j, b]
-        return
-    B = S.shape[1]
-    if kind == DYN_RNEA3:
-        h0, h1 = D0[0, 0], D0[1, 0]
-        m00, m01, m11 = D1[0, 0] - h0, D2[0, 0] - h0, D2[1, 0] - h1
     else:
-        h0, h1 = D0[0, b], D0[1 % nv, b]
-        m00 = D0[0, B + b] - h0
-        m01 = D0[0, 2 * B + b] - h0 if nv > 1 else 0.0
-        m11 = D0[1, 2 * B + b] - h1 if nv > 1 else 0.0
-    if nv == 2:  # M = [[m00, m01], [m01, m11]], closed-form solve
-        b0 = S[TOTAL, b, 0] - h0
-        b1 = S[TOTAL, b, 1] - h1
-        det = m00 * m11 - m01 * m01
-        a[0] = (m11 * b0 - m01 * b1) / det
-        a[1] = (m00 * b1 - m01 * b0) / det
-        return
-    M = np.empty((nv, nv))
-    rhs = np.empty(nv)
-    for i in range(nv):
-        rhs[i] = S[TOTAL, b, i] - D0[i, b]
-        for j in range(nv):
-            M[i, j] = D0[i, (j + 1) * B + b] - D0[i, b]
-    M = 0.5 * (M + M.T)
-    a[:] = np.linalg.solve(M, rhs)
+        solve_rnea_row(D0, D1, D2, K[K_DYN], S.shape[1], b, S[TOTAL, b], a)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed=True):
     """Finish physics step n - 1 (n >= 1), then, on a control tick, measure and form pre-terms.
 
     Finishing: the accelerations from the Pinocchio outputs D0..D2, the friction state, then
     ``v += dt a`` and ``q += dt v``; a live row whose state is non-finite or beyond P[BOUND] is
-    marked ``alive[b] = False``, ``died[b] = n`` and parked at rest on its reference (its log ends).
+    marked ``alive[b] = False``, ``died[b] = n`` (the caller reports its state and parks it).
     On a tick (``(n - n0) % ratio == 0``): S[QM], S[VM] = the state + noise NZ[:, k], quantized;
     computed torque's acceleration or Eq. 5's qdd_r into S[PRE] and its s into S[SREF].
 
@@ -173,7 +150,7 @@ def start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed=True)
     B, nv = S.shape[1], S.shape[2]
     dt = FS[FS_DT]
     local = n - n0
-    k = min(local // K[K_RATIO], R.shape[1] - 1)
+    k = local // K[K_RATIO]
     newly = 0
     if n > 0:
         fkind = K[K_FRICTION]
@@ -193,14 +170,10 @@ def start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed=True)
                 S[Q, b, j] = qj
                 if not (abs(vj) < bound and abs(qj) < bound):
                     ok = False
-            if not ok:
+            if not ok:  # the caller reads the bad state, then parks the row at rest (its log ends here)
                 alive[b] = False
                 died[b] = n
                 newly += 1
-                for j in range(nv):  # park at a finite state
-                    S[Q, b, j] = R[0, k, b, j]
-                    S[V, b, j] = 0.0
-                    S[Z, b, j] = 0.0
     if not tick_allowed or local % K[K_RATIO] != 0:
         return newly
     law = K[K_LAW]
@@ -226,7 +199,7 @@ def start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed=True)
     return newly
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def finish(n, n0, K, FS, S, P, R, DIST, LOG):
     """The law on a control tick (from S[QM], S[VM], S[MODEL]), then friction, logging, S[TOTAL].
 
@@ -302,7 +275,7 @@ def finish(n, n0, K, FS, S, P, R, DIST, LOG):
                 LOG[LOG_DISTURBANCE, i_log, b, j] = d
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def step(n, n0, K, FS, S, P, R, NZ, DIST, LOG, D0, D1, D2, alive, died):
     """:func:`start` then :func:`finish`: one compiled call per physics step for laws that need no
     Pinocchio term in between. Returns the number of rows that diverged at step n."""

@@ -328,13 +328,19 @@ BATCH_KEY_FIELDS = (
 )
 
 
-def batch_key(s: Scenario, timing: _Timing) -> tuple:
+def batch_key(s: Scenario) -> tuple:
     """What scenarios must share to run in one batch (the one rule; :mod:`pidrobust.batch` groups by it).
+
+    A scenario whose timing is invalid gets a key of its own (it runs, and fails, alone).
 
     Timing (dt, steps, control period, log_every), the delay, the joint count, whether and at
     which resolution the state is measured, the law and friction kinds (their parameters may
     differ), and whether the plant has mimic joints.
     """
+    try:
+        timing = _timing(s)
+    except PidRobustError:
+        return ("invalid", id(s))
     law = s.controller.kernel_parameters()
     friction = s.friction.kernel_parameters()
     m = s.measurement
@@ -390,9 +396,9 @@ def _run_batch(
     limits = [p[1] for p in prepared]
     timing = timings[0]
     dt = float(first.dt)
-    key = batch_key(first, timing)
+    key = batch_key(first)
     for i, s in enumerate(scenarios[1:], start=1):
-        other = batch_key(s, timings[i])
+        other = batch_key(s)
         if other != key:
             fields = [name for name, a, b in zip(BATCH_KEY_FIELDS, key, other, strict=True) if a != b]
             hint = (
