@@ -10,6 +10,7 @@ the same algorithms as many rows, so a scenario gives the same numbers alone or 
 
 from __future__ import annotations
 
+import functools
 import os
 
 import numpy as np
@@ -201,27 +202,43 @@ class PlantOutputs:
             self._buffer = np.empty((nv, (nv + 1) * B))
             self.D = (self._buffer,) * 3
         self._model = robot.model
+        self.call = self._specialized()
 
     def __call__(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Make this step's Pinocchio calls on the current q, v, tau; returns (D0, D1, D2)."""
+        self.call()
+        return self.D
+
+    def _specialized(self):
+        """The cheapest callable that makes this step's calls (the simulator calls it every step)."""
+        B, model = self.base.B, self._model
+        if self.kind == OUT_ACC and B == 1:  # one C call, no Python frame
+            q0, v0, t0 = self._row0
+            return functools.partial(pin.aba, model, self._data, q0, v0, t0, pin.Convention.WORLD)
         if self.kind == OUT_RNEA3:
             q0, v0, _ = self._row0
-            model = self._model
-            for data, a in zip(self._datas, self._unit, strict=True):
-                pin.rnea(model, data, q0, v0, a)
-            return self.D
+            (d0, d1, d2), (a0, a1, a2) = self._datas, self._unit
+            rnea = pin.rnea
+
+            def rnea3():
+                rnea(model, d0, q0, v0, a0)
+                rnea(model, d1, q0, v0, a1)
+                rnea(model, d2, q0, v0, a2)
+
+            return rnea3
         if self.kind == OUT_ACC:
-            if self.base.B == 1:
-                q0, v0, t0 = self._row0
-                pin.aba(self._model, self._data, q0, v0, t0, pin.Convention.WORLD)
-                return self.D
+
+            def aba_groups():
+                for rows, robot, pool in self.base.groups:
+                    self.base.aba(rows, robot, pool, self.q, self.v, self.tau, self._acc)
+
+            return aba_groups
+
+        def rnea_columns():
             for rows, robot, pool in self.base.groups:
-                self.base.aba(rows, robot, pool, self.q, self.v, self.tau, self._acc)
-            return self.D
-        B = self.base.B
-        for rows, robot, pool in self.base.groups:
-            self.base.rnea_columns(robot, pool, self.q[rows], self.v[rows], self._buffer, self._index[id(robot)], B)
-        return self.D
+                self.base.rnea_columns(robot, pool, self.q[rows], self.v[rows], self._buffer, self._index[id(robot)], B)
+
+        return rnea_columns
 
 
 class NominalTerms:

@@ -4,8 +4,11 @@ numba-compiled functions over stacked (B, nv) arrays.
 
 A run's whole state is one array ``S`` of shape (N_STATE, B, nv) (slots below); its parameters are
 one array ``P`` of shape (N_PARAM, B, nv), the integer settings ``K`` and the float settings
-``FS``. Nothing here touches a Python object. Per physics step n the loop in
-:mod:`pidrobust.sim.simulate` calls
+``FS``; with the chunk's references ``R``, noise ``NZ``, disturbances ``DIST`` and the log ``LOG``
+they are views of the two buffers of a :class:`Workspace`, so that a compiled call takes four
+arrays and the plant's outputs (numba's dispatcher costs about 0.1 us per array argument).
+Nothing here touches a Python object. Per physics step n the loop in :mod:`pidrobust.sim.simulate`
+calls
 
     start(...)    finish step n - 1 from the plant's Pinocchio outputs (accelerations, friction
                   state, v, q, divergence), then on a control tick measure and form the law's
@@ -34,11 +37,11 @@ from numba import njit
 
 from pidrobust.dynamics.forward import OUT_ACC, OUT_RNEA3, OUT_RNEA_COLUMNS, solve_rnea_row
 
-__all__ = ["FRICTION_KINDS", "LAW_KINDS", "N_INT", "N_PARAM", "N_STATE", "finish", "start", "step"]
+__all__ = ["FRICTION_KINDS", "LAW_KINDS", "N_INT", "N_PARAM", "N_STATE", "Workspace", "finish", "start", "step"]
 
 # -- state slots S[slot, row, joint]
-Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL = range(13)
-N_STATE = 13
+Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL, ACC = range(14)
+N_STATE = 14
 # -- parameter slots P[slot, row, joint]
 L0, L1, L2, L3, F0, F1, F2, F3, F4, F5, LIMIT, BOUND = range(12)
 N_PARAM = 12
@@ -130,7 +133,7 @@ def _accelerations(K, S, D0, D1, D2, b, a):
 
 
 @njit(cache=True, error_model="numpy")
-def start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed=True):
+def _start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed):
     """Finish physics step n - 1 (n >= 1), then, on a control tick, measure and form pre-terms.
 
     Finishing: the accelerations from the Pinocchio outputs D0..D2, the friction state, then
@@ -154,10 +157,10 @@ def start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed=True)
     newly = 0
     if n > 0:
         fkind = K[K_FRICTION]
-        a = np.empty(nv)
         for b in range(B):
             if not alive[b]:
                 continue
+            a = S[ACC, b]
             _accelerations(K, S, D0, D1, D2, b, a)
             bound = P[BOUND, b, 0]
             ok = True
@@ -171,7 +174,7 @@ def start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed=True)
                 if not (abs(vj) < bound and abs(qj) < bound):
                     ok = False
             if not ok:  # the caller reads the bad state, then parks the row at rest (its log ends here)
-                alive[b] = False
+                alive[b] = 0
                 died[b] = n
                 newly += 1
     if not tick_allowed or local % K[K_RATIO] != 0:
@@ -200,7 +203,7 @@ def start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed=True)
 
 
 @njit(cache=True, error_model="numpy")
-def finish(n, n0, K, FS, S, P, R, DIST, LOG):
+def _finish(n, n0, K, FS, S, P, R, DIST, LOG):
     """The law on a control tick (from S[QM], S[VM], S[MODEL]), then friction, logging, S[TOTAL].
 
     The integral is ``I + e period`` (rectangle rule, the current sample included) and is frozen
@@ -275,10 +278,83 @@ def finish(n, n0, K, FS, S, P, R, DIST, LOG):
                 LOG[LOG_DISTURBANCE, i_log, b, j] = d
 
 
+# -- the workspace: one int array KI and one float array F hold everything the step reads and writes,
+# so that a compiled call takes few arguments (numba's dispatcher costs ~0.1 us per array argument)
+H_B, H_NV, H_TC, H_T, H_SAMPLES, O_S, O_P, O_FS, O_R, O_NZ, O_DIST, O_LOG, O_END = range(N_INT, N_INT + 13)
+N_HEADER = N_INT + 13
+
+
+class Workspace:
+    """The run's arrays as views of two buffers: ``KI`` (int64: settings, sizes, offsets, then alive
+    and died per row) and ``F`` (float64: S, P, FS, R, NZ, DIST, LOG, see the module notes).
+
+    Args:
+        B, nv: rows and joints; tc, t: control samples and physics steps per chunk; samples: log length.
+    """
+
+    def __init__(self, B: int, nv: int, tc: int, t: int, samples: int):
+        sizes = [
+            N_STATE * B * nv,
+            N_PARAM * B * nv,
+            4,
+            3 * tc * B * nv,
+            2 * tc * B * nv,
+            t * B * nv,
+            5 * samples * B * nv,
+        ]
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        self.KI = np.zeros(N_HEADER + 2 * B, dtype=np.int64)
+        self.KI[[H_B, H_NV, H_TC, H_T, H_SAMPLES]] = B, nv, tc, t, samples
+        self.KI[O_S : O_END + 1] = offsets
+        self.F = np.empty(int(offsets[-1]))
+        self.F[: offsets[5]] = 0.0  # state, parameters, settings, references, noise
+        o = offsets
+        self.S = self.F[o[0] : o[1]].reshape(N_STATE, B, nv)
+        self.P = self.F[o[1] : o[2]].reshape(N_PARAM, B, nv)
+        self.FS = self.F[o[2] : o[3]]
+        self.R = self.F[o[3] : o[4]].reshape(3, tc, B, nv)
+        self.NZ = self.F[o[4] : o[5]].reshape(2, tc, B, nv)
+        self.DIST = self.F[o[5] : o[6]].reshape(t, B, nv)
+        self.LOG = self.F[o[6] : o[7]].reshape(5, samples, B, nv)
+        self.K = self.KI[:N_INT]
+        self.alive = self.KI[N_HEADER : N_HEADER + B]
+        self.died = self.KI[N_HEADER + B :]
+        self.alive[:] = 1
+        self.died[:] = -1
+
+
 @njit(cache=True, error_model="numpy")
-def step(n, n0, K, FS, S, P, R, NZ, DIST, LOG, D0, D1, D2, alive, died):
+def _unpack(KI, F):
+    B, nv, tc, t, samples = KI[H_B], KI[H_NV], KI[H_TC], KI[H_T], KI[H_SAMPLES]
+    S = F[KI[O_S] : KI[O_P]].reshape((N_STATE, B, nv))
+    P = F[KI[O_P] : KI[O_FS]].reshape((N_PARAM, B, nv))
+    FS = F[KI[O_FS] : KI[O_R]]
+    R = F[KI[O_R] : KI[O_NZ]].reshape((3, tc, B, nv))
+    NZ = F[KI[O_NZ] : KI[O_DIST]].reshape((2, tc, B, nv))
+    DIST = F[KI[O_DIST] : KI[O_LOG]].reshape((t, B, nv))
+    LOG = F[KI[O_LOG] : KI[O_END]].reshape((5, samples, B, nv))
+    return S, P, FS, R, NZ, DIST, LOG, KI[N_HEADER : N_HEADER + B], KI[N_HEADER + B : N_HEADER + 2 * B]
+
+
+@njit(cache=True, error_model="numpy")
+def start(n, n0, KI, F, D0, D1, D2, tick_allowed=True):
+    """:func:`_start` on a :class:`Workspace` (KI, F). Returns the rows that diverged at step n."""
+    S, P, FS, R, NZ, DIST, LOG, alive, died = _unpack(KI, F)
+    return _start(n, n0, KI, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed)
+
+
+@njit(cache=True, error_model="numpy")
+def finish(n, n0, KI, F):
+    """:func:`_finish` on a :class:`Workspace` (KI, F)."""
+    S, P, FS, R, NZ, DIST, LOG, alive, died = _unpack(KI, F)
+    _finish(n, n0, KI, FS, S, P, R, DIST, LOG)
+
+
+@njit(cache=True, error_model="numpy")
+def step(n, n0, KI, F, D0, D1, D2):
     """:func:`start` then :func:`finish`: one compiled call per physics step for laws that need no
     Pinocchio term in between. Returns the number of rows that diverged at step n."""
-    newly = start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died)
-    finish(n, n0, K, FS, S, P, R, DIST, LOG)
+    S, P, FS, R, NZ, DIST, LOG, alive, died = _unpack(KI, F)
+    newly = _start(n, n0, KI, FS, S, P, R, NZ, D0, D1, D2, alive, died, True)
+    _finish(n, n0, KI, FS, S, P, R, DIST, LOG)
     return newly

@@ -357,10 +357,9 @@ def batch_key(s: Scenario) -> tuple:
     )
 
 
-def _parameters(scenarios: list[Scenario], limits: list, nv: int) -> tuple[np.ndarray, str, str]:
-    """The stacked parameter array P (N_PARAM, B, nv), the law kind and the friction kind."""
-    B = len(scenarios)
-    P = np.zeros((kernel.N_PARAM, B, nv))
+def _parameters(scenarios: list[Scenario], limits: list, P: np.ndarray) -> tuple[str, str]:
+    """Fill the stacked parameters P (N_PARAM, B, nv); returns the law kind and the friction kind."""
+    nv = P.shape[2]
     laws = [s.controller.kernel_parameters() for s in scenarios]
     frictions = [s.friction.kernel_parameters() for s in scenarios]
     for b, s in enumerate(scenarios):
@@ -377,7 +376,7 @@ def _parameters(scenarios: list[Scenario], limits: list, nv: int) -> tuple[np.nd
         P[kernel.LIMIT, b] = np.inf if limits[b] is None else limits[b]
         P[kernel.BOUND, b] = float(s.divergence_bound)
     law = "python" if laws[0] is None else laws[0][0]
-    return P, law, frictions[0][0]
+    return law, frictions[0][0]
 
 
 def _run_batch(
@@ -425,9 +424,13 @@ def _run_batch(
             f"raise log_every (>= {math.ceil(timing.log_every * samples_total / budget)}) or split the batch"
         )
 
-    P, law, friction_kind = _parameters(scenarios, limits, nv)
+    ratio = timing.ratio
+    chunk = ratio * max(1, -(-chunk_steps // ratio))
+    chunk = min(chunk, ratio * -(-timing.steps // ratio))  # no longer than the run
+    ws = kernel.Workspace(B, nv, chunk // ratio, chunk, timing.samples)
+    S, P, K, FS, LOG, died = ws.S, ws.P, ws.K, ws.FS, ws.LOG, ws.died
+    law, friction_kind = _parameters(scenarios, limits, P)
     any_limit = any(limit is not None for limit in limits)
-    S = np.zeros((kernel.N_STATE, B, nv))
     q_start, v_start, _ = _sample_rows([s.trajectory for s in scenarios], np.zeros(1))
     for i, s in enumerate(scenarios):
         qi = q_start[0, i] if s.q0 is None else np.asarray(s.q0, dtype=float)
@@ -441,7 +444,6 @@ def _run_batch(
         python_law.reset((B, nv), timing.control_period, np.stack(P[kernel.LIMIT]) if any_limit else None)
     measuring = first.measurement is not None
     m0 = first.measurement
-    K = np.zeros(kernel.N_INT, dtype=np.int64)
     K[kernel.K_LAW] = kernel.LAW_KINDS.index(law)
     K[kernel.K_FRICTION] = kernel.FRICTION_KINDS.index(friction_kind)
     K[kernel.K_RATIO] = timing.ratio
@@ -450,9 +452,7 @@ def _run_batch(
     K[kernel.K_LIMITED] = int(any_limit)
     K[kernel.K_MEASURING] = int(measuring)
     K[kernel.K_USES_INTEGRAL] = int(bool(getattr(first.controller, "uses_integral", True)))
-    FS = np.array(
-        [dt, timing.control_period, m0.q_resolution if measuring else 0.0, m0.v_resolution if measuring else 0.0]
-    )
+    FS[:] = dt, timing.control_period, m0.q_resolution if measuring else 0.0, m0.v_resolution if measuring else 0.0
     plant = PlantOutputs([s.plant for s in scenarios], S[kernel.Q], S[kernel.V], S[kernel.TOTAL], threads)
     K[kernel.K_DYN] = plant.kind
     nominal = None
@@ -460,21 +460,17 @@ def _run_batch(
         nominal = NominalTerms([s.controller.nominal for s in scenarios], law, threads)
     fused = nominal is None and python_law is None
     noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
-    LOG = np.empty((5, timing.samples, B, nv))
-    alive = np.ones(B, dtype=np.bool_)
-    died = np.full(B, -1, dtype=np.int64)
     errors: list = [None] * B
     logged = np.full(B, timing.samples, dtype=np.int64)
-    ratio = timing.ratio
-    chunk = ratio * max(1, -(-chunk_steps // ratio))
-    NZ = np.zeros((2, 1, B, nv))
+    KI, F, R = ws.KI, ws.F, ws.R
     D0, D1, D2 = plant.D
+    plant_step = plant.call  # the plant's Pinocchio calls, written in place into D0..D2
     S_QM, S_VM, S_PRE, S_SREF, S_MODEL = (S[x] for x in (kernel.QM, kernel.VM, kernel.PRE, kernel.SREF, kernel.MODEL))
     step, start, finish = kernel.step, kernel.start, kernel.finish
     trajectories = [s.trajectory for s in scenarios]
     disturbances = [s.disturbance for s in scenarios]
 
-    def diverged(n: int, R: np.ndarray, k: int) -> None:
+    def diverged(n: int, k: int) -> None:
         """Record the rows that diverged at step n; raise or park them."""
         for i in np.flatnonzero(died == n):
             q_i, v_i = S[kernel.Q, i].copy(), S[kernel.V, i].copy()
@@ -486,27 +482,29 @@ def _run_batch(
             if on_error == "raise":
                 errors[i].partial_result = _result(scenarios[i], timing, limits[i], i, logged[i], LOG)
                 raise errors[i]
-            S[kernel.Q, i] = R[0, min(k, R.shape[1] - 1), i]  # park at rest on the reference: finite numbers
+            S[kernel.Q, i] = R[0, k, i]  # park at rest on the reference: finite numbers
             S[kernel.V, i] = 0.0
             S[kernel.Z, i] = 0.0
             S[kernel.TOTAL, i] = 0.0
 
     n0 = 0
-    R = None
+    last_k = 0
     for n0 in range(0, timing.steps, chunk):
         n1 = min(n0 + chunk, timing.steps)
         t_chunk = np.arange(n0, n1) * dt
         t_ctrl = t_chunk[::ratio]
-        R = np.stack(_sample_rows(trajectories, t_ctrl))
-        DIST = np.ascontiguousarray(_disturbance_rows(disturbances, t_chunk, nv))
+        last_k = len(t_ctrl) - 1
+        for c, x in enumerate(_sample_rows(trajectories, t_ctrl)):
+            R[c, : len(t_ctrl)] = x
+        ws.DIST[: len(t_chunk)] = _disturbance_rows(disturbances, t_chunk, nv)
         if measuring:
-            noise = [s.measurement.draw(rng, len(t_ctrl), nq, nv) for s, rng in zip(scenarios, noise_rngs, strict=True)]
-            NZ = np.stack([np.stack([x[0] for x in noise], axis=1), np.stack([x[1] for x in noise], axis=1)])
+            for i, (s, rng) in enumerate(zip(scenarios, noise_rngs, strict=True)):
+                ws.NZ[0, : len(t_ctrl), i], ws.NZ[1, : len(t_ctrl), i] = s.measurement.draw(rng, len(t_ctrl), nq, nv)
         for n in range(n0, n1):
             if fused:
-                newly = step(n, n0, K, FS, S, P, R, NZ, DIST, LOG, D0, D1, D2, alive, died)
+                newly = step(n, n0, KI, F, D0, D1, D2)
             else:
-                newly = start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died)
+                newly = start(n, n0, KI, F, D0, D1, D2)
                 local = n - n0
                 if local % ratio == 0:
                     k = local // ratio
@@ -514,13 +512,13 @@ def _run_batch(
                         S_MODEL[:] = python_law(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k])
                     else:
                         nominal(S_QM, S_VM, S_PRE, S_SREF, S_MODEL)
-                finish(n, n0, K, FS, S, P, R, DIST, LOG)
+                finish(n, n0, KI, F)
             if newly:
-                diverged(n, R, (n - n0) // ratio)
-            plant()
-    newly = start(timing.steps, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, False)
+                diverged(n, (n - n0) // ratio)
+            plant_step()
+    newly = start(timing.steps, n0, KI, F, D0, D1, D2, False)
     if newly:
-        diverged(timing.steps, R, R.shape[1] - 1)
+        diverged(timing.steps, last_k)
     out = []
     for i, s in enumerate(scenarios):
         result = _result(s, timing, limits[i], i, logged[i], LOG)
