@@ -102,3 +102,15 @@ def test_paper_gains_give_two_thirds_of_a_millisecond(paper_robot):
     period = stable_period(M[None], (Kd * np.eye(2))[None])
     assert period == pytest.approx(2 * np.linalg.eigvalsh(M)[0] / Kd, rel=1e-12)
     assert period == pytest.approx(0.667e-3, rel=2e-3)
+
+
+def test_symmetric_fast_path_equals_the_general_eigenproblem():
+    """For a symmetric D the Cholesky (symmetric) route gives the general eig(M^-1 D) period to rounding."""
+    rng = np.random.default_rng(11)
+    A = rng.normal(size=(50, 4, 4))
+    M = A @ np.swapaxes(A, 1, 2) + 4 * np.eye(4)
+    Dh = rng.normal(size=(4, 4))
+    D = (Dh @ Dh.T + np.eye(4))[None]
+    general = 2.0 / float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, np.broadcast_to(D, M.shape))))))
+    assert stable_period(M, D) == pytest.approx(general, rel=1e-12)
+    assert stable_period(M, D, delay=True) == pytest.approx(general / 2, rel=1e-12)

@@ -280,40 +280,46 @@ def _finish(n, n0, K, FS, S, P, R, DIST, LOG):
 
 # -- the workspace: one int array KI and one float array F hold everything the step reads and writes,
 # so that a compiled call takes few arguments (numba's dispatcher costs ~0.1 us per array argument)
-H_B, H_NV, H_TC, H_T, H_SAMPLES, O_S, O_P, O_FS, O_R, O_NZ, O_DIST, O_LOG, O_END = range(N_INT, N_INT + 13)
-N_HEADER = N_INT + 13
+H_B, H_NV, H_TC, H_TCN, H_T, H_SAMPLES, O_S, O_P, O_FS, O_R, O_NZ, O_DIST, O_LOG, O_END = range(N_INT, N_INT + 14)
+N_HEADER = N_INT + 14
 
 
 class Workspace:
     """The run's arrays as views of two buffers: ``KI`` (int64: settings, sizes, offsets, then alive
     and died per row) and ``F`` (float64: S, P, FS, R, NZ, DIST, LOG, see the module notes).
 
+    Only the state, parameters, settings and noise start at zero; the chunk's references and
+    disturbances are written before they are read, and the log as the run goes.
+
     Args:
-        B, nv: rows and joints; tc, t: control samples and physics steps per chunk; samples: log length.
+        B, nv: rows and joints; tc, t: control samples and physics steps per chunk; samples: log
+        length; measuring: the run has measurement noise (else NZ holds one sample, never read).
     """
 
-    def __init__(self, B: int, nv: int, tc: int, t: int, samples: int):
+    def __init__(self, B: int, nv: int, tc: int, t: int, samples: int, measuring: bool = True):
+        tcn = tc if measuring else 1
         sizes = [
             N_STATE * B * nv,
             N_PARAM * B * nv,
             4,
             3 * tc * B * nv,
-            2 * tc * B * nv,
+            2 * tcn * B * nv,
             t * B * nv,
             5 * samples * B * nv,
         ]
         offsets = np.concatenate([[0], np.cumsum(sizes)])
         self.KI = np.zeros(N_HEADER + 2 * B, dtype=np.int64)
-        self.KI[[H_B, H_NV, H_TC, H_T, H_SAMPLES]] = B, nv, tc, t, samples
+        self.KI[[H_B, H_NV, H_TC, H_TCN, H_T, H_SAMPLES]] = B, nv, tc, tcn, t, samples
         self.KI[O_S : O_END + 1] = offsets
         self.F = np.empty(int(offsets[-1]))
-        self.F[: offsets[5]] = 0.0  # state, parameters, settings, references, noise
+        self.F[: offsets[3]] = 0.0  # state, parameters, settings
+        self.F[offsets[4] : offsets[5]] = 0.0  # noise
         o = offsets
         self.S = self.F[o[0] : o[1]].reshape(N_STATE, B, nv)
         self.P = self.F[o[1] : o[2]].reshape(N_PARAM, B, nv)
         self.FS = self.F[o[2] : o[3]]
         self.R = self.F[o[3] : o[4]].reshape(3, tc, B, nv)
-        self.NZ = self.F[o[4] : o[5]].reshape(2, tc, B, nv)
+        self.NZ = self.F[o[4] : o[5]].reshape(2, tcn, B, nv)
         self.DIST = self.F[o[5] : o[6]].reshape(t, B, nv)
         self.LOG = self.F[o[6] : o[7]].reshape(5, samples, B, nv)
         self.K = self.KI[:N_INT]
@@ -325,12 +331,12 @@ class Workspace:
 
 @njit(cache=True, error_model="numpy")
 def _unpack(KI, F):
-    B, nv, tc, t, samples = KI[H_B], KI[H_NV], KI[H_TC], KI[H_T], KI[H_SAMPLES]
+    B, nv, tc, tcn, t, samples = KI[H_B], KI[H_NV], KI[H_TC], KI[H_TCN], KI[H_T], KI[H_SAMPLES]
     S = F[KI[O_S] : KI[O_P]].reshape((N_STATE, B, nv))
     P = F[KI[O_P] : KI[O_FS]].reshape((N_PARAM, B, nv))
     FS = F[KI[O_FS] : KI[O_R]]
     R = F[KI[O_R] : KI[O_NZ]].reshape((3, tc, B, nv))
-    NZ = F[KI[O_NZ] : KI[O_DIST]].reshape((2, tc, B, nv))
+    NZ = F[KI[O_NZ] : KI[O_DIST]].reshape((2, tcn, B, nv))
     DIST = F[KI[O_DIST] : KI[O_LOG]].reshape((t, B, nv))
     LOG = F[KI[O_LOG] : KI[O_END]].reshape((5, samples, B, nv))
     return S, P, FS, R, NZ, DIST, LOG, KI[N_HEADER : N_HEADER + B], KI[N_HEADER + B : N_HEADER + 2 * B]

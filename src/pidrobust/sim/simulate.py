@@ -425,9 +425,12 @@ def _run_batch(
         )
 
     ratio = timing.ratio
-    chunk = ratio * max(1, -(-chunk_steps // ratio))
-    chunk = min(chunk, ratio * -(-timing.steps // ratio))  # no longer than the run
-    ws = kernel.Workspace(B, nv, chunk // ratio, chunk, timing.samples)
+    # a chunk's references and disturbances: at most chunk_steps steps and about 2**20 numbers per
+    # channel (8 MB), never longer than the run
+    per_step = B * nv
+    chunk = min(int(chunk_steps), max(1, 2**20 // per_step), timing.steps)
+    chunk = ratio * max(1, -(-chunk // ratio))
+    ws = kernel.Workspace(B, nv, chunk // ratio, chunk, timing.samples, first.measurement is not None)
     S, P, K, FS, LOG, died = ws.S, ws.P, ws.K, ws.FS, ws.LOG, ws.died
     law, friction_kind = _parameters(scenarios, limits, P)
     any_limit = any(limit is not None for limit in limits)
@@ -494,9 +497,8 @@ def _run_batch(
         t_chunk = np.arange(n0, n1) * dt
         t_ctrl = t_chunk[::ratio]
         last_k = len(t_ctrl) - 1
-        for c, x in enumerate(_sample_rows(trajectories, t_ctrl)):
-            R[c, : len(t_ctrl)] = x
-        ws.DIST[: len(t_chunk)] = _disturbance_rows(disturbances, t_chunk, nv)
+        _sample_rows(trajectories, t_ctrl, R)
+        _disturbance_rows(disturbances, t_chunk, nv, ws.DIST)
         if measuring:
             for i, (s, rng) in enumerate(zip(scenarios, noise_rngs, strict=True)):
                 ws.NZ[0, : len(t_ctrl), i], ws.NZ[1, : len(t_ctrl), i] = s.measurement.draw(rng, len(t_ctrl), nq, nv)
@@ -520,8 +522,9 @@ def _run_batch(
     if newly:
         diverged(timing.steps, last_k)
     out = []
+    references: dict = {}
     for i, s in enumerate(scenarios):
-        result = _result(s, timing, limits[i], i, logged[i], LOG)
+        result = _result(s, timing, limits[i], i, logged[i], LOG, references)
         if errors[i] is not None:
             errors[i].partial_result = result
             out.append(errors[i])
@@ -600,40 +603,51 @@ def _is_vector_space(robot: Robot) -> bool:
     return model.nq == model.nv and all(j.shortname() in _VECTOR_JOINTS for j in list(model.joints)[1:])
 
 
-def _sample_rows(trajectories, t):
-    """References of B scenarios at times t (T,): three arrays (T, B, nq); shared objects sampled once."""
-    cache: dict[int, tuple] = {}
-    parts = []
-    for traj in trajectories:
-        if id(traj) not in cache:
-            cache[id(traj)] = traj.sample(t)
-        parts.append(cache[id(traj)])
-    return tuple(np.stack([p[c] for p in parts], axis=1) for c in range(3))
+def _rows_of(objects) -> dict[int, tuple]:
+    """id -> (the object, the rows holding it): shared objects are sampled once."""
+    groups: dict[int, tuple] = {}
+    for i, x in enumerate(objects):
+        groups.setdefault(id(x), (x, []))[1].append(i)
+    return groups
 
 
-def _disturbance_rows(disturbances, t, nv):
-    """Disturbance torques of B scenarios at times t (T,): (T, B, nv); shared objects sampled once."""
-    cache: dict[int, np.ndarray] = {}
-    parts = []
-    for d in disturbances:
-        if id(d) not in cache:
-            values = d.values(t)
-            if values.shape[-1] not in (1, nv):
-                raise DimensionError(
-                    f"the disturbance has {values.shape[-1]} torques per step, the plant has nv = {nv}"
-                )
-            values = np.broadcast_to(values, (t.shape[0], nv))
-            if not np.all(np.isfinite(values)):
-                raise ParameterError("the disturbance is not finite on the simulated horizon")
-            cache[id(d)] = values
-        parts.append(cache[id(d)])
-    return np.stack(parts, axis=1)
+def _sample_rows(trajectories, t, out: np.ndarray | None = None) -> np.ndarray:
+    """References of B scenarios at times t (T,): q_ref, v_ref, a_ref written into ``out[:, :T]``
+    of shape (3, >= T, B, nq) (allocated when None)."""
+    T = t.shape[0]
+    if out is None:
+        out = np.empty((3, T, len(trajectories), trajectories[0].nq))
+    for traj, rows in _rows_of(trajectories).values():
+        for c, x in enumerate(traj.sample(t)):
+            out[c, :T][:, rows] = x[:, None, :]
+    return out
 
 
-def _result(s, timing, limit, row, n, LOG):
+def _disturbance_rows(disturbances, t, nv, out: np.ndarray) -> None:
+    """Disturbance torques of B scenarios at times t (T,) into ``out[:T]`` (>= T, B, nv)."""
+    T = t.shape[0]
+    for d, rows in _rows_of(disturbances).values():
+        values = d.values(t)
+        if values.shape[-1] not in (1, nv):
+            raise DimensionError(f"the disturbance has {values.shape[-1]} torques per step, the plant has nv = {nv}")
+        values = np.broadcast_to(values, (T, nv))
+        if not np.all(np.isfinite(values)):
+            raise ParameterError("the disturbance is not finite on the simulated horizon")
+        out[:T][:, rows] = values[:, None, :]
+
+
+def _result(s, timing, limit, row, n, LOG, references: dict | None = None):
+    """The Result of row ``row`` from its first n log samples; ``references`` caches the sampled
+    reference of shared trajectory objects (key: id and n)."""
     nv = s.plant.nv
     t = np.arange(n) * timing.log_every * float(s.dt)
-    q_ref, v_ref, a_ref = s.trajectory.sample(t)
+    key = (id(s.trajectory), int(n))
+    if references is None or key not in references:
+        sampled = s.trajectory.sample(t)
+        if references is None:
+            references = {}
+        references[key] = sampled
+    q_ref, v_ref, a_ref = (x.copy() for x in references[key])
     return Result(
         t=t,
         q=LOG[kernel.LOG_Q, :n, row].copy(),
