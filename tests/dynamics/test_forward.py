@@ -109,3 +109,16 @@ def test_inputs_are_not_modified(arm):
     BatchDynamics([arm, arm.copy()] * (B // 2))(q, v, tau)
     for x, c in zip((q, v, tau), copies, strict=True):
         np.testing.assert_array_equal(x, c)
+
+
+def test_mimic_model_with_more_than_two_joints_uses_the_cholesky_solve():
+    """Panda with its mimic finger honoured (nv = 8, RNEA columns + Cholesky): RNEA(q, v, a) == tau, alone and batched."""
+    arm = pidrobust.load_robot("panda", mimic=True)
+    assert arm.has_mimic and arm.nv > 2
+    rng = np.random.default_rng(7)
+    q = arm.q_home + 0.05 * rng.normal(size=(3, arm.nq))
+    v, tau = rng.normal(size=(3, arm.nv)), rng.normal(size=(3, arm.nv))
+    a = BatchDynamics([arm] * 3)(q, v, tau)
+    for i in range(3):
+        np.testing.assert_allclose(arm.inverse_dynamics(q[i], v[i], a[i]), tau[i], rtol=1e-9, atol=1e-9)
+    np.testing.assert_array_equal(a, _one_by_one([arm] * 3, q, v, tau))

@@ -11,6 +11,7 @@ the same algorithms as many rows, so a scenario gives the same numbers alone or 
 from __future__ import annotations
 
 import functools
+import math
 import os
 
 import numpy as np
@@ -46,13 +47,24 @@ def solve_rnea_row(D0, D1, D2, layout, B, b, tau, a):
         h0, h1 = D0[0, b], D0[1, b]
         _solve2(D0[0, B + b] - h0, D0[0, 2 * B + b] - h0, D0[1, 2 * B + b] - h1, tau[0] - h0, tau[1] - h1, a)
         return
-    M = np.empty((nv, nv))
-    rhs = np.empty(nv)
+    # M (symmetrized) = L L^T by Cholesky, then two triangular solves; a non-positive pivot (a
+    # diverged, non-finite state) gives NaN, which the simulator reports
+    L = np.empty((nv, nv))
     for i in range(nv):
-        rhs[i] = tau[i] - D0[i, b]
-        for j in range(nv):
-            M[i, j] = D0[i, (j + 1) * B + b] - D0[i, b]
-    a[:] = np.linalg.solve(0.5 * (M + M.T), rhs)
+        a[i] = tau[i] - D0[i, b]
+        for j in range(i + 1):
+            m = 0.5 * ((D0[i, (j + 1) * B + b] - D0[i, b]) + (D0[j, (i + 1) * B + b] - D0[j, b]))
+            for k in range(j):
+                m -= L[i, k] * L[j, k]
+            L[i, j] = math.sqrt(m) if i == j else m / L[j, j]
+    for i in range(nv):  # L y = rhs
+        for k in range(i):
+            a[i] -= L[i, k] * a[k]
+        a[i] /= L[i, i]
+    for i in range(nv - 1, -1, -1):  # L^T a = y
+        for k in range(i + 1, nv):
+            a[i] -= L[k, i] * a[k]
+        a[i] /= L[i, i]
 
 
 @njit(cache=True, error_model="numpy")

@@ -343,7 +343,7 @@ def _unpack(KI, F):
 
 
 @njit(cache=True, error_model="numpy")
-def start(n, n0, KI, F, D0, D1, D2, tick_allowed=True):
+def start(n, n0, KI, F, D0, D1, D2, tick_allowed):
     """:func:`_start` on a :class:`Workspace` (KI, F). Returns the rows that diverged at step n."""
     S, P, FS, R, NZ, DIST, LOG, alive, died = _unpack(KI, F)
     return _start(n, n0, KI, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed)

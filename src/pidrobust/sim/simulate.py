@@ -506,7 +506,7 @@ def _run_batch(
             if fused:
                 newly = step(n, n0, KI, F, D0, D1, D2)
             else:
-                newly = start(n, n0, KI, F, D0, D1, D2)
+                newly = start(n, n0, KI, F, D0, D1, D2, True)
                 local = n - n0
                 if local % ratio == 0:
                     k = local // ratio

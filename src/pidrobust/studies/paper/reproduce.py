@@ -5,6 +5,7 @@ claims, draw its figures and write a self-contained report (``pidrobust reproduc
 from __future__ import annotations
 
 import base64
+import functools
 import html
 import json
 import os
@@ -12,12 +13,12 @@ import shutil
 import tempfile
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from pidrobust.batch.runner import make_executor, run_scenarios
 from pidrobust.exceptions import ParameterError
 from pidrobust.sim.result import Result
 from pidrobust.studies import paper
@@ -40,30 +41,17 @@ class Study:
     controllers: tuple[str, ...] = field(default_factory=tuple)
 
 
-def _run_group(keys: list[tuple[str, str]], duration: float, dt: float, log_interval: float) -> list[Result]:
-    """Simulate (case, controller) pairs that can share a batch (one controller, one friction class)."""
-    from pidrobust.model.loader import load_robot
-    from pidrobust.sim.simulate import simulate_batch
-
-    robot = load_robot("paper")
-    scenarios = [
-        paper.scenario(k, c, robot=robot, duration=duration, dt=dt, log_interval=log_interval) for k, c in keys
-    ]
-    return simulate_batch(scenarios)
+def _keep(result: Result) -> Result:
+    """The whole Result comes back from the worker (the tables and figures need its signals)."""
+    return result
 
 
-def _groups(tasks: list[tuple[str, str]]) -> list[list[tuple[str, str]]]:
-    """Tasks grouped by controller and friction model: each group advances as one batch."""
-    groups: dict[tuple[str, str], list] = {}
-    for k, c in tasks:
-        groups.setdefault((c, paper.case(k).friction), []).append((k, c))
-    # longest first, so the worker processes finish together (relative costs measured on the paper arm)
-    cost = {"paper-eq5": 3.0, "computed-torque": 2.0}
-    friction_cost = {"dahl": 1.0, "static": 0.7}
-    return sorted(
-        groups.values(),
-        key=lambda g: -len(g) * (cost.get(g[0][1], 1.0) + friction_cost.get(paper.case(g[0][0]).friction, 0.0)),
-    )
+def _by_cost(tasks: list[tuple[str, str]]) -> list[tuple[str, str]]:
+    """Longest runs first, so the worker processes finish together (relative costs per step
+    measured on the paper arm: Eq. 5 needs the Coriolis matrix, computed torque one RNEA)."""
+    cost = {"paper-eq5": 2.0, "computed-torque": 1.5}
+    friction_cost = {"dahl": 0.2, "static": 0.1}
+    return sorted(tasks, key=lambda kc: -(cost.get(kc[1], 1.0) + friction_cost.get(paper.case(kc[0]).friction, 0.0)))
 
 
 def select_cases(spec: str | Sequence[str] | None) -> tuple[str, ...]:
@@ -110,25 +98,30 @@ def run_study(
 
         s = paper.scenario(k, c, duration=duration, dt=dt, log_interval=log_interval)
         check_stability(s, s.control_period or s.dt)
-    groups = _groups(tasks)
-    jobs = min(os.cpu_count() or 1, len(groups)) if jobs is None else max(1, int(jobs))
+    jobs = min(os.cpu_count() or 1, len(tasks)) if jobs is None else max(1, int(jobs))
     start = time.perf_counter()
-    results: dict[tuple[str, str], Result] = {}
+    ordered = _by_cost(tasks)
+    factories = [
+        functools.partial(paper.scenario, k, c, duration=duration, dt=dt, log_interval=log_interval) for k, c in ordered
+    ]
+    labels = iter(f"{k} / {c}" for k, c in ordered)
 
-    def record(group, outcomes):
-        for key, outcome in zip(group, outcomes, strict=True):
-            results[key] = outcome
+    def report(done: int, total: int) -> None:
         if progress:
-            progress(len(results), len(tasks), f"{group[0][1]} ({len(group)} cases)")
+            progress(done, total, next(labels, ""))
 
-    if jobs == 1:
-        for group in groups:
-            record(group, _run_group(group, duration, dt, log_interval))
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_run_group, group, duration, dt, log_interval): group for group in groups}
-            for future in as_completed(futures):
-                record(futures[future], future.result())
+    executor = make_executor(jobs)
+    try:
+        # one scenario per chunk: a scenario alone takes the compiled step's fastest route
+        records = run_scenarios(factories, executor, measure=_keep, progress=report, chunk_size=1)
+    finally:
+        if executor is not None:
+            executor.shutdown()
+    results: dict[tuple[str, str], Result] = {}
+    for key, record in zip(ordered, records, strict=True):
+        if not record.ok:
+            raise ParameterError(f"paper case {key[0]} with {key[1]}: {record.status}: {record.message}")
+        results[key] = record.value
     results = {key: results[key] for key in tasks}
     settings = {
         "duration_s": duration,
