@@ -16,6 +16,7 @@ explicit loop cannot hold (``period * lambda_max(M(q)^-1 D) < 2``, ``< 1`` with 
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 
@@ -220,8 +221,6 @@ def _mass_matrices(plant: Robot, trajectory: Trajectory, duration: float, sample
     """M(q) [kg m^2] along ``samples`` points of the reference, shape (samples, nv, nv).
 
     Cached by plant object and reference value (a batch re-uses them)."""
-    import json
-
     key = (id(plant), json.dumps(trajectory.describe(), sort_keys=True), float(duration), samples)
     if key not in _MASS_CACHE:
         if len(_MASS_CACHE) >= 64:
@@ -434,10 +433,11 @@ def _run_batch(
     S, P, K, FS, LOG, died = ws.S, ws.P, ws.K, ws.FS, ws.LOG, ws.died
     law, friction_kind = _parameters(scenarios, limits, P)
     any_limit = any(limit is not None for limit in limits)
-    q_start, v_start, _ = _sample_rows([s.trajectory for s in scenarios], np.zeros(1))
+    references = _rows_of([s.trajectory for s in scenarios], by_value=True)
+    q_start, v_start, _ = _sample_rows(references, np.zeros(1), np.empty((3, 1, B, nq)))[:, 0]
     for i, s in enumerate(scenarios):
-        qi = q_start[0, i] if s.q0 is None else np.asarray(s.q0, dtype=float)
-        vi = v_start[0, i] if s.v0 is None else np.asarray(s.v0, dtype=float)
+        qi = q_start[i] if s.q0 is None else np.asarray(s.q0, dtype=float)
+        vi = v_start[i] if s.v0 is None else np.asarray(s.v0, dtype=float)
         if qi.shape != (nq,) or vi.shape != (nv,):
             raise DimensionError(f"q0 must have shape ({nq},) and v0 ({nv},), got {qi.shape} and {vi.shape}")
         S[kernel.Q, i], S[kernel.V, i] = qi, vi
@@ -470,7 +470,6 @@ def _run_batch(
     plant_step = plant.call  # the plant's Pinocchio calls, written in place into D0..D2
     S_QM, S_VM, S_PRE, S_SREF, S_MODEL = (S[x] for x in (kernel.QM, kernel.VM, kernel.PRE, kernel.SREF, kernel.MODEL))
     step, start, finish = kernel.step, kernel.start, kernel.finish
-    trajectories = [s.trajectory for s in scenarios]
     disturbances = [s.disturbance for s in scenarios]
 
     def diverged(n: int, k: int) -> None:
@@ -497,7 +496,7 @@ def _run_batch(
         t_chunk = np.arange(n0, n1) * dt
         t_ctrl = t_chunk[::ratio]
         last_k = len(t_ctrl) - 1
-        _sample_rows(trajectories, t_ctrl, R)
+        _sample_rows(references, t_ctrl, R)
         _disturbance_rows(disturbances, t_chunk, nv, ws.DIST)
         if measuring:
             for i, (s, rng) in enumerate(zip(scenarios, noise_rngs, strict=True)):
@@ -522,9 +521,9 @@ def _run_batch(
     if newly:
         diverged(timing.steps, last_k)
     out = []
-    references: dict = {}
+    sampled: dict = {}
     for i, s in enumerate(scenarios):
-        result = _result(s, timing, limits[i], i, logged[i], LOG, references)
+        result = _result(s, timing, limits[i], i, logged[i], LOG, sampled)
         if errors[i] is not None:
             errors[i].partial_result = result
             out.append(errors[i])
@@ -603,21 +602,30 @@ def _is_vector_space(robot: Robot) -> bool:
     return model.nq == model.nv and all(j.shortname() in _VECTOR_JOINTS for j in list(model.joints)[1:])
 
 
-def _rows_of(objects) -> dict[int, tuple]:
-    """id -> (the object, the rows holding it): shared objects are sampled once."""
-    groups: dict[int, tuple] = {}
+def _rows_of(objects, by_value: bool = False) -> dict:
+    """key -> (an object, the rows holding it): shared objects are sampled once. ``by_value``: the
+    built-in references (whose ``describe()`` holds all their data) are shared when equal."""
+    groups: dict = {}
     for i, x in enumerate(objects):
-        groups.setdefault(id(x), (x, []))[1].append(i)
+        groups.setdefault(_reference_key(x) if by_value else id(x), (x, []))[1].append(i)
     return groups
 
 
-def _sample_rows(trajectories, t, out: np.ndarray | None = None) -> np.ndarray:
-    """References of B scenarios at times t (T,): q_ref, v_ref, a_ref written into ``out[:, :T]``
-    of shape (3, >= T, B, nq) (allocated when None)."""
+def _reference_key(trajectory) -> int | str:
+    """Equal built-in references (their ``describe()`` holds all their data) share a key; others by id."""
+    if type(trajectory).__module__ == _BUILTIN_REFERENCES:
+        return json.dumps(trajectory.describe(), sort_keys=True)
+    return id(trajectory)
+
+
+_BUILTIN_REFERENCES = Trajectory.__module__
+
+
+def _sample_rows(groups: dict, t, out: np.ndarray) -> np.ndarray:
+    """References at times t (T,) of the rows of ``groups`` (:func:`_rows_of`): q_ref, v_ref, a_ref
+    written into ``out[:, :T]``, shape (3, >= T, B, nq)."""
     T = t.shape[0]
-    if out is None:
-        out = np.empty((3, T, len(trajectories), trajectories[0].nq))
-    for traj, rows in _rows_of(trajectories).values():
+    for traj, rows in groups.values():
         for c, x in enumerate(traj.sample(t)):
             out[c, :T][:, rows] = x[:, None, :]
     return out
@@ -641,7 +649,7 @@ def _result(s, timing, limit, row, n, LOG, references: dict | None = None):
     reference of shared trajectory objects (key: id and n)."""
     nv = s.plant.nv
     t = np.arange(n) * timing.log_every * float(s.dt)
-    key = (id(s.trajectory), int(n))
+    key = (_reference_key(s.trajectory), int(n))
     if references is None or key not in references:
         sampled = s.trajectory.sample(t)
         if references is None:
