@@ -11,7 +11,7 @@ from pidrobust import DimensionError, ParameterError, SimulationDiverged, Unstab
 from pidrobust.control.laws import Controller, RobustPID, make_controller
 from pidrobust.model.trajectory import Constant
 from pidrobust.plant.disturbance import ConstantDisturbance, RandomDisturbance
-from pidrobust.plant.friction import Dahl, ViscousCoulomb
+from pidrobust.plant.friction import Dahl, Friction, ViscousCoulomb
 from pidrobust.plant.measurement import Measurement
 from pidrobust.sim.simulate import Scenario, check_stability, simulate, simulate_batch
 from pidrobust.studies import paper
@@ -494,3 +494,31 @@ def test_bad_input_raises_its_error_before_running(paper_robot, paper_reference,
     build, error, pattern = _bad_scenarios(paper_robot, paper_reference)[case]
     with pytest.raises(error, match=pattern):
         simulate(build())
+
+
+class PythonDahl(Friction):
+    """Test double: the Dahl model written by a user (a Friction subclass the kernel does not know)."""
+
+    name = "python-dahl"
+    state_size = 1
+
+    def __init__(self, model):
+        self.model = model
+
+    def torque(self, v, z):
+        return self.model.torque(v, z)
+
+    def advance(self, v, z, dt):
+        return self.model.advance(v, z, dt)
+
+
+def test_a_users_friction_model_runs_through_the_generic_path(paper_robot, paper_reference):
+    """A Friction subclass of the user's gives the built-in model's run when it computes the same torque and state."""
+    dahl = paper.dahl_friction()
+    base = Scenario(
+        paper_robot, make_controller("robust-pid"), paper_reference, duration=0.2, friction=dahl, disturbance=TD
+    )
+    builtin = simulate(base)
+    custom = simulate(dataclasses.replace(base, friction=PythonDahl(dahl)))
+    np.testing.assert_allclose(custom.q, builtin.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(custom.tau_friction, builtin.tau_friction, rtol=0, atol=1e-9)

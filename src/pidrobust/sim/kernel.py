@@ -58,8 +58,10 @@ FS_DT, FS_PERIOD, FS_QRES, FS_VRES = range(4)
 LAW_ROBUST_PID, LAW_PID, LAW_PD_GRAVITY, LAW_COMPUTED_TORQUE, LAW_REFERENCE_ERROR, LAW_PYTHON = range(6)
 LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-error", "python")
 #: Friction kinds (parameters F0.. as in :func:`_friction_torque`).
-FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE = range(5)
-FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre")
+#: A user's Friction subclass ("python") has its torque written into S[FRICTION] by the loop (and
+#: its state advanced there), the generic path.
+FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE, FR_PYTHON = range(6)
+FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
 #: Plant output layouts (module notes).
 DYN_ACC, DYN_RNEA3, DYN_RNEA_COLUMNS = OUT_ACC, OUT_RNEA3, OUT_RNEA_COLUMNS
 #: Log channels of ``LOG`` (5, samples, B, nv).
@@ -94,6 +96,8 @@ def _friction_torque(kind, P, S, b, j):
         return _stribeck(v, P[F0, b, j], P[F1, b, j], P[F2, b, j]) * _sign(v, P[F4, b, j]) + P[F3, b, j] * v
     if kind == FR_DAHL:  # F0 sigma0, F1 sigma1, F2 coulomb
         return P[F1, b, j] * v + S[Z, b, j]
+    if kind == FR_PYTHON:  # computed by the loop
+        return S[FRICTION, b, j]
     if kind == FR_LUGRE:  # F0 sigma0, F1 sigma1, F2 sigma2, F3 coulomb, F4 static, F5 stribeck velocity
         g = _stribeck(v, P[F3, b, j], P[F4, b, j], P[F5, b, j])
         z = S[Z, b, j]
@@ -165,7 +169,7 @@ def _start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed):
             bound = P[BOUND, b, 0]
             ok = True
             for j in range(nv):
-                if fkind >= FR_DAHL:
+                if fkind == FR_DAHL or fkind == FR_LUGRE:
                     _advance_friction_state(fkind, P, S, b, j, dt)
                 vj = S[V, b, j] + dt * a[j]
                 qj = S[Q, b, j] + dt * vj

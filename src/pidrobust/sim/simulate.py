@@ -362,20 +362,17 @@ def _parameters(scenarios: list[Scenario], limits: list, P: np.ndarray) -> tuple
     laws = [s.controller.kernel_parameters() for s in scenarios]
     frictions = [s.friction.kernel_parameters() for s in scenarios]
     for b, s in enumerate(scenarios):
-        if frictions[b] is None:
-            raise ParameterError(
-                f"friction model {type(s.friction).__name__} is not a built-in model; the compiled step runs "
-                f"{', '.join(kernel.FRICTION_KINDS)} (pidrobust.plant.friction)"
-            )
         if laws[b] is not None:
             for slot, value in zip((kernel.L0, kernel.L1, kernel.L2, kernel.L3), laws[b][1], strict=True):
                 P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
-        for slot, value in zip(range(kernel.F0, kernel.F0 + 6), frictions[b][1], strict=False):
+        for slot, value in zip(
+            range(kernel.F0, kernel.F0 + 6), () if frictions[b] is None else frictions[b][1], strict=False
+        ):
             P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
         P[kernel.LIMIT, b] = np.inf if limits[b] is None else limits[b]
         P[kernel.BOUND, b] = float(s.divergence_bound)
     law = "python" if laws[0] is None else laws[0][0]
-    return law, frictions[0][0]
+    return law, "python" if frictions[0] is None else frictions[0][0]
 
 
 def _run_batch(
@@ -441,7 +438,10 @@ def _run_batch(
         if qi.shape != (nq,) or vi.shape != (nv,):
             raise DimensionError(f"q0 must have shape ({nq},) and v0 ({nv},), got {qi.shape} and {vi.shape}")
         S[kernel.Q, i], S[kernel.V, i] = qi, vi
-    python_law = None
+    python_law = python_friction = None
+    if friction_kind == "python":  # a user's friction model: the generic path, two Python calls per step
+        python_friction = stack([s.friction for s in scenarios], nv, "friction")
+        friction_state = python_friction.state_size > 0
     if law == "python":  # a user's controller: the generic path, one Python call per control tick
         python_law = stack([s.controller for s in scenarios], nv, "controller")
         python_law.reset((B, nv), timing.control_period, np.stack(P[kernel.LIMIT]) if any_limit else None)
@@ -461,7 +461,8 @@ def _run_batch(
     nominal = None
     if law in ("pd-gravity", "computed-torque", "reference-error"):
         nominal = NominalTerms([s.controller.nominal for s in scenarios], law, threads)
-    fused = nominal is None and python_law is None
+    fused = nominal is None and python_law is None and python_friction is None
+    S_V, S_Z, S_FRICTION = S[kernel.V], S[kernel.Z], S[kernel.FRICTION]
     noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
     errors: list = [None] * B
     logged = np.full(B, timing.samples, dtype=np.int64)
@@ -505,18 +506,24 @@ def _run_batch(
             if fused:
                 newly = step(n, n0, KI, F, D0, D1, D2)
             else:
+                if python_friction is not None and friction_state and n > 0:
+                    S_Z[:] = python_friction.advance(S_V, S_Z, dt)  # with the v of step n - 1, as the kernel
                 newly = start(n, n0, KI, F, D0, D1, D2, True)
                 local = n - n0
                 if local % ratio == 0:
                     k = local // ratio
                     if python_law is not None:
                         S_MODEL[:] = python_law(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k])
-                    else:
+                    elif nominal is not None:
                         nominal(S_QM, S_VM, S_PRE, S_SREF, S_MODEL)
+                if python_friction is not None:
+                    S_FRICTION[:] = python_friction.torque(S_V, S_Z)
                 finish(n, n0, KI, F)
             if newly:
                 diverged(n, (n - n0) // ratio)
             plant_step()
+    if python_friction is not None and friction_state:
+        S_Z[:] = python_friction.advance(S_V, S_Z, dt)
     newly = start(timing.steps, n0, KI, F, D0, D1, D2, False)
     if newly:
         diverged(timing.steps, last_k)
