@@ -522,3 +522,43 @@ def test_a_users_friction_model_runs_through_the_generic_path(paper_robot, paper
     custom = simulate(dataclasses.replace(base, friction=PythonDahl(dahl)))
     np.testing.assert_allclose(custom.q, builtin.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(custom.tau_friction, builtin.tau_friction, rtol=0, atol=1e-9)
+
+
+def _generic(obj):
+    """The same law / friction model as a user's subclass: simulated by its NumPy methods, not the kernel."""
+    cls = type(obj)
+    clone = object.__new__(type(f"User{cls.__name__}", (cls,), {}))
+    for key, value in vars(obj).items():
+        object.__setattr__(clone, key, value)
+    return clone
+
+
+@pytest.mark.parametrize("law", ["robust-pid", "pid", "pd-gravity", "computed-torque", "paper-eq5", "nonlinear-hinf"])
+@pytest.mark.parametrize("friction", ["none", "static", "stribeck", "dahl", "lugre"])
+def test_kernel_equals_the_numpy_methods_of_every_law_and_friction(paper_robot, paper_reference, law, friction):
+    """The compiled step and the classes' NumPy methods (the generic path) give the same run for every built-in law and friction."""
+    from pidrobust.plant.friction import friction_from_name
+
+    models = {
+        "none": friction_from_name("none"),
+        "static": paper.static_friction(),
+        "stribeck": friction_from_name("stribeck", coulomb=[2.0, 1.0], static=[3.0, 1.5], viscous=0.5),
+        "dahl": paper.dahl_friction(),
+        "lugre": friction_from_name("lugre", sigma0=1e3, sigma1=10.0, coulomb=[2.0, 1.0], static=[3.0, 1.5]),
+    }
+    controller = make_controller(law, nominal=paper_robot.copy())
+    base = Scenario(
+        paper_robot,
+        controller,
+        paper_reference,
+        duration=0.1,
+        friction=models[friction],
+        disturbance=TD,
+        torque_limit=200.0,
+    )
+    compiled = simulate(base)
+    user_law, user_friction = _generic(controller), _generic(models[friction])
+    assert user_law.kernel_parameters() is None and user_friction.kernel_parameters() is None  # the generic path
+    generic = simulate(dataclasses.replace(base, controller=user_law, friction=user_friction))
+    np.testing.assert_allclose(generic.q, compiled.q, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(generic.tau, compiled.tau, rtol=1e-9, atol=1e-7)

@@ -61,7 +61,8 @@ class Friction:
         return {"type": self.name}
 
     def kernel_parameters(self) -> tuple[str, tuple] | None:
-        """``(kind, (F0, ..., F5))`` for the compiled step (:mod:`pidrobust.sim.kernel`)."""
+        """``(kind, (F0, ..., F5))`` for the compiled step (:mod:`pidrobust.sim.kernel`), or None: a
+        model the kernel does not know (a user's subclass) runs through the generic Python path."""
         return ("none", ()) if type(self) in (Friction, NoFriction) else None
 
 
@@ -111,7 +112,7 @@ class ViscousCoulomb(Friction):
         return self.viscous * v + self.coulomb * _sign(v, self.smoothing)
 
     def kernel_parameters(self):
-        return "static", (self.viscous, self.coulomb, self.smoothing)
+        return ("static", (self.viscous, self.coulomb, self.smoothing)) if type(self) is ViscousCoulomb else None
 
     def describe(self):
         return {
@@ -151,7 +152,11 @@ class Stribeck(Friction):
         return self.curve(v) * _sign(v, self.smoothing) + self.viscous * v
 
     def kernel_parameters(self):
-        return "stribeck", (self.coulomb, self.static, self.stribeck_velocity, self.viscous, self.smoothing)
+        return (
+            ("stribeck", (self.coulomb, self.static, self.stribeck_velocity, self.viscous, self.smoothing))
+            if type(self) is Stribeck
+            else None
+        )
 
     def describe(self):
         return {
@@ -209,7 +214,7 @@ class Dahl(Friction):
         return self.sigma1 * v + z
 
     def kernel_parameters(self):
-        return "dahl", (self.sigma0, self.sigma1, self.coulomb)
+        return ("dahl", (self.sigma0, self.sigma1, self.coulomb)) if type(self) is Dahl else None
 
     def state_derivative(self, v, z):
         return self.sigma0 * (v - np.abs(v) * z / self.coulomb)
@@ -272,7 +277,11 @@ class LuGre(Friction):
         return self.sigma0 * z + self.sigma1 * self.state_derivative(v, z) + self.sigma2 * v
 
     def kernel_parameters(self):
-        return "lugre", (self.sigma0, self.sigma1, self.sigma2, self.coulomb, self.static, self.stribeck_velocity)
+        return (
+            ("lugre", (self.sigma0, self.sigma1, self.sigma2, self.coulomb, self.static, self.stribeck_velocity))
+            if type(self) is LuGre
+            else None
+        )
 
     def advance(self, v, z, dt):
         g = self.curve(v)
