@@ -209,9 +209,9 @@ def test_fast_loader_equals_example_robot_data_loader():
 
 def test_continuous_joints_become_revolute():
     """Kinova's continuous joints are unbounded revolute joints with the same dynamics as Pinocchio's (cos, sin) joints."""
-    from pidrobust.model.loader import _load_source
+    from pidrobust.model.loader import load_source
 
-    raw = _load_source("kinova", REGISTRY["kinova"], None)
+    raw = load_source("kinova", REGISTRY["kinova"], None)
     arm = load_robot("kinova")
     assert (raw.nq, raw.nv) == (9, 6) and (arm.nq, arm.nv) == (6, 6)
     angles = np.random.default_rng(2).uniform(0.5, 2.5, 6)

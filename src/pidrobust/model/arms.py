@@ -8,9 +8,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from pidrobust.exceptions import ParameterError
-from pidrobust.model.loader import _home_value, _load_source, _unwrap_continuous, gripper_joints
-from pidrobust.model.registry import GRIPPER_PATTERN, REGISTRY
+from pidrobust.model.loader import finger_locks, gripper_joints, home_value, load_source, unwrap_continuous
+from pidrobust.model.registry import REGISTRY
 from pidrobust.model.robot import Robot
 
 __all__ = ["ArmInfo", "flange_frame", "is_serial_chain", "list_arms", "lock_grippers", "with_flange_payload"]
@@ -33,13 +32,7 @@ def lock_grippers(robot: Robot, value: float | None = None) -> Robot:
     Raises:
         ParameterError: the robot has no joint that looks like a gripper (the joints are listed).
     """
-    names = gripper_joints(robot)
-    if not names:
-        raise ParameterError(
-            f"robot {robot.name!r} has no finger or gripper joint (names matching {GRIPPER_PATTERN.pattern!r}); "
-            f"its joints: {robot.joint_names}; lock joints by name instead"
-        )
-    return robot.with_locked_joints({n: _home_value(robot, n) if value is None else value for n in names})
+    return robot.with_locked_joints(finger_locks(robot, value))
 
 
 # ---------------------------------------------------------------------------------- helpers
@@ -96,9 +89,9 @@ class ArmInfo:
 
 
 def _info(name: str, source: str, robot: Robot, flange: str, note: str) -> ArmInfo:
-    unwrapped = _unwrap_continuous(robot)
+    unwrapped = unwrap_continuous(robot)
     grippers = gripper_joints(unwrapped)
-    locked = unwrapped.with_locked_joints({n: _home_value(unwrapped, n) for n in grippers}) if grippers else unwrapped
+    locked = unwrapped.with_locked_joints({n: home_value(unwrapped, n) for n in grippers}) if grippers else unwrapped
     effort = robot.effort_limit
     return ArmInfo(
         name=name,
@@ -118,6 +111,6 @@ def _info(name: str, source: str, robot: Robot, flange: str, note: str) -> ArmIn
 def list_arms() -> tuple[ArmInfo, ...]:
     """Every arm of the registry (:data:`pidrobust.model.registry.REGISTRY`), with its sizes (no mesh loaded)."""
     return tuple(
-        _info(key, entry.origin, _load_source(key, entry, None), entry.flange, entry.note)
+        _info(key, entry.origin, load_source(key, entry, None), entry.flange, entry.note)
         for key, entry in REGISTRY.items()
     )

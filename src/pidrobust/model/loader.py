@@ -24,7 +24,17 @@ from pidrobust.model.robot import Description, Robot
 from pidrobust.model.trajectory import reference_home
 from pidrobust.model.urdf_check import check_urdf_physics, parse_urdf_xml
 
-__all__ = ["bundled_urdf_path", "check_moving_mass", "example_robot_names", "gripper_joints", "load_robot"]
+__all__ = [
+    "bundled_urdf_path",
+    "check_moving_mass",
+    "example_robot_names",
+    "finger_locks",
+    "gripper_joints",
+    "home_value",
+    "load_robot",
+    "load_source",
+    "unwrap_continuous",
+]
 
 
 def bundled_urdf_path(name: str) -> Path:
@@ -138,7 +148,7 @@ def _load_example_robot_with_loader(name: str, mimic: bool | None) -> Robot:
     return robot
 
 
-def _load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool | None) -> Robot:
+def load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool | None) -> Robot:
     """The robot as Pinocchio builds it from a source (no unwrapping, home, locks or checks)."""
     text_source = isinstance(source, str) and source.lstrip().startswith("<")
     if text_source:
@@ -224,14 +234,14 @@ def load_robot(
         )
     text_source = isinstance(source, str) and source.lstrip().startswith("<")
     entry = None if text_source else entry_for(str(source))
-    robot = _load_source(source, entry, mimic)
+    robot = load_source(source, entry, mimic)
     gravity = entry.gravity if gravity is None and entry is not None else gravity
     if gravity is not None:
         if not np.isfinite(gravity):
             raise ParameterError(f"gravity must be a finite number [m/s^2], got {gravity!r}")
         robot.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
         robot.data = robot.model.createData()
-    robot = _unwrap_continuous(robot)
+    robot = unwrap_continuous(robot)
     chosen = home if home is not None else (entry.home if entry is not None else None)
     if chosen is not None:
         chosen = np.array(chosen, dtype=float)
@@ -240,13 +250,7 @@ def load_robot(
         robot.q_home = chosen
     locks: dict[str, float] = {}
     if lock_fingers:
-        names = gripper_joints(robot)
-        if not names:
-            raise ParameterError(
-                f"robot {robot.name!r} has no finger or gripper joint (names matching {GRIPPER_PATTERN.pattern!r}); "
-                f"its joints: {robot.joint_names}; lock joints by name instead"
-            )
-        locks.update({n: _home_value(robot, n) for n in names})
+        locks.update(finger_locks(robot))
     locks.update(lock or {})
     if locks:
         robot = robot.with_locked_joints(locks)
@@ -278,7 +282,7 @@ def _angles(model: pin.Model, q: np.ndarray) -> list[float]:
     return out
 
 
-def _unwrap_continuous(robot: Robot) -> Robot:
+def unwrap_continuous(robot: Robot) -> Robot:
     """The same robot with its continuous joints as revolute joints without position limits."""
     model = robot.model
     continuous = [
@@ -317,12 +321,32 @@ def gripper_joints(robot: Robot) -> list[str]:
     return [n for n in robot.joint_names if GRIPPER_PATTERN.search(n)]
 
 
-def _home_value(robot: Robot, name: str) -> float:
+def home_value(robot: Robot, name: str) -> float:
+    """Joint ``name``'s home value [rad or m], clipped into its position limits."""
     joint = robot.model.joints[robot.model.getJointId(name)]
     i = joint.idx_q
     lo, hi = robot.model.lowerPositionLimit[i], robot.model.upperPositionLimit[i]
     value = float(robot.q_home[i])
     return float(np.clip(value, lo, hi)) if hi > lo else value
+
+
+def finger_locks(robot: Robot, value: float | None = None) -> dict[str, float]:
+    """The locks that hold every finger / gripper joint: name -> value [rad or m].
+
+    Args:
+        value: one lock value for every gripper joint; default each joint's home value clipped
+            into its limits (Panda: fingers closed, 0 m).
+
+    Raises:
+        ParameterError: the robot has no joint that looks like a gripper (its joints are listed).
+    """
+    names = gripper_joints(robot)
+    if not names:
+        raise ParameterError(
+            f"robot {robot.name!r} has no finger or gripper joint (names matching {GRIPPER_PATTERN.pattern!r}); "
+            f"its joints: {robot.joint_names}; lock joints by name instead"
+        )
+    return {n: home_value(robot, n) if value is None else float(value) for n in names}
 
 
 def check_moving_mass(robot: Robot) -> None:
