@@ -99,14 +99,6 @@ def test_bad_margin_is_refused_naming_it(ur5, margin):
         design_robust_pid(ur5, 1e-3, margin=margin)
 
 
-_NON_NUMERIC = pytest.mark.xfail(
-    strict=True,
-    raises=(ValueError, TypeError),
-    reason="design_robust_pid calls float() before its check: a bare ValueError / TypeError that names no argument",
-)
-
-
-@_NON_NUMERIC
 @pytest.mark.parametrize("period", ["abc", None])
 def test_non_numeric_period_is_refused_naming_it(ur5, period):
     """A non-numeric control period raises ParameterError naming control_period."""
@@ -114,7 +106,6 @@ def test_non_numeric_period_is_refused_naming_it(ur5, period):
         design_robust_pid(ur5, period)
 
 
-@_NON_NUMERIC
 @pytest.mark.parametrize("margin", ["abc", None])
 def test_non_numeric_margin_is_refused_naming_it(ur5, margin):
     """A non-numeric margin raises ParameterError naming margin."""

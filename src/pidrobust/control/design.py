@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pidrobust._checks import as_list, per_joint
+from pidrobust._checks import as_list, per_joint, scalar
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
 from pidrobust.control.laws import ComputedTorque, Controller, RobustPID
@@ -322,11 +322,9 @@ def design_robust_pid(
             names the joint and says what to change).
     """
     _need_vector_space(robot)
-    h = float(control_period)
-    if not (math.isfinite(h) and h > 0):
-        raise ParameterError(f"control_period must be a finite number > 0 [s], got {control_period!r}")
-    margin = float(margin)
-    if not (math.isfinite(margin) and margin > 1.0):
+    h = scalar(control_period, "control_period [s]", positive=True)
+    margin = scalar(margin, "margin")
+    if not margin > 1.0:
         raise ParameterError(f"margin must be a finite number > 1, got {margin!r}")
     nv = robot.nv
     names = tuple(robot.joint_names)
@@ -466,9 +464,7 @@ def design_computed_torque(
     nv = robot.nv
     wn_arr = np.broadcast_to(per_joint(wn, "wn", positive=True), (nv,)).copy()
     zeta_arr = np.broadcast_to(per_joint(zeta, "zeta", positive=True), (nv,)).copy()
-    h = float(control_period)
-    if not (math.isfinite(h) and h > 0):
-        raise ParameterError(f"control_period must be a finite number > 0 [s], got {control_period!r}")
+    h = scalar(control_period, "control_period [s]", positive=True)
     kp, kv = wn_arr**2, 2.0 * zeta_arr * wn_arr
     ctrl = ComputedTorque(robot, kp=kp, kv=kv)
     Q = sample_configurations(robot, samples, seed)
