@@ -562,3 +562,21 @@ def test_kernel_equals_the_numpy_methods_of_every_law_and_friction(paper_robot, 
     generic = simulate(dataclasses.replace(base, controller=user_law, friction=user_friction))
     np.testing.assert_allclose(generic.q, compiled.q, rtol=0, atol=1e-10)
     np.testing.assert_allclose(generic.tau, compiled.tau, rtol=1e-9, atol=1e-7)
+
+
+@pytest.mark.parametrize(("control_period", "log_every"), [(None, 1), (None, 7), (5e-4, 10), (5e-4, 3)])
+def test_result_reference_is_the_trajectory_at_the_logged_times(
+    paper_robot, paper_reference, control_period, log_every
+):
+    """Result.q_ref, v_ref, a_ref are the reference sampled at Result.t, whether or not logged steps are control steps."""
+    scenario = Scenario(
+        paper_robot,
+        make_controller("robust-pid"),
+        paper_reference,
+        duration=0.5,
+        control_period=control_period,
+        log_every=log_every,
+    )
+    (res,) = simulate_batch([scenario], chunk_steps=333)  # several chunks, none a multiple of log_every
+    for ours, exact in zip((res.q_ref, res.v_ref, res.a_ref), paper_reference.sample(res.t), strict=True):
+        np.testing.assert_allclose(ours, exact, rtol=0, atol=1e-15)

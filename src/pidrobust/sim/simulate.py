@@ -431,6 +431,10 @@ def _run_batch(
     law, friction_kind = _parameters(scenarios, limits, P)
     any_limit = any(limit is not None for limit in limits)
     references = _rows_of([s.trajectory for s in scenarios], by_value=True)
+    # when every logged step is a control step, the Results' references come from the chunks' samples
+    logged_refs = log_slice = None
+    if timing.log_every % timing.ratio == 0:
+        logged_refs = {key: np.empty((3, timing.samples, nq)) for key in references}
     q_start, v_start, _ = _sample_rows(references, np.zeros(1), np.empty((3, 1, B, nq)))[:, 0]
     for i, s in enumerate(scenarios):
         qi = q_start[i] if s.q0 is None else np.asarray(s.q0, dtype=float)
@@ -483,7 +487,7 @@ def _run_batch(
             errors[i] = SimulationDiverged(n * dt, n, reason, q_i, v_i)
             logged[i] = (n - 1) // timing.log_every + 1
             if on_error == "raise":
-                errors[i].partial_result = _result(scenarios[i], timing, limits[i], i, logged[i], LOG)
+                errors[i].partial_result = _result(scenarios[i], timing, limits[i], i, logged[i], LOG, logged_refs)
                 raise errors[i]
             S[kernel.Q, i] = R[0, k, i]  # park at rest on the reference: finite numbers
             S[kernel.V, i] = 0.0
@@ -497,7 +501,10 @@ def _run_batch(
         t_chunk = np.arange(n0, n1) * dt
         t_ctrl = t_chunk[::ratio]
         last_k = len(t_ctrl) - 1
-        _sample_rows(references, t_ctrl, R)
+        if logged_refs is not None:
+            first_logged = -(-n0 // timing.log_every) * timing.log_every
+            log_slice = ((first_logged - n0) // ratio, timing.log_every // ratio, first_logged // timing.log_every)
+        _sample_rows(references, t_ctrl, R, logged_refs, log_slice)
         _disturbance_rows(disturbances, t_chunk, nv, ws.DIST)
         if measuring:
             for i, (s, rng) in enumerate(zip(scenarios, noise_rngs, strict=True)):
@@ -528,9 +535,8 @@ def _run_batch(
     if newly:
         diverged(timing.steps, last_k)
     out = []
-    sampled: dict = {}
     for i, s in enumerate(scenarios):
-        result = _result(s, timing, limits[i], i, logged[i], LOG, sampled)
+        result = _result(s, timing, limits[i], i, logged[i], LOG, logged_refs)
         if errors[i] is not None:
             errors[i].partial_result = result
             out.append(errors[i])
@@ -628,13 +634,22 @@ def _reference_key(trajectory) -> int | str:
 _BUILTIN_REFERENCES = Trajectory.__module__
 
 
-def _sample_rows(groups: dict, t, out: np.ndarray) -> np.ndarray:
+def _sample_rows(groups: dict, t, out: np.ndarray, logged: dict | None = None, log_slice=None) -> np.ndarray:
     """References at times t (T,) of the rows of ``groups`` (:func:`_rows_of`): q_ref, v_ref, a_ref
-    written into ``out[:, :T]``, shape (3, >= T, B, nq)."""
+    written into ``out[:, :T]``, shape (3, >= T, B, nq).
+
+    With ``logged`` (group key -> (3, samples, nq)) and ``log_slice = (first, step, i0)``, the
+    samples ``first::step`` (the logged steps, which are control steps) also go to the Results'
+    references from log sample i0 on: each reference is sampled once per run.
+    """
     T = t.shape[0]
-    for traj, rows in groups.values():
+    for key, (traj, rows) in groups.items():
         for c, x in enumerate(traj.sample(t)):
             out[c, :T][:, rows] = x[:, None, :]
+            if logged is not None:
+                first, step, i0 = log_slice
+                part = x[first::step]
+                logged[key][c, i0 : i0 + len(part)] = part
     return out
 
 
@@ -652,17 +667,15 @@ def _disturbance_rows(disturbances, t, nv, out: np.ndarray) -> None:
 
 
 def _result(s, timing, limit, row, n, LOG, references: dict | None = None):
-    """The Result of row ``row`` from its first n log samples; ``references`` caches the sampled
-    reference of shared trajectory objects (key: id and n)."""
+    """The Result of row ``row`` from its first n log samples. ``references``: the references the
+    run logged (reference key -> (3, samples, nq)); a reference not in it is sampled here."""
     nv = s.plant.nv
     t = np.arange(n) * timing.log_every * float(s.dt)
-    key = (_reference_key(s.trajectory), int(n))
-    if references is None or key not in references:
-        sampled = s.trajectory.sample(t)
-        if references is None:
-            references = {}
-        references[key] = sampled
-    q_ref, v_ref, a_ref = (x.copy() for x in references[key])
+    key = _reference_key(s.trajectory)
+    if references is not None and key in references:
+        q_ref, v_ref, a_ref = (x[:n].copy() for x in references[key])
+    else:
+        q_ref, v_ref, a_ref = s.trajectory.sample(t)
     return Result(
         t=t,
         q=LOG[kernel.LOG_Q, :n, row].copy(),
