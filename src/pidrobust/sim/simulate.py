@@ -509,23 +509,26 @@ def _run_batch(
         if measuring:
             for i, (s, rng) in enumerate(zip(scenarios, noise_rngs, strict=True)):
                 ws.NZ[0, : len(t_ctrl), i], ws.NZ[1, : len(t_ctrl), i] = s.measurement.draw(rng, len(t_ctrl), nq, nv)
-        for n in range(n0, n1):
-            if fused:
-                newly = step(n, n0, KI, F, D0, D1, D2)
-            else:
-                if python_friction is not None and friction_state and n > 0:
-                    S_Z[:] = python_friction.advance(S_V, S_Z, dt)  # with the v of step n - 1, as the kernel
-                newly = start(n, n0, KI, F, D0, D1, D2, True)
-                local = n - n0
-                if local % ratio == 0:
-                    k = local // ratio
-                    if python_law is not None:
-                        S_MODEL[:] = python_law(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k])
-                    elif nominal is not None:
-                        nominal(S_QM, S_VM, S_PRE, S_SREF, S_MODEL)
-                if python_friction is not None:
-                    S_FRICTION[:] = python_friction.torque(S_V, S_Z)
-                finish(n, n0, KI, F)
+        if fused:  # one compiled call and the plant's Pinocchio calls per step
+            for n in range(n0, n1):
+                if step(n, n0, KI, F, D0, D1, D2):
+                    diverged(n, (n - n0) // ratio)
+                plant_step()
+            continue
+        for n in range(n0, n1):  # the kernel's halves around the Python / nominal terms
+            if python_friction is not None and friction_state and n > 0:
+                S_Z[:] = python_friction.advance(S_V, S_Z, dt)  # with the v of step n - 1, as the kernel
+            newly = start(n, n0, KI, F, D0, D1, D2, True)
+            local = n - n0
+            if local % ratio == 0:
+                k = local // ratio
+                if python_law is not None:
+                    S_MODEL[:] = python_law(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k])
+                elif nominal is not None:
+                    nominal(S_QM, S_VM, S_PRE, S_SREF, S_MODEL)
+            if python_friction is not None:
+                S_FRICTION[:] = python_friction.torque(S_V, S_Z)
+            finish(n, n0, KI, F)
             if newly:
                 diverged(n, (n - n0) // ratio)
             plant_step()
