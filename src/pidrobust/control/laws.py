@@ -85,6 +85,15 @@ class Controller:
         only while ``h * lambda_max(M(q)^-1 D(q)) < 2``."""
         return self.linear_feedback(q)[2]
 
+    def damping_matrices(self, q: np.ndarray, nominal_mass: np.ndarray | None = None) -> np.ndarray:
+        """D(q) [N m s/rad] at configurations q (S, nq), shape (S, nv, nv) (see :meth:`damping_matrix`).
+
+        Args:
+            nominal_mass: a model-based law's nominal M(q) there (S, nv, nv) [kg m^2], when the
+                caller already has it (the simulator caches it); ignored by the other laws.
+        """
+        return np.stack([self.damping_matrix(x) for x in q])
+
     def gains(self) -> dict:
         """The gains, JSON-friendly."""
         return {}
@@ -202,6 +211,14 @@ class _ModelBased(Controller):
     def describe(self):
         return {**super().describe(), "nominal": self.nominal.name}
 
+    def damping_matrices(self, q, nominal_mass=None):
+        M = np.stack([self.nominal.mass_matrix(x) for x in q]) if nominal_mass is None else nominal_mass
+        return self.damping_from_mass(M)
+
+    def damping_from_mass(self, M: np.ndarray) -> np.ndarray:
+        """D [N m s/rad] from the nominal mass matrices M (..., nv, nv) [kg m^2]."""
+        raise NotImplementedError
+
 
 class ComputedTorque(_ModelBased):
     """Classical computed torque: ``tau = M^(q) (a_ref + Kv de + Kp e) + C^(q, v) v + G^(q)``
@@ -226,7 +243,10 @@ class ComputedTorque(_ModelBased):
 
     def linear_feedback(self, q):
         M, nv = self.nominal.mass_matrix(q), q.shape[-1]
-        return M @ _diag(self.kp, nv), np.zeros((nv, nv)), M @ _diag(self.kv, nv)
+        return M @ _diag(self.kp, nv), np.zeros((nv, nv)), self.damping_from_mass(M)
+
+    def damping_from_mass(self, M):
+        return M * np.broadcast_to(self.kv, M.shape[-1:])  # M^ Kv (columns scaled)
 
     def gains(self):
         return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
@@ -273,7 +293,11 @@ class ReferenceErrorLaw(_ModelBased):
     def linear_feedback(self, q):
         M, nv = self.nominal.mass_matrix(q), q.shape[-1]
         kp, kv, k = _diag(self.kp, nv), _diag(self.kv, nv), _diag(self.k, nv)
-        return M @ kp + k @ kv, k @ kp, M @ kv + k
+        return M @ kp + k @ kv, k @ kp, self.damping_from_mass(M)
+
+    def damping_from_mass(self, M):
+        nv = M.shape[-1]
+        return M * np.broadcast_to(self.kv, (nv,)) + _diag(self.k, nv)  # M^ Kv + k
 
     def gains(self):
         out = {"kp": as_list(self.kp), "kv": as_list(self.kv)}

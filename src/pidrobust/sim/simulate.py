@@ -210,7 +210,9 @@ def stability_limit(
         D = controller.damping_matrix(plant.q_home)[None]
     else:
         q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
-        D = np.stack([controller.damping_matrix(q) for q in q_ref])
+        nominal = getattr(controller, "nominal", None)  # a model-based law: its model's M, cached as the plant's
+        nominal_mass = None if nominal is None else _mass_matrices(nominal, trajectory, duration, samples)
+        D = controller.damping_matrices(q_ref, nominal_mass)
     return stable_period(M, D, delay)
 
 
