@@ -1,6 +1,7 @@
 """The simulator: accuracy and order, stability check, divergence, energy, determinism, timing options, bad input."""
 
 import dataclasses
+import json
 import math
 import re
 
@@ -580,3 +581,26 @@ def test_result_reference_is_the_trajectory_at_the_logged_times(
     (res,) = simulate_batch([scenario], chunk_steps=333)  # several chunks, none a multiple of log_every
     for ours, exact in zip((res.q_ref, res.v_ref, res.a_ref), paper_reference.sample(res.t), strict=True):
         np.testing.assert_allclose(ours, exact, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("law", ["robust-pid", "computed-torque", "nonlinear-hinf"])
+def test_one_scenario_on_several_threads_at_once_gives_identical_runs(paper_robot, paper_reference, law):
+    """A Scenario is reentrant: simulated on four threads at once, every run equals the run alone, and the scenario is unchanged."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    scenario = Scenario(
+        paper_robot,
+        make_controller(law, nominal=paper_robot.copy()),
+        paper_reference,
+        duration=0.3,
+        friction=paper.dahl_friction(),
+        disturbance=TD,
+        measurement=Measurement(q_noise=1e-5, seed=3),
+    )
+    before = json.dumps(scenario.describe(), sort_keys=True)
+    alone = simulate(scenario)
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        runs = list(pool.map(lambda _: simulate(scenario), range(8)))
+    for run in runs:
+        _assert_same_result(run, alone)
+    assert json.dumps(scenario.describe(), sort_keys=True) == before

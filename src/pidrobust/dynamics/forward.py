@@ -99,6 +99,9 @@ class BatchDynamics:
             contiguous = rows == list(range(rows[0], rows[0] + len(rows)))
             index = slice(rows[0], rows[0] + len(rows)) if contiguous else np.array(rows)  # a slice is a view
             self.groups.append((index, robot, pool))
+        # each call works on Data of its own: never the Robot's, so that one plant or nominal model
+        # can serve runs on several threads at once
+        self.data = {id(robot): robot.model.createData() for _, robot, _ in self.groups}
         self.single_group = len(self.groups) == 1
         self._unit = np.eye(self.nv)
         self._zero = np.zeros(self.nv)
@@ -132,7 +135,7 @@ class BatchDynamics:
         """
         if pool is None:
             i = rows.start if isinstance(rows, slice) else int(rows[0])
-            out[i] = pin.aba(robot.model, robot.data, q[i], v[i], tau[i], pin.Convention.WORLD)
+            out[i] = pin.aba(robot.model, self.data[id(robot)], q[i], v[i], tau[i], pin.Convention.WORLD)
         else:
             out[rows] = pin.abaInParallel(self.threads, pool, q[rows].T, v[rows].T, tau[rows].T).T
 
@@ -146,10 +149,11 @@ class BatchDynamics:
         """
         nv, n = self.nv, q.shape[0]
         if pool is None:
+            data = self.data[id(robot)]
             for r in range(n):
-                out[:, index[r]] = pin.rnea(robot.model, robot.data, q[r], v[r], self._zero)
+                out[:, index[r]] = pin.rnea(robot.model, data, q[r], v[r], self._zero)
                 for j in range(nv):
-                    out[:, (j + 1) * B + index[r]] = pin.rnea(robot.model, robot.data, q[r], v[r], self._unit[j])
+                    out[:, (j + 1) * B + index[r]] = pin.rnea(robot.model, data, q[r], v[r], self._unit[j])
             return
         reps = nv + 1
         res = pin.rneaInParallel(
@@ -279,9 +283,9 @@ class NominalTerms:
         for (rows, robot, pool), index in zip(self.base.groups, self._index, strict=True):
             if pool is None:
                 for i in index:
-                    out[i] = pin.rnea(robot.model, robot.data, qm[i], v[i], a[i])
+                    out[i] = pin.rnea(robot.model, self.base.data[id(robot)], qm[i], v[i], a[i])
             else:
                 out[rows] = pin.rneaInParallel(self.base.threads, pool, qm[rows].T, v[rows].T, a[rows].T).T
             if self.kind == "reference-error":
                 for i in index:
-                    out[i] += pin.computeCoriolisMatrix(robot.model, robot.data, qm[i], vm[i]) @ sref[i]
+                    out[i] += pin.computeCoriolisMatrix(robot.model, self.base.data[id(robot)], qm[i], vm[i]) @ sref[i]

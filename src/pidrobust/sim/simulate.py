@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -217,6 +218,7 @@ def stability_limit(
 
 
 _MASS_CACHE: dict = {}
+_MASS_LOCK = threading.Lock()  # the check uses the Robot's own Data: one thread at a time
 
 
 def _mass_matrices(plant: Robot, trajectory: Trajectory, duration: float, samples: int) -> np.ndarray:
@@ -224,12 +226,13 @@ def _mass_matrices(plant: Robot, trajectory: Trajectory, duration: float, sample
 
     Cached by plant object and reference value (a batch re-uses them)."""
     key = (id(plant), json.dumps(trajectory.describe(), sort_keys=True), float(duration), samples)
-    if key not in _MASS_CACHE:
-        if len(_MASS_CACHE) >= 64:
-            _MASS_CACHE.pop(next(iter(_MASS_CACHE)))
-        q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
-        _MASS_CACHE[key] = (plant, np.stack([plant.mass_matrix(q) for q in q_ref]))
-    return _MASS_CACHE[key][1]
+    with _MASS_LOCK:
+        if key not in _MASS_CACHE:
+            if len(_MASS_CACHE) >= 64:
+                _MASS_CACHE.pop(next(iter(_MASS_CACHE)))
+            q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
+            _MASS_CACHE[key] = (plant, np.stack([plant.mass_matrix(q) for q in q_ref]))
+        return _MASS_CACHE[key][1]
 
 
 def check_stability(s: Scenario, period: float) -> None:
