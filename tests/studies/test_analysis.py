@@ -327,3 +327,11 @@ def test_cli_bad_arguments_exit_2_with_one_line(argv, capsys):
     code, out, err = run_cli(argv, capsys)
     assert code == 2 and out == ""
     assert err.strip() and err.strip().count("\n") == 0
+
+
+def test_monte_carlo_takes_the_torque_limit_as_an_array():
+    """monte_carlo accepts per-joint torque limits as a NumPy array, like a list."""
+    from pidrobust import analysis
+
+    mc = analysis.monte_carlo("paper", samples=1, duration=0.1, torque_limit=np.array([80.0, 60.0]))
+    assert mc.summary_rows()[0]["runs"] == 1

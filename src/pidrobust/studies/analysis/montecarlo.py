@@ -401,7 +401,11 @@ def monte_carlo(
     if applied is not None:
         shown_limit = tuple(
             float(x)
-            for x in (plant.effort_limit if applied == "urdf" else np.broadcast_to(np.asarray(applied), (plant.nv,)))
+            for x in (
+                plant.effort_limit
+                if isinstance(applied, str) and applied == "urdf"
+                else np.broadcast_to(np.asarray(applied), (plant.nv,))
+            )
         )
     settings = {
         "robot": plant.name,
