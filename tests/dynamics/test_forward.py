@@ -30,7 +30,7 @@ def _one_by_one(plants, q, v, tau):
 
 
 def test_paper_arm_is_a_mimic_model_and_the_others_are_not(arm):
-    """The paper arm takes the mimic (RNEA-column) path, UR5 and the double pendulum take ABA."""
+    """The paper arm takes the mimic (CRBA + nonLinearEffects) path, UR5 and the double pendulum take ABA."""
     assert arm.has_mimic == (arm.entry.key == "paper")
 
 
@@ -112,7 +112,7 @@ def test_inputs_are_not_modified(arm):
 
 
 def test_mimic_model_with_more_than_two_joints_uses_the_cholesky_solve():
-    """Panda with its mimic finger honoured (nv = 8, RNEA columns + Cholesky): RNEA(q, v, a) == tau, alone and batched."""
+    """Panda with its mimic finger honoured (nv = 8, CRBA + Cholesky): RNEA(q, v, a) == tau, alone and batched."""
     arm = pidrobust.load_robot("panda", mimic=True)
     assert arm.has_mimic and arm.nv > 2
     rng = np.random.default_rng(7)

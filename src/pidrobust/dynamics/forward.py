@@ -2,10 +2,11 @@
 
 Rows that share a plant ``Robot`` are computed together: ABA for ordinary models
 (``pinocchio.abaInParallel`` over a ``ModelPool`` when there is more than one row), and for models
-with mimic joints, which ABA does not support (the paper arm's geared rotor), the mass matrix and
-the bias from RNEA calls (``rneaInParallel`` for many rows): ``h = RNEA(q, v, 0)``,
-``M e_j = RNEA(q, v, e_j) - h``, then a linear solve (closed form for 2 joints). A single row uses
-the same algorithms as many rows, so a scenario gives the same numbers alone or in a batch.
+with mimic joints, which ABA does not support (the paper arm's geared rotor), the mass matrix by
+CRBA and the bias ``h = C(q, v) v + G(q)`` by ``nonLinearEffects``, then a linear solve (closed form
+for 2 joints): two Pinocchio calls per row, the cheapest exact route (three RNEA columns cost 1.8x
+as much on the paper arm). A single row uses the same algorithms as many rows, so a scenario gives
+the same numbers alone or in a batch.
 """
 
 from __future__ import annotations
@@ -17,43 +18,33 @@ import os
 import numpy as np
 import pinocchio as pin
 from numba import njit
+from numba.typed import List
 
-__all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "solve_rnea_columns", "solve_rnea_row"]
+__all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "solve_mass_row"]
 
 
-# -- the one solve of M(q) a = tau - h from RNEA outputs (compiled; the simulator's step calls it too)
+# -- the one solve of M(q) a = tau - h (compiled; the simulator's step calls it too)
 @njit(cache=True, error_model="numpy")
-def _solve2(m00, m01, m11, b0, b1, a):
-    """M = [[m00, m01], [m01, m11]], closed form: a = M^-1 b (NaN for a singular / non-finite M)."""
-    det = m00 * m11 - m01 * m01
-    a[0] = (m11 * b0 - m01 * b1) / det
-    a[1] = (m00 * b1 - m01 * b0) / det
+def solve_mass_row(M, h, tau, a):
+    """a = M^-1 (tau - h) [rad/s^2] for one row: M (nv, nv) symmetric [kg m^2], h, tau, a (nv,).
 
-
-@njit(cache=True, error_model="numpy")
-def solve_rnea_row(D0, D1, D2, layout, B, b, tau, a):
-    """Row b's accelerations a (nv,) [rad/s^2] from RNEA outputs and its torque tau (nv,) [N m].
-
-    ``layout`` OUT_RNEA3: D0, D1, D2 are RNEA(q, v, 0), RNEA(q, v, e_1), RNEA(q, v, e_2) of one row,
-    each (2, 1); OUT_RNEA_COLUMNS: D0 holds h in column b and ``M e_j + h`` in column (j + 1) B + b
-    (shape (nv, (nv + 1) B); D1, D2 unused). ``M`` is symmetrized for nv > 2 (closed form for 2).
+    Closed form for 2 joints; otherwise M = L L^T by Cholesky (lower triangle of M) and two
+    triangular solves. A singular or non-finite M (a diverged state) gives NaN or inf, which the
+    simulator reports.
     """
     nv = a.shape[0]
-    if layout == OUT_RNEA3:
-        h0, h1 = D0[0, 0], D0[1, 0]
-        _solve2(D1[0, 0] - h0, D2[0, 0] - h0, D2[1, 0] - h1, tau[0] - h0, tau[1] - h1, a)
-        return
     if nv == 2:
-        h0, h1 = D0[0, b], D0[1, b]
-        _solve2(D0[0, B + b] - h0, D0[0, 2 * B + b] - h0, D0[1, 2 * B + b] - h1, tau[0] - h0, tau[1] - h1, a)
+        m00, m01, m11 = M[0, 0], M[1, 0], M[1, 1]
+        b0, b1 = tau[0] - h[0], tau[1] - h[1]
+        det = m00 * m11 - m01 * m01
+        a[0] = (m11 * b0 - m01 * b1) / det
+        a[1] = (m00 * b1 - m01 * b0) / det
         return
-    # M (symmetrized) = L L^T by Cholesky, then two triangular solves; a non-positive pivot (a
-    # diverged, non-finite state) gives NaN, which the simulator reports
     L = np.empty((nv, nv))
     for i in range(nv):
-        a[i] = tau[i] - D0[i, b]
+        a[i] = tau[i] - h[i]
         for j in range(i + 1):
-            m = 0.5 * ((D0[i, (j + 1) * B + b] - D0[i, b]) + (D0[j, (i + 1) * B + b] - D0[j, b]))
+            m = M[i, j]
             for k in range(j):
                 m -= L[i, k] * L[j, k]
             L[i, j] = math.sqrt(m) if i == j else m / L[j, j]
@@ -65,14 +56,6 @@ def solve_rnea_row(D0, D1, D2, layout, B, b, tau, a):
         for k in range(i + 1, nv):
             a[i] -= L[k, i] * a[k]
         a[i] /= L[i, i]
-
-
-@njit(cache=True, error_model="numpy")
-def solve_rnea_columns(columns, tau, a):
-    """Every row's accelerations a (B, nv) from the OUT_RNEA_COLUMNS layout and torques tau (B, nv)."""
-    B = tau.shape[0]
-    for b in range(B):
-        solve_rnea_row(columns, columns, columns, OUT_RNEA_COLUMNS, B, b, tau[b], a[b])
 
 
 class BatchDynamics:
@@ -103,27 +86,17 @@ class BatchDynamics:
         # can serve runs on several threads at once
         self.data = {id(robot): robot.model.createData() for _, robot, _ in self.groups}
         self.single_group = len(self.groups) == 1
-        self._unit = np.eye(self.nv)
-        self._zero = np.zeros(self.nv)
-        self._acc_cache: dict[int, np.ndarray] = {}
-
-    def _accelerations(self, n: int) -> np.ndarray:
-        """Rows 0 (n times), then e_1 (n times), ..., e_nv: shape ((nv + 1) n, nv), cached per n."""
-        if n not in self._acc_cache:
-            self._acc_cache[n] = np.repeat(np.vstack([np.zeros(self.nv), self._unit]), n, axis=0)
-        return self._acc_cache[n]
 
     def __call__(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations [rad/s^2], shape (B, nv), for q (B, nq), v (B, nv), tau (B, nv)."""
         a = np.empty((self.B, self.nv))
         for rows, robot, pool in self.groups:
             if robot.has_mimic:
-                n = len(np.arange(self.B)[rows])
-                columns = np.empty((self.nv, (self.nv + 1) * n))
-                self.rnea_columns(robot, pool, q[rows], v[rows], columns, np.arange(n), n)
-                a_rows = np.empty((n, self.nv))
-                solve_rnea_columns(columns, np.ascontiguousarray(tau[rows]), a_rows)
-                a[rows] = a_rows
+                data = self.data[id(robot)]
+                for i in np.arange(self.B)[rows]:
+                    pin.crba(robot.model, data, q[i])
+                    pin.nonLinearEffects(robot.model, data, q[i], v[i])
+                    solve_mass_row(data.M, data.nle, np.ascontiguousarray(tau[i]), a[i])
             else:
                 self.aba(rows, robot, pool, q, v, tau, a)
         return a
@@ -139,47 +112,24 @@ class BatchDynamics:
         else:
             out[rows] = pin.abaInParallel(self.threads, pool, q[rows].T, v[rows].T, tau[rows].T).T
 
-    def rnea_columns(self, robot, pool, q, v, out: np.ndarray, index: np.ndarray, B: int) -> None:
-        """``h = RNEA(q, v, 0)`` of row i into ``out[:, index[i]]`` and ``M e_j + h = RNEA(q, v, e_j)``
-        into ``out[:, (j + 1) B + index[i]]``, for the n rows of q, v (n, nv) on one plant.
 
-        One ``rneaInParallel`` call for the rows repeated nv + 1 times (accelerations 0, e_1, ...,
-        e_nv; each parallel call costs a thread wake-up), or nv + 1 ``rnea`` calls for one row: the
-        same algorithm either way, so a row gives the same numbers alone and in a batch.
-        """
-        nv, n = self.nv, q.shape[0]
-        if pool is None:
-            data = self.data[id(robot)]
-            for r in range(n):
-                out[:, index[r]] = pin.rnea(robot.model, data, q[r], v[r], self._zero)
-                for j in range(nv):
-                    out[:, (j + 1) * B + index[r]] = pin.rnea(robot.model, data, q[r], v[r], self._unit[j])
-            return
-        reps = nv + 1
-        res = pin.rneaInParallel(
-            self.threads, pool, np.tile(q, (reps, 1)).T, np.tile(v, (reps, 1)).T, self._accelerations(n).T
-        )
-        for j in range(reps):
-            out[:, j * B + index] = res[:, j * n : (j + 1) * n]
-
-
-#: Layouts of :meth:`BatchDynamics.outputs` (as :mod:`pidrobust.sim.kernel` reads them).
-OUT_ACC, OUT_RNEA3, OUT_RNEA_COLUMNS = range(3)
+#: Layouts of :class:`PlantOutputs` (as :mod:`pidrobust.sim.kernel` reads them).
+OUT_ACC, OUT_MASS = range(2)
 
 
 class PlantOutputs:
     """The Pinocchio calls of one physics step of B plants, written where the compiled step reads them.
 
     Built on :class:`BatchDynamics`'s grouping (rows on the same plant object share one parallel
-    call). For state arrays ``q``, ``v``, ``tau`` of shape (B, nv), :meth:`__call__` makes the calls
-    and returns ``(D0, D1, D2)`` in the layout ``kind``:
+    call). For state arrays ``q``, ``v``, ``tau`` of shape (B, nv), :meth:`__call__` makes the calls;
+    the compiled step reads their outputs from ``(MS, HS)``, in the layout ``kind``:
 
-    - ``OUT_ACC`` (models without mimic joints): D0 = accelerations, (nv, B), by ABA (WORLD
-      convention, as ``abaInParallel``; a single row reads ``data.ddq`` in place: no copy);
-    - ``OUT_RNEA3`` (a single 2-joint mimic model, the paper arm): D0, D1, D2 = ``RNEA(q, v, 0)``,
-      ``RNEA(q, v, e_1)``, ``RNEA(q, v, e_2)``, each (2, 1), read in place from three ``Data``;
-    - ``OUT_RNEA_COLUMNS`` (other mimic cases): D0 = h in column b, ``M e_j + h`` in column
-      (j + 1) B + b, shape (nv, (nv + 1) B) (``rneaInParallel`` on the rows repeated nv + 1 times).
+    - ``OUT_ACC`` (models without mimic joints): ``HS[b]`` = row b's accelerations (nv,) by ABA
+      (WORLD convention, as ``abaInParallel``; a single row reads ``data.ddq`` in place: no copy);
+      MS is unused;
+    - ``OUT_MASS`` (models with mimic joints): ``MS[b]`` = ``M(q_b)`` (nv, nv) by CRBA and
+      ``HS[b]`` = ``h(q_b, v_b)`` (nv,) by ``nonLinearEffects``, each read in place from row b's own
+      ``Data`` (a (1, ·) array view for one row, a numba typed list of views for several).
 
     A row gives the same numbers alone and in a batch: the same algorithm serves both.
 
@@ -198,32 +148,31 @@ class PlantOutputs:
 
             raise ParameterError("a batch cannot mix plants with and without mimic joints; split it")
         self._row0 = (q[0], v[0], tau[0])  # persistent (nv,) views of row 0
-        self._index = {id(robot): np.arange(B)[rows] for rows, robot, _ in self.base.groups}
-        robot = plants[0]
+        self._model = plants[0].model
+        unused = np.zeros((1, 1, 1))
         if not mimic:
             self.kind = OUT_ACC
             if B == 1:
-                self._data = robot.model.createData()
-                self.D = (self._data.ddq.reshape(nv, 1),) * 3
+                self._data = self._model.createData()
+                self.MS, self.HS = unused, self._data.ddq.reshape(1, nv)
             else:
                 self._acc = np.empty((B, nv))
-                self.D = (self._acc.T,) * 3  # (nv, B) views
-        elif B == 1 and nv == 2:
-            self.kind = OUT_RNEA3
-            self._datas = [robot.model.createData() for _ in range(3)]
-            self._unit = [np.zeros(2), np.array([1.0, 0.0]), np.array([0.0, 1.0])]
-            self.D = tuple(d.tau.reshape(2, 1) for d in self._datas)
+                self.MS, self.HS = unused, self._acc
         else:
-            self.kind = OUT_RNEA_COLUMNS
-            self._buffer = np.empty((nv, (nv + 1) * B))
-            self.D = (self._buffer,) * 3
-        self._model = robot.model
+            self.kind = OUT_MASS
+            # one Data per row (rows on one plant share its model), read in place by the step
+            self._rows = [(p.model, p.model.createData(), q[b], v[b]) for b, p in enumerate(plants)]
+            datas = [data for _, data, _, _ in self._rows]
+            if B == 1:
+                self.MS, self.HS = datas[0].M.reshape(1, nv, nv), datas[0].nle.reshape(1, nv)
+            else:
+                self.MS, self.HS = List([d.M for d in datas]), List([d.nle for d in datas])
         self.call = self._specialized()
 
-    def __call__(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Make this step's Pinocchio calls on the current q, v, tau; returns (D0, D1, D2)."""
+    def __call__(self):
+        """Make this step's Pinocchio calls on the current q, v, tau; returns (MS, HS)."""
         self.call()
-        return self.D
+        return self.MS, self.HS
 
     def _specialized(self):
         """The cheapest callable that makes this step's calls (the simulator calls it every step)."""
@@ -231,17 +180,6 @@ class PlantOutputs:
         if self.kind == OUT_ACC and B == 1:  # one C call, no Python frame
             q0, v0, t0 = self._row0
             return functools.partial(pin.aba, model, self._data, q0, v0, t0, pin.Convention.WORLD)
-        if self.kind == OUT_RNEA3:
-            q0, v0, _ = self._row0
-            (d0, d1, d2), (a0, a1, a2) = self._datas, self._unit
-            rnea = pin.rnea
-
-            def rnea3():
-                rnea(model, d0, q0, v0, a0)
-                rnea(model, d1, q0, v0, a1)
-                rnea(model, d2, q0, v0, a2)
-
-            return rnea3
         if self.kind == OUT_ACC:
 
             def aba_groups():
@@ -249,12 +187,23 @@ class PlantOutputs:
                     self.base.aba(rows, robot, pool, self.q, self.v, self.tau, self._acc)
 
             return aba_groups
+        crba, nle = pin.crba, pin.nonLinearEffects
+        if B == 1:
+            ((model, data, q0, v0),) = self._rows
 
-        def rnea_columns():
-            for rows, robot, pool in self.base.groups:
-                self.base.rnea_columns(robot, pool, self.q[rows], self.v[rows], self._buffer, self._index[id(robot)], B)
+            def mass_terms_one():
+                crba(model, data, q0)
+                nle(model, data, q0, v0)
 
-        return rnea_columns
+            return mass_terms_one
+        rows = self._rows
+
+        def mass_terms():
+            for model, data, qb, vb in rows:
+                crba(model, data, qb)
+                nle(model, data, qb, vb)
+
+        return mass_terms
 
 
 class NominalTerms:

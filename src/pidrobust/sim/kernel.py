@@ -21,11 +21,11 @@ PID, PID). Between the calls Python makes the Pinocchio calls the plant and the 
 need. ``NUMBA_DISABLE_JIT=1`` runs the same code as plain Python; compiled functions are cached
 on disk (numba's ``cache=True``).
 
-The plant's Pinocchio outputs arrive as three 2-D arrays ``D0, D1, D2``, by ``K[K_DYN]``:
-``DYN_ACC``: D0 holds the accelerations, shape (nv, B) (ABA); ``DYN_RNEA3``: D0, D1, D2 hold
-``RNEA(q, v, 0)``, ``RNEA(q, v, e_1)``, ``RNEA(q, v, e_2)`` of one row, each (2, 1) (a 2-joint
-mimic model alone); ``DYN_RNEA_COLUMNS``: D0 holds, for every row b, ``h`` in column b and the
-mass-matrix column j + h in column (j + 1) B + b, shape (nv, (nv + 1) B) (mimic models).
+The plant's Pinocchio outputs arrive as ``MS, HS``, read by row (``MS[b]``, ``HS[b]``), by
+``K[K_DYN]``: ``DYN_ACC``: ``HS[b]`` holds row b's accelerations (nv,) (ABA; MS unused);
+``DYN_MASS`` (mimic models): ``MS[b]`` holds ``M(q_b)`` (nv, nv) and ``HS[b]`` ``h(q_b, v_b)`` (nv,)
+(CRBA and ``nonLinearEffects``). Each is a 3-D / 2-D array, or for several mimic rows a numba
+typed list of the rows' arrays (see :class:`pidrobust.dynamics.forward.PlantOutputs`).
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ import math
 import numpy as np
 from numba import njit
 
-from pidrobust.dynamics.forward import OUT_ACC, OUT_RNEA3, OUT_RNEA_COLUMNS, solve_rnea_row
+from pidrobust.dynamics.forward import OUT_ACC, OUT_MASS, solve_mass_row
 
 __all__ = ["FRICTION_KINDS", "LAW_KINDS", "N_INT", "N_PARAM", "N_STATE", "Workspace", "finish", "start", "step"]
 
@@ -63,7 +63,7 @@ LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-er
 FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE, FR_PYTHON = range(6)
 FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
 #: Plant output layouts (module notes).
-DYN_ACC, DYN_RNEA3, DYN_RNEA_COLUMNS = OUT_ACC, OUT_RNEA3, OUT_RNEA_COLUMNS
+DYN_ACC, DYN_MASS = OUT_ACC, OUT_MASS
 #: Log channels of ``LOG`` (5, samples, B, nv).
 LOG_Q, LOG_V, LOG_TAU, LOG_FRICTION, LOG_DISTURBANCE = range(5)
 
@@ -127,20 +127,21 @@ def _quantize(x, resolution):
 
 
 @njit(cache=True, error_model="numpy")
-def _accelerations(K, S, D0, D1, D2, b, a):
+def _accelerations(K, S, MS, HS, b, a):
     """Row b's joint accelerations [rad/s^2] into a (nv,) from the plant's Pinocchio outputs."""
     if K[K_DYN] == DYN_ACC:
+        acc = HS[b]
         for j in range(S.shape[2]):
-            a[j] = D0[j, b]
+            a[j] = acc[j]
     else:
-        solve_rnea_row(D0, D1, D2, K[K_DYN], S.shape[1], b, S[TOTAL, b], a)
+        solve_mass_row(MS[b], HS[b], S[TOTAL, b], a)
 
 
 @njit(cache=True, error_model="numpy")
-def _start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed):
+def _start(n, n0, K, FS, S, P, R, NZ, MS, HS, alive, died, tick_allowed):
     """Finish physics step n - 1 (n >= 1), then, on a control tick, measure and form pre-terms.
 
-    Finishing: the accelerations from the Pinocchio outputs D0..D2, the friction state, then
+    Finishing: the accelerations from the Pinocchio outputs MS, HS, the friction state, then
     ``v += dt a`` and ``q += dt v``; a live row whose state is non-finite or beyond P[BOUND] is
     marked ``alive[b] = False``, ``died[b] = n`` (the caller reports its state and parks it).
     On a tick (``(n - n0) % ratio == 0``): S[QM], S[VM] = the state + noise NZ[:, k], quantized;
@@ -165,7 +166,7 @@ def _start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed):
             if not alive[b]:
                 continue
             a = S[ACC, b]
-            _accelerations(K, S, D0, D1, D2, b, a)
+            _accelerations(K, S, MS, HS, b, a)
             bound = P[BOUND, b, 0]
             ok = True
             for j in range(nv):
@@ -347,10 +348,10 @@ def _unpack(KI, F):
 
 
 @njit(cache=True, error_model="numpy")
-def start(n, n0, KI, F, D0, D1, D2, tick_allowed):
+def start(n, n0, KI, F, MS, HS, tick_allowed):
     """:func:`_start` on a :class:`Workspace` (KI, F). Returns the rows that diverged at step n."""
     S, P, FS, R, NZ, DIST, LOG, alive, died = _unpack(KI, F)
-    return _start(n, n0, KI, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed)
+    return _start(n, n0, KI, FS, S, P, R, NZ, MS, HS, alive, died, tick_allowed)
 
 
 @njit(cache=True, error_model="numpy")
@@ -361,10 +362,10 @@ def finish(n, n0, KI, F):
 
 
 @njit(cache=True, error_model="numpy")
-def step(n, n0, KI, F, D0, D1, D2):
+def step(n, n0, KI, F, MS, HS):
     """:func:`start` then :func:`finish`: one compiled call per physics step for laws that need no
     Pinocchio term in between. Returns the number of rows that diverged at step n."""
     S, P, FS, R, NZ, DIST, LOG, alive, died = _unpack(KI, F)
-    newly = _start(n, n0, KI, FS, S, P, R, NZ, D0, D1, D2, alive, died, True)
+    newly = _start(n, n0, KI, FS, S, P, R, NZ, MS, HS, alive, died, True)
     _finish(n, n0, KI, FS, S, P, R, DIST, LOG)
     return newly

@@ -476,8 +476,8 @@ def _run_batch(
     errors: list = [None] * B
     logged = np.full(B, timing.samples, dtype=np.int64)
     KI, F, R = ws.KI, ws.F, ws.R
-    D0, D1, D2 = plant.D
-    plant_step = plant.call  # the plant's Pinocchio calls, written in place into D0..D2
+    MS, HS = plant.MS, plant.HS
+    plant_step = plant.call  # the plant's Pinocchio calls, written in place where MS, HS read
     S_QM, S_VM, S_PRE, S_SREF, S_MODEL = (S[x] for x in (kernel.QM, kernel.VM, kernel.PRE, kernel.SREF, kernel.MODEL))
     step, start, finish = kernel.step, kernel.start, kernel.finish
     disturbances = [s.disturbance for s in scenarios]
@@ -516,14 +516,14 @@ def _run_batch(
                 ws.NZ[0, : len(t_ctrl), i], ws.NZ[1, : len(t_ctrl), i] = s.measurement.draw(rng, len(t_ctrl), nq, nv)
         if fused:  # one compiled call and the plant's Pinocchio calls per step
             for n in range(n0, n1):
-                if step(n, n0, KI, F, D0, D1, D2):
+                if step(n, n0, KI, F, MS, HS):
                     diverged(n, (n - n0) // ratio)
                 plant_step()
             continue
         for n in range(n0, n1):  # the kernel's halves around the Python / nominal terms
             if python_friction is not None and friction_state and n > 0:
                 S_Z[:] = python_friction.advance(S_V, S_Z, dt)  # with the v of step n - 1, as the kernel
-            newly = start(n, n0, KI, F, D0, D1, D2, True)
+            newly = start(n, n0, KI, F, MS, HS, True)
             local = n - n0
             if local % ratio == 0:
                 k = local // ratio
@@ -539,7 +539,7 @@ def _run_batch(
             plant_step()
     if python_friction is not None and friction_state:
         S_Z[:] = python_friction.advance(S_V, S_Z, dt)
-    newly = start(timing.steps, n0, KI, F, D0, D1, D2, False)
+    newly = start(timing.steps, n0, KI, F, MS, HS, False)
     if newly:
         diverged(timing.steps, last_k)
     out = []
