@@ -81,15 +81,26 @@ def cmd_view(args: argparse.Namespace) -> int:
     port = mv.DEFAULT_PORT if args.port is None else args.port
     with mv.MeshcatView(robot, live=True, port=port) as view:
         _fill(view, robot, result, args.q, animation)
-        if args.port is not None and args.port not in (0, view.server.port):
-            print(f"port {args.port} is taken; using {view.server.port}")
-        print(f"Meshcat view of {robot.name!r}: {view.url}")
-        if result is not None:
-            print(f"animation: {view.duration:.3g} s at speed {args.speed:g} (Animations panel: play / pause / scrub)")
-        print("serving on 127.0.0.1 only; press Ctrl-C to stop", flush=True)
-        if args.open:
-            view.open()
-        return _serve(view)
+        # the stop signals are caught before the URL is printed: a Ctrl-C at any moment after it stops cleanly
+        previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            if args.port is not None and args.port not in (0, view.server.port):
+                print(f"port {args.port} is taken; using {view.server.port}")
+            print(f"Meshcat view of {robot.name!r}: {view.url}")
+            if result is not None:
+                print(
+                    f"animation: {view.duration:.3g} s at speed {args.speed:g} (Animations panel: play / pause / scrub)"
+                )
+            print("serving on 127.0.0.1 only; press Ctrl-C to stop", flush=True)
+            if args.open:
+                view.open()
+            return _serve(view)
+        except KeyboardInterrupt:
+            print("stopped", flush=True)
+            return 0
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
 
 
 def _fill(view, robot, result, q, animation: dict) -> None:
@@ -99,24 +110,18 @@ def _fill(view, robot, result, q, animation: dict) -> None:
         view.animate(result, **animation)
 
 
+def _stop(signum, frame):
+    """SIGINT / SIGTERM: stop serving. SIGINT too: a shell starts background jobs with SIGINT
+    ignored, and this command is meant to stop on it."""
+    raise KeyboardInterrupt
+
+
 def _serve(view) -> int:
-    """Wait until interrupted (Ctrl-C, SIGTERM) or until the server dies."""
+    """Wait until the server dies (interrupts arrive as KeyboardInterrupt, see :func:`_stop`)."""
     from pidrobust.exceptions import ViewerError
 
-    def stop(signum, frame):
-        raise KeyboardInterrupt
-
-    # SIGINT too: a shell starts background jobs with SIGINT ignored, and this command is meant to stop on it.
-    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        while view.server.alive:
-            time.sleep(0.2)
-    except KeyboardInterrupt:
-        print("stopped", flush=True)
-        return 0
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    while view.server.alive:
+        time.sleep(0.2)
     raise ViewerError(f"the Meshcat server exited unexpectedly; its log: {view.server.log!r}")
 
 

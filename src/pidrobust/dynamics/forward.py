@@ -24,7 +24,7 @@ __all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "solve_mass_row"]
 
 
 # -- the one solve of M(q) a = tau - h (compiled; the simulator's step calls it too)
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def solve_mass_row(M, h, tau, a):
     """a = M^-1 (tau - h) [rad/s^2] for one row: M (nv, nv) symmetric [kg m^2], h, tau, a (nv,).
 

@@ -2,11 +2,13 @@
 the delay, semi-implicit Euler, the divergence check and the logging, written once as
 numba-compiled functions over stacked (B, nv) arrays.
 
-A run's whole state is one array ``S`` of shape (N_STATE, B, nv) (slots below); its parameters are
-one array ``P`` of shape (N_PARAM, B, nv), the integer settings ``K`` and the float settings
-``FS``; with the chunk's references ``R``, noise ``NZ``, disturbances ``DIST`` and the log ``LOG``
-they are views of the two buffers of a :class:`Workspace`, so that a compiled call takes four
-arrays and the plant's outputs (numba's dispatcher costs about 0.1 us per array argument).
+Everything a run reads and writes is one float array ``G`` of shape (rows, B, nv), each row a
+(B, nv) table: the state slots (``Q`` .. ``ACC``), the parameter slots (``L0`` .. ``BOUND``), the
+settings (``DT`` .. ``VRES``, the same value in every cell), then the chunk's references (q_ref,
+v_ref, a_ref at control rate), measurement noise (q, v), disturbances, and the log (5 channels);
+the integer settings, sizes, row offsets and the rows' alive / died flags are one int array ``KI``
+(:class:`Workspace`). A compiled call thus takes two arrays and the plant's outputs, and makes no
+view of them (numba's dispatcher costs about 0.05-0.1 us per array argument).
 Nothing here touches a Python object. Per physics step n the loop in :mod:`pidrobust.sim.simulate`
 calls
 
@@ -14,7 +16,7 @@ calls
                   state, v, q, divergence), then on a control tick measure and form the law's
                   pre-terms
     finish(...)   on a control tick the law, saturation, anti-windup and delay; then the friction
-                  torque, the log and the torque the plant receives (S[TOTAL])
+                  torque, the log and the torque the plant receives (G[TOTAL])
 
 or :func:`step` (both in one call) when the law needs no Pinocchio term between them (robust
 PID, PID). Between the calls Python makes the Pinocchio calls the plant and the model-based laws
@@ -37,19 +39,31 @@ from numba import njit
 
 from pidrobust.dynamics.forward import OUT_ACC, OUT_MASS, solve_mass_row
 
-__all__ = ["FRICTION_KINDS", "LAW_KINDS", "N_INT", "N_PARAM", "N_STATE", "Workspace", "finish", "start", "step"]
+__all__ = [
+    "FRICTION_KINDS",
+    "LAW_KINDS",
+    "N_FIXED",
+    "N_INT",
+    "N_PARAM",
+    "N_STATE",
+    "Workspace",
+    "finish",
+    "start",
+    "step",
+]
 
-# -- state slots S[slot, row, joint]
+# -- state slots G[slot, row, joint]
 Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL, ACC = range(14)
 N_STATE = 14
-# -- parameter slots P[slot, row, joint]
-L0, L1, L2, L3, F0, F1, F2, F3, F4, F5, LIMIT, BOUND = range(12)
+# -- parameter slots G[slot, row, joint] (after the state's)
+L0, L1, L2, L3, F0, F1, F2, F3, F4, F5, LIMIT, BOUND = range(N_STATE, N_STATE + 12)
 N_PARAM = 12
+# -- float settings, read at G[slot, 0, 0]: physics step [s], control period [s], encoder / velocity resolution
+DT, PERIOD, QRES, VRES = range(N_STATE + N_PARAM, N_STATE + N_PARAM + 4)
+N_FIXED = N_STATE + N_PARAM + 4
 # -- integer settings K[...]
 K_LAW, K_FRICTION, K_DYN, K_RATIO, K_LOG_EVERY, K_DELAY, K_LIMITED, K_MEASURING, K_USES_INTEGRAL = range(9)
 N_INT = 9
-# -- float settings FS[...]: physics step [s], control period [s], encoder / velocity resolution
-FS_DT, FS_PERIOD, FS_QRES, FS_VRES = range(4)
 
 #: Law kinds. The robust PID (L0 = m_hat, L1 = Kd, L2 = Kp, L3 = Ki): m_hat a_ref + Kd de + Kp e + Ki I;
 #: PID (L1 = Kd, L2 = Kp, L3 = Ki); PD + gravity (L1 = Kd, L2 = Kp, model term G^); computed torque
@@ -58,7 +72,7 @@ FS_DT, FS_PERIOD, FS_QRES, FS_VRES = range(4)
 LAW_ROBUST_PID, LAW_PID, LAW_PD_GRAVITY, LAW_COMPUTED_TORQUE, LAW_REFERENCE_ERROR, LAW_PYTHON = range(6)
 LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-error", "python")
 #: Friction kinds (parameters F0.. as in :func:`_friction_torque`).
-#: A user's Friction subclass ("python") has its torque written into S[FRICTION] by the loop (and
+#: A user's Friction subclass ("python") has its torque written into G[FRICTION] by the loop (and
 #: its state advanced there), the generic path.
 FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE, FR_PYTHON = range(6)
 FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
@@ -68,7 +82,7 @@ DYN_ACC, DYN_MASS = OUT_ACC, OUT_MASS
 LOG_Q, LOG_V, LOG_TAU, LOG_FRICTION, LOG_DISTURBANCE = range(5)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _sign(x, smoothing):
     """sgn(x) (sgn(0) = 0), or tanh(x / smoothing) for smoothing > 0."""
     if smoothing > 0.0:
@@ -80,13 +94,13 @@ def _sign(x, smoothing):
     return x  # 0 (or nan)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _stribeck(v, fc, fs, vs):
     """The Stribeck curve g(v) = Fc + (Fs - Fc) exp(-(v / vs)^2) [N m]."""
     return fc + (fs - fc) * math.exp(-((v / vs) ** 2))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _friction_torque(kind, P, S, b, j):
     """Friction torque [N m] of row b, joint j at the plant's v and z (Eq. 1's sign convention)."""
     v = S[V, b, j]
@@ -106,7 +120,7 @@ def _friction_torque(kind, P, S, b, j):
     return 0.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _advance_friction_state(kind, P, S, b, j, dt):
     """The exact solution of Dahl's / LuGre's state equation for v held over dt (stable at any dt)."""
     v = S[V, b, j]
@@ -119,180 +133,198 @@ def _advance_friction_state(kind, P, S, b, j, dt):
         S[Z, b, j] = z_ss + (S[Z, b, j] - z_ss) * math.exp(-(P[F0, b, j] / g) * abs(v) * dt)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _quantize(x, resolution):
     if resolution > 0.0:
         return np.round(x / resolution) * resolution
     return x
 
 
-@njit(cache=True, error_model="numpy")
-def _accelerations(K, S, MS, HS, b, a):
+@njit(cache=True, error_model="numpy", inline="always")
+def _accelerations(K, G, MS, HS, b, a):
     """Row b's joint accelerations [rad/s^2] into a (nv,) from the plant's Pinocchio outputs."""
     if K[K_DYN] == DYN_ACC:
         acc = HS[b]
-        for j in range(S.shape[2]):
+        for j in range(G.shape[2]):
             a[j] = acc[j]
     else:
-        solve_mass_row(MS[b], HS[b], S[TOTAL, b], a)
+        solve_mass_row(MS[b], HS[b], G[TOTAL, b], a)
 
 
 @njit(cache=True, error_model="numpy")
-def _start(n, n0, K, FS, S, P, R, NZ, MS, HS, alive, died, tick_allowed):
+def start(n, n0, KI, G, MS, HS, tick_allowed):
     """Finish physics step n - 1 (n >= 1), then, on a control tick, measure and form pre-terms.
 
     Finishing: the accelerations from the Pinocchio outputs MS, HS, the friction state, then
-    ``v += dt a`` and ``q += dt v``; a live row whose state is non-finite or beyond P[BOUND] is
-    marked ``alive[b] = False``, ``died[b] = n`` (the caller reports its state and parks it).
-    On a tick (``(n - n0) % ratio == 0``): S[QM], S[VM] = the state + noise NZ[:, k], quantized;
-    computed torque's acceleration or Eq. 5's qdd_r into S[PRE] and its s into S[SREF].
+    ``v += dt a`` and ``q += dt v``; a live row whose state is non-finite or beyond G[BOUND] is
+    marked alive = 0, died = n in KI (the caller reports its state and parks it).
+    On a tick (``(n - n0) % ratio == 0``): G[QM], G[VM] = the state + the chunk's noise, quantized;
+    computed torque's acceleration or Eq. 5's qdd_r into G[PRE] and its s into G[SREF].
 
     Args:
-        n: the physics step to start; n0: the first step of this chunk; tick_allowed: False for
-            the call that only finishes the last step.
-        R: the chunk's references at control rate, (3, T_ctrl, B, nv): q_ref, v_ref, a_ref.
-        NZ: the chunk's measurement noise, (2, T_ctrl, B, nv) (q, v), or any array when not measuring.
+        n: the physics step to start; n0: the first step of this chunk; KI, G: a :class:`Workspace`'s
+            arrays; MS, HS: the plant's outputs (module notes); tick_allowed: False for the call
+            that only finishes the last step.
     Returns:
         the number of rows that diverged at this step.
     """
-    B, nv = S.shape[1], S.shape[2]
-    dt = FS[FS_DT]
+    B, nv = G.shape[1], G.shape[2]
+    dt = G[DT, 0, 0]
+    ratio = KI[K_RATIO]
     local = n - n0
-    k = local // K[K_RATIO]
+    k = local // ratio
     newly = 0
     if n > 0:
-        fkind = K[K_FRICTION]
+        fkind = KI[K_FRICTION]
+        o_alive = KI[O_ALIVE]
         for b in range(B):
-            if not alive[b]:
+            if KI[o_alive + b] == 0:
                 continue
-            a = S[ACC, b]
-            _accelerations(K, S, MS, HS, b, a)
-            bound = P[BOUND, b, 0]
+            a = G[ACC, b]
+            _accelerations(KI, G, MS, HS, b, a)
+            bound = G[BOUND, b, 0]
             ok = True
             for j in range(nv):
                 if fkind == FR_DAHL or fkind == FR_LUGRE:
-                    _advance_friction_state(fkind, P, S, b, j, dt)
-                vj = S[V, b, j] + dt * a[j]
-                qj = S[Q, b, j] + dt * vj
-                S[V, b, j] = vj
-                S[Q, b, j] = qj
+                    _advance_friction_state(fkind, G, G, b, j, dt)
+                vj = G[V, b, j] + dt * a[j]
+                qj = G[Q, b, j] + dt * vj
+                G[V, b, j] = vj
+                G[Q, b, j] = qj
                 if not (abs(vj) < bound and abs(qj) < bound):
                     ok = False
             if not ok:  # the caller reads the bad state, then parks the row at rest (its log ends here)
-                alive[b] = 0
-                died[b] = n
+                KI[o_alive + b] = 0
+                KI[o_alive + B + b] = n
                 newly += 1
-    if not tick_allowed or local % K[K_RATIO] != 0:
+    if not tick_allowed or local % ratio != 0:
         return newly
-    law = K[K_LAW]
-    measuring = K[K_MEASURING] != 0
-    period = FS[FS_PERIOD]
+    law = KI[K_LAW]
+    measuring = KI[K_MEASURING] != 0
+    period = G[PERIOD, 0, 0]
+    q_res, v_res = G[QRES, 0, 0], G[VRES, 0, 0]
+    tc, tcn = KI[H_TC], KI[H_TCN]
+    r_q, r_v, r_a = KI[O_R] + k, KI[O_R] + tc + k, KI[O_R] + 2 * tc + k
+    z_q, z_v = KI[O_NZ] + k, KI[O_NZ] + tcn + k
     for b in range(B):
         for j in range(nv):
             if measuring:
-                qm = _quantize(S[Q, b, j] + NZ[0, k, b, j], FS[FS_QRES])
-                vm = _quantize(S[V, b, j] + NZ[1, k, b, j], FS[FS_VRES])
+                qm = _quantize(G[Q, b, j] + G[z_q, b, j], q_res)
+                vm = _quantize(G[V, b, j] + G[z_v, b, j], v_res)
             else:
-                qm = S[Q, b, j]
-                vm = S[V, b, j]
-            S[QM, b, j] = qm
-            S[VM, b, j] = vm
+                qm = G[Q, b, j]
+                vm = G[V, b, j]
+            G[QM, b, j] = qm
+            G[VM, b, j] = vm
             if law == LAW_COMPUTED_TORQUE or law == LAW_REFERENCE_ERROR:
-                e = R[0, k, b, j] - qm
-                de = R[1, k, b, j] - vm
-                kp, kv = P[L0, b, j], P[L1, b, j]
-                S[PRE, b, j] = R[2, k, b, j] + kv * de + kp * e
+                e = G[r_q, b, j] - qm
+                de = G[r_v, b, j] - vm
+                kp, kv = G[L0, b, j], G[L1, b, j]
+                G[PRE, b, j] = G[r_a, b, j] + kv * de + kp * e
                 if law == LAW_REFERENCE_ERROR:
-                    S[SREF, b, j] = de + kv * e + kp * (S[INTEGRAL, b, j] + e * period)
+                    G[SREF, b, j] = de + kv * e + kp * (G[INTEGRAL, b, j] + e * period)
     return newly
 
 
 @njit(cache=True, error_model="numpy")
-def _finish(n, n0, K, FS, S, P, R, DIST, LOG):
-    """The law on a control tick (from S[QM], S[VM], S[MODEL]), then friction, logging, S[TOTAL].
+def finish(n, n0, KI, G):
+    """The law on a control tick (from G[QM], G[VM], G[MODEL]), then friction, logging, G[TOTAL].
 
     The integral is ``I + e period`` (rectangle rule, the current sample included) and is frozen
-    on joints whose torque is clipped to P[LIMIT] (conditional-integration anti-windup); with the
+    on joints whose torque is clipped to G[LIMIT] (conditional-integration anti-windup); with the
     delay the command made now is applied over the next period (the first period applies the
     first command). The friction torque is that of the plant's true v and z; logged every
     ``log_every`` steps: q, v, tau, friction, disturbance.
-
-    Args:
-        DIST: the chunk's disturbance torques [N m], (T, B, nv).
-        LOG: the run's log, (5, samples, B, nv).
     """
-    B, nv = S.shape[1], S.shape[2]
+    B, nv = G.shape[1], G.shape[2]
     local = n - n0
-    ratio = K[K_RATIO]
+    ratio = KI[K_RATIO]
     if local % ratio == 0:
         k = local // ratio
-        law = K[K_LAW]
-        period = FS[FS_PERIOD]
-        integrate = K[K_USES_INTEGRAL] != 0
-        limited = K[K_LIMITED] != 0
-        delay = K[K_DELAY] != 0
+        tc = KI[H_TC]
+        r_q, r_v, r_a = KI[O_R] + k, KI[O_R] + tc + k, KI[O_R] + 2 * tc + k
+        law = KI[K_LAW]
+        period = G[PERIOD, 0, 0]
+        integrate = KI[K_USES_INTEGRAL] != 0
+        limited = KI[K_LIMITED] != 0
+        delay = KI[K_DELAY] != 0
         for b in range(B):
             for j in range(nv):
-                previous = S[INTEGRAL, b, j]
+                previous = G[INTEGRAL, b, j]
                 if law == LAW_PYTHON:
-                    command = S[MODEL, b, j]
+                    command = G[MODEL, b, j]
                     integral = previous
                 else:
-                    e = R[0, k, b, j] - S[QM, b, j]
-                    de = R[1, k, b, j] - S[VM, b, j]
+                    e = G[r_q, b, j] - G[QM, b, j]
+                    de = G[r_v, b, j] - G[VM, b, j]
                     integral = previous + e * period if integrate else previous
                     if law == LAW_ROBUST_PID:
                         command = (
-                            P[L0, b, j] * R[2, k, b, j] + P[L1, b, j] * de + P[L2, b, j] * e + P[L3, b, j] * integral
+                            G[L0, b, j] * G[r_a, b, j] + G[L1, b, j] * de + G[L2, b, j] * e + G[L3, b, j] * integral
                         )
                     elif law == LAW_PID:
-                        command = P[L2, b, j] * e + P[L3, b, j] * integral + P[L1, b, j] * de
+                        command = G[L2, b, j] * e + G[L3, b, j] * integral + G[L1, b, j] * de
                     elif law == LAW_PD_GRAVITY:
-                        command = P[L2, b, j] * e + P[L1, b, j] * de + S[MODEL, b, j]
+                        command = G[L2, b, j] * e + G[L1, b, j] * de + G[MODEL, b, j]
                     elif law == LAW_COMPUTED_TORQUE:
-                        command = S[MODEL, b, j]
+                        command = G[MODEL, b, j]
                     else:  # LAW_REFERENCE_ERROR: model term + k s
-                        command = S[MODEL, b, j] + P[L2, b, j] * S[SREF, b, j]
+                        command = G[MODEL, b, j] + G[L2, b, j] * G[SREF, b, j]
                     if limited:
-                        limit = P[LIMIT, b, j]
+                        limit = G[LIMIT, b, j]
                         clipped = min(max(command, -limit), limit)
                         if clipped != command:
                             integral = previous
                             command = clipped
-                S[INTEGRAL, b, j] = integral
+                G[INTEGRAL, b, j] = integral
                 if delay:
-                    S[TAU, b, j] = command if n == 0 else S[HELD, b, j]
-                    S[HELD, b, j] = command
+                    G[TAU, b, j] = command if n == 0 else G[HELD, b, j]
+                    G[HELD, b, j] = command
                 else:
-                    S[TAU, b, j] = command
-    fkind = K[K_FRICTION]
-    log_every = K[K_LOG_EVERY]
+                    G[TAU, b, j] = command
+    fkind = KI[K_FRICTION]
+    log_every = KI[K_LOG_EVERY]
     logging = n % log_every == 0
-    i_log = n // log_every
+    samples = KI[H_SAMPLES]
+    i_log = KI[O_LOG] + n // log_every
+    d_row = KI[O_DIST] + local
     for b in range(B):
         for j in range(nv):
-            f = _friction_torque(fkind, P, S, b, j)
-            d = DIST[local, b, j]
-            S[FRICTION, b, j] = f
-            S[TOTAL, b, j] = S[TAU, b, j] - f - d
+            f = _friction_torque(fkind, G, G, b, j)
+            d = G[d_row, b, j]
+            G[FRICTION, b, j] = f
+            G[TOTAL, b, j] = G[TAU, b, j] - f - d
             if logging:
-                LOG[LOG_Q, i_log, b, j] = S[Q, b, j]
-                LOG[LOG_V, i_log, b, j] = S[V, b, j]
-                LOG[LOG_TAU, i_log, b, j] = S[TAU, b, j]
-                LOG[LOG_FRICTION, i_log, b, j] = f
-                LOG[LOG_DISTURBANCE, i_log, b, j] = d
+                G[i_log + LOG_Q * samples, b, j] = G[Q, b, j]
+                G[i_log + LOG_V * samples, b, j] = G[V, b, j]
+                G[i_log + LOG_TAU * samples, b, j] = G[TAU, b, j]
+                G[i_log + LOG_FRICTION * samples, b, j] = f
+                G[i_log + LOG_DISTURBANCE * samples, b, j] = d
 
 
-# -- the workspace: one int array KI and one float array F hold everything the step reads and writes,
-# so that a compiled call takes few arguments (numba's dispatcher costs ~0.1 us per array argument)
-H_B, H_NV, H_TC, H_TCN, H_T, H_SAMPLES, O_S, O_P, O_FS, O_R, O_NZ, O_DIST, O_LOG, O_END = range(N_INT, N_INT + 14)
-N_HEADER = N_INT + 14
+@njit(cache=True, error_model="numpy")
+def step(n, n0, KI, G, MS, HS):
+    """:func:`start` then :func:`finish`: one compiled call per physics step for laws that need no
+    Pinocchio term in between. Returns the number of rows that diverged at step n."""
+    newly = start(n, n0, KI, G, MS, HS, True)
+    finish(n, n0, KI, G)
+    return newly
+
+
+# -- the workspace's int array KI: the settings K_*, then sizes and row offsets into G, then the rows'
+# alive flags and the steps they died at
+H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_ALIVE = range(N_INT, N_INT + 8)
+N_HEADER = N_INT + 8
 
 
 class Workspace:
-    """The run's arrays as views of two buffers: ``KI`` (int64: settings, sizes, offsets, then alive
-    and died per row) and ``F`` (float64: S, P, FS, R, NZ, DIST, LOG, see the module notes).
+    """A run's arrays: ``G`` (float64, (rows, B, nv): state, parameters, settings, then the chunk's
+    references, noise and disturbances and the log) and ``KI`` (int64: settings, sizes, offsets,
+    then alive and died per row); see the module notes.
 
+    Views for the Python side: ``S`` = ``P`` = the state, parameter and settings rows (index them
+    with the slot constants: ``S[Q]``, ``P[LIMIT]``), ``R`` (3, tc, B, nv), ``NZ`` (2, tcn, B, nv),
+    ``DIST`` (t, B, nv), ``LOG`` (5, samples, B, nv), ``K`` (the integer settings), ``alive``, ``died`` (B,).
     Only the state, parameters, settings and noise start at zero; the chunk's references and
     disturbances are written before they are read, and the log as the run goes.
 
@@ -303,69 +335,37 @@ class Workspace:
 
     def __init__(self, B: int, nv: int, tc: int, t: int, samples: int, measuring: bool = True):
         tcn = tc if measuring else 1
-        sizes = [
-            N_STATE * B * nv,
-            N_PARAM * B * nv,
-            4,
-            3 * tc * B * nv,
-            2 * tcn * B * nv,
-            t * B * nv,
-            5 * samples * B * nv,
-        ]
-        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        o_r = N_FIXED
+        o_nz = o_r + 3 * tc
+        o_dist = o_nz + 2 * tcn
+        o_log = o_dist + t
+        rows = o_log + 5 * samples
+        self.G = np.empty((rows, B, nv))
+        self.G[:N_FIXED] = 0.0  # state, parameters, settings
+        self.G[o_nz:o_dist] = 0.0  # noise
         self.KI = np.zeros(N_HEADER + 2 * B, dtype=np.int64)
-        self.KI[[H_B, H_NV, H_TC, H_TCN, H_T, H_SAMPLES]] = B, nv, tc, tcn, t, samples
-        self.KI[O_S : O_END + 1] = offsets
-        self.F = np.empty(int(offsets[-1]))
-        self.F[: offsets[3]] = 0.0  # state, parameters, settings
-        self.F[offsets[4] : offsets[5]] = 0.0  # noise
-        o = offsets
-        self.S = self.F[o[0] : o[1]].reshape(N_STATE, B, nv)
-        self.P = self.F[o[1] : o[2]].reshape(N_PARAM, B, nv)
-        self.FS = self.F[o[2] : o[3]]
-        self.R = self.F[o[3] : o[4]].reshape(3, tc, B, nv)
-        self.NZ = self.F[o[4] : o[5]].reshape(2, tcn, B, nv)
-        self.DIST = self.F[o[5] : o[6]].reshape(t, B, nv)
-        self.LOG = self.F[o[6] : o[7]].reshape(5, samples, B, nv)
+        self.KI[[H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_ALIVE]] = (
+            tc,
+            tcn,
+            samples,
+            o_r,
+            o_nz,
+            o_dist,
+            o_log,
+            N_HEADER,
+        )
+        self.S = self.P = self.G[:N_FIXED]
+        self.R = self.G[o_r:o_nz].reshape(3, tc, B, nv)
+        self.NZ = self.G[o_nz:o_dist].reshape(2, tcn, B, nv)
+        self.DIST = self.G[o_dist:o_log]
+        self.LOG = self.G[o_log:].reshape(5, samples, B, nv)
         self.K = self.KI[:N_INT]
         self.alive = self.KI[N_HEADER : N_HEADER + B]
         self.died = self.KI[N_HEADER + B :]
         self.alive[:] = 1
         self.died[:] = -1
 
-
-@njit(cache=True, error_model="numpy")
-def _unpack(KI, F):
-    B, nv, tc, tcn, t, samples = KI[H_B], KI[H_NV], KI[H_TC], KI[H_TCN], KI[H_T], KI[H_SAMPLES]
-    S = F[KI[O_S] : KI[O_P]].reshape((N_STATE, B, nv))
-    P = F[KI[O_P] : KI[O_FS]].reshape((N_PARAM, B, nv))
-    FS = F[KI[O_FS] : KI[O_R]]
-    R = F[KI[O_R] : KI[O_NZ]].reshape((3, tc, B, nv))
-    NZ = F[KI[O_NZ] : KI[O_DIST]].reshape((2, tcn, B, nv))
-    DIST = F[KI[O_DIST] : KI[O_LOG]].reshape((t, B, nv))
-    LOG = F[KI[O_LOG] : KI[O_END]].reshape((5, samples, B, nv))
-    return S, P, FS, R, NZ, DIST, LOG, KI[N_HEADER : N_HEADER + B], KI[N_HEADER + B : N_HEADER + 2 * B]
-
-
-@njit(cache=True, error_model="numpy")
-def start(n, n0, KI, F, MS, HS, tick_allowed):
-    """:func:`_start` on a :class:`Workspace` (KI, F). Returns the rows that diverged at step n."""
-    S, P, FS, R, NZ, DIST, LOG, alive, died = _unpack(KI, F)
-    return _start(n, n0, KI, FS, S, P, R, NZ, MS, HS, alive, died, tick_allowed)
-
-
-@njit(cache=True, error_model="numpy")
-def finish(n, n0, KI, F):
-    """:func:`_finish` on a :class:`Workspace` (KI, F)."""
-    S, P, FS, R, NZ, DIST, LOG, alive, died = _unpack(KI, F)
-    _finish(n, n0, KI, FS, S, P, R, DIST, LOG)
-
-
-@njit(cache=True, error_model="numpy")
-def step(n, n0, KI, F, MS, HS):
-    """:func:`start` then :func:`finish`: one compiled call per physics step for laws that need no
-    Pinocchio term in between. Returns the number of rows that diverged at step n."""
-    S, P, FS, R, NZ, DIST, LOG, alive, died = _unpack(KI, F)
-    newly = _start(n, n0, KI, FS, S, P, R, NZ, MS, HS, alive, died, True)
-    _finish(n, n0, KI, FS, S, P, R, DIST, LOG)
-    return newly
+    def set_settings(self, dt: float, period: float, q_resolution: float, v_resolution: float) -> None:
+        """The float settings: physics step and control period [s], encoder and velocity resolution."""
+        for slot, value in zip((DT, PERIOD, QRES, VRES), (dt, period, q_resolution, v_resolution), strict=True):
+            self.G[slot] = value

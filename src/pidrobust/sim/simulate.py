@@ -432,7 +432,7 @@ def _run_batch(
     chunk = min(int(chunk_steps), max(1, 2**20 // per_step), timing.steps)
     chunk = ratio * max(1, -(-chunk // ratio))
     ws = kernel.Workspace(B, nv, chunk // ratio, chunk, timing.samples, first.measurement is not None)
-    S, P, K, FS, LOG, died = ws.S, ws.P, ws.K, ws.FS, ws.LOG, ws.died
+    S, P, K, LOG, died = ws.S, ws.P, ws.K, ws.LOG, ws.died
     law, friction_kind = _parameters(scenarios, limits, P)
     any_limit = any(limit is not None for limit in limits)
     references = _rows_of([s.trajectory for s in scenarios], by_value=True)
@@ -464,7 +464,9 @@ def _run_batch(
     K[kernel.K_LIMITED] = int(any_limit)
     K[kernel.K_MEASURING] = int(measuring)
     K[kernel.K_USES_INTEGRAL] = int(bool(getattr(first.controller, "uses_integral", True)))
-    FS[:] = dt, timing.control_period, m0.q_resolution if measuring else 0.0, m0.v_resolution if measuring else 0.0
+    ws.set_settings(
+        dt, timing.control_period, m0.q_resolution if measuring else 0.0, m0.v_resolution if measuring else 0.0
+    )
     plant = PlantOutputs([s.plant for s in scenarios], S[kernel.Q], S[kernel.V], S[kernel.TOTAL], threads)
     K[kernel.K_DYN] = plant.kind
     nominal = None
@@ -475,7 +477,7 @@ def _run_batch(
     noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
     errors: list = [None] * B
     logged = np.full(B, timing.samples, dtype=np.int64)
-    KI, F, R = ws.KI, ws.F, ws.R
+    KI, G, R = ws.KI, ws.G, ws.R
     MS, HS = plant.MS, plant.HS
     plant_step = plant.call  # the plant's Pinocchio calls, written in place where MS, HS read
     S_QM, S_VM, S_PRE, S_SREF, S_MODEL = (S[x] for x in (kernel.QM, kernel.VM, kernel.PRE, kernel.SREF, kernel.MODEL))
@@ -516,14 +518,14 @@ def _run_batch(
                 ws.NZ[0, : len(t_ctrl), i], ws.NZ[1, : len(t_ctrl), i] = s.measurement.draw(rng, len(t_ctrl), nq, nv)
         if fused:  # one compiled call and the plant's Pinocchio calls per step
             for n in range(n0, n1):
-                if step(n, n0, KI, F, MS, HS):
+                if step(n, n0, KI, G, MS, HS):
                     diverged(n, (n - n0) // ratio)
                 plant_step()
             continue
         for n in range(n0, n1):  # the kernel's halves around the Python / nominal terms
             if python_friction is not None and friction_state and n > 0:
                 S_Z[:] = python_friction.advance(S_V, S_Z, dt)  # with the v of step n - 1, as the kernel
-            newly = start(n, n0, KI, F, MS, HS, True)
+            newly = start(n, n0, KI, G, MS, HS, True)
             local = n - n0
             if local % ratio == 0:
                 k = local // ratio
@@ -533,13 +535,13 @@ def _run_batch(
                     nominal(S_QM, S_VM, S_PRE, S_SREF, S_MODEL)
             if python_friction is not None:
                 S_FRICTION[:] = python_friction.torque(S_V, S_Z)
-            finish(n, n0, KI, F)
+            finish(n, n0, KI, G)
             if newly:
                 diverged(n, (n - n0) // ratio)
             plant_step()
     if python_friction is not None and friction_state:
         S_Z[:] = python_friction.advance(S_V, S_Z, dt)
-    newly = start(timing.steps, n0, KI, F, MS, HS, False)
+    newly = start(timing.steps, n0, KI, G, MS, HS, False)
     if newly:
         diverged(timing.steps, last_k)
     out = []
@@ -676,26 +678,41 @@ def _disturbance_rows(disturbances, t, nv, out: np.ndarray) -> None:
 
 def _result(s, timing, limit, row, n, LOG, references: dict | None = None):
     """The Result of row ``row`` from its first n log samples. ``references``: the references the
-    run logged (reference key -> (3, samples, nq)); a reference not in it is sampled here."""
+    run logged (reference key -> (3, samples, nq)); a reference not in it is sampled here.
+
+    The Result's logged arrays are read-only views of the run's log (and of the shared logged
+    references), not copies: fresh memory is slow to touch, and a copy of every log doubled it.
+    """
     nv = s.plant.nv
     t = np.arange(n) * timing.log_every * float(s.dt)
     key = _reference_key(s.trajectory)
     if references is not None and key in references:
-        q_ref, v_ref, a_ref = (x[:n].copy() for x in references[key])
+        q_ref, v_ref, a_ref = (_read_only(x[:n]) for x in references[key])
     else:
         q_ref, v_ref, a_ref = s.trajectory.sample(t)
+    q, v, tau, tau_friction, tau_disturbance = (
+        _read_only(LOG[channel, :n, row])
+        for channel in (kernel.LOG_Q, kernel.LOG_V, kernel.LOG_TAU, kernel.LOG_FRICTION, kernel.LOG_DISTURBANCE)
+    )
     return Result(
         t=t,
-        q=LOG[kernel.LOG_Q, :n, row].copy(),
-        v=LOG[kernel.LOG_V, :n, row].copy(),
+        q=q,
+        v=v,
         q_ref=q_ref,
         v_ref=v_ref,
         a_ref=a_ref,
-        tau=LOG[kernel.LOG_TAU, :n, row].copy(),
-        tau_friction=LOG[kernel.LOG_FRICTION, :n, row].copy(),
-        tau_disturbance=LOG[kernel.LOG_DISTURBANCE, :n, row].copy(),
+        tau=tau,
+        tau_friction=tau_friction,
+        tau_disturbance=tau_disturbance,
         torque_limit=np.full(nv, np.inf) if limit is None else limit.copy(),
         joint_names=tuple(s.plant.joint_names),
         settings=s.describe(),
         log_interval=timing.log_every * float(s.dt),
     )
+
+
+def _read_only(x: np.ndarray) -> np.ndarray:
+    """A read-only view of x."""
+    view = x.view()
+    view.flags.writeable = False
+    return view
