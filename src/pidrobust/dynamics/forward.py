@@ -210,31 +210,77 @@ class NominalTerms:
     """The model terms of the model-based laws, from each row's nominal model, on a control tick.
 
     ``kind`` is the law's: ``"pd-gravity"``: ``G^(q_m)`` (as ``RNEA(q_m, 0, 0)``); ``"computed-torque"``:
-    ``RNEA^(q_m, v_m, a)`` with a = pre; ``"reference-error"``: ``RNEA^(q_m, v_m, qdd_r) + C^(q_m, v_m) s``
-    (pre = qdd_r, s = sref). Rows on the same nominal object share one ``rneaInParallel`` call; the
-    Coriolis matrix (no parallel version) is one call per row.
+    ``RNEA^(q_m, v_m, a)`` with a = pre; ``"reference-error"``: ``RNEA^(q_m, v_m, qdd_r)`` (pre = qdd_r)
+    and the Coriolis matrix ``C^(q_m, v_m)``, which the compiled step multiplies by its s. Rows on the
+    same nominal object share one ``rneaInParallel`` call; the Coriolis matrix (no parallel
+    version) is one call per row.
+
+    :meth:`__call__` makes the calls; the compiled step reads ``MT[b]`` (nv,), the RNEA term [N m],
+    and ``MC[b]`` (nv, nv), the Coriolis matrix [N m s] (``"reference-error"`` only): for one row
+    views of its ``Data`` (no copy), for several a (B, nv) buffer and a numba typed list of views.
 
     Args:
-        nominals: one ``Robot`` per row; kind: as above; threads: C++ threads.
+        nominals: one ``Robot`` per row; kind: as above; qm, vm, pre: the (B, nv) arrays the calls
+            read (views into the run's state; they must stay the same objects); threads: C++ threads.
     """
 
-    def __init__(self, nominals, kind: str, threads: int | None = None):
+    def __init__(
+        self, nominals, kind: str, qm: np.ndarray, vm: np.ndarray, pre: np.ndarray, threads: int | None = None
+    ):
         self.kind = kind
         self.base = BatchDynamics(nominals, threads)
-        self.nv, self.B = self.base.nv, self.base.B
-        self._zero = np.zeros((self.B, self.nv))
-        self._index = [np.arange(self.B)[rows] for rows, _, _ in self.base.groups]
+        nv, B = self.base.nv, self.base.B
+        self.nv, self.B = nv, B
+        zero = np.zeros((B, nv))
+        self._q = qm
+        self._v = zero if kind == "pd-gravity" else vm
+        self._a = zero if kind == "pd-gravity" else pre
+        self._vm = vm
+        coriolis = kind == "reference-error"
+        # Data of its own per row for the Coriolis matrix (read in place), one per group for RNEA
+        self._cdata = [nominals[b].model.createData() for b in range(B)] if coriolis else []
+        if B == 1:
+            data = self.base.data[id(nominals[0])]
+            self.MT = data.tau.reshape(1, nv)
+            self.MC = self._cdata[0].C.reshape(1, nv, nv) if coriolis else np.zeros((1, 1, 1))
+        else:
+            self.MT = np.empty((B, nv))
+            self.MC = List([d.C for d in self._cdata]) if coriolis else np.zeros((1, 1, 1))
+        self._models = [p.model for p in nominals]
+        self.call = self._specialized()
 
-    def __call__(self, qm: np.ndarray, vm: np.ndarray, pre: np.ndarray, sref: np.ndarray, out: np.ndarray) -> None:
-        """Write the terms [N m] of every row into ``out`` (B, nv); qm, vm, pre, sref are (B, nv)."""
-        v = self._zero if self.kind == "pd-gravity" else vm
-        a = self._zero if self.kind == "pd-gravity" else pre
-        for (rows, robot, pool), index in zip(self.base.groups, self._index, strict=True):
-            if pool is None:
-                for i in index:
-                    out[i] = pin.rnea(robot.model, self.base.data[id(robot)], qm[i], v[i], a[i])
-            else:
-                out[rows] = pin.rneaInParallel(self.base.threads, pool, qm[rows].T, v[rows].T, a[rows].T).T
-            if self.kind == "reference-error":
-                for i in index:
-                    out[i] += pin.computeCoriolisMatrix(robot.model, self.base.data[id(robot)], qm[i], vm[i]) @ sref[i]
+    def __call__(self) -> None:
+        """Make this tick's calls on the current qm, vm, pre (written where MT, MC read)."""
+        self.call()
+
+    def _specialized(self):
+        """The cheapest callable that makes a tick's calls."""
+        rnea, coriolis = pin.rnea, pin.computeCoriolisMatrix
+        q, v, a, vm = self._q, self._v, self._a, self._vm
+        if self.B == 1:
+            ((_, robot, _),) = self.base.groups
+            model, data, q0, v0, a0, vm0 = robot.model, self.base.data[id(robot)], q[0], v[0], a[0], vm[0]
+            if self.kind != "reference-error":
+                return functools.partial(rnea, model, data, q0, v0, a0)  # writes data.tau: MT
+            cdata = self._cdata[0]
+
+            def rnea_and_coriolis_one():
+                rnea(model, data, q0, v0, a0)
+                coriolis(model, cdata, q0, vm0)
+
+            return rnea_and_coriolis_one
+        groups = [(rows, robot, pool, np.arange(self.B)[rows]) for rows, robot, pool in self.base.groups]
+        rows_c = [(self._models[b], self._cdata[b], q[b], vm[b]) for b in range(self.B)] if self._cdata else []
+        MT, threads = self.MT, self.base.threads
+
+        def terms():
+            for rows, robot, pool, index in groups:
+                if pool is None:
+                    for i in index:
+                        MT[i] = rnea(robot.model, self.base.data[id(robot)], q[i], v[i], a[i])
+                else:
+                    MT[rows] = pin.rneaInParallel(threads, pool, q[rows].T, v[rows].T, a[rows].T).T
+            for model, cdata, qb, vb in rows_c:
+                coriolis(model, cdata, qb, vb)
+
+        return terms

@@ -15,7 +15,8 @@ calls
     start(...)    finish step n - 1 from the plant's Pinocchio outputs (accelerations, friction
                   state, v, q, divergence), then on a control tick measure and form the law's
                   pre-terms
-    finish(...)   on a control tick the law, saturation, anti-windup and delay; then the friction
+    finish(...)   on a control tick the law (with the model terms of the nominal model or a
+                  Python law), saturation, anti-windup and delay; then the friction
                   torque, the log and the torque the plant receives (G[TOTAL])
 
 or :func:`step` (both in one call) when the law needs no Pinocchio term between them (robust
@@ -227,14 +228,19 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
 
 
 @njit(cache=True, error_model="numpy")
-def finish(n, n0, KI, G):
-    """The law on a control tick (from G[QM], G[VM], G[MODEL]), then friction, logging, G[TOTAL].
+def finish(n, n0, KI, G, MT, MC):
+    """The law on a control tick (from G[QM], G[VM] and the model terms), then friction, logging, G[TOTAL].
 
     The integral is ``I + e period`` (rectangle rule, the current sample included) and is frozen
     on joints whose torque is clipped to G[LIMIT] (conditional-integration anti-windup); with the
     delay the command made now is applied over the next period (the first period applies the
     first command). The friction torque is that of the plant's true v and z; logged every
     ``log_every`` steps: q, v, tau, friction, disturbance.
+
+    Args:
+        MT, MC: the model terms, read by row: ``MT[b]`` (nv,) the nominal RNEA term (or a Python
+            law's torque) [N m], ``MC[b]`` (nv, nv) the nominal Coriolis matrix (Eq. 5's C^ s);
+            unused by the laws that need none (see :class:`pidrobust.dynamics.forward.NominalTerms`).
     """
     B, nv = G.shape[1], G.shape[2]
     local = n - n0
@@ -252,7 +258,7 @@ def finish(n, n0, KI, G):
             for j in range(nv):
                 previous = G[INTEGRAL, b, j]
                 if law == LAW_PYTHON:
-                    command = G[MODEL, b, j]
+                    command = MT[b, j]
                     integral = previous
                 else:
                     e = G[r_q, b, j] - G[QM, b, j]
@@ -265,11 +271,15 @@ def finish(n, n0, KI, G):
                     elif law == LAW_PID:
                         command = G[L2, b, j] * e + G[L3, b, j] * integral + G[L1, b, j] * de
                     elif law == LAW_PD_GRAVITY:
-                        command = G[L2, b, j] * e + G[L1, b, j] * de + G[MODEL, b, j]
+                        command = G[L2, b, j] * e + G[L1, b, j] * de + MT[b, j]
                     elif law == LAW_COMPUTED_TORQUE:
-                        command = G[MODEL, b, j]
-                    else:  # LAW_REFERENCE_ERROR: model term + k s
-                        command = G[MODEL, b, j] + G[L2, b, j] * G[SREF, b, j]
+                        command = MT[b, j]
+                    else:  # LAW_REFERENCE_ERROR: RNEA^(q, v, qdd_r) + C^ s + k s
+                        C = MC[b]
+                        cs = 0.0
+                        for i in range(nv):
+                            cs += C[j, i] * G[SREF, b, i]
+                        command = MT[b, j] + cs + G[L2, b, j] * G[SREF, b, j]
                     if limited:
                         limit = G[LIMIT, b, j]
                         clipped = min(max(command, -limit), limit)
@@ -307,7 +317,7 @@ def step(n, n0, KI, G, MS, HS):
     """:func:`start` then :func:`finish`: one compiled call per physics step for laws that need no
     Pinocchio term in between. Returns the number of rows that diverged at step n."""
     newly = start(n, n0, KI, G, MS, HS, True)
-    finish(n, n0, KI, G)
+    finish(n, n0, KI, G, G[MODEL], MS)  # the laws of this fused call read no model term
     return newly
 
 

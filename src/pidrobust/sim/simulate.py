@@ -470,8 +470,12 @@ def _run_batch(
     plant = PlantOutputs([s.plant for s in scenarios], S[kernel.Q], S[kernel.V], S[kernel.TOTAL], threads)
     K[kernel.K_DYN] = plant.kind
     nominal = None
+    MT, MC = S[kernel.MODEL], np.zeros((1, 1, 1))  # the model terms finish() reads: a Python law's torque ...
     if law in ("pd-gravity", "computed-torque", "reference-error"):
-        nominal = NominalTerms([s.controller.nominal for s in scenarios], law, threads)
+        nominal = NominalTerms(
+            [s.controller.nominal for s in scenarios], law, S[kernel.QM], S[kernel.VM], S[kernel.PRE], threads
+        )
+        MT, MC = nominal.MT, nominal.MC  # ... or the nominal model's, read in place
     fused = nominal is None and python_law is None and python_friction is None
     S_V, S_Z, S_FRICTION = S[kernel.V], S[kernel.Z], S[kernel.FRICTION]
     noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
@@ -480,7 +484,8 @@ def _run_batch(
     KI, G, R = ws.KI, ws.G, ws.R
     MS, HS = plant.MS, plant.HS
     plant_step = plant.call  # the plant's Pinocchio calls, written in place where MS, HS read
-    S_QM, S_VM, S_PRE, S_SREF, S_MODEL = (S[x] for x in (kernel.QM, kernel.VM, kernel.PRE, kernel.SREF, kernel.MODEL))
+    S_QM, S_VM, S_MODEL = S[kernel.QM], S[kernel.VM], S[kernel.MODEL]
+    nominal_call = nominal.call if nominal is not None else None
     step, start, finish = kernel.step, kernel.start, kernel.finish
     disturbances = [s.disturbance for s in scenarios]
 
@@ -532,10 +537,10 @@ def _run_batch(
                 if python_law is not None:
                     S_MODEL[:] = python_law(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k])
                 elif nominal is not None:
-                    nominal(S_QM, S_VM, S_PRE, S_SREF, S_MODEL)
+                    nominal_call()
             if python_friction is not None:
                 S_FRICTION[:] = python_friction.torque(S_V, S_Z)
-            finish(n, n0, KI, G)
+            finish(n, n0, KI, G, MT, MC)
             if newly:
                 diverged(n, (n - n0) // ratio)
             plant_step()
