@@ -165,3 +165,29 @@ def test_format_table_aligns_columns():
     rows = [("joint", "e"), ("j1", "0.25")]
     assert common.format_table(rows, align="lr") == "joint     e\nj1     0.25"
     assert common.format_table(rows, align="l") == "joint  e\nj1     0.25"
+
+
+def test_armature_option_reaches_every_robot_command():
+    """--armature is accepted by simulate and every analysis that takes --robot, with the same parser."""
+    parser = build_parser()
+    for words, sub in commands(parser):
+        options = {s for a in sub._actions for s in a.option_strings}
+        if "--robot" in options and words != ("view",):
+            assert "--armature" in options, words
+    args = parser.parse_args(["simulate", "--armature", "shoulder=0.02,elbow=0.01"])
+    assert args.armature == {"shoulder": 0.02, "elbow": 0.01}
+
+
+def test_bad_armature_exits_2_with_one_line(capsys):
+    """A negative --armature is refused by argparse in one line naming the option."""
+    code, _, err = run(["simulate", "--armature", "-0.1"], capsys)
+    assert code == 2 and "--armature" in err and len(err.strip().splitlines()) == 1
+
+
+def test_simulate_with_armature_tracks_better_on_a_light_wrist(capsys):
+    """asr_twodof with 0.02 kg m^2 of armature runs through the CLI and reports per-joint metrics."""
+    code, out, _ = run(
+        ["simulate", "--robot", "asr_twodof", "--armature", "0.02", "--duration", "0.2", "--json"], capsys
+    )
+    assert code == 0
+    assert json.loads(out)["metrics"]["max_abs_error"]

@@ -16,6 +16,7 @@ import numpy as np
 
 from pidrobust.cli.common import (
     Progress,
+    add_armature_option,
     at_least_one,
     float_list,
     format_table,
@@ -69,6 +70,15 @@ def _v(x, fmt=".3g") -> str:
     return ",".join(format(v, fmt) for v in arr)
 
 
+def _robot_arg(args: argparse.Namespace):
+    """The ``--robot`` source, or with ``--armature`` the loaded Robot carrying that rotor inertia."""
+    if getattr(args, "armature", None) is None:
+        return args.robot
+    from pidrobust.studies.analysis._common import resolve_robot
+
+    return resolve_robot(args.robot).with_armature(args.armature)
+
+
 # ----------------------------------------------------------------------------- commands
 def cmd_gamma(args: argparse.Namespace) -> int:
     """Error and torque against gamma; with ``--target-error`` the largest gamma meeting it (exit 1 if none)."""
@@ -78,7 +88,7 @@ def cmd_gamma(args: argparse.Namespace) -> int:
     from pidrobust.studies.analysis.gamma import gamma_sweep
     from pidrobust.studies.analysis.selection import select_gamma
 
-    robot = resolve_robot(args.robot)
+    robot = resolve_robot(_robot_arg(args))
     measurement = None
     if args.encoder_bits or args.v_noise:
         measurement = Measurement(
@@ -87,7 +97,7 @@ def cmd_gamma(args: argparse.Namespace) -> int:
             seed=args.seed,
         )
     sweep = gamma_sweep(
-        args.robot,
+        robot,
         args.gammas,
         controller=args.controller,
         kp=args.kp,
@@ -146,7 +156,7 @@ def cmd_sampling(args: argparse.Namespace) -> int:
     from pidrobust.studies.analysis.sampling import sampling_study
 
     study = sampling_study(
-        args.robot,
+        _robot_arg(args),
         args.controller,
         gamma=args.gamma,
         gammas=args.gammas,
@@ -186,7 +196,7 @@ def cmd_attenuation(args: argparse.Namespace) -> int:
     from pidrobust.studies.analysis.attenuation import attenuation_study
 
     study = attenuation_study(
-        args.robot,
+        _robot_arg(args),
         args.controller,
         gamma=args.gamma,
         kp=args.kp,
@@ -249,7 +259,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     progress = Progress()
     try:
         study = monte_carlo(
-            args.robot,
+            _robot_arg(args),
             args.samples,
             controllers,
             distributions=d,
@@ -295,6 +305,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 def _common_options(p, controllers, default_controller, seed=True) -> None:
     """The options of gamma, sampling and attenuation: robot, controller, its gains, seed and output."""
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name (ur5, ...) or a URDF path")
+    add_armature_option(p)
     p.add_argument("--controller", default=default_controller, choices=controllers)
     p.add_argument("--kp", type=positive_float, default=None, help="reference-error gain kp [1/s^2] (paper: 100)")
     p.add_argument("--kv", type=positive_float, default=None, help="reference-error gain kv [1/s] (paper: 20)")
@@ -367,6 +378,7 @@ def register(sub) -> None:
 
     p = studies.add_parser("montecarlo", help="percentiles over payload, mass, friction and disturbance draws")
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
+    add_armature_option(p)
     p.add_argument("--controllers", default="robust-pid,nonlinear-hinf,computed-torque", help="comma-separated names")
     p.add_argument("--samples", type=at_least_one, default=8, help="number of draws")
     p.add_argument("--gamma", type=positive_float, default=None, help="gamma of the gamma laws (paper: 0.0275)")

@@ -19,7 +19,9 @@ import numpy as np
 __all__ = [
     "Parser",
     "Progress",
+    "add_armature_option",
     "add_deprecated_alias",
+    "armature",
     "at_least_one",
     "deprecation_notes",
     "float_list",
@@ -114,6 +116,30 @@ def torque_limit(text: str) -> str | float | np.ndarray | None:
     if np.any(np.asarray(values) <= 0):
         raise argparse.ArgumentTypeError(f"{text!r}: torque limits must be > 0 [N m]")
     return values
+
+
+def armature(text: str) -> float | np.ndarray | dict[str, float]:
+    """argparse type of ``--armature``: rotor inertia at the joints [kg m^2], ``'0.02'`` (every
+    joint), ``'0.02,0.01,...'`` (one per joint) or ``'JOINT=VALUE,...'`` (the joints named)."""
+    from pidrobust.exceptions import ParameterError
+    from pidrobust.io.spec_text import parse_armature
+
+    try:
+        return parse_armature(text)
+    except ParameterError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_armature_option(parser: argparse.ArgumentParser) -> None:
+    """The shared robot option ``--armature`` (``args.armature``, None: the arm's own rotor data)."""
+    parser.add_argument(
+        "--armature",
+        type=armature,
+        default=None,
+        metavar="VALUE | JOINT=VALUE,...",
+        help="rotor inertia reflected at the joints [kg m^2] (plant and model): one value, one per joint "
+        "or JOINT=VALUE,...; default the arm's own (SRDF rotor data) or none",
+    )
 
 
 # ----------------------------------------------------------------------------- renamed options

@@ -48,7 +48,19 @@ def cmd_robots(args: argparse.Namespace) -> int:
         print(json.dumps(out))
         return 0 if all(c["ok"] for c in checks.values()) else 1
     rows = [
-        ("robot", "source", "nq", "nv", "dof", "locked", "serial", "effort", "flange", *(("check",) if checks else ()))
+        (
+            "robot",
+            "source",
+            "nq",
+            "nv",
+            "dof",
+            "locked",
+            "serial",
+            "effort",
+            "rotor",
+            "flange",
+            *(("check",) if checks else ()),
+        )
     ]
     for a in arms:
         row = (
@@ -60,6 +72,7 @@ def cmd_robots(args: argparse.Namespace) -> int:
             str(a.dof_locked),
             "yes" if a.serial else "no",
             "yes" if a.effort_limits else "no",
+            f"{a.armature:g}" if a.armature > 0 else "no",
             a.flange,
         )
         if checks:
@@ -69,7 +82,8 @@ def cmd_robots(args: argparse.Namespace) -> int:
     print(format_table(rows, align="l"))
     print(
         "\ndof: joints simulated by `pidrobust simulate --robot NAME` (continuous joints become unbounded "
-        "revolute ones); locked: with --lock-fingers. Notes:"
+        "revolute ones); locked: with --lock-fingers; rotor: the largest rotor inertia reflected at a joint "
+        "[kg m^2] the arm carries (SRDF rotor data), 'no' for link inertia only (add --armature). Notes:"
     )
     for a in arms:
         if a.note:

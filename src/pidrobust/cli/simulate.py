@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pidrobust.cli.common import (
+    add_armature_option,
     add_deprecated_alias,
     joint_metrics_table,
     joint_numbers,
@@ -63,6 +64,7 @@ def spec_from_args(args: argparse.Namespace) -> dict:
         "controller": args.controller,
         "lock": parse_locks(args.lock) or None,
         "lock_fingers": args.lock_fingers,
+        "armature": args.armature,
         "trajectory": args.trajectory,
         "reference": args.reference,
         "auto_gains": args.auto_gains,
@@ -195,6 +197,7 @@ def _add_arm_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
     )
+    add_armature_option(p)
     p.add_argument(
         "--trajectory", default=None, metavar="FILE.csv", help="reference from a CSV of t, q1..qn (cubic spline)"
     )

@@ -16,6 +16,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
     payload      "LINK:+10%", "LINK:KG" or "LINK:KG@x,y,z" (plant only), or null
     payload_kg   a point mass [kg] at the arm's flange (plant only), convenient for sampling
     lock         joints to lock, {"joint": value} or "joint=value,..." (Pinocchio's reduced model)
+    armature     rotor inertia reflected at the joints [kg m^2], plant and controllers' model: a
+                 number, a list per joint, {"joint": value} or "joint=value,..."; null keeps
+                 the arm's own (SRDF rotor data, or none)
     trajectory   a CSV file of t, q1..qn (cubic spline); duration defaults to its length
     reference    "sines" or "quintic": the arm's default reference shape (the paper arm: Eq. 9)
     auto_gains   design robust-pid gains from the arm's M(q) (always on arms other than the
@@ -47,6 +50,7 @@ DEFAULTS = {
     "robot": "paper",
     "lock": None,
     "lock_fingers": False,
+    "armature": None,
     "trajectory": None,
     "reference": None,
     "auto_gains": False,
@@ -73,16 +77,34 @@ DEFAULTS = {
 @lru_cache(maxsize=16)
 def _robot(source, lock_fingers, thread: int):
     """The robot of a source string (loaded) or of a Robot object (copied). ``lock_fingers`` is a
-    bool, or a tuple ``(lock_fingers, ((joint, value), ...))`` with joints to lock as well."""
+    bool, or a tuple ``(lock_fingers, ((joint, value), ...)[, armature])`` with joints to lock and
+    the armature (:func:`_armature_key`) as well."""
     from pidrobust.model.loader import load_robot
     from pidrobust.model.robot import Robot
 
-    fingers, locks = lock_fingers if isinstance(lock_fingers, tuple) else (lock_fingers, ())
+    fingers, locks, armature = (
+        (tuple(lock_fingers) + (None,))[:3] if isinstance(lock_fingers, tuple) else (lock_fingers, (), None)
+    )
+    if isinstance(armature, tuple):  # ("named", ((joint, value), ...)) or ("per-joint", (v1, v2, ...))
+        armature = dict(armature[1]) if armature[0] == "named" else np.array(armature[1])
     if isinstance(source, Robot):
         if fingers or locks:
             raise ParameterError("lock / lock_fingers apply to a robot loaded from a source string, not a Robot object")
-        return source.copy()
-    return load_robot(source, lock=dict(locks) or None, lock_fingers=fingers)
+        return source.copy() if armature is None else source.with_armature(armature)
+    return load_robot(source, lock=dict(locks) or None, lock_fingers=fingers, armature=armature)
+
+
+def _armature_key(value):
+    """The spec's ``armature`` as a hashable value: None, a float, ``("per-joint", (v1, ...))`` or
+    ``("named", ((joint, value), ...))``."""
+    from pidrobust.io.spec_text import parse_armature
+
+    value = parse_armature(value)
+    if isinstance(value, dict):
+        return ("named", tuple(sorted(value.items())))
+    if isinstance(value, np.ndarray):
+        return ("per-joint", tuple(float(v) for v in value))
+    return value
 
 
 @lru_cache(maxsize=16)
@@ -195,7 +217,7 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     source = _source(s["robot"])
     for key in ("delay", "stability_check", "auto_gains", "lock_fingers"):
         s[key] = _flag(s[key], key)
-    locks, thread = (s["lock_fingers"], _locks(s["lock"])), threading.get_ident()
+    locks, thread = (s["lock_fingers"], _locks(s["lock"]), _armature_key(s["armature"])), threading.get_ident()
     robot = _robot(source, locks, thread)
     plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
     name = s["controller"]

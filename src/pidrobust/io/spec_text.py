@@ -197,6 +197,45 @@ def apply_payload(robot, text: str | None):
         ) from None
 
 
+def parse_armature(value):
+    """Rotor inertia at the joints [kg m^2] as :meth:`Robot.with_armature` takes it, from a spec
+    value: a number (every joint), a list (one per joint), a mapping joint -> value, or text
+    ``"0.02"``, ``"0.02,0.01,..."`` or ``"JOINT=VALUE,..."``; None stays None (the arm's own).
+
+    Raises:
+        ParameterError: a value that is not a number, negative or not finite, or text mixing
+            plain values and ``JOINT=VALUE`` tokens.
+    """
+    if value is None:
+        return None
+    if isinstance(value, str):
+        tokens = [t.strip() for t in value.split(",") if t.strip()]
+        named = ["=" in t for t in tokens]
+        if not tokens or (any(named) and not all(named)):
+            raise ParameterError(
+                f"armature {value!r}: write VALUE (every joint), V1,V2,... (one per joint) or JOINT=VALUE,... [kg m^2]"
+            )
+        if all(named):
+            value = {t.partition("=")[0].strip(): t.partition("=")[2] for t in tokens}
+        else:
+            value = tokens if len(tokens) > 1 else tokens[0]
+    if isinstance(value, dict):
+        return {str(k): _armature_number(v, f"armature {k}") for k, v in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return np.array([_armature_number(v, "armature") for v in value])
+    return _armature_number(value, "armature")
+
+
+def _armature_number(value, what: str) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{what}: {value!r} is not a number [kg m^2]") from None
+    if not (np.isfinite(number) and number >= 0.0):
+        raise ParameterError(f"{what} must be finite and >= 0 [kg m^2], got {value!r}")
+    return number
+
+
 def parse_locks(texts: list[str] | None) -> dict[str, float]:
     """Joint locks ``["a=0.1,b=0", "c=2"]`` -> ``{"a": 0.1, "b": 0.0, "c": 2.0}`` [rad or m]."""
     out: dict[str, float] = {}

@@ -71,6 +71,8 @@ class ArmInfo:
         serial: a single chain (after locking the fingers when it has them).
         effort_limits: the URDF gives a positive effort limit for every joint.
         flange: payload frame; note: remarks.
+        armature: the largest rotor inertia reflected at a joint [kg m^2] as loaded (from the
+            arm's SRDF rotor data where its package has it; 0: the URDF's link inertia only).
     """
 
     name: str
@@ -83,6 +85,7 @@ class ArmInfo:
     effort_limits: bool
     flange: str
     note: str
+    armature: float = 0.0
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
@@ -104,6 +107,7 @@ def _info(name: str, source: str, robot: Robot, flange: str, note: str) -> ArmIn
         effort_limits=bool(np.all(np.isfinite(effort) & (effort > 0))),
         flange=flange,
         note=note,
+        armature=float(np.max(robot.armature, initial=0.0)),
     )
 
 

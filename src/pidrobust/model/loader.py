@@ -32,6 +32,7 @@ __all__ = [
     "gripper_joints",
     "home_value",
     "load_robot",
+    "load_rotor_parameters",
     "load_source",
     "unwrap_continuous",
 ]
@@ -124,9 +125,28 @@ def _load_example_robot(name: str, mimic: bool | None) -> Robot:
             q_home = pin.normalize(model, model.referenceConfigurations[cls.ref_posture].copy())
         elif cls.ref_posture is None:
             q_home = pin.neutral(model)
+    if srdf is not None:
+        load_rotor_parameters(model, srdf)
     model_path = urdf.parents[len(Path(cls.path, cls.urdf_subpath).parts)]
     package_dirs = (str(model_path), str(model_path.parent))
     return Robot(model, Description(name, name, text, str(urdf), package_dirs), q_home)
+
+
+def load_rotor_parameters(model: pin.Model, srdf: str | os.PathLike) -> bool:
+    """Fill ``model.armature`` [kg m^2] from an SRDF's ``<rotor_params>`` (rotor inertia times the
+    gear ratio squared, Pinocchio's ``loadRotorParameters``); returns whether the SRDF had any.
+    A file without rotor data (most example-robot-data SRDFs; TALOS's has it) leaves the model as it is."""
+    path = Path(srdf)
+    try:
+        if "rotor_params" not in path.read_text():
+            return False
+    except OSError:
+        return False
+    try:
+        with _captured_stderr():
+            return bool(pin.loadRotorParameters(model, str(path), False))
+    except (RuntimeError, ValueError):
+        return False
 
 
 def _load_example_robot_with_loader(name: str, mimic: bool | None) -> Robot:
@@ -193,6 +213,7 @@ def load_robot(
     gravity: float | None = None,
     home=None,
     mimic: bool | None = None,
+    armature=None,
 ) -> Robot:
     """Load a robot, ready for joint-space tracking: the one loader every command uses.
 
@@ -204,6 +225,8 @@ def load_robot(
     - continuous joints (stored by Pinocchio as cos/sin, nq > nv) become unbounded revolute joints,
       so that ``q`` is a vector of angles and ``e = q_ref - q`` is meaningful (Kinova, Bravo 7);
     - joints locked at a value (Pinocchio's reduced model), fingers with ``lock_fingers``;
+    - rotor inertia (armature) read from the arm's SRDF where its package has rotor data
+      (example-robot-data's TALOS), or given with ``armature``;
     - a check that every controlled joint moves some mass (a massless finger makes M(q) singular).
 
     Args:
@@ -214,6 +237,10 @@ def load_robot(
         gravity: gravity magnitude [m/s^2] along -z; default the entry's (9.8 for the paper arm,
             whose constants are round with it), else Pinocchio's 9.81.
         home: a home configuration [rad] of the loaded (unwrapped, unlocked) model, shape (nq,).
+        armature: rotor inertia reflected at the joints [kg m^2] of the loaded (locked) model, as
+            :meth:`Robot.with_armature` takes it: a number for every joint, one per joint, or
+            joint name -> value; replaces the SRDF's values of the joints it names. None: the
+            SRDF's (or none).
         mimic: honour URDF ``<mimic>`` joints (the paper arm's geared rotor is one). Default:
             honour them unless one is prismatic, where they become independent joints as in
             example-robot-data's loaders: Pinocchio 4.1's Coriolis matrix is wrong for prismatic
@@ -254,6 +281,8 @@ def load_robot(
     locks.update(lock or {})
     if locks:
         robot = robot.with_locked_joints(locks)
+    if armature is not None:
+        robot = robot.with_armature(armature)
     check_moving_mass(robot)
     return robot
 
@@ -311,6 +340,12 @@ def unwrap_continuous(robot: Robot) -> Robot:
         new.lowerPositionLimit[i] = -np.inf
         new.upperPositionLimit[i] = np.inf
     new.gravity = robot.model.gravity
+    for j in range(1, model.njoints):  # rotor inertia (from an SRDF) survives the rebuild
+        if model.joints[j].nv and new.existJointName(model.names[j]):
+            joint = new.joints[new.getJointId(model.names[j])]
+            new.armature[joint.idx_v : joint.idx_v + joint.nv] = model.armature[
+                model.joints[j].idx_v : model.joints[j].idx_v + joint.nv
+            ]
     q_home = np.array(_angles(model, np.asarray(robot.q_home)))
     desc = replace(robot.description, urdf_xml=text, urdf_path=None)
     return Robot(new, desc, q_home)

@@ -113,6 +113,13 @@ class Robot:
         return np.array(self.model.friction[: self.nv])
 
     @property
+    def armature(self) -> np.ndarray:
+        """Rotor inertia reflected at each joint [kg m^2] (Pinocchio's ``model.armature``), shape (nv,).
+
+        CRBA, ABA and RNEA add it to the diagonal of M(q); a URDF carries none (zeros)."""
+        return np.array(self.model.armature[: self.nv])
+
+    @property
     def gravity_vector(self) -> np.ndarray:
         """Gravity acceleration in the world frame [m/s^2], shape (3,)."""
         return np.array(self.model.gravity.linear)
@@ -253,6 +260,57 @@ class Robot:
                 "non-positive inertia; use a smaller negative change"
             )
         out.model.inertias[joint] = total
+        out.data = out.model.createData()
+        return out
+
+    def with_armature(self, values) -> Robot:
+        """A copy whose joints carry rotor inertia (armature) reflected at the joint [kg m^2].
+
+        A geared actuator adds ``J_rotor * ratio^2`` to the diagonal of M(q) (typically 0.01-0.1
+        kg m^2 at an arm's joints); Pinocchio's CRBA, ABA and RNEA see it through
+        ``model.armature``, so the design, the stability check, the simulation and the analyses do
+        too. The given values replace the joints' armature (those not named keep theirs).
+
+        Args:
+            values: one value for every joint (a number), one per joint (shape (nv,)), or a
+                mapping joint name -> value; each finite and >= 0 [kg m^2].
+
+        Returns:
+            A new ``Robot``; this one is unchanged.
+
+        Raises:
+            ParameterError: a negative or non-finite value, an unknown joint name (the valid ones
+                are listed). DimensionError: a vector whose length is not nv.
+        """
+        names = self.joint_names
+        armature = self.armature
+        if isinstance(values, dict):
+            unknown = [k for k in values if k not in names]
+            if unknown:
+                raise ParameterError(f"armature: robot {self.name!r} has no joint {unknown[0]!r}; valid: {names}")
+            items = [(names.index(k), v) for k, v in values.items()]
+        else:
+            arr = np.asarray(values, dtype=float) if not isinstance(values, str) else None
+            if arr is None or arr.ndim > 1:
+                raise ParameterError(
+                    f"armature must be a number, one per joint or a mapping joint -> value, got {values!r}"
+                )
+            if arr.ndim == 1 and arr.shape != (self.nv,):
+                raise DimensionError(
+                    f"armature has {arr.shape[0]} values, robot {self.name!r} has {self.nv} joints; "
+                    "give one value for all or one per joint"
+                )
+            items = list(enumerate(np.broadcast_to(arr, (self.nv,))))
+        for j, v in items:
+            try:
+                v = float(v)
+            except (TypeError, ValueError):
+                raise ParameterError(f"armature of joint {names[j]!r} must be a number [kg m^2], got {v!r}") from None
+            if not (np.isfinite(v) and v >= 0.0):
+                raise ParameterError(f"armature of joint {names[j]!r} must be finite and >= 0 [kg m^2], got {v!r}")
+            armature[j] = v
+        out = self.copy()
+        out.model.armature[: self.nv] = armature
         out.data = out.model.createData()
         return out
 
