@@ -10,6 +10,19 @@ scalars, shape (nv,) or (batch, nv). Stateful models (Dahl, LuGre) expose their 
 solution of the state equation for a velocity held over the step: both Dahl's and LuGre's
 state equations are linear in the state at fixed velocity, ``dz/dt = rate (z_ss - z)``, so
 ``z <- z_ss + (z - z_ss) exp(-rate dt)`` is stable at any step and never overshoots ``z_ss``.
+
+Sticking (``sticking``, :meth:`Friction.stick`): within a physics step friction may bring a joint
+to rest but never reverse its velocity, the stick-slip treatment of MuJoCo's ``frictionloss`` and
+most fixed-step simulators (``sticking = "no-reversal"``: viscous + Coulomb, Stribeck and
+LuGre, whose bristle damping reverses a light joint in its sticking phase the same way; Dahl, the
+paper's dynamic model, is left as it is). Without it the explicit step makes the Coulomb term
+reverse a light joint's velocity every step once ``dt Fc / M_jj`` exceeds the velocity (Kinova's
+wrist, 1.2e-4 kg m^2 at 0.5 ms: 198 sign changes in 200 steps, a smaller step no cure). The rule
+decides per joint from the step's own velocity and friction torque, which is all a fixed step has
+(no M^-1): a reversal that the drive, not friction, caused is stopped too and delayed by one
+step, and a joint at rest feels no Coulomb term (sgn(0) = 0), so below the Coulomb level a joint
+creeps at about ``dt |drive| / (2 M_jj)`` instead of holding (a true stiction hold needs the
+joint's share of M^-1). The paper study's numbers move by less than 0.5 %.
 """
 
 from __future__ import annotations
@@ -31,6 +44,8 @@ class Friction:
 
     name = "none"
     state_size = 0
+    #: How friction stops a joint within a step: "none" or "no-reversal" (module notes, :meth:`stick`).
+    sticking = "none"
 
     def initial_state(self, shape: tuple[int, ...]) -> np.ndarray:
         """Initial internal state, shape ``shape`` (..., nv) (empty for stateless models)."""
@@ -47,6 +62,21 @@ class Friction:
     def advance(self, v: np.ndarray, z: np.ndarray, dt: float) -> np.ndarray:
         """State after ``dt`` [s] at velocity ``v`` held constant."""
         return z
+
+    def stick(self, v: np.ndarray, v_new: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """The step's end velocity [rad/s]: friction may bring a joint to rest, never reverse it.
+
+        Args:
+            v: the velocity during the step [rad/s], shape (..., nv); v_new: the velocity the step
+                would reach; F: the step's friction torque [N m] (opposing v where ``F v > 0``).
+
+        Returns:
+            ``v_new`` with 0 where it reverses v against friction (``sticking == "no-reversal"``);
+            the compiled step's ``_stick`` (:mod:`pidrobust.sim.kernel`), held equal by the tests.
+        """
+        if self.sticking == "none":
+            return v_new
+        return np.where((v_new * v < 0) & (F * v > 0), 0.0, v_new)
 
     def check_joints(self, nv: int) -> None:
         """Raise DimensionError when a parameter does not fit ``nv`` joints."""
@@ -97,6 +127,7 @@ class ViscousCoulomb(Friction):
     coulomb: np.ndarray = 0.0
     smoothing: float = 0.0
     name = "static"
+    sticking = "no-reversal"
 
     def __post_init__(self):
         object.__setattr__(self, "viscous", per_joint(self.viscous, "viscous (Fv)", nonnegative=True))
@@ -138,6 +169,7 @@ class Stribeck(Friction):
     viscous: np.ndarray = 0.0
     smoothing: float = 0.0
     name = "stribeck"
+    sticking = "no-reversal"
 
     def __post_init__(self):
         _stribeck_params(self)
@@ -259,6 +291,7 @@ class LuGre(Friction):
     stribeck_velocity: np.ndarray = 0.1
     name = "lugre"
     state_size = 1
+    sticking = "no-reversal"
 
     def __post_init__(self):
         object.__setattr__(self, "sigma0", per_joint(self.sigma0, "sigma0", positive=True))

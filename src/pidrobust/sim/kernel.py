@@ -46,8 +46,8 @@ N_STATE = 14
 L0, L1, L2, L3, F0, F1, F2, F3, F4, F5, LIMIT, BOUND = range(12)
 N_PARAM = 12
 # -- integer settings K[...]
-K_LAW, K_FRICTION, K_DYN, K_RATIO, K_LOG_EVERY, K_DELAY, K_LIMITED, K_MEASURING, K_USES_INTEGRAL = range(9)
-N_INT = 9
+K_LAW, K_FRICTION, K_DYN, K_RATIO, K_LOG_EVERY, K_DELAY, K_LIMITED, K_MEASURING, K_USES_INTEGRAL, K_STICKING = range(10)
+N_INT = 10
 # -- float settings FS[...]: physics step [s], control period [s], encoder / velocity resolution
 FS_DT, FS_PERIOD, FS_QRES, FS_VRES = range(4)
 
@@ -62,6 +62,10 @@ LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-er
 #: its state advanced there), the generic path.
 FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE, FR_PYTHON = range(6)
 FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
+#: How friction stops a joint within a step (:func:`_stick`; ``Friction.sticking`` of plant/friction.py):
+#: not at all (Dahl, none), or "no-reversal" (viscous + Coulomb, Stribeck, LuGre).
+STICK_NONE, STICK_NO_REVERSAL = range(2)
+STICKING_KINDS = ("none", "no-reversal")
 #: Plant output layouts (module notes).
 DYN_ACC, DYN_RNEA3, DYN_RNEA_COLUMNS = OUT_ACC, OUT_RNEA3, OUT_RNEA_COLUMNS
 #: Log channels of ``LOG`` (5, samples, B, nv).
@@ -104,6 +108,25 @@ def _friction_torque(kind, P, S, b, j):
         dz = v - P[F0, b, j] * abs(v) * z / g
         return P[F0, b, j] * z + P[F1, b, j] * dz + P[F2, b, j] * v
     return 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _stick(sticking, S, b, j, v_new):
+    """The velocity [rad/s] of row b, joint j after the step: friction may bring the joint to rest
+    within the step but never reverse its velocity (the stick-slip rule of MuJoCo's frictionloss
+    and most fixed-step simulators).
+
+    ``v = S[V]`` and ``F = S[FRICTION]`` are the step's velocity and friction torque (opposing the
+    motion where ``F v > 0``), ``v_new`` the velocity the step would reach: a reversal against
+    friction (``v_new v < 0`` and ``F v > 0``) ends the step at rest (``v_new = 0``). A joint at
+    rest feels no Coulomb term (sgn(0) = 0) and moves off freely in the next step.
+    """
+    if sticking == STICK_NONE:
+        return v_new
+    v = S[V, b, j]
+    if v_new * v < 0.0 and S[FRICTION, b, j] * v > 0.0:
+        return 0.0
+    return v_new
 
 
 @njit(cache=True, error_model="numpy")
@@ -161,6 +184,7 @@ def _start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed):
     newly = 0
     if n > 0:
         fkind = K[K_FRICTION]
+        sticking = K[K_STICKING]
         for b in range(B):
             if not alive[b]:
                 continue
@@ -171,7 +195,7 @@ def _start(n, n0, K, FS, S, P, R, NZ, D0, D1, D2, alive, died, tick_allowed):
             for j in range(nv):
                 if fkind == FR_DAHL or fkind == FR_LUGRE:
                     _advance_friction_state(fkind, P, S, b, j, dt)
-                vj = S[V, b, j] + dt * a[j]
+                vj = _stick(sticking, S, b, j, S[V, b, j] + dt * a[j])
                 qj = S[Q, b, j] + dt * vj
                 S[V, b, j] = vj
                 S[Q, b, j] = qj

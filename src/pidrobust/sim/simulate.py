@@ -458,6 +458,7 @@ def _run_batch(
     m0 = first.measurement
     K[kernel.K_LAW] = kernel.LAW_KINDS.index(law)
     K[kernel.K_FRICTION] = kernel.FRICTION_KINDS.index(friction_kind)
+    K[kernel.K_STICKING] = kernel.STICKING_KINDS.index(getattr(first.friction, "sticking", "none"))
     K[kernel.K_RATIO] = timing.ratio
     K[kernel.K_LOG_EVERY] = timing.log_every
     K[kernel.K_DELAY] = int(bool(first.delay))
