@@ -130,3 +130,45 @@ def test_period_too_long_for_kv_m_hat_names_the_joint(ur5):
     """A given m_hat whose kv m_hat alone exceeds the stable Kd is refused, naming the joint and the fix."""
     with pytest.raises(ParameterError, match=r"joint '\w+'.*shorten the control period"):
         design_robust_pid(ur5, 1e-2, m_hat=50.0)
+
+
+# ---------------------------------------------------------------- designs that tell the truth
+@pytest.fixture(scope="module")
+def xarm7():
+    import pidrobust
+
+    return pidrobust.load_robot("xarm7")
+
+
+def _xarm_design(robot, **kw):
+    from pidrobust.model.trajectory import default_reference
+
+    reference = default_reference(robot, 5.0)
+    return design_robust_pid(robot, 1e-4, trajectory=reference, duration=5.0, friction_level=1.0, **kw)
+
+
+def test_design_flags_the_light_wrist_and_says_what_lifts_it(xarm7):
+    """xArm7 with 1 N m of friction at 0.1 ms: the wrist (M_77 = 1.4e-4 kg m^2) is flagged as period-limited,
+    with a shorter period and a rotor inertia that would lift it; the heavy joints 2 and 4 are not flagged."""
+    d = _xarm_design(xarm7)
+    assert d.flagged[6] and not d.flagged[1] and not d.flagged[3]
+    assert d.limiting[6] == "control period"
+    assert "control period <=" in d.remedies[6] and "rotor inertia" in d.remedies[6]
+    assert "FLAG joint7" in d.table() and d.to_dict()["flagged"][6]
+    assert all(r == "" for r, f in zip(d.remedies, d.flagged, strict=True) if not f)
+
+
+def test_rotor_inertia_lowers_the_predicted_error(xarm7):
+    """0.02 kg m^2 of armature (the remedy's order of magnitude) brings every xArm7 joint within 1 mrad."""
+    plain, geared = _xarm_design(xarm7), _xarm_design(xarm7.with_armature(0.02))
+    assert np.all(geared.predicted_error < plain.predicted_error)
+    assert not np.any(geared.flagged)
+
+
+def test_tolerance_and_torque_limit_change_the_verdict(xarm7):
+    """A looser tolerance unflags joints; a torque limit below the reference's needs names the torque limit."""
+    assert not np.any(_xarm_design(xarm7, tolerance=1.0).flagged)
+    tight = _xarm_design(xarm7, torque_limit=0.01)
+    assert tight.limiting[1] == "torque limit" and tight.flagged[1] and "above the limit" in tight.remedies[1]
+    with pytest.raises(ParameterError, match="tolerance"):
+        _xarm_design(xarm7, tolerance=0.0)

@@ -81,6 +81,7 @@ def spec_from_args(args: argparse.Namespace) -> dict:
         "delay": args.delay,
         "stability_check": not args.no_stability_check,
         "torque_limit": args.torque_limit,
+        "tolerance": args.tolerance,
         **{k: gains[k] for k in GAIN_OPTIONS if k in given},
     }
 
@@ -198,6 +199,12 @@ def _add_arm_options(p: argparse.ArgumentParser) -> None:
         "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
     )
     add_armature_option(p)
+    p.add_argument(
+        "--tolerance",
+        type=positive_float,
+        default=None,
+        help="[rad] designed joints predicted to track worse are flagged, with what would help (default 1e-3)",
+    )
     p.add_argument(
         "--trajectory", default=None, metavar="FILE.csv", help="reference from a CSV of t, q1..qn (cubic spline)"
     )

@@ -18,6 +18,29 @@ below 25 us). :func:`design_robust_pid` takes the scale from the arm's own mass 
 
 Then Eq. 8: ``k = 1/gamma^2``, ``Kd = kv m_hat + k``, ``Kp = kp m_hat + kv k``, ``Ki = kp k``.
 
+What the design then says per joint (:class:`RobustPIDDesign`'s ``limiting``, ``predicted_error``,
+``flagged``, ``remedies``):
+
+- what limits the gain: ``"control period"`` (designed gamma: Kd at the budget
+  ``2 / (margin h)`` against the joint's effective inertia), ``"given gamma"``, or
+  ``"torque limit"`` (the reference's torque G + M a_ref exceeds it somewhere);
+- CHOICE, a predicted worst error [rad] of the loop after start-up: a torque step ``w`` of
+  ``2 Fc + 2 |Td|`` (friction reversing, the disturbance bound both ways) plus the inertia the
+  feedforward misses, ``max |(M a_ref)_j - m_hat_j a_ref_j|``, acts through the proportional
+  action (``w / Kp``), and gravity's drift along the reference through the integral
+  (``max |dG_j/dt| / Ki``); an estimate to compare with the tolerance, not a bound;
+- joints above the ``tolerance`` (default 1 mrad) are flagged with what would lift the limit:
+  the gains must grow by ``r = predicted / tolerance``, i.e. a control period ``h / r`` or about
+  ``(r - 1)`` times the joint's effective inertia added as rotor inertia (armature). Measured on
+  xArm7 (URDF friction, 5 s at 0.1 ms) the runs reach 0.8-0.9 of the prediction with 0.02 kg m^2
+  of armature, and stay 3-7 times below it without (a light joint sticks rather than feeling the
+  full reversal through its P action): conservative, and close where the design holds;
+- the conditioning of M(q) over the region (its largest condition number and smallest eigenvalue):
+  the default references stay as well conditioned as the arm allows (on every listed arm their
+  worst cond(M) is at or below the joint ranges' worst, checked for the issue-14 note), and where
+  it is poor (Kinova's and xArm7's wrists, lambda_min ~1e-4 kg m^2) it is the link inertia, which
+  only rotor inertia lifts: the design prints it rather than pretending.
+
 Units: inertias [kg m^2] for revolute joints ([kg] for prismatic ones), ``kp`` [1/s^2],
 ``kv`` [1/s], ``Kp`` [N m/rad], ``Ki`` [N m/(rad s)], ``Kd`` [N m s/rad], periods [s].
 """
@@ -41,6 +64,8 @@ from pidrobust.model.trajectory import Trajectory
 DEFAULT_MARGIN = 2.0
 #: CHOICE: number of seeded joint-space samples (plus the home configuration).
 DEFAULT_SAMPLES = 256
+#: CHOICE: joints whose predicted worst error exceeds this [rad] are flagged by the design.
+DEFAULT_TOLERANCE = 1e-3
 
 
 def _need_vector_space(robot) -> None:
@@ -178,6 +203,15 @@ class RobustPIDDesign:
             region [s] (``margin * control_period`` when gamma was designed).
         margin: requested max_stable_period / control_period.
         inertia: the :class:`InertiaBounds` the design used.
+        limiting: per joint, what limits its gain: ``"control period"``, ``"given gamma"`` or
+            ``"torque limit"`` (module notes).
+        predicted_error: per joint, the predicted worst tracking error after start-up [rad]
+            under the friction and disturbance levels given to the design, shape (nv,).
+        tolerance: the error [rad] above which a joint is flagged (:attr:`flagged`).
+        remedies: per joint, what would bring a flagged joint within the tolerance ('' if none
+            is needed).
+        conditioning: ``(max cond M(q), min lambda_min M(q) [kg m^2])`` over the design region
+            (along the reference when there is one), against the joint ranges' worst in the table.
         m_hat_capped: joints whose ``m_hat`` was lowered below the middle of M_jj's range to keep
             ``kv m_hat <= Kd / 2`` (bool, (nv,)).
         region: where the stability budget holds: ``"joint ranges"`` or ``"reference"``.
@@ -201,6 +235,19 @@ class RobustPIDDesign:
     m_hat_capped: np.ndarray | None = None
     region: str = "joint ranges"
     max_stable_period_ranges: float | None = None
+    limiting: tuple[str, ...] = ()
+    predicted_error: np.ndarray | None = None
+    tolerance: float = DEFAULT_TOLERANCE
+    remedies: tuple[str, ...] = ()
+    conditioning: tuple[float, float] | None = None
+
+    @property
+    def flagged(self) -> np.ndarray:
+        """Joints whose predicted worst error exceeds the tolerance, or whose reference needs more than
+        the torque limit (bool, (nv,))."""
+        if self.predicted_error is None:
+            return np.zeros(len(self.joint_names), dtype=bool)
+        return (self.predicted_error > self.tolerance) | np.array([x == "torque limit" for x in self.limiting])
 
     def controller(self) -> RobustPID:
         """A :class:`~pidrobust.control.laws.RobustPID` with these gains."""
@@ -221,6 +268,12 @@ class RobustPIDDesign:
             m_hat_capped=None if self.m_hat_capped is None else self.m_hat_capped.tolist(),
             region=self.region,
             max_stable_period_ranges=self.max_stable_period_ranges,
+            limiting=list(self.limiting),
+            predicted_error=None if self.predicted_error is None else as_list(self.predicted_error),
+            tolerance=self.tolerance,
+            flagged=self.flagged.tolist(),
+            remedies=list(self.remedies),
+            conditioning=None if self.conditioning is None else list(self.conditioning),
         )
         return out
 
@@ -236,8 +289,13 @@ class RobustPIDDesign:
                 "Kp [N m/rad]": self.Kp,
                 "Ki [N m/(rad s)]": self.Ki,
                 "Kd [N m s/rad]": self.Kd,
+                **({} if self.predicted_error is None else {"pred. max|e| [rad]": self.predicted_error}),
             },
         )
+        if self.limiting:
+            body = "\n".join(
+                f"{line}  {self.limiting[i - 1] if i else 'limited by'}" for i, line in enumerate(body.splitlines())
+            )
         note = ""
         if self.m_hat_capped is not None and np.any(self.m_hat_capped):
             capped = [n for n, c in zip(self.joint_names, self.m_hat_capped, strict=True) if c]
@@ -248,8 +306,28 @@ class RobustPIDDesign:
         return (
             f"robust PID design (kp = {_short(self.kp)} 1/s^2, kv = {_short(self.kv)} 1/s) for a control period "
             f"of {self.control_period * 1e3:.4g} ms: stable up to {self.max_stable_period * 1e3:.4g} ms over the "
-            f"{self.region}{anywhere}\n{body}{note}"
+            f"{self.region}{anywhere}\n{body}{note}{self._flag_lines()}"
         )
+
+    def _flag_lines(self) -> str:
+        if self.predicted_error is None:
+            return ""
+        cond = ""
+        if self.conditioning is not None:
+            cond = (
+                f"\nM(q) over the {self.region}: condition number up to {self.conditioning[0]:.3g}, "
+                f"lambda_min down to {self.conditioning[1]:.3g} kg m^2 (the stiffest mode a control period must resolve)"
+            )
+        flagged = [j for j in range(len(self.joint_names)) if self.flagged[j]]
+        if not flagged:
+            return f"{cond}\nevery joint is predicted within the tolerance of {self.tolerance:.3g} rad"
+        lines = [
+            f"\nFLAG {self.joint_names[j]}: predicted {self.predicted_error[j]:.3g} rad "
+            f"{'>' if self.predicted_error[j] > self.tolerance else '<='} tolerance {self.tolerance:.3g} rad "
+            f"({self.limiting[j]}); {self.remedies[j]}"
+            for j in flagged
+        ]
+        return cond + "".join(lines)
 
 
 def _short(x: np.ndarray) -> str:
@@ -295,6 +373,10 @@ def design_robust_pid(
     samples: int = DEFAULT_SAMPLES,
     seed: int = 0,
     plant: Robot | None = None,
+    friction_level=0.0,
+    disturbance_level=0.0,
+    torque_limit=None,
+    tolerance: float = DEFAULT_TOLERANCE,
 ) -> RobustPIDDesign:
     """Robust PID gains for ``robot`` at ``control_period`` (see the module notes).
 
@@ -316,6 +398,11 @@ def design_robust_pid(
             [0, duration] [s] instead of the whole joint ranges.
         samples, seed: the configuration sampling (:func:`design_configurations`).
         plant: the robot whose M(q) the stability is evaluated on (default ``robot``).
+        friction_level: the scenario's friction level per joint (Coulomb, or the static peak)
+            [N m], scalar or (nv,), for the predicted error.
+        disturbance_level: a bound of the scenario's disturbance per joint [N m], scalar or (nv,).
+        torque_limit: the applied torque limit [N m], scalar or (nv,), or None.
+        tolerance: joints whose predicted worst error exceeds it [rad] are flagged.
 
     Raises:
         ParameterError: bad gains, or a control period too long for kv m_hat alone (the message
@@ -367,6 +454,34 @@ def design_robust_pid(
     limit_ranges = (
         limit if trajectory is None else rule / _diagonal_lambda_max(_mass_matrices(stability_robot, Q_ranges), Kd)
     )
+    tolerance = scalar(tolerance, "tolerance [rad]", positive=True)
+    levels = [
+        np.broadcast_to(per_joint(x, name, nonnegative=True), (nv,))
+        for x, name in ((friction_level, "friction_level [N m]"), (disturbance_level, "disturbance_level [N m]"))
+    ]
+    limit_arr = None if torque_limit is None else np.broadcast_to(per_joint(torque_limit, "torque_limit [N m]"), (nv,))
+    predicted, needed = _predicted_error(robot, ctrl, m, trajectory, duration, samples, *levels)
+    limiting, remedies = [], []
+    for j in range(nv):
+        factor = "control period" if gamma is None else "given gamma"
+        if limit_arr is not None and needed[j] > limit_arr[j]:
+            factor = "torque limit"
+        limiting.append(factor)
+        r = predicted[j] / tolerance
+        if r <= 1.0 and factor != "torque limit":
+            remedies.append("")
+        elif factor == "torque limit":
+            remedies.append(
+                f"the reference needs {needed[j]:.3g} N m, above the limit {limit_arr[j]:.3g} N m: a slower or "
+                "smaller reference, or a stronger actuator"
+            )
+        elif factor == "given gamma":
+            remedies.append(f"a gamma about {1 / math.sqrt(r):.2g} times the given one (stiffer), if the period allows")
+        else:
+            remedies.append(
+                f"gains {r:.2g}x stiffer: a control period <= {h / r * 1e3:.3g} ms, or about "
+                f"{(r - 1.0) * region.effective[j]:.3g} kg m^2 of rotor inertia (armature) at the joint"
+            )
     return RobustPIDDesign(
         kp=kp_arr,
         kv=kv_arr,
@@ -384,7 +499,39 @@ def design_robust_pid(
         m_hat_capped=capped,
         region=region_name,
         max_stable_period_ranges=float(limit_ranges),
+        limiting=tuple(limiting),
+        predicted_error=predicted,
+        tolerance=tolerance,
+        remedies=tuple(remedies),
+        conditioning=_conditioning(M),
     )
+
+
+def _conditioning(M: np.ndarray) -> tuple[float, float]:
+    """(max condition number, min smallest eigenvalue [kg m^2]) of a stack of mass matrices (S, nv, nv)."""
+    ev = np.linalg.eigvalsh(M)
+    return float((ev[:, -1] / ev[:, 0]).max()), float(ev[:, 0].min())
+
+
+def _predicted_error(robot, ctrl, m_hat, trajectory, duration, samples, friction, disturbance):
+    """(predicted worst error [rad], peak reference torque |G + M a_ref| [N m]) per joint (module notes)."""
+    nv = robot.nv
+    Kp = np.broadcast_to(ctrl.Kp, (nv,))
+    Ki = np.broadcast_to(ctrl.Ki, (nv,))
+    w = 2.0 * friction + 2.0 * disturbance
+    drift = np.zeros(nv)
+    needed = np.zeros(nv)
+    if trajectory is not None:
+        duration = 10.0 if duration is None else float(duration)
+        t = np.linspace(0.0, duration, int(samples) + 1)
+        q, _, a = trajectory.sample(t)
+        Ma = np.stack([robot.mass_matrix(qi) @ ai for qi, ai in zip(q, a, strict=True)])
+        G = np.stack([robot.gravity(qi) for qi in q])
+        w = w + np.abs(Ma - m_hat * a).max(axis=0)
+        if len(t) > 1:
+            drift = np.abs(np.diff(G, axis=0) / np.diff(t)[:, None]).max(axis=0)
+        needed = np.abs(G + Ma).max(axis=0)
+    return w / Kp + drift / Ki, needed
 
 
 @dataclass(frozen=True)

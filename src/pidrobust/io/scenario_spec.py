@@ -30,6 +30,8 @@ Keys (all optional; defaults in ``DEFAULTS``):
     noise, resolution   measurement noise std [rad] and encoder resolution [rad]
     torque_limit "urdf", a number or a list per joint, or null
     delay, stability_check   booleans
+    tolerance    [rad]: designed joints whose predicted worst error exceeds it are flagged
+                 (default pidrobust.control.design.DEFAULT_TOLERANCE, 1 mrad)
 
 Robots are loaded once per process and thread (threads never share a Robot's Data) and plants
 with the same payload and mass scale are shared, so a batch of scenarios on one plant groups its
@@ -70,6 +72,7 @@ DEFAULTS = {
     "torque_limit": None,
     "delay": False,
     "stability_check": True,
+    "tolerance": None,
 }
 
 
@@ -239,9 +242,15 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     preset = (robot.entry.gains if robot.entry is not None else {}).get(name)
     if preset is not None and not s["auto_gains"]:
         given = {**preset, **given}  # the arm's published gains (the paper arm's Eq. 8), overridden by the spec's
+    friction = _friction(s["friction"], source, locks, thread)
+    disturbance = parse_disturbance(s["disturbance"], robot.nv, seed)
+    limit = s["torque_limit"]
+    if isinstance(limit, list | tuple):
+        limit = np.array(limit, dtype=float)
     if name == "robust-pid" and (s["auto_gains"] or (preset is None and not {"gamma", "m_hat"} <= set(given))):
-        from pidrobust.control.design import design_robust_pid
+        from pidrobust.control.design import DEFAULT_TOLERANCE, design_robust_pid
 
+        design_limit = _design_limit(robot, limit)
         design = design_robust_pid(
             robot,
             period,
@@ -252,6 +261,10 @@ def build_scenario(spec: dict, *, with_design: bool = False):
             delay=s["delay"],
             trajectory=trajectory,
             duration=duration,
+            friction_level=np.broadcast_to(friction.level(), (robot.nv,)),
+            disturbance_level=np.broadcast_to(np.asarray(disturbance.bound(), dtype=float), (robot.nv,)),
+            torque_limit=design_limit,
+            tolerance=DEFAULT_TOLERANCE if s["tolerance"] is None else _number(s["tolerance"], "tolerance"),
         )
         given = design.gains()
     controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
@@ -260,9 +273,6 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         measurement = Measurement(
             q_noise=_number(s["noise"], "noise"), q_resolution=_number(s["resolution"], "resolution"), seed=seed
         )
-    limit = s["torque_limit"]
-    if isinstance(limit, list | tuple):
-        limit = np.array(limit, dtype=float)
     log_every = _integer(s["log_every"], "log_every") if s["log_every"] is not None else max(1, round(0.01 / dt))
     scenario = Scenario(
         plant,
@@ -271,8 +281,8 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         duration=duration,
         dt=dt,
         control_period=None if s["control_dt"] is None else period,
-        friction=_friction(s["friction"], source, locks, thread),
-        disturbance=parse_disturbance(s["disturbance"], robot.nv, seed),
+        friction=friction,
+        disturbance=disturbance,
         delay=s["delay"],
         measurement=measurement,
         torque_limit=limit,
@@ -281,6 +291,18 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         label=str(spec),
     )
     return (scenario, design) if with_design else scenario
+
+
+def _design_limit(robot, limit):
+    """The torque limit [N m] a design checks the reference against, (nv,) or None (no limit, or
+    one the scenario's own checks will refuse)."""
+    if limit is None:
+        return None
+    try:
+        arr = robot.effort_limit if isinstance(limit, str) and limit == "urdf" else np.asarray(limit, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return arr if np.all(np.isfinite(arr) & (arr > 0)) else None
 
 
 @lru_cache(maxsize=256)

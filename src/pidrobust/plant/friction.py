@@ -78,6 +78,14 @@ class Friction:
             return v_new
         return np.where((v_new * v < 0) & (F * v > 0), 0.0, v_new)
 
+    def level(self) -> np.ndarray:
+        """The friction torque a joint meets at low speed [N m] (Coulomb, or the static peak of
+        Stribeck / LuGre), scalar or (nv,): what a gain design treats as a disturbance."""
+        for key in ("static", "coulomb"):
+            if hasattr(self, key):
+                return np.asarray(getattr(self, key), dtype=float)
+        return np.zeros(1)
+
     def check_joints(self, nv: int) -> None:
         """Raise DimensionError when a parameter does not fit ``nv`` joints."""
         from pidrobust._checks import check_joint_count
