@@ -237,6 +237,7 @@ def test_every_listed_arm_is_a_serial_chain_and_tracks():
         assert info.nv >= 2
         check = check_arm(name)
         assert check["ok"], check
+        assert check["payload_kg"] > 0  # with a payload at the flange, as --payload flange:KG puts it
 
 
 @pytest.mark.parametrize("name", sorted(k for k, e in REGISTRY.items() if e.origin == "example-robot-data"))

@@ -157,3 +157,30 @@ def test_bad_payload_is_clear(paper_robot, call, error, pattern):
     """An invalid payload or mass scale raises ParameterError / DimensionError naming what is wrong."""
     with pytest.raises(error, match=pattern):
         call(paper_robot)
+
+
+def test_flange_payload_on_so100_with_its_gripper_locked():
+    """SO-100 with the jaw locked has a link and a fixed joint named 'gripper': the payload goes on the link
+    (chosen by frame type), through the API and the --payload spec, instead of Pinocchio's "Several frames"."""
+    import pinocchio as pin
+
+    from pidrobust.io.spec_text import apply_payload
+    from pidrobust.model.arms import with_flange_payload
+
+    robot = load_robot("so100", lock_fingers=True)
+    assert [f.type for f in robot.model.frames if f.name == "gripper"].count(pin.FrameType.BODY) == 1
+    assert robot.model.frames[robot.frame_id("gripper")].type == pin.FrameType.BODY
+    loaded = with_flange_payload(robot, 0.2)
+    assert loaded.model.inertias[loaded.model.frames[loaded.frame_id("gripper")].parentJoint].mass == pytest.approx(
+        robot.model.inertias[robot.model.frames[robot.frame_id("gripper")].parentJoint].mass + 0.2
+    )
+    spec = apply_payload(robot, "flange:0.2")
+    np.testing.assert_allclose(spec.mass_matrix(robot.q_home), loaded.mass_matrix(robot.q_home))
+
+
+def test_payload_on_an_unknown_link_names_the_link_not_the_syntax(paper_robot):
+    """A well-formed payload spec on a missing link says the link is unknown (the syntax hint is for bad syntax)."""
+    from pidrobust.io.spec_text import apply_payload
+
+    with pytest.raises(ParameterError, match="no link or frame 'nope'"):
+        apply_payload(paper_robot, "nope:1")

@@ -14,14 +14,20 @@ from pidrobust.exceptions import ParameterError
 __all__ = ["check_arm", "register"]
 
 
-def check_arm(name: str, duration: float = 0.5, dt: float = 5e-4) -> dict:
-    """Load ``name`` (fingers locked when it has them), design robust-pid gains along its default
-    reference and simulate ``duration`` [s] at step ``dt`` [s]; returns ``{"name", "nv",
-    "max_error" [rad], "ok"}``.
+#: The payload ``robots --check`` puts at each arm's flange [kg] (``--payload flange:0.1``).
+CHECK_PAYLOAD_KG = 0.1
 
-    A short smoke run: the proof that the arm loads, designs and tracks, not a benchmark.
+
+def check_arm(name: str, duration: float = 0.5, dt: float = 5e-4, payload: float = CHECK_PAYLOAD_KG) -> dict:
+    """Load ``name`` (fingers locked when it has them), design robust-pid gains along its default
+    reference, put ``payload`` [kg] at its flange the way ``--payload flange:KG`` does, and simulate
+    ``duration`` [s] at step ``dt`` [s]; returns ``{"name", "nv", "payload_kg", "max_error" [rad], "ok"}``.
+
+    A short smoke run: the proof that the arm loads, takes a flange payload, designs and tracks,
+    not a benchmark.
     """
     from pidrobust.control.design import design_robust_pid
+    from pidrobust.io.spec_text import apply_payload
     from pidrobust.model.loader import load_robot
     from pidrobust.model.trajectory import default_reference
     from pidrobust.sim.simulate import Scenario, simulate
@@ -32,9 +38,16 @@ def check_arm(name: str, duration: float = 0.5, dt: float = 5e-4) -> dict:
         robot = load_robot(name)
     trajectory = default_reference(robot, duration)
     design = design_robust_pid(robot, dt, trajectory=trajectory, duration=duration)
-    result = simulate(Scenario(robot, design.controller(), trajectory, duration=duration, dt=dt, log_every=10))
+    plant = apply_payload(robot, f"flange:{payload!r}") if payload else robot
+    result = simulate(Scenario(plant, design.controller(), trajectory, duration=duration, dt=dt, log_every=10))
     err = float(np.abs(result.error).max())
-    return {"name": name, "nv": robot.nv, "max_error": err, "ok": bool(np.isfinite(err) and err < 0.05)}
+    return {
+        "name": name,
+        "nv": robot.nv,
+        "payload_kg": float(payload),
+        "max_error": err,
+        "ok": bool(np.isfinite(err) and err < 0.05),
+    }
 
 
 def cmd_robots(args: argparse.Namespace) -> int:
@@ -96,5 +109,9 @@ def register(sub) -> None:
     """Add ``pidrobust robots`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("robots", help="list the arms that can be simulated (bundled and example-robot-data)")
     p.add_argument("--json", action="store_true", help="print a JSON list")
-    p.add_argument("--check", action="store_true", help="also load, design and simulate each arm for 0.5 s")
+    p.add_argument(
+        "--check",
+        action="store_true",
+        help=f"also load each arm, put {CHECK_PAYLOAD_KG:g} kg at its flange, design and simulate 0.5 s",
+    )
     p.set_defaults(func=cmd_robots)

@@ -182,19 +182,20 @@ def apply_payload(robot, text: str | None):
     if link.strip() == "flange":
         link = flange_frame(robot)
     amount = amount.strip()
-    try:
+    try:  # only the syntax is checked here; the robot's own errors (an unknown link, ...) pass through
         if amount.endswith("%"):
             fraction = float(amount[:-1]) / 100.0
-            return robot.with_mass_scale(1.0 + fraction, links=[link])
-        mass, _, com = amount.partition("@")
-        com_xyz = [float(x) for x in com.split(",")] if com else [0.0, 0.0, 0.0]
-        return robot.with_payload(link, float(mass), com=com_xyz)
-    except ValueError as exc:
-        if isinstance(exc, ParameterError):
-            raise
+        else:
+            mass_text, _, com = amount.partition("@")
+            mass = float(mass_text)
+            com_xyz = [float(x) for x in com.split(",")] if com else [0.0, 0.0, 0.0]
+    except ValueError:
         raise ParameterError(
             f"payload {text!r}: write LINK:+10% (mass scale), LINK:KG or LINK:KG@x,y,z (point mass [kg] at [m])"
         ) from None
+    if amount.endswith("%"):
+        return robot.with_mass_scale(1.0 + fraction, links=[link])
+    return robot.with_payload(link, mass, com=com_xyz)
 
 
 def parse_armature(value):

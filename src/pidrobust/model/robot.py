@@ -209,11 +209,21 @@ class Robot:
         return np.array(self.data.oMf[fid].translation)
 
     def frame_id(self, frame: str) -> int:
-        """Index of a frame by name; unknown names raise with the list of valid ones."""
+        """Index of a frame by name; unknown names raise with the list of valid ones.
+
+        Where several frames share the name (a link and the fixed joint of the same name that
+        locking leaves, SO-100's ``gripper``), the link (Pinocchio's ``BODY`` frame) is chosen,
+        then a fixed joint, an operational frame, a joint: by type, never Pinocchio's "Several
+        frames match the filter"."""
         if not self.model.existFrame(frame):
             names = sorted({f.name for f in self.model.frames})
             raise ParameterError(f"robot {self.name!r} has no link or frame {frame!r}; valid names: {names}")
-        return self.model.getFrameId(frame)
+        matches = [i for i, f in enumerate(self.model.frames) if f.name == frame]
+        if len(matches) == 1:
+            return matches[0]
+        order = (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT, pin.FrameType.OP_FRAME, pin.FrameType.JOINT)
+        rank = {t: r for r, t in enumerate(order)}
+        return min(matches, key=lambda i: (rank.get(self.model.frames[i].type, len(order)), i))
 
     @property
     def end_effector_frame(self) -> str:
