@@ -82,6 +82,7 @@ def spec_from_args(args: argparse.Namespace) -> dict:
         "stability_check": not args.no_stability_check,
         "torque_limit": args.torque_limit,
         "tolerance": args.tolerance,
+        "bumpless": args.bumpless,
         **{k: gains[k] for k in GAIN_OPTIONS if k in given},
     }
 
@@ -98,7 +99,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
     robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
     result = simulate(scenario)
-    metrics = result.metrics()
+    metrics = result.metrics(after=args.metrics_after)
     if args.out:
         path = result.save(args.out)
         if not args.json:
@@ -117,7 +118,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             )
         )
     else:
-        print(f"{robot.name}, {args.controller}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)")
+        window = f"; metrics from t = {args.metrics_after:g} s" if args.metrics_after else ""
+        print(
+            f"{robot.name}, {args.controller}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)"
+            f"{window}"
+        )
         print(joint_metrics_table(result.joint_names, metrics))
         for line in report_lines(result, design):
             print(line)
@@ -199,6 +204,18 @@ def _add_arm_options(p: argparse.ArgumentParser) -> None:
         "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
     )
     add_armature_option(p)
+    p.add_argument(
+        "--bumpless",
+        action="store_true",
+        help="start the integral at the torque holding q(0) against gravity (from the arm's model)",
+    )
+    p.add_argument(
+        "--metrics-after",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="report the metrics of t >= SECONDS only (a start-up window)",
+    )
     p.add_argument(
         "--tolerance",
         type=positive_float,

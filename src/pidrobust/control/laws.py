@@ -393,3 +393,24 @@ def make_controller(name: str, nominal=None, **gains) -> Controller:
         return builders[name]()
     except TypeError as exc:
         raise ParameterError(f"controller {name!r}: {exc}") from None
+
+
+def bumpless_integral(controller: Controller, model, q0) -> np.ndarray:
+    """The initial integral [rad s], shape (nv,), that makes an integrating law start with the
+    torque holding ``q0`` against gravity: ``I(0) = G(q0) / Ki`` (a bumpless start).
+
+    It uses a *model*: ``model``'s gravity torque G(q0) [N m] (the arm as the designer knows it,
+    not the simulated plant with its payload), so the model-free robust PID and PID borrow one
+    number from it at t = 0 and nothing after. Joints with ``Ki = 0`` start at 0.
+
+    Raises:
+        ParameterError: a law without an integral of the error (only the robust PID and PID have one).
+    """
+    Ki = getattr(controller, "Ki", None)
+    if Ki is None or not getattr(controller, "uses_integral", True):
+        raise ParameterError(
+            f"a bumpless start sets the initial integral of the robust PID or PID, not of {type(controller).__name__}"
+        )
+    G = model.gravity(np.asarray(q0, dtype=float))
+    Ki = np.broadcast_to(np.asarray(Ki, dtype=float), G.shape)
+    return np.divide(G, Ki, out=np.zeros_like(G), where=Ki > 0)

@@ -30,6 +30,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
     noise, resolution   measurement noise std [rad] and encoder resolution [rad]
     torque_limit "urdf", a number or a list per joint, or null
     delay, stability_check   booleans
+    bumpless     start the robust PID's / PID's integral at the torque holding q(0) against
+                 gravity, G(q0) / Ki, from the arm's model (not the plant with its payload);
+                 CHOICE: off by default, the paper's law as published (and the paper's study)
     tolerance    [rad]: designed joints whose predicted worst error exceeds it are flagged
                  (default pidrobust.control.design.DEFAULT_TOLERANCE, 1 mrad)
 
@@ -73,6 +76,7 @@ DEFAULTS = {
     "delay": False,
     "stability_check": True,
     "tolerance": None,
+    "bumpless": False,
 }
 
 
@@ -218,7 +222,7 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         )
     s = {**DEFAULTS, **spec}
     source = _source(s["robot"])
-    for key in ("delay", "stability_check", "auto_gains", "lock_fingers"):
+    for key in ("delay", "stability_check", "auto_gains", "lock_fingers", "bumpless"):
         s[key] = _flag(s[key], key)
     locks, thread = (s["lock_fingers"], _locks(s["lock"]), _armature_key(s["armature"])), threading.get_ident()
     robot = _robot(source, locks, thread)
@@ -268,6 +272,11 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         )
         given = design.gains()
     controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
+    integral0 = None
+    if s["bumpless"]:
+        from pidrobust.control.laws import bumpless_integral
+
+        integral0 = bumpless_integral(controller, robot, trajectory.sample(np.zeros(1))[0][0])
     measurement = None
     if s["noise"] or s["resolution"]:
         measurement = Measurement(
@@ -283,6 +292,7 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         control_period=None if s["control_dt"] is None else period,
         friction=friction,
         disturbance=disturbance,
+        integral0=integral0,
         delay=s["delay"],
         measurement=measurement,
         torque_limit=limit,

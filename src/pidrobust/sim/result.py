@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pidrobust._files import atomic_write
-from pidrobust.exceptions import ResultFileError
+from pidrobust.exceptions import ParameterError, ResultFileError
 
 ARRAYS = ("t", "q", "v", "q_ref", "v_ref", "a_ref", "tau", "tau_friction", "tau_disturbance", "torque_limit")
 _FORMAT = "pidrobust-result-1"
@@ -93,18 +94,28 @@ class Result:
     def nv(self) -> int:
         return self.q.shape[1]
 
-    def metrics(self) -> TrackingMetrics:
-        """Per-joint metrics of the logged run (see :class:`TrackingMetrics`)."""
-        e = self.error
+    def metrics(self, after: float = 0.0) -> TrackingMetrics:
+        """Per-joint metrics of the logged run (see :class:`TrackingMetrics`).
+
+        Args:
+            after: a start-up window [s] >= 0: only the samples at ``t >= after`` count (the robust
+                PID's start-up sag while its integral builds up gravity stays out of the figures).
+        """
+        after = float(after)
+        if not (math.isfinite(after) and after >= 0.0):
+            raise ParameterError(f"metrics 'after' must be a start-up window [s] >= 0, got {after!r}")
+        keep = self.t >= after - 1e-12
+        e = self.error[keep]
+        tau = self.tau[keep]
         n = max(e.shape[0], 1)
-        at_limit = np.abs(self.tau) >= self.torque_limit * (1 - 1e-12)
+        at_limit = np.abs(tau) >= self.torque_limit * (1 - 1e-12)
         return TrackingMetrics(
             max_abs_error=np.abs(e).max(axis=0, initial=0.0),
             norm2=np.sqrt((e**2).sum(axis=0)),
             l2=np.sqrt((e**2).sum(axis=0) * self.log_interval),
             rms_error=np.sqrt((e**2).sum(axis=0) / n),
-            peak_torque=np.abs(self.tau).max(axis=0, initial=0.0),
-            rms_torque=np.sqrt((self.tau**2).sum(axis=0) / n),
+            peak_torque=np.abs(tau).max(axis=0, initial=0.0),
+            rms_torque=np.sqrt((tau**2).sum(axis=0) / n),
             saturated_fraction=at_limit.sum(axis=0) / n,
             log_interval=float(self.log_interval),
         )

@@ -58,6 +58,8 @@ class Scenario:
         control_period: controller period [s], an integer multiple of dt (default dt).
         friction, disturbance: the plant's friction model and disturbance torque.
         q0, v0: initial state, shapes (nq,), (nv,).
+        integral0: the controller's initial integral of the error [rad s], shape (nv,) (default
+            0); :func:`pidrobust.control.laws.bumpless_integral` gives the bumpless start.
         delay: apply each control torque one period late (the first period applies the first
             command: there is no earlier one).
         measurement: noise / quantization of what the controller sees (None: exact).
@@ -79,6 +81,7 @@ class Scenario:
     disturbance: Disturbance = field(default_factory=NoDisturbance)
     q0: np.ndarray | None = None
     v0: np.ndarray | None = None
+    integral0: np.ndarray | None = None
     delay: bool = False
     measurement: Measurement | None = None
     torque_limit: object = None
@@ -110,6 +113,7 @@ class Scenario:
             "log_every": self.log_every,
             "q0": None if self.q0 is None else np.asarray(self.q0, dtype=float).tolist(),
             "v0": None if self.v0 is None else np.asarray(self.v0, dtype=float).tolist(),
+            "integral0": None if self.integral0 is None else np.asarray(self.integral0, dtype=float).tolist(),
             "stability_check": self.stability_check,
             "divergence_bound": self.divergence_bound,
         }
@@ -447,6 +451,11 @@ def _run_batch(
         if qi.shape != (nq,) or vi.shape != (nv,):
             raise DimensionError(f"q0 must have shape ({nq},) and v0 ({nv},), got {qi.shape} and {vi.shape}")
         S[kernel.Q, i], S[kernel.V, i] = qi, vi
+        if s.integral0 is not None:
+            integral0 = np.asarray(s.integral0, dtype=float)
+            if integral0.shape != (nv,) or not np.all(np.isfinite(integral0)):
+                raise DimensionError(f"integral0 must be {nv} finite numbers [rad s], got {integral0!r}")
+            S[kernel.INTEGRAL, i] = integral0
     python_law = python_friction = None
     if friction_kind == "python":  # a user's friction model: the generic path, two Python calls per step
         python_friction = stack([s.friction for s in scenarios], nv, "friction")
@@ -454,6 +463,8 @@ def _run_batch(
     if law == "python":  # a user's controller: the generic path, one Python call per control tick
         python_law = stack([s.controller for s in scenarios], nv, "controller")
         python_law.reset((B, nv), timing.control_period, np.stack(P[kernel.LIMIT]) if any_limit else None)
+        if hasattr(python_law, "_integral"):  # the generic path keeps its own integral: start it as the kernel's
+            python_law._integral[...] = S[kernel.INTEGRAL]
     measuring = first.measurement is not None
     m0 = first.measurement
     K[kernel.K_LAW] = kernel.LAW_KINDS.index(law)
