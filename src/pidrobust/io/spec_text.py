@@ -189,6 +189,8 @@ def apply_payload(robot, text: str | None):
             mass_text, _, com = amount.partition("@")
             mass = float(mass_text)
             com_xyz = [float(x) for x in com.split(",")] if com else [0.0, 0.0, 0.0]
+            if len(com_xyz) != 3:
+                raise ValueError("com needs x,y,z")
     except ValueError:
         raise ParameterError(
             f"payload {text!r}: write LINK:+10% (mass scale), LINK:KG or LINK:KG@x,y,z (point mass [kg] at [m])"
