@@ -246,3 +246,12 @@ def test_saved_settings_rebuild_a_locked_arm(tmp_path):
     loaded = pidrobust.sim.result.Result.load(res.save(tmp_path / "r.npz"))
     rebuilt = load_robot(loaded.settings["plant_source"], lock=dict(loaded.settings["locked_joints"]))
     assert rebuilt.nq == arm.nq == 7
+
+
+def test_sweep_grid_over_armature():
+    """A grid over 'armature' (one value, or JOINT=VALUE text) runs each point; rotor inertia lowers the error."""
+    base = {"robot": "asr_twodof", "duration": 0.1, "friction": "static:coulomb=0.05"}
+    result = sweep(base, {"armature": [0.0, 0.02, "J2=0.05"]}, chunk_size=3)
+    assert [r["status"] for r in result.rows] == ["ok"] * 3
+    errors = [max(r["metrics"]["max_abs_error"]) for r in result.rows]
+    assert errors[1] < errors[0]
