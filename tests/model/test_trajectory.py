@@ -73,3 +73,25 @@ def test_bad_trajectory_input(build, error):
     """Inconsistent shapes, non-finite values and non-increasing waypoint times are refused."""
     with pytest.raises(error):
         build()
+
+
+def test_default_reference_keeps_away_from_badly_conditioned_postures():
+    """Kinova's default reference used to drive its wrist where cond M(q) is 12x that at home; it now stays
+    within CONDITION_FACTOR of home, and with conditioning=False the old reference comes back."""
+    import pidrobust
+    from pidrobust.model.trajectory import CONDITION_FACTOR, _worst_condition
+
+    robot = pidrobust.load_robot("kinova")
+    home = np.linalg.cond(robot.mass_matrix(default_reference(robot, 5.0).sample(np.zeros(1))[0][0]))
+    assert _worst_condition(robot, default_reference(robot, 5.0), 5.0) <= CONDITION_FACTOR * home
+    assert _worst_condition(robot, default_reference(robot, 5.0, conditioning=False), 5.0) > 10 * home
+
+
+def test_default_reference_says_when_it_cannot_keep_conditioning(monkeypatch):
+    """Where no choice of directions keeps cond M(q) within the factor, a UserWarning says so."""
+    import pidrobust
+    from pidrobust.model import trajectory
+
+    monkeypatch.setattr(trajectory, "CONDITION_FACTOR", 0.99)  # below 1: no reference (it starts at home) meets it
+    with pytest.warns(UserWarning, match="condition number reaches"):
+        default_reference(pidrobust.load_robot("ur5"), 5.0)

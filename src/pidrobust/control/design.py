@@ -36,10 +36,10 @@ What the design then says per joint (:class:`RobustPIDDesign`'s ``limiting``, ``
   of armature, and stay 3-7 times below it without (a light joint sticks rather than feeling the
   full reversal through its P action): conservative, and close where the design holds;
 - the conditioning of M(q) over the region (its largest condition number and smallest eigenvalue):
-  the default references stay as well conditioned as the arm allows (on every listed arm their
-  worst cond(M) is at or below the joint ranges' worst, checked for the issue-14 note), and where
-  it is poor (Kinova's and xArm7's wrists, lambda_min ~1e-4 kg m^2) it is the link inertia, which
-  only rotor inertia lifts: the design prints it rather than pretending.
+  the default reference keeps within 3x of home's condition number or warns
+  (:func:`pidrobust.model.trajectory.default_reference`); where it stays poor (xArm7's wrist,
+  lambda_min ~1e-4 kg m^2) it is the link inertia, which only rotor inertia lifts: the design
+  prints it rather than pretending.
 
 Units: inertias [kg m^2] for revolute joints ([kg] for prismatic ones), ``kp`` [1/s^2],
 ``kv`` [1/s], ``Kp`` [N m/rad], ``Ki`` [N m/(rad s)], ``Kd`` [N m s/rad], periods [s].

@@ -231,6 +231,7 @@ def default_reference(
     acceleration_limit=None,
     home=None,
     margin: float = 0.1,
+    conditioning: bool = True,
 ) -> SumOfSines | QuinticSegments:
     """A smooth reference for any arm, inside its position, velocity and acceleration limits.
 
@@ -257,7 +258,68 @@ def default_reference(
         acceleration_limit: [rad/s^2], scalar or (nv,); default see :func:`acceleration_limits`.
         home: start configuration [rad], shape (nq,); default :func:`reference_home`.
         margin: fraction of each joint's range kept between ``home`` and the limits.
+        conditioning: keep away from badly conditioned postures: where the largest condition
+            number of M(q) along the reference exceeds :data:`CONDITION_FACTOR` times the one at
+            home, joints move towards their other side (greedily, one joint at a time) when that
+            lowers it; if none brings it within the factor, a ``UserWarning`` says so (the arm's
+            links impose it: rotor inertia lifts it). Kinova's default reference: 9.2e3 -> 1.3e3.
     """
+    reference = _default_reference(robot, duration, amplitude, speed, shape, acceleration_limit, home, margin, None)
+    if not conditioning or robot.nq < 2:
+        return reference
+    return _well_conditioned(robot, reference, duration, amplitude, speed, shape, acceleration_limit, home, margin)
+
+
+#: CHOICE: a default reference may reach this multiple of M(q)'s condition number at home.
+CONDITION_FACTOR = 3.0
+
+
+def _worst_condition(robot, reference, duration: float) -> float:
+    """Largest condition number of M(q) along ``reference`` over [0, max(duration, 10 s)] (101 samples)."""
+    q, _, _ = reference.sample(np.linspace(0.0, max(float(duration), 10.0), 101))
+    ev = np.linalg.eigvalsh(np.stack([robot.mass_matrix(x) for x in q]))
+    return float((ev[:, -1] / ev[:, 0]).max())
+
+
+def _well_conditioned(robot, reference, duration, amplitude, speed, shape, acceleration_limit, home, margin):
+    """The default reference with joint directions flipped where that keeps M(q) better conditioned."""
+    import warnings
+
+    start = np.asarray(reference.sample(np.zeros(1))[0][0])
+    ev = np.linalg.eigvalsh(robot.mass_matrix(start))
+    at_home = float(ev[-1] / ev[0])
+    worst = _worst_condition(robot, reference, duration)
+    if worst <= CONDITION_FACTOR * at_home:
+        return reference
+    flip = np.zeros(robot.nq, dtype=bool)
+    lo, hi, bounded = _finite_limits(robot)
+    room_up, room_down = np.where(bounded, hi - start, np.inf), np.where(bounded, start - lo, np.inf)
+    for j in range(robot.nq):
+        if min(room_up[j], room_down[j]) < 0.25 * max(room_up[j], room_down[j]):
+            continue  # the other side has too little room: the joint would barely move
+        trial = flip.copy()
+        trial[j] = True
+        candidate = _default_reference(
+            robot, duration, amplitude, speed, shape, acceleration_limit, home, margin, trial
+        )
+        c = _worst_condition(robot, candidate, duration)
+        if c < worst:
+            flip, worst, reference = trial, c, candidate
+        if worst <= CONDITION_FACTOR * at_home:
+            return reference
+    warnings.warn(
+        f"default reference of {robot.name!r}: M(q)'s condition number reaches {worst:.3g} along it "
+        f"({at_home:.3g} at home); no choice of joint directions keeps it within {CONDITION_FACTOR:g}x: "
+        "the arm's link inertia makes these postures badly conditioned (rotor inertia, --armature, lifts it)",
+        UserWarning,
+        stacklevel=3,
+    )
+    return reference
+
+
+def _default_reference(robot, duration, amplitude, speed, shape, acceleration_limit, home, margin, flip):
+    """:func:`default_reference` with the joints of ``flip`` (bool, (nq,) or None) moving towards
+    their side with less room."""
     if not (amplitude > 0 and speed > 0 and math.isfinite(amplitude) and math.isfinite(speed)):
         raise ParameterError(f"amplitude and speed must be finite and > 0, got {amplitude!r} and {speed!r}")
     if shape not in ("sines", "quintic"):
@@ -271,6 +333,8 @@ def default_reference(
         bad = [robot.joint_names[j] for j in np.flatnonzero(bounded & ((home < lo) | (home > hi)))]
         raise ParameterError(f"home is outside the joint limits of {bad}")
     up = np.where(bounded, (hi - home) >= (home - lo), True)
+    if flip is not None:
+        up = np.where(flip, ~up, up)
     room = np.where(bounded, np.where(up, hi - home, home - lo), np.inf) * 0.9
     direction = np.where(up, 1.0, -1.0)
     vmax = LIMIT_FRACTION * velocity_limits(robot)
