@@ -99,3 +99,16 @@ def test_arm_listing_says_which_arms_carry_rotor_inertia():
     arms = {a.name: a for a in list_arms()}
     assert arms["talos_arm"].armature == pytest.approx(0.1)
     assert arms["xarm7"].armature == 0.0
+
+
+def test_xarm7_with_rotor_inertia_tracks_every_joint_within_2_mrad():
+    """Issue 14's done-when: xArm7, --armature 0.02 --friction static, designed robust PID, 5 s at dt 1e-4:
+    every joint of the default reference within 2e-3 rad (without armature the wrist is off by ~1.8e-2 rad)."""
+    from pidrobust.sim.simulate import simulate
+
+    spec = {"robot": "xarm7", "armature": 0.02, "friction": "static", "duration": 5.0, "dt": 1e-4}
+    scenario, design = build_scenario(spec, with_design=True)
+    result = simulate(scenario)
+    assert np.abs(result.error).max() < 2e-3
+    assert not np.any(design.flagged)
+    assert result.settings["armature"] == [0.02] * 7

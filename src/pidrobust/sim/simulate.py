@@ -98,6 +98,7 @@ class Scenario:
             "plant": self.plant.name,
             "plant_source": self.plant.description.source,
             "locked_joints": [list(x) for x in self.plant.description.locked_joints],
+            "armature": np.asarray(self.plant.armature, dtype=float).tolist(),
             "controller": self.controller.describe(),
             "trajectory": self.trajectory.describe(),
             "friction": self.friction.describe(),
