@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pidrobust.cli.common import (
+    add_armature_option,
     add_deprecated_alias,
     joint_metrics_table,
     joint_numbers,
@@ -63,6 +64,7 @@ def spec_from_args(args: argparse.Namespace) -> dict:
         "controller": args.controller,
         "lock": parse_locks(args.lock) or None,
         "lock_fingers": args.lock_fingers,
+        "armature": args.armature,
         "trajectory": args.trajectory,
         "reference": args.reference,
         "auto_gains": args.auto_gains,
@@ -79,6 +81,8 @@ def spec_from_args(args: argparse.Namespace) -> dict:
         "delay": args.delay,
         "stability_check": not args.no_stability_check,
         "torque_limit": args.torque_limit,
+        "tolerance": args.tolerance,
+        "bumpless": args.bumpless,
         **{k: gains[k] for k in GAIN_OPTIONS if k in given},
     }
 
@@ -95,7 +99,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
     robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
     result = simulate(scenario)
-    metrics = result.metrics()
+    metrics = result.metrics(after=args.metrics_after)
     if args.out:
         path = result.save(args.out)
         if not args.json:
@@ -114,7 +118,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             )
         )
     else:
-        print(f"{robot.name}, {args.controller}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)")
+        window = f"; metrics from t = {args.metrics_after:g} s" if args.metrics_after else ""
+        print(
+            f"{robot.name}, {args.controller}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)"
+            f"{window}"
+        )
         print(joint_metrics_table(result.joint_names, metrics))
         for line in report_lines(result, design):
             print(line)
@@ -194,6 +202,25 @@ def _add_arm_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
+    )
+    add_armature_option(p)
+    p.add_argument(
+        "--bumpless",
+        action="store_true",
+        help="start the integral at the torque holding q(0) against gravity (from the arm's model)",
+    )
+    p.add_argument(
+        "--metrics-after",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="report the metrics of t >= SECONDS only (a start-up window)",
+    )
+    p.add_argument(
+        "--tolerance",
+        type=positive_float,
+        default=None,
+        help="[rad] designed joints predicted to track worse are flagged, with what would help (default 1e-3)",
     )
     p.add_argument(
         "--trajectory", default=None, metavar="FILE.csv", help="reference from a CSV of t, q1..qn (cubic spline)"

@@ -16,6 +16,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
     payload      "LINK:+10%", "LINK:KG" or "LINK:KG@x,y,z" (plant only), or null
     payload_kg   a point mass [kg] at the arm's flange (plant only), convenient for sampling
     lock         joints to lock, {"joint": value} or "joint=value,..." (Pinocchio's reduced model)
+    armature     rotor inertia reflected at the joints [kg m^2], plant and controllers' model: a
+                 number, a list per joint, {"joint": value} or "joint=value,..."; null keeps
+                 the arm's own (SRDF rotor data, or none)
     trajectory   a CSV file of t, q1..qn (cubic spline); duration defaults to its length
     reference    "sines" or "quintic": the arm's default reference shape (the paper arm: Eq. 9)
     auto_gains   design robust-pid gains from the arm's M(q) (always on arms other than the
@@ -27,6 +30,11 @@ Keys (all optional; defaults in ``DEFAULTS``):
     noise, resolution   measurement noise std [rad] and encoder resolution [rad]
     torque_limit "urdf", a number or a list per joint, or null
     delay, stability_check   booleans
+    bumpless     start the robust PID's / PID's integral at the torque holding q(0) against
+                 gravity, G(q0) / Ki, from the arm's model (not the plant with its payload);
+                 CHOICE: off by default, the paper's law as published (and the paper's study)
+    tolerance    [rad]: designed joints whose predicted worst error exceeds it are flagged
+                 (default pidrobust.control.design.DEFAULT_TOLERANCE, 1 mrad)
 
 Robots are loaded once per process and thread (threads never share a Robot's Data) and plants
 with the same payload and mass scale are shared, so a batch of scenarios on one plant groups its
@@ -47,6 +55,7 @@ DEFAULTS = {
     "robot": "paper",
     "lock": None,
     "lock_fingers": False,
+    "armature": None,
     "trajectory": None,
     "reference": None,
     "auto_gains": False,
@@ -66,6 +75,8 @@ DEFAULTS = {
     "torque_limit": None,
     "delay": False,
     "stability_check": True,
+    "tolerance": None,
+    "bumpless": False,
 }
 
 
@@ -73,16 +84,34 @@ DEFAULTS = {
 @lru_cache(maxsize=16)
 def _robot(source, lock_fingers, thread: int):
     """The robot of a source string (loaded) or of a Robot object (copied). ``lock_fingers`` is a
-    bool, or a tuple ``(lock_fingers, ((joint, value), ...))`` with joints to lock as well."""
+    bool, or a tuple ``(lock_fingers, ((joint, value), ...)[, armature])`` with joints to lock and
+    the armature (:func:`_armature_key`) as well."""
     from pidrobust.model.loader import load_robot
     from pidrobust.model.robot import Robot
 
-    fingers, locks = lock_fingers if isinstance(lock_fingers, tuple) else (lock_fingers, ())
+    fingers, locks, armature = (
+        (tuple(lock_fingers) + (None,))[:3] if isinstance(lock_fingers, tuple) else (lock_fingers, (), None)
+    )
+    if isinstance(armature, tuple):  # ("named", ((joint, value), ...)) or ("per-joint", (v1, v2, ...))
+        armature = dict(armature[1]) if armature[0] == "named" else np.array(armature[1])
     if isinstance(source, Robot):
         if fingers or locks:
             raise ParameterError("lock / lock_fingers apply to a robot loaded from a source string, not a Robot object")
-        return source.copy()
-    return load_robot(source, lock=dict(locks) or None, lock_fingers=fingers)
+        return source.copy() if armature is None else source.with_armature(armature)
+    return load_robot(source, lock=dict(locks) or None, lock_fingers=fingers, armature=armature)
+
+
+def _armature_key(value):
+    """The spec's ``armature`` as a hashable value: None, a float, ``("per-joint", (v1, ...))`` or
+    ``("named", ((joint, value), ...))``."""
+    from pidrobust.io.spec_text import parse_armature
+
+    value = parse_armature(value)
+    if isinstance(value, dict):
+        return ("named", tuple(sorted(value.items())))
+    if isinstance(value, np.ndarray):
+        return ("per-joint", tuple(float(v) for v in value))
+    return value
 
 
 @lru_cache(maxsize=16)
@@ -193,9 +222,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         )
     s = {**DEFAULTS, **spec}
     source = _source(s["robot"])
-    for key in ("delay", "stability_check", "auto_gains", "lock_fingers"):
+    for key in ("delay", "stability_check", "auto_gains", "lock_fingers", "bumpless"):
         s[key] = _flag(s[key], key)
-    locks, thread = (s["lock_fingers"], _locks(s["lock"])), threading.get_ident()
+    locks, thread = (s["lock_fingers"], _locks(s["lock"]), _armature_key(s["armature"])), threading.get_ident()
     robot = _robot(source, locks, thread)
     plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
     name = s["controller"]
@@ -217,9 +246,15 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     preset = (robot.entry.gains if robot.entry is not None else {}).get(name)
     if preset is not None and not s["auto_gains"]:
         given = {**preset, **given}  # the arm's published gains (the paper arm's Eq. 8), overridden by the spec's
+    friction = _friction(s["friction"], source, locks, thread)
+    disturbance = parse_disturbance(s["disturbance"], robot.nv, seed)
+    limit = s["torque_limit"]
+    if isinstance(limit, list | tuple):
+        limit = np.array(limit, dtype=float)
     if name == "robust-pid" and (s["auto_gains"] or (preset is None and not {"gamma", "m_hat"} <= set(given))):
-        from pidrobust.control.design import design_robust_pid
+        from pidrobust.control.design import DEFAULT_TOLERANCE, design_robust_pid
 
+        design_limit = _design_limit(robot, limit)
         design = design_robust_pid(
             robot,
             period,
@@ -230,17 +265,23 @@ def build_scenario(spec: dict, *, with_design: bool = False):
             delay=s["delay"],
             trajectory=trajectory,
             duration=duration,
+            friction_level=np.broadcast_to(friction.level(), (robot.nv,)),
+            disturbance_level=np.broadcast_to(np.asarray(disturbance.bound(), dtype=float), (robot.nv,)),
+            torque_limit=design_limit,
+            tolerance=DEFAULT_TOLERANCE if s["tolerance"] is None else _number(s["tolerance"], "tolerance"),
         )
         given = design.gains()
     controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
+    integral0 = None
+    if s["bumpless"]:
+        from pidrobust.control.laws import bumpless_integral
+
+        integral0 = bumpless_integral(controller, robot, trajectory.sample(np.zeros(1))[0][0])
     measurement = None
     if s["noise"] or s["resolution"]:
         measurement = Measurement(
             q_noise=_number(s["noise"], "noise"), q_resolution=_number(s["resolution"], "resolution"), seed=seed
         )
-    limit = s["torque_limit"]
-    if isinstance(limit, list | tuple):
-        limit = np.array(limit, dtype=float)
     log_every = _integer(s["log_every"], "log_every") if s["log_every"] is not None else max(1, round(0.01 / dt))
     scenario = Scenario(
         plant,
@@ -249,8 +290,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         duration=duration,
         dt=dt,
         control_period=None if s["control_dt"] is None else period,
-        friction=_friction(s["friction"], source, locks, thread),
-        disturbance=parse_disturbance(s["disturbance"], robot.nv, seed),
+        friction=friction,
+        disturbance=disturbance,
+        integral0=integral0,
         delay=s["delay"],
         measurement=measurement,
         torque_limit=limit,
@@ -259,6 +301,18 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         label=str(spec),
     )
     return (scenario, design) if with_design else scenario
+
+
+def _design_limit(robot, limit):
+    """The torque limit [N m] a design checks the reference against, (nv,) or None (no limit, or
+    one the scenario's own checks will refuse)."""
+    if limit is None:
+        return None
+    try:
+        arr = robot.effort_limit if isinstance(limit, str) and limit == "urdf" else np.asarray(limit, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return arr if np.all(np.isfinite(arr) & (arr > 0)) else None
 
 
 @lru_cache(maxsize=256)

@@ -63,8 +63,8 @@ N_PARAM = 12
 DT, PERIOD, QRES, VRES = range(N_STATE + N_PARAM, N_STATE + N_PARAM + 4)
 N_FIXED = N_STATE + N_PARAM + 4
 # -- integer settings K[...]
-K_LAW, K_FRICTION, K_DYN, K_RATIO, K_LOG_EVERY, K_DELAY, K_LIMITED, K_MEASURING, K_USES_INTEGRAL = range(9)
-N_INT = 9
+K_LAW, K_FRICTION, K_DYN, K_RATIO, K_LOG_EVERY, K_DELAY, K_LIMITED, K_MEASURING, K_USES_INTEGRAL, K_STICKING = range(10)
+N_INT = 10
 
 #: Law kinds. The robust PID (L0 = m_hat, L1 = Kd, L2 = Kp, L3 = Ki): m_hat a_ref + Kd de + Kp e + Ki I;
 #: PID (L1 = Kd, L2 = Kp, L3 = Ki); PD + gravity (L1 = Kd, L2 = Kp, model term G^); computed torque
@@ -77,6 +77,10 @@ LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-er
 #: its state advanced there), the generic path.
 FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE, FR_PYTHON = range(6)
 FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
+#: How friction stops a joint within a step (:func:`_stick`; ``Friction.sticking`` of plant/friction.py):
+#: not at all (Dahl, none), or "no-reversal" (viscous + Coulomb, Stribeck, LuGre).
+STICK_NONE, STICK_NO_REVERSAL = range(2)
+STICKING_KINDS = ("none", "no-reversal")
 #: Plant output layouts (module notes).
 DYN_ACC, DYN_MASS = OUT_ACC, OUT_MASS
 #: Log channels of ``LOG`` (5, samples, B, nv).
@@ -119,6 +123,25 @@ def _friction_torque(kind, P, S, b, j):
         dz = v - P[F0, b, j] * abs(v) * z / g
         return P[F0, b, j] * z + P[F1, b, j] * dz + P[F2, b, j] * v
     return 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stick(sticking, S, b, j, v_new):
+    """The velocity [rad/s] of row b, joint j after the step: friction may bring the joint to rest
+    within the step but never reverse its velocity (the stick-slip rule of MuJoCo's frictionloss
+    and most fixed-step simulators).
+
+    ``v = S[V]`` and ``F = S[FRICTION]`` are the step's velocity and friction torque (opposing the
+    motion where ``F v > 0``), ``v_new`` the velocity the step would reach: a reversal against
+    friction (``v_new v < 0`` and ``F v > 0``) ends the step at rest (``v_new = 0``). A joint at
+    rest feels no Coulomb term (sgn(0) = 0) and moves off freely in the next step.
+    """
+    if sticking == STICK_NONE:
+        return v_new
+    v = S[V, b, j]
+    if v_new * v < 0.0 and S[FRICTION, b, j] * v > 0.0:
+        return 0.0
+    return v_new
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -177,6 +200,7 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
     newly = 0
     if n > 0:
         fkind = KI[K_FRICTION]
+        sticking = KI[K_STICKING]
         o_alive = KI[O_ALIVE]
         for b in range(B):
             if KI[o_alive + b] == 0:
@@ -188,7 +212,7 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
             for j in range(nv):
                 if fkind == FR_DAHL or fkind == FR_LUGRE:
                     _advance_friction_state(fkind, G, G, b, j, dt)
-                vj = G[V, b, j] + dt * a[j]
+                vj = _stick(sticking, G, b, j, G[V, b, j] + dt * a[j])
                 qj = G[Q, b, j] + dt * vj
                 G[V, b, j] = vj
                 G[Q, b, j] = qj
