@@ -27,6 +27,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "pidrobust.cli.view",
     "pidrobust.cli.robots",
     "pidrobust.cli.analyze",
+    "pidrobust.cli.export",
 )
 
 

@@ -27,7 +27,7 @@ if TYPE_CHECKING:
     from pidrobust.control.design import RobustPIDDesign
     from pidrobust.sim.result import Result
 
-__all__ = ["GAIN_OPTIONS", "register", "report_lines", "spec_from_args"]
+__all__ = ["GAIN_OPTIONS", "add_arm_options", "register", "report_lines", "spec_from_args"]
 
 #: Gain key of the scenario spec -> (its option, its deprecated spellings, help). Each option takes
 #: one value or one per joint, comma-separated.
@@ -179,12 +179,13 @@ def register(sub) -> None:
     p.add_argument("--out", default=None, help="save the result (.npz, lossless)")
     p.add_argument("--csv", default=None, help="export the logged signals as CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
-    _add_arm_options(p)
+    add_arm_options(p)
     p.set_defaults(func=cmd_simulate)
 
 
-def _add_arm_options(p: argparse.ArgumentParser) -> None:
-    """The options for arms other than the paper's: locked joints, a CSV reference, designed gains."""
+def add_arm_options(p: argparse.ArgumentParser) -> None:
+    """The options for arms other than the paper's: locked joints, a CSV reference, designed gains
+    (also ``pidrobust export``'s)."""
     p.add_argument(
         "--lock",
         action="append",

@@ -1,0 +1,124 @@
+"""``pidrobust export``: designed gains out of pidrobust, for a robot controller or as data.
+
+``--format ros2-control`` writes a parameter file for ros2_controllers' ``pid_controller``;
+``json`` / ``yaml`` the whole design with units. The gains are those ``pidrobust simulate``
+would use with the same options (:func:`pidrobust.io.gain_files.export_from_spec`), at the
+control period ``--control-period`` (default 1 ms, a 1 kHz controller manager).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+from pathlib import Path
+
+from pidrobust.cli.common import format_table, joint_numbers, positive_float, torque_limit
+from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options
+from pidrobust.exceptions import ParameterError
+
+__all__ = ["default_out", "gain_table", "register"]
+
+#: CHOICE: the control period exported for when none is given [s] (ros2_control's usual 1 kHz).
+DEFAULT_PERIOD = 1e-3
+
+
+def default_out(robot: str, fmt: str) -> Path:
+    """``<robot>-<format><suffix>`` in the working directory (a URDF path gives its stem)."""
+    from pidrobust.io.gain_files import FORMATS
+
+    stem = Path(robot).stem if robot.lower().endswith(".urdf") else robot
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "_", stem) or "robot"
+    return Path(f"{stem}-{fmt}{FORMATS[fmt]}")
+
+
+def gain_table(export) -> str:
+    """The exported per-joint gains as a text table: p [N m/rad], i [N m/(rad s)], d [N m s/rad],
+    the clamp [N m]."""
+    rows = [("joint", "p [N m/rad]", "i [N m/(rad s)]", "d [N m s/rad]", "clamp [N m]")]
+    for j, name in enumerate(export.joint_names):
+        clamp = "none" if export.effort_limit is None else f"{export.effort_limit[j]:.4g}"
+        rows.append((name, f"{export.p[j]:.6g}", f"{export.i[j]:.6g}", f"{export.d[j]:.6g}", clamp))
+    return format_table(rows, align="lr")
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    """Design (or take) the gains, write them in the requested format, say what was left out."""
+    from pidrobust.control.gains import GAINS
+    from pidrobust.io.gain_files import export_from_spec, render, write_gains
+    from pidrobust.io.spec_text import parse_locks
+
+    gains = {key: getattr(args, key) for key in GAIN_OPTIONS if getattr(args, key) is not None}
+    wrong = set(gains) - set(GAINS[args.controller])
+    if wrong:
+        raise ParameterError(
+            f"controller {args.controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS[args.controller])}; "
+            f"got {', '.join(GAIN_OPTIONS[k][0] for k in sorted(wrong))}"
+        )
+    spec = {
+        "robot": args.robot,
+        "controller": args.controller,
+        "lock": parse_locks(args.lock) or None,
+        "lock_fingers": args.lock_fingers,
+        "trajectory": args.trajectory,
+        "reference": args.reference,
+        "auto_gains": args.auto_gains,
+        "duration": args.duration,
+        "dt": args.control_period,
+        "delay": args.delay,
+        "torque_limit": args.torque_limit,
+        **gains,
+    }
+    export = export_from_spec(spec)
+    options = {"controller_name": args.controller_name, "distro": args.ros_distro}
+    if args.out == "-":
+        sys.stdout.write(render(export, args.format, **options))
+        for line in export.notes():
+            print(f"pidrobust export: {line}", file=sys.stderr)
+        return 0
+    path = write_gains(export, args.out or default_out(args.robot, args.format), args.format, **options)
+    print(f"wrote {path}: {export.controller} gains for {export.robot} ({', '.join(export.joint_names)})")
+    print(gain_table(export))
+    for line in export.notes():
+        print(line)
+    return 0
+
+
+def register(sub) -> None:
+    """Add ``pidrobust export`` to the sub-command parsers ``sub``."""
+    from pidrobust.control.export import ROS_DISTROS
+    from pidrobust.control.laws import CONTROLLERS
+    from pidrobust.io.gain_files import FORMATS
+
+    p = sub.add_parser(
+        "export",
+        help="write designed gains for ros2_control's pid_controller, or as JSON / YAML",
+        description="Write the gains that `pidrobust simulate` would use (designed for the control period on "
+        "arms other than the paper's) as a ros2_controllers pid_controller parameter file or as JSON / YAML.",
+    )
+    p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
+    p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS)
+    p.add_argument("--format", default="ros2-control", choices=tuple(FORMATS), help="the file format")
+    p.add_argument("--out", default=None, help="the file to write ('-': standard output; default ROBOT-FORMAT.yaml)")
+    p.add_argument(
+        "--control-period",
+        type=positive_float,
+        default=DEFAULT_PERIOD,
+        help=f"the robot controller's period [s] the gains are designed for (default {DEFAULT_PERIOD:g})",
+    )
+    p.add_argument("--delay", action="store_true", help="design for a one-period torque delay")
+    p.add_argument(
+        "--duration", type=positive_float, default=None, help="length of the reference the design holds along [s]"
+    )
+    p.add_argument(
+        "--torque-limit",
+        type=torque_limit,
+        default="urdf",
+        help="output clamp: 'urdf' (effort limits, default; unlimited where none), 'none' or values [N m]",
+    )
+    p.add_argument("--ros-distro", default="jazzy", choices=ROS_DISTROS, help="pid_controller parameter names")
+    p.add_argument("--controller-name", default="pid_controller", help="the controller's name in the file")
+    for key, (option, _old, text) in GAIN_OPTIONS.items():
+        p.add_argument(option, dest=key, type=joint_numbers, default=None, help=f"{text}; one value or one per joint")
+    add_arm_options(p)
+    p.set_defaults(func=cmd_export)
