@@ -98,3 +98,31 @@ def test_default_step_is_converged():
         fine = paper.run_case("case2-static", controller, duration=2.0, dt=paper.DT / 4).metrics()
         np.testing.assert_allclose(coarse.max_abs_error, fine.max_abs_error, rtol=5e-3)
         np.testing.assert_allclose(coarse.l2, fine.l2, rtol=5e-3)
+
+
+def test_unpublished_cells_are_explained(short_report):
+    """Every table with a '(-)' cell says below it that '(-)' means not published, and for which rows."""
+    text = (short_report / "tables.txt").read_text()
+    for block in text.split("\n\n"):
+        if "(-)" in block.split("\n(-):")[0]:
+            assert "(-): not published" in block and "Classical computed torque" in block
+    assert "case3-static, case3-dahl" in text
+    assert "not published" in (short_report / "report.html").read_text()
+
+
+def test_claim_two_compares_the_same_cases(short_report):
+    """Claim 2 is judged on the cases the paper publishes, for ours and for the published numbers alike."""
+    data = json.loads((short_report / "tables.json").read_text())
+    like = [c for c in data["claims"] if "cases the paper publishes" in c["text"]]
+    assert len(like) == 1 and like[0]["paper_passed"] is not None
+    assert "case1, case2-static, case2-dahl, case3-none" in like[0]["text"]
+    assert "over the same 4 cases" in like[0]["evidence"]
+    every = [c for c in data["claims"] if "over all 6 cases" in c["text"]]
+    assert len(every) == 1 and every[0]["paper_passed"] is None
+
+
+def test_report_states_its_own_step(short_report):
+    """The report names one physics step, the one it ran at, never another (the text used to say 1e-4 s beside 2e-4 s)."""
+    md = (short_report / "report.md").read_text()
+    dt = json.loads((short_report / "tables.json").read_text())["settings"]["dt_s"]
+    assert f"dt = {dt:g} s" in md and "(1e-4 s)" not in md

@@ -1,12 +1,17 @@
 """Matplotlib figures of results (object-oriented API: no pyplot state, no GUI backend needed).
 
 Every function returns a ``matplotlib.figure.Figure``; in a notebook it displays inline, and
-``fig.savefig(path)`` writes it.
+``fig.savefig(path, dpi=PRINT_DPI)`` writes it at print resolution.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+
+__all__ = ["PRINT_DPI", "error_and_torque", "log_floor", "reference", "tracking_error"]
+
+#: Resolution of saved figures [dots per inch]: a 7-inch-wide figure is 1050 px, enough for print.
+PRINT_DPI = 150
 
 
 def _figure(rows: int = 1, cols: int = 1, size=(7.0, 3.2)):
@@ -26,29 +31,68 @@ def reference(result, joints: Sequence[int] | None = None, title: str = "Desired
     for ax, j in zip(axes[:, 0], joints, strict=True):
         ax.plot(result.t, result.q_ref[:, j], color="black")
         ax.set_ylabel(f"q{j + 1}_d [rad]")
-        ax.set_title(f"{title}: {result.joint_names[j]}")
+        _title(ax, f"{title}: {result.joint_names[j]}")
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel("t [s]")
     return fig
 
 
+#: Line styles of overlaid results, widest first: a curve drawn on top of an identical one stays visible.
+_STYLES = (("-", 2.4), ("--", 1.8), (":", 1.8), ("-.", 1.4), ((0, (5, 1, 1, 1)), 1.2), ((0, (1, 2)), 1.0))
+#: Characters per title line of a default-width figure (longer titles wrap instead of being cut off).
+_TITLE_WIDTH = 75
+
+
+def _title(ax, title: str, width: int = _TITLE_WIDTH) -> None:
+    import textwrap
+
+    ax.set_title(textwrap.fill(title, width), fontsize="medium")
+
+
+def log_floor(values) -> float | None:
+    """Bottom of a log axis that starts where the data does [same unit as ``values``]: the power of
+    ten below the 1st percentile of the positive values (an exact zero such as e(0) = 0, or round-off
+    residues just after it, would otherwise stretch the axis to 1e-16). None without positive values."""
+    import numpy as np
+
+    v = np.abs(np.asarray(values, dtype=float)).ravel()
+    v = v[np.isfinite(v) & (v > 0)]
+    if not v.size:
+        return None
+    return float(10.0 ** np.floor(np.log10(np.percentile(v, 1.0))))
+
+
 def tracking_error(results: Mapping[str, object], joint: int, title: str, log: bool = False):
     """e_j(t) = q_ref - q [rad] of several labelled results on one axis (the paper's Figs. 3-10).
+
+    Overlaid curves differ in line style and width (the first widest), so that identical results
+    stay distinguishable; long titles wrap. With ``log`` the axis shows |e| from where the data
+    starts (:func:`log_floor`), not from the zero at t = 0.
 
     Args:
         results: label -> Result; joint: joint index; title: axis title; log: plot |e| on a log scale.
     """
-    fig, axes = _figure()
+    import numpy as np
+
+    fig, axes = _figure(size=(7.0, 3.6))
     ax = axes[0, 0]
-    for label, result in results.items():
+    positive = []
+    for n, (label, result) in enumerate(results.items()):
         e = result.error[:, joint]
+        style, width = _STYLES[n % len(_STYLES)]
         if log:
-            ax.semilogy(result.t, abs(e) + 1e-16, label=label)
+            magnitude = np.abs(e)
+            positive.append(magnitude[magnitude > 0])
+            ax.semilogy(result.t, np.where(magnitude > 0, magnitude, np.nan), ls=style, lw=width, label=label)
         else:
-            ax.plot(result.t, e, label=label)
+            ax.plot(result.t, e, ls=style, lw=width, label=label)
+    if log and positive:
+        floor = log_floor(np.concatenate(positive))
+        if floor is not None:
+            ax.set_ylim(bottom=floor)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"{'|e' if log else 'e'}{joint + 1}{'|' if log else ''} [rad]")
-    ax.set_title(title)
+    _title(ax, title)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize="small")
     return fig
@@ -63,7 +107,7 @@ def error_and_torque(result, title: str = ""):
     axes[0, 0].set_ylabel("e [rad]")
     axes[1, 0].set_ylabel("tau [N m]")
     axes[1, 0].set_xlabel("t [s]")
-    axes[0, 0].set_title(title)
+    _title(axes[0, 0], title)
     for ax in axes[:, 0]:
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="x-small", ncol=2)

@@ -279,10 +279,11 @@ def write_json(path: str | Path, data) -> Path:
 
 
 def write_figure(path: str | Path, fig) -> Path:
-    """Save a matplotlib Figure as PNG, atomically."""
+    """Save a matplotlib Figure as PNG at print resolution (``PRINT_DPI``), atomically."""
     from pidrobust._files import atomic_write
+    from pidrobust.viz.plots import PRINT_DPI
 
-    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=110), binary=True)
+    atomic_write(path, lambda f: fig.savefig(f, format="png", dpi=PRINT_DPI), binary=True)
     return Path(path)
 
 

@@ -169,8 +169,34 @@ def table_rows(study: Study) -> list[dict]:
     return rows
 
 
+#: What "(-)" means in a table cell, and what "-" means in the claims' "published numbers" column.
+NOT_PUBLISHED = "(-): not published, the paper gives no number for this cell"
+
+
 def _cell(ours: float, theirs: float | None) -> str:
     return f"{ours:.4g} ({theirs:.4g})" if theirs is not None else f"{ours:.4g} (-)"
+
+
+def unpublished_note(rows: list[dict], table: int) -> str | None:
+    """The sentence under a table that says which of its cells have no published value and why
+    (None when every cell has one)."""
+    missing = [r for r in rows if r["table"] == table and r["paper_max_abs_error"] is None]
+    if not missing:
+        return None
+    by_controller: dict[str, list[str]] = {}
+    for r in missing:
+        by_controller.setdefault(r["controller"], []).append(r["case"])
+    cases = {r["case"] for r in rows if r["table"] == table}
+    parts = []
+    for c, keys in by_controller.items():
+        label = CONTROLLER_LABELS.get(c, c)
+        if c == "computed-torque":
+            parts.append(f"{label} (not in the paper; shown beside its Eq. 5 law)")
+        elif set(keys) == cases:
+            parts.append(f"{label} (Table {table} has no row for it)")
+        else:
+            parts.append(f"{label} in {', '.join(keys)} (Table {table} gives it only for the other cases)")
+    return f"{NOT_PUBLISHED}: {'; '.join(parts)}."
 
 
 def _table_cells(r: dict, controller_label: str) -> tuple[str, ...]:
@@ -206,6 +232,9 @@ def format_tables(study: Study) -> str:
             lines.append("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)))
             if i == 0:
                 lines.append("  ".join("-" * w for w in widths))
+        note = unpublished_note(rows, table)
+        if note:
+            lines.append(note)
         lines.append("")
     return "\n".join(lines)
 
@@ -231,7 +260,8 @@ def check_claims(study: Study, far_below: float = 0.1, about_same: float = 1.5) 
 
     1. The robust PID's max |e| is far below (< ``far_below`` x) each computed-torque law's, in every case.
     2. The robust PID's max |e| stays about the same (max/min over cases < ``about_same``, per joint)
-       with friction, disturbance and payload.
+       with friction, disturbance and payload: once over the cases the paper publishes (ours and
+       the published numbers on the same cases), once over every case run (ours only).
     3. Each computed-torque law's max |e| grows (exceeds its Case-1 value) with friction or payload.
     """
     res = study.results
@@ -260,21 +290,41 @@ def check_claims(study: Study, far_below: float = 0.1, about_same: float = 1.5) 
             )
         )
     if "robust-pid" in study.controllers and len(study.cases) > 1:
-        values = np.array([ours[(k, "robust-pid")] for k in study.cases])
-        spread = values.max(axis=0) / values.min(axis=0)
-        pub = np.array([published[(k, "robust-pid")] for k in study.cases if (k, "robust-pid") in published])
-        pub_spread = pub.max(axis=0) / pub.min(axis=0) if len(pub) > 1 else None
-        claims.append(
-            Claim(
-                f"The robust PID's error stays about the same (max/min over cases < {about_same:g}) with friction, "
-                "disturbance and payload.",
-                bool(np.all(spread < about_same)),
-                f"max/min of robust-PID max|e| over {len(study.cases)} cases per joint = {np.round(spread, 3).tolist()}"
-                + (f"; published: {np.round(pub_spread, 3).tolist()}" if pub_spread is not None else ""),
-                None if pub_spread is None else bool(np.all(pub_spread < about_same)),
-                "fig05-06, fig09-10",
-            )
+        # Like with like: the verdict on the published numbers and ours over the same cases (the
+        # paper publishes robust-PID numbers for four of the six); then ours over every case run.
+        common = [k for k in study.cases if (k, "robust-pid") in published]
+        text = (
+            f"The robust PID's error stays about the same (max/min over cases < {about_same:g}) with friction, "
+            "disturbance and payload"
         )
+        if len(common) > 1:
+            ours_common = np.array([ours[(k, "robust-pid")] for k in common])
+            pub = np.array([published[(k, "robust-pid")] for k in common])
+            spread, pub_spread = ours_common.max(axis=0) / ours_common.min(axis=0), pub.max(axis=0) / pub.min(axis=0)
+            claims.append(
+                Claim(
+                    f"{text}: over the {len(common)} cases the paper publishes ({', '.join(common)}).",
+                    bool(np.all(spread < about_same)),
+                    f"max/min of robust-PID max|e| per joint over the same {len(common)} cases: ours "
+                    f"{np.round(spread, 3).tolist()}, published {np.round(pub_spread, 3).tolist()}",
+                    bool(np.all(pub_spread < about_same)),
+                    "fig05-06, fig09-10",
+                )
+            )
+        if len(common) < len(study.cases):
+            values = np.array([ours[(k, "robust-pid")] for k in study.cases])
+            spread = values.max(axis=0) / values.min(axis=0)
+            claims.append(
+                Claim(
+                    f"{text}: over all {len(study.cases)} cases run.",
+                    bool(np.all(spread < about_same)),
+                    f"max/min of robust-PID max|e| over {len(study.cases)} cases per joint = "
+                    f"{np.round(spread, 3).tolist()} (the paper publishes no robust-PID numbers for "
+                    f"{', '.join(k for k in study.cases if k not in common)})",
+                    None,
+                    "fig05-06, fig09-10",
+                )
+            )
     others = [k for k in study.cases if k != "case1"]
     if "case1" in study.cases and others:
         for c in ct_laws:
@@ -414,7 +464,8 @@ def _differences(study: Study) -> list[str]:
         ours = max(float(study.results[(k, "robust-pid")].metrics().max_abs_error.max()) for k in study.cases)
         notes.append(
             f"Robust PID: our largest max|e| is {ours:.3g} rad, below the paper's 0.005-0.019 rad. With Kd ≈ 1342 and "
-            "Ki ≈ 132231 the closed loop is stiff; a fine fixed step (1e-4 s) resolves it. The paper's larger errors are "
+            f"Ki ≈ 132231 the closed loop is stiff; a fine fixed step (dt = {study.settings['dt_s']:g} s) resolves it. "
+            "The paper's larger errors are "
             "consistent with a coarser or variable-step integration, or a different horizon; its claims (the ordering and "
             "the insensitivity to friction and payload) are what the checks above test."
         )
@@ -434,10 +485,13 @@ def _html_table(rows: list[dict], table: int) -> str:
     for r in (r for r in rows if r["table"] == table):
         cells = _table_cells(r, CONTROLLER_LABELS.get(r["controller"], r["controller"]))
         body.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells) + "</tr>")
-    return f"<table>{head}{''.join(body)}</table>"
+    note = unpublished_note(rows, table)
+    return f"<table>{head}{''.join(body)}</table>" + (f"<p class='note'>{html.escape(note)}</p>" if note else "")
 
 
 def _write_report_files(study: Study, folder: Path) -> None:
+    from pidrobust.viz.plots import PRINT_DPI
+
     rows = table_rows(study)
     claims = check_claims(study)
     (folder / "tables.json").write_text(
@@ -455,7 +509,7 @@ def _write_report_files(study: Study, folder: Path) -> None:
     figures = _figures(study)
     images = {}
     for name, fig in figures.items():
-        fig.savefig(folder / name, dpi=90)
+        fig.savefig(folder / name, dpi=PRINT_DPI)
         images[name] = base64.b64encode((folder / name).read_bytes()).decode()
     text_tables = format_tables(study)
     (folder / "tables.txt").write_text(text_tables)
@@ -471,7 +525,7 @@ def _write_report_files(study: Study, folder: Path) -> None:
     for c in claims:
         md.append(
             f"| {_md(c.text)} | {'PASS' if c.passed else 'FAIL'} | "
-            f"{'-' if c.paper_passed is None else ('PASS' if c.paper_passed else 'FAIL')} | {_md(c.evidence)} | {c.figure} |"
+            f"{_published_verdict(c)} | {_md(c.evidence)} | {c.figure} |"
         )
     md += ["", "## Tables (ours (paper))", "", "```", text_tables, "```", "", "## Interpretation choices", ""]
     md += [f"- **{k}**: {v}" for k, v in choices]
@@ -480,7 +534,7 @@ def _write_report_files(study: Study, folder: Path) -> None:
     (folder / "report.md").write_text("\n".join(md) + "\n")
     claim_rows = "".join(
         f"<tr><td>{html.escape(c.text)}</td><td class='{'pass' if c.passed else 'fail'}'>{'PASS' if c.passed else 'FAIL'}</td>"
-        f"<td>{'-' if c.paper_passed is None else ('PASS' if c.paper_passed else 'FAIL')}</td>"
+        f"<td>{_published_verdict(c)}</td>"
         f"<td>{html.escape(c.evidence)}</td><td>{html.escape(c.figure)}</td></tr>"
         for c in claims
     )
@@ -502,6 +556,13 @@ figure{{display:inline-block;margin:4px}}img{{max-width:520px}}</style></head><b
 <h2>Figures</h2>{figs_html}
 </body></html>"""
     (folder / "report.html").write_text(page)
+
+
+def _published_verdict(c: Claim) -> str:
+    """The claims table's 'published numbers' cell: PASS / FAIL, or why there is none."""
+    if c.paper_passed is None:
+        return "not published (no published numbers for this check)"
+    return "PASS" if c.paper_passed else "FAIL"
 
 
 def _md(text: str) -> str:
