@@ -8,10 +8,11 @@ written into the repository). To keep the run short and self-contained:
 
 - a ``pidrobust`` command whose parser has ``--duration`` runs with ``--duration 0.5`` when the
   line gives none (a long horizon is the command's default, not what the line shows; ``view``
-  only with ``--case``);
+  only with ``--case``), and the commands of :data:`SHORTER` get the options listed there;
 - lines matching :data:`SKIP` are not run, each for the reason stated there;
 - ``ruff format`` runs as ``ruff format --check`` (the test must not rewrite the sources);
-- in python blocks ``input()`` returns at once (the live Meshcat example waits for Enter).
+- in python blocks ``input()`` returns at once (the live Meshcat example waits for Enter);
+- a shell line that appears in several documents runs once.
 
 A block preceded by ``<!-- docs-test: skip REASON -->`` is skipped with that reason.
 """
@@ -34,6 +35,13 @@ SHELL = {"bash", "sh", "shell"}
 PYTHON = {"python", "py"}
 SHORT_DURATION = "0.5"
 
+#: Commands whose defaults take long on a busy 2-core machine -> options that make them short,
+#: appended when the line gives none of them (the defaults are measured in the README instead).
+SHORTER: dict[str, str] = {
+    "analyze sampling": "--gammas none --rtol 0.05 --periods 500",
+    "analyze attenuation": "--signals 3 --search-starts 1 --search-steps 2 --power-steps 2",
+}
+
 #: Shell lines that are not run, with the reason.
 SKIP: list[tuple[str, str]] = [
     (r"^pip install\b", "installs the project: CI (.ci/run) has installed it into this environment"),
@@ -45,6 +53,9 @@ SKIP: list[tuple[str, str]] = [
     (r"^git clone\b", "needs the network"),
     (r"^cd\b", "the scratch directory stands for the clone"),
 ]
+
+#: Shell commands that already exited 0 in this session (a line repeated in README and docs runs once).
+_PASSED: set[str] = set()
 
 _FENCE = re.compile(r"^(?P<indent> *)```(?P<lang>[\w+-]*)[^\n]*\n(?P<body>.*?)^(?P=indent)```\s*$", re.M | re.S)
 _MARK = re.compile(r"<!--\s*docs-test:\s*skip\s+(?P<reason>.*?)\s*-->\s*$")
@@ -118,6 +129,9 @@ def shell_commands(body: str) -> list[tuple[str, str | None]]:
                     takes = False  # view's --duration is that of a --case run
                 if "--duration" not in words and takes:
                     part += f" --duration {SHORT_DURATION}"
+                extra = SHORTER.get(command)
+                if extra and not set(extra.split()) & set(words):
+                    part += f" {extra}"
             if re.match(r"^ruff format\b", part) and "--check" not in part:
                 part = part.replace("ruff format", "ruff format --check", 1)
             out.append((part, reason))
@@ -140,8 +154,12 @@ def test_code_block_runs(lang, body, skip_reason, scratch):
     for command, reason in shell_commands(body):
         if reason is not None:
             continue
+        if command in _PASSED:  # the same line in another document: it ran already
+            ran += 1
+            continue
         proc = subprocess.run(command, shell=True, cwd=scratch, env=_env(), capture_output=True, text=True, timeout=600)
         assert proc.returncode == 0, f"{command!r} exited {proc.returncode}:\n{proc.stderr[-3000:]}"
+        _PASSED.add(command)
         ran += 1
     if not ran:
         pytest.skip("; ".join(sorted({r for _, r in shell_commands(body) if r})))

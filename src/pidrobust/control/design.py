@@ -266,7 +266,7 @@ def design_configurations(
 ) -> tuple[np.ndarray, str]:
     """The configurations a design holds on, shape (S, nq), and the region's name.
 
-    With a ``trajectory``: ``samples + 1`` points along it on [0, duration] [s] (the simulator's
+    With a ``trajectory``: ``samples + 1`` points along it for 0 <= t <= duration [s] (the simulator's
     stability check looks there too); without: :func:`sample_configurations` over the joint ranges.
     """
     if trajectory is None:
@@ -313,7 +313,7 @@ def design_robust_pid(
         margin: designed gains are stable up to ``margin * control_period`` (> 1).
         delay: design for a one-period torque delay (stability needs ``h lambda < 1``).
         trajectory, duration: design for the configurations along this reference on
-            [0, duration] [s] instead of the whole joint ranges.
+            0 <= t <= duration [s] instead of the whole joint ranges.
         samples, seed: the configuration sampling (:func:`design_configurations`).
         plant: the robot whose M(q) the stability is evaluated on (default ``robot``).
 

@@ -350,7 +350,7 @@ class LimitReport:
 
 
 def check_limits(robot, trajectory: Trajectory, duration: float, samples: int = 4001, acceleration_limit=None):
-    """A :class:`LimitReport` of ``trajectory`` on [0, duration] [s] for ``robot``'s limits."""
+    """A :class:`LimitReport` of ``trajectory`` for 0 <= t <= duration [s] for ``robot``'s limits."""
     t = np.linspace(0.0, float(duration), int(samples))
     q, v, a = trajectory.sample(t)
     lo, hi, bounded = _finite_limits(robot)

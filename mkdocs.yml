@@ -1,0 +1,69 @@
+site_name: pidrobust
+site_description: Robust PID tracking control of robot arms on Pinocchio, with the paper's reproduction
+repo_url: https://github.com/pidrobust/pidrobust
+docs_dir: docs
+site_dir: site
+strict: true
+exclude_docs: |
+  hooks/
+
+theme:
+  name: material
+  font: false  # no web fonts: the site reads offline
+  features:
+    - navigation.sections
+    - content.code.copy
+  palette:
+    primary: indigo
+
+nav:
+  - Home: index.md
+  - Getting started: getting-started.md
+  - The paper reproduction: reproduction.md
+  - Any URDF arm: any-arm.md
+  - To a robot (gain export): export.md
+  - Analyses beyond the paper: analyses.md
+  - Meshcat view: meshcat.md
+  - CLI reference: cli.md
+  - API reference: api.md
+  - Notebooks:
+      - Reproducing the paper: notebooks/01_reproduce_paper.ipynb
+      - Meshcat view: notebooks/02_meshcat_view.ipynb
+      - Other arms: notebooks/03_other_arms.ipynb
+      - Tuning and robustness: notebooks/04_tuning_and_robustness.ipynb
+
+hooks:
+  - docs/hooks/cli_reference.py
+
+plugins:
+  - search
+  - mkdocs-jupyter:
+      execute: false
+      include: ["*.ipynb"]
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          paths: [src]
+          options:
+            docstring_style: google
+            # the docstrings' "kp [1/s^2], kv [1/s]: ..." argument lines name several parameters
+            # with units at once, which the Google parser cannot map to the signature
+            docstring_options:
+              warnings: false
+            show_source: false
+            show_root_heading: true
+            members_order: source
+            show_signature_annotations: true
+            separate_signature: true
+            filters: ["!^_"]
+            heading_level: 2
+
+markdown_extensions:
+  - admonition
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.superfences
+  - pymdownx.highlight
+  - pymdownx.arithmatex
