@@ -126,3 +126,10 @@ def test_report_states_its_own_step(short_report):
     md = (short_report / "report.md").read_text()
     dt = json.loads((short_report / "tables.json").read_text())["settings"]["dt_s"]
     assert f"dt = {dt:g} s" in md and "(1e-4 s)" not in md
+
+
+def test_horizon_choice_states_the_run_not_the_default(short_report):
+    """A short run's report names its own horizon and says it differs from the 20 s study."""
+    md = (short_report / "report.md").read_text()
+    line = next(x for x in md.splitlines() if "**Horizon and step**" in x)
+    assert "0.3 s;" in line and "differs from the paper study's 20 s" in line

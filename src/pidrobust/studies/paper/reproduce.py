@@ -389,7 +389,22 @@ def _figures(study: Study) -> dict[str, object]:
 
 
 # ----------------------------------------------------------------------------- report
-def _choices() -> list[tuple[str, str]]:
+def _horizon_and_step(settings: dict) -> str:
+    """The 'Horizon and step' choice as run: the paper study's defaults, or what this run used instead."""
+    duration, dt = settings["duration_s"], settings["dt_s"]
+    text = f"{duration:g} s; semi-implicit Euler at dt = {dt:g} s; controller every step. "
+    if (duration, dt) == (paper.DURATION, paper.DT):
+        return text + (
+            "The robust PID's gains are unstable above 0.667 ms; at this step the numbers are converged "
+            "(< 0.5 % change against 5e-5 s, checked by the test suite)."
+        )
+    return text + (
+        f"This run differs from the paper study's {paper.DURATION:g} s at dt = {paper.DT:g} s "
+        "(pidrobust reproduce without --duration / --dt), whose verdicts can differ."
+    )
+
+
+def _choices(settings: dict | None = None) -> list[tuple[str, str]]:
     return [
         (
             "Arm",
@@ -432,9 +447,7 @@ def _choices() -> list[tuple[str, str]]:
         ),
         (
             "Horizon and step",
-            f"{paper.DURATION:g} s; semi-implicit Euler at dt = {paper.DT:g} s (the robust PID's gains are "
-            "unstable above 0.667 ms; at this step the numbers are converged: < 0.5 % change against 5e-5 s, "
-            "checked by the test suite); controller every step.",
+            _horizon_and_step(settings or {"duration_s": paper.DURATION, "dt_s": paper.DT}),
         ),
         (
             "'2 norm'",
@@ -513,7 +526,7 @@ def _write_report_files(study: Study, folder: Path) -> None:
         images[name] = base64.b64encode((folder / name).read_bytes()).decode()
     text_tables = format_tables(study)
     (folder / "tables.txt").write_text(text_tables)
-    choices = _choices()
+    choices = _choices(study.settings)
     differences = _differences(study)
     md = [
         "# pidrobust: reproduction of the paper\n",
