@@ -72,9 +72,12 @@ def asr():
 
 
 def test_kinova_wrist_has_no_step_rate_chatter():
-    """Issue 14's case: Kinova, typical friction, 1 kg at the flange, dt 0.5 ms, logged every step: no + - + flips."""
+    """Issue 14's case: Kinova, typical friction, 1 kg at the flange, dt 0.5 ms, logged every step: no + - + flips,
+    and the design flags the light wrist joints (4 and 6) it cannot hold to 1 mrad."""
     from pidrobust.io.scenario_spec import build_scenario
 
     spec = {"robot": "kinova", "friction": "typical", "payload": "flange:1", "dt": 5e-4, "duration": 1.0}
-    result = simulate(build_scenario({**spec, "log_every": 1}))
+    scenario, design = build_scenario({**spec, "log_every": 1}, with_design=True)
+    result = simulate(scenario)
     assert _step_rate_flips(result.v) == 0
+    assert design.flagged[3] and design.flagged[5]
