@@ -57,3 +57,17 @@ def test_overlaid_identical_results_stay_distinguishable(run):
     first, second = fig.axes[0].get_lines()[:2]
     assert first.get_linestyle() != second.get_linestyle()
     assert first.get_linewidth() > second.get_linewidth()
+
+
+def test_figures_saved_by_worker_processes_equal_those_saved_here(run, tmp_path):
+    """save_figures in forked workers writes exactly the bytes of one-by-one saving, and every file."""
+    figures = {
+        f"e{j}_{k}.png": plots.tracking_error({"a": run}, j, f"joint {j}, copy {k}") for j in range(2) for k in range(3)
+    }
+    (tmp_path / "one").mkdir()
+    (tmp_path / "many").mkdir()
+    plots.save_figures(figures, tmp_path / "one", dpi=60, jobs=1)
+    plots.save_figures(figures, tmp_path / "many", dpi=60, jobs=2)
+    for name in figures:
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "many" / name).read_bytes()
+    assert plots._PENDING is None

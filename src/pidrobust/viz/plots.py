@@ -6,9 +6,12 @@ Every function returns a ``matplotlib.figure.Figure``; in a notebook it displays
 
 from __future__ import annotations
 
+import multiprocessing
+import os
 from collections.abc import Mapping, Sequence
+from pathlib import Path
 
-__all__ = ["PRINT_DPI", "error_and_torque", "log_floor", "reference", "tracking_error"]
+__all__ = ["PRINT_DPI", "error_and_torque", "log_floor", "reference", "save_figures", "tracking_error"]
 
 #: Resolution of saved figures [dots per inch]: a 7-inch-wide figure is 1050 px, enough for print.
 PRINT_DPI = 150
@@ -112,3 +115,36 @@ def error_and_torque(result, title: str = ""):
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize="x-small", ncol=2)
     return fig
+
+
+#: The figures a :func:`save_figures` call is writing (what its forked workers inherit).
+_PENDING: tuple[Mapping[str, object], Path, int] | None = None
+
+
+def _save_one(name: str) -> None:
+    figures, folder, dpi = _PENDING
+    figures[name].savefig(folder / name, dpi=dpi)
+
+
+def save_figures(figures: Mapping[str, object], folder, dpi: int = PRINT_DPI, jobs: int | None = None) -> None:
+    """Write each figure to ``folder / name`` (the format from the name's suffix) at ``dpi``.
+
+    Rendering is most of a report's time (about 0.15 s per figure at 150 dpi), so with ``jobs`` > 1
+    (default: one per core, at most 4) and where processes can be forked, the figures are drawn in
+    forked worker processes, which inherit them (nothing is pickled); otherwise one by one here.
+    """
+    global _PENDING
+    folder = Path(folder)
+    names = list(figures)
+    jobs = min(os.cpu_count() or 1, 4) if jobs is None else int(jobs)
+    jobs = min(jobs, len(names) // 2)
+    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        for name in names:
+            figures[name].savefig(folder / name, dpi=dpi)
+        return
+    _PENDING = (figures, folder, dpi)
+    try:
+        with multiprocessing.get_context("fork").Pool(jobs) as pool:
+            pool.map(_save_one, names, chunksize=1)
+    finally:
+        _PENDING = None

@@ -503,6 +503,7 @@ def _html_table(rows: list[dict], table: int) -> str:
 
 
 def _write_report_files(study: Study, folder: Path) -> None:
+    from pidrobust.viz import plots
     from pidrobust.viz.plots import PRINT_DPI
 
     rows = table_rows(study)
@@ -520,10 +521,8 @@ def _write_report_files(study: Study, folder: Path) -> None:
             values = [r["table"], r["case"], r["controller"], *r["max_abs_error"], *r["norm2"], *r["l2"], *pm, *pn]
             f.write(",".join(str(v) for v in values) + "\n")
     figures = _figures(study)
-    images = {}
-    for name, fig in figures.items():
-        fig.savefig(folder / name, dpi=PRINT_DPI)
-        images[name] = base64.b64encode((folder / name).read_bytes()).decode()
+    plots.save_figures(figures, folder, PRINT_DPI)
+    images = {name: base64.b64encode((folder / name).read_bytes()).decode() for name in figures}
     text_tables = format_tables(study)
     (folder / "tables.txt").write_text(text_tables)
     choices = _choices(study.settings)
