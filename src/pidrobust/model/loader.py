@@ -1,7 +1,8 @@
 """The one loader: ``load_robot(source)`` for a registry name, an example-robot-data name, a URDF
 file or URDF text, ready for joint-space tracking (see :func:`load_robot`).
 
-URDF physics is checked before Pinocchio sees the file (:mod:`pidrobust.model.urdf_check`);
+The URDF is read through yourdfpy (:mod:`pidrobust.model.urdf`) and its physics checked before
+Pinocchio sees the file (:mod:`pidrobust.model.urdf_check`);
 Pinocchio's own parse errors are captured from stderr into the :class:`RobotLoadError` message.
 """
 
@@ -10,7 +11,6 @@ from __future__ import annotations
 import contextlib
 import os
 import tempfile
-import xml.etree.ElementTree as ET
 from dataclasses import replace
 from importlib import resources
 from pathlib import Path
@@ -22,7 +22,8 @@ from pidrobust.exceptions import ParameterError, RobotLoadError
 from pidrobust.model.registry import GRIPPER_PATTERN, REGISTRY, ArmEntry, entry_for
 from pidrobust.model.robot import Description, Robot
 from pidrobust.model.trajectory import reference_home
-from pidrobust.model.urdf_check import check_urdf_physics, parse_urdf_xml
+from pidrobust.model.urdf import honours_mimic_by_default, read_urdf, urdf_name, with_revolute_joints, write_urdf
+from pidrobust.model.urdf_check import check_urdf_physics
 
 __all__ = [
     "bundled_urdf_path",
@@ -64,15 +65,15 @@ def _captured_stderr():
             text.append(tmp.read().decode(errors="replace").strip())
 
 
-def _honour_mimic_by_default(root) -> bool:
-    mimics = [j for j in root.iter("joint") if j.find("mimic") is not None]
-    return all(j.get("type") in ("revolute", "continuous") for j in mimics)
-
-
 def _build_model(urdf_xml: str, origin: str, mimic: bool | None) -> pin.Model:
-    root = parse_urdf_xml(urdf_xml, origin)
-    check_urdf_physics(root)
-    mimic = _honour_mimic_by_default(root) if mimic is None else bool(mimic)
+    return _read_and_build(urdf_xml, origin, mimic)[0]
+
+
+def _read_and_build(urdf_xml: str, origin: str, mimic: bool | None):
+    """(Pinocchio model, yourdfpy URDF) of checked URDF text."""
+    urdf = read_urdf(urdf_xml, origin)
+    check_urdf_physics(urdf)
+    mimic = honours_mimic_by_default(urdf) if mimic is None else bool(mimic)
     reason = ""
     try:
         with _captured_stderr() as stderr_text:
@@ -82,7 +83,7 @@ def _build_model(urdf_xml: str, origin: str, mimic: bool | None) -> pin.Model:
         raise RobotLoadError(f"{origin}: Pinocchio could not build a model: {reason}") from None
     if model.nv == 0:
         raise RobotLoadError(f"{origin}: the URDF has no moving joint; nothing to control")
-    return model
+    return model, urdf
 
 
 def example_robot_names() -> list[str]:
@@ -152,7 +153,8 @@ def load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool |
     """The robot as Pinocchio builds it from a source (no unwrapping, home, locks or checks)."""
     text_source = isinstance(source, str) and source.lstrip().startswith("<")
     if text_source:
-        return Robot(_build_model(source, "URDF text", mimic), Description(_urdf_name(source), "URDF text", source))
+        model, urdf = _read_and_build(source, "URDF text", mimic)
+        return Robot(model, Description(urdf_name(urdf), "URDF text", source))
     if entry is not None and entry.origin == "bundled":
         path = bundled_urdf_path(entry.urdf)
         text = path.read_text()
@@ -166,9 +168,9 @@ def load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool |
             text = path.read_text()
         except (OSError, UnicodeDecodeError) as exc:
             raise RobotLoadError(f"cannot read URDF file {str(path)!r}: {exc}") from None
-        model = _build_model(text, str(path), mimic)
+        model, urdf = _read_and_build(text, str(path), mimic)
         return Robot(
-            model, Description(_urdf_name(text), str(source), text, str(path.resolve()), (str(path.resolve().parent),))
+            model, Description(urdf_name(urdf), str(source), text, str(path.resolve()), (str(path.resolve().parent),))
         )
     if entry is None and looks_like_path:
         raise RobotLoadError(f"URDF file {str(source)!r} does not exist; check the path")
@@ -258,15 +260,6 @@ def load_robot(
     return robot
 
 
-def _urdf_name(text: str) -> str:
-    try:
-        import xml.etree.ElementTree as ET
-
-        return ET.fromstring(text).get("name") or "urdf"
-    except Exception:  # noqa: BLE001 - the name is cosmetic; the parse error is raised elsewhere
-        return "urdf"
-
-
 def _angles(model: pin.Model, q: np.ndarray) -> list[float]:
     """Per joint: its value, or the angle of a continuous joint's (cos, sin)."""
     out = []
@@ -294,18 +287,9 @@ def unwrap_continuous(robot: Robot) -> Robot:
     ]
     if not continuous:
         return robot
-    root = ET.fromstring(robot.description.urdf_xml)
-    for joint in root.iter("joint"):
-        if joint.get("name") in continuous and joint.get("type") == "continuous":
-            joint.set("type", "revolute")
-            limit = joint.find("limit")
-            if limit is None:
-                limit = ET.SubElement(joint, "limit", effort="0", velocity="0")
-            # URDF needs finite numbers; the model's limits are set to +-inf below
-            limit.set("lower", "-1e9")
-            limit.set("upper", "1e9")
-    text = ET.tostring(root, encoding="unicode")
-    new = _build_model(text, f"{robot.name} (continuous joints made revolute)", robot.has_mimic or None)
+    origin = f"{robot.name} (continuous joints made revolute)"
+    text = write_urdf(with_revolute_joints(read_urdf(robot.description.urdf_xml, origin), continuous))
+    new = _build_model(text, origin, robot.has_mimic or None)
     for name in continuous:
         i = new.joints[new.getJointId(name)].idx_q
         new.lowerPositionLimit[i] = -np.inf

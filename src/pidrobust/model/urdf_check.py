@@ -1,94 +1,58 @@
-"""Physical sanity checks of a URDF, done before Pinocchio sees it.
+"""Physical sanity checks of a URDF, done on yourdfpy's object model before Pinocchio sees it.
 
 Pinocchio's URDF parser accepts negative masses, non-positive-definite inertias and zero
-joint axes, turns ``mass="abc"`` into a massless link, and reports its own failures with a
-generic ``ValueError`` (the reason goes to stderr). These checks turn each of those into a
-:class:`~pidrobust.exceptions.RobotLoadError` naming the link or joint and the problem.
+joint axes, and reports its own failures with a generic ``ValueError`` (the reason goes to
+stderr); yourdfpy accepts them too. These checks turn each of those into a
+:class:`~pidrobust.exceptions.RobotLoadError` naming the link or joint and the problem. The URDF
+is read in one place, :func:`pidrobust.model.urdf.read_urdf` (which also names a value that is not
+a number, e.g. ``mass="abc"``, and refuses a truncated file).
 """
 
 from __future__ import annotations
 
-import math
-import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pidrobust.exceptions import RobotLoadError
 
+if TYPE_CHECKING:
+    import yourdfpy
+
+__all__ = ["check_joint", "check_link_inertial", "check_urdf_physics"]
+
 _MOVING_JOINTS = ("revolute", "continuous", "prismatic")
 
 
-def parse_urdf_xml(text: str, origin: str) -> ET.Element:
-    """Parse URDF text and return its ``<robot>`` element.
-
-    Args:
-        text: the URDF XML.
-        origin: where it came from (file name or "URDF text"), used in messages.
-
-    Raises:
-        RobotLoadError: malformed XML or a root element that is not ``<robot>``.
-    """
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as exc:
-        raise RobotLoadError(f"{origin}: malformed XML ({exc}); fix the file so it is valid XML") from None
-    if root.tag != "robot":
-        raise RobotLoadError(f"{origin}: the root element is <{root.tag}>, expected <robot>; is this a URDF file?")
-    return root
-
-
-def _number(element: ET.Element, attribute: str, where: str) -> float:
-    raw = element.get(attribute)
-    if raw is None:
-        raise RobotLoadError(f"{where}: attribute {attribute!r} is missing")
-    try:
-        value = float(raw)
-    except ValueError:
-        raise RobotLoadError(f"{where}: {attribute}={raw!r} is not a number") from None
-    if not math.isfinite(value):
-        raise RobotLoadError(f"{where}: {attribute}={raw!r} is not finite")
-    return value
-
-
-def _vector(raw: str, where: str, what: str) -> np.ndarray:
-    try:
-        values = np.array([float(x) for x in raw.split()])
-    except ValueError:
-        raise RobotLoadError(f"{where}: {what}={raw!r} is not a list of numbers") from None
-    if values.shape != (3,) or not np.all(np.isfinite(values)):
-        raise RobotLoadError(f"{where}: {what}={raw!r} must be three finite numbers")
-    return values
-
-
-def check_link_inertial(link: ET.Element) -> None:
-    """Check one ``<link>``'s mass and inertia; links without ``<inertial>`` are massless and fine.
+def check_link_inertial(link: yourdfpy.Link) -> None:
+    """Check one link's mass [kg] and inertia [kg m^2]; links without ``<inertial>`` are massless and fine.
 
     Raises:
         RobotLoadError: mass not a positive finite number, or an inertia that is not
             symmetric positive definite or violates the triangle inequality.
     """
-    name = link.get("name", "?")
-    inertial = link.find("inertial")
+    inertial = link.inertial
     if inertial is None:
         return
-    where = f"link {name!r}"
-    mass_el = inertial.find("mass")
-    if mass_el is None:
+    where = f"link {link.name!r}"
+    if inertial.mass is None:
         raise RobotLoadError(f"{where}: <inertial> has no <mass>; add <mass value='...'/> in kg")
-    mass = _number(mass_el, "value", f"{where} <mass>")
-    inertia_el = inertial.find("inertia")
-    if inertia_el is None:
+    mass = float(inertial.mass)
+    if not np.isfinite(mass):
+        raise RobotLoadError(f"{where} <mass>: value={mass!r} is not finite")
+    if inertial.inertia is None:
         raise RobotLoadError(f"{where}: <inertial> has no <inertia>; give ixx, ixy, ixz, iyy, iyz, izz in kg m^2")
-    c = {k: _number(inertia_el, k, f"{where} <inertia>") for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
-    if mass == 0.0 and not any(c.values()):
+    inertia = np.asarray(inertial.inertia, dtype=float)
+    if not np.all(np.isfinite(inertia)):
+        raise RobotLoadError(f"{where} <inertia>: {inertia.tolist()} has a value that is not finite")
+    if mass == 0.0 and not inertia.any():
         return  # an explicitly massless placeholder link (mass 0, inertia 0), common in real URDFs
     if mass <= 0.0:
         raise RobotLoadError(
             f"{where}: mass {mass:g} kg is not positive; a physical link has mass > 0 "
             "(for a massless link remove <inertial> or set the inertia to zero as well)"
         )
-    inertia = np.array([[c["ixx"], c["ixy"], c["ixz"]], [c["ixy"], c["iyy"], c["iyz"]], [c["ixz"], c["iyz"], c["izz"]]])
-    if mass > 0.0 and not inertia.any():
+    if not inertia.any():
         return  # a point mass: the zero-size limit of a physical body (real URDFs use it)
     principal = np.linalg.eigvalsh(inertia)
     if principal[0] <= 0.0:
@@ -104,30 +68,29 @@ def check_link_inertial(link: ET.Element) -> None:
         )
 
 
-def check_joint(joint: ET.Element) -> None:
-    """Check one ``<joint>``: a moving joint needs a non-zero, finite axis.
+def check_joint(joint: yourdfpy.Joint) -> None:
+    """Check one joint: a moving joint needs a non-zero, finite axis of three numbers.
 
     Raises:
         RobotLoadError: zero or malformed axis.
     """
-    if joint.get("type") not in _MOVING_JOINTS:
+    if joint.type not in _MOVING_JOINTS:
         return
-    name = joint.get("name", "?")
-    axis_el = joint.find("axis")
-    if axis_el is None:  # URDF default axis is (1, 0, 0)
-        return
-    axis = _vector(axis_el.get("xyz", "1 0 0"), f"joint {name!r}", "axis xyz")
+    axis = np.asarray(joint.axis, dtype=float)  # yourdfpy: (1, 0, 0) when <axis> is absent, as URDF says
+    written = " ".join(f"{x:g}" for x in axis.ravel())
+    if axis.shape != (3,) or not np.all(np.isfinite(axis)):
+        raise RobotLoadError(f"joint {joint.name!r}: axis xyz={written!r} must be three finite numbers")
     if np.linalg.norm(axis) < 1e-12:
-        raise RobotLoadError(f"joint {name!r}: axis xyz={axis_el.get('xyz')!r} is zero; give a non-zero direction")
+        raise RobotLoadError(f"joint {joint.name!r}: axis xyz={written!r} is zero; give a non-zero direction")
 
 
-def check_urdf_physics(root: ET.Element) -> None:
-    """Run every link and joint check on a parsed ``<robot>`` element.
+def check_urdf_physics(urdf: yourdfpy.URDF) -> None:
+    """Run every link and joint check on a URDF read by :func:`pidrobust.model.urdf.read_urdf`.
 
     Raises:
         RobotLoadError: the first problem found, naming the link or joint.
     """
-    for link in root.iter("link"):
+    for link in urdf.robot.links:
         check_link_inertial(link)
-    for joint in root.iter("joint"):
+    for joint in urdf.robot.joints:
         check_joint(joint)
