@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 import numpy as np
+import scipy.interpolate
 
 from pidrobust._checks import as_list
 from pidrobust.exceptions import DimensionError, ParameterError
@@ -366,7 +367,7 @@ def check_limits(robot, trajectory: Trajectory, duration: float, samples: int = 
 # ----------------------------------------------------------------------------- user trajectories
 @dataclass(frozen=True)
 class CubicSpline:
-    """A C2 cubic spline through samples ``(times, positions)``, per joint.
+    """A C2 cubic spline through samples ``(times, positions)``, per joint (``scipy.interpolate.CubicSpline``).
 
     Position, velocity and acceleration are continuous (the acceleration is piecewise linear), and
     ``v``, ``a`` are the exact derivatives of ``q``. Before the first sample and after the last the
@@ -384,7 +385,7 @@ class CubicSpline:
     positions: np.ndarray
     bc: str = "clamped"
     source: str = ""
-    _second: np.ndarray = field(init=False, repr=False)
+    _spline: scipy.interpolate.CubicSpline = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         times = np.array(self.times, dtype=float)
@@ -407,7 +408,7 @@ class CubicSpline:
             raise ParameterError(f"bc must be 'clamped' or 'natural', got {self.bc!r}")
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "positions", positions)
-        object.__setattr__(self, "_second", _spline_second_derivatives(times, positions, self.bc))
+        object.__setattr__(self, "_spline", scipy.interpolate.CubicSpline(times, positions, axis=0, bc_type=self.bc))
 
     @property
     def nq(self) -> int:
@@ -420,16 +421,9 @@ class CubicSpline:
 
     def sample(self, t):
         t = np.asarray(t, dtype=float).reshape(-1)
-        x, y, m = self.times, self.positions, self._second
-        k = np.clip(np.searchsorted(x, t, side="right") - 1, 0, len(x) - 2)
-        h = (x[k + 1] - x[k])[:, None]
-        tc = np.clip(t, x[0], x[-1])[:, None]
-        A = (x[k + 1][:, None] - tc) / h
-        B = 1.0 - A
-        y0, y1, m0, m1 = y[k], y[k + 1], m[k], m[k + 1]
-        q = A * y0 + B * y1 + ((A**3 - A) * m0 + (B**3 - B) * m1) * h**2 / 6.0
-        v = (y1 - y0) / h + (-(3 * A**2 - 1) * m0 + (3 * B**2 - 1) * m1) * h / 6.0
-        a = A * m0 + B * m1
+        x = self.times
+        tc = np.clip(t, x[0], x[-1])
+        q, v, a = self._spline(tc), self._spline(tc, 1), self._spline(tc, 2)
         outside = ((t < x[0]) | (t > x[-1]))[:, None]
         return q, np.where(outside, 0.0, v), np.where(outside, 0.0, a)
 
@@ -441,35 +435,6 @@ class CubicSpline:
             "times": as_list(self.times),
             "positions": as_list(self.positions),
         }
-
-
-def _spline_second_derivatives(x: np.ndarray, y: np.ndarray, bc: str) -> np.ndarray:
-    """Second derivatives at the knots, shape (K, nq), by the Thomas algorithm (tridiagonal solve)."""
-    K = len(x)
-    h = np.diff(x)
-    slope = np.diff(y, axis=0) / h[:, None]  # (K-1, nq)
-    sub = np.zeros(K)
-    diag = np.ones(K)
-    sup = np.zeros(K)
-    rhs = np.zeros_like(y)
-    sub[1:-1], diag[1:-1], sup[1:-1] = h[:-1], 2.0 * (h[:-1] + h[1:]), h[1:]
-    rhs[1:-1] = 6.0 * (slope[1:] - slope[:-1])
-    if bc == "clamped":  # zero end velocities
-        diag[0], sup[0], rhs[0] = 2.0 * h[0], h[0], 6.0 * slope[0]
-        sub[-1], diag[-1], rhs[-1] = h[-1], 2.0 * h[-1], -6.0 * slope[-1]
-    # natural: rows 0 and K-1 read M = 0 (diag 1, rhs 0)
-    c = np.zeros(K)
-    d = np.zeros_like(y)
-    c[0], d[0] = sup[0] / diag[0], rhs[0] / diag[0]
-    for i in range(1, K):
-        denom = diag[i] - sub[i] * c[i - 1]
-        c[i] = sup[i] / denom
-        d[i] = (rhs[i] - sub[i] * d[i - 1]) / denom
-    m = np.empty_like(y)
-    m[-1] = d[-1]
-    for i in range(K - 2, -1, -1):
-        m[i] = d[i] - c[i] * m[i + 1]
-    return m
 
 
 def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamped", check: bool = True) -> CubicSpline:
