@@ -142,13 +142,17 @@ def test_progress_is_silent_off_a_terminal_or_on_ci(monkeypatch, capsys):
 
 
 def test_progress_on_a_terminal_redraws_one_line(monkeypatch, capsys):
-    """On a TTY without CI, the progress printer redraws one line in place and ends it with a newline."""
+    """On a TTY without CI, the progress bar (rich) redraws one line in place and ends it with a newline."""
     monkeypatch.delenv("CI", raising=False)
     monkeypatch.setattr("sys.stderr.isatty", lambda: True, raising=False)
     with common.Progress(bar_width=4) as progress:
         progress(1, 2)
         progress(2, 2, "done")
-    assert capsys.readouterr().err == "\r[##..] 1/2\r[####] 2/2 " + "done".ljust(40) + "\n"
+    err = capsys.readouterr().err
+    shown = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", err)  # the terminal's control sequences
+    assert "1/2" in shown.splitlines()[0] and shown.endswith("\n")
+    assert "done" in shown.splitlines()[-1] and "2/2" in shown.splitlines()[-1]
+    assert "\x1b[2K" in err  # the line is erased and redrawn in place, not appended
 
 
 def test_joint_numbers_is_one_value_or_one_per_joint():

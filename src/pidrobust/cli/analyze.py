@@ -23,6 +23,7 @@ from pidrobust.cli.common import (
     nonnegative_int,
     number_range,
     positive_float,
+    terminal_width,
     torque_limit,
 )
 
@@ -86,22 +87,24 @@ def cmd_gamma(args: argparse.Namespace) -> int:
             v_noise=args.v_noise,
             seed=args.seed,
         )
-    sweep = gamma_sweep(
-        args.robot,
-        args.gammas,
-        controller=args.controller,
-        kp=args.kp,
-        kv=args.kv,
-        m_hat=args.m_hat,
-        case=args.case,
-        duration=args.duration,
-        dt=args.dt,
-        control_period=args.control_period,
-        measurement=measurement,
-        friction=None if args.friction is None else parse_friction(args.friction, robot),
-        disturbance=None if args.disturbance is None else parse_disturbance(args.disturbance, robot.nv, args.seed),
-        torque_limit=args.torque_limit,
-    )
+    with Progress() as progress:
+        sweep = gamma_sweep(
+            args.robot,
+            args.gammas,
+            controller=args.controller,
+            kp=args.kp,
+            kv=args.kv,
+            m_hat=args.m_hat,
+            case=args.case,
+            duration=args.duration,
+            dt=args.dt,
+            control_period=args.control_period,
+            measurement=measurement,
+            friction=None if args.friction is None else parse_friction(args.friction, robot),
+            disturbance=None if args.disturbance is None else parse_disturbance(args.disturbance, robot.nv, args.seed),
+            torque_limit=args.torque_limit,
+            progress=progress,
+        )
     selection = None
     if args.target_error is not None:
         selection = select_gamma(
@@ -110,25 +113,41 @@ def cmd_gamma(args: argparse.Namespace) -> int:
     summary = sweep.summary()
     if selection is not None:
         summary["selection"] = selection.summary()
-    rows = [("gamma", "status", "max|e| [rad]", "L2 [rad s^.5]", "peak tau [N m]", "rms tau [N m]", "h_max [ms]")]
-    for p in sweep.points:
-        rows.append(
-            (
-                f"{p.gamma:.4g}",
-                p.status,
-                _v(p.max_abs_error),
-                _v(p.l2),
-                _v(p.peak_torque),
-                _v(p.rms_torque),
-                f"{p.predicted_period_s * 1e3:.3g}",
-            )
-        )
+    rows = _gamma_rows(sweep)
+    align = "rrlr" if len(sweep.joint_names) > 2 else "r"
     header = f"{robot.name}, {args.controller}: per joint, torque limit {_v(sweep.torque_limit)} N m"
-    text = header + "\n" + format_table(rows)
+    text = header + "\n" + format_table(rows, align=align, width=terminal_width())
     if selection is not None:
         text += "\n" + selection.message
     _emit(args, summary, _WithSelection(sweep, selection), text)
     return 1 if selection is not None and not selection.found else 0
+
+
+def _gamma_rows(sweep) -> list[tuple]:
+    """The gamma table: one row per gamma with comma-joined per-joint values for two joints at most,
+    else one row per gamma and joint (a 6-joint arm's cells would make it ~250 columns wide)."""
+    head = ("max|e| [rad]", "L2 [rad s^.5]", "peak tau [N m]", "rms tau [N m]")
+    names = sweep.joint_names
+    split = len(names) > 2
+    rows = [("gamma", "status", *(("joint",) if split else ()), *head, "h_max [ms]")]
+    for p in sweep.points:
+        values = (p.max_abs_error, p.l2, p.peak_torque, p.rms_torque)
+        period = f"{p.predicted_period_s * 1e3:.3g}"
+        if not split:
+            rows.append((f"{p.gamma:.4g}", p.status, *(_v(x) for x in values), period))
+            continue
+        for j, name in enumerate(names):
+            first = j == 0
+            rows.append(
+                (
+                    f"{p.gamma:.4g}" if first else "",
+                    p.status if first else "",
+                    name,
+                    *(f"{x[j]:.3g}" for x in values),
+                    period if first else "",
+                )
+            )
+    return rows
 
 
 class _WithSelection:
@@ -145,20 +164,22 @@ def cmd_sampling(args: argparse.Namespace) -> int:
     """The largest stable control period [s]: predicted, refined on the sampled loop, simulated."""
     from pidrobust.studies.analysis.sampling import sampling_study
 
-    study = sampling_study(
-        args.robot,
-        args.controller,
-        gamma=args.gamma,
-        gammas=args.gammas,
-        kp=args.kp,
-        kv=args.kv,
-        m_hat=args.m_hat,
-        duration=args.duration,
-        periods=args.periods,
-        substeps=args.substeps,
-        rtol=args.rtol,
-        delay=args.delay,
-    )
+    with Progress() as progress:
+        study = sampling_study(
+            args.robot,
+            args.controller,
+            gamma=args.gamma,
+            gammas=args.gammas,
+            kp=args.kp,
+            kv=args.kv,
+            m_hat=args.m_hat,
+            duration=args.duration,
+            periods=args.periods,
+            substeps=args.substeps,
+            rtol=args.rtol,
+            delay=args.delay,
+            progress=progress,
+        )
     p = study.point
     rows = [("gamma", "predicted [ms]", "sampled loop [ms]", "simulated [ms]", "diff", "frozen unstable")]
     for q in study.curve.points if study.curve is not None else [p]:
@@ -175,7 +196,7 @@ def cmd_sampling(args: argparse.Namespace) -> int:
     text = (
         f"{study.robot}, {p.controller}: largest stable control period (zero-order hold, dt = period / {p.substeps}, "
         f"bisection to {p.rtol:.0%}); lambda_min(M) = {p.lambda_min_M:.4g} kg m^2 at t = {p.lambda_min_t_s:.3g} s\n"
-        + format_table(rows)
+        + format_table(rows, width=terminal_width())
     )
     _emit(args, study.summary(), study, text)
     return 0
@@ -219,7 +240,10 @@ def cmd_attenuation(args: argparse.Namespace) -> int:
     ]
     text = (
         f"{study.settings['robot']}, {study.controller}: {len(study.samples)} signals, "
-        f"bound {'holds' if study.holds else 'VIOLATED'}\n" + format_table(rows) + "\n" + study.claim()
+        f"bound {'holds' if study.holds else 'VIOLATED'}\n"
+        + format_table(rows, width=terminal_width())
+        + "\n"
+        + study.claim()
     )
     _emit(args, s, study, text)
     return 0
@@ -285,7 +309,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         )
     text = (
         f"{study.settings['robot']}: {len(study.samples)} samples, torque limit {study.torque_limit}\n"
-        + format_table(rows)
+        + format_table(rows, width=terminal_width())
     )
     _emit(args, study.summary(), study, text)
     return 0

@@ -1,5 +1,5 @@
 """Helpers shared by the ``pidrobust`` commands: the parser, argument types, deprecated option
-aliases, table formatting and a progress printer.
+aliases, and the table renderer and progress reporter of :mod:`pidrobust._text` (rich).
 
 Every command module builds its options from these, so that one option is spelled, parsed and
 reported the same way in every command.
@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
-import sys
 from collections.abc import Sequence
-from typing import Any, NoReturn
+from typing import NoReturn
 
 import numpy as np
+
+from pidrobust._text import Progress, format_table, terminal_width
 
 __all__ = [
     "Parser",
@@ -159,21 +159,6 @@ def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, action: argp
 
 
 # ----------------------------------------------------------------------------- output
-def format_table(rows: Sequence[Sequence[Any]], align: str = "r") -> str:
-    """Rows of cells as text columns two spaces apart. ``align`` gives one ``'l'`` or ``'r'`` per
-    column (a shorter string repeats its last letter); lines ending in a left-aligned column are
-    stripped of trailing spaces."""
-    cells = [[str(c) for c in r] for r in rows]
-    ncol = len(cells[0])
-    align = (align + align[-1] * ncol)[:ncol]
-    widths = [max(len(r[i]) for r in cells) for i in range(ncol)]
-    lines = []
-    for r in cells:
-        line = "  ".join(c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(r, widths, align, strict=True))
-        lines.append(line.rstrip() if align[-1] == "l" else line)
-    return "\n".join(lines)
-
-
 def joint_metrics_table(joint_names: Sequence[str], metrics) -> str:
     """A :class:`~pidrobust.sim.result.Metrics` as one row per joint: max |e| [rad], the sampled
     2-norm [rad], L2 [rad s^0.5], peak and RMS torque [N m] and the fraction of saturated samples."""
@@ -190,43 +175,4 @@ def joint_metrics_table(joint_names: Sequence[str], metrics) -> str:
                 f"{metrics.saturated_fraction[j]:.1%}",
             )
         )
-    return format_table(rows, align="lr")
-
-
-class Progress:
-    """A progress line on stderr, ``[done/total] label`` or with ``bar_width`` a bar
-    ``[####....] done/total``, redrawn in place; silent unless stderr is a terminal and the ``CI``
-    environment variable is unset. Call it as ``progress(done, total)`` or
-    ``progress(done, total, label)``; :meth:`close` (or leaving the ``with`` block) ends the line."""
-
-    def __init__(self, bar_width: int = 0):
-        self.bar_width = bar_width
-        self.interactive = sys.stderr.isatty() and not os.environ.get("CI")
-        self._drawn = False
-
-    def __call__(self, done: int, total: int, label: str | None = None) -> None:
-        if not self.interactive:
-            return
-        if self.bar_width:
-            filled = int(self.bar_width * done / max(total, 1))
-            text = f"[{'#' * filled}{'.' * (self.bar_width - filled)}] {done}/{total}"
-        else:
-            text = f"[{done}/{total}]"
-        if label is not None:
-            text += f" {label:<40}"
-        sys.stderr.write("\r" + text)
-        sys.stderr.flush()
-        self._drawn = True
-
-    def close(self) -> None:
-        """End the progress line (a newline, if anything was drawn)."""
-        if self._drawn:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
-            self._drawn = False
-
-    def __enter__(self) -> Progress:
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
+    return format_table(rows, align="lr", width=terminal_width())

@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 
-from pidrobust.cli.common import format_table
+from pidrobust.cli.common import format_table, terminal_width
 from pidrobust.exceptions import ParameterError
 
 __all__ = ["check_arm", "register"]
@@ -66,7 +66,7 @@ def cmd_robots(args: argparse.Namespace) -> int:
             c = checks[a.name]
             row = (*row, f"{'ok' if c['ok'] else 'FAIL'} {c['max_error']:.1e} rad")
         rows.append(row)
-    print(format_table(rows, align="l"))
+    print(format_table(rows, align="l", width=terminal_width()))
     print(
         "\ndof: joints simulated by `pidrobust simulate --robot NAME` (continuous joints become unbounded "
         "revolute ones); locked: with --lock-fingers. Notes:"

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pidrobust._checks import as_list, per_joint, scalar
+from pidrobust._text import format_table
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
 from pidrobust.control.laws import ComputedTorque, Controller, RobustPID
@@ -157,11 +158,7 @@ def _joint_table(names, columns: dict[str, np.ndarray]) -> str:
     rows = [("joint", *columns)]
     for j, name in enumerate(names):
         rows.append((name, *(f"{col[j]:.4g}" for col in columns.values())))
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    return "\n".join(
-        "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
-        for r in rows
-    )
+    return format_table(rows, align="lr")
 
 
 @dataclass(frozen=True)

@@ -253,7 +253,7 @@ class _Sweeper:
             "disturbance": None if self.disturbance is None else self.disturbance.describe(),
         }
 
-    def run(self, gammas) -> list[GammaPoint]:
+    def run(self, gammas, progress=None) -> list[GammaPoint]:
         nv = self.robot.nv
         nan = np.full(nv, np.nan)
         runs, points = [], {}
@@ -293,7 +293,7 @@ class _Sweeper:
                     ),
                 )
             )
-        records: list[RunRecord] = run_scenarios([r[2] for r in runs], self.executor)
+        records: list[RunRecord] = run_scenarios([r[2] for r in runs], self.executor, progress=progress)
         for (g, predicted, _), rec in zip(runs, records, strict=True):
             if rec.ok:
                 m = rec.metrics
@@ -321,6 +321,7 @@ def gamma_sweep(
     disturbance=None,
     torque_limit="urdf",
     executor=None,
+    progress=None,
 ) -> GammaSweep:
     """Simulate one run per gamma and collect error and torque per joint.
 
@@ -339,6 +340,7 @@ def gamma_sweep(
         torque_limit: the limits the torque is compared with: ``"urdf"`` (effort limits),
             values [N m], or None. The runs themselves are not saturated.
         executor: optional ``concurrent.futures.Executor``.
+        progress: ``progress(done, total)`` after each chunk of runs.
     """
     gammas = _common.check_gammas(gammas)
     sweeper = _Sweeper(
@@ -358,7 +360,7 @@ def gamma_sweep(
         gamma_min=float(gammas[0]),
         executor=executor,
     )
-    points = sweeper.run(gammas)
+    points = sweeper.run(gammas, progress)
     return GammaSweep(
         tuple(points),
         _limit(sweeper.robot, torque_limit),

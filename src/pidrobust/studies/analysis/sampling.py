@@ -491,6 +491,7 @@ def sampling_curve(
     *,
     executor=None,
     known: Sequence[SamplingLimit] = (),
+    progress=None,
     **options,
 ) -> SamplingCurve:
     """:func:`sampling_limit` for each gamma (a gamma law is required).
@@ -498,7 +499,8 @@ def sampling_curve(
     Args:
         gammas: values > 0; executor: optional ``concurrent.futures.Executor`` (then ``robot``
             must be a source string for robots with mimic joints); known: limits already
-            computed (reused for their gamma); options: as :func:`sampling_limit`.
+            computed (reused for their gamma); progress: ``progress(done, total, label)`` after each
+            gamma; options: as :func:`sampling_limit`.
     """
     if controller not in _common.GAMMA_LAWS:
         raise ParameterError(f"a curve against gamma needs one of {', '.join(_common.GAMMA_LAWS)}, got {controller!r}")
@@ -508,7 +510,12 @@ def sampling_curve(
     source = _common.robot_source(robot) if executor is not None else robot
     todo = [float(g) for g in gammas if float(g) not in reuse]
     tasks = [dict(robot=source, controller=controller, gamma=g, **options) for g in todo]
-    computed = [_curve_point(t) for t in tasks] if executor is None else list(executor.map(_curve_point, tasks))
+    computed = []
+    points = map(_curve_point, tasks) if executor is None else executor.map(_curve_point, tasks)
+    for i, p in enumerate(points, 1):
+        computed.append(p)
+        if progress:
+            progress(i, len(tasks), f"gamma {p.gamma:g}")
     reuse.update({p.gamma: p for p in computed})
     return SamplingCurve(str(name), tuple(reuse[float(g)] for g in gammas))
 
@@ -520,17 +527,26 @@ def sampling_study(
     gamma: float | None = None,
     gammas: Sequence[float] | None = (0.01, 0.05, 0.1, 0.2),
     executor=None,
+    progress=None,
     **options,
 ) -> SamplingStudy:
     """The limit for the given gains and, for gamma laws with ``gammas``, the curve (which includes ``gamma``).
 
     Options are those of :func:`sampling_limit` (kp, kv, m_hat, case, duration, periods, substeps,
-    rtol, delay, divergence_bound).
+    rtol, delay, divergence_bound); ``progress(done, total, label)`` is called after each limit found.
     """
     point = sampling_limit(robot, controller, gamma=gamma, **options)
     name = robot if isinstance(robot, str) else robot.name
     curve = None
+    all_gammas = []
     if gammas is not None and controller in _common.GAMMA_LAWS:
         all_gammas = sorted({*(float(g) for g in _common.check_gammas(gammas)), point.gamma})
-        curve = sampling_curve(robot, all_gammas, controller, executor=executor, known=[point], **options)
+    total = 1 + sum(g != point.gamma for g in all_gammas)
+    if progress:
+        progress(1, total, "the given gains")
+    if all_gammas:
+        step = None if progress is None else (lambda done, _n, label: progress(1 + done, total, label))
+        curve = sampling_curve(
+            robot, all_gammas, controller, executor=executor, known=[point], progress=step, **options
+        )
     return SamplingStudy(str(name), point, curve)

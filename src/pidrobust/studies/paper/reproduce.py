@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pidrobust._text import format_table
 from pidrobust.batch.runner import make_executor, run_scenarios
 from pidrobust.exceptions import ParameterError
 from pidrobust.sim.result import Result
@@ -197,15 +198,11 @@ def format_tables(study: Study) -> str:
         body = [header]
         for r in (r for r in rows if r["table"] == table):
             body.append(_table_cells(r, r["controller"]))
-        widths = [max(len(row[i]) for row in body) for i in range(len(header))]
         lines.append(
             f"Table {table}: ours (paper) — max |e| [rad], 2-norm [rad] over samples every "
             f"{study.settings['log_interval_s']:g} s, L2 = sqrt(int e^2 dt) [rad s^0.5]"
         )
-        for i, row in enumerate(body):
-            lines.append("  ".join(cell.ljust(w) for cell, w in zip(row, widths, strict=True)))
-            if i == 0:
-                lines.append("  ".join("-" * w for w in widths))
+        lines.append(format_table(body, align="l", rule_after_header=True, strip=False))
         lines.append("")
     return "\n".join(lines)
 

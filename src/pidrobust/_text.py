@@ -1,0 +1,134 @@
+"""Text output of every command: one table renderer and one progress reporter, both from rich.
+
+- :func:`format_table` renders rows of cells as plain-text columns two spaces apart (no colour, no
+  markup: ``[rad]`` in a cell stays ``[rad]``). With a ``width`` it wraps long cells to fit, as a
+  terminal needs (:func:`terminal_width`); without one the table is never wrapped, as files and
+  pipes need.
+- :class:`Progress` draws a rich progress bar on stderr while a long command runs, and is silent
+  when stderr is not a terminal or the ``CI`` environment variable is set.
+
+A leaf module: any layer may use it (a design's table, the paper's tables, the command line).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+__all__ = ["Progress", "format_table", "terminal_width"]
+
+_UNLIMITED = 1_000_000
+
+
+def terminal_width() -> int | None:
+    """Columns of the terminal stdout writes to, or None when stdout is not a terminal (no wrapping)."""
+    try:
+        if not sys.stdout.isatty():
+            return None
+    except (AttributeError, ValueError):  # a closed or replaced stream
+        return None
+    return shutil.get_terminal_size().columns
+
+
+def format_table(
+    rows: Sequence[Sequence[Any]],
+    align: str = "r",
+    *,
+    rule_after_header: bool = False,
+    width: int | None = None,
+    strip: bool | None = None,
+) -> str:
+    """Rows of cells as text columns two spaces apart (the first row is the header).
+
+    Args:
+        rows: the cells, row by row (``str()`` of each is shown as is).
+        align: one ``'l'`` or ``'r'`` per column; a shorter string repeats its last letter.
+        rule_after_header: a line of ``-`` under each header cell.
+        width: wrap cells so that lines fit in ``width`` characters; None never wraps.
+        strip: strip trailing spaces of each line; default when the last column is left-aligned.
+    """
+    cells = [[str(c) for c in r] for r in rows]
+    ncol = len(cells[0])
+    align = (align + align[-1] * ncol)[:ncol]
+    if rule_after_header:
+        widths = [max(len(r[i]) for r in cells) for i in range(ncol)]
+        cells.insert(1, ["-" * w for w in widths])
+    table = Table(box=None, show_header=False, show_edge=False, pad_edge=False, padding=(0, 1), expand=False)
+    for a in align:
+        table.add_column(justify="left" if a == "l" else "right", no_wrap=width is None, overflow="fold")
+    for r in cells:
+        table.add_row(*(Text(c) for c in r))
+    out = io.StringIO()
+    console = Console(
+        file=out,
+        width=width or _UNLIMITED,
+        color_system=None,
+        force_terminal=False,
+        highlight=False,
+        markup=False,
+        emoji=False,
+        soft_wrap=False,
+        legacy_windows=False,
+    )
+    console.print(table)
+    lines = out.getvalue().rstrip("\n").split("\n")
+    if strip if strip is not None else (align[-1] == "l" or width is not None):
+        lines = [line.rstrip() for line in lines]
+    return "\n".join(lines)
+
+
+class Progress:
+    """A progress bar on stderr (rich): ``label ━━━━━╺━━━ done/total elapsed``, redrawn in place.
+
+    Silent unless stderr is a terminal and the ``CI`` environment variable is unset. Call it as
+    ``progress(done, total)`` or ``progress(done, total, label)`` (the signature every runner's
+    ``progress`` callback has); :meth:`close` (or leaving the ``with`` block) ends the bar.
+
+    Args:
+        bar_width: the bar's width in characters (default rich's 40).
+    """
+
+    def __init__(self, bar_width: int = 0):
+        self.bar_width = bar_width
+        self.interactive = sys.stderr.isatty() and not os.environ.get("CI")
+        self._bar = None
+        self._task = None
+
+    def __call__(self, done: int, total: int, label: str | None = None) -> None:
+        if not self.interactive:
+            return
+        if self._bar is None:
+            from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
+            from rich.progress import Progress as RichProgress
+
+            self._bar = RichProgress(
+                TextColumn("{task.description}", markup=False),
+                BarColumn(bar_width=self.bar_width or 40),
+                MofNCompleteColumn(),
+                TimeElapsedColumn(),
+                console=Console(file=sys.stderr, highlight=False),
+            )
+            self._task = self._bar.add_task(label or "", total=total, completed=done)
+            self._bar.start()
+        self._bar.update(self._task, completed=done, total=total, description=label or "")
+
+    def close(self) -> None:
+        """Stop the bar and leave it drawn, the cursor on a new line (nothing when none was drawn)."""
+        if self._bar is not None:
+            self._bar.refresh()
+            self._bar.stop()
+            self._bar = None
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
