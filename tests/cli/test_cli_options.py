@@ -169,3 +169,13 @@ def test_format_table_aligns_columns():
     rows = [("joint", "e"), ("j1", "0.25")]
     assert common.format_table(rows, align="lr") == "joint     e\nj1     0.25"
     assert common.format_table(rows, align="l") == "joint  e\nj1     0.25"
+
+
+def test_version_is_the_package_version(capsys):
+    """`pidrobust --version` prints pidrobust.__version__, the version's one source, and exits 0."""
+    import pidrobust
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--version"])
+    assert exit_info.value.code == 0
+    assert capsys.readouterr().out.strip() == f"pidrobust {pidrobust.__version__}"

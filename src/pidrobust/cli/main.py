@@ -13,6 +13,7 @@ import argparse
 import importlib
 import sys
 
+from pidrobust import __version__
 from pidrobust.cli.common import Parser, deprecation_notes
 from pidrobust.exceptions import PidRobustError
 
@@ -33,6 +34,7 @@ COMMAND_MODULES: tuple[str, ...] = (
 def build_parser() -> argparse.ArgumentParser:
     """The ``pidrobust`` parser with every command of :data:`COMMAND_MODULES`."""
     parser = Parser(prog="pidrobust", description="Robust PID tracking control of robot arms on Pinocchio.")
+    parser.add_argument("--version", action="version", version=f"pidrobust {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for module in COMMAND_MODULES:
         importlib.import_module(module).register(sub)
