@@ -1,5 +1,6 @@
 """URDF structure through yourdfpy: what it reads, what it writes back, and the checks on top of it."""
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -8,8 +9,9 @@ import pytest
 
 import pidrobust
 from pidrobust import RobotLoadError
+from pidrobust.model.arms import with_flange_payload
 from pidrobust.model.loader import bundled_urdf_path, load_source, unwrap_continuous
-from pidrobust.model.urdf import read_urdf, with_revolute_joints, write_urdf
+from pidrobust.model.urdf import read_urdf, robot_urdf, with_revolute_joints, write_urdf
 
 
 def _paper_text():
@@ -89,3 +91,40 @@ def test_no_module_parses_xml_by_hand():
     src = Path(pidrobust.__file__).parent
     offenders = [p.name for p in src.rglob("*.py") if "xml.etree" in p.read_text() or "ElementTree" in p.read_text()]
     assert offenders == []
+
+
+def _same_dynamics(a, b, rng, n=10):
+    worst = 0.0
+    for _ in range(n):
+        q, v = rng.uniform(-1, 1, a.nq), rng.uniform(-1, 1, a.nv)
+        worst = max(
+            worst,
+            np.abs(a.mass_matrix(q) - b.mass_matrix(q)).max(),
+            np.abs(a.nonlinear_effects(q, v) - b.nonlinear_effects(q, v)).max(),
+        )
+    return worst
+
+
+@pytest.mark.parametrize(
+    ("name", "lock_fingers"), [("paper", False), ("ur5", False), ("panda", True), ("kinova", False)]
+)
+def test_a_perturbed_plant_written_as_urdf_builds_the_same_dynamics(name, lock_fingers, rng):
+    """robot_urdf of an arm with a flange payload and 10 % more mass (fingers locked, continuous joints
+    unwrapped) loads back with the same M(q) and C(q, v) v + G(q) to 1e-12, and differs from the bare arm."""
+    robot = pidrobust.load_robot(name, lock_fingers=lock_fingers)
+    plant = with_flange_payload(robot, 1.5, com=(0.01, 0.02, 0.05)).with_mass_scale(1.1)
+    text = robot_urdf(plant)
+    again = pidrobust.load_robot(text, gravity=-float(robot.model.gravity.linear[2]))
+    assert again.joint_names == plant.joint_names
+    assert _same_dynamics(plant, again, rng) < 1e-12
+    assert _same_dynamics(robot, again, rng) > 1e-3
+
+
+def test_robot_urdf_refuses_a_mimic_of_a_locked_joint():
+    """A joint that follows a locked joint through <mimic> cannot be written: the error says to lock both.
+
+    (Pinocchio 4.1 refuses to lock such a joint itself; the description is made by hand here.)"""
+    robot = pidrobust.load_robot("paper")
+    robot.description = dataclasses.replace(robot.description, locked_joints=(("joint2", 0.3),))
+    with pytest.raises(pidrobust.ParameterError, match=r"'rotor_joint' mimics the locked joint 'joint2'"):
+        robot_urdf(robot)

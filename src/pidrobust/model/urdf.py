@@ -28,7 +28,7 @@ from pidrobust.exceptions import RobotLoadError
 if TYPE_CHECKING:  # yourdfpy imports trimesh (~0.6 s): imported when a URDF is first read, not with pidrobust
     import yourdfpy
 
-__all__ = ["honours_mimic_by_default", "read_urdf", "urdf_name", "with_revolute_joints", "write_urdf"]
+__all__ = ["honours_mimic_by_default", "read_urdf", "robot_urdf", "urdf_name", "with_revolute_joints", "write_urdf"]
 
 # Numeric attributes of the elements inside a <link> or <joint> that yourdfpy converts to floats.
 _NUMERIC = {
@@ -148,3 +148,78 @@ def write_urdf(urdf: yourdfpy.URDF) -> str:
         if joint.mimic is not None:
             urdf._write_mimic(elements[joint.name], joint.mimic)  # yourdfpy's writer, which _write_joint skips
     return etree.tostring(tree, encoding="unicode", pretty_print=True)
+
+
+def _joint_motion(joint, value: float):
+    """The 4x4 motion of a revolute / prismatic joint at ``value`` [rad or m] about / along its axis."""
+    import numpy as np
+    import pinocchio as pin
+
+    axis = np.asarray(joint.axis, dtype=float)
+    axis = axis / np.linalg.norm(axis)
+    out = np.eye(4)
+    if joint.type == "prismatic":
+        out[:3, 3] = axis * value
+    else:
+        out[:3, :3] = pin.exp3(axis * value)
+    return out
+
+
+def robot_urdf(robot) -> str:
+    """URDF text of a :class:`~pidrobust.model.robot.Robot` as it is now, written through yourdfpy.
+
+    The robot's own URDF with every moving body replaced by the model's (so a payload, a mass scale
+    or any other change of ``model.inertias`` is written) and its locked joints made fixed at their
+    lock values. Each body goes on the child link of its joint (inertia about the centre of mass,
+    in the joint frame); the links Pinocchio merged into that body through fixed joints become
+    massless, so the file builds the same M(q), C(q, v) and G(q).
+
+    Not written, because URDF has no element for them: gravity (Pinocchio's default is 9.81 m/s^2;
+    the paper arm's is 9.8: pass ``gravity=`` when loading), rotor armature (``model.armature``) and
+    the unbounded limits of unwrapped continuous joints (written as +-1e9).
+
+    Raises:
+        ParameterError: a joint mimics a locked joint (it cannot be written as fixed).
+    """
+    import numpy as np
+    import yourdfpy
+
+    from pidrobust.exceptions import ParameterError
+
+    urdf = read_urdf(robot.description.urdf_xml, robot.name)
+    joints = {j.name: j for j in urdf.robot.joints}
+    locked = dict(robot.description.locked_joints)
+    for joint in urdf.robot.joints:
+        if joint.mimic is not None and joint.mimic.joint in locked and joint.name not in locked:
+            raise ParameterError(
+                f"joint {joint.name!r} mimics the locked joint {joint.mimic.joint!r}: lock both or neither "
+                "to write this robot as a URDF"
+            )
+    for name, value in locked.items():
+        joint = joints[name]
+        origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
+        joint.origin = origin @ _joint_motion(joint, float(value))
+        joint.type, joint.mimic = "fixed", None
+    links = {link.name: link for link in urdf.robot.links}
+    fixed_children: dict[str, list[str]] = {}
+    for joint in urdf.robot.joints:
+        if joint.type == "fixed":
+            fixed_children.setdefault(joint.parent, []).append(joint.child)
+    model = robot.model
+    for k in range(1, model.njoints):
+        child = joints[model.names[k]].child
+        merged, stack = [], [child]
+        while stack:
+            name = stack.pop()
+            merged.append(name)
+            stack.extend(fixed_children.get(name, []))
+        for name in merged:
+            links[name].inertial = None
+        body = model.inertias[k]
+        if body.mass > 0.0 or np.any(body.inertia):
+            origin = np.eye(4)
+            origin[:3, 3] = body.lever
+            links[child].inertial = yourdfpy.Inertial(
+                origin=origin, mass=float(body.mass), inertia=np.array(body.inertia, dtype=float)
+            )
+    return write_urdf(urdf)
