@@ -206,22 +206,24 @@ def cmd_attenuation(args: argparse.Namespace) -> int:
     """The measured disturbance attenuation ||s||/||w|| against the bound gamma^2."""
     from pidrobust.studies.analysis.attenuation import attenuation_study
 
-    study = attenuation_study(
-        args.robot,
-        args.controller,
-        gamma=args.gamma,
-        kp=args.kp,
-        kv=args.kv,
-        m_hat=args.m_hat,
-        signals=args.signals,
-        search_starts=args.search_starts,
-        search_steps=args.search_steps,
-        power_iterations=args.power_steps,
-        duration=args.duration,
-        dt=args.dt,
-        amplitude_range=args.amplitude,
-        seed=args.seed,
-    )
+    with Progress() as progress:
+        study = attenuation_study(
+            args.robot,
+            args.controller,
+            gamma=args.gamma,
+            kp=args.kp,
+            kv=args.kv,
+            m_hat=args.m_hat,
+            signals=args.signals,
+            search_starts=args.search_starts,
+            search_steps=args.search_steps,
+            power_iterations=args.power_steps,
+            duration=args.duration,
+            dt=args.dt,
+            amplitude_range=args.amplitude,
+            seed=args.seed,
+            progress=progress,
+        )
     s = study.summary()
     rows = [
         ("quantity", "value", "/ gamma^2"),

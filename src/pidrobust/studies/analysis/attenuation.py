@@ -355,6 +355,7 @@ def attenuation_study(
     amplitude_range=(0.1, 50.0),
     friction=None,
     seed: int = 0,
+    progress=None,
 ) -> AttenuationStudy:
     """Measure ||s||/||w|| over seeded random signals and a worst-case search; compare with gamma^2.
 
@@ -369,6 +370,7 @@ def attenuation_study(
         amplitude_range: RMS torque range [N m] of the signals (log-uniform).
         friction: optional plant friction (its torque counts as part of w).
         seed: the study's seed (same seed, same signals, same numbers).
+        progress: ``progress(done, total, label)`` after each measured signal.
     """
     if controller not in _common.REFERENCE_ERROR_LAWS:
         raise ParameterError(
@@ -395,10 +397,14 @@ def attenuation_study(
     kv_min = float(np.min(bench.kv))
     rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(8,)))
     measured: list[tuple[AttenuationSample, Disturbance]] = []
+    # the search's steps run when a start did not diverge; the worst signal is run once more at the end
+    total = int(signals) + (int(power_iterations) > 0) + int(search_starts) + int(search_steps) + 1
 
     def measure(signal: Disturbance, source: str) -> AttenuationSample:
         sample = bench.measure(signal, source)
         measured.append((sample, signal))
+        if progress:
+            progress(len(measured), total, source)
         return sample
 
     for i in range(int(signals)):
@@ -435,6 +441,8 @@ def attenuation_study(
     worst, worst_signal = max(ok, key=lambda pair: pair[0].gain)
     samples = [x for x, _ in measured]
     series = bench.signals(worst_signal)
+    if progress:
+        progress(total, total, "worst signal")
     return AttenuationStudy(
         controller=controller,
         gamma=1.0 / math.sqrt(k),
