@@ -76,6 +76,8 @@ def test_with_revolute_joints_leaves_the_original_alone():
         ('<axis xyz="0 1 0"/>', '<axis xyz="0 1"/>', r"joint 'joint1': axis xyz='0 1' must be three finite numbers"),
         ('izz="0.01"', 'izz="inf"', r"link 'link2' <inertia>.*not finite"),
         ("</robot>", "</robo>", r"URDF text: malformed XML"),
+        ('<link name="link2">', "<link>", r"URDF text: an element .* has no 'name' attribute"),
+        ('<parent link="link1"/>', "", r"URDF text: a required element is missing .*<parent link=...>"),
     ],
 )
 def test_read_urdf_names_what_yourdfpy_would_let_through(old, new, message):

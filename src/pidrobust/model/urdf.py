@@ -102,8 +102,14 @@ def read_urdf(text: str, origin: str) -> yourdfpy.URDF:
             filename_handler=lambda name: name,
         )
     except (ValueError, KeyError, AttributeError, TypeError, IndexError) as exc:
-        located = _locate_bad_value(root) if isinstance(exc, ValueError) else None
-        reason = located or f"yourdfpy cannot read its structure ({type(exc).__name__}: {exc})"
+        if isinstance(exc, ValueError):
+            reason = _locate_bad_value(root) or f"yourdfpy cannot read it: {exc}"
+        elif isinstance(exc, KeyError):
+            reason = f"an element (<robot>, <link> or <joint>) has no {exc.args[0]!r} attribute"
+        elif isinstance(exc, AttributeError):
+            reason = "a required element is missing (each <joint> needs a <parent link=...> and a <child link=...>)"
+        else:
+            reason = f"yourdfpy cannot read its structure ({type(exc).__name__}: {exc})"
         raise RobotLoadError(f"{origin}: {reason}") from None
 
 
