@@ -9,6 +9,7 @@ Pinocchio's own parse errors are captured from stderr into the :class:`RobotLoad
 from __future__ import annotations
 
 import contextlib
+import functools
 import os
 import tempfile
 from dataclasses import replace
@@ -69,11 +70,19 @@ def _build_model(urdf_xml: str, origin: str, mimic: bool | None) -> pin.Model:
     return _read_and_build(urdf_xml, origin, mimic)[0]
 
 
-def _read_and_build(urdf_xml: str, origin: str, mimic: bool | None):
-    """(Pinocchio model, yourdfpy URDF) of checked URDF text."""
+@functools.lru_cache(maxsize=64)
+def _checked(urdf_xml: str, origin: str) -> tuple[str, bool]:
+    """(robot name, mimic honoured by default) of URDF text read by yourdfpy and checked; cached, as
+    yourdfpy takes ~5 ms for a UR5 and batches load the same arm many times (errors are not cached)."""
     urdf = read_urdf(urdf_xml, origin)
     check_urdf_physics(urdf)
-    mimic = honours_mimic_by_default(urdf) if mimic is None else bool(mimic)
+    return urdf_name(urdf), honours_mimic_by_default(urdf)
+
+
+def _read_and_build(urdf_xml: str, origin: str, mimic: bool | None) -> tuple[pin.Model, str]:
+    """(Pinocchio model, robot name) of checked URDF text."""
+    name, mimic_default = _checked(urdf_xml, origin)
+    mimic = mimic_default if mimic is None else bool(mimic)
     reason = ""
     try:
         with _captured_stderr() as stderr_text:
@@ -83,7 +92,7 @@ def _read_and_build(urdf_xml: str, origin: str, mimic: bool | None):
         raise RobotLoadError(f"{origin}: Pinocchio could not build a model: {reason}") from None
     if model.nv == 0:
         raise RobotLoadError(f"{origin}: the URDF has no moving joint; nothing to control")
-    return model, urdf
+    return model, name
 
 
 def example_robot_names() -> list[str]:
@@ -153,8 +162,8 @@ def load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool |
     """The robot as Pinocchio builds it from a source (no unwrapping, home, locks or checks)."""
     text_source = isinstance(source, str) and source.lstrip().startswith("<")
     if text_source:
-        model, urdf = _read_and_build(source, "URDF text", mimic)
-        return Robot(model, Description(urdf_name(urdf), "URDF text", source))
+        model, name = _read_and_build(source, "URDF text", mimic)
+        return Robot(model, Description(name, "URDF text", source))
     if entry is not None and entry.origin == "bundled":
         path = bundled_urdf_path(entry.urdf)
         text = path.read_text()
@@ -168,10 +177,8 @@ def load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool |
             text = path.read_text()
         except (OSError, UnicodeDecodeError) as exc:
             raise RobotLoadError(f"cannot read URDF file {str(path)!r}: {exc}") from None
-        model, urdf = _read_and_build(text, str(path), mimic)
-        return Robot(
-            model, Description(urdf_name(urdf), str(source), text, str(path.resolve()), (str(path.resolve().parent),))
-        )
+        model, name = _read_and_build(text, str(path), mimic)
+        return Robot(model, Description(name, str(source), text, str(path.resolve()), (str(path.resolve().parent),)))
     if entry is None and looks_like_path:
         raise RobotLoadError(f"URDF file {str(source)!r} does not exist; check the path")
     names = example_robot_names()
@@ -288,7 +295,7 @@ def unwrap_continuous(robot: Robot) -> Robot:
     if not continuous:
         return robot
     origin = f"{robot.name} (continuous joints made revolute)"
-    text = write_urdf(with_revolute_joints(read_urdf(robot.description.urdf_xml, origin), continuous))
+    text = _revolute_text(robot.description.urdf_xml, origin, tuple(continuous))
     new = _build_model(text, origin, robot.has_mimic or None)
     for name in continuous:
         i = new.joints[new.getJointId(name)].idx_q
@@ -298,6 +305,12 @@ def unwrap_continuous(robot: Robot) -> Robot:
     q_home = np.array(_angles(model, np.asarray(robot.q_home)))
     desc = replace(robot.description, urdf_xml=text, urdf_path=None)
     return Robot(new, desc, q_home)
+
+
+@functools.lru_cache(maxsize=16)
+def _revolute_text(urdf_xml: str, origin: str, names: tuple[str, ...]) -> str:
+    """The URDF text with the continuous joints ``names`` made revolute (through yourdfpy; cached)."""
+    return write_urdf(with_revolute_joints(read_urdf(urdf_xml, origin), names))
 
 
 def gripper_joints(robot: Robot) -> list[str]:
