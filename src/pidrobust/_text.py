@@ -1,8 +1,9 @@
 """Text output of every command: one table renderer and one progress reporter, both from rich.
 
 - :func:`format_table` renders rows of cells as plain-text columns two spaces apart (no colour, no
-  markup: ``[rad]`` in a cell stays ``[rad]``). With a ``width`` it wraps long cells to fit, as a
-  terminal needs (:func:`terminal_width`); without one the table is never wrapped, as files and
+  markup: ``[rad]`` in a cell stays ``[rad]``). With a ``width`` (a terminal's,
+  :func:`terminal_width`) a wide table is split into blocks of columns led by the first one (per
+  joint rows stay rows) and long text wraps; without one nothing is split or wrapped, as files and
   pipes need.
 - :class:`Progress` draws a rich progress bar on stderr while a long command runs, and is silent
   when stderr is not a terminal or the ``CI`` environment variable is set.
@@ -45,22 +46,46 @@ def format_table(
     rule_after_header: bool = False,
     width: int | None = None,
     strip: bool | None = None,
+    keys: int = 1,
 ) -> str:
     """Rows of cells as text columns two spaces apart (the first row is the header).
+
+    A table wider than ``width`` is split into blocks of columns, each led by the ``keys`` first
+    columns (the joint, say), one under the other, so that numbers are never cut; a block still too
+    wide (a long text column) has its cells wrapped at word boundaries.
 
     Args:
         rows: the cells, row by row (``str()`` of each is shown as is).
         align: one ``'l'`` or ``'r'`` per column; a shorter string repeats its last letter.
         rule_after_header: a line of ``-`` under each header cell.
-        width: wrap cells so that lines fit in ``width`` characters; None never wraps.
+        width: the line length to fit in (a terminal's, :func:`terminal_width`); None never splits
+            nor wraps (files, pipes).
         strip: strip trailing spaces of each line; default when the last column is left-aligned.
+        keys: the leading columns repeated in each block of a split table.
     """
     cells = [[str(c) for c in r] for r in rows]
     ncol = len(cells[0])
     align = (align + align[-1] * ncol)[:ncol]
+    widths = [max(len(r[i]) for r in cells) for i in range(ncol)]
     if rule_after_header:
-        widths = [max(len(r[i]) for r in cells) for i in range(ncol)]
         cells.insert(1, ["-" * w for w in widths])
+    if strip is None:
+        strip = align[-1] == "l" or width is not None
+    blocks = [list(range(ncol))]
+    lead = list(range(min(max(int(keys), 1), ncol - 1)))
+    if width is not None and sum(widths) + 2 * (ncol - 1) > width and ncol > len(lead) + 1:
+        blocks = [list(lead)]
+        for i in range(len(lead), ncol):
+            used = sum(widths[j] + 2 for j in blocks[-1])
+            if len(blocks[-1]) > len(lead) and used + widths[i] > width:
+                blocks.append(list(lead))
+            blocks[-1].append(i)
+    return "\n\n".join(
+        _render([[r[i] for i in block] for r in cells], [align[i] for i in block], width, strip) for block in blocks
+    )
+
+
+def _render(cells: list[list[str]], align: list[str], width: int | None, strip: bool) -> str:
     table = Table(box=None, show_header=False, show_edge=False, pad_edge=False, padding=(0, 1), expand=False)
     for a in align:
         table.add_column(justify="left" if a == "l" else "right", no_wrap=width is None, overflow="fold")
@@ -80,9 +105,7 @@ def format_table(
     )
     console.print(table)
     lines = out.getvalue().rstrip("\n").split("\n")
-    if strip if strip is not None else (align[-1] == "l" or width is not None):
-        lines = [line.rstrip() for line in lines]
-    return "\n".join(lines)
+    return "\n".join(line.rstrip() for line in lines) if strip else "\n".join(lines)
 
 
 class Progress:

@@ -40,3 +40,26 @@ def test_the_gamma_table_splits_per_joint_beyond_two_joints():
     assert max(len(line) for line in format_table(six).splitlines()) < 120
     two = _gamma_rows(Sweep(2, 2))
     assert len(two) == 3 and two[1][2] == "1,2"
+
+
+def test_a_wide_numeric_table_splits_into_blocks_led_by_its_key_columns():
+    """Past the width, columns go into blocks that each repeat the key columns; no number is cut."""
+    header = ("joint", *(f"column {i} [N m]" for i in range(8)))
+    rows = [header] + [(f"joint{j}", *(f"{1.2345e5 * (j + 1):.4g}" for _ in range(8))) for j in range(6)]
+    text = format_table(rows, align="lr", width=70)
+    blocks = text.split("\n\n")
+    assert len(blocks) > 1 and all(len(line) <= 70 for line in text.splitlines())
+    for block in blocks:
+        assert [line.split()[0] for line in block.splitlines()] == ["joint"] + [f"joint{j}" for j in range(6)]
+    assert text.count("1.234e+05") == 8  # joint0's numbers whole, once per column
+    assert format_table(rows, align="lr") == format_table(rows, align="lr", width=10_000)
+
+
+def test_the_design_table_fits_a_narrow_terminal(ur5):
+    """The UR5 design table split for 80 columns keeps every joint's row in every block."""
+    from pidrobust.control.design import design_robust_pid
+
+    design = design_robust_pid(ur5, control_period=1e-4)
+    text = design.table(width=80)
+    assert all(len(line) <= 80 for line in text.splitlines()[1:])
+    assert text.count("shoulder_pan_joint") >= 2 and "Kd [N m s/rad]" in text

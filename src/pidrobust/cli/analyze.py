@@ -116,7 +116,7 @@ def cmd_gamma(args: argparse.Namespace) -> int:
     rows = _gamma_rows(sweep)
     align = "rrlr" if len(sweep.joint_names) > 2 else "r"
     header = f"{robot.name}, {args.controller}: per joint, torque limit {_v(sweep.torque_limit)} N m"
-    text = header + "\n" + format_table(rows, align=align, width=terminal_width())
+    text = header + "\n" + format_table(rows, align=align, width=terminal_width(), keys=3 if align == "rrlr" else 1)
     if selection is not None:
         text += "\n" + selection.message
     _emit(args, summary, _WithSelection(sweep, selection), text)

@@ -19,6 +19,7 @@ from pidrobust.cli.common import (
     joint_metrics_table,
     joint_numbers,
     positive_float,
+    terminal_width,
     torque_limit,
 )
 from pidrobust.exceptions import ParameterError
@@ -124,7 +125,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 def report_lines(result: Result, design: RobustPIDDesign | None = None) -> list[str]:
     """Text lines printed after the metrics table: the design table (when gains were designed)
     and how often the torque limit [N m] was hit (when one was applied)."""
-    lines = [design.table()] if design is not None else []
+    lines = [design.table(width=terminal_width())] if design is not None else []
     m = result.metrics()
     names = list(result.joint_names)
     if np.all(np.isfinite(result.torque_limit)):

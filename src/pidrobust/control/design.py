@@ -154,11 +154,11 @@ def _diagonal_lambda_max(M: np.ndarray, d: np.ndarray) -> float:
     return float(np.linalg.eigvalsh(sym)[:, -1].max())
 
 
-def _joint_table(names, columns: dict[str, np.ndarray]) -> str:
+def _joint_table(names, columns: dict[str, np.ndarray], width: int | None = None) -> str:
     rows = [("joint", *columns)]
     for j, name in enumerate(names):
         rows.append((name, *(f"{col[j]:.4g}" for col in columns.values())))
-    return format_table(rows, align="lr")
+    return format_table(rows, align="lr", width=width)
 
 
 @dataclass(frozen=True)
@@ -221,8 +221,9 @@ class RobustPIDDesign:
         )
         return out
 
-    def table(self) -> str:
-        """A per-joint text table of the design and its stability line."""
+    def table(self, width: int | None = None) -> str:
+        """A per-joint text table of the design and its stability line; ``width``: split its columns
+        into blocks that fit (a terminal's width), None never splits."""
         body = _joint_table(
             self.joint_names,
             {
@@ -234,6 +235,7 @@ class RobustPIDDesign:
                 "Ki [N m/(rad s)]": self.Ki,
                 "Kd [N m s/rad]": self.Kd,
             },
+            width,
         )
         note = ""
         if self.m_hat_capped is not None and np.any(self.m_hat_capped):
@@ -424,8 +426,11 @@ class ComputedTorqueDesign:
         )
         return out
 
-    def table(self) -> str:
-        body = _joint_table(self.joint_names, {"wn [rad/s]": self.wn, "zeta": self.zeta, "kp": self.kp, "kv": self.kv})
+    def table(self, width: int | None = None) -> str:
+        """A per-joint text table of the gains and the stable period (``width`` as for the robust PID's)."""
+        body = _joint_table(
+            self.joint_names, {"wn [rad/s]": self.wn, "zeta": self.zeta, "kp": self.kp, "kv": self.kv}, width
+        )
         return (
             f"computed-torque design for a control period of {self.control_period * 1e3:.4g} ms: stable up to "
             f"{self.max_stable_period * 1e3:.4g} ms\n{body}"
