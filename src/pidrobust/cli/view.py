@@ -83,13 +83,18 @@ def cmd_view(args: argparse.Namespace) -> int:
         _fill(view, robot, result, args.q, animation)
         if args.port is not None and args.port not in (0, view.server.port):
             print(f"port {args.port} is taken; using {view.server.port}")
-        print(f"Meshcat view of {robot.name!r}: {view.url}")
-        if result is not None:
-            print(f"animation: {view.duration:.3g} s at speed {args.speed:g} (Animations panel: play / pause / scrub)")
-        print("serving on 127.0.0.1 only; press Ctrl-C to stop", flush=True)
-        if args.open:
-            view.open()
-        return _serve(view)
+
+        def announce() -> None:
+            print(f"Meshcat view of {robot.name!r}: {view.url}")
+            if result is not None:
+                print(
+                    f"animation: {view.duration:.3g} s at speed {args.speed:g} (Animations panel: play / pause / scrub)"
+                )
+            print("serving on 127.0.0.1 only; press Ctrl-C to stop", flush=True)
+            if args.open:
+                view.open()
+
+        return _serve(view, announce)
 
 
 def _fill(view, robot, result, q, animation: dict) -> None:
@@ -99,8 +104,10 @@ def _fill(view, robot, result, q, animation: dict) -> None:
         view.animate(result, **animation)
 
 
-def _serve(view) -> int:
-    """Wait until interrupted (Ctrl-C, SIGTERM) or until the server dies."""
+def _serve(view, announce=None) -> int:
+    """Call ``announce()`` (print the URL), then wait until interrupted (Ctrl-C, SIGTERM) or until the
+    server dies. The signal handlers are in place before the URL is printed, so a Ctrl-C sent as soon
+    as the URL appears stops the command cleanly."""
     from pidrobust.exceptions import ViewerError
 
     def stop(signum, frame):
@@ -109,6 +116,8 @@ def _serve(view) -> int:
     # SIGINT too: a shell starts background jobs with SIGINT ignored, and this command is meant to stop on it.
     previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
     try:
+        if announce is not None:
+            announce()
         while view.server.alive:
             time.sleep(0.2)
     except KeyboardInterrupt:
