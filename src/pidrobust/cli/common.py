@@ -29,6 +29,7 @@ __all__ = [
     "nonnegative_int",
     "number_range",
     "positive_float",
+    "terminal_width",
     "torque_limit",
 ]
 
