@@ -81,11 +81,10 @@ def cmd_view(args: argparse.Namespace) -> int:
     port = mv.DEFAULT_PORT if args.port is None else args.port
     with mv.MeshcatView(robot, live=True, port=port) as view:
         _fill(view, robot, result, args.q, animation)
-        # the stop signals are caught before the URL is printed: a Ctrl-C at any moment after it stops cleanly
-        previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
-        try:
-            if args.port is not None and args.port not in (0, view.server.port):
-                print(f"port {args.port} is taken; using {view.server.port}")
+        if args.port is not None and args.port not in (0, view.server.port):
+            print(f"port {args.port} is taken; using {view.server.port}")
+
+        def announce() -> None:
             print(f"Meshcat view of {robot.name!r}: {view.url}")
             if result is not None:
                 print(
@@ -94,13 +93,8 @@ def cmd_view(args: argparse.Namespace) -> int:
             print("serving on 127.0.0.1 only; press Ctrl-C to stop", flush=True)
             if args.open:
                 view.open()
-            return _serve(view)
-        except KeyboardInterrupt:
-            print("stopped", flush=True)
-            return 0
-        finally:
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+
+        return _serve(view, announce)
 
 
 def _fill(view, robot, result, q, animation: dict) -> None:
@@ -110,18 +104,28 @@ def _fill(view, robot, result, q, animation: dict) -> None:
         view.animate(result, **animation)
 
 
-def _stop(signum, frame):
-    """SIGINT / SIGTERM: stop serving. SIGINT too: a shell starts background jobs with SIGINT
-    ignored, and this command is meant to stop on it."""
-    raise KeyboardInterrupt
-
-
-def _serve(view) -> int:
-    """Wait until the server dies (interrupts arrive as KeyboardInterrupt, see :func:`_stop`)."""
+def _serve(view, announce=None) -> int:
+    """Call ``announce()`` (print the URL), then wait until interrupted (Ctrl-C, SIGTERM) or until the
+    server dies. The signal handlers are in place before the URL is printed, so a Ctrl-C sent as soon
+    as the URL appears stops the command cleanly."""
     from pidrobust.exceptions import ViewerError
 
-    while view.server.alive:
-        time.sleep(0.2)
+    def stop(signum, frame):
+        raise KeyboardInterrupt
+
+    # SIGINT too: a shell starts background jobs with SIGINT ignored, and this command is meant to stop on it.
+    previous = {sig: signal.signal(sig, stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        if announce is not None:
+            announce()
+        while view.server.alive:
+            time.sleep(0.2)
+    except KeyboardInterrupt:
+        print("stopped", flush=True)
+        return 0
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
     raise ViewerError(f"the Meshcat server exited unexpectedly; its log: {view.server.log!r}")
 
 

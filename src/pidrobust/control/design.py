@@ -53,6 +53,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pidrobust._checks import as_list, per_joint, scalar
+from pidrobust._text import format_table
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
 from pidrobust.control.laws import ComputedTorque, Controller, RobustPID
@@ -178,15 +179,21 @@ def _diagonal_lambda_max(M: np.ndarray, d: np.ndarray) -> float:
     return float(np.linalg.eigvalsh(sym)[:, -1].max())
 
 
-def _joint_table(names, columns: dict[str, np.ndarray]) -> str:
+def _wrap(text: str, width: int | None) -> str:
+    """Each line of ``text`` wrapped to ``width`` columns (continuations indented), or as it is for None."""
+    if width is None:
+        return text
+    import textwrap
+
+    return "\n".join(textwrap.fill(line, width, subsequent_indent="  ") if line else line for line in text.split("\n"))
+
+
+def _joint_table(names, columns: dict[str, object], width: int | None = None) -> str:
+    """One row per joint; numeric columns as 4 significant digits, text columns as they are."""
     rows = [("joint", *columns)]
     for j, name in enumerate(names):
-        rows.append((name, *(f"{col[j]:.4g}" for col in columns.values())))
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    return "\n".join(
-        "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
-        for r in rows
-    )
+        rows.append((name, *(c if isinstance(c := col[j], str) else f"{c:.4g}" for col in columns.values())))
+    return format_table(rows, align="lr", width=width)
 
 
 @dataclass(frozen=True)
@@ -277,8 +284,9 @@ class RobustPIDDesign:
         )
         return out
 
-    def table(self) -> str:
-        """A per-joint text table of the design and its stability line."""
+    def table(self, width: int | None = None) -> str:
+        """A per-joint text table of the design and its stability line; ``width``: split its columns
+        into blocks that fit (a terminal's width), None never splits."""
         body = _joint_table(
             self.joint_names,
             {
@@ -290,12 +298,10 @@ class RobustPIDDesign:
                 "Ki [N m/(rad s)]": self.Ki,
                 "Kd [N m s/rad]": self.Kd,
                 **({} if self.predicted_error is None else {"pred. max|e| [rad]": self.predicted_error}),
+                **({"limited by": list(self.limiting)} if self.limiting else {}),
             },
+            width,
         )
-        if self.limiting:
-            body = "\n".join(
-                f"{line}  {self.limiting[i - 1] if i else 'limited by'}" for i, line in enumerate(body.splitlines())
-            )
         note = ""
         if self.m_hat_capped is not None and np.any(self.m_hat_capped):
             capped = [n for n, c in zip(self.joint_names, self.m_hat_capped, strict=True) if c]
@@ -306,7 +312,7 @@ class RobustPIDDesign:
         return (
             f"robust PID design (kp = {_short(self.kp)} 1/s^2, kv = {_short(self.kv)} 1/s) for a control period "
             f"of {self.control_period * 1e3:.4g} ms: stable up to {self.max_stable_period * 1e3:.4g} ms over the "
-            f"{self.region}{anywhere}\n{body}{note}{self._flag_lines()}"
+            f"{self.region}{anywhere}\n{body}{_wrap(note + self._flag_lines(), width)}"
         )
 
     def _flag_lines(self) -> str:
@@ -574,8 +580,11 @@ class ComputedTorqueDesign:
         )
         return out
 
-    def table(self) -> str:
-        body = _joint_table(self.joint_names, {"wn [rad/s]": self.wn, "zeta": self.zeta, "kp": self.kp, "kv": self.kv})
+    def table(self, width: int | None = None) -> str:
+        """A per-joint text table of the gains and the stable period (``width`` as for the robust PID's)."""
+        body = _joint_table(
+            self.joint_names, {"wn [rad/s]": self.wn, "zeta": self.zeta, "kp": self.kp, "kv": self.kv}, width
+        )
         return (
             f"computed-torque design for a control period of {self.control_period * 1e3:.4g} ms: stable up to "
             f"{self.max_stable_period * 1e3:.4g} ms\n{body}"
