@@ -219,10 +219,23 @@ def stability_limit(
         nominal = getattr(controller, "nominal", None)  # a model-based law: its model's M, cached as the plant's
         nominal_mass = None if nominal is None else _mass_matrices(nominal, trajectory, duration, samples)
         D = controller.damping_matrices(q_ref, nominal_mass)
-    return stable_period(M, D, delay)
+    # a batch's scenarios often share plant, gains and reference: the limit is cached by M (the
+    # cached array itself, kept alive here) and D's value
+    key = (id(M), D.shape, D.tobytes(), bool(delay))
+    with _MASS_LOCK:
+        hit = _LIMIT_CACHE.get(key)
+    if hit is not None and hit[0] is M:
+        return hit[1]
+    limit = stable_period(M, D, delay)
+    with _MASS_LOCK:
+        if len(_LIMIT_CACHE) >= 1024:
+            _LIMIT_CACHE.pop(next(iter(_LIMIT_CACHE)))
+        _LIMIT_CACHE[key] = (M, limit)
+    return limit
 
 
 _MASS_CACHE: dict = {}
+_LIMIT_CACHE: dict = {}
 _MASS_LOCK = threading.Lock()  # the check uses the Robot's own Data: one thread at a time
 
 
