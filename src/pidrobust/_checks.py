@@ -51,3 +51,95 @@ def as_list(arr) -> float | list:
     """A JSON-friendly version of a parameter (float or nested list)."""
     arr = np.asarray(arr)
     return float(arr) if arr.ndim == 0 else arr.tolist()
+
+
+# ----------------------------------------------------------------------------- integers, seeds, flags
+#: Largest seed accepted [0, 2**64): numpy's generators take any non-negative integer, 64 bits is enough.
+MAX_SEED = 2**64 - 1
+
+
+def integer(value, name: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
+    """A whole number (an int, or a float with no fraction) within [minimum, maximum].
+
+    Bools, text and fractions are refused, never truncated (``1.9`` is not ``1``).
+
+    Raises:
+        ParameterError: not a whole number, or out of range.
+    """
+    whole = isinstance(value, int | np.integer) or (
+        isinstance(value, float | np.floating) and np.isfinite(value) and float(value).is_integer()
+    )
+    if isinstance(value, bool | np.bool_) or not whole:
+        raise ParameterError(f"{name} must be an integer, got {value!r}")
+    value = int(value)
+    if minimum is not None and value < minimum:
+        raise ParameterError(f"{name} must be >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise ParameterError(f"{name} must be <= {maximum}, got {value}")
+    return value
+
+
+def seed(value, name: str = "seed") -> int:
+    """A random seed: an integer in [0, 2**64)."""
+    return integer(value, name, minimum=0, maximum=MAX_SEED)
+
+
+def flag(value, name: str) -> bool:
+    """A boolean: true / false (or 0 / 1); text such as ``"yes"`` or ``"false"`` is refused, never read as True."""
+    if isinstance(value, bool | np.bool_) or (isinstance(value, int | np.integer) and value in (0, 1)):
+        return bool(value)
+    raise ParameterError(f"{name} must be true or false, got {value!r}")
+
+
+def known_keys(given, valid, what: str) -> None:
+    """Refuse keys not in ``valid``; the message lists the valid ones (and a close match, if any).
+
+    Args:
+        given: the keys received; valid: the accepted keys; what: e.g. ``"scenario key"``.
+
+    Raises:
+        ParameterError: an unknown key.
+    """
+    import difflib
+
+    unknown = sorted(set(given) - set(valid), key=str)
+    if not unknown:
+        return
+    hints = [repr(m[0]) for k in unknown if (m := difflib.get_close_matches(str(k), list(valid), n=1))]
+    hint = f" (did you mean {', '.join(hints)}?)" if hints else ""
+    listed = ", ".join(repr(v) for v in sorted(valid))
+    raise ParameterError(f"unknown {what}(s) {', '.join(repr(k) for k in unknown)}{hint}; valid: {listed}")
+
+
+# ----------------------------------------------------------------------------- work size
+#: Largest number of physics steps one run may take (about an hour at a few microseconds per step).
+MAX_STEPS = 10**9
+#: Largest number of points (runs) in one sweep or study.
+MAX_RUNS = 10**6
+#: Largest total of physics steps of a sweep or study (all its runs together).
+MAX_TOTAL_STEPS = 10**11
+
+
+def work_size(amount: float, limit: float, what: str, hint: str = "") -> None:
+    """Refuse work that cannot finish: ``amount`` (e.g. physics steps) above ``limit``.
+
+    The message says how much was asked, the limit and ``hint`` (what to change).
+
+    Raises:
+        ParameterError: ``amount`` is not a finite number <= ``limit``.
+    """
+    if not (np.isfinite(float(amount)) and amount <= limit):
+        more = f"; {hint}" if hint else ""
+        raise ParameterError(f"{what} would be {float(amount):.3g}, more than the limit {float(limit):.3g}{more}")
+
+
+def run_steps(duration, dt, what: str = "the run") -> int:
+    """Physics steps of a run of ``duration`` [s] at step ``dt`` [s] (both checked finite and > 0),
+    refused beyond :data:`MAX_STEPS`."""
+    duration = scalar(duration, "duration [s]", positive=True)
+    dt = scalar(dt, "dt [s]", positive=True)
+    steps = duration / dt
+    work_size(
+        steps, MAX_STEPS, f"{what}: {duration:g} s at dt = {dt:g} s: physics steps", "use a larger dt or a shorter run"
+    )
+    return round(steps)

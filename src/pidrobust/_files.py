@@ -1,28 +1,146 @@
-"""Files written safely: the one atomic writer every module uses."""
+"""Files written safely: the one atomic writer every module uses, temporary folders, output locks.
+
+- :func:`atomic_write` writes a temporary file beside the target and renames it over the target:
+  a symlink is written through (its target is replaced, the link stays), a directory, device or
+  other non-regular file is refused, the new file gets the target's mode (a new one: 0666 less the
+  umask), and errors name the target, never the hidden temporary file.
+- :func:`temporary_dir` makes a hidden sibling folder named after this process, with the
+  umask's permissions; :func:`remove_stale` deletes those of processes that no longer run (a
+  run killed by SIGKILL cannot clean up after itself; the next one does).
+- :func:`output_lock` keeps two runs from writing into one output folder at the same time.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import errno
+import fcntl
 import os
+import re
+import shutil
+import stat
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write"]
+from pidrobust.exceptions import ParameterError
+
+__all__ = ["atomic_write", "output_lock", "remove_stale", "temporary_dir", "umask"]
+
+
+def umask() -> int:
+    """This process's umask (read without changing it where Linux allows)."""
+    with contextlib.suppress(OSError, ValueError):
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("Umask:"):
+                return int(line.split()[1], 8)
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+def _target(path: Path) -> Path:
+    """The file a write to ``path`` must replace: a symlink's final target; refuses non-regular files."""
+    if path.is_symlink():
+        path = Path(os.path.realpath(path))
+    if path.exists() and not path.is_file():
+        kind = "a directory" if path.is_dir() else "not a regular file (a device, pipe or socket)"
+        raise ParameterError(f"{str(path)!r} is {kind}; give a file name to write")
+    return path
 
 
 def atomic_write(path: str | os.PathLike, write, binary: bool = False) -> None:
     """Call ``write(file)`` on a temporary file beside ``path``, then rename it over ``path``.
 
-    A crash or an exception leaves ``path`` as it was.
+    A crash or an exception leaves ``path`` as it was. A symlink is written through to its
+    target; the file keeps the mode of the file it replaces (new files: 0666 less the umask).
+
+    Raises:
+        ParameterError: ``path`` is a directory, a device or another non-regular file.
+        OSError: the folder cannot be created or written (``filename`` is ``path``).
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    path = _target(Path(path))
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        remove_stale(path)
+        mode = stat.S_IMODE(path.stat().st_mode) if path.exists() else 0o666 & ~umask()
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}-", suffix=".tmp")
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
+    try:
+        os.fchmod(fd, mode)
         with os.fdopen(fd, "wb" if binary else "w", newline=None if binary else "") as f:
             write(f)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
+        if isinstance(exc, OSError) and exc.filename == tmp:
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
         raise
+
+
+def temporary_dir(beside: str | os.PathLike, kind: str = "tmp") -> Path:
+    """A new hidden folder beside ``beside``, ``.<name>.<kind>-<pid>-<random>``, with mode 0777
+    less the umask (``tempfile.mkdtemp`` alone gives 0700)."""
+    beside = Path(beside)
+    folder = Path(tempfile.mkdtemp(prefix=f".{beside.name}.{kind}-{os.getpid()}-", dir=beside.parent))
+    os.chmod(folder, 0o777 & ~umask())
+    return folder
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale(beside: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files and folders left beside ``beside`` by runs that were killed
+    (those of :func:`atomic_write` and :func:`temporary_dir` whose process no longer runs)."""
+    beside = Path(beside)
+    pattern = re.compile(rf"^\.{re.escape(beside.name)}\.(?:[a-z]+-)?(\d+)-")
+    removed = []
+    with contextlib.suppress(OSError):
+        for entry in beside.parent.iterdir():
+            m = pattern.match(entry.name)
+            if m and int(m.group(1)) != os.getpid() and not _running(int(m.group(1))):
+                if entry.is_dir() and not entry.is_symlink():
+                    shutil.rmtree(entry, ignore_errors=True)
+                else:
+                    with contextlib.suppress(OSError):
+                        entry.unlink()
+                removed.append(entry)
+    return removed
+
+
+@contextlib.contextmanager
+def output_lock(lock_path: str | os.PathLike):
+    """Hold an exclusive lock on ``lock_path`` (created if needed) for the ``with`` block.
+
+    The lock is the kernel's (``flock``): it goes away with the process, even one killed by
+    SIGKILL, so a stale lock file never blocks the next run.
+
+    Raises:
+        ParameterError: another process holds the lock (it names that process).
+    """
+    lock_path = Path(lock_path)
+    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            raise ParameterError(
+                f"another run (pid {holder}) is writing to {str(lock_path.parent)!r}; wait for it or choose another --out"
+            ) from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        yield lock_path
+    finally:
+        os.close(fd)

@@ -167,3 +167,35 @@ def test_bad_port_is_refused():
 
     with pytest.raises(ParameterError, match="port"):
         MeshcatServer(port=70000)
+
+
+@pytest.mark.parametrize(
+    "host, code",
+    [("127.0.0.1", 200), ("localhost", 200), ("evil.example.com", 403), ("127.0.0.1.nip.io", 403), ("", 403)],
+)
+def test_only_loopback_host_headers_are_answered(server, host, code):
+    """The viewer page and the websocket answer 403 unless the Host header is loopback (DNS rebinding)."""
+    import http.client
+
+    for path in ("/static/", "/"):
+        conn = http.client.HTTPConnection("127.0.0.1", server.port, timeout=10)
+        conn.putrequest("GET", path, skip_host=True)
+        if host:
+            conn.putheader("Host", f"{host}:{server.port}")
+        conn.endheaders()
+        status = conn.getresponse().status
+        conn.close()
+        if not host:  # no Host header at all: refused (tornado's 400 or our 403)
+            assert status in (400, 403), (path, status)
+        elif path == "/static/" or code == 403:
+            assert status == code, (path, host, status)
+        else:  # the websocket endpoint: a plain GET is refused by tornado (400), never by our check
+            assert status != 403
+
+
+def test_loopback_host_names():
+    """Loopback names with or without a port are accepted; any other name is not."""
+    from pidrobust.viz._server import loopback_host
+
+    assert all(loopback_host(h) for h in ("127.0.0.1:7000", "localhost", "[::1]:7000", "LOCALHOST:80", "a.localhost"))
+    assert not any(loopback_host(h) for h in ("attacker.com", "127.0.0.1.evil.com:7000", "", None, "10.0.0.1"))

@@ -14,16 +14,21 @@ the worker (the studies' factories carry a robot source string such as ``"paper"
 
 from __future__ import annotations
 
+import contextlib
 import functools
+import os
+import signal
+import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 
+from pidrobust._checks import integer
 from pidrobust.batch.sweep import STATUSES, auto_chunk_size, outcome_status, run_batched, run_chunks
 from pidrobust.exceptions import ParameterError
 from pidrobust.sim.result import TrackingMetrics
 
-__all__ = ["STATUSES", "RunRecord", "make_executor", "run_scenarios"]
+__all__ = ["STATUSES", "RunRecord", "make_executor", "process_pool", "run_scenarios", "stop_executor"]
 
 
 @dataclass(frozen=True)
@@ -129,10 +134,66 @@ def run_scenarios(
     return records
 
 
+#: Linux prctl option: the signal a process gets when its parent dies.
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent(parent_pid: int) -> None:
+    """Worker initializer: SIGKILL when the parent dies (Linux), even by SIGKILL; Ctrl-C is the
+    parent's to handle (the workers would each print a traceback)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() != parent_pid:  # the parent died before the signal was armed
+        os._exit(1)
+
+
 def make_executor(jobs: int | None):
-    """None for ``jobs`` in (None, 0, 1) (run in process), else a ProcessPoolExecutor of ``jobs`` workers."""
-    if jobs is None or int(jobs) <= 1:
+    """None for ``jobs`` in (None, 1) (run in process), else a ProcessPoolExecutor of ``jobs``
+    workers that die with this process (Linux ``PR_SET_PDEATHSIG``; start it from the thread that
+    lives as long as the pool: the main thread).
+
+    Raises:
+        ParameterError: ``jobs`` is not an integer >= 1 (or None).
+    """
+    if jobs is None:
+        return None
+    jobs = integer(jobs, "jobs (worker processes)", minimum=1, maximum=1024)
+    if jobs == 1:
         return None
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=int(jobs))
+    return ProcessPoolExecutor(max_workers=jobs, initializer=_die_with_parent, initargs=(os.getpid(),))
+
+
+def stop_executor(executor, interrupted: bool = False) -> None:
+    """Shut a pool down: wait for it normally; when ``interrupted`` (an exception, Ctrl-C, SIGTERM)
+    cancel what is queued and terminate a process pool's workers at once."""
+    if executor is None:
+        return
+    if not interrupted:
+        executor.shutdown()
+        return
+    processes = list((getattr(executor, "_processes", None) or {}).values())  # ProcessPoolExecutor's workers
+    executor.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.terminate()
+    for process in processes:
+        with contextlib.suppress(Exception):
+            process.join(timeout=2)
+
+
+@contextlib.contextmanager
+def process_pool(jobs: int | None):
+    """``with process_pool(jobs) as executor``: :func:`make_executor`, stopped on leaving the block
+    (workers terminated at once if the block raised or was interrupted)."""
+    executor = make_executor(jobs)
+    try:
+        yield executor
+    except BaseException:
+        stop_executor(executor, interrupted=True)
+        raise
+    stop_executor(executor)

@@ -20,6 +20,7 @@ import csv
 import hashlib
 import itertools
 import json
+import math
 import os
 from collections.abc import Callable
 from concurrent.futures import Executor, as_completed
@@ -28,7 +29,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pidrobust._files import atomic_write
+from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, known_keys, seed, work_size
+from pidrobust._files import atomic_write, output_lock
 from pidrobust.exceptions import ParameterError, PidRobustError, SimulationDiverged, UnstableSettingsError
 from pidrobust.sim.simulate import batch_key, simulate_batch
 
@@ -58,6 +60,8 @@ def expand_points(
             raise ParameterError(f"grid {key!r} must be a non-empty list of values, got {values!r}")
     if samples and n_samples < 1:
         raise ParameterError("samples are given but n_samples < 1; set n_samples")
+    count = math.prod(len(v) for v in grid.values()) * (max(1, n_samples) if samples else 1)
+    work_size(count, MAX_RUNS, "the sweep's number of points", "use a smaller grid or fewer n_samples")
     rng = np.random.default_rng(seed)
     combos = [dict(zip(grid, combo, strict=True)) for combo in itertools.product(*grid.values())] or [{}]
     points = []
@@ -235,8 +239,71 @@ def sweep(
         base, grid, samples, n_samples, seed: the points.
         executor, chunk_size, out, progress: see :func:`run_sweep`.
     """
+    check_sweep(base, grid, samples, n_samples, seed, chunk_size)
     points = expand_points(base, grid, samples, n_samples, seed)
     return run_sweep(points, executor=executor, chunk_size=chunk_size, out=out, progress=progress)
+
+
+def check_sweep(base, grid=None, samples=None, n_samples=0, seed_=0, chunk_size=64) -> None:
+    """Check a sweep's sections before any point is drawn: tables of known scenario keys, grid
+    values as non-empty lists, sample laws as ``[distribution, args...]``, ``n_samples`` and ``seed``
+    integers >= 0, ``chunk_size`` an integer >= 1 (or None).
+
+    Raises:
+        ParameterError: the first problem, naming the section and key.
+    """
+    from pidrobust.control.gains import ALL_GAINS
+    from pidrobust.io.scenario_spec import DEFAULTS
+
+    valid = set(DEFAULTS) | set(ALL_GAINS)
+    for name, table in (("base", base), ("grid", grid), ("samples", samples)):
+        if table is None and name != "base":
+            continue
+        if not isinstance(table, dict):
+            raise ParameterError(f"sweep section {name!r} must be a table of scenario keys, got {table!r}")
+        known_keys(table, valid, f"{name} key")
+    for key, values in (grid or {}).items():
+        if not isinstance(values, list | tuple) or not values:
+            raise ParameterError(f"grid {key!r} must be a non-empty list of values, got {values!r}")
+    for key, law in (samples or {}).items():
+        if not isinstance(law, list | tuple) or not law or law[0] not in _DISTRIBUTIONS:
+            raise ParameterError(
+                f"sample {key!r}: write [distribution, args...] with a distribution in {_DISTRIBUTIONS}"
+            )
+    integer(n_samples, "n_samples", minimum=0)
+    seed(seed_, "sweep seed")
+    if chunk_size is not None:
+        integer(chunk_size, "chunk_size", minimum=1)
+
+
+def _structure(point: dict) -> str:
+    """What a point's build depends on beyond plain numbers (robot, controller, models, files)."""
+    return json.dumps({k: v for k, v in point.items() if not isinstance(v, int | float)}, sort_keys=True, default=str)
+
+
+def check_points(points: list[dict]) -> None:
+    """Check every point before the first one runs: its keys and values
+    (:func:`~pidrobust.io.scenario_spec.check_spec`), the sweep's total size, and one build
+    (robot, controller, friction, disturbance, payload, reference) per distinct structure.
+
+    Raises:
+        ParameterError (or another PidRobustError): ``sweep point i: <the reason>``.
+    """
+    from pidrobust.io.scenario_spec import build_scenario, check_spec
+
+    total_steps = 0.0
+    built: set[str] = set()
+    for i, point in enumerate(points):
+        try:
+            s = check_spec(point)
+            total_steps += (s["duration"] or 20.0) / s["dt"]
+            key = _structure(point)
+            if key not in built:
+                build_scenario(point)
+                built.add(key)
+        except PidRobustError as exc:
+            raise type(exc)(f"sweep point {i} of {len(points)}: {exc}") from None
+    work_size(total_steps, MAX_TOTAL_STEPS, "the sweep's physics steps in all", "use fewer points or larger dt")
 
 
 def run_sweep(
@@ -246,6 +313,7 @@ def run_sweep(
     chunk_size: int | None = 64,
     out: str | os.PathLike | None = None,
     progress: Callable[[int, int], None] | None = None,
+    check: bool = True,
 ) -> SweepResult:
     """Run given point specs (a grid of :func:`sweep`, or points drawn by a study); rows in point order.
 
@@ -256,7 +324,24 @@ def run_sweep(
         chunk_size: points per chunk (per batch); None: :func:`auto_chunk_size`.
         out: a directory for ``rows.jsonl`` (resume), ``results.csv`` and ``results.json``.
         progress: called as progress(points done, points total).
+        check: check every point first (:func:`check_points`): a bad point stops the sweep
+            before anything runs, rather than becoming an error row.
+
+    Raises:
+        ParameterError: a bad point (with ``check``), another sweep in ``out``, or another run
+            writing to it at the same time (a lock file, ``out/.lock``).
     """
+    if check:
+        check_points(points)
+    if out is None:
+        return _run_sweep(points, executor, chunk_size, None, progress)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    with output_lock(out / ".lock"):
+        return _run_sweep(points, executor, chunk_size, out, progress)
+
+
+def _run_sweep(points, executor, chunk_size, out, progress) -> SweepResult:
     if chunk_size is None:
         chunk_size = auto_chunk_size(len(points), executor)
     if chunk_size < 1:
@@ -264,8 +349,6 @@ def run_sweep(
     done: dict[int, dict] = {}
     journal = None
     if out is not None:
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
         fingerprint = hashlib.sha256(json.dumps(points, sort_keys=True, default=str).encode()).hexdigest()
         meta = out / "sweep.json"
         if meta.exists() and json.loads(meta.read_text()).get("fingerprint") != fingerprint:
@@ -273,11 +356,16 @@ def run_sweep(
         atomic_write(meta, lambda f: json.dump({"fingerprint": fingerprint, "points": len(points)}, f))
         journal = out / "rows.jsonl"
         if journal.exists():
-            for line in journal.read_text().splitlines():
+            text = journal.read_text()
+            if text and not text.endswith("\n"):  # a line cut by an interruption: dropped, its points recomputed
+                text = text[: text.rfind("\n") + 1]
+                with open(journal, "r+") as f:
+                    f.truncate(len(text.encode()))
+            for line in text.splitlines():
                 try:
                     row = json.loads(line)
                 except json.JSONDecodeError:
-                    continue  # a line cut by an interruption: recomputed
+                    continue
                 done[row["index"]] = row
     todo = [(i, p) for i, p in enumerate(points) if i not in done]
     chunks = [todo[k : k + chunk_size] for k in range(0, len(todo), chunk_size)]
@@ -324,6 +412,17 @@ def load_spec(path: str | os.PathLike) -> dict:
             f"{str(path)!r}: unknown section(s) {sorted(unknown)}; valid: base, grid, samples, "
             "n_samples, seed, chunk_size"
         )
+    try:
+        check_sweep(
+            data.get("base", {}),
+            data.get("grid"),
+            data.get("samples"),
+            data.get("n_samples", 0),
+            data.get("seed", 0),
+            data.get("chunk_size", 64),
+        )
+    except ParameterError as exc:
+        raise ParameterError(f"{str(path)!r}: {exc}") from None
     return data
 
 
@@ -345,7 +444,11 @@ def dask_executor(address: str | None = None, local_workers: int | None = None):
     except ImportError:
         raise ParameterError("--dask / --local-cluster need dask.distributed: pip install 'pidrobust[dask]'") from None
     if address is not None:
-        client = Client(address)
+        try:
+            client = Client(address, timeout="10s")
+        except (ValueError, TypeError, OSError) as exc:  # a malformed address, no scheduler there, a timeout
+            reason = " ".join(str(exc).split()) or type(exc).__name__
+            raise ParameterError(f"cannot reach a Dask scheduler at {address!r} (--dask HOST:PORT): {reason}") from None
         return client.get_executor(), client.close
     if local_workers < 1:
         raise ParameterError(f"a local Dask cluster needs at least 1 worker (--local-cluster), got {local_workers}")

@@ -16,15 +16,17 @@ import numpy as np
 
 from pidrobust.cli.common import (
     Progress,
-    at_least_one,
+    count,
     float_list,
     format_table,
     joint_numbers,
-    nonnegative_int,
+    nonnegative_float,
     number_range,
     positive_float,
     torque_limit,
 )
+from pidrobust.cli.common import seed as seed_int
+from pidrobust.io.spec_text import friction_help
 
 __all__ = ["register"]
 
@@ -42,6 +44,10 @@ def _gammas(text: str):
             raise argparse.ArgumentTypeError(f"{text!r}: write LO:HI:N, e.g. 0.01:0.3:8") from None
         if len(parts) != 3 or not (0 < lo < hi and n >= 2):
             raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO < HI and N >= 2")
+        from pidrobust.studies.analysis._common import MAX_GAMMAS
+
+        if n > MAX_GAMMAS:
+            raise argparse.ArgumentTypeError(f"{text!r}: N = {n} gammas, more than {MAX_GAMMAS}; each is a simulation")
         return [float(g) for g in np.geomspace(lo, hi, n)]
     values = float_list(text)
     if any(v <= 0 for v in values):
@@ -227,7 +233,7 @@ def cmd_attenuation(args: argparse.Namespace) -> int:
 
 def cmd_montecarlo(args: argparse.Namespace) -> int:
     """Percentiles of error and torque over payload, mass, friction and disturbance draws."""
-    from pidrobust.batch.runner import make_executor
+    from pidrobust.batch.runner import process_pool
     from pidrobust.studies.analysis.montecarlo import Distributions, monte_carlo
 
     d = Distributions()
@@ -245,9 +251,7 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     limit = args.torque_limit
     if isinstance(limit, np.ndarray):  # monte_carlo compares the limit with 'urdf': give it a list
         limit = limit.tolist()
-    executor = make_executor(args.jobs)
-    progress = Progress()
-    try:
+    with process_pool(args.jobs) as executor, Progress() as progress:
         study = monte_carlo(
             args.robot,
             args.samples,
@@ -261,10 +265,6 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
             executor=executor,
             progress=progress,
         )
-    finally:
-        if executor is not None:
-            executor.shutdown()
-        progress.close()
     rows = [("controller", "ok", "diverged", "saturated", "max|e| p5/p50/p95 [rad]", "peak tau p5/p50/p95 [N m]")]
     for r in study.summary_rows():
         pct = study.percentiles
@@ -295,14 +295,14 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
 def _common_options(p, controllers, default_controller, seed=True) -> None:
     """The options of gamma, sampling and attenuation: robot, controller, its gains, seed and output."""
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name (ur5, ...) or a URDF path")
-    p.add_argument("--controller", default=default_controller, choices=controllers)
+    p.add_argument("--controller", default=default_controller, choices=controllers, help="control law")
     p.add_argument("--kp", type=positive_float, default=None, help="reference-error gain kp [1/s^2] (paper: 100)")
     p.add_argument("--kv", type=positive_float, default=None, help="reference-error gain kv [1/s] (paper: 20)")
     p.add_argument(
         "--m-hat", type=joint_numbers, default=None, help="robust PID nominal inertias [kg m^2], one or per joint"
     )
     if seed:
-        p.add_argument("--seed", type=int, default=0, help="seed of the random parts")
+        p.add_argument("--seed", type=seed_int, default=0, help="seed of the random parts, in [0, 2**64)")
     p.add_argument("--out", default=None, help="directory for the CSV / JSON tables and the PNG figure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
@@ -324,40 +324,47 @@ def register(sub) -> None:
     p.add_argument(
         "--control-period", type=positive_float, default=None, help="fixed control period [s] (multiple of dt)"
     )
-    p.add_argument("--encoder-bits", type=nonnegative_int, default=16, help="encoder bits per turn (0: exact q)")
-    p.add_argument("--v-noise", type=float, default=0.01, help="velocity noise std [rad/s] (0: exact v)")
-    p.add_argument(
-        "--friction", default=None, help="none|static|stribeck|dahl|lugre[:key=values] (replaces the case's)"
-    )
+    p.add_argument("--encoder-bits", type=count(64, 0), default=16, help="encoder bits per turn, 0 to 64 (0: exact q)")
+    p.add_argument("--v-noise", type=nonnegative_float, default=0.01, help="velocity noise std [rad/s] (0: exact v)")
+    p.add_argument("--friction", default=None, help="replaces the case's friction: " + friction_help())
     p.add_argument("--disturbance", action="append", default=None, help="e.g. constant:-10,20 (replaces the case's)")
     p.add_argument("--torque-limit", type=torque_limit, default="urdf", help="'urdf', 'none' or values [N m]")
     p.add_argument(
-        "--target-error", type=positive_float, default=None, help="select the largest gamma meeting this error"
+        "--target-error", type=positive_float, default=None, help="select the largest gamma meeting this error [rad]"
     )
-    p.add_argument("--metric", default="max_abs_error", choices=("max_abs_error", "norm2", "l2"))
-    p.add_argument("--refine", type=nonnegative_int, default=4, help="bisection steps between grid gammas")
+    p.add_argument(
+        "--metric", default="max_abs_error", choices=("max_abs_error", "norm2", "l2"), help="error of --target-error"
+    )
+    p.add_argument("--refine", type=count(60, 0), default=4, help="bisection steps between grid gammas")
     p.set_defaults(func=cmd_gamma)
 
     from pidrobust.control.laws import CONTROLLERS
 
     p = studies.add_parser("sampling", help="largest stable control period: predicted, refined, simulated")
     _common_options(p, tuple(c for c in CONTROLLERS if c not in ("pid", "pd-gravity")), "robust-pid", seed=False)
-    p.add_argument("--gamma", type=positive_float, default=None, help="gamma of the headline numbers (paper: 0.0275)")
+    p.add_argument(
+        "--gamma",
+        type=positive_float,
+        default=None,
+        help="gamma of the headline numbers [dimensionless] (paper: 0.0275)",
+    )
     p.add_argument("--gammas", type=_gammas, default="0.01,0.05,0.1,0.2", help="curve gammas (LO:HI:N, a,b,c or none)")
     p.add_argument("--duration", type=positive_float, default=1.0, help="shortest simulated horizon [s]")
-    p.add_argument("--periods", type=at_least_one, default=2000, help="horizon at least this many predicted periods")
-    p.add_argument("--substeps", type=at_least_one, default=10, help="physics steps per control period")
-    p.add_argument("--rtol", type=positive_float, default=0.01, help="bisection tolerance (relative bracket width)")
+    p.add_argument("--periods", type=count(10**6), default=2000, help="horizon at least this many predicted periods")
+    p.add_argument("--substeps", type=count(10**4), default=10, help="physics steps per control period")
+    p.add_argument(
+        "--rtol", type=positive_float, default=0.01, help="bisection tolerance (relative bracket width, >= 1e-6)"
+    )
     p.add_argument("--delay", action="store_true", help="apply each torque one period late")
     p.set_defaults(func=cmd_sampling)
 
     p = studies.add_parser("attenuation", help="measured ||s||/||w|| against the bound gamma^2")
     _common_options(p, gamma_laws, "nonlinear-hinf")
-    p.add_argument("--gamma", type=positive_float, default=None, help="gamma (paper: 0.0275)")
-    p.add_argument("--signals", type=nonnegative_int, default=15, help="random signals")
-    p.add_argument("--search-starts", type=nonnegative_int, default=5, help="random starts of the multi-sine search")
-    p.add_argument("--search-steps", type=nonnegative_int, default=10, help="local refinement steps")
-    p.add_argument("--power-steps", type=nonnegative_int, default=6, help="block power steps on the linearized loop")
+    p.add_argument("--gamma", type=positive_float, default=None, help="gamma [dimensionless] (paper: 0.0275)")
+    p.add_argument("--signals", type=count(10**4, 0), default=15, help="random signals")
+    p.add_argument("--search-starts", type=count(10**3, 0), default=5, help="random starts of the multi-sine search")
+    p.add_argument("--search-steps", type=count(10**3, 0), default=10, help="local refinement steps")
+    p.add_argument("--power-steps", type=count(10**3, 0), default=6, help="block power steps on the linearized loop")
     p.add_argument("--duration", type=positive_float, default=1.0, help="horizon [s]")
     p.add_argument(
         "--dt", type=positive_float, default=None, help="physics step = control period [s] (default 1e-4, or stable)"
@@ -367,20 +374,28 @@ def register(sub) -> None:
 
     p = studies.add_parser("montecarlo", help="percentiles over payload, mass, friction and disturbance draws")
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
-    p.add_argument("--controllers", default="robust-pid,nonlinear-hinf,computed-torque", help="comma-separated names")
-    p.add_argument("--samples", type=at_least_one, default=8, help="number of draws")
-    p.add_argument("--gamma", type=positive_float, default=None, help="gamma of the gamma laws (paper: 0.0275)")
+    p.add_argument(
+        "--controllers", default="robust-pid,nonlinear-hinf,computed-torque", help="control laws, comma-separated"
+    )
+    p.add_argument("--samples", type=count(10**5), default=8, help="number of draws")
+    p.add_argument(
+        "--gamma", type=positive_float, default=None, help="gamma of the gamma laws [dimensionless] (paper: 0.0275)"
+    )
     p.add_argument("--duration", type=positive_float, default=2.0, help="horizon [s]")
     p.add_argument(
         "--dt", type=positive_float, default=None, help="physics step [s] (default: stable for every controller)"
     )
-    p.add_argument("--torque-limit", type=torque_limit, default="urdf", help="applied limit: 'urdf', 'none' or values")
+    p.add_argument(
+        "--torque-limit", type=torque_limit, default="urdf", help="applied limit: 'urdf', 'none' or values [N m]"
+    )
     p.add_argument("--payload-mass", type=number_range, default=None, help="LO,HI [kg] (default 0,1)")
-    p.add_argument("--mass-scale", type=number_range, default=None, help="LO,HI (default 0.9,1.1)")
-    p.add_argument("--friction-models", default=None, help="subset of none,static,dahl,lugre,stribeck")
-    p.add_argument("--friction-scale", type=number_range, default=None, help="LO,HI (default 0.5,1.5)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the draws")
-    p.add_argument("--jobs", type=at_least_one, default=1, help="worker processes (1: in process)")
+    p.add_argument("--mass-scale", type=number_range, default=None, help="LO,HI factor on the masses (default 0.9,1.1)")
+    p.add_argument("--friction-models", default=None, help="subset of none,static,dahl,lugre,stribeck (default: all)")
+    p.add_argument(
+        "--friction-scale", type=number_range, default=None, help="LO,HI factor on the friction (default 0.5,1.5)"
+    )
+    p.add_argument("--seed", type=seed_int, default=0, help="seed of the draws, in [0, 2**64)")
+    p.add_argument("--jobs", type=count(1024), default=1, help="worker processes (1: in process)")
     p.add_argument("--out", default=None, help="directory for the CSV / JSON tables and the PNG figure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_montecarlo)

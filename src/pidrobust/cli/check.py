@@ -9,12 +9,14 @@ import argparse
 
 import numpy as np
 
-from pidrobust.cli.common import at_least_one
+from pidrobust.cli.common import count, seed
 
 __all__ = ["register"]
 
 #: Largest allowed |Pinocchio - closed form| over all entries of M [kg m^2], C [kg m^2/s], G [N m].
 TOLERANCE = 1e-9
+#: Most random states one check compares (about 30 us each: a few minutes).
+MAX_SAMPLES = 10**7
 
 
 def cmd_check(args: argparse.Namespace) -> int:
@@ -40,6 +42,6 @@ def cmd_check(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     """Add ``pidrobust check`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("check", help="cross-check the paper arm's URDF dynamics against the paper")
-    p.add_argument("--samples", type=at_least_one, default=1000, help="random states to compare (>= 1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--samples", type=count(MAX_SAMPLES), default=1000, help="random states to compare")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the random states, in [0, 2**64)")
     p.set_defaults(func=cmd_check)

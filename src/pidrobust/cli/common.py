@@ -16,27 +16,53 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from pidrobust._checks import MAX_SEED
+
 __all__ = [
+    "HelpFormatter",
     "Parser",
     "Progress",
     "add_deprecated_alias",
     "at_least_one",
+    "count",
     "deprecation_notes",
     "float_list",
     "format_table",
     "joint_metrics_table",
     "joint_numbers",
+    "nonnegative_float",
     "nonnegative_int",
     "number_range",
     "positive_float",
+    "seed",
     "torque_limit",
 ]
 
 
 # ----------------------------------------------------------------------------- the parser
+class HelpFormatter(argparse.HelpFormatter):
+    """``--help`` shows every option's default: ``(default: 0.0001)``, ``(default: none)`` for an
+    unset value, ``(default: off)`` for a flag; help that already says its default is left as is."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if not action.option_strings or action.default is argparse.SUPPRESS or "default" in text.lower():
+            return text
+        if action.nargs == 0:  # a flag
+            return f"{text} (default: off)".strip() if action.const is True else text
+        if action.default is None:
+            return f"{text} (default: none)".strip()
+        return f"{text} (default: %(default)s)".strip()
+
+
 class Parser(argparse.ArgumentParser):
     """An :class:`argparse.ArgumentParser` whose errors are one line on stderr and exit status 2
-    (``pidrobust simulate: error: argument --dt: ...``), without the usage dump."""
+    (``pidrobust simulate: error: argument --dt: ...``), without the usage dump; its ``--help``
+    shows every option's default (:class:`HelpFormatter`)."""
+
+    def __init__(self, *args, **kwargs):
+        kwargs.setdefault("formatter_class", HelpFormatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -52,6 +78,45 @@ def positive_float(text: str) -> float:
     if not (value > 0 and math.isfinite(value)):
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
     return value
+
+
+def nonnegative_float(text: str) -> float:
+    """argparse type: a finite number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
+    return value
+
+
+def seed(text: str) -> int:
+    """argparse type: a random seed, an integer in [0, 2**64)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"{text!r}: a seed is an integer in [0, 2**64)")
+    return value
+
+
+def count(maximum: int, minimum: int = 1):
+    """argparse type factory: an integer in [minimum, maximum] (a number of samples, signals,
+    steps: work that must finish). The returned type's name shows in error messages."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not minimum <= value <= maximum:
+            raise argparse.ArgumentTypeError(f"{text!r} must be an integer in [{minimum}, {maximum:g}]")
+        return value
+
+    parse.__name__ = "count"
+    return parse
 
 
 def nonnegative_int(text: str) -> int:

@@ -10,8 +10,11 @@ A deprecated option spelling works, and its one-line note goes to stderr after t
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import signal
 import sys
+import threading
 
 from pidrobust.cli.common import Parser, deprecation_notes
 from pidrobust.exceptions import PidRobustError
@@ -36,28 +39,76 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for module in COMMAND_MODULES:
         importlib.import_module(module).register(sub)
+    _describe(parser)
     return parser
+
+
+def _describe(parser: argparse.ArgumentParser) -> None:
+    """Give every (sub-)command without a description its one-line help as description."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            helps = {a.dest: a.help for a in action._choices_actions}
+            for name, child in action.choices.items():
+                if not child.description and helps.get(name):
+                    child.description = helps[name][0].upper() + helps[name][1:] + "."
+                _describe(child)
+
+
+class Terminated(BaseException):
+    """Raised in the main thread by SIGTERM, so that ``finally`` blocks clean up (pool workers,
+    temporary files) before the command exits with status 143."""
+
+
+def _terminate(signum, frame) -> None:
+    raise Terminated
+
+
+@contextlib.contextmanager
+def _signal_handlers():
+    """Ctrl-C raises KeyboardInterrupt even when the shell started us with SIGINT ignored (a
+    background job); SIGTERM raises :class:`Terminated`. The previous handlers come back after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _terminate)
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``pidrobust`` with ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    name = " ".join(filter(None, ("pidrobust", args.command, getattr(args, "study", None))))
     try:
-        status = int(args.func(args) or 0)
+        with _signal_handlers():
+            status = int(args.func(args) or 0)
     except PidRobustError as exc:
-        print(f"pidrobust {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. an unwritable --out: say which file and why, no traceback
         where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
-        print(f"pidrobust {args.command}: error: cannot access{where}: {exc.strerror or exc}", file=sys.stderr)
+        print(f"{name}: error: cannot access{where}: {_one_line(exc.strerror or exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print(f"pidrobust {args.command}: interrupted", file=sys.stderr)
+        print(f"{name}: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print(f"{name}: terminated", file=sys.stderr)
+        return 143
     for note in deprecation_notes(args):
         print(note, file=sys.stderr)
     return status
+
+
+def _one_line(message) -> str:
+    """A message on one line (what a library wrote over several lines, joined)."""
+    return " ".join(str(message).split())
 
 
 if __name__ == "__main__":

@@ -18,10 +18,13 @@ from pidrobust.cli.common import (
     add_deprecated_alias,
     joint_metrics_table,
     joint_numbers,
+    nonnegative_float,
     positive_float,
+    seed,
     torque_limit,
 )
 from pidrobust.exceptions import ParameterError
+from pidrobust.io.spec_text import friction_help
 
 if TYPE_CHECKING:
     from pidrobust.control.design import RobustPIDDesign
@@ -34,11 +37,11 @@ __all__ = ["GAIN_OPTIONS", "register", "report_lines", "spec_from_args"]
 GAIN_OPTIONS: dict[str, tuple[str, tuple[str, ...], str]] = {
     "kp": ("--kp", (), "reference-error gain kp [1/s^2]"),
     "kv": ("--kv", (), "reference-error gain kv [1/s]"),
-    "gamma": ("--gamma", (), "L2-gain parameter gamma"),
+    "gamma": ("--gamma", (), "L2-gain parameter gamma [dimensionless, > 0]"),
     "m_hat": ("--m-hat", (), "robust PID nominal inertias [kg m^2]"),
-    "Kp": ("--pid-kp", ("--Kp",), "PID proportional gain"),
-    "Ki": ("--pid-ki", ("--Ki",), "PID integral gain"),
-    "Kd": ("--pid-kd", ("--Kd",), "PID derivative gain"),
+    "Kp": ("--pid-kp", ("--Kp",), "PID proportional gain [N m/rad]"),
+    "Ki": ("--pid-ki", ("--Ki",), "PID integral gain [N m/(rad s)]"),
+    "Kd": ("--pid-kd", ("--Kd",), "PID derivative gain [N m s/rad]"),
 }
 
 
@@ -142,9 +145,14 @@ def register(sub) -> None:
 
     p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
-    p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS)
-    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (20, or the --trajectory length)")
-    p.add_argument("--dt", type=float, default=1e-4, help="physics step [s]")
+    p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS, help="control law")
+    p.add_argument(
+        "--duration",
+        type=positive_float,
+        default=None,
+        help="simulated time [s] (default: 20, or the --trajectory length)",
+    )
+    p.add_argument("--dt", type=positive_float, default=1e-4, help="physics step [s]")
     period = p.add_argument(
         "--control-period", type=positive_float, default=None, help="control period [s], a multiple of --dt"
     )
@@ -160,7 +168,11 @@ def register(sub) -> None:
         )
         for old in old_names:
             add_deprecated_alias(p, old, action)
-    p.add_argument("--friction", default=None, help="none|static|stribeck|dahl|lugre|typical[:key=values,...]")
+    p.add_argument(
+        "--friction",
+        default=None,
+        help="friction model and its keys (values: one or one per joint): " + friction_help(),
+    )
     p.add_argument(
         "--disturbance",
         action="append",
@@ -170,10 +182,12 @@ def register(sub) -> None:
     p.add_argument(
         "--payload", default=None, help="LINK:+10%%, LINK:KG or LINK:KG@x,y,z (plant only; LINK 'flange' ok)"
     )
-    p.add_argument("--torque-limit", type=torque_limit, default=None, help="'urdf' (effort limits) or values [N m]")
-    p.add_argument("--noise", type=float, default=None, help="position measurement noise std [rad]")
-    p.add_argument("--resolution", type=float, default=None, help="encoder resolution [rad]")
-    p.add_argument("--seed", type=int, default=0, help="seed of random disturbances and noise")
+    p.add_argument(
+        "--torque-limit", type=torque_limit, default=None, help="'urdf' (effort limits), 'none' or values [N m]"
+    )
+    p.add_argument("--noise", type=nonnegative_float, default=None, help="position measurement noise std [rad]")
+    p.add_argument("--resolution", type=nonnegative_float, default=None, help="encoder resolution [rad]")
+    p.add_argument("--seed", type=seed, default=0, help="seed of random disturbances and noise, in [0, 2**64)")
     p.add_argument("--log-every", type=int, default=None, help="log every N-th step (default: every 10 ms)")
     p.add_argument("--no-stability-check", action="store_true", help="run even if the gains are too stiff for the step")
     p.add_argument("--out", default=None, help="save the result (.npz, lossless)")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from pidrobust.batch.sweep import STATUSES, dask_executor, load_spec, sweep
@@ -26,10 +27,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 spec.get("base", {}),
                 spec.get("grid"),
                 spec.get("samples"),
-                int(spec.get("n_samples", 0)),
-                seed=int(spec.get("seed", 0)),
+                spec.get("n_samples", 0),
+                seed=spec.get("seed", 0),
                 executor=executor,
-                chunk_size=int(spec.get("chunk_size", 64)),
+                chunk_size=spec.get("chunk_size", 64),
                 out=out,
                 progress=progress,
             )
@@ -44,6 +45,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             f"{counts['error']} errors; "
             f"table: {out / 'results.csv'}"
         )
+    failed = [r for r in result.rows if r["status"] != "ok"]
+    if failed:
+        first = failed[0]
+        print(
+            f"pidrobust sweep: {len(failed)} of {len(result.rows)} points failed; first: point {first['index']} "
+            f"{first['status']}: {first['error']}",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 

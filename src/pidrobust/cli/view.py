@@ -15,6 +15,8 @@ import argparse
 import signal
 import time
 
+from pidrobust.cli.common import count, positive_float
+
 __all__ = ["DEFAULT_CASE_DURATION", "register", "run_paper_case"]
 
 #: Simulated time of ``--case`` runs unless ``--duration`` says otherwise [s].
@@ -42,10 +44,15 @@ def register(subparsers) -> None:
     )
     what.add_argument("--q", type=float, nargs="+", metavar="Q", help="configuration to show [rad or m], nq values")
     p.add_argument("--html", metavar="FILE", help="write a self-contained HTML file (plays offline) and exit")
-    p.add_argument("--port", type=int, default=None, help="first port to try (default 7000; the next ones while taken)")
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed, 1 = real time (default 1)")
     p.add_argument(
-        "--duration", type=float, default=None, help=f"simulated time of --case [s] (default {DEFAULT_CASE_DURATION:g})"
+        "--port", type=count(65535, 0), default=None, help="first port to try (default 7000; the next ones while taken)"
+    )
+    p.add_argument("--speed", type=positive_float, default=1.0, help="playback speed, 1 = real time (default 1)")
+    p.add_argument(
+        "--duration",
+        type=positive_float,
+        default=None,
+        help=f"simulated time of --case [s] (default {DEFAULT_CASE_DURATION:g})",
     )
     p.add_argument("--controller", default=None, help="controller of --case (default robust-pid)")
     p.add_argument("--no-ghost", action="store_true", help="do not draw the reference as a translucent arm")
@@ -69,6 +76,11 @@ def cmd_view(args: argparse.Namespace) -> int:
         robot = load_robot(robot_source, lock=dict(result.settings.get("locked_joints") or []))
     else:
         robot = load_robot(robot_source)
+    if result is not None and list(robot.joint_names) != list(result.joint_names):
+        raise ParameterError(
+            f"{args.result!r} was simulated on joints {list(result.joint_names)}, --robot {robot_source!r} has "
+            f"{list(robot.joint_names)}; give the robot it was simulated on (or drop --robot)"
+        )
     animation = {"speed": args.speed, "ghost": not args.no_ghost, "paths": not args.no_paths}
 
     if args.html:

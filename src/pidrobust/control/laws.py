@@ -390,6 +390,9 @@ def make_controller(name: str, nominal=None, **gains) -> Controller:
     if name not in MODEL_FREE and nominal is None:
         raise ParameterError(f"controller {name!r} needs a nominal model (nominal=<Robot>)")
     try:
-        return builders[name]()
+        controller = builders[name]()
     except TypeError as exc:
         raise ParameterError(f"controller {name!r}: {exc}") from None
+    if nominal is not None:
+        controller.check_joints(nominal.nv)  # per-joint gains: one value or one per joint of the model
+    return controller

@@ -40,6 +40,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from pidrobust._checks import flag, integer, known_keys, per_joint, run_steps, scalar, seed
 from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS
 from pidrobust.exceptions import ParameterError
 
@@ -115,25 +116,114 @@ def _source(robot):
     return robot if isinstance(robot, Robot) else str(robot)
 
 
-def _number(value, key: str) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"scenario key {key!r} must be a number, got {value!r}") from None
+def _number(value, key: str, **checks) -> float:
+    """A single finite number (``positive`` / ``nonnegative`` as in :func:`pidrobust._checks.scalar`)."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
+        raise ParameterError(f"scenario key {key!r} must be a number, got {value!r}")
+    return scalar(value, f"scenario key {key!r}", **checks)
 
 
-def _integer(value, key: str) -> int:
+def _integer(value, key: str, **bounds) -> int:
     """An integer key: a whole number (bools and fractions are refused, not truncated)."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer | float) or value != int(value):
-        raise ParameterError(f"scenario key {key!r} must be an integer, got {value!r}")
-    return int(value)
+    return integer(value, f"scenario key {key!r}", **bounds)
 
 
 def _flag(value, key: str) -> bool:
     """A boolean key: true / false (or 0 / 1); text such as "false" is refused, never read as True."""
-    if isinstance(value, bool | np.bool_) or (isinstance(value, int | np.integer) and value in (0, 1)):
-        return bool(value)
-    raise ParameterError(f"scenario key {key!r} must be true or false, got {value!r}")
+    return flag(value, f"scenario key {key!r}")
+
+
+def _text(value, key: str, *, optional: bool = True, choices: tuple[str, ...] | None = None):
+    """A text key (None allowed when ``optional``), one of ``choices`` if given."""
+    import os
+
+    if value is None and optional:
+        return None
+    if isinstance(value, os.PathLike):
+        value = os.fspath(value)
+    if not isinstance(value, str):
+        raise ParameterError(f"scenario key {key!r} must be text, got {value!r}")
+    if choices is not None and value not in choices:
+        raise ParameterError(f"unknown {key} {value!r}; valid names: {', '.join(choices)}")
+    return value
+
+
+def _torque_limit_value(value):
+    """None (no limit), "urdf", or positive finite limits [N m] (a number or a list per joint)."""
+    if value is None or (isinstance(value, str) and value.strip().lower() == "none"):
+        return None
+    if isinstance(value, str):
+        if value.strip().lower() != "urdf":
+            raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
+        return "urdf"
+    if isinstance(value, bool | np.bool_):
+        raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
+    arr = per_joint(value, "scenario key 'torque_limit' [N m]", positive=True)
+    return float(arr) if arr.ndim == 0 else arr
+
+
+def check_spec(spec: dict) -> dict:
+    """The spec with every default filled in and every value checked, before anything is loaded.
+
+    Checks the keys (unknown ones refused with the valid ones listed), the types and ranges of
+    every value (numbers finite, periods > 0, integers whole, seeds in [0, 2**64), booleans real
+    booleans, names among the valid ones) and the size of the run (at most
+    :data:`pidrobust._checks.MAX_STEPS` physics steps). Needs no robot: what depends on one (joint
+    counts, link names, friction parameters) is checked by :func:`build_scenario`.
+
+    Returns:
+        The normalized spec: ``DEFAULTS`` overridden by ``spec``, with typed values.
+
+    Raises:
+        ParameterError: the first problem, naming the key.
+    """
+    from pidrobust.control.laws import CONTROLLERS
+    from pidrobust.model.robot import Robot
+
+    if not isinstance(spec, dict):
+        raise ParameterError(f"a scenario spec must be a table of keys (a dict), got {spec!r}")
+    known_keys(spec, set(DEFAULTS) | set(ALL_GAINS), "scenario key")
+    s = {**DEFAULTS, **spec}
+    if not isinstance(s["robot"], Robot):
+        s["robot"] = _text(s["robot"], "robot", optional=False)
+    for key in ("delay", "stability_check", "auto_gains", "lock_fingers"):
+        s[key] = _flag(s[key], key)
+    s["controller"] = _text(s["controller"], "controller", optional=False, choices=CONTROLLERS)
+    s["trajectory"] = _text(s["trajectory"], "trajectory")
+    s["reference"] = _text(s["reference"], "reference", choices=("sines", "quintic"))
+    s["friction"] = _text(s["friction"], "friction") or "none"
+    s["payload"] = _text(s["payload"], "payload")
+    disturbance = s["disturbance"]
+    if disturbance is not None:
+        texts = disturbance if isinstance(disturbance, list | tuple) else [disturbance]
+        s["disturbance"] = [_text(d, "disturbance", optional=False) for d in texts]
+    for key in ("payload_kg",):
+        s[key] = None if s[key] is None else _number(s[key], key)
+    s["mass_scale"] = None if s["mass_scale"] is None else _number(s["mass_scale"], "mass_scale")  # > 0: the Robot says
+    s["dt"] = _number(s["dt"], "dt", positive=True)
+    s["duration"] = None if s["duration"] is None else _number(s["duration"], "duration", positive=True)
+    s["control_dt"] = None if s["control_dt"] is None else _number(s["control_dt"], "control_dt", positive=True)
+    s["log_every"] = None if s["log_every"] is None else _integer(s["log_every"], "log_every", minimum=1)
+    s["seed"] = seed(s["seed"], "scenario key 'seed'")
+    s["noise"] = _number(s["noise"], "noise", nonnegative=True)
+    s["resolution"] = _number(s["resolution"], "resolution", nonnegative=True)
+    s["torque_limit"] = _torque_limit_value(s["torque_limit"])
+    s["lock"] = _locks(s["lock"])
+    for key in ALL_GAINS:
+        if spec.get(key) is not None:
+            if isinstance(spec[key], bool | str):
+                raise ParameterError(f"scenario key {key!r} must be a number or a list of numbers, got {spec[key]!r}")
+            per_joint(spec[key], f"scenario key {key!r}")
+    wrong = {k for k in ALL_GAINS if spec.get(k) is not None} - set(GAINS[s["controller"]])
+    if wrong:
+        raise ParameterError(
+            f"controller {s['controller']!r} takes gains {list(GAINS[s['controller']])}, got {sorted(wrong)}"
+        )
+    if s["auto_gains"] and s["controller"] != "robust-pid":
+        raise ParameterError(f"auto_gains designs robust-pid gains; controller {s['controller']!r} takes its own")
+    if s["duration"] is not None:
+        run_steps(s["duration"], s["dt"])
+    return s
 
 
 def _gain(value):
@@ -186,33 +276,17 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     from pidrobust.plant.measurement import Measurement
     from pidrobust.sim.simulate import Scenario
 
-    unknown = set(spec) - set(DEFAULTS) - set(ALL_GAINS)
-    if unknown:
-        raise ParameterError(
-            f"unknown scenario key(s) {sorted(unknown)}; valid: {sorted(set(DEFAULTS) | set(ALL_GAINS))}"
-        )
-    s = {**DEFAULTS, **spec}
+    s = check_spec(spec)
     source = _source(s["robot"])
-    for key in ("delay", "stability_check", "auto_gains", "lock_fingers"):
-        s[key] = _flag(s[key], key)
-    locks, thread = (s["lock_fingers"], _locks(s["lock"])), threading.get_ident()
+    locks, thread = (s["lock_fingers"], s["lock"]), threading.get_ident()
     robot = _robot(source, locks, thread)
     plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
     name = s["controller"]
-    if name not in GAINS:
-        from pidrobust.control.laws import CONTROLLERS
-
-        raise ParameterError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}")
     given = {k: _gain(spec[k]) for k in ALL_GAINS if spec.get(k) is not None}
-    wrong = set(given) - set(GAINS[name])
-    if wrong:
-        raise ParameterError(f"controller {name!r} takes gains {list(GAINS[name])}, got {sorted(wrong)}")
     trajectory, duration = _reference(s, robot)
-    dt = _number(s["dt"], "dt")
-    period = dt if s["control_dt"] is None else _number(s["control_dt"], "control_dt")
-    seed = _integer(s["seed"], "seed")
-    if s["auto_gains"] and name != "robust-pid":
-        raise ParameterError(f"auto_gains designs robust-pid gains; controller {name!r} takes its own")
+    dt = s["dt"]
+    period = dt if s["control_dt"] is None else s["control_dt"]
+    seed_ = s["seed"]
     design = None
     preset = (robot.entry.gains if robot.entry is not None else {}).get(name)
     if preset is not None and not s["auto_gains"]:
@@ -235,13 +309,15 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
     measurement = None
     if s["noise"] or s["resolution"]:
-        measurement = Measurement(
-            q_noise=_number(s["noise"], "noise"), q_resolution=_number(s["resolution"], "resolution"), seed=seed
-        )
+        measurement = Measurement(q_noise=s["noise"], q_resolution=s["resolution"], seed=seed_)
     limit = s["torque_limit"]
-    if isinstance(limit, list | tuple):
-        limit = np.array(limit, dtype=float)
-    log_every = _integer(s["log_every"], "log_every") if s["log_every"] is not None else max(1, round(0.01 / dt))
+    steps = run_steps(duration, dt)  # a trajectory's length is known only now
+    if s["log_every"] is not None and 1 < steps <= s["log_every"]:
+        raise ParameterError(
+            f"log_every {s['log_every']} >= the run's {steps} steps would log the initial state only; "
+            f"use log_every < {steps}"
+        )
+    log_every = s["log_every"] if s["log_every"] is not None else max(1, round(0.01 / dt))
     scenario = Scenario(
         plant,
         controller,
@@ -250,7 +326,7 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         dt=dt,
         control_period=None if s["control_dt"] is None else period,
         friction=_friction(s["friction"], source, locks, thread),
-        disturbance=parse_disturbance(s["disturbance"], robot.nv, seed),
+        disturbance=parse_disturbance(s["disturbance"], robot.nv, seed_),
         delay=s["delay"],
         measurement=measurement,
         torque_limit=limit,

@@ -22,6 +22,8 @@ import re
 
 import numpy as np
 
+from pidrobust._checks import integer, known_keys
+from pidrobust._checks import seed as check_seed
 from pidrobust.exceptions import ParameterError
 
 
@@ -99,9 +101,9 @@ def parse_disturbance(texts: list[str] | str | None, nv: int, seed: int = 0):
                     kw, part, amp="amplitude", hold="hold", bandwidth="bandwidth", seed="seed", components="components"
                 )
                 args.setdefault("seed", seed + i)
-                args["seed"] = int(args["seed"])
+                args["seed"] = check_seed(args["seed"], f"disturbance {part!r}: seed")
                 if "components" in args:
-                    args["components"] = int(args["components"])
+                    args["components"] = integer(args["components"], f"disturbance {part!r}: components", minimum=1)
                 terms.append(RandomDisturbance(nv=nv, **args))
             else:
                 raise ParameterError(f"unknown disturbance {name!r} in {part!r}; valid: {', '.join(DISTURBANCE_NAMES)}")
@@ -134,6 +136,26 @@ def _kw(kw: dict, part: str, **names) -> dict:
     return {names[k]: _value(v) for k, v in kw.items()}
 
 
+def friction_keys() -> dict[str, tuple[str, ...]]:
+    """Each friction model's name -> the keys its spec takes (``dahl:sigma0=1,1.2,...``), read from
+    the models' constructors, plus ``typical`` (fractions of each joint's effort limit)."""
+    import inspect
+
+    from pidrobust.plant.friction import FRICTION_MODELS
+
+    keys = {}
+    for name, cls in FRICTION_MODELS.items():
+        params = inspect.signature(cls).parameters.values()
+        keys[name] = tuple(p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
+    keys["typical"] = ("coulomb", "viscous")
+    return keys
+
+
+def friction_help() -> str:
+    """One line listing every friction model with its keys, for ``--help``."""
+    return "; ".join(f"{name}[:{'=..,'.join(k)}=..]" if k else name for name, k in friction_keys().items())
+
+
 def parse_friction(text: str | None, robot):
     """A Friction model from ``none|static|stribeck|dahl|lugre[:key=values,...]``.
 
@@ -157,7 +179,8 @@ def parse_friction(text: str | None, robot):
     if pos:
         raise ParameterError(f"friction {text!r}: give parameters as key=values, e.g. dahl:sigma0=1,1.2")
     if name not in FRICTION_MODELS:
-        raise ParameterError(f"unknown friction model {name!r}; valid names: {', '.join(FRICTION_MODELS)}")
+        raise ParameterError(f"unknown friction model {name!r}; valid names: {', '.join(friction_keys())}")
+    known_keys(kw, friction_keys()[name], f"{name} friction key")
     params = {k: _value(v) for k, v in kw.items()}
     defaults = robot.entry.friction.get(name) if robot.entry is not None else None
     if defaults is not None:  # the arm's own parameters (the paper arm's section IV values)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import replace
@@ -78,11 +79,18 @@ def _build_model(urdf_xml: str, origin: str, mimic: bool | None) -> pin.Model:
         with _captured_stderr() as stderr_text:
             model = pin.buildModelFromXML(urdf_xml, mimic=mimic)
     except (ValueError, RuntimeError) as exc:
-        reason = stderr_text() or str(exc)
+        reason = _one_reason(stderr_text() or str(exc))
         raise RobotLoadError(f"{origin}: Pinocchio could not build a model: {reason}") from None
     if model.nv == 0:
         raise RobotLoadError(f"{origin}: the URDF has no moving joint; nothing to control")
     return model
+
+
+def _one_reason(text: str) -> str:
+    """Pinocchio's / urdfdom's parse errors on one line, without their C++ source locations."""
+    text = re.sub(r"\s*at line \d+ in \S+\.(?:cpp|hpp|hxx|h)\b", "", text)
+    lines = [re.sub(r"^(Error:\s*)+", "", line.strip()) for line in text.splitlines()]
+    return "; ".join(dict.fromkeys(line for line in lines if line)) or "no reason given"
 
 
 def example_robot_names() -> list[str]:

@@ -338,6 +338,11 @@ class Robot:
         try:
             model = pin.buildReducedModel(work, sorted(ids), q)
         except (RuntimeError, ValueError) as exc:
+            if self.has_mimic and "mimic" in str(exc).lower():
+                raise ParameterError(
+                    f"cannot lock joints {sorted(locks)} of {self.name!r}: a <mimic> joint follows one of them "
+                    "(Pinocchio cannot lock a joint that another joint mimics); lock other joints"
+                ) from None
             raise ParameterError(f"Pinocchio cannot lock joints {sorted(locks)} of {self.name!r}: {exc}") from None
         for frame in model.frames:
             if frame.name in temporary:

@@ -529,6 +529,11 @@ def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamp
     bad = np.flatnonzero(~np.all(np.isfinite(table), axis=1))
     if bad.size:
         raise ParameterError(f"{path}: sample {bad[0] + 1} has a non-finite value")
+    if abs(times[0]) > 1e-12:
+        raise ParameterError(
+            f"{path}: the time column starts at {times[0]:g} s; a reference starts at t = 0 s "
+            f"(subtract {times[0]:g} s from every time, or add a first sample at 0)"
+        )
     if robot is not None:
         names = list(robot.joint_names)
         if header is not None and set(header[1:]) & set(names):

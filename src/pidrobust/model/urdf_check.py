@@ -113,6 +113,21 @@ def check_joint(joint: ET.Element) -> None:
     if joint.get("type") not in _MOVING_JOINTS:
         return
     name = joint.get("name", "?")
+    limit = joint.find("limit")
+    if limit is not None and joint.get("type") != "continuous":
+        lo, hi = (limit.get(k) for k in ("lower", "upper"))
+        if lo is not None and hi is not None:
+            lower, upper = (
+                _number(limit, "lower", f"joint {name!r} <limit>"),
+                _number(limit, "upper", f"joint {name!r} <limit>"),
+            )
+            if lower > upper:
+                raise RobotLoadError(
+                    f"joint {name!r}: <limit> lower={lower:g} is above upper={upper:g}; swap them or fix the limits"
+                )
+        for key in ("effort", "velocity"):
+            if limit.get(key) is not None and _number(limit, key, f"joint {name!r} <limit>") < 0:
+                raise RobotLoadError(f"joint {name!r}: <limit> {key}={limit.get(key)!r} is negative; limits are >= 0")
     axis_el = joint.find("axis")
     if axis_el is None:  # URDF default axis is (1, 0, 0)
         return
@@ -131,3 +146,37 @@ def check_urdf_physics(root: ET.Element) -> None:
         check_link_inertial(link)
     for joint in root.iter("joint"):
         check_joint(joint)
+    check_tree(root)
+
+
+def check_tree(root: ET.Element) -> None:
+    """Check that the joints make a tree: each link the child of at most one joint, no loop, one
+    root link (Pinocchio reports these as a missing body). Missing links are left to Pinocchio.
+
+    Raises:
+        RobotLoadError: a link with two parents, a loop, several roots.
+    """
+    links = [link.get("name") for link in root.findall("link")]
+    parent_link: dict[str, str] = {}
+    parent_joint: dict[str, str] = {}
+    for joint in root.findall("joint"):
+        name = joint.get("name", "?")
+        parent_el, child_el = joint.find("parent"), joint.find("child")
+        if parent_el is None or child_el is None or not set(links) >= {parent_el.get("link"), child_el.get("link")}:
+            return  # a missing link: Pinocchio's parser names it
+        child = child_el.get("link")
+        if child in parent_joint:
+            raise RobotLoadError(
+                f"link {child!r} is the child of two joints ({parent_joint[child]!r} and {name!r}); a URDF is a tree"
+            )
+        parent_joint[child], parent_link[child] = name, parent_el.get("link")
+    for start in parent_link:
+        seen, link = {start}, start
+        while link in parent_link:
+            link = parent_link[link]
+            if link in seen:
+                raise RobotLoadError(f"the joints form a loop through link {link!r}; a URDF is a tree")
+            seen.add(link)
+    roots = [link for link in links if link not in parent_link]
+    if len(roots) > 1:
+        raise RobotLoadError(f"links {roots} have no parent joint; a URDF has exactly one root link")

@@ -113,6 +113,8 @@ class Result:
     def save(self, path: str | os.PathLike) -> Path:
         """Write a lossless ``.npz`` (atomically: temporary file, then rename). Returns the path."""
         path = Path(path)
+        if path.is_dir():
+            raise ResultFileError(f"{str(path)!r} is a directory; give a file name, e.g. {str(path / 'run.npz')!r}")
         if path.suffix != ".npz":
             path = path.with_suffix(path.suffix + ".npz") if path.suffix else path.with_suffix(".npz")
         meta = {

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import NominalTerms, PlantOutputs
 from pidrobust.dynamics.stability import stable_period
@@ -143,7 +144,7 @@ def _timing(s: Scenario) -> _Timing:
         raise ParameterError(
             f"control_period {period:g} s must be an integer multiple of dt {dt:g} s (e.g. {max(ratio, 1) * dt:g})"
         )
-    steps = round(duration / dt)
+    steps = run_steps(duration, dt)  # refuses a run that cannot finish (more than MAX_STEPS steps)
     if steps < 1:
         raise ParameterError(f"duration {duration:g} s is shorter than one step dt = {dt:g} s")
     if not isinstance(s.log_every, int | np.integer) or s.log_every < 1:

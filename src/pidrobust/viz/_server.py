@@ -210,6 +210,37 @@ def _close_all_servers() -> None:
 
 
 # ---------------------------------------------------------------------- the child process
+#: Host names the viewer answers: a page served from any other name (DNS rebinding) gets 403.
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+
+
+def loopback_host(host: str | None) -> bool:
+    """Whether an HTTP ``Host:`` header names this machine's loopback (with or without a port)."""
+    if not host:
+        return False
+    host = host.strip().lower()
+    if host.startswith("["):  # [::1]:7000
+        name = host[1 : host.find("]")] if "]" in host else ""
+    else:
+        name = host.rsplit(":", 1)[0] if host.count(":") == 1 else host
+    return name in LOOPBACK_HOSTS or name.endswith(".localhost")
+
+
+def _loopback_only(handler_class):
+    """A subclass of a tornado handler that answers 403 unless the Host header is loopback."""
+
+    class LoopbackOnly(handler_class):
+        def prepare(self):
+            if not loopback_host(self.request.host):
+                self.set_status(403)
+                self.finish("forbidden: this viewer answers only http://127.0.0.1 or http://localhost")
+                return None
+            return super().prepare()
+
+    LoopbackOnly.__name__ = f"LoopbackOnly{handler_class.__name__}"
+    return LoopbackOnly
+
+
 def _arm_parent_death_signal(parent_pid: int) -> None:
     """Ask Linux to SIGKILL this process when its parent dies; exit now if it already has."""
     if sys.platform.startswith("linux"):
@@ -272,6 +303,8 @@ def _child_main(argv: list[str]) -> int:
 
             def make_app(self):
                 app = super().make_app()
+                for rule in app.wildcard_router.rules:  # meshcat's handlers, refusing non-loopback Host headers
+                    rule.target = _loopback_only(rule.target)
 
                 def listen(_port, address="", **kwargs):
                     server = tornado.httpserver.HTTPServer(app, **kwargs)

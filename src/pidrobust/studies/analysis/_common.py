@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pidrobust._checks import work_size
 from pidrobust.control.laws import Controller, ReferenceErrorLaw, RobustPID, make_controller
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
@@ -210,11 +211,16 @@ def log_space(lo: float, hi: float, n: int) -> np.ndarray:
     return np.geomspace(lo, hi, int(n)) if n > 1 else np.array([float(lo)])
 
 
+#: Most gammas one study simulates.
+MAX_GAMMAS = 10**4
+
+
 def check_gammas(gammas: Sequence[float]) -> np.ndarray:
     """Sorted unique gammas, all finite and > 0."""
     arr = np.asarray(gammas, dtype=float).reshape(-1)
     if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
         raise ParameterError(f"gammas must be one or more finite numbers > 0, got {np.asarray(gammas).tolist()}")
+    work_size(arr.size, MAX_GAMMAS, "the number of gammas", "each gamma is a simulation")
     return np.unique(arr)
 
 

@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pidrobust._checks import work_size
 from pidrobust.control.laws import ReferenceErrorLaw, RobustPID, reference_torque
 from pidrobust.exceptions import ParameterError, SimulationDiverged
 from pidrobust.model.robot import Robot
@@ -338,6 +339,10 @@ class AttenuationStudy:
         ]
 
 
+#: Most signals one attenuation study simulates.
+MAX_SIGNALS = 10**5
+
+
 def attenuation_study(
     robot: str | Robot = "paper",
     controller: str = "nonlinear-hinf",
@@ -378,6 +383,8 @@ def attenuation_study(
     for name, value in (("signals", signals), ("search_starts", search_starts), ("search_steps", search_steps)):
         if int(value) < 0:
             raise ParameterError(f"{name} must be >= 0, got {value!r}")
+    runs = int(signals) + int(search_starts) * (1 + int(search_steps))
+    work_size(runs, MAX_SIGNALS, "the simulated signals (signals + starts x (1 + steps))", "use fewer signals or steps")
     if int(signals) + int(search_starts) + int(power_iterations) == 0:
         raise ParameterError("nothing to measure: give signals, search_starts or power_iterations > 0")
     lo, hi = (float(a) for a in amplitude_range)

@@ -235,6 +235,8 @@ class _Sweeper:
         self.control_period = None if control_period is None else float(control_period)
         self.log_every = max(1, round(log_interval / self.dt))
         self.case = case if paper.is_paper_arm(self.robot) else None
+        if self.case is not None:
+            paper.case(self.case)  # an unknown case is refused here, not turned into rows of nan
         self.measurement, self.friction, self.disturbance = measurement, friction, disturbance
         self.period = self.control_period or self.dt
 

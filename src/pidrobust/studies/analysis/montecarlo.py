@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pidrobust._checks import MAX_RUNS, integer, work_size
 from pidrobust.batch.runner import RunRecord
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
@@ -351,6 +352,8 @@ def monte_carlo(
     pct = tuple(float(p) for p in percentiles)
     if not all(0 <= p <= 100 for p in pct):
         raise ParameterError(f"percentiles must lie in [0, 100], got {list(percentiles)}")
+    samples = integer(samples, "samples", minimum=1)
+    work_size(samples * len(controllers), MAX_RUNS, "the Monte Carlo runs (samples x controllers)", "use fewer samples")
     drawn = draw_samples(plant, samples, distributions, seed)
     gains_of = {}
     limit = math.inf

@@ -199,6 +199,10 @@ def _trial(make_scenario, h: float) -> Trial:
     return Trial(h, True)
 
 
+#: Finest bisection tolerance (relative bracket width): each halving is a simulation.
+MIN_RTOL = 1e-6
+
+
 def bisect_period(make_scenario, guess: float, rtol: float = 0.01, max_expand: int = 8) -> tuple[float, float, list]:
     """Bracket the largest stable period by simulation.
 
@@ -211,8 +215,10 @@ def bisect_period(make_scenario, guess: float, rtol: float = 0.01, max_expand: i
         (lo, hi, trials): lo stable, hi unstable (``inf`` if no divergence up to
         ``guess * 1.5^(max_expand + 1)``), and every trial in order.
     """
-    if not (rtol > 0):
-        raise ParameterError(f"rtol must be > 0, got {rtol!r}")
+    if not (MIN_RTOL <= rtol < 1):
+        raise ParameterError(
+            f"rtol must be in [{MIN_RTOL:g}, 1) (a finer bracket is below what the simulated periods resolve), got {rtol!r}"
+        )
     trials: list[Trial] = []
 
     def run(h):

@@ -18,7 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pidrobust.batch.runner import make_executor, run_scenarios
+from pidrobust._checks import integer, run_steps, scalar
+from pidrobust._files import remove_stale, temporary_dir
+from pidrobust.batch.runner import process_pool, run_scenarios
 from pidrobust.exceptions import ParameterError
 from pidrobust.sim.result import Result
 from pidrobust.studies import paper
@@ -69,6 +71,10 @@ def select_cases(spec: str | Sequence[str] | None) -> tuple[str, ...]:
         else:
             matched = [paper.case(item).key]
         keys.extend(k for k in matched if k not in keys)
+    if not keys:
+        raise ParameterError(
+            f"no paper case selected by {spec!r}; give tables '1,2,3' or case keys {', '.join(c.key for c in paper.CASES)}"
+        )
     return tuple(k for k in (c.key for c in paper.CASES) if k in keys)
 
 
@@ -91,6 +97,8 @@ def run_study(
         progress: called as progress(done, total, label) after each run.
     """
     keys = select_cases(cases)
+    run_steps(duration, dt, "each paper case")  # duration and dt finite and > 0, the run of a bounded size
+    scalar(log_interval, "log_interval [s]", positive=True)
     tasks = [(k, c) for k in keys for c in controllers]
     # validate everything before any long run (bad names, unstable settings)
     for k, c in tasks[: len(controllers)]:
@@ -98,7 +106,7 @@ def run_study(
 
         s = paper.scenario(k, c, duration=duration, dt=dt, log_interval=log_interval)
         check_stability(s, s.control_period or s.dt)
-    jobs = min(os.cpu_count() or 1, len(tasks)) if jobs is None else max(1, int(jobs))
+    jobs = min(os.cpu_count() or 1, len(tasks)) if jobs is None else integer(jobs, "jobs", minimum=1)
     start = time.perf_counter()
     ordered = _by_cost(tasks)
     factories = [
@@ -110,13 +118,9 @@ def run_study(
         if progress:
             progress(done, total, next(labels, ""))
 
-    executor = make_executor(jobs)
-    try:
+    with process_pool(jobs) as executor:
         # one scenario per chunk: a scenario alone takes the compiled step's fastest route
         records = run_scenarios(factories, executor, measure=_keep, progress=report, chunk_size=1)
-    finally:
-        if executor is not None:
-            executor.shutdown()
     results: dict[tuple[str, str], Result] = {}
     for key, record in zip(ordered, records, strict=True):
         if not record.ok:
@@ -535,12 +539,13 @@ def write_report(study: Study, out: str | os.PathLike) -> Path:
     An interrupted run leaves ``out`` as it was (the temporary directory is removed).
     """
     out = prepare_output(out)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    remove_stale(out)  # what a killed run left behind
+    tmp = temporary_dir(out, "tmp")
     old = None
     try:
         _write_report_files(study, tmp)
         if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+            old = temporary_dir(out, "old")
             os.rmdir(old)
             os.replace(out, old)
         os.replace(tmp, out)
