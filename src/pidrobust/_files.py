@@ -74,7 +74,7 @@ def atomic_write(path: str | os.PathLike, write, binary: bool = False) -> None:
     except BaseException as exc:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
-        if isinstance(exc, OSError) and exc.filename == tmp:
+        if isinstance(exc, OSError) and exc.filename in (None, tmp, fd):  # the hidden file: name the target
             raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
         raise
 
