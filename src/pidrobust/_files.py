@@ -102,12 +102,14 @@ def remove_stale(beside: str | os.PathLike) -> list[Path]:
     """Delete the temporary files and folders left beside ``beside`` by runs that were killed
     (those of :func:`atomic_write` and :func:`temporary_dir` whose process no longer runs)."""
     beside = Path(beside)
-    pattern = re.compile(rf"^\.{re.escape(beside.name)}\.(?:[a-z]+-)?(\d+)-")
+    # only our own names: .NAME.tmp-PID-xxxx / .NAME.old-PID-xxxx (folders), .NAME.PID-xxxx.tmp (files)
+    pattern = re.compile(rf"^\.{re.escape(beside.name)}\.(?:(?:tmp|old)-(\d+)-[^/]+|(\d+)-[^/]+\.tmp)$")
     removed = []
     with contextlib.suppress(OSError):
         for entry in beside.parent.iterdir():
             m = pattern.match(entry.name)
-            if m and int(m.group(1)) != os.getpid() and not _running(int(m.group(1))):
+            pid = int(m.group(1) or m.group(2)) if m else None
+            if pid is not None and pid != os.getpid() and not _running(pid):
                 if entry.is_dir() and not entry.is_symlink():
                     shutil.rmtree(entry, ignore_errors=True)
                 else:

@@ -101,5 +101,6 @@ def test_ctrl_c_works_when_started_with_sigint_ignored(tmp_path):
         err = proc.communicate(timeout=20)[1]
     finally:
         proc.kill()
-    assert proc.returncode == 130, err
+    # 130, or ended by SIGINT itself (-2) when the interrupt lands in an import: a shell reports both as 130
+    assert proc.returncode in (130, -signal.SIGINT), err
     assert err.strip().splitlines()[-1] == "pidrobust simulate: interrupted"

@@ -90,10 +90,11 @@ def test_leftovers_of_killed_runs_are_removed(tmp_path):
     pid = int(dead.stdout)
     (tmp_path / f".report.tmp-{pid}-abc").mkdir()
     (tmp_path / f".out.csv.{pid}-xyz.tmp").write_text("x")
+    (tmp_path / f".out.csv.{pid}-backup").write_text("a user's file")  # not one of our names: kept
     mine = temporary_dir(tmp_path / "report")
     remove_stale(tmp_path / "report")
     atomic_write(tmp_path / "out.csv", lambda f: f.write("y"))  # cleans its own name's leftovers
-    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([mine.name, "out.csv"])
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted([mine.name, "out.csv", f".out.csv.{pid}-backup"])
 
 
 def test_a_second_holder_of_the_output_lock_is_refused(tmp_path):

@@ -82,12 +82,16 @@ def _signal_handlers():
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``pidrobust`` with ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    name = " ".join(filter(None, ("pidrobust", args.command, getattr(args, "study", None))))
+    with _signal_handlers():  # from the start: Ctrl-C works even while the commands are imported
+        return _main(argv)
+
+
+def _main(argv: list[str] | None) -> int:
+    name = "pidrobust"
     try:
-        with _signal_handlers():
-            status = int(args.func(args) or 0)
+        args = build_parser().parse_args(argv)
+        name = " ".join(filter(None, ("pidrobust", args.command, getattr(args, "study", None))))
+        status = int(args.func(args) or 0)
     except PidRobustError as exc:
         print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
