@@ -40,12 +40,14 @@ def umask() -> int:
 
 def _target(path: Path) -> Path:
     """The file a write to ``path`` must replace: a symlink's final target; refuses non-regular files."""
-    if path.is_symlink():
-        path = Path(os.path.realpath(path))
-    if path.exists() and not path.is_file():
-        kind = "a directory" if path.is_dir() else "not a regular file (a device, pipe or socket)"
+    try:
+        mode = os.stat(path).st_mode  # follows symlinks: /dev/stdout is judged by what it points to
+    except (FileNotFoundError, NotADirectoryError):
+        mode = None
+    if mode is not None and not stat.S_ISREG(mode):
+        kind = "a directory" if stat.S_ISDIR(mode) else "not a regular file (a device, pipe or socket)"
         raise ParameterError(f"{str(path)!r} is {kind}; give a file name to write")
-    return path
+    return Path(os.path.realpath(path)) if path.is_symlink() else path
 
 
 def atomic_write(path: str | os.PathLike, write, binary: bool = False) -> None:

@@ -130,3 +130,14 @@ def test_a_full_disk_error_names_the_target(tmp_path):
         atomic_write(tmp_path / "x.txt", full)
     assert info.value.filename == str(tmp_path / "x.txt") and info.value.errno == 28
     assert list(tmp_path.iterdir()) == []
+
+
+def test_dev_stdout_on_a_pipe_is_refused_in_one_line():
+    """``/dev/stdout`` (a symlink to a pipe here) is judged by what it points to: refused, not replaced."""
+    code = (
+        "from pidrobust._files import atomic_write\n"
+        "try:\n    atomic_write('/dev/stdout', lambda f: f.write('x'))\n"
+        "except Exception as e:\n    import sys; print(type(e).__name__, e, file=sys.stderr)"
+    )
+    run = subprocess.run([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert run.stdout == "" and run.stderr.startswith("ParameterError '/dev/stdout' is not a regular file")
