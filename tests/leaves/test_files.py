@@ -139,5 +139,5 @@ def test_dev_stdout_on_a_pipe_is_refused_in_one_line():
         "try:\n    atomic_write('/dev/stdout', lambda f: f.write('x'))\n"
         "except Exception as e:\n    import sys; print(type(e).__name__, e, file=sys.stderr)"
     )
-    run = subprocess.run([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert run.stdout == "" and run.stderr.startswith("ParameterError '/dev/stdout' is not a regular file")
