@@ -101,3 +101,22 @@ def test_two_sweeps_cannot_share_one_folder(tmp_path):
     finally:
         holder.kill()
         holder.wait()
+
+
+@pytest.mark.parametrize(
+    "law, message",
+    [
+        (["uniform", 1], "two finite numbers"),
+        (["uniform", 2, 1], "LO <= HI"),
+        (["loguniform", 0, 1], "0 < LO"),
+        (["normal", 0, -1], "STD >= 0"),
+        (["integers", 0, -5], "whole LO < HI"),
+        (["integers", 0, 2.5], "whole LO < HI"),
+        (["choice", []], "at least one value"),
+        (["uniform", "a", 1], "two finite numbers"),
+    ],
+)
+def test_sample_laws_are_checked_before_drawing(law, message):
+    """A sample law with missing, non-numeric or out-of-order arguments is refused by name."""
+    with pytest.raises(ParameterError, match=message):
+        check_sweep(BASE, samples={"payload_kg": law}, n_samples=2)

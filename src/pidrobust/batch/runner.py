@@ -140,8 +140,9 @@ _PR_SET_PDEATHSIG = 1
 
 def _die_with_parent(parent_pid: int) -> None:
     """Worker initializer: SIGKILL when the parent dies (Linux), even by SIGKILL; Ctrl-C is the
-    parent's to handle (the workers would each print a traceback)."""
+    parent's to handle (the workers would each print a traceback); SIGTERM ends a worker quietly."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command's handler (inherited by fork): die quietly
     if sys.platform.startswith("linux"):
         import ctypes
 

@@ -266,14 +266,38 @@ def check_sweep(base, grid=None, samples=None, n_samples=0, seed_=0, chunk_size=
         if not isinstance(values, list | tuple) or not values:
             raise ParameterError(f"grid {key!r} must be a non-empty list of values, got {values!r}")
     for key, law in (samples or {}).items():
-        if not isinstance(law, list | tuple) or not law or law[0] not in _DISTRIBUTIONS:
-            raise ParameterError(
-                f"sample {key!r}: write [distribution, args...] with a distribution in {_DISTRIBUTIONS}"
-            )
+        _check_law(key, law)
     integer(n_samples, "n_samples", minimum=0)
     seed(seed_, "sweep seed")
     if chunk_size is not None:
         integer(chunk_size, "chunk_size", minimum=1)
+
+
+def _check_law(key: str, law) -> None:
+    """A sample law: ``[uniform|loguniform|normal|integers, a, b]`` with numbers in range, or ``[choice, [values]]``."""
+    if not isinstance(law, list | tuple) or not law or law[0] not in _DISTRIBUTIONS:
+        raise ParameterError(f"sample {key!r}: write [distribution, args...] with a distribution in {_DISTRIBUTIONS}")
+    kind, *args = law
+    if kind == "choice":
+        if len(args) != 1 or not isinstance(args[0], list | tuple) or not args[0]:
+            raise ParameterError(f"sample {key!r} = {law!r}: write ['choice', [value, ...]] with at least one value")
+        return
+    usage = {"uniform": "LO, HI", "loguniform": "LO, HI", "normal": "MEAN, STD", "integers": "LO, HI (HI exclusive)"}[
+        kind
+    ]
+    numbers = all(isinstance(a, int | float) and not isinstance(a, bool) and math.isfinite(a) for a in args)
+    if len(args) != 2 or not numbers:
+        raise ParameterError(f"sample {key!r} = {law!r}: write [{kind!r}, {usage}] with two finite numbers")
+    a, b = args
+    valid = {
+        "uniform": a <= b,
+        "loguniform": 0 < a <= b,
+        "normal": b >= 0,
+        "integers": a < b and float(a).is_integer() and float(b).is_integer(),
+    }[kind]
+    if not valid:
+        need = {"uniform": "LO <= HI", "loguniform": "0 < LO <= HI", "normal": "STD >= 0", "integers": "whole LO < HI"}
+        raise ParameterError(f"sample {key!r} = {law!r}: {kind} needs {need[kind]}")
 
 
 def _structure(point: dict) -> str:
