@@ -301,8 +301,19 @@ def _check_law(key: str, law) -> None:
 
 
 def _structure(point: dict) -> str:
-    """What a point's build depends on beyond plain numbers (robot, controller, models, files)."""
-    return json.dumps({k: v for k, v in point.items() if not isinstance(v, int | float)}, sort_keys=True, default=str)
+    """What a point's build depends on beyond plain numbers: the robot, controller, files, and the
+    model names of its specs (``dahl`` of ``dahl:sigma0=..``; their numbers vary from point to point)."""
+
+    def shape(key, value):
+        if key in ("robot", "trajectory") or not isinstance(value, str | list | tuple):
+            return value
+        if isinstance(value, str):
+            return value.split(":", 1)[0]
+        return [shape(key, v) for v in value]
+
+    return json.dumps(
+        {k: shape(k, v) for k, v in point.items() if not isinstance(v, int | float)}, sort_keys=True, default=str
+    )
 
 
 def check_points(points: list[dict]) -> None:
