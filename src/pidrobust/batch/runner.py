@@ -25,7 +25,6 @@ from dataclasses import dataclass
 
 from pidrobust._checks import integer
 from pidrobust.batch.sweep import STATUSES, auto_chunk_size, outcome_status, run_batched, run_chunks
-from pidrobust.exceptions import ParameterError
 from pidrobust.sim.result import TrackingMetrics
 
 __all__ = ["STATUSES", "RunRecord", "make_executor", "process_pool", "run_scenarios", "stop_executor"]
@@ -114,9 +113,7 @@ def run_scenarios(
     """
     items = list(items)
     total = len(items)
-    size = auto_chunk_size(total, executor) if chunk_size is None else int(chunk_size)
-    if size < 1:
-        raise ParameterError(f"chunk_size must be >= 1, got {chunk_size}")
+    size = auto_chunk_size(total, executor) if chunk_size is None else integer(chunk_size, "chunk_size", minimum=1)
     indexed = list(enumerate(items))
     chunks = [indexed[k : k + size] for k in range(0, total, size)]
     records: list = [None] * total

@@ -379,8 +379,7 @@ def run_sweep(
 def _run_sweep(points, executor, chunk_size, out, progress) -> SweepResult:
     if chunk_size is None:
         chunk_size = auto_chunk_size(len(points), executor)
-    if chunk_size < 1:
-        raise ParameterError(f"chunk_size must be >= 1, got {chunk_size}")
+    chunk_size = integer(chunk_size, "chunk_size", minimum=1)
     done: dict[int, dict] = {}
     journal = None
     if out is not None:
