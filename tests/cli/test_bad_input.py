@@ -71,6 +71,11 @@ CASES = {
     "simulate --duration 1e12": (["simulate", "--duration", "1e12"], "more than the limit"),
     "analyze sampling --rtol 1e-300": (["analyze", "sampling", "--rtol", "1e-300", "--gammas", "none"], "rtol"),
     "analyze gamma --gammas 0.01:0.3:1e8": (["analyze", "gamma", "--gammas", "0.01:0.3:100000000"], "gammas"),
+    "analyze gamma --duration 1e9": (
+        ["analyze", "gamma", "--gammas", "0.02", "--duration", "1e9"],
+        "more than the limit",
+    ),
+    "analyze montecarlo --duration 1e9": (["analyze", "montecarlo", "--duration", "1e9"], "more than the limit"),
     "check --samples 1e20": (["check", "--samples", "99999999999999999999"], "--samples"),
     "analyze montecarlo --samples 1e9": (["analyze", "montecarlo", "--samples", "1000000000"], "--samples"),
     "analyze attenuation --signals 1e9": (["analyze", "attenuation", "--signals", "1000000000"], "--signals"),

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pidrobust._checks import run_steps
 from pidrobust.batch.runner import RunRecord, run_scenarios
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
@@ -228,6 +229,7 @@ class _Sweeper:
         else:  # gammas too stiff for this period are reported unstable, not run: dt need not suit them
             control_period = float(control_period)
             self.dt = control_period / math.ceil(control_period / 1e-4 * (1 - 1e-12))
+        run_steps(self.duration, self.dt, "each gamma's run")  # dt finite and > 0, a run that can finish
         if control_period is not None:
             ratio = round(control_period / self.dt)
             if ratio < 1 or abs(ratio * self.dt - control_period) > 1e-9 * control_period:
