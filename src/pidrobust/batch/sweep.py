@@ -371,6 +371,8 @@ def run_sweep(
     if out is None:
         return _run_sweep(points, executor, chunk_size, None, progress)
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ParameterError(f"--out {str(out)!r} is a file; give a folder for the sweep's rows and tables")
     out.mkdir(parents=True, exist_ok=True)
     with output_lock(out / ".lock"):
         return _run_sweep(points, executor, chunk_size, out, progress)
