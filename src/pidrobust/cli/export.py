@@ -97,7 +97,7 @@ def register(sub) -> None:
         "arms other than the paper's) as a ros2_controllers pid_controller parameter file or as JSON / YAML.",
     )
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
-    p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS)
+    p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS, help="control law whose gains to export")
     p.add_argument("--format", default="ros2-control", choices=tuple(FORMATS), help="the file format")
     p.add_argument("--out", default=None, help="the file to write ('-': standard output; default ROBOT-FORMAT.yaml)")
     p.add_argument(

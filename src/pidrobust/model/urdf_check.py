@@ -19,7 +19,7 @@ from pidrobust.exceptions import RobotLoadError
 if TYPE_CHECKING:
     import yourdfpy
 
-__all__ = ["check_joint", "check_link_inertial", "check_urdf_physics"]
+__all__ = ["check_joint", "check_link_inertial", "check_tree", "check_urdf_physics"]
 
 _MOVING_JOINTS = ("revolute", "continuous", "prismatic")
 
@@ -76,6 +76,17 @@ def check_joint(joint: yourdfpy.Joint) -> None:
     """
     if joint.type not in _MOVING_JOINTS:
         return
+    limit = joint.limit
+    if limit is not None and joint.type != "continuous":
+        if limit.lower is not None and limit.upper is not None and limit.lower > limit.upper:
+            raise RobotLoadError(
+                f"joint {joint.name!r}: <limit> lower={limit.lower:g} is above upper={limit.upper:g}; "
+                "swap them or fix the limits"
+            )
+        for key in ("effort", "velocity"):
+            value = getattr(limit, key)
+            if value is not None and value < 0:
+                raise RobotLoadError(f"joint {joint.name!r}: <limit> {key}={value:g} is negative; limits are >= 0")
     axis = np.asarray(joint.axis, dtype=float)  # yourdfpy: (1, 0, 0) when <axis> is absent, as URDF says
     written = " ".join(f"{x:g}" for x in axis.ravel())
     if axis.shape != (3,) or not np.all(np.isfinite(axis)):
@@ -94,3 +105,35 @@ def check_urdf_physics(urdf: yourdfpy.URDF) -> None:
         check_link_inertial(link)
     for joint in urdf.robot.joints:
         check_joint(joint)
+    check_tree(urdf)
+
+
+def check_tree(urdf: yourdfpy.URDF) -> None:
+    """Check that the joints make a tree: each link the child of at most one joint, no loop, one
+    root link (Pinocchio reports these as a missing body). Missing links are left to Pinocchio.
+
+    Raises:
+        RobotLoadError: a link with two parents, a loop, several roots.
+    """
+    links = [link.name for link in urdf.robot.links]
+    parent_link: dict[str, str] = {}
+    parent_joint: dict[str, str] = {}
+    for joint in urdf.robot.joints:
+        if not set(links) >= {joint.parent, joint.child}:
+            return  # a missing link: Pinocchio's parser names it
+        if joint.child in parent_joint:
+            raise RobotLoadError(
+                f"link {joint.child!r} is the child of two joints ({parent_joint[joint.child]!r} and "
+                f"{joint.name!r}); a URDF is a tree"
+            )
+        parent_joint[joint.child], parent_link[joint.child] = joint.name, joint.parent
+    for start in parent_link:
+        seen, link = {start}, start
+        while link in parent_link:
+            link = parent_link[link]
+            if link in seen:
+                raise RobotLoadError(f"the joints form a loop through link {link!r}; a URDF is a tree")
+            seen.add(link)
+    roots = [link for link in links if link not in parent_link]
+    if len(roots) > 1:
+        raise RobotLoadError(f"links {roots} have no parent joint; a URDF has exactly one root link")
