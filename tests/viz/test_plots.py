@@ -71,3 +71,20 @@ def test_figures_saved_by_worker_processes_equal_those_saved_here(run, tmp_path)
     for name in figures:
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "many" / name).read_bytes()
     assert plots._PENDING is None
+
+
+def test_figure_workers_end_quietly_under_a_command_signal_handler(run, tmp_path, capfd):
+    """Forked figure workers do not inherit a command's SIGTERM handler: no traceback at the end."""
+    import signal
+
+    def loud(signum, frame):
+        raise RuntimeError("the command's handler ran in a worker")
+
+    previous = signal.signal(signal.SIGTERM, loud)
+    try:
+        figures = {f"e{k}.png": plots.tracking_error({"a": run}, 0, f"copy {k}") for k in range(4)}
+        plots.save_figures(figures, tmp_path, dpi=50, jobs=2)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(figures)
+    assert "Traceback" not in capfd.readouterr().err

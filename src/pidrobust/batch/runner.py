@@ -17,13 +17,12 @@ from __future__ import annotations
 import contextlib
 import functools
 import os
-import signal
-import sys
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor
 from dataclasses import dataclass
 
 from pidrobust._checks import integer
+from pidrobust._processes import die_with_parent
 from pidrobust.batch.sweep import STATUSES, auto_chunk_size, outcome_status, run_batched, run_chunks
 from pidrobust.sim.result import TrackingMetrics
 
@@ -131,23 +130,6 @@ def run_scenarios(
     return records
 
 
-#: Linux prctl option: the signal a process gets when its parent dies.
-_PR_SET_PDEATHSIG = 1
-
-
-def _die_with_parent(parent_pid: int) -> None:
-    """Worker initializer: SIGKILL when the parent dies (Linux), even by SIGKILL; Ctrl-C is the
-    parent's to handle (the workers would each print a traceback); SIGTERM ends a worker quietly."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command's handler (inherited by fork): die quietly
-    if sys.platform.startswith("linux"):
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
-    if os.getppid() != parent_pid:  # the parent died before the signal was armed
-        os._exit(1)
-
-
 def make_executor(jobs: int | None):
     """None for ``jobs`` in (None, 1) (run in process), else a ProcessPoolExecutor of ``jobs``
     workers that die with this process (Linux ``PR_SET_PDEATHSIG``; start it from the thread that
@@ -163,7 +145,7 @@ def make_executor(jobs: int | None):
         return None
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=jobs, initializer=_die_with_parent, initargs=(os.getpid(),))
+    return ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent, initargs=(os.getpid(),))
 
 
 def stop_executor(executor, interrupted: bool = False) -> None:

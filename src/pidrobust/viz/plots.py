@@ -11,6 +11,8 @@ import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+from pidrobust._processes import die_with_parent
+
 __all__ = ["PRINT_DPI", "error_and_torque", "log_floor", "reference", "save_figures", "tracking_error"]
 
 #: Resolution of saved figures [dots per inch]: a 7-inch-wide figure is 1050 px, enough for print.
@@ -143,8 +145,13 @@ def save_figures(figures: Mapping[str, object], folder, dpi: int = PRINT_DPI, jo
             figures[name].savefig(folder / name, dpi=dpi)
         return
     _PENDING = (figures, folder, dpi)
+    pool = multiprocessing.get_context("fork").Pool(jobs, initializer=die_with_parent, initargs=(os.getpid(),))
     try:
-        with multiprocessing.get_context("fork").Pool(jobs) as pool:
-            pool.map(_save_one, names, chunksize=1)
+        pool.map(_save_one, names, chunksize=1)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
     finally:
+        pool.join()
         _PENDING = None
