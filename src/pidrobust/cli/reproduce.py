@@ -6,6 +6,7 @@ import argparse
 
 from pidrobust.cli.common import Progress
 from pidrobust.studies import paper
+from pidrobust.studies.paper.readings import Grid, describe_reading, parse_horizons, run_readings
 from pidrobust.studies.paper.reproduce import (
     check_claims,
     format_tables,
@@ -22,16 +23,27 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run the paper's cases, print the tables and the claims' verdicts, write the report."""
     out = prepare_output(args.out)
     cases = select_cases(args.cases)
+    horizons = parse_horizons(args.horizons) if args.readings else None
     with Progress() as progress:
         study = run_study(cases, duration=args.duration, dt=args.dt, jobs=args.jobs, progress=progress)
+    readings = None
+    if args.readings:
+        with Progress() as progress:
+            readings = run_readings(Grid(horizons=horizons, cases=cases), jobs=args.jobs, progress=progress)
     print(format_tables(study))
     for claim in check_claims(study):
         paper_verdict = (
             "" if claim.paper_passed is None else f" (published numbers: {'PASS' if claim.paper_passed else 'FAIL'})"
         )
         print(f"[{'PASS' if claim.passed else 'FAIL'}] {claim.text}{paper_verdict}\n       {claim.evidence}")
-    folder = write_report(study, out)
+    if readings is not None:
+        for law in ("computed torque law", "robust PID", "overall"):
+            for r in readings.best(law, 1):
+                print(f"closest reading, {law}: distance {r['distance']:.3g} {describe_reading(r)}")
+    folder = write_report(study, out, readings)
     print(f"\n{len(study.results)} runs in {study.seconds:.1f} s; report: {folder / 'report.html'}")
+    if readings is not None:
+        print(f"readings: {len(readings.outputs)} runs in {readings.seconds:.1f} s; {folder / 'readings.md'}")
     return 0
 
 
@@ -43,4 +55,10 @@ def register(sub) -> None:
     p.add_argument("--duration", type=float, default=paper.DURATION, help="horizon [s]")
     p.add_argument("--dt", type=float, default=paper.DT, help="physics step [s]")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: one per core)")
+    p.add_argument(
+        "--readings",
+        action="store_true",
+        help="also run the cases under every reading of the text and rank them by distance to the tables",
+    )
+    p.add_argument("--horizons", default="10,20,30", help="horizons [s] of --readings (comma separated)")
     p.set_defaults(func=cmd_reproduce)

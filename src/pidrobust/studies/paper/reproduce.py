@@ -395,7 +395,13 @@ def _choices() -> list[tuple[str, str]]:
     ]
 
 
-def _differences(study: Study) -> list[str]:
+def _differences(study: Study, readings=None) -> list[str]:
+    """The report's "Where and why our numbers differ": only what a run measured.
+
+    With ``readings`` (:class:`~pidrobust.studies.paper.readings.Readings`) each explanation
+    names the reading that supports it and its distance to the published tables; without,
+    the measured growth of Eq. 5's error over the horizon and a pointer to the readings study.
+    """
     notes = []
     if "paper-eq5" in study.controllers:
         for k in study.cases:
@@ -404,24 +410,23 @@ def _differences(study: Study) -> list[str]:
             n = len(r.t)
             growth = [float(e[: max(1, n * f // 4)].max()) for f in (1, 2, 4)]
             notes.append(
-                f"{k}, Eq. 5 (u = 0): max|e| over the first quarter / half / whole horizon = "
-                f"{growth[0]:.3g} / {growth[1]:.3g} / {growth[2]:.3g} rad. With u = 0, the reference error "
-                "s = de + kv e + kp ∫e obeys M ds/dt + V s = Td + F (for an exact model): a constant Td makes s, hence e, "
-                "grow, so this law's numbers depend on the horizon, which the paper does not state."
+                f"{k}, Eq. 5 (u = 0), this study's run: max|e| over the first quarter / half / whole horizon = "
+                f"{growth[0]:.3g} / {growth[1]:.3g} / {growth[2]:.3g} rad: this law's error grows with the horizon, "
+                "which the paper does not state."
             )
             break
-    if "robust-pid" in study.controllers:
-        ours = max(float(study.results[(k, "robust-pid")].metrics().max_abs_error.max()) for k in study.cases)
+    if readings is not None:
+        notes += readings.explanations()
         notes.append(
-            f"Robust PID: our largest max|e| is {ours:.3g} rad, below the paper's 0.005-0.019 rad. With Kd ≈ 1342 and "
-            "Ki ≈ 132231 the closed loop is stiff; a fine fixed step (1e-4 s) resolves it. The paper's larger errors are "
-            "consistent with a coarser or variable-step integration, or a different horizon; its claims (the ordering and "
-            "the insensitivity to friction and payload) are what the checks above test."
+            "Details, the five closest readings per law and the distance of every reading: "
+            "[Which reading fits the paper's tables](readings.md) (readings.csv, readings.json, readings.png)."
         )
-    notes.append(
-        "2-norms: the paper's '2 norm' depends on how many samples it sums (not stated). Ours sums samples every "
-        f"{study.settings['log_interval_s']:g} s; values scale as 1/sqrt(interval), so only ratios between rows compare."
-    )
+    else:
+        notes.append(
+            "Which reading of the text (computed-torque law, k = 1/gamma^2 or 1/gamma, where Td applies, horizon, "
+            "initial state, integration, 2-norm sampling) comes closest to the published tables is measured by "
+            "`pidrobust reproduce --readings`; this report was written without it."
+        )
     return notes
 
 
@@ -437,7 +442,7 @@ def _html_table(rows: list[dict], table: int) -> str:
     return f"<table>{head}{''.join(body)}</table>"
 
 
-def _write_report_files(study: Study, folder: Path) -> None:
+def _write_report_files(study: Study, folder: Path, readings=None) -> None:
     rows = table_rows(study)
     claims = check_claims(study)
     (folder / "tables.json").write_text(
@@ -460,7 +465,8 @@ def _write_report_files(study: Study, folder: Path) -> None:
     text_tables = format_tables(study)
     (folder / "tables.txt").write_text(text_tables)
     choices = _choices()
-    differences = _differences(study)
+    differences = _differences(study, readings)
+    readings_html = "" if readings is None else _readings_html(readings, folder)
     md = [
         "# pidrobust: reproduction of the paper\n",
         f"{len(study.results)} runs in {study.seconds:.1f} s.\n",
@@ -498,10 +504,58 @@ figure{{display:inline-block;margin:4px}}img{{max-width:520px}}</style></head><b
 <h2>Claims</h2><table><tr><th>claim</th><th>ours</th><th>published numbers</th><th>evidence</th><th>figure</th></tr>{claim_rows}</table>
 <h2>Tables</h2><p>max |e| [rad]; 2-norm over samples every {study.settings["log_interval_s"]:g} s [rad]; L2 = sqrt(∫e² dt).</p>{tables_html}
 <h2>Interpretation choices</h2><ul>{"".join(f"<li><b>{html.escape(k)}</b>: {html.escape(v)}</li>" for k, v in choices)}</ul>
-<h2>Where and why our numbers differ</h2><ul>{"".join(f"<li>{html.escape(d)}</li>" for d in differences)}</ul>
+<h2>Where and why our numbers differ</h2><ul>{"".join(f"<li>{_note_html(d)}</li>" for d in differences)}</ul>
+{readings_html}
 <h2>Figures</h2>{figs_html}
 </body></html>"""
     (folder / "report.html").write_text(page)
+
+
+def _note_html(text: str) -> str:
+    """A note as HTML: escaped, its Markdown links [text](readings.md) pointing into the page."""
+    import re
+
+    escaped = html.escape(text)
+    return re.sub(r"\[([^\]]+)\]\(readings\.md\)", r"<a href='#readings'>\1</a>", escaped)
+
+
+def _readings_html(readings, folder: Path) -> str:
+    """Write the readings files into ``folder``; their section as HTML (tables, lists, the figure inlined)."""
+    paths = readings.write(folder)
+    out, table = ["<div id='readings'>"], []
+
+    def flush():
+        if table:
+            cells = [[c.strip() for c in row.strip("|").split("|")] for row in table if not set(row) <= set("|-")]
+            head, *body = cells
+            out.append(
+                "<table><tr>"
+                + "".join(f"<th>{html.escape(c)}</th>" for c in head)
+                + "</tr>"
+                + "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>" for r in body)
+                + "</table>"
+            )
+            table.clear()
+
+    for line in readings.section_markdown().splitlines():
+        if line.startswith("|"):
+            table.append(line)
+            continue
+        flush()
+        if line.startswith("### "):
+            out.append(f"<h3>{html.escape(line[4:])}</h3>")
+        elif line.startswith("## "):
+            out.append(f"<h2>{html.escape(line[3:])}</h2>")
+        elif line.startswith("- "):
+            out.append(f"<p>&bull; {html.escape(line[2:]).replace('**', '')}</p>")
+        elif line.strip():
+            out.append(f"<p>{html.escape(line)}</p>")
+    flush()
+    image = base64.b64encode(paths["png"].read_bytes()).decode()
+    out.append(
+        f"<figure><img alt='readings.png' src='data:image/png;base64,{image}'><figcaption>readings.png</figcaption></figure>"
+    )
+    return "".join(out) + "</div>"
 
 
 def _md(text: str) -> str:
@@ -529,8 +583,11 @@ def prepare_output(out: str | os.PathLike) -> Path:
     return out
 
 
-def write_report(study: Study, out: str | os.PathLike) -> Path:
+def write_report(study: Study, out: str | os.PathLike, readings=None) -> Path:
     """Write the report into ``out`` atomically: built in a sibling temporary directory, then swapped in.
+
+    With ``readings`` (:func:`pidrobust.studies.paper.readings.run_readings`) the folder also holds
+    readings.csv / .json / .png / .md and the report's differences are explained from them.
 
     An interrupted run leaves ``out`` as it was (the temporary directory is removed).
     """
@@ -538,7 +595,10 @@ def write_report(study: Study, out: str | os.PathLike) -> Path:
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
     old = None
     try:
-        _write_report_files(study, tmp)
+        if readings is None:
+            _write_report_files(study, tmp)
+        else:
+            _write_report_files(study, tmp, readings)
         if out.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
             os.rmdir(old)
