@@ -33,7 +33,7 @@ def test_every_reading_has_a_row(small):
     """One row per reading and law: the product of the grid's settings (no 'steps' sampling for Euler)."""
     g = SMALL
     per_integrator = {"euler": 2, "rk45": 3}  # samplings
-    combos = sum(per_integrator[i] for i in g.integrators) * len(g.td) * len(g.horizons) * len(g.starts)
+    combos = sum(per_integrator[i] for i in g.integrators) * len(g.td) * len(g.horizons) * len(g.starts) * len(g.joints)
     ct = (len(g.ct_laws) - 1 + len(g.k)) * combos  # hinf carries both k readings
     pid = len(g.k) * combos
     overall = len(g.k) * len(g.ct_laws) * combos
@@ -66,6 +66,7 @@ def test_distance_is_rms_log_ratio_of_direct_runs(small, paper_robot):
         and r["start"] == "on reference"
         and r["integrator"] == "euler"
         and r["sampling"] == 0.05
+        and r["joints"] == "as printed"
     )
     logs = []
     for case in SMALL.cases:
@@ -75,6 +76,26 @@ def test_distance_is_rms_log_ratio_of_direct_runs(small, paper_robot):
             math.log(o / p) for o, p in zip([*m.max_abs_error, *m.norm2], [*published[0], *published[1]], strict=True)
         ]
     assert row["distance"] == pytest.approx(math.sqrt(np.mean(np.square(logs))), rel=1e-12)
+
+
+def test_entries_and_swapped_columns(small):
+    """A reading's entries give back its distance; 'swapped' compares our joint 2 with the published joint 1."""
+    for law in ("computed torque law", "robust PID", "overall"):
+        for row in small.best(law, 3):
+            entries = small.entries(row)
+            logs = [math.log(e["ours"] / e["published"]) for e in entries]
+            assert len(entries) == row["entries"]
+            assert row["distance"] == pytest.approx(math.sqrt(np.mean(np.square(logs))), rel=1e-12)
+    printed = next(r for r in small.rows if r["law"] == "robust PID" and r["joints"] == "as printed")
+    swapped = next(
+        r
+        for r in small.rows
+        if r["law"] == "robust PID"
+        and r["joints"] == "swapped"
+        and all(r[k] == printed[k] for k in ("k", "td", "horizon_s", "start", "integrator", "sampling"))
+    )
+    a, b = small.entries(printed), small.entries(swapped)
+    assert [e["ours"] for e in a[0:2]] == [e["ours"] for e in b[0:2]][::-1]
 
 
 def test_td_reading_changes_case1_only(small):

@@ -20,7 +20,9 @@ A *reading* fixes, for the rows of one law of Tables 1-3:
   ``rk45-tight`` (rtol 1e-6, atol 1e-9), the law evaluated inside the solver
   (:mod:`pidrobust.sim.adaptive`);
 - ``sampling``: the "2 norm" (and max |e|) over samples every 1, 5, 10, 20, 50 or 100 ms, or at
-  the adaptive solver's own ``steps``.
+  the adaptive solver's own ``steps``;
+- ``joints``: the tables' columns "joint angle 1 / 2" ``as printed`` or ``swapped`` (a reading we
+  add: it needs no run, and the robust PID's published joint-1 errors look like our joint 2's).
 
 Distance of a reading: ``sqrt(mean(log(ours / published)^2))`` over the entries the paper
 publishes for that law (max |e| and 2-norm per joint; 24 for the computed-torque rows, 16 for
@@ -75,6 +77,7 @@ CT_LAWS = ("eq5", "classical-exact", "classical-crude", "hinf")
 K_READINGS = ("1/gamma^2", "1/gamma")
 TD_READINGS = ("every case", "where named")
 START_READINGS = ("on reference", "at rest")
+JOINT_READINGS = ("as printed", "swapped")
 INTEGRATORS = ("euler", "rk45", "rk45-tight")
 #: solve_ivp tolerances (rtol, atol) of the adaptive readings.
 TOLERANCES = {"rk45": (1e-3, 1e-6), "rk45-tight": (1e-6, 1e-9)}
@@ -101,6 +104,7 @@ class Grid:
     integrators: tuple[str, ...] = INTEGRATORS
     sampling: tuple[float | str, ...] = (0.001, 0.005, 0.01, 0.02, 0.05, 0.1, "steps")
     cases: tuple[str, ...] = tuple(c.key for c in paper.CASES)
+    joints: tuple[str, ...] = JOINT_READINGS
 
     def __post_init__(self):
         for name, valid in (
@@ -109,6 +113,7 @@ class Grid:
             ("td", TD_READINGS),
             ("starts", START_READINGS),
             ("integrators", INTEGRATORS),
+            ("joints", JOINT_READINGS),
         ):
             values = tuple(getattr(self, name))
             bad = [v for v in values if v not in valid]
@@ -341,15 +346,19 @@ def _metrics(out: RunOutput, horizon: float, sampling) -> tuple[np.ndarray, np.n
     return np.abs(e).max(axis=0), np.sqrt((e**2).sum(axis=0))
 
 
-def _log_ratios(outputs: dict, runs: list[tuple[str, Run]], horizon: float, sampling) -> list[float] | None:
-    """log(ours / published) for every published entry of the (case, run) pairs; None if one is missing."""
+def _log_ratios(
+    outputs: dict, runs: list[tuple[str, Run]], horizon: float, sampling, swapped: bool = False
+) -> list[float] | None:
+    """log(ours / published) for every published entry of the (case, run) pairs (our joints in
+    reverse order when ``swapped``); None if a run is missing or failed."""
     logs: list[float] = []
     for table_key, run in runs:
         m = _metrics(outputs[run], horizon, sampling)
         if m is None:
             return None
         published = PUBLISHED[table_key]
-        for ours, theirs in zip((m[0], m[1]), published, strict=True):
+        ours_pair = (m[0][::-1], m[1][::-1]) if swapped else (m[0], m[1])
+        for ours, theirs in zip(ours_pair, published, strict=True):
             logs += [math.log(max(float(o), 1e-300) / p) for o, p in zip(ours, theirs, strict=True)]
     return logs
 
@@ -388,6 +397,7 @@ class Readings:
             "start": "on reference",
             "integrator": "euler",
             "sampling": paper.LOG_INTERVAL,
+            "joints": "as printed",
         }
         if law == "computed torque law":
             want["k"] = ""
@@ -396,6 +406,27 @@ class Readings:
             return sum(r[k] != v for k, v in want.items())
 
         return min(rows, key=score) if rows else None
+
+    def entries(self, row: dict) -> list[dict]:
+        """The published entries of a reading beside ours: case, quantity (``max|e|`` / ``2-norm``),
+        joint (as published, 1 or 2), ours, published."""
+        out = []
+        for table_key, run in _pairs(self.grid, row):
+            m = _metrics(self.outputs[run], row["horizon_s"], row["sampling"])
+            for qi, quantity in enumerate(("max|e|", "2-norm")):
+                for j in range(2):
+                    ours = None if m is None else float(m[qi][1 - j if row["joints"] == "swapped" else j])
+                    out.append(
+                        {
+                            "case": table_key[0],
+                            "law": table_key[1],
+                            "quantity": quantity,
+                            "joint": j + 1,
+                            "ours": ours,
+                            "published": PUBLISHED[table_key][qi][j],
+                        }
+                    )
+        return out
 
     def best_by_setting(self, law: str, setting: str) -> dict:
         """value -> the best row for ``law`` with that value of ``setting``."""
@@ -418,6 +449,7 @@ class Readings:
         "start",
         "integrator",
         "sampling",
+        "joints",
     )
 
     def to_csv(self, path: str | os.PathLike) -> Path:
@@ -461,6 +493,7 @@ class Readings:
             "tolerances": {k: list(v) for k, v in TOLERANCES.items()},
             "sampling": list(g.sampling),
             "cases": list(g.cases),
+            "joints": list(g.joints),
             "euler_dt_s": {"k = 1/gamma^2 and eq5": paper.DT, "k = 1/gamma": 5e-4, "classical": 1e-3},
             "adaptive_coulomb_smoothing_rad_s": ADAPTIVE_COULOMB_SMOOTHING,
             "runs": len(self.outputs),
@@ -511,8 +544,8 @@ class Readings:
                 continue
             lines += [f"### {law}: the {len(best)} closest readings", ""]
             lines += [
-                "| rank | distance | factor | ct_law | k | Td | horizon [s] | start | integrator | 2-norm sampling |",
-                "|---|---|---|---|---|---|---|---|---|---|",
+                "| rank | distance | factor | ct_law | k | Td | horizon [s] | start | integrator | 2-norm sampling | joints |",
+                "|---|---|---|---|---|---|---|---|---|---|---|",
             ]
             rows = list(best)
             default = self.default_reading(law)
@@ -523,15 +556,31 @@ class Readings:
                 lines.append(
                     f"| {r['rank']}{mark} | {_fmt(r['distance'])} | {_factor(r['distance'])} | {r['ct_law'] or '-'} | "
                     f"{r['k'] or '-'} | {r['td']} | {r['horizon_s']:g} | {r['start']} | {r['integrator']} | "
-                    f"{_sampling(r['sampling'])} |"
+                    f"{_sampling(r['sampling'])} | {r['joints']} |"
                 )
+            lines.append("")
+        for law in (*TABLE_LAWS, OVERALL):
+            best = self.best(law, 1)
+            if not best:
+                continue
+            lines += [
+                f"### {law}: the closest reading's entries, ours (published)",
+                "",
+                "| case | law | max\\|e1\\| | max\\|e2\\| | 2-norm e1 | 2-norm e2 |",
+                "|---|---|---|---|---|---|",
+            ]
+            cells: dict = {}
+            for e in self.entries(best[0]):
+                ours = "-" if e["ours"] is None else f"{e['ours']:.4g}"
+                cells.setdefault((e["case"], e["law"]), []).append(f"{ours} ({e['published']:.4g})")
+            lines += [f"| {c} | {law_name} | " + " | ".join(v) + " |" for (c, law_name), v in cells.items()]
             lines.append("")
         lines += ["### Best distance for each value of each reading", ""]
         for law in (*TABLE_LAWS, OVERALL):
             if not any(r["law"] == law for r in self.rows):
                 continue
             parts = []
-            for setting in ("ct_law", "k", "td", "horizon_s", "start", "integrator", "sampling"):
+            for setting in ("ct_law", "k", "td", "horizon_s", "start", "integrator", "sampling", "joints"):
                 values = self.best_by_setting(law, setting)
                 if len(values) < 2:
                     continue
@@ -568,6 +617,7 @@ class Readings:
                 ("ct_law", "computed-torque law"),
                 ("td", "Td"),
                 ("start", "initial state"),
+                ("joints", "joint columns"),
             ):
                 values = self.best_by_setting(law, setting)
                 if len(values) < 2 or (setting == "k" and all(v == "" for v in values)):
@@ -629,6 +679,8 @@ def describe_reading(r: dict) -> str:
         r["integrator"],
         f"2-norm every {_sampling(r['sampling'])}",
     ]
+    if r["joints"] != "as printed":
+        parts.append("joint columns swapped")
     return "(" + ", ".join(parts) + ")"
 
 
@@ -642,8 +694,28 @@ def _short(r: dict) -> str:
             r["start"],
             r["integrator"],
             _sampling(r["sampling"]),
+            *(["swapped"] if r["joints"] != "as printed" else []),
         ]
     )
+
+
+def _pairs(grid: Grid, row: dict) -> list[tuple[tuple[str, str], Run]]:
+    """The (published row key, Run) pairs a reading's distance is taken over."""
+    pairs = []
+    if row["law"] in ("robust PID", OVERALL):
+        pairs += [
+            ((c, "robust-pid"), Run(c, "robust-pid", row["k"], _td_for(c, row["td"]), row["start"], row["integrator"]))
+            for c in grid.cases
+            if (c, "robust-pid") in PUBLISHED
+        ]
+    if row["law"] in ("computed torque law", OVERALL):
+        k = (row["k"] or None) if row["ct_law"] == "hinf" else None
+        pairs += [
+            ((c, "paper-eq5"), Run(c, row["ct_law"], k, _td_for(c, row["td"]), row["start"], row["integrator"]))
+            for c in grid.cases
+            if (c, "paper-eq5") in PUBLISHED
+        ]
+    return pairs
 
 
 def _rank(grid: Grid, outputs: dict) -> list[dict]:
@@ -659,10 +731,15 @@ def _rank(grid: Grid, outputs: dict) -> list[dict]:
         return [s for s in grid.sampling if s != "steps" or integ != "euler"]
 
     def add(law, ct_law, k, td, horizon, start, integ, sampling, pairs):
-        logs = _log_ratios(outputs, pairs, horizon, sampling) if pairs else None
+        for joints in grid.joints:
+            add_one(law, ct_law, k, td, horizon, start, integ, sampling, pairs, joints)
+
+    def add_one(law, ct_law, k, td, horizon, start, integ, sampling, pairs, joints):
+        logs = _log_ratios(outputs, pairs, horizon, sampling, joints == "swapped") if pairs else None
         distance = math.inf if not logs else math.sqrt(sum(x * x for x in logs) / len(logs))
         rows.append(
             {
+                "joints": joints,
                 "law": law,
                 "ct_law": ct_law,
                 "k": k,
