@@ -87,6 +87,8 @@ TOLERANCES = {"rk45": (1e-3, 1e-6), "rk45-tight": (1e-6, 1e-9)}
 ADAPTIVE_COULOMB_SMOOTHING = 1e-4
 #: The finest uniform sampling [s]: every run logs at this interval.
 FINE = 1e-3
+#: The settings of a reading (the columns of readings.csv besides law, rank, distance, entries).
+SETTINGS = ("ct_law", "k", "td", "horizon_s", "start", "integrator", "sampling", "joints")
 #: The law names of the published rows.
 TABLE_LAWS = {"computed torque law": "paper-eq5", "robust PID": "robust-pid"}
 OVERALL = "overall"
@@ -472,7 +474,8 @@ class Readings:
                     **dataclasses.asdict(o.run),
                     "status": o.status,
                     "message": o.message,
-                    "seconds": o.seconds,
+                    "seconds": round(o.seconds, 3),
+                    "cpu_seconds": round(o.cpu_seconds, 3),
                     "steps": o.steps,
                 }
                 for o in self.outputs.values()
@@ -522,6 +525,30 @@ class Readings:
             ax.set_title(f"{law}: {n} closest readings (red: the default study's)", fontsize=9)
         return fig
 
+    def figure_by_setting(self):
+        """The best distance for each value of each reading, one panel per law: which readings matter."""
+        from pidrobust.viz.plots import _figure
+
+        laws = [law for law in (*TABLE_LAWS, OVERALL) if any(r["law"] == law for r in self.rows)]
+        fig, axes = _figure(1, len(laws), size=(11.0, 4.6))
+        for ax, law in zip(axes[0], laws, strict=True):
+            labels, values = [], []
+            for setting in SETTINGS:
+                best = self.best_by_setting(law, setting)
+                if len(best) < 2:
+                    continue
+                for value, row in best.items():
+                    shown = _sampling(value) if setting == "sampling" else (value if value != "" else "-")
+                    labels.append(f"{setting} = {shown}")
+                    values.append(row["distance"] if math.isfinite(row["distance"]) else np.nan)
+            y = np.arange(len(values))[::-1]
+            ax.plot(values, y, "o", color="tab:blue")
+            ax.set_yticks(y, labels, fontsize=6)
+            ax.grid(axis="x", alpha=0.4)
+            ax.set_xlabel("best distance with this value")
+            ax.set_title(law, fontsize=9)
+        return fig
+
     def section_markdown(self, n: int = 5) -> str:
         """The report section "Which reading fits the paper's tables" (Markdown)."""
         g = self.grid
@@ -566,7 +593,7 @@ class Readings:
             lines += [
                 f"### {law}: the closest reading's entries, ours (published)",
                 "",
-                "| case | law | max\\|e1\\| | max\\|e2\\| | 2-norm e1 | 2-norm e2 |",
+                "| case | published row | max abs e1 | max abs e2 | 2-norm e1 | 2-norm e2 |",
                 "|---|---|---|---|---|---|",
             ]
             cells: dict = {}
@@ -580,7 +607,7 @@ class Readings:
             if not any(r["law"] == law for r in self.rows):
                 continue
             parts = []
-            for setting in ("ct_law", "k", "td", "horizon_s", "start", "integrator", "sampling", "joints"):
+            for setting in SETTINGS:
                 values = self.best_by_setting(law, setting)
                 if len(values) < 2:
                     continue
@@ -620,7 +647,7 @@ class Readings:
                 ("joints", "joint columns"),
             ):
                 values = self.best_by_setting(law, setting)
-                if len(values) < 2 or (setting == "k" and all(v == "" for v in values)):
+                if len(values) < 2 or (setting == "k" and "" in values):  # k: only the hinf rows carry it
                     continue
                 spread = max(r["distance"] for r in values.values()) - min(r["distance"] for r in values.values())
                 listing = ", ".join(
@@ -637,7 +664,7 @@ class Readings:
         return notes
 
     def write(self, out: str | os.PathLike) -> dict[str, Path]:
-        """readings.csv, readings.json, readings.png and readings.md into the directory ``out``."""
+        """readings.csv, readings.json, readings.png, readings_by_setting.png and readings.md into ``out``."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
         paths = {
@@ -645,9 +672,14 @@ class Readings:
             "json": self.to_json(out / "readings.json"),
             "md": out / "readings.md",
             "png": out / "readings.png",
+            "png_by_setting": out / "readings_by_setting.png",
         }
-        paths["md"].write_text(self.section_markdown() + "\n![distance per reading](readings.png)\n")
+        paths["md"].write_text(
+            self.section_markdown()
+            + "\n![distance per reading](readings.png)\n\n![best distance per value of each reading](readings_by_setting.png)\n"
+        )
         self.figure().savefig(paths["png"], dpi=110)
+        self.figure_by_setting().savefig(paths["png_by_setting"], dpi=110)
         return paths
 
 

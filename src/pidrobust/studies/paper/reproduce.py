@@ -419,7 +419,8 @@ def _differences(study: Study, readings=None) -> list[str]:
         notes += readings.explanations()
         notes.append(
             "Details, the five closest readings per law and the distance of every reading: "
-            "[Which reading fits the paper's tables](readings.md) (readings.csv, readings.json, readings.png)."
+            "[Which reading fits the paper's tables](readings.md) (readings.csv, readings.json, readings.png, "
+            "readings_by_setting.png)."
         )
     else:
         notes.append(
@@ -551,10 +552,12 @@ def _readings_html(readings, folder: Path) -> str:
         elif line.strip():
             out.append(f"<p>{html.escape(line)}</p>")
     flush()
-    image = base64.b64encode(paths["png"].read_bytes()).decode()
-    out.append(
-        f"<figure><img alt='readings.png' src='data:image/png;base64,{image}'><figcaption>readings.png</figcaption></figure>"
-    )
+    for key in ("png", "png_by_setting"):
+        image = base64.b64encode(paths[key].read_bytes()).decode()
+        name = paths[key].name
+        out.append(
+            f"<figure><img alt='{name}' src='data:image/png;base64,{image}'><figcaption>{name}</figcaption></figure>"
+        )
     return "".join(out) + "</div>"
 
 
