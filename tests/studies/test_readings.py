@@ -202,3 +202,5 @@ def test_cli_readings_report(tmp_path, capsys):
     assert section.count("distance") >= 2
     assert "id='readings'" in (out / "report.html").read_text()
     assert cli.main(["reproduce", "--readings", "--horizons", "x", "--out", str(out)]) == 2
+    assert cli.main(["reproduce", "--horizons", "10", "--out", str(out)]) == 2
+    assert "add --readings" in capsys.readouterr().err

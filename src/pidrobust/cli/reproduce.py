@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 
 from pidrobust.cli.common import Progress
+from pidrobust.exceptions import ParameterError
 from pidrobust.studies import paper
 from pidrobust.studies.paper.readings import Grid, describe_reading, parse_horizons, run_readings
 from pidrobust.studies.paper.reproduce import (
@@ -23,7 +24,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run the paper's cases, print the tables and the claims' verdicts, write the report."""
     out = prepare_output(args.out)
     cases = select_cases(args.cases)
-    horizons = parse_horizons(args.horizons) if args.readings else None
+    if args.horizons is not None and not args.readings:
+        raise ParameterError("--horizons sets the horizons of --readings; add --readings")
+    horizons = parse_horizons("10,20,30" if args.horizons is None else args.horizons) if args.readings else None
     with Progress() as progress:
         study = run_study(cases, duration=args.duration, dt=args.dt, jobs=args.jobs, progress=progress)
     readings = None
@@ -60,5 +63,5 @@ def register(sub) -> None:
         action="store_true",
         help="also run the cases under every reading of the text and rank them by distance to the tables",
     )
-    p.add_argument("--horizons", default="10,20,30", help="horizons [s] of --readings (comma separated)")
+    p.add_argument("--horizons", default=None, help="horizons [s] of --readings, comma separated (default 10,20,30)")
     p.set_defaults(func=cmd_reproduce)
