@@ -117,17 +117,26 @@ def test_identity_model_is_the_crudest_model():
 
 
 @pytest.mark.parametrize(
-    "law, k", [("classical-exact", None), ("classical-crude", None), ("hinf", "1/gamma"), ("robust-pid", "1/gamma")]
+    "law, k, dt",
+    [
+        ("classical-exact", None, 1e-3),
+        ("classical-crude", None, 1e-3),
+        ("hinf", "1/gamma", 1e-3),
+        ("robust-pid", "1/gamma", 1e-3),
+        ("hinf", "1/gamma^2", 5e-4),
+        ("robust-pid", "1/gamma^2", paper.DT),
+        ("eq5", None, paper.DT),
+    ],
 )
-def test_coarse_euler_step_is_converged(law, k, paper_robot):
-    """Where EULER_DT is above the default study's step the metrics agree with a 5x finer step to 0.5 %."""
-    run = R.Run("case2-static", law, k, "every case", "on reference", "euler")
-    s = R.scenario(run, 2.0)
-    assert s.dt == (5e-4 if k else 1e-3)
-    coarse = simulate(s).metrics()
-    fine = simulate(dataclasses.replace(s, dt=s.dt / 5, log_every=s.log_every * 5)).metrics()
-    np.testing.assert_allclose(coarse.max_abs_error, fine.max_abs_error, rtol=5e-3)
-    np.testing.assert_allclose(coarse.norm2, fine.norm2, rtol=5e-3)
+def test_euler_step_is_converged(law, k, dt, paper_robot):
+    """EULER_DT's step: the metrics agree with a 5x finer step to 1 % (a distance moves by < 0.01)."""
+    for case in ("case2-static", "case3-dahl"):
+        s = R.scenario(R.Run(case, law, k, "every case", "on reference", "euler"), 3.0)
+        assert s.dt == dt
+        coarse = simulate(s).metrics()
+        fine = simulate(dataclasses.replace(s, dt=s.dt / 5, log_every=s.log_every * 5)).metrics()
+        np.testing.assert_allclose(coarse.max_abs_error, fine.max_abs_error, rtol=1e-2)
+        np.testing.assert_allclose(coarse.norm2, fine.norm2, rtol=1e-2)
 
 
 def test_outputs_written_and_consistent(small, tmp_path):

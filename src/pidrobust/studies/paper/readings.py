@@ -15,8 +15,8 @@ A *reading* fixes, for the rows of one law of Tables 1-3:
 - ``horizon`` [s]: 10, 20, 30; ``start``: ``on reference`` (q(0) = q_d(0)) or ``at rest``
   (q(0) = 0, dq(0) = 0);
 - ``integrator``: ``euler`` (our semi-implicit Euler, compiled kernel, at a converged step:
-  2e-4 s for the stiff laws, k = 1/gamma^2, and for Eq. 5, 5e-4 s for k = 1/gamma, 1e-3 s for the
-  classical computed torque, see :func:`EULER_DT`), ``rk45`` (scipy's solve_ivp at its default rtol 1e-3, atol 1e-6) or
+  0.2 ms for Eq. 5 and the robust PID at k = 1/gamma^2 (the default study's), 0.5 ms for the H-infinity
+  law at k = 1/gamma^2, 1 ms for the others, see :func:`EULER_DT`), ``rk45`` (scipy's solve_ivp at its default rtol 1e-3, atol 1e-6) or
   ``rk45-tight`` (rtol 1e-6, atol 1e-9), the law evaluated inside the solver
   (:mod:`pidrobust.sim.adaptive`);
 - ``sampling``: the "2 norm" (and max |e|) over samples every 1, 5, 10, 20, 50 or 100 ms, or at
@@ -171,14 +171,16 @@ def _td_for(case: str, td: str) -> str:
     return td if paper.case(case).table == 1 else "every case"
 
 
-#: Euler's converged step per run [s]: the tables change < 0.5 % against a 5x finer step
-#: (tests/studies/test_readings.py): 1 ms for the classical computed torque, 0.5 ms for the
-#: laws with Eq. 7 at k = 1/gamma, and the default study's 0.2 ms for the stiff laws (k = 1/gamma^2)
-#: and for Eq. 5 (its error grows without bound and is step-sensitive late in the run).
+#: Euler's converged step per run [s]: the tables change < 1 % against a 5x finer step
+#: (tests/studies/test_readings.py; a distance then moves by < 0.01): 1 ms for the classical
+#: computed torque and the laws with Eq. 7 at k = 1/gamma, 0.5 ms for the H-infinity law at
+#: k = 1/gamma^2 (its stability limit is 0.67 ms), and the default study's 0.2 ms for the robust PID
+#: at k = 1/gamma^2 (the default study's reading then gives its Tables exactly) and for Eq. 5 (its
+#: error grows without bound and is step-sensitive late in the run).
 def EULER_DT(run: Run) -> float:  # noqa: N802 - a documented constant-like rule
-    if run.k == "1/gamma^2" or run.law == "eq5":
+    if run.law == "eq5" or (run.law == "robust-pid" and run.k == "1/gamma^2"):
         return paper.DT
-    return 5e-4 if run.k == "1/gamma" else 1e-3
+    return 5e-4 if run.k == "1/gamma^2" else 1e-3
 
 
 def _gamma(k: str) -> float:
@@ -497,7 +499,7 @@ class Readings:
             "sampling": list(g.sampling),
             "cases": list(g.cases),
             "joints": list(g.joints),
-            "euler_dt_s": {"k = 1/gamma^2 and eq5": paper.DT, "k = 1/gamma": 5e-4, "classical": 1e-3},
+            "euler_dt_s": {"eq5, robust PID k = 1/gamma^2": paper.DT, "hinf k = 1/gamma^2": 5e-4, "others": 1e-3},
             "adaptive_coulomb_smoothing_rad_s": ADAPTIVE_COULOMB_SMOOTHING,
             "runs": len(self.outputs),
             "seconds": round(self.seconds, 2),
