@@ -616,7 +616,7 @@ class Readings:
                 parts.append(
                     f"{setting}: "
                     + ", ".join(
-                        f"{_sampling(v) if setting == 'sampling' else v} {_fmt(r['distance'])}"
+                        f"{_sampling(v) if setting == 'sampling' else (v if v != '' else '-')} {_fmt(r['distance'])}"
                         for v, r in values.items()
                     )
                 )
