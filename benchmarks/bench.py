@@ -22,7 +22,8 @@ from __future__ import annotations
 
 import os
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as pidrobust sets it; before Pinocchio loads OpenMP
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # as pidrobust sets them; before Pinocchio loads OpenMP
+os.environ.setdefault("GOMP_SPINCOUNT", "100000")
 
 import argparse
 import json

@@ -17,11 +17,16 @@ This module is the public façade: what the README's examples need.
 
 import os as _os
 
-# Pinocchio's parallel dynamics (abaInParallel / rneaInParallel) use OpenMP. With the default
-# active wait, its idle threads spin between calls and starve the Python thread that runs the
-# rest of the batch step: measured 43k vs 123k scenario-steps/s on 2 cores. The runtime reads
-# this when Pinocchio is first imported; set OMP_WAIT_POLICY yourself to override.
+# Pinocchio's parallel dynamics (abaInParallel / rneaInParallel) use OpenMP (GNU libgomp). With
+# the default active wait its idle threads spin between calls for a long time and starve the
+# Python thread that runs the rest of the batch step (43k vs 123k scenario-steps/s on 2 cores,
+# measured with the NumPy step); with a passive wait and no spinning at all, each of a step's
+# parallel calls pays a thread wake-up (1000 Panda scenarios in 10 groups: 0.30 M/s). A passive
+# wait after a short spin (GOMP_SPINCOUNT = 1e5 iterations, well under a millisecond) bridges the
+# calls within a step and sleeps between steps: 0.42 M/s. The runtime reads these when Pinocchio
+# is first imported; set them yourself to override.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+_os.environ.setdefault("GOMP_SPINCOUNT", "100000")
 
 from pidrobust.batch.sweep import sweep  # noqa: E402
 from pidrobust.control.laws import CONTROLLERS, Controller, make_controller  # noqa: E402
