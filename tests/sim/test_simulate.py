@@ -604,3 +604,15 @@ def test_one_scenario_on_several_threads_at_once_gives_identical_runs(paper_robo
     for run in runs:
         _assert_same_result(run, alone)
     assert json.dumps(scenario.describe(), sort_keys=True) == before
+
+
+def test_progress_climbs_by_chunks_to_the_whole_run():
+    """simulate(progress=...) reports (done, total) physics steps: increasing, ending at total."""
+    from pidrobust import load_robot, make_controller
+    from pidrobust.studies import paper
+
+    calls = []
+    s = Scenario(load_robot("paper"), make_controller("robust-pid"), paper.trajectory(), duration=0.5, dt=1e-4)
+    simulate(s, progress=lambda done, total: calls.append((done, total)))
+    assert calls[0] == (0, 5000) and calls[-1] == (5000, 5000)
+    assert [d for d, _ in calls] == sorted(d for d, _ in calls) and len(calls) > 2

@@ -8,7 +8,7 @@ import json
 
 import numpy as np
 
-from pidrobust.cli.common import format_table, terminal_width
+from pidrobust.cli.common import Progress, format_table, terminal_width
 from pidrobust.exceptions import ParameterError
 
 __all__ = ["check_arm", "register"]
@@ -55,7 +55,13 @@ def cmd_robots(args: argparse.Namespace) -> int:
     from pidrobust.model.arms import list_arms
 
     arms = list_arms()
-    checks = {a.name: check_arm(a.name) for a in arms} if args.check else {}
+    checks = {}
+    if args.check:
+        with Progress() as progress:  # a bar on a terminal, silent otherwise
+            for i, a in enumerate(arms):
+                progress(i, len(arms), f"checking {a.name}")
+                checks[a.name] = check_arm(a.name)
+            progress(len(arms), len(arms), "checked")
     if args.json:
         out = [{**a.to_dict(), **({"check": checks[a.name]} if checks else {})} for a in arms]
         print(json.dumps(out))

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pidrobust.cli.common import (
+    Progress,
     add_armature_option,
     add_deprecated_alias,
     joint_metrics_table,
@@ -102,7 +103,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         for problem in check_limits(scenario.plant, scenario.trajectory, scenario.duration).problems():
             print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
     robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
-    result = simulate(scenario)
+    with Progress() as progress:  # a bar on a terminal, silent otherwise
+        result = simulate(scenario, progress=lambda done, total: progress(done, total, "physics steps"))
     metrics = result.metrics(after=args.metrics_after)
     if args.out:
         path = result.save(args.out)

@@ -268,8 +268,11 @@ def check_stability(s: Scenario, period: float) -> None:
         )
 
 
-def simulate(s: Scenario) -> Result:
+def simulate(s: Scenario, *, progress=None) -> Result:
     """Run one scenario and return its :class:`~pidrobust.sim.result.Result` (a batch of one).
+
+    ``progress``: called as ``progress(done, total)`` [physics steps] after each chunk of steps
+    (e.g. a :class:`pidrobust._text.Progress` bar).
 
     Raises:
         ParameterError / DimensionError: invalid settings (before any step is taken).
@@ -283,7 +286,7 @@ def simulate(s: Scenario) -> Result:
     on several threads at once. A user's controller (a Python subclass of ``Controller``) is
     called once per control tick instead of the compiled law, and keeps its state on itself.
     """
-    return simulate_batch([s], on_error="raise")[0]
+    return simulate_batch([s], on_error="raise", progress=progress)[0]
 
 
 def simulate_batch(
@@ -293,6 +296,7 @@ def simulate_batch(
     threads: int | None = None,
     chunk_steps: int = 2048,
     return_state: bool = False,
+    progress=None,
 ):
     """Advance many scenarios together; each gives the same Result as :func:`simulate` alone.
 
@@ -311,6 +315,7 @@ def simulate_batch(
         threads: C++ threads of Pinocchio's parallel dynamics.
         chunk_steps: physics steps whose references and disturbances are sampled at once.
         return_state: also return the final :class:`State` of the rows that ran.
+        progress: called as ``progress(done, total)`` [physics steps] after each chunk of steps.
 
     Returns:
         One entry per scenario: a Result, or (with ``on_error="return"``) the error that stopped it;
@@ -329,9 +334,9 @@ def simulate_batch(
                 raise
             refused[i] = exc
     if not refused:
-        return _run_batch(scenarios, prepared, on_error, threads, chunk_steps, return_state)
+        return _run_batch(scenarios, prepared, on_error, threads, chunk_steps, return_state, progress)
     kept = [s for i, s in enumerate(scenarios) if i not in refused]
-    results, state = _run_batch(kept, prepared, on_error, threads, chunk_steps, True) if kept else ([], None)
+    results, state = _run_batch(kept, prepared, on_error, threads, chunk_steps, True, progress) if kept else ([], None)
     ran = iter(results)
     out = [refused[i] if i in refused else next(ran) for i in range(len(scenarios))]
     return (out, state) if return_state else out
@@ -400,7 +405,13 @@ def _parameters(scenarios: list[Scenario], limits: list, P: np.ndarray) -> tuple
 
 
 def _run_batch(
-    scenarios: list[Scenario], prepared: list, on_error: str, threads, chunk_steps: int, return_state: bool = False
+    scenarios: list[Scenario],
+    prepared: list,
+    on_error: str,
+    threads,
+    chunk_steps: int,
+    return_state: bool = False,
+    progress=None,
 ) -> list:
     """simulate_batch on validated scenarios (``prepared``: their (timing, torque limit) pairs).
 
@@ -536,6 +547,8 @@ def _run_batch(
     n0 = 0
     last_k = 0
     for n0 in range(0, timing.steps, chunk):
+        if progress is not None:
+            progress(n0, timing.steps)
         n1 = min(n0 + chunk, timing.steps)
         t_chunk = np.arange(n0, n1) * dt
         t_ctrl = t_chunk[::ratio]
@@ -573,6 +586,8 @@ def _run_batch(
             plant_step()
     if python_friction is not None and friction_state:
         S_Z[:] = python_friction.advance(S_V, S_Z, dt)
+    if progress is not None:
+        progress(timing.steps, timing.steps)
     newly = start(timing.steps, n0, KI, G, MS, HS, False)
     if newly:
         diverged(timing.steps, last_k)
