@@ -104,3 +104,25 @@ def test_ctrl_c_works_when_started_with_sigint_ignored(tmp_path):
     # 130, or ended by SIGINT itself (-2) when the interrupt lands in an import: a shell reports both as 130
     assert proc.returncode in (130, -signal.SIGINT), err
     assert err.strip().splitlines()[-1] == "pidrobust simulate: interrupted"
+
+
+def test_an_interrupt_a_library_swallowed_still_reports_interrupted(monkeypatch, capsys):
+    """A Ctrl-C that a library catches and turns into its own error (numba's compiler interrupted
+    in a callback raises RuntimeError) still ends the command with status 130 and one line."""
+    from pidrobust.cli import main as cli_main
+    from pidrobust.cli import simulate as cli_simulate
+
+    def swallowing(args):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)  # the command's handler raises KeyboardInterrupt here ...
+            time.sleep(2)
+        except KeyboardInterrupt:
+            pass  # ... which the library swallows
+        raise RuntimeError("no compiled object yet for <Library 'step'>")
+
+    monkeypatch.setattr(cli_simulate, "cmd_simulate", swallowing)
+    assert cli_main.main(["simulate"]) == 130
+    assert capsys.readouterr().err.strip() == "pidrobust simulate: interrupted"
+    monkeypatch.setattr(cli_simulate, "cmd_simulate", lambda args: (_ for _ in ()).throw(RuntimeError("a bug")))
+    with pytest.raises(RuntimeError, match="a bug"):  # without a signal, an error stays an error
+        cli_main.main(["simulate"])

@@ -62,8 +62,18 @@ class Terminated(BaseException):
     temporary files) before the command exits with status 143."""
 
 
+#: The stop signals received by this command (a library may swallow the exception they raise).
+_RECEIVED: set[int] = set()
+
+
 def _terminate(signum, frame) -> None:
+    _RECEIVED.add(signum)
     raise Terminated
+
+
+def _interrupt(signum, frame) -> None:
+    _RECEIVED.add(signum)
+    raise KeyboardInterrupt
 
 
 @contextlib.contextmanager
@@ -74,7 +84,7 @@ def _signal_handlers():
         yield
         return
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
-    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _terminate)
     try:
         yield
@@ -85,6 +95,7 @@ def _signal_handlers():
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``pidrobust`` with ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
+    _RECEIVED.clear()
     with _signal_handlers():  # from the start: Ctrl-C works even while the commands are imported
         return _main(argv)
 
@@ -108,6 +119,16 @@ def _main(argv: list[str] | None) -> int:
     except Terminated:
         print(f"{name}: terminated", file=sys.stderr)
         return 143
+    except Exception:
+        # a Ctrl-C / SIGTERM that a library caught and turned into an error of its own (numba's
+        # compiler, interrupted inside a callback, raises RuntimeError): report the signal
+        if signal.SIGTERM in _RECEIVED:
+            print(f"{name}: terminated", file=sys.stderr)
+            return 143
+        if signal.SIGINT in _RECEIVED:
+            print(f"{name}: interrupted", file=sys.stderr)
+            return 130
+        raise
     for note in deprecation_notes(args):
         print(note, file=sys.stderr)
     return status
