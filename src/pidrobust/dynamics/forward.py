@@ -167,35 +167,33 @@ class PlantOutputs:
                 self.MS, self.HS = datas[0].M.reshape(1, nv, nv), datas[0].nle.reshape(1, nv)
             else:
                 self.MS, self.HS = List([d.M for d in datas]), List([d.nle for d in datas])
-        self.call = self._specialized()
+        self.calls = self._specialized()
 
     def __call__(self):
         """Make this step's Pinocchio calls on the current q, v, tau; returns (MS, HS)."""
-        self.call()
+        for call in self.calls:
+            call()
         return self.MS, self.HS
 
     def _specialized(self):
-        """The cheapest callable that makes this step's calls (the simulator calls it every step)."""
+        """The cheapest callables that make this step's calls, in order (the simulator calls them
+        every step): one Pinocchio function bound to its arguments per call where one row makes
+        them (no Python frame), else one function that loops over the groups or rows."""
         B, model = self.base.B, self._model
         if self.kind == OUT_ACC and B == 1:  # one C call, no Python frame
             q0, v0, t0 = self._row0
-            return functools.partial(pin.aba, model, self._data, q0, v0, t0, pin.Convention.WORLD)
+            return (functools.partial(pin.aba, model, self._data, q0, v0, t0, pin.Convention.WORLD),)
         if self.kind == OUT_ACC:
 
             def aba_groups():
                 for rows, robot, pool in self.base.groups:
                     self.base.aba(rows, robot, pool, self.q, self.v, self.tau, self._acc)
 
-            return aba_groups
+            return (aba_groups,)
         crba, nle = pin.crba, pin.nonLinearEffects
         if B == 1:
             ((model, data, q0, v0),) = self._rows
-
-            def mass_terms_one():
-                crba(model, data, q0)
-                nle(model, data, q0, v0)
-
-            return mass_terms_one
+            return functools.partial(crba, model, data, q0), functools.partial(nle, model, data, q0, v0)
         rows = self._rows
 
         def mass_terms():
@@ -203,7 +201,7 @@ class PlantOutputs:
                 crba(model, data, qb)
                 nle(model, data, qb, vb)
 
-        return mass_terms
+        return (mass_terms,)
 
 
 class NominalTerms:

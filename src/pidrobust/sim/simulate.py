@@ -521,7 +521,9 @@ def _run_batch(
     logged = np.full(B, timing.samples, dtype=np.int64)
     KI, G, R = ws.KI, ws.G, ws.R
     MS, HS = plant.MS, plant.HS
-    plant_step = plant.call  # the plant's Pinocchio calls, written in place where MS, HS read
+    # the plant's Pinocchio calls (one, or CRBA and nonLinearEffects of one mimic row), written in
+    # place where MS, HS read
+    plant_step, second_call = (*plant.calls, None)[:2]
     S_QM, S_VM, S_MODEL = S[kernel.QM], S[kernel.VM], S[kernel.MODEL]
     nominal_call = nominal.call if nominal is not None else None
     step, start, finish = kernel.step, kernel.start, kernel.finish
@@ -561,11 +563,18 @@ def _run_batch(
         if measuring:
             for i, (s, rng) in enumerate(zip(scenarios, noise_rngs, strict=True)):
                 ws.NZ[0, : len(t_ctrl), i], ws.NZ[1, : len(t_ctrl), i] = s.measurement.draw(rng, len(t_ctrl), nq, nv)
-        if fused:  # one compiled call and the plant's Pinocchio calls per step
+        if fused and second_call is None:  # one compiled call and the plant's Pinocchio call(s) per step
             for n in range(n0, n1):
                 if step(n, n0, KI, G, MS, HS):
                     diverged(n, (n - n0) // ratio)
                 plant_step()
+            continue
+        if fused:  # the same, a mimic plant's two calls (CRBA, nonLinearEffects) made without a Python frame
+            for n in range(n0, n1):
+                if step(n, n0, KI, G, MS, HS):
+                    diverged(n, (n - n0) // ratio)
+                plant_step()
+                second_call()
             continue
         for n in range(n0, n1):  # the kernel's halves around the Python / nominal terms
             if python_friction is not None and friction_state and n > 0:
@@ -584,6 +593,8 @@ def _run_batch(
             if newly:
                 diverged(n, (n - n0) // ratio)
             plant_step()
+            if second_call is not None:
+                second_call()
     if python_friction is not None and friction_state:
         S_Z[:] = python_friction.advance(S_V, S_Z, dt)
     if progress is not None:
