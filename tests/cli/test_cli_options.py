@@ -205,3 +205,9 @@ def test_version_is_the_package_version(capsys):
         main(["--version"])
     assert exit_info.value.code == 0
     assert capsys.readouterr().out.strip() == f"pidrobust {pidrobust.__version__}"
+
+
+def test_a_metrics_window_past_the_run_is_refused_before_running(capsys):
+    """--metrics-after at or beyond --duration exits 2 in one line instead of reporting errors of 0."""
+    code, out, err = run(["simulate", "--duration", "0.05", "--metrics-after", "1"], capsys)
+    assert code == 2 and "--metrics-after" in err and len(err.strip().splitlines()) == 1 and not out

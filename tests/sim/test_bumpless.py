@@ -41,6 +41,8 @@ def test_metrics_after_a_window_drop_the_start(runs):
     np.testing.assert_allclose(late.max_abs_error, np.abs(r.error[r.t >= 0.5]).max(axis=0))
     with pytest.raises(ParameterError, match="start-up window"):
         r.metrics(after=-1.0)
+    with pytest.raises(ParameterError, match="leaves no sample"):  # a window past the end, not metrics of 0
+        r.metrics(after=float(r.t[-1]) + 1.0)
 
 
 def test_generic_path_starts_from_the_same_integral(ur5):

@@ -103,6 +103,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         for problem in check_limits(scenario.plant, scenario.trajectory, scenario.duration).problems():
             print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
     robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
+    if args.metrics_after and args.metrics_after >= duration:  # refused before the run, not after it
+        raise ParameterError(
+            f"--metrics-after {args.metrics_after:g} s is not shorter than the run ({duration:g} s); "
+            "give a start-up window shorter than --duration"
+        )
     with Progress() as progress:  # a bar on a terminal, silent otherwise
         result = simulate(scenario, progress=lambda done, total: progress(done, total, "physics steps"))
     metrics = result.metrics(after=args.metrics_after)

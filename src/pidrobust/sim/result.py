@@ -105,6 +105,12 @@ class Result:
         if not (math.isfinite(after) and after >= 0.0):
             raise ParameterError(f"metrics 'after' must be a start-up window [s] >= 0, got {after!r}")
         keep = self.t >= after - 1e-12
+        if after > 0.0 and not keep.any():
+            last = float(self.t[-1]) if len(self.t) else 0.0
+            raise ParameterError(
+                f"metrics 'after' = {after:g} s leaves no sample: the log ends at t = {last:g} s; "
+                "give a start-up window shorter than the run"
+            )
         e = self.error[keep]
         tau = self.tau[keep]
         n = max(e.shape[0], 1)
