@@ -29,7 +29,11 @@ from numba import njit
 
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.trajectory import SumOfSines
-from pidrobust.sim.kernel import FRICTION_KINDS, LAW_KINDS
+from pidrobust.sim.kernel import (
+    FRICTION_KINDS,
+    LAW_KINDS,
+    _sign,  # the kernel's sgn / tanh smoothing: one definition
+)
 from pidrobust.sim.result import Result
 
 __all__ = ["DIST_GRID", "AdaptiveRun", "arm_coefficients", "simulate_adaptive"]
@@ -107,17 +111,6 @@ def _gravity(th, q1, q2):
     s12, c12 = math.sin(q1 + q2), math.cos(q1 + q2)
     g2 = th[7] * s12 + th[8] * c12
     return th[5] * math.sin(q1) + th[6] * math.cos(q1) + g2, g2
-
-
-@njit(cache=True, error_model="numpy")
-def _sign(x, smoothing):
-    if smoothing > 0.0:
-        return math.tanh(x / smoothing)
-    if x > 0.0:
-        return 1.0
-    if x < 0.0:
-        return -1.0
-    return 0.0
 
 
 @njit(cache=True, error_model="numpy")
