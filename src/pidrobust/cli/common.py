@@ -24,7 +24,6 @@ __all__ = [
     "add_armature_option",
     "add_deprecated_alias",
     "armature",
-    "at_least_one",
     "count",
     "deprecation_notes",
     "float_list",
@@ -32,7 +31,6 @@ __all__ = [
     "joint_metrics_table",
     "joint_numbers",
     "nonnegative_float",
-    "nonnegative_int",
     "number_range",
     "positive_float",
     "terminal_width",
@@ -119,28 +117,6 @@ def count(maximum: int, minimum: int = 1):
 
     parse.__name__ = "count"
     return parse
-
-
-def nonnegative_int(text: str) -> int:
-    """argparse type: an integer >= 0."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
-    return value
-
-
-def at_least_one(text: str) -> int:
-    """argparse type: an integer >= 1 (a count: samples, steps, worker processes)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
-    return value
 
 
 def float_list(text: str) -> list[float]:

@@ -204,13 +204,6 @@ def l2(x: np.ndarray, dt: float) -> float:
     return float(np.sqrt(np.sum(np.square(x)) * dt))
 
 
-def log_space(lo: float, hi: float, n: int) -> np.ndarray:
-    """n log-spaced values from lo to hi (both > 0)."""
-    if not (lo > 0 and hi > 0 and n >= 1):
-        raise ParameterError(f"a log range needs 0 < lo, 0 < hi and n >= 1, got {lo!r}, {hi!r}, {n!r}")
-    return np.geomspace(lo, hi, int(n)) if n > 1 else np.array([float(lo)])
-
-
 #: Most gammas one study simulates.
 MAX_GAMMAS = 10**4
 
