@@ -8,6 +8,8 @@
   umask's permissions; :func:`remove_stale` deletes those of processes that no longer run (a
   run killed by SIGKILL cannot clean up after itself; the next one does).
 - :func:`output_lock` keeps two runs from writing into one output folder at the same time.
+- :func:`check_output` checks an output path before any work, creating nothing: a result is
+  never computed only to be thrown away by a path that cannot be written.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from pathlib import Path
 
 from pidrobust.exceptions import ParameterError
 
-__all__ = ["atomic_write", "output_lock", "remove_stale", "temporary_dir", "umask"]
+__all__ = ["atomic_write", "check_output", "output_lock", "remove_stale", "temporary_dir", "umask"]
 
 
 def umask() -> int:
@@ -50,6 +52,56 @@ def _target(path: Path) -> Path:
     return Path(os.path.realpath(path)) if path.is_symlink() else path
 
 
+def check_output(path: str | os.PathLike, *, folder: bool = False, option: str = "--out", example: str = "out") -> Path:
+    """Check, before any work and creating nothing, that ``path`` can be written: a file
+    (``folder`` False, written by :func:`atomic_write`) or a folder to create or fill.
+    ``example``: a file name the message suggests inside a directory given for a file.
+
+    The path itself must not be of the other kind (a directory given for a file, a file for a
+    folder, a device); the nearest existing ancestor must be a folder (not a file: ``FILE/x.npz``)
+    that this process may write into. ``option`` names the argument in the message.
+
+    Returns:
+        ``path`` as a Path.
+
+    Raises:
+        ParameterError: the first problem, naming the path, why, and what to give instead.
+    """
+    path = Path(path)
+    if str(path) == "":
+        raise ParameterError(f"{option} is empty; give a {'folder' if folder else 'file'} name")
+    try:
+        mode = os.stat(path).st_mode  # follows a symlink: the target is what gets written
+    except (FileNotFoundError, NotADirectoryError):
+        mode = None
+    except OSError as exc:
+        raise ParameterError(f"{option} {str(path)!r} cannot be used: {exc.strerror or exc}") from None
+    if mode is not None:
+        if folder and not stat.S_ISDIR(mode):
+            raise ParameterError(f"{option} {str(path)!r} is a file; give a folder (a new or an existing one)")
+        if not folder and stat.S_ISDIR(mode):
+            raise ParameterError(
+                f"{option} {str(path)!r} is a directory; give a file name, e.g. {str(path / example)!r}"
+            )
+        if not folder and not stat.S_ISREG(mode):
+            raise ParameterError(
+                f"{option} {str(path)!r} is not a regular file (a device, pipe or socket); give a file name"
+            )
+    target = Path(os.path.realpath(path)) if mode is not None and not folder else path.absolute()
+    ancestor = target if folder and mode is not None else target.parent
+    while not os.path.lexists(ancestor) and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    real = Path(os.path.realpath(ancestor))
+    if not real.is_dir():
+        raise ParameterError(
+            f"{option} {str(path)!r} cannot be created: {str(ancestor)!r} is a file, not a folder; "
+            "give a path in a folder"
+        )
+    if not os.access(real, os.W_OK | os.X_OK):
+        raise ParameterError(f"{option} {str(path)!r} cannot be written: folder {str(real)!r} is not writable")
+    return path
+
+
 def atomic_write(path: str | os.PathLike, write, binary: bool = False) -> None:
     """Call ``write(file)`` on a temporary file beside ``path``, then rename it over ``path``.
 
@@ -67,6 +119,8 @@ def atomic_write(path: str | os.PathLike, write, binary: bool = False) -> None:
         mode = stat.S_IMODE(path.stat().st_mode) if path.exists() else 0o666 & ~umask()
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}-", suffix=".tmp")
     except OSError as exc:
+        if exc.errno in (errno.EEXIST, errno.ENOTDIR):  # a file where a folder must be: say which
+            check_output(path, option="the file")
         raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
     try:
         os.fchmod(fd, mode)

@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, known_keys, seed, work_size
-from pidrobust._files import atomic_write, output_lock
+from pidrobust._files import atomic_write, check_output, output_lock
 from pidrobust.exceptions import ParameterError, PidRobustError, SimulationDiverged, UnstableSettingsError
 from pidrobust.sim.simulate import batch_key, simulate_batch
 
@@ -370,9 +370,7 @@ def run_sweep(
         check_points(points)
     if out is None:
         return _run_sweep(points, executor, chunk_size, None, progress)
-    out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ParameterError(f"--out {str(out)!r} is a file; give a folder for the sweep's rows and tables")
+    out = check_output(out, folder=True, option="out (the sweep's folder)")
     out.mkdir(parents=True, exist_ok=True)
     with output_lock(out / ".lock"):
         return _run_sweep(points, executor, chunk_size, out, progress)

@@ -17,6 +17,7 @@ import numpy as np
 from pidrobust.cli.common import (
     Progress,
     add_armature_option,
+    add_output,
     count,
     float_list,
     format_table,
@@ -340,7 +341,7 @@ def _common_options(p, controllers, default_controller, seed=True) -> None:
     )
     if seed:
         p.add_argument("--seed", type=seed_int, default=0, help="seed of the random parts, in [0, 2**64)")
-    p.add_argument("--out", default=None, help="directory for the CSV / JSON tables and the PNG figure")
+    add_output(p, "--out", folder=True, default=None, help="directory for the CSV / JSON tables and the PNG figure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
@@ -434,6 +435,6 @@ def register(sub) -> None:
     )
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the draws, in [0, 2**64)")
     p.add_argument("--jobs", type=count(1024), default=1, help="worker processes (1: in process)")
-    p.add_argument("--out", default=None, help="directory for the CSV / JSON tables and the PNG figure")
+    add_output(p, "--out", folder=True, default=None, help="directory for the CSV / JSON tables and the PNG figure")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_montecarlo)

@@ -22,6 +22,8 @@ __all__ = [
     "Parser",
     "Progress",
     "add_armature_option",
+    "add_output",
+    "check_outputs",
     "add_deprecated_alias",
     "armature",
     "count",
@@ -181,6 +183,39 @@ def add_armature_option(parser: argparse.ArgumentParser) -> None:
         help="rotor inertia reflected at the joints [kg m^2] (plant and model): one value, one per joint "
         "or JOINT=VALUE,...; default the arm's own (SRDF rotor data) or none",
     )
+
+
+# ----------------------------------------------------------------------------- output paths
+#: Attribute of the parsed arguments listing the output options: (dest, option, folder) triples.
+_OUTPUTS = "output_paths"
+
+
+def add_output(
+    parser: argparse.ArgumentParser, *flags: str, folder: bool = False, example: str = "out", **kwargs
+) -> argparse.Action:
+    """``parser.add_argument(*flags, **kwargs)`` for an option naming a file (or, with ``folder``,
+    a folder) the command writes: ``main`` checks it (:func:`check_outputs`) before any work.
+    ``example``: the file name a message suggests when a directory is given for a file."""
+    action = parser.add_argument(*flags, **kwargs)
+    outputs = tuple(parser.get_default(_OUTPUTS) or ())
+    entry = (action.dest, max(action.option_strings, key=len), folder, example)
+    parser.set_defaults(**{_OUTPUTS: (*outputs, entry)})
+    return action
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """Check every output path of the parsed ``args`` (:func:`add_output`, defaults included) with
+    :func:`pidrobust._files.check_output`, before the command does any work.
+
+    Raises:
+        ParameterError: a path that cannot be written, naming the option.
+    """
+    from pidrobust._files import check_output
+
+    for dest, option, folder, example in getattr(args, _OUTPUTS, None) or ():
+        value = getattr(args, dest, None)
+        if value is not None:
+            check_output(value, folder=folder, option=option, example=example)
 
 
 # ----------------------------------------------------------------------------- renamed options

@@ -17,7 +17,7 @@ import sys
 import threading
 
 from pidrobust import __version__
-from pidrobust.cli.common import Parser, deprecation_notes
+from pidrobust.cli.common import Parser, check_outputs, deprecation_notes
 from pidrobust.exceptions import PidRobustError
 
 __all__ = ["COMMAND_MODULES", "build_parser", "main"]
@@ -105,6 +105,7 @@ def _main(argv: list[str] | None) -> int:
     try:
         args = build_parser().parse_args(argv)
         name = " ".join(filter(None, ("pidrobust", args.command, getattr(args, "study", None))))
+        check_outputs(args)  # every output path before any work: no result is computed to be lost
         status = int(args.func(args) or 0)
     except PidRobustError as exc:
         print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from pidrobust._files import output_lock
-from pidrobust.cli.common import Progress, count, positive_float
+from pidrobust.cli.common import Progress, add_output, count, positive_float
 from pidrobust.exceptions import ParameterError
 from pidrobust.studies import paper
 from pidrobust.studies.paper.readings import Grid, describe_reading, parse_horizons, run_readings
@@ -59,7 +59,7 @@ def _reproduce(args: argparse.Namespace, out, cases, horizons) -> int:
 def register(sub) -> None:
     """Add ``pidrobust reproduce`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("reproduce", help="reproduce the paper's Tables 1-3 and Figs. 1-10, with a report")
-    p.add_argument("--out", default="pidrobust-report", help="report directory (replaced atomically)")
+    add_output(p, "--out", folder=True, default="pidrobust-report", help="report directory (replaced atomically)")
     p.add_argument(
         "--cases",
         default=None,

@@ -18,6 +18,7 @@ from pidrobust.cli.common import (
     Progress,
     add_armature_option,
     add_deprecated_alias,
+    add_output,
     joint_metrics_table,
     joint_numbers,
     nonnegative_float,
@@ -206,8 +207,8 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed, default=0, help="seed of random disturbances and noise, in [0, 2**64)")
     p.add_argument("--log-every", type=int, default=None, help="log every N-th step (default: every 10 ms)")
     p.add_argument("--no-stability-check", action="store_true", help="run even if the gains are too stiff for the step")
-    p.add_argument("--out", default=None, help="save the result (.npz, lossless)")
-    p.add_argument("--csv", default=None, help="export the logged signals as CSV")
+    add_output(p, "--out", example="run.npz", default=None, help="save the result (.npz, lossless)")
+    add_output(p, "--csv", example="run.csv", default=None, help="export the logged signals as CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
     add_arm_options(p)
     p.set_defaults(func=cmd_simulate)

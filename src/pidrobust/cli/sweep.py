@@ -7,8 +7,9 @@ import json
 import sys
 from pathlib import Path
 
+from pidrobust._files import check_output
 from pidrobust.batch.sweep import STATUSES, dask_executor, load_spec, sweep
-from pidrobust.cli.common import Progress
+from pidrobust.cli.common import Progress, add_output
 
 __all__ = ["register"]
 
@@ -18,8 +19,10 @@ BAR_WIDTH = 30
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """Run the sweep of ``args.spec`` into ``--out`` (resuming what is there); print the counts."""
-    spec = load_spec(args.spec)
     out = Path(args.out) if args.out else Path(args.spec).with_suffix("")
+    if not args.out:  # the default folder, checked as --out is
+        check_output(out, folder=True, option="the sweep's folder (default of --out)")
+    spec = load_spec(args.spec)
     with Progress(bar_width=BAR_WIDTH) as progress:
         executor, close = dask_executor(args.dask, args.local_cluster)
         try:
@@ -61,7 +64,9 @@ def register(sub) -> None:
     """Add ``pidrobust sweep`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("sweep", help="run a grid / Monte-Carlo sweep described by a TOML file")
     p.add_argument("spec", help="TOML file with [base], [grid], [samples], n_samples, seed, chunk_size")
-    p.add_argument("--out", default=None, help="result directory (default: the spec's name); re-running resumes")
+    add_output(
+        p, "--out", folder=True, default=None, help="result directory (default: the spec's name); re-running resumes"
+    )
     where = p.add_mutually_exclusive_group()
     where.add_argument("--dask", default=None, metavar="ADDRESS", help="a dask.distributed scheduler address")
     where.add_argument(

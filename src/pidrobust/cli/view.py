@@ -15,7 +15,7 @@ import argparse
 import signal
 import time
 
-from pidrobust.cli.common import count, positive_float
+from pidrobust.cli.common import add_output, count, positive_float
 
 __all__ = ["DEFAULT_CASE_DURATION", "register", "run_paper_case"]
 
@@ -43,7 +43,13 @@ def register(subparsers) -> None:
         "--case", metavar="NAME", help="run one of the paper's cases (e.g. case1, case2-dahl) and animate it"
     )
     what.add_argument("--q", type=float, nargs="+", metavar="Q", help="configuration to show [rad or m], nq values")
-    p.add_argument("--html", metavar="FILE", help="write a self-contained HTML file (plays offline) and exit")
+    add_output(
+        p,
+        "--html",
+        example="view.html",
+        metavar="FILE",
+        help="write a self-contained HTML file (plays offline) and exit",
+    )
     p.add_argument(
         "--port", type=count(65535, 0), default=None, help="first port to try (default 7000; the next ones while taken)"
     )
