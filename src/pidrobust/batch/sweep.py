@@ -244,6 +244,10 @@ def sweep(
     return run_sweep(points, executor=executor, chunk_size=chunk_size, out=out, progress=progress)
 
 
+#: The top-level keys of a sweep file besides its sections.
+_TOP_LEVEL = ("n_samples", "seed", "chunk_size")
+
+
 def check_sweep(base, grid=None, samples=None, n_samples=0, seed_=0, chunk_size=64) -> None:
     """Check a sweep's sections before any point is drawn: tables of known scenario keys, grid
     values as non-empty lists, sample laws as ``[distribution, args...]``, ``n_samples`` and ``seed``
@@ -261,7 +265,19 @@ def check_sweep(base, grid=None, samples=None, n_samples=0, seed_=0, chunk_size=
             continue
         if not isinstance(table, dict):
             raise ParameterError(f"sweep section {name!r} must be a table of scenario keys, got {table!r}")
+        top = sorted(set(table) & set(_TOP_LEVEL))
+        if top:  # TOML: a key written after [base] belongs to [base]
+            raise ParameterError(
+                f"{top[0]!r} is a top-level key of a sweep file, not a {name} key: write it before the first "
+                "[section] (in TOML every key after [base] belongs to [base])"
+            )
         known_keys(table, valid, f"{name} key")
+    both = sorted(set(grid or {}) & set(samples or {}))
+    if both:  # the draws would replace every grid value: no grid value would ever run
+        raise ParameterError(
+            f"{both[0]!r} is both in [grid] and in [samples]: a key is either swept over listed values or drawn; "
+            "remove it from one of them"
+        )
     for key, values in (grid or {}).items():
         if not isinstance(values, list | tuple) or not values:
             raise ParameterError(f"grid {key!r} must be a non-empty list of values, got {values!r}")
@@ -384,23 +400,20 @@ def _run_sweep(points, executor, chunk_size, out, progress) -> SweepResult:
     journal = None
     if out is not None:
         fingerprint = hashlib.sha256(json.dumps(points, sort_keys=True, default=str).encode()).hexdigest()
+        files = named_files(points)
         meta = out / "sweep.json"
-        if meta.exists() and json.loads(meta.read_text()).get("fingerprint") != fingerprint:
-            raise ParameterError(f"{str(out)!r} holds a different sweep; choose another --out or delete it")
-        atomic_write(meta, lambda f: json.dump({"fingerprint": fingerprint, "points": len(points)}, f))
         journal = out / "rows.jsonl"
         if journal.exists():
-            text = journal.read_text()
-            if text and not text.endswith("\n"):  # a line cut by an interruption: dropped, its points recomputed
-                text = text[: text.rfind("\n") + 1]
-                with open(journal, "r+") as f:
-                    f.truncate(len(text.encode()))
-            for line in text.splitlines():
-                try:
-                    row = json.loads(line)
-                except json.JSONDecodeError:
-                    continue
-                done[row["index"]] = row
+            done = _read_journal(journal, points)
+        if meta.exists():
+            _check_same_sweep(meta, out, fingerprint, files, resumed=bool(done))
+        elif done:
+            raise ParameterError(
+                f"{str(out)!r} holds rows but no sweep.json (the record of which sweep they belong to); "
+                "choose another out folder or delete this one to start again"
+            )
+        record = {"fingerprint": fingerprint, "points": len(points), "files": files}
+        atomic_write(meta, lambda f: json.dump(record, f))
     todo = [(i, p) for i, p in enumerate(points) if i not in done]
     chunks = [todo[k : k + chunk_size] for k in range(0, len(todo), chunk_size)]
     total = len(points)
@@ -426,6 +439,79 @@ def _run_sweep(points, executor, chunk_size, out, progress) -> SweepResult:
     return result
 
 
+def named_files(points: list[dict]) -> dict[str, str]:
+    """The files the points name (a URDF ``robot``, a ``trajectory`` CSV, any text value that is
+    an existing file), as written in the spec -> the SHA-256 of their content now."""
+    digests: dict[str, str] = {}
+    for point in points:
+        for value in point.values():
+            if isinstance(value, str | os.PathLike) and str(value) not in digests and os.path.isfile(value):
+                digests[str(value)] = hashlib.sha256(Path(value).read_bytes()).hexdigest()
+    return digests
+
+
+def _check_same_sweep(meta: Path, out: Path, fingerprint: str, files: dict, resumed: bool) -> None:
+    """Refuse to resume into ``out`` another sweep, or this one after a file it names changed."""
+    try:
+        record = json.loads(meta.read_text())
+        if not isinstance(record, dict) or not isinstance(record.get("fingerprint"), str):
+            raise ValueError("no fingerprint")
+    except (ValueError, OSError, UnicodeDecodeError) as exc:
+        raise ParameterError(
+            f"{str(meta)!r} is not a readable sweep record ({' '.join(str(exc).split())}): it says which sweep the "
+            f"rows in {str(out)!r} belong to; delete the folder to start again, or choose another out folder"
+        ) from None
+    if record["fingerprint"] != fingerprint:
+        raise ParameterError(f"{str(out)!r} holds a different sweep; choose another out folder or delete it")
+    before = record.get("files")
+    if not resumed or not isinstance(before, dict):  # nothing done yet, or a record from before files were kept
+        return
+    changed = sorted(name for name in set(before) | set(files) if before.get(name) != files.get(name))
+    if changed:
+        raise ParameterError(
+            f"{changed[0]!r}, named by the sweep in {str(out)!r}, changed since its rows were computed: resuming "
+            "would mix results of both; restore the file, or delete the folder (or choose another out folder) "
+            "to run the whole sweep on the new one"
+        )
+
+
+#: The keys of a sweep row (``rows.jsonl``), each required.
+_ROW_KEYS = ("index", "params", "status", "error", "metrics")
+
+
+def _read_journal(journal: Path, points: list[dict]) -> dict[int, dict]:
+    """The rows of ``rows.jsonl`` that belong to ``points``: a line cut by an interruption is
+    removed, and a line that is not a row of this sweep (corrupt, ``{}``, another point's
+    parameters, an index out of range) is dropped: its point runs again."""
+    try:
+        text = journal.read_text(errors="replace")
+    except OSError as exc:
+        raise OSError(exc.errno, exc.strerror or str(exc), str(journal)) from None
+    if text and not text.endswith("\n"):  # a line cut by an interruption: dropped, its points recomputed
+        text = text[: text.rfind("\n") + 1]
+        with open(journal, "r+") as f:
+            f.truncate(len(text.encode()))
+    expected = [json.loads(json.dumps(p, default=str)) for p in points]
+    done: dict[int, dict] = {}
+    for line in text.splitlines():
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if not isinstance(row, dict) or any(k not in row for k in _ROW_KEYS):
+            continue
+        index = row["index"]
+        if (
+            isinstance(index, int)
+            and not isinstance(index, bool)
+            and 0 <= index < len(points)
+            and row["status"] in STATUSES
+            and row["params"] == expected[index]
+        ):
+            done[index] = row
+    return done
+
+
 def load_spec(path: str | os.PathLike) -> dict:
     """Read a sweep file (TOML): ``[base]``, ``[grid]``, ``[samples]``, and ``n_samples``, ``seed``,
     ``chunk_size`` at the top level."""
@@ -440,7 +526,7 @@ def load_spec(path: str | os.PathLike) -> dict:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{str(path)!r} is not valid TOML: {exc}") from None
-    unknown = set(data) - {"base", "grid", "samples", "n_samples", "seed", "chunk_size"}
+    unknown = set(data) - {"base", "grid", "samples", *_TOP_LEVEL}
     if unknown:
         raise ParameterError(
             f"{str(path)!r}: unknown section(s) {sorted(unknown)}; valid: base, grid, samples, "

@@ -188,6 +188,10 @@ def _torque_limit_value(value):
     if isinstance(value, bool | np.bool_):
         raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
     arr = per_joint(value, "scenario key 'torque_limit' [N m]", positive=True)
+    if arr.ndim > 1:
+        raise ParameterError(
+            f"scenario key 'torque_limit' must be a number or a flat list, one per joint, got {value!r}"
+        )
     return float(arr) if arr.ndim == 0 else arr
 
 
@@ -244,7 +248,10 @@ def check_spec(spec: dict) -> dict:
         if spec.get(key) is not None:
             if isinstance(spec[key], bool | str):
                 raise ParameterError(f"scenario key {key!r} must be a number or a list of numbers, got {spec[key]!r}")
-            per_joint(spec[key], f"scenario key {key!r}")
+            if per_joint(spec[key], f"scenario key {key!r}").ndim > 1:
+                raise ParameterError(
+                    f"scenario key {key!r} must be a number or a flat list, one per joint, got {spec[key]!r}"
+                )
     wrong = {k for k in ALL_GAINS if spec.get(k) is not None} - set(GAINS[s["controller"]])
     if wrong:
         raise ParameterError(
