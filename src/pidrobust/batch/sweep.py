@@ -265,7 +265,7 @@ def check_sweep(base, grid=None, samples=None, n_samples=0, seed_=0, chunk_size=
             continue
         if not isinstance(table, dict):
             raise ParameterError(f"sweep section {name!r} must be a table of scenario keys, got {table!r}")
-        top = sorted(set(table) & set(_TOP_LEVEL))
+        top = sorted((set(table) & set(_TOP_LEVEL)) - valid)  # 'seed' is also a scenario key
         if top:  # TOML: a key written after [base] belongs to [base]
             raise ParameterError(
                 f"{top[0]!r} is a top-level key of a sweep file, not a {name} key: write it before the first "
