@@ -133,13 +133,53 @@ def work_size(amount: float, limit: float, what: str, hint: str = "") -> None:
         raise ParameterError(f"{what} would be {float(amount):.3g}, more than the limit {float(limit):.3g}{more}")
 
 
-def run_steps(duration, dt, what: str = "the run") -> int:
+def run_steps(duration, dt, what: str = "the run", hint: str = "use a larger dt or a shorter run") -> int:
     """Physics steps of a run of ``duration`` [s] at step ``dt`` [s] (both checked finite and > 0),
-    refused beyond :data:`MAX_STEPS`."""
+    refused beyond :data:`MAX_STEPS` (the message ends with ``hint``)."""
     duration = scalar(duration, "duration [s]", positive=True)
     dt = scalar(dt, "dt [s]", positive=True)
     steps = duration / dt
-    work_size(
-        steps, MAX_STEPS, f"{what}: {duration:g} s at dt = {dt:g} s: physics steps", "use a larger dt or a shorter run"
-    )
+    work_size(steps, MAX_STEPS, f"{what}: {duration:g} s at dt = {dt:g} s: physics steps", hint)
     return round(steps)
+
+
+def available_memory() -> float:
+    """Memory [bytes] this machine can give a new allocation now: Linux's MemAvailable, else the
+    physical memory (sysconf), else infinity (not known)."""
+    import contextlib
+    import os
+
+    with contextlib.suppress(OSError, ValueError, IndexError):
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    with contextlib.suppress(OSError, ValueError, AttributeError):
+        return float(os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    return float("inf")
+
+
+def size_text(nbytes: float) -> str:
+    """A byte count for people: ``'2.9 TiB'``."""
+    value = float(nbytes)
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if value < 1024 or unit == "PiB":
+            return f"{value:.3g} {unit}"
+        value /= 1024
+    return f"{value:.3g} PiB"
+
+
+def memory(nbytes: float, what: str, hint: str = "") -> None:
+    """Refuse, before allocating, what would not fit in this machine's memory (:func:`available_memory`).
+
+    The message names ``what``, the size asked, the memory there is and ``hint`` (what to change).
+
+    Raises:
+        ParameterError: ``nbytes`` is not finite or exceeds the available memory.
+    """
+    free = available_memory()
+    if not (np.isfinite(float(nbytes)) and nbytes <= free):
+        more = f"; {hint}" if hint else ""
+        raise ParameterError(
+            f"{what} would need {size_text(nbytes)} of memory, more than this machine has free ({size_text(free)}){more}"
+        )

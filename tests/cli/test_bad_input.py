@@ -79,6 +79,15 @@ CASES = {
     "check --samples 1e20": (["check", "--samples", "99999999999999999999"], "--samples"),
     "analyze montecarlo --samples 1e9": (["analyze", "montecarlo", "--samples", "1000000000"], "--samples"),
     "analyze attenuation --signals 1e9": (["analyze", "attenuation", "--signals", "1000000000"], "--signals"),
+    "reproduce --readings --horizons 1e9": (["reproduce", "--readings", "--horizons", "1e9"], "more than the limit"),
+    "reproduce --readings --horizons 1e6": (
+        ["reproduce", "--readings", "--horizons", "1e6"],
+        "give shorter --horizons",
+    ),
+    "reproduce --readings: memory": (
+        ["reproduce", "--readings", "--cases", "case1", "--horizons", "1e5", "--jobs", "1024"],
+        "of memory, more than this machine has free",
+    ),
     # sweeps
     "sweep dt = 0": (["sweep", "{tmp}/dt0.toml", "--out", "{tmp}/o"], "'dt' must be > 0"),
     'sweep n_samples = "four"': (["sweep", "{tmp}/four.toml", "--out", "{tmp}/o"], "n_samples must be an integer"),

@@ -167,3 +167,26 @@ def test_random_disturbance_accepts_a_seed_sequence():
     b = RandomDisturbance(1.0, nv=2, seed=np.random.SeedSequence(5)).values(t)
     np.testing.assert_array_equal(a, b)
     assert np.abs(a).max() <= 1.0
+
+
+def test_random_hold_far_below_the_step_draws_only_the_levels_sampled():
+    """hold = 1e-12 s: the levels at the sampled times are the same rows of the same stream as a
+    dense draw gives, and no 1e12-row array is drawn (issue 23: it asked for 2.9 TiB)."""
+    from pidrobust.plant.disturbance import RandomDisturbance
+
+    d = RandomDisturbance(amplitude=[1.0, 2.0], nv=2, hold=1e-6, seed=7)
+    t = np.arange(0, 200) * 1e-4  # 100 levels between samples: the sparse path
+    dense = np.vstack([d.values(t[k : k + 1]) for k in range(t.size)])  # one sample at a time: dense draws
+    assert np.array_equal(d.values(t), dense)
+    tiny = RandomDisturbance(amplitude=[1.0, 2.0], nv=2, hold=1e-12, seed=7).values(np.arange(0, 2048) * 1e-4)
+    assert tiny.shape == (2048, 2) and np.all(np.abs(tiny) <= [1.0, 2.0])
+    assert len(np.unique(tiny[:, 0])) == 2048  # a fresh level at every sample
+
+
+def test_memory_check_names_the_size():
+    """What would not fit in memory is refused before allocating, with the size in the message."""
+    from pidrobust._checks import memory
+
+    memory(1024, "a small array")
+    with pytest.raises(ParameterError, match="a huge array would need 7.28 TiB of memory, more than this machine"):
+        memory(8 * 10**12, "a huge array")

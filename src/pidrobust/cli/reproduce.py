@@ -8,7 +8,7 @@ from pidrobust._files import output_lock
 from pidrobust.cli.common import Progress, add_output, count, positive_float
 from pidrobust.exceptions import ParameterError
 from pidrobust.studies import paper
-from pidrobust.studies.paper.readings import Grid, describe_reading, parse_horizons, run_readings
+from pidrobust.studies.paper.readings import Grid, check_readings, describe_reading, parse_horizons, run_readings
 from pidrobust.studies.paper.reproduce import (
     check_claims,
     format_tables,
@@ -28,6 +28,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.horizons is not None and not args.readings:
         raise ParameterError("--horizons sets the horizons of --readings; add --readings")
     horizons = parse_horizons("10,20,30" if args.horizons is None else args.horizons) if args.readings else None
+    if horizons is not None:  # the readings' size, before the study runs
+        check_readings(Grid(horizons=horizons, cases=cases), args.jobs)
     with output_lock(out.parent / f".{out.name}.lock"):
         return _reproduce(args, out, cases, horizons)
 

@@ -176,6 +176,20 @@ class RandomDisturbance(Disturbance):
             bits.advance(skip)
         return np.random.Generator(bits)
 
+    def _sparse_levels(self, unique: np.ndarray, nv: int) -> np.ndarray:
+        """Levels ``unique`` (sorted indices), shape (len(unique), nv): the same rows of the same
+        stream as the dense draw, the stream advanced over the levels no sample falls in (a hold
+        of 1e-12 s costs one row per sample, not 1e12 rows per second)."""
+        g = self._generator(0, skip=int(unique[0]) * nv)
+        rows = np.empty((unique.size, nv))
+        position = int(unique[0])
+        for r, k in enumerate(unique.tolist()):
+            if k > position:
+                g.bit_generator.advance((k - position) * nv)
+            rows[r] = g.uniform(-1.0, 1.0, size=nv)
+            position = k + 1
+        return rows
+
     def values(self, t):
         t = np.asarray(t, dtype=float).reshape(-1)
         nv = self.amplitude.shape[0]
@@ -184,6 +198,9 @@ class RandomDisturbance(Disturbance):
             if index.size == 0:
                 return np.zeros((0, nv))
             first, last = int(index.min()), int(index.max())
+            unique = np.unique(index)
+            if last - first + 1 > 4 * unique.size + 64:  # a hold far below the sampling: skip the unused levels
+                return self.amplitude * self._sparse_levels(unique, nv)[np.searchsorted(unique, index)]
             # level k is row k of one row-major stream of draws: draw only the rows this window needs
             levels = self._generator(0, skip=first * nv).uniform(-1.0, 1.0, size=(last - first + 1, nv))
             return self.amplitude * levels[index - first]

@@ -69,6 +69,7 @@ __all__ = [
     "Run",
     "describe_reading",
     "identity_model",
+    "check_readings",
     "parse_horizons",
     "run_readings",
 ]
@@ -830,9 +831,7 @@ def run_readings(
     """
     from pidrobust.batch.runner import make_executor
 
-    runs = runs_of(grid)
-    if not runs:
-        raise ParameterError(f"no published table entry for the cases {list(grid.cases)}")
+    runs, jobs = check_readings(grid, jobs)
     duration = max(grid.horizons)
     # validate before any long run: each law variant's first scenario builds and passes the stability check
     from pidrobust.sim.simulate import check_stability
@@ -843,7 +842,6 @@ def run_readings(
             s = scenario(run, duration)
             check_stability(s, s.dt)
             checked.add((run.law, run.k))
-    jobs = min(os.cpu_count() or 1, len(runs)) if jobs is None else max(1, int(jobs))
     ordered = sorted(runs, key=_cost, reverse=True)
     outputs: dict = {}
     start = time.perf_counter()
@@ -863,6 +861,30 @@ def run_readings(
     outputs = {r: outputs[r] for r in runs}
     failures = [f"{o.run.label}: {o.status}: {o.message}" for o in outputs.values() if o.status != "ok"]
     return Readings(_rank(grid, outputs), outputs, grid, time.perf_counter() - start, jobs, failures)
+
+
+def check_readings(grid: Grid, jobs: int | None = None) -> tuple[list[Run], int]:
+    """The runs of ``grid`` and the worker count (at most one per run), checked before any run:
+    refuses a study that cannot finish or fit in memory, i.e. each run's physics steps
+    (:data:`~pidrobust._checks.MAX_STEPS`), all runs' steps together, and the 1 ms samples
+    [bytes] that the runs in progress (one per worker) hold at once.
+
+    Raises:
+        ParameterError: no published entry for the cases, or too much work / memory.
+    """
+    from pidrobust._checks import MAX_TOTAL_STEPS, memory, run_steps, work_size
+
+    runs = runs_of(grid)
+    if not runs:
+        raise ParameterError(f"no published table entry for the cases {list(grid.cases)}")
+    jobs = min(os.cpu_count() or 1, len(runs)) if jobs is None else max(1, min(int(jobs), len(runs)))
+    duration = max(grid.horizons)
+    hint = "give shorter --horizons"
+    total = sum(run_steps(duration, EULER_DT(run), f"a readings run ({run.label})", hint) for run in runs)
+    work_size(total, MAX_TOTAL_STEPS, "the readings' physics steps in all", hint)
+    samples = duration / FINE + 1  # the log and the error, every 1 ms, of each joint (2) and channel (8)
+    memory(samples * 2 * (1 + 8 * 2) * 8 * jobs, f"{jobs} readings run(s) of {duration:g} s at once", hint)
+    return runs, jobs
 
 
 def parse_horizons(text: str | Sequence[float]) -> tuple[float, ...]:
