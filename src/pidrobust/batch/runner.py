@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 from pidrobust._checks import integer
 from pidrobust._processes import die_with_parent
-from pidrobust.batch.sweep import STATUSES, auto_chunk_size, outcome_status, run_batched, run_chunks
+from pidrobust.batch.sweep import STATUSES, auto_chunk_size, check_executor, outcome_status, run_batched, run_chunks
 from pidrobust.sim.result import TrackingMetrics
 
 __all__ = ["STATUSES", "RunRecord", "make_executor", "process_pool", "run_scenarios", "stop_executor"]
@@ -110,6 +110,7 @@ def run_scenarios(
 
     Diverged and refused runs are recorded (status, message, time), never dropped.
     """
+    check_executor(executor)
     items = list(items)
     total = len(items)
     size = auto_chunk_size(total, executor) if chunk_size is None else integer(chunk_size, "chunk_size", minimum=1)
@@ -130,10 +131,11 @@ def run_scenarios(
     return records
 
 
-def make_executor(jobs: int | None):
+def make_executor(jobs: int | None, work: int | None = None):
     """None for ``jobs`` in (None, 1) (run in process), else a ProcessPoolExecutor of ``jobs``
     workers that die with this process (Linux ``PR_SET_PDEATHSIG``; start it from the thread that
-    lives as long as the pool: the main thread).
+    lives as long as the pool: the main thread). With ``work`` (the number of tasks), no more
+    workers than tasks start (a forked pool starts all its workers at once).
 
     Raises:
         ParameterError: ``jobs`` is not an integer >= 1 (or None).
@@ -141,6 +143,8 @@ def make_executor(jobs: int | None):
     if jobs is None:
         return None
     jobs = integer(jobs, "jobs (worker processes)", minimum=1, maximum=1024)
+    if work is not None:
+        jobs = max(1, min(jobs, int(work)))
     if jobs == 1:
         return None
     from concurrent.futures import ProcessPoolExecutor
@@ -167,10 +171,10 @@ def stop_executor(executor, interrupted: bool = False) -> None:
 
 
 @contextlib.contextmanager
-def process_pool(jobs: int | None):
-    """``with process_pool(jobs) as executor``: :func:`make_executor`, stopped on leaving the block
-    (workers terminated at once if the block raised or was interrupted)."""
-    executor = make_executor(jobs)
+def process_pool(jobs: int | None, work: int | None = None):
+    """``with process_pool(jobs, work) as executor``: :func:`make_executor`, stopped on leaving the
+    block (workers terminated at once if the block raised or was interrupted)."""
+    executor = make_executor(jobs, work)
     try:
         yield executor
     except BaseException:

@@ -137,6 +137,15 @@ def _simulate_group(scenarios: list) -> list:
         return [_simulate_group([sc])[0] for sc in scenarios]
 
 
+def check_executor(executor) -> None:
+    """Refuse an ``executor`` that is neither None nor an Executor (something with ``submit``)."""
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise ParameterError(
+            f"executor must be None (run here) or a concurrent.futures.Executor, e.g. ProcessPoolExecutor() or a "
+            f"Dask client's get_executor(), got {type(executor).__name__} {executor!r:.60}"
+        )
+
+
 def run_chunks(work: Callable, chunks: list, executor: Executor | None, record: Callable) -> None:
     """``record(work(chunk))`` for every chunk, in order here (executor None) or as the executor's workers finish."""
     if executor is None:
@@ -240,6 +249,7 @@ def sweep(
         executor, chunk_size, out, progress: see :func:`run_sweep`.
     """
     check_sweep(base, grid, samples, n_samples, seed, chunk_size)
+    check_executor(executor)
     points = expand_points(base, grid, samples, n_samples, seed)
     return run_sweep(points, executor=executor, chunk_size=chunk_size, out=out, progress=progress)
 
@@ -382,6 +392,7 @@ def run_sweep(
         ParameterError: a bad point (with ``check``), another sweep in ``out``, or another run
             writing to it at the same time (a lock file, ``out/.lock``).
     """
+    check_executor(executor)
     if check:
         check_points(points)
     if out is None:

@@ -288,7 +288,8 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     limit = args.torque_limit
     if isinstance(limit, np.ndarray):  # monte_carlo compares the limit with 'urdf': give it a list
         limit = limit.tolist()
-    with process_pool(args.jobs) as executor, Progress() as progress:
+    work = args.samples * max(1, len(controllers))  # the runs: no more workers than them
+    with process_pool(args.jobs, work=work) as executor, Progress() as progress:
         study = monte_carlo(
             _robot_arg(args),
             args.samples,

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import importlib
 import signal
 import sys
@@ -102,6 +103,7 @@ def main(argv: list[str] | None = None) -> int:
 
 def _main(argv: list[str] | None) -> int:
     name = "pidrobust"
+    args = None
     try:
         args = build_parser().parse_args(argv)
         name = " ".join(filter(None, ("pidrobust", args.command, getattr(args, "study", None))))
@@ -111,8 +113,7 @@ def _main(argv: list[str] | None) -> int:
         print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. an unwritable --out: say which file and why, no traceback
-        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
-        print(f"{name}: error: cannot access{where}: {_one_line(exc.strerror or exc)}", file=sys.stderr)
+        print(f"{name}: error: {_os_error(exc, args)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{name}: interrupted", file=sys.stderr)
@@ -133,6 +134,18 @@ def _main(argv: list[str] | None) -> int:
     for note in deprecation_notes(args):
         print(note, file=sys.stderr)
     return status
+
+
+def _os_error(exc: OSError, args) -> str:
+    """What an OSError means: the file and why; without a file (starting processes or threads
+    under a limit), the reason, and fewer --jobs when the command has that option."""
+    reason = _one_line(exc.strerror or exc)
+    if getattr(exc, "filename", None):
+        return f"cannot access {exc.filename!r}: {reason}"
+    if exc.errno in (errno.EAGAIN, errno.ENOMEM):
+        jobs = "; fewer --jobs may help" if args is not None and hasattr(args, "jobs") else ""
+        return f"cannot start a process or thread (a process or memory limit of this machine): {reason}{jobs}"
+    return reason
 
 
 def _one_line(message) -> str:

@@ -29,7 +29,7 @@ from pidrobust.control.gains import DEFAULT_GAMMA as GAMMA
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
 from pidrobust.control.gains import GAINS, MODEL_FREE
-from pidrobust.exceptions import ParameterError
+from pidrobust.exceptions import DimensionError, ParameterError
 
 
 class Controller:
@@ -59,6 +59,7 @@ class Controller:
         previous = self._integral
         integral = previous + e * self._period if self.uses_integral else previous
         tau = self.torque(q, v, e, de, integral, q_ref, v_ref, a_ref)
+        tau = _checked_torque(self, tau, np.shape(q))
         if self._limit is not None:
             clipped = np.clip(tau, -self._limit, self._limit)
             saturated = clipped != tau
@@ -115,6 +116,28 @@ class Controller:
     def integral(self) -> np.ndarray | None:
         """The current integral of the error [rad s], shape (..., nv)."""
         return self._integral
+
+
+def _checked_torque(law: Controller, tau, shape: tuple) -> np.ndarray:
+    """``tau`` as a float array of ``shape`` (..., nv) [N m], or an error naming the law and the shapes."""
+    try:
+        if tau is None:  # np.asarray(None, float) is nan: a forgotten return, not a torque
+            raise TypeError
+        arr = np.asarray(tau, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(
+            f"{type(law).__name__}.torque() must return joint torques [N m] (numbers), got {tau!r:.60}"
+        ) from None
+    try:
+        broadcast = np.broadcast_shapes(arr.shape, shape)
+    except ValueError:
+        broadcast = None
+    if broadcast != tuple(shape):
+        raise DimensionError(
+            f"{type(law).__name__}.torque() returned shape {arr.shape}; it must return one torque per joint, "
+            f"shape {tuple(shape)} like q"
+        )
+    return arr
 
 
 def _diag(x, nv: int) -> np.ndarray:

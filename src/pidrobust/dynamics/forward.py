@@ -17,8 +17,9 @@ import os
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 from numba.typed import List
+
+from pidrobust._jit import njit
 
 __all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "solve_mass_row"]
 

@@ -25,8 +25,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from pidrobust._jit import njit
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.trajectory import SumOfSines
 from pidrobust.sim.kernel import (

@@ -36,8 +36,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from pidrobust._jit import njit
 from pidrobust.dynamics.forward import OUT_ACC, OUT_MASS, solve_mass_row
 
 __all__ = [

@@ -122,6 +122,8 @@ class Scenario:
 
 
 def _positive(value, name: str) -> float:
+    if isinstance(value, str | bytes | bool | np.bool_):  # float("0.2") would pass, float(True) too
+        raise ParameterError(f"{name} must be a number, got {value!r}")
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -255,7 +257,16 @@ def _mass_matrices(plant: Robot, trajectory: Trajectory, duration: float, sample
 
 
 def check_stability(s: Scenario, period: float) -> None:
-    """Raise UnstableSettingsError when the control period is too long for the gains."""
+    """Raise UnstableSettingsError when the control period is too long for the gains (a
+    ParameterError when the controller cannot say its velocity gain)."""
+    law = type(s.controller)
+    if all(
+        getattr(law, m) is getattr(Controller, m) for m in ("damping_matrix", "damping_matrices", "linear_feedback")
+    ):
+        raise ParameterError(
+            f"the stability check needs {law.__name__}'s velocity gain, and it defines neither damping_matrix(q) "
+            "(N m s/rad, shape (nv, nv)) nor linear_feedback(q): define one, or pass stability_check=False"
+        )
     limit = stability_limit(s.plant, s.controller, s.trajectory, s.duration, s.delay)
     if period >= limit:
         rule = "period * lambda_max(M^-1 D) < 1 (one-period delay)" if s.delay else "period * lambda_max(M^-1 D) < 2"
@@ -323,6 +334,10 @@ def simulate_batch(
     """
     if on_error not in ("raise", "return"):
         raise ParameterError(f"on_error must be 'raise' or 'return', got {on_error!r}")
+    if isinstance(scenarios, Scenario) or not isinstance(scenarios, list | tuple):
+        raise ParameterError(
+            f"simulate_batch takes a list of Scenarios, got {type(scenarios).__name__}; simulate() takes one Scenario"
+        )
     if not scenarios:
         raise ParameterError("simulate_batch needs at least one scenario")
     prepared, refused = [], {}
@@ -639,8 +654,40 @@ class State:
         )
 
 
+def _check_types(s: Scenario) -> None:
+    """Refuse a Scenario field of the wrong type, naming the field and what it takes (before anything reads it)."""
+    from pidrobust._checks import flag
+
+    for name, cls, what in (
+        ("plant", Robot, "a Robot, e.g. pidrobust.load_robot('paper')"),
+        ("controller", Controller, "a Controller, e.g. pidrobust.make_controller('robust-pid')"),
+        ("friction", Friction, "a Friction model (pidrobust.plant.friction), e.g. NoFriction()"),
+        ("disturbance", Disturbance, "a Disturbance (pidrobust.plant.disturbance), e.g. NoDisturbance()"),
+    ):
+        value = getattr(s, name)
+        if not isinstance(value, cls):
+            raise ParameterError(f"Scenario {name} must be {what}, got {type(value).__name__} {value!r:.60}")
+    if not (hasattr(s.trajectory, "sample") and hasattr(s.trajectory, "nq")) or isinstance(s.trajectory, str):
+        raise ParameterError(
+            f"Scenario trajectory must be a reference with sample(t) and nq (pidrobust.model.trajectory), "
+            f"got {type(s.trajectory).__name__} {s.trajectory!r:.60}"
+        )
+    if s.measurement is not None and not isinstance(s.measurement, Measurement):
+        raise ParameterError(f"Scenario measurement must be None or a Measurement, got {type(s.measurement).__name__}")
+    for name in ("delay", "stability_check"):
+        flag(getattr(s, name), f"Scenario {name}")
+    for name in ("divergence_bound", "max_log_bytes"):
+        _positive(getattr(s, name), f"Scenario {name}")
+
+
 def _prepare(s: Scenario):
     """Validate one scenario (before any step); returns its timing and torque limit."""
+    if not isinstance(s, Scenario):
+        raise ParameterError(
+            f"simulate takes a Scenario, got {type(s).__name__} {s!r:.60}; build one with "
+            "Scenario(plant, controller, trajectory, ...) or pidrobust.io.scenario_spec.build_scenario(spec)"
+        )
+    _check_types(s)
     plant = s.plant
     timing = _timing(s)
     if s.trajectory.nq != plant.nq:

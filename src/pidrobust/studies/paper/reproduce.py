@@ -119,7 +119,7 @@ def run_study(
         if progress:
             progress(done, total, next(labels, ""))
 
-    with process_pool(jobs) as executor:
+    with process_pool(jobs, work=len(tasks)) as executor:
         # one scenario per chunk: a scenario alone takes the compiled step's fastest route
         records = run_scenarios(factories, executor, measure=_keep, progress=report, chunk_size=1)
     results: dict[tuple[str, str], Result] = {}
