@@ -13,6 +13,7 @@ import argparse
 import contextlib
 import errno
 import importlib
+import os
 import signal
 import sys
 import threading
@@ -65,16 +66,56 @@ class Terminated(BaseException):
 
 #: The stop signals received by this command (a library may swallow the exception they raise).
 _RECEIVED: set[int] = set()
+#: Seconds after which a stop signal is sent again while the command still runs: the exception
+#: it raised was swallowed (or a finally block hangs). Short inside numba's compiler.
+_AGAIN_S = 2.0
+_AGAIN_IN_COMPILER_S = 0.05
+#: Timers that send a stop signal again; cancelled when the command ends.
+_TIMERS: list[threading.Timer] = []
+_ACTIVE = threading.Event()
+
+
+def _in_compiler(frame) -> bool:
+    """True when the interrupted code is numba's or llvmlite's, whose compiler catches exceptions
+    (a KeyboardInterrupt raised while it types a typed list was swallowed and the sweep ran on)."""
+    while frame is not None:
+        if frame.f_globals.get("__name__", "").startswith(("numba.", "llvmlite.")):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _send_again(signum: int, after: float) -> None:
+    """Send ``signum`` to this process again after ``after`` seconds, unless the command ended."""
+
+    def fire() -> None:
+        if _ACTIVE.is_set():
+            os.kill(os.getpid(), signum)
+
+    timer = threading.Timer(after, fire)
+    timer.daemon = True
+    _TIMERS.append(timer)
+    timer.start()
+
+
+def _stop(signum, frame, exception: type[BaseException]) -> None:
+    """Raise ``exception`` for a stop signal, where it cannot be lost: inside numba's compiler it
+    is raised just after (the signal is sent again in a moment); anywhere else it is raised now,
+    and sent again every few seconds while the command has not ended (a library swallowed it)."""
+    _RECEIVED.add(signum)
+    if _in_compiler(frame):
+        _send_again(signum, _AGAIN_IN_COMPILER_S)
+        return
+    _send_again(signum, _AGAIN_S)
+    raise exception
 
 
 def _terminate(signum, frame) -> None:
-    _RECEIVED.add(signum)
-    raise Terminated
+    _stop(signum, frame, Terminated)
 
 
 def _interrupt(signum, frame) -> None:
-    _RECEIVED.add(signum)
-    raise KeyboardInterrupt
+    _stop(signum, frame, KeyboardInterrupt)
 
 
 @contextlib.contextmanager
@@ -85,11 +126,15 @@ def _signal_handlers():
         yield
         return
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    _ACTIVE.set()
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _terminate)
     try:
         yield
     finally:
+        _ACTIVE.clear()
+        while _TIMERS:
+            _TIMERS.pop().cancel()
         for s, handler in previous.items():
             signal.signal(s, handler)
 
