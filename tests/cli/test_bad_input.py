@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from pidrobust.cli.main import main
+from tests.cli.hints import foreign_options
 
 S = ["simulate", "--duration", "0.05"]
 G = ["analyze", "gamma", "--gammas", "0.02,0.03", "--duration", "0.05"]
@@ -30,6 +31,16 @@ CYCLIC = """<robot name="cyc"><link name="b"/>
 BAD_LIMITS = CYCLIC.replace('<joint name="j3" type="revolute"><parent link="l2"/><child link="l1"/><axis xyz="0 1 0"/>\n'
                             '<limit lower="-3" upper="3" effort="50" velocity="5"/></joint>\n', "").replace(
     'lower="-3" upper="3"', 'lower="3" upper="-3"', 1)  # fmt: skip
+
+#: A two-joint arm whose second link has no mass and no inertia: M(q) is singular.
+MASSLESS = """<robot name="massless"><link name="b"/>
+<joint name="j1" type="revolute"><parent link="b"/><child link="l1"/><axis xyz="0 1 0"/>
+<limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+<link name="l1"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>
+<joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="0 1 0"/>
+<limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+<link name="l2"><inertial><mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
+</robot>"""
 
 #: argv -> a piece of the expected message. ``{tmp}`` is replaced by the test's folder.
 CASES = {
@@ -88,6 +99,16 @@ CASES = {
         ["reproduce", "--readings", "--cases", "case1", "--horizons", "1e5", "--jobs", "1024"],
         "of memory, more than this machine has free",
     ),
+    # hints name the command's options only
+    "simulate unstable: --no-stability-check": ([*S, "--dt", "1e-3"], "--no-stability-check runs it anyway"),
+    "reproduce unstable: no such option": (["reproduce", "--dt", "1e-3"], "stability_check=False runs it anyway"),
+    "simulate massless joint: --lock": ([*S, "--robot", "{tmp}/massless.urdf"], "(--lock j2=0 or --lock-fingers;"),
+    "analyze massless joint: no --lock": ([*G, "--robot", "{tmp}/massless.urdf"], "(lock j2=0 or lock_fingers;"),
+    # a directory or a truncated file is named as such
+    "sweep DIR": (["sweep", "{tmp}"], "is a directory; give the sweep's TOML file"),
+    "view --result DIR": (["view", "--result", "{tmp}", "--html", "{tmp}/v.html"], "is a directory; give a .npz"),
+    "view --result truncated.npz": (["view", "--result", "{tmp}/cut.npz", "--html", "{tmp}/v.html"], "not a pidrobust"),
+    "simulate --robot DIR": ([*S, "--robot", "{tmp}"], "is a directory; give the URDF file in it"),
     # sweeps
     "sweep dt = 0": (["sweep", "{tmp}/dt0.toml", "--out", "{tmp}/o"], "'dt' must be > 0"),
     'sweep n_samples = "four"': (["sweep", "{tmp}/four.toml", "--out", "{tmp}/o"], "n_samples must be an integer"),
@@ -126,6 +147,8 @@ TOML = {
 def files(tmp_path: Path) -> Path:
     (tmp_path / "cyclic.urdf").write_text(CYCLIC)
     (tmp_path / "limits.urdf").write_text(BAD_LIMITS)
+    (tmp_path / "massless.urdf").write_text(MASSLESS)
+    (tmp_path / "cut.npz").write_bytes(b"PK\x03\x04" + bytes(300))  # the start of a zip, cut
     (tmp_path / "late.csv").write_text("t,q1,q2\n" + "".join(f"{2 + 0.1 * i},0,0\n" for i in range(11)))
     for name, text in TOML.items():
         (tmp_path / name).write_text(text.replace("{tmp}", str(tmp_path)))
@@ -146,6 +169,7 @@ def test_bad_input_exits_2_with_one_line(argv, expected, files, capsys):
     assert code == 2, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert expected in err, err
+    assert not foreign_options(argv, err), f"the message names options {argv[0]} does not have: {err}"
     assert seconds < 20
     assert not (files / "o" / "rows.jsonl").exists()  # nothing ran
 

@@ -11,6 +11,7 @@ import pidrobust.sim.simulate as simulate_module
 from pidrobust._files import atomic_write, check_output
 from pidrobust.cli.main import main
 from pidrobust.exceptions import ParameterError
+from tests.cli.hints import foreign_options
 
 S = ["simulate", "--duration", "100"]
 G = ["analyze", "gamma", "--gammas", "0.02,0.03", "--duration", "0.5"]
@@ -63,6 +64,7 @@ def test_bad_output_path_is_refused_before_any_run(argv, expected, tmp, capsys):
     assert code == 2, err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
     assert expected.replace("{tmp}", str(tmp)) in err, err
+    assert not foreign_options(argv, err), err
     assert (tmp / "FILE").read_text() == "not a folder"  # nothing was created or replaced
 
 

@@ -196,3 +196,17 @@ def test_csv_has_header_and_one_exact_row_per_sample(result, tmp_path):
     np.testing.assert_array_equal(table[:, 0], result.t)
     for i, g in enumerate(GROUPS):
         np.testing.assert_array_equal(table[:, 1 + 2 * i : 3 + 2 * i], getattr(result, g), err_msg=g)
+
+
+def test_a_truncated_result_file_is_refused_at_every_length(tmp_path):
+    """A .npz cut at any length (a full disk, an interrupted copy) is a ResultFileError, never a zipfile traceback."""
+    from pidrobust.exceptions import ResultFileError
+    from pidrobust.io.scenario_spec import build_scenario
+    from pidrobust.sim.simulate import simulate
+
+    path = simulate(build_scenario({"duration": 0.05})).save(tmp_path / "run.npz")
+    data = path.read_bytes()
+    for n in sorted({0, 1, 30, len(data) // 3, len(data) // 2, len(data) - 22, len(data) - 1}):
+        (tmp_path / "cut.npz").write_bytes(data[:n])
+        with pytest.raises(ResultFileError, match="not a pidrobust result file"):
+            Result.load(tmp_path / "cut.npz")

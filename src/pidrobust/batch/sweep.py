@@ -531,6 +531,8 @@ def load_spec(path: str | os.PathLike) -> dict:
     except ImportError:  # Python 3.10
         import tomli as tomllib
     path = Path(path)
+    if path.is_dir():
+        raise ParameterError(f"sweep file {str(path)!r} is a directory; give the sweep's TOML file")
     if not path.is_file():
         raise ParameterError(f"sweep file {str(path)!r} does not exist")
     try:

@@ -14,6 +14,7 @@ import contextlib
 import errno
 import importlib
 import os
+import re
 import signal
 import sys
 import threading
@@ -155,7 +156,7 @@ def _main(argv: list[str] | None) -> int:
         check_outputs(args)  # every output path before any work: no result is computed to be lost
         status = int(args.func(args) or 0)
     except PidRobustError as exc:
-        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{name}: error: {_for_command(_one_line(exc), args)}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. an unwritable --out: say which file and why, no traceback
         print(f"{name}: error: {_os_error(exc, args)}", file=sys.stderr)
@@ -191,6 +192,39 @@ def _os_error(exc: OSError, args) -> str:
         jobs = "; fewer --jobs may help" if args is not None and hasattr(args, "jobs") else ""
         return f"cannot start a process or thread (a process or memory limit of this machine): {reason}{jobs}"
     return reason
+
+
+#: A setting as library messages spell it (Python / spec) -> the option of the commands that have
+#: it: a message names an option only where the command has it, else the setting stays as spelled.
+_SETTING_OPTIONS = (
+    (re.compile(r"\bstability_check=False\b"), "--no-stability-check"),
+    (re.compile(r"\block_fingers\b"), "--lock-fingers"),
+    (re.compile(r"\block (?=[\w.-]+=)"), "--lock "),
+)
+
+
+def _options(args) -> set[str]:
+    """The option strings of the command that ``args`` was parsed for (empty when unknown)."""
+    if args is None:
+        return set()
+    parser = build_parser()
+    for word in (getattr(args, "command", None), getattr(args, "study", None)):
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        if not word or not subs or word not in subs[0].choices:
+            break
+        parser = subs[0].choices[word]
+    return {s for a in parser._actions for s in a.option_strings}
+
+
+def _for_command(message: str, args) -> str:
+    """``message`` with each setting (:data:`_SETTING_OPTIONS`) spelled as the command's option, where it has one."""
+    options = None
+    for pattern, option in _SETTING_OPTIONS:
+        if pattern.search(message):
+            options = _options(args) if options is None else options
+            if option.strip() in options:
+                message = pattern.sub(option, message)
+    return message
 
 
 def _one_line(message) -> str:

@@ -207,6 +207,10 @@ def load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool |
             raise RobotLoadError(f"cannot read URDF file {str(path)!r}: {exc}") from None
         model, name = _read_and_build(text, str(path), mimic)
         return Robot(model, Description(name, str(source), text, str(path.resolve()), (str(path.resolve().parent),)))
+    if entry is None and path.is_dir():
+        raise RobotLoadError(
+            f"{str(source)!r} is a directory; give the URDF file in it, URDF text or a registered name"
+        )
     if entry is None and looks_like_path:
         raise RobotLoadError(f"URDF file {str(source)!r} does not exist; check the path")
     names = example_robot_names()
@@ -403,7 +407,7 @@ def check_moving_mass(robot: Robot) -> None:
     if dead:
         raise RobotLoadError(
             f"robot {robot.name!r}: joints {dead} move no mass (their links have zero mass and inertia), so "
-            f"M(q) is singular and the arm cannot be simulated; lock them (--lock {dead[0]}=0 or --lock-fingers, "
+            f"M(q) is singular and the arm cannot be simulated; lock them (lock {dead[0]}=0 or lock_fingers; "
             "Robot.with_locked_joints) or give their links an <inertial>"
         )
     try:

@@ -11,6 +11,7 @@ import csv
 import json
 import math
 import os
+import zipfile
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -152,13 +153,15 @@ class Result:
     def load(cls, path: str | os.PathLike) -> Result:
         """Read a file written by :meth:`save`."""
         path = Path(path)
+        if path.is_dir():
+            raise ResultFileError(f"result file {str(path)!r} is a directory; give a .npz file written by Result.save")
         if not path.is_file():
             raise ResultFileError(f"result file {str(path)!r} does not exist")
         try:
             with np.load(path, allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
                 arrays = {name: np.array(data[name]) for name in ARRAYS}
-        except (OSError, ValueError, KeyError) as exc:
+        except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile) as exc:  # a truncated or foreign file
             raise ResultFileError(
                 f"{str(path)!r} is not a pidrobust result file ({exc}); write one with Result.save"
             ) from None

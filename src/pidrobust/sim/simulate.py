@@ -274,7 +274,7 @@ def check_stability(s: Scenario, period: float) -> None:
             f"control period {period * 1e3:.4g} ms is unstable for {s.controller.name} with these gains "
             f"({rule}; along the reference the largest stable period is {limit * 1e3:.4g} ms). "
             f"Use dt / control_period below {limit * 1e3:.4g} ms, or softer gains (a larger gamma); "
-            "stability_check=False (--no-stability-check) runs it anyway.",
+            "stability_check=False runs it anyway.",
             limit,
         )
 
