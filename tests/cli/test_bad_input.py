@@ -109,6 +109,23 @@ CASES = {
     "view --result DIR": (["view", "--result", "{tmp}", "--html", "{tmp}/v.html"], "is a directory; give a .npz"),
     "view --result truncated.npz": (["view", "--result", "{tmp}/cut.npz", "--html", "{tmp}/v.html"], "not a pidrobust"),
     "simulate --robot DIR": ([*S, "--robot", "{tmp}"], "is a directory; give the URDF file in it"),
+    "simulate random components=1e9": (
+        [*S, "--disturbance", "random:amp=1,bandwidth=9,components=1000000000"],
+        "<= 10000",
+    ),
+    "analyze sampling --periods --substeps": (
+        ["analyze", "sampling", "--periods", "1000000", "--substeps", "10000", "--gammas", "none"],
+        "use fewer periods or substeps",
+    ),
+    "analyze montecarlo 1e5 x 1e4 s": (
+        ["analyze", "montecarlo", "--samples", "100000", "--duration", "1e4"],
+        "Monte Carlo's physics steps in all",
+    ),
+    "simulate log: --log-every": ([*S, "--duration", "1e5", "--log-every", "1"], "use --log-every >= 69"),
+    "analyze attenuation log: no --log-every": (
+        ["analyze", "attenuation", "--duration", "1e5", "--signals", "1"],
+        "use log_every >= 69 or a shorter run",
+    ),
     # sweeps
     "sweep dt = 0": (["sweep", "{tmp}/dt0.toml", "--out", "{tmp}/o"], "'dt' must be > 0"),
     'sweep n_samples = "four"': (["sweep", "{tmp}/four.toml", "--out", "{tmp}/o"], "n_samples must be an integer"),

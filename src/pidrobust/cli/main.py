@@ -200,6 +200,7 @@ _SETTING_OPTIONS = (
     (re.compile(r"\bstability_check=False\b"), "--no-stability-check"),
     (re.compile(r"\block_fingers\b"), "--lock-fingers"),
     (re.compile(r"\block (?=[\w.-]+=)"), "--lock "),
+    (re.compile(r"\blog_every(?= >=)"), "--log-every"),
 )
 
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import as_list, per_joint, scalar
+from pidrobust._checks import as_list, integer, per_joint, scalar
 from pidrobust.exceptions import DimensionError, ParameterError
 
 
@@ -153,8 +153,8 @@ class RandomDisturbance(Disturbance):
         object.__setattr__(self, "hold", scalar(self.hold, "random hold", positive=True))
         if self.bandwidth is not None:
             object.__setattr__(self, "bandwidth", scalar(self.bandwidth, "random bandwidth", positive=True))
-        if int(self.components) < 1:
-            raise ParameterError(f"random components must be >= 1, got {self.components}")
+        # each component is a sinusoid drawn and evaluated at every step: a bounded number
+        object.__setattr__(self, "components", integer(self.components, "random components", minimum=1, maximum=10**4))
         seed = self.seed
         if seed is None:
             if self.rng is None:

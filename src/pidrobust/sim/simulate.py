@@ -704,7 +704,7 @@ def _prepare(s: Scenario):
         fit = math.ceil(timing.steps / max(1, s.max_log_bytes // ((1 + _LOGGED_CHANNELS * plant.nv) * 8)))
         raise ParameterError(
             f"the log would need {bytes_needed / 1e9:.3g} GB ({timing.samples} samples), more than "
-            f"max_log_bytes = {s.max_log_bytes / 1e9:.3g} GB; use log_every >= {fit}"
+            f"max_log_bytes = {s.max_log_bytes / 1e9:.3g} GB; use log_every >= {fit} or a shorter run"
         )
     if s.stability_check:
         check_stability(s, timing.control_period)

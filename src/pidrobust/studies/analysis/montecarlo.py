@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import MAX_RUNS, integer, work_size
+from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, work_size
 from pidrobust.batch.runner import RunRecord
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
@@ -367,6 +367,13 @@ def monte_carlo(
         limit = min(limit, stability_limit(plant, ctrl, trajectory, duration))
         gains_of[c] = tuple(sorted(gains.items()))
     step = float(dt) if dt is not None else _common.stable_step(limit, log_interval)
+    work_size(  # before any point is built or checked
+        samples * len(controllers) * float(duration) / step,
+        MAX_TOTAL_STEPS,
+        f"the Monte Carlo's physics steps in all ({samples} samples x {len(controllers)} controllers, "
+        f"{float(duration):g} s at dt = {step:.3g} s)",
+        "use fewer samples or a shorter duration",
+    )
     log_every = max(1, round(log_interval / step))
     if isinstance(torque_limit, str) and torque_limit == "urdf":
         applied = "urdf" if np.all(plant.effort_limit > 0) else None

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
 from pidrobust.exceptions import ParameterError, SimulationDiverged
 from pidrobust.model.robot import Robot
@@ -405,6 +406,10 @@ def sampling_limit(
     if horizon > duration:
         predicted = stability_limit(plant, ctrl, trajectory, horizon, delay)
     make = _replace(make, horizon=horizon)
+    # the runs near the predicted limit: horizon / (h / substeps) steps each, refused up front
+    run_steps(
+        horizon, predicted / int(substeps), "a sampling run near the predicted limit", "use fewer periods or substeps"
+    )
     refined = refined_period_limit(plant, ctrl, trajectory, horizon, substeps=int(substeps), delay=delay)
     lo, hi, trials = bisect_period(make, predicted, rtol)
     lam, t_lam = inertia_eigenvalue_min(plant, trajectory, horizon)
