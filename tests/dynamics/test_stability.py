@@ -114,3 +114,33 @@ def test_symmetric_fast_path_equals_the_general_eigenproblem():
     general = 2.0 / float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, np.broadcast_to(D, M.shape))))))
     assert stable_period(M, D) == pytest.approx(general, rel=1e-12)
     assert stable_period(M, D, delay=True) == pytest.approx(general / 2, rel=1e-12)
+
+
+def _scale_in_place(robot, factor: float) -> None:
+    """Scale every body's mass and rotational inertia of ``robot.model`` in place."""
+    import pinocchio as pin
+
+    for j in range(1, robot.model.njoints):
+        Y = robot.model.inertias[j]
+        robot.model.inertias[j] = pin.Inertia(Y.mass * factor, Y.lever, Y.inertia * factor)
+
+
+@pytest.mark.xfail(
+    strict=False,
+    reason="issue 22 / 25: the stability pre-check caches M(q) by the Robot object's id, not by the model's content",
+)
+@pytest.mark.parametrize("factor", [0.1, 10.0], ids=["lighter", "heavier"])
+def test_stability_limit_follows_a_model_changed_in_place(factor):
+    """A model changed in place after one check gives the limit of a fresh robot with the same change (issue 23 keeps it)."""
+    import pidrobust
+    from pidrobust.io.scenario_spec import build_scenario
+    from pidrobust.sim.simulate import stability_limit
+
+    s = build_scenario({"duration": 0.5, "robot": "ur5", "gamma": 0.05, "m_hat": 1.0})
+    plant = s.plant.copy()
+    stability_limit(plant, s.controller, s.trajectory, s.duration)  # fills the cache
+    _scale_in_place(plant, factor)
+    fresh = pidrobust.load_robot("ur5")
+    _scale_in_place(fresh, factor)
+    expected = stability_limit(fresh, s.controller, s.trajectory, s.duration)
+    assert stability_limit(plant, s.controller, s.trajectory, s.duration) == pytest.approx(expected, rel=1e-9)
