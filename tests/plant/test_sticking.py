@@ -1,5 +1,7 @@
 """Friction that sticks: within a step friction may stop a joint but never reverse it, at any dt and inertia."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -22,31 +24,111 @@ def _step_rate_flips(v: np.ndarray) -> int:
     return int((flips[1:] & flips[:-1]).sum())
 
 
+def _kernel_rows(model, v, z, inverse_inertia):
+    """The compiled step's arrays for rows of one model: parameters packed, state v, z, FSTICK, then the
+    rows' M^-1 (B, nv, nv) from row N_FIXED on."""
+    B, nv = v.shape
+    G = np.zeros((kernel.N_FIXED + nv, B, nv))
+    G[kernel.N_FIXED :] = np.transpose(inverse_inertia, (1, 0, 2))
+    for slot, value in zip(range(kernel.F0, kernel.F0 + 6), model.kernel_parameters()[1], strict=False):
+        G[slot] = value
+    G[kernel.V], G[kernel.Z] = v, z
+    fkind = kernel.FRICTION_KINDS.index(model.kernel_parameters()[0])
+    G[kernel.FRICTION] = [[kernel._friction_torque(fkind, G, G, b, j) for j in range(nv)] for b in range(B)]
+    G[kernel.FSTICK] = [[kernel._sticking_torque(fkind, G, G, b, j) for j in range(nv)] for b in range(B)]
+    return G, fkind
+
+
 @pytest.mark.parametrize("name", list(MODELS))
 def test_numpy_stick_equals_the_kernels(name, rng):
-    """Friction.stick (NumPy) and the compiled step's _stick give the same end velocity joint by joint."""
+    """Friction.stick (NumPy) and the compiled step's _stick give the same end velocity joint by joint, and
+    Friction.sticking_torque equals the kernel's."""
     model = MODELS[name]
-    S = np.zeros((kernel.N_STATE, 200, 3))
-    S[kernel.V] = rng.choice([-1, 0, 1], (200, 3)) * rng.uniform(0, 2, (200, 3))
-    S[kernel.FRICTION] = rng.uniform(-3, 3, (200, 3))
-    v_new = rng.uniform(-2, 2, (200, 3))
-    expected = model.stick(S[kernel.V], v_new, S[kernel.FRICTION])
-    sticking = kernel.STICKING_KINDS.index(model.sticking)
-    got = np.array([[kernel._stick(sticking, S, b, j, v_new[b, j]) for j in range(3)] for b in range(200)])
-    np.testing.assert_array_equal(got, expected)
-    assert np.any(expected == 0) and np.all((expected == 0) | (expected == v_new))
+    v = rng.choice([-1, 0, 1], (400, 3)) * rng.uniform(0, 2, (400, 3))
+    z = rng.uniform(-1e-4, 1e-4, (400, 3))
+    A = rng.normal(size=(400, 3, 3))
+    im = A @ np.transpose(A, (0, 2, 1)) + 0.1 * np.eye(3)  # M^-1 per row, symmetric positive definite
+    dt = 0.05
+    G, fkind = _kernel_rows(model, v, z, im)
+    np.testing.assert_allclose(G[kernel.FSTICK], model.sticking_torque(v, z), rtol=1e-12, atol=1e-12)
+    v_new = v + rng.uniform(-2, 2, (400, 3))
+    expected = model.stick(v, v_new, G[kernel.FSTICK], im, dt)
+    got = v_new.copy()
+    for b in range(400):
+        kernel._stick_row(fkind, G, kernel.N_FIXED, b, got[b], dt)
+    np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12)
+    assert np.any(got == 0)
+    stopped = (v_new != got).any(axis=1)
+    # rows where nothing stopped keep v_new; a stopped joint ends exactly at rest
+    np.testing.assert_array_equal(got[~stopped], v_new[~stopped])
 
 
-def test_stick_never_reverses_against_friction_and_leaves_the_rest(rng):
-    """Where friction opposes v and the step would reverse it, the joint ends at rest; elsewhere v_new stands."""
-    model = MODELS["static"]
-    v = rng.uniform(-1, 1, 5000)
-    F = model.torque(v, None)
-    v_new = rng.uniform(-1, 1, 5000)
-    out = model.stick(v, v_new, F)
-    assert np.all(out * v >= 0)
-    np.testing.assert_array_equal(out[v * v_new > 0], v_new[v * v_new > 0])
-    np.testing.assert_array_equal(Dahl().stick(v, v_new, F), v_new)  # Dahl (the paper's) is left as it is
+
+def test_friction_stops_what_it_reverses_and_lets_the_drive_reverse(rng):
+    """A reversal that the Coulomb torque makes ends at rest; one the drive makes (the velocity without
+    friction reverses too) passes through zero; without reversal v_new stands; never a reversal against v
+    that friction caused."""
+    model = ViscousCoulomb(viscous=0.0, coulomb=1.0)
+    v = rng.uniform(-1, 1, (5000, 1))  # 5000 rows of one joint
+    im, dt = np.full((5000, 1, 1), 2.0), 0.1  # the Coulomb torque changes v by dt im Fc = 0.2 per step
+    fs = model.sticking_torque(v, None)
+    v_free = v + rng.uniform(-1.5, 1.5, (5000, 1))  # the step without friction
+    v_new = v_free - dt * im * fs
+    out = model.stick(v, v_new, fs, im, dt)
+    by_friction = (v_new * v < 0) & (v_free * v > 0)
+    np.testing.assert_array_equal(out[by_friction], 0.0)
+    np.testing.assert_array_equal(out[~by_friction], v_new[~by_friction])
+    assert np.any(~by_friction & (v_new * v < 0))  # drive reversals exist in the sample and pass
+
+
+def test_a_damper_alone_never_stops_a_joint(rng):
+    """Viscous friction is not a sticking torque: with coulomb = 0 the rule changes nothing, however the step ends."""
+    model = ViscousCoulomb(viscous=5.0, coulomb=0.0)
+    v = rng.uniform(-1, 1, (5000, 1))
+    v_new = rng.uniform(-1, 1, (5000, 1))
+    out = model.stick(v, v_new, model.sticking_torque(v, None), np.full((5000, 1, 1), 3.0), 0.1)
+    np.testing.assert_array_equal(out, v_new)
+    np.testing.assert_array_equal(Dahl().stick(v, v_new, v, np.ones((1, 1)), 0.1), v_new)  # Dahl (the paper's) has no rule
+
+
+def test_a_joint_at_rest_is_held_below_the_static_level_only():
+    """Coulomb stiction: at rest, a torque within the static level (Fc; Stribeck's Fs) leaves the joint at
+    rest, a larger one moves it; the tanh variant and LuGre hold nothing."""
+    dt, im = 0.01, np.full((6, 1, 1), 4.0)  # torque tau gives v_new = dt im tau
+    torque = np.array([-3.0, -1.9, 0.5, 1.9, 2.1, 3.0])[:, None]  # six rows of one joint
+    v_new = dt * 4.0 * torque
+    zero = np.zeros_like(torque)
+    for model, level in ((ViscousCoulomb(coulomb=2.0), 2.0), (Stribeck(coulomb=1.0, static=2.0), 2.0)):
+        out = model.stick(zero, v_new, zero, im, dt)
+        np.testing.assert_array_equal(out, np.where(np.abs(torque) <= level, 0.0, v_new))
+    for model in (ViscousCoulomb(coulomb=2.0, smoothing=0.01), LuGre()):
+        np.testing.assert_array_equal(model.stick(zero, v_new, zero, im, dt), v_new)
+
+
+@pytest.mark.parametrize("robot_name", ["paper", "ur5"])
+def test_a_viscous_only_run_equals_the_run_without_the_rule(robot_name):
+    """A pure damper: the run with the sticking rule equals the run with sticking="none" to 1e-9 rad."""
+    import pidrobust
+    from pidrobust.io.scenario_spec import build_scenario
+
+    base = build_scenario({"robot": robot_name, "duration": 1.0, "dt": 2e-4})
+    nv = base.plant.nv
+    runs = [
+        simulate(replace(base, friction=ViscousCoulomb(viscous=np.full(nv, 2.0), coulomb=0.0, sticking=sticking)))
+        for sticking in ("no-reversal", "none")
+    ]
+    assert np.abs(runs[0].q - runs[1].q).max() <= 1e-9
+    assert pidrobust.Scenario is Scenario and np.abs(runs[0].v).max() > 0
+
+
+def test_sticking_is_validated_and_kept_in_the_description():
+    """sticking takes 'none' or 'no-reversal' (the message lists them), and a non-default one is in describe()."""
+    from pidrobust.exceptions import ParameterError
+
+    with pytest.raises(ParameterError, match="none, no-reversal"):
+        ViscousCoulomb(coulomb=1.0, sticking="yes")
+    assert ViscousCoulomb(coulomb=1.0, sticking="none").describe()["sticking"] == "none"
+    assert "sticking" not in ViscousCoulomb(coulomb=1.0).describe()
 
 
 @pytest.mark.parametrize("name", list(MODELS))
@@ -61,7 +143,9 @@ def test_no_step_rate_sign_chatter_from_friction(asr, name, dt, armature):
     scenario = Scenario(robot, controller, reference, duration=0.5, dt=dt, friction=MODELS[name], log_every=1)
     result = simulate(scenario)
     assert np.all(np.isfinite(result.v))
-    assert _step_rate_flips(result.v) == 0
+    # chatter would flip every step (hundreds of flips); a reversal the drive or the other joint's stop makes
+    # passes through zero and may, once in a while, look like one + - + triple
+    assert _step_rate_flips(result.v) <= 1
 
 
 @pytest.fixture(scope="module")

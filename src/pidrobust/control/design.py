@@ -247,6 +247,7 @@ class RobustPIDDesign:
     tolerance: float = DEFAULT_TOLERANCE
     remedies: tuple[str, ...] = ()
     conditioning: tuple[float, float] | None = None
+    dominant: tuple[str, ...] = ()
 
     @property
     def flagged(self) -> np.ndarray:
@@ -277,6 +278,7 @@ class RobustPIDDesign:
             max_stable_period_ranges=self.max_stable_period_ranges,
             limiting=list(self.limiting),
             predicted_error=None if self.predicted_error is None else as_list(self.predicted_error),
+            dominant=list(self.dominant),
             tolerance=self.tolerance,
             flagged=self.flagged.tolist(),
             remedies=list(self.remedies),
@@ -298,6 +300,7 @@ class RobustPIDDesign:
                 "Ki [N m/(rad s)]": self.Ki,
                 "Kd [N m s/rad]": self.Kd,
                 **({} if self.predicted_error is None else {"pred. max|e| [rad]": self.predicted_error}),
+                **({"mostly from": list(self.dominant)} if self.dominant else {}),
                 **({"limited by": list(self.limiting)} if self.limiting else {}),
             },
             width,
@@ -383,6 +386,10 @@ def design_robust_pid(
     disturbance_level=0.0,
     torque_limit=None,
     tolerance: float = DEFAULT_TOLERANCE,
+    friction=None,
+    disturbance=None,
+    bumpless: bool = False,
+    simulated: Robot | None = None,
 ) -> RobustPIDDesign:
     """Robust PID gains for ``robot`` at ``control_period`` (see the module notes).
 
@@ -409,6 +416,11 @@ def design_robust_pid(
         disturbance_level: a bound of the scenario's disturbance per joint [N m], scalar or (nv,).
         torque_limit: the applied torque limit [N m], scalar or (nv,), or None.
         tolerance: joints whose predicted worst error exceeds it [rad] are flagged.
+        friction, disturbance: the scenario's friction model and disturbance, which the prediction
+            evaluates along the reference (then ``friction_level`` / ``disturbance_level`` are not used).
+        bumpless: the run starts its integral at ``G(q0) / Ki`` of ``robot`` (else at 0).
+        simulated: the arm the run simulates, e.g. with a payload (default ``plant``, else ``robot``):
+            the prediction's model mismatch is computed on it.
 
     Raises:
         ParameterError: bad gains, or a control period too long for kv m_hat alone (the message
@@ -466,7 +478,19 @@ def design_robust_pid(
         for x, name in ((friction_level, "friction_level [N m]"), (disturbance_level, "disturbance_level [N m]"))
     ]
     limit_arr = None if torque_limit is None else np.broadcast_to(per_joint(torque_limit, "torque_limit [N m]"), (nv,))
-    predicted, needed = _predicted_error(robot, ctrl, m, trajectory, duration, samples, *levels)
+    predicted, dominant, needed = _predicted_error(
+        robot if simulated is None else simulated,
+        ctrl,
+        trajectory,
+        duration,
+        samples,
+        *levels,
+        control_period=h,
+        delay=delay,
+        friction=friction,
+        disturbance=disturbance,
+        integral0=_bumpless_integral(robot, ctrl, trajectory) if bumpless and trajectory is not None else None,
+    )
     limiting, remedies = [], []
     for j in range(nv):
         factor = "control period" if gamma is None else "given gamma"
@@ -507,6 +531,7 @@ def design_robust_pid(
         max_stable_period_ranges=float(limit_ranges),
         limiting=tuple(limiting),
         predicted_error=predicted,
+        dominant=dominant,
         tolerance=tolerance,
         remedies=tuple(remedies),
         conditioning=_conditioning(M),
@@ -519,25 +544,42 @@ def _conditioning(M: np.ndarray) -> tuple[float, float]:
     return float((ev[:, -1] / ev[:, 0]).max()), float(ev[:, 0].min())
 
 
-def _predicted_error(robot, ctrl, m_hat, trajectory, duration, samples, friction, disturbance):
-    """(predicted worst error [rad], peak reference torque |G + M a_ref| [N m]) per joint (module notes)."""
-    nv = robot.nv
-    Kp = np.broadcast_to(ctrl.Kp, (nv,))
-    Ki = np.broadcast_to(ctrl.Ki, (nv,))
-    w = 2.0 * friction + 2.0 * disturbance
-    drift = np.zeros(nv)
-    needed = np.zeros(nv)
-    if trajectory is not None:
-        duration = 10.0 if duration is None else float(duration)
-        t = np.linspace(0.0, duration, int(samples) + 1)
-        q, _, a = trajectory.sample(t)
-        Ma = np.stack([robot.mass_matrix(qi) @ ai for qi, ai in zip(q, a, strict=True)])
-        G = np.stack([robot.gravity(qi) for qi in q])
-        w = w + np.abs(Ma - m_hat * a).max(axis=0)
-        if len(t) > 1:
-            drift = np.abs(np.diff(G, axis=0) / np.diff(t)[:, None]).max(axis=0)
-        needed = np.abs(G + Ma).max(axis=0)
-    return w / Kp + drift / Ki, needed
+def _predicted_error(
+    simulated, ctrl, trajectory, duration, samples, friction_level, disturbance_level, **scenario
+) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
+    """(predicted worst error [rad], its dominant term per joint, peak reference torque |G + M a_ref|
+    [N m]) per joint. Along a reference: :func:`pidrobust.control.prediction.predict_error` on the
+    simulated arm; without one, the friction and disturbance levels reversing through ``Kp``."""
+    from pidrobust.control.prediction import predict_error
+
+    nv = simulated.nv
+    if trajectory is None:
+        w = 2.0 * friction_level + 2.0 * disturbance_level
+        dominant = tuple("friction" if f >= d else "disturbance" for f, d in zip(friction_level, disturbance_level))
+        return w / np.broadcast_to(ctrl.Kp, (nv,)), dominant, np.zeros(nv)
+    duration = 10.0 if duration is None else float(duration)
+    prediction = predict_error(
+        simulated,
+        trajectory,
+        duration,
+        kp=ctrl.kp,
+        kv=ctrl.kv,
+        m_hat=ctrl.m_hat,
+        k=ctrl.k,
+        friction_level=friction_level,
+        disturbance_level=disturbance_level,
+        **scenario,
+    )
+    q, _, a = trajectory.sample(np.linspace(0.0, duration, int(samples) + 1))
+    needed = np.abs(np.stack([simulated.inverse_dynamics(qi, np.zeros(nv), ai) for qi, ai in zip(q, a, strict=True)]))
+    return prediction.worst, prediction.dominant, needed.max(axis=0)
+
+
+def _bumpless_integral(robot, ctrl, trajectory) -> np.ndarray:
+    """The bumpless initial integral G(q_ref(0)) / Ki [rad s] of ``robot`` (:func:`~pidrobust.control.laws.bumpless_integral`)."""
+    from pidrobust.control.laws import bumpless_integral
+
+    return bumpless_integral(ctrl, robot, trajectory.sample(np.zeros(1))[0][0])
 
 
 @dataclass(frozen=True)

@@ -282,3 +282,23 @@ class NominalTerms:
                 coriolis(model, cdata, qb, vb)
 
         return terms
+
+
+class InverseInertia:
+    """``M(q_b)^-1`` [1/(kg m^2)] of B rows, written as ``out[i, b, j]`` (nv, B, nv): what the
+    simulator's sticking rule weighs the friction torques with.
+
+    One ``Data`` per distinct plant model (never a Robot's own, which other threads may use); CRBA
+    and an inverse per row (CRBA serves mimic models too). Rows on one plant share its Data.
+    """
+
+    def __init__(self, plants):
+        datas: dict = {}
+        self._rows = [(p.model, datas.setdefault(id(p.model), p.model.createData())) for p in plants]
+
+    def __call__(self, q: np.ndarray, out: np.ndarray) -> np.ndarray:
+        """Write the rows' M(q)^-1 for configurations q (B, nq) into out (nv, B, nv); returns out."""
+        for b, (model, data) in enumerate(self._rows):
+            M = pin.crba(model, data, q[b])
+            out[:, b, :] = np.linalg.inv(np.triu(M) + np.triu(M, 1).T)
+        return out

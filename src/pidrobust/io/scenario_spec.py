@@ -345,6 +345,10 @@ def build_scenario(spec: dict, *, with_design: bool = False):
             disturbance_level=np.broadcast_to(np.asarray(disturbance.bound(), dtype=float), (robot.nv,)),
             torque_limit=design_limit,
             tolerance=DEFAULT_TOLERANCE if s["tolerance"] is None else s["tolerance"],
+            friction=friction,
+            disturbance=disturbance,
+            bumpless=s["bumpless"],
+            simulated=plant,
         )
         given = design.gains()
     controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)

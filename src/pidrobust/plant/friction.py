@@ -11,18 +11,23 @@ solution of the state equation for a velocity held over the step: both Dahl's an
 state equations are linear in the state at fixed velocity, ``dz/dt = rate (z_ss - z)``, so
 ``z <- z_ss + (z - z_ss) exp(-rate dt)`` is stable at any step and never overshoots ``z_ss``.
 
-Sticking (``sticking``, :meth:`Friction.stick`): within a physics step friction may bring a joint
-to rest but never reverse its velocity, the stick-slip treatment of MuJoCo's ``frictionloss`` and
-most fixed-step simulators (``sticking = "no-reversal"``: viscous + Coulomb, Stribeck and
-LuGre, whose bristle damping reverses a light joint in its sticking phase the same way; Dahl, the
-paper's dynamic model, is left as it is). Without it the explicit step makes the Coulomb term
-reverse a light joint's velocity every step once ``dt Fc / M_jj`` exceeds the velocity (Kinova's
-wrist, 1.2e-4 kg m^2 at 0.5 ms: 198 sign changes in 200 steps, a smaller step no cure). The rule
-decides per joint from the step's own velocity and friction torque, which is all a fixed step has
-(no M^-1): a reversal that the drive, not friction, caused is stopped too and delayed by one
-step, and a joint at rest feels no Coulomb term (sgn(0) = 0), so below the Coulomb level a joint
-creeps at about ``dt |drive| / (2 M_jj)`` instead of holding (a true stiction hold needs the
-joint's share of M^-1). The paper study's numbers move by less than 0.5 %.
+Sticking (``sticking``, :meth:`Friction.stick`; ``"no-reversal"`` by default for viscous + Coulomb,
+Stribeck and LuGre, ``"none"`` switches it off; Dahl, the paper's dynamic model, has none): within a
+physics step friction may bring a joint to rest but never reverse it, the stick-slip treatment of
+MuJoCo's ``frictionloss``. Without it the explicit step makes the Coulomb term reverse a light
+joint's velocity every step once ``dt Fc / M_jj`` exceeds the velocity (Kinova's wrist, 1.2e-4 kg
+m^2 at 0.5 ms: 198 sign changes in 200 steps, a smaller step no cure). The rule asks who reversed
+the joint: the velocity the step would reach without the friction's sticking part
+(:meth:`Friction.sticking_torque`: the Coulomb / Stribeck term, LuGre's bristle force, never a
+viscous term) is ``v_new + dt (M^-1 Fs)_j``; if it keeps the sign while ``v_new`` reverses,
+friction did it and the step ends at rest, otherwise the drive did and the joint passes through
+zero. A damper alone therefore never stops a joint (a viscous-only run equals the run without
+the rule). ``M^-1`` is refreshed at each chunk of steps (at most 2048) from the current
+configuration. A joint at rest feels no Coulomb term (``sgn(0) = 0``); with an exact sign, it stays at
+rest while the step's other torques, ``|v_new| / (dt (M^-1)_jj)``, are within the static level
+(:meth:`Friction.static_level`: Fc, or Stribeck's Fs): Coulomb stiction, and then moves off
+without friction for that one step. The logged friction torque of a held step is 0 (the hold is a
+constraint, not a logged torque).
 """
 
 from __future__ import annotations
@@ -63,20 +68,64 @@ class Friction:
         """State after ``dt`` [s] at velocity ``v`` held constant."""
         return z
 
-    def stick(self, v: np.ndarray, v_new: np.ndarray, F: np.ndarray) -> np.ndarray:
-        """The step's end velocity [rad/s]: friction may bring a joint to rest, never reverse it.
+    def sticking_torque(self, v: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """The part [N m] of the friction torque that can stop a joint (the Coulomb / Stribeck term,
+        LuGre's bristle force; not a viscous term), shape of ``v``; the whole torque for a model
+        that does not say (:mod:`pidrobust.sim.kernel`'s ``_sticking_torque``)."""
+        return self.torque(v, z)
+
+    def damping(self) -> np.ndarray:
+        """The model's viscous coefficient [N m s/rad], scalar or (nv,): the part linear in v (Fv;
+        Dahl's sigma1; LuGre's sigma2, its bristle damping being a sticking torque), which an explicit step of ``dt``
+        holds only while ``dt lambda_max(M^-1 diag(damping)) < 2`` (the simulator checks it)."""
+        return np.zeros(1)
+
+    def static_level(self) -> np.ndarray:
+        """The torque [N m] below which a joint at rest stays at rest (stiction), scalar or (nv,); 0:
+        none (Dahl, LuGre, whose bristles model it, and the tanh variants)."""
+        return np.zeros(1)
+
+    def stick(self, v, v_new, sticking_torque, inverse_inertia, dt: float) -> np.ndarray:
+        """The step's end velocities [rad/s]: friction, not the drive, may stop or hold a joint.
 
         Args:
             v: the velocity during the step [rad/s], shape (..., nv); v_new: the velocity the step
-                would reach; F: the step's friction torque [N m] (opposing v where ``F v > 0``).
+                reaches with every torque; sticking_torque: the step's :meth:`sticking_torque` [N m];
+                inverse_inertia: ``M(q)^-1`` [1/(kg m^2)], shape (..., nv, nv); dt: the step [s].
 
         Returns:
-            ``v_new`` with 0 where it reverses v against friction (``sticking == "no-reversal"``);
-            the compiled step's ``_stick`` (:mod:`pidrobust.sim.kernel`), held equal by the tests.
+            ``v_new`` where a joint stops: a moving joint whose reversal is the sticking torques'
+            doing (without them, ``v_new + dt M^-1 Fs``, the velocity keeps its sign), a joint at rest
+            whose holding torque ``|v_new| / (dt (M^-1)_jj)`` is within :meth:`static_level`
+            (``sticking == "no-reversal"``). The impulses that stop them act on the other joints
+            through M^-1 (the compiled step's ``_stick_row``, held equal by the tests).
         """
         if self.sticking == "none":
-            return v_new
-        return np.where((v_new * v < 0) & (F * v > 0), 0.0, v_new)
+            return np.asarray(v_new)
+        v, fs = np.asarray(v, dtype=float), np.asarray(sticking_torque, dtype=float)
+        out = np.array(v_new, dtype=float)
+        Minv = np.broadcast_to(inverse_inertia, out.shape + out.shape[-1:])
+        v_free = out + dt * np.einsum("...ji,...i->...j", Minv, fs)
+        level = self.static_level()
+        held = (v == 0) & (level > 0) & (np.abs(out) <= dt * np.diagonal(Minv, axis1=-2, axis2=-1) * level)
+        stops = held | ((v != 0) & (out * v < 0) & (fs * v > 0) & (v_free * v > 0))
+        for row in zip(*np.nonzero(stops.any(axis=-1))) if out.ndim > 1 else [()] * bool(stops.any()):
+            joints = np.flatnonzero(stops[row])
+            for _ in range(1 if len(joints) == 1 else 8):  # the kernel's STOP_SWEEPS
+                for j in joints:
+                    out[row] -= Minv[row][j] * (out[row][j] / Minv[row][j, j])
+            out[row][joints] = 0.0
+        return out
+
+    def steady_state(self, v: np.ndarray) -> np.ndarray:
+        """The state the model settles to at a constant velocity ``v`` [rad/s] (empty when stateless)."""
+        return self.initial_state(np.shape(v))
+
+    def steady_torque(self, v: np.ndarray) -> np.ndarray:
+        """The friction torque [N m] at a constant velocity ``v`` [rad/s] once the state has settled,
+        shape of ``v``: what a joint following a slow reference meets (the design's prediction)."""
+        v = np.asarray(v, dtype=float)
+        return self.torque(v, self.steady_state(v))
 
     def level(self) -> np.ndarray:
         """The friction torque a joint meets at low speed [N m] (Coulomb, or the static peak of
@@ -91,7 +140,7 @@ class Friction:
         from pidrobust._checks import check_joint_count
 
         for key, value in self.describe().items():
-            if key != "type":
+            if key not in ("type", "sticking"):
                 check_joint_count(np.asarray(value), nv, f"friction {key}")
 
     def describe(self) -> dict:
@@ -134,13 +183,23 @@ class ViscousCoulomb(Friction):
     viscous: np.ndarray = 0.0
     coulomb: np.ndarray = 0.0
     smoothing: float = 0.0
+    sticking: str = "no-reversal"
     name = "static"
-    sticking = "no-reversal"
 
     def __post_init__(self):
         object.__setattr__(self, "viscous", per_joint(self.viscous, "viscous (Fv)", nonnegative=True))
         object.__setattr__(self, "coulomb", per_joint(self.coulomb, "coulomb (Fc)", nonnegative=True))
         object.__setattr__(self, "smoothing", scalar(self.smoothing, "smoothing", nonnegative=True))
+        _check_sticking(self)
+
+    def sticking_torque(self, v, z):
+        return self.coulomb * _sign(v, self.smoothing)
+
+    def static_level(self):
+        return self.coulomb if self.smoothing == 0 else np.zeros(1)
+
+    def damping(self):
+        return self.viscous
 
     @classmethod
     def from_urdf(cls, robot, smoothing: float = 0.0) -> ViscousCoulomb:
@@ -159,6 +218,7 @@ class ViscousCoulomb(Friction):
             "viscous": as_list(self.viscous),
             "coulomb": as_list(self.coulomb),
             "smoothing": self.smoothing,
+            **_sticking_entry(self),
         }
 
 
@@ -176,13 +236,23 @@ class Stribeck(Friction):
     stribeck_velocity: np.ndarray = 0.1
     viscous: np.ndarray = 0.0
     smoothing: float = 0.0
+    sticking: str = "no-reversal"
     name = "stribeck"
-    sticking = "no-reversal"
 
     def __post_init__(self):
         _stribeck_params(self)
         object.__setattr__(self, "viscous", per_joint(self.viscous, "viscous (Fv)", nonnegative=True))
         object.__setattr__(self, "smoothing", scalar(self.smoothing, "smoothing", nonnegative=True))
+        _check_sticking(self)
+
+    def sticking_torque(self, v, z):
+        return self.curve(v) * _sign(v, self.smoothing)
+
+    def static_level(self):
+        return self.static if self.smoothing == 0 else np.zeros(1)
+
+    def damping(self):
+        return self.viscous
 
     def curve(self, v):
         """The Stribeck curve g(v) [N m] (positive), shape of ``v``."""
@@ -206,7 +276,17 @@ class Stribeck(Friction):
             "stribeck_velocity": as_list(self.stribeck_velocity),
             "viscous": as_list(self.viscous),
             "smoothing": self.smoothing,
+            **_sticking_entry(self),
         }
+
+
+#: How a model may stop a joint within a step (:meth:`Friction.stick`).
+STICKING = ("none", "no-reversal")
+
+
+def _check_sticking(model) -> None:
+    if model.sticking not in STICKING:
+        raise ParameterError(f"sticking must be one of {', '.join(STICKING)}; got {model.sticking!r}")
 
 
 def _stribeck_curve(model, v):
@@ -261,13 +341,14 @@ class Dahl(Friction):
 
     def advance(self, v, z, dt):
         # exact for v held over dt: z -> z_ss + (z - z_ss) exp(-sigma0 |v| dt / Fc), z_ss = Fc sgn(v)
-        if dt != self._rate_dt:  # -sigma0 dt / Fc, computed once per step size
-            object.__setattr__(self, "_rate", -(self.sigma0 / self.coulomb) * dt)
-            object.__setattr__(self, "_rate_dt", dt)
-        z_ss = self.coulomb * np.sign(v)
-        return z_ss + (z - z_ss) * np.exp(self._rate * np.abs(v))
+        z_ss = self.steady_state(v)
+        return z_ss + (z - z_ss) * np.exp((-(self.sigma0 / self.coulomb) * dt) * np.abs(v))
 
-    _rate_dt = None
+    def steady_state(self, v):
+        return self.coulomb * np.sign(v)
+
+    def damping(self):
+        return self.sigma1
 
     def describe(self):
         return {
@@ -297,15 +378,22 @@ class LuGre(Friction):
     coulomb: np.ndarray = 1.0
     static: np.ndarray = 1.5
     stribeck_velocity: np.ndarray = 0.1
+    sticking: str = "no-reversal"
     name = "lugre"
     state_size = 1
-    sticking = "no-reversal"
 
     def __post_init__(self):
         object.__setattr__(self, "sigma0", per_joint(self.sigma0, "sigma0", positive=True))
         object.__setattr__(self, "sigma1", per_joint(self.sigma1, "sigma1", nonnegative=True))
         object.__setattr__(self, "sigma2", per_joint(self.sigma2, "sigma2", nonnegative=True))
         _stribeck_params(self)
+        _check_sticking(self)
+
+    def sticking_torque(self, v, z):
+        return self.torque(v, z) - self.sigma2 * v
+
+    def damping(self):
+        return self.sigma2  # the bristle damping sigma1 is part of the sticking torque, which the rule stops
 
     def curve(self, v):
         """The Stribeck curve g(v) [N m], shape of ``v``."""
@@ -329,6 +417,9 @@ class LuGre(Friction):
         z_ss = np.sign(v) * g / self.sigma0
         return z_ss + (z - z_ss) * np.exp(-(self.sigma0 / g) * np.abs(v) * dt)
 
+    def steady_state(self, v):
+        return np.sign(v) * self.curve(v) / self.sigma0
+
     def describe(self):
         return {
             "type": self.name,
@@ -338,7 +429,13 @@ class LuGre(Friction):
             "coulomb": as_list(self.coulomb),
             "static": as_list(self.static),
             "stribeck_velocity": as_list(self.stribeck_velocity),
+            **_sticking_entry(self),
         }
+
+
+def _sticking_entry(model) -> dict:
+    """``{"sticking": ...}`` where a model's sticking is not the default, else {}."""
+    return {} if model.sticking == "no-reversal" else {"sticking": model.sticking}
 
 
 #: Model names accepted by :func:`friction_from_name` and ``--friction``.

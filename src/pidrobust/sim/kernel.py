@@ -54,8 +54,8 @@ __all__ = [
 ]
 
 # -- state slots G[slot, row, joint]
-Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL, ACC = range(14)
-N_STATE = 14
+Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL, ACC, FSTICK = range(15)
+N_STATE = 15
 # -- parameter slots G[slot, row, joint] (after the state's)
 L0, L1, L2, L3, F0, F1, F2, F3, F4, F5, LIMIT, BOUND = range(N_STATE, N_STATE + 12)
 N_PARAM = 12
@@ -78,7 +78,9 @@ LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-er
 FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE, FR_PYTHON = range(6)
 FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
 #: How friction stops a joint within a step (:func:`_stick`; ``Friction.sticking`` of plant/friction.py):
-#: not at all (Dahl, none), or "no-reversal" (viscous + Coulomb, Stribeck, LuGre).
+#: not at all (Dahl, none), or "no-reversal" (viscous + Coulomb, Stribeck, LuGre): a reversal that
+#: the friction's sticking part (G[FSTICK], :func:`_sticking_torque`) made ends the step at rest,
+#: judged with the row's M(q)^-1 (the workspace's MINV rows, refreshed by the loop once per chunk).
 STICK_NONE, STICK_NO_REVERSAL = range(2)
 STICKING_KINDS = ("none", "no-reversal")
 #: Plant output layouts (module notes).
@@ -126,22 +128,90 @@ def _friction_torque(kind, P, S, b, j):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _stick(sticking, S, b, j, v_new):
-    """The velocity [rad/s] of row b, joint j after the step: friction may bring the joint to rest
-    within the step but never reverse its velocity (the stick-slip rule of MuJoCo's frictionloss
-    and most fixed-step simulators).
-
-    ``v = S[V]`` and ``F = S[FRICTION]`` are the step's velocity and friction torque (opposing the
-    motion where ``F v > 0``), ``v_new`` the velocity the step would reach: a reversal against
-    friction (``v_new v < 0`` and ``F v > 0``) ends the step at rest (``v_new = 0``). A joint at
-    rest feels no Coulomb term (sgn(0) = 0) and moves off freely in the next step.
-    """
-    if sticking == STICK_NONE:
-        return v_new
+def _sticking_torque(kind, P, S, b, j):
+    """The part [N m] of row b, joint j's friction torque that can stop the joint: the Coulomb /
+    Stribeck term (of sgn(v)) or LuGre's bristle force, not the viscous term (a damper, linear in v,
+    slows a joint but never stops it); the whole torque of a user's model."""
     v = S[V, b, j]
-    if v_new * v < 0.0 and S[FRICTION, b, j] * v > 0.0:
-        return 0.0
-    return v_new
+    if kind == FR_VISCOUS_COULOMB:
+        return P[F1, b, j] * _sign(v, P[F2, b, j])
+    if kind == FR_STRIBECK:
+        return _stribeck(v, P[F0, b, j], P[F1, b, j], P[F2, b, j]) * _sign(v, P[F4, b, j])
+    if kind == FR_LUGRE:
+        return _friction_torque(kind, P, S, b, j) - P[F2, b, j] * v
+    if kind == FR_PYTHON:
+        return S[FRICTION, b, j]
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _static_level(kind, P, b, j):
+    """The torque [N m] below which a joint at rest stays at rest (stiction): Fc of viscous + Coulomb,
+    Fs of Stribeck (exact sign only; the tanh variants and the other models hold nothing)."""
+    if kind == FR_VISCOUS_COULOMB and P[F2, b, j] == 0.0:
+        return P[F1, b, j]
+    if kind == FR_STRIBECK and P[F4, b, j] == 0.0:
+        return P[F1, b, j]
+    return 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stops(fkind, S, o_minv, b, j, v_new, dt):
+    """True where row b, joint j must end the step at rest: friction, not the drive, reversed or
+    would start it.
+
+    ``v = S[V]`` is the step's velocity, ``S[FSTICK]`` the friction's sticking parts of all joints
+    (:func:`_sticking_torque`; joint j's opposes the motion where ``Fs_j v > 0``), ``v_new`` the
+    velocity the step reaches with all torques and ``v_free = v_new + dt (M^-1 Fs)_j`` the one it
+    would reach without the sticking parts (``M^-1`` of the row at ``S[o_minv + i, b, j]``). A moving
+    joint stops only where friction reversed it: ``v_new`` reverses while ``v_free`` keeps v's sign; a
+    reversal the drive makes passes through zero, and a damper alone stops nothing. A joint at rest
+    (sgn(0) = 0: no friction acts) stays at rest while the torque that would hold it,
+    ``|v_new| / (dt (M^-1)_jj)``, is within the static level (:func:`_static_level`): Coulomb stiction.
+    """
+    v = S[V, b, j]
+    if v == 0.0:
+        level = _static_level(fkind, S, b, j)
+        return level > 0.0 and abs(v_new) <= dt * S[o_minv + j, b, j] * level
+    if v_new * v < 0.0 and S[FSTICK, b, j] * v > 0.0:
+        v_free = v_new
+        for i in range(S.shape[2]):
+            v_free += dt * S[o_minv + i, b, j] * S[FSTICK, b, i]
+        return v_free * v > 0.0
+    return False
+
+
+#: Gauss-Seidel sweeps of the stopped joints' impulses (:func:`_stick_row`; exact for one joint).
+STOP_SWEEPS = 8
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _stick_row(fkind, S, o_minv, b, v_new, dt):
+    """Row b's end velocities v_new (nv,) [rad/s], in place, with friction's stops (:func:`_stops`).
+
+    The joints that stop get the friction impulses that bring them to rest, and those act on the
+    other joints through M^-1 as any joint torque does: ``v_new -= M^-1[:, S] lambda`` with
+    ``M^-1[S, S] lambda = v_new[S]`` (solved by Gauss-Seidel sweeps), the velocity-level constraint of
+    a joint held by its friction.
+    """
+    nv = S.shape[2]
+    stopped = 0
+    count = 0
+    for j in range(nv):
+        if _stops(fkind, S, o_minv, b, j, v_new[j], dt):
+            stopped |= 1 << j
+            count += 1
+    if count == 0:
+        return
+    for sweep in range(1 if count == 1 else STOP_SWEEPS):
+        for j in range(nv):
+            if stopped & (1 << j):
+                lam = v_new[j] / S[o_minv + j, b, j]
+                for i in range(nv):
+                    v_new[i] -= S[o_minv + j, b, i] * lam
+    for j in range(nv):
+        if stopped & (1 << j):
+            v_new[j] = 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -201,6 +271,7 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
     if n > 0:
         fkind = KI[K_FRICTION]
         sticking = KI[K_STICKING]
+        o_minv = KI[O_MINV]
         o_alive = KI[O_ALIVE]
         for b in range(B):
             if KI[o_alive + b] == 0:
@@ -209,10 +280,14 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
             _accelerations(KI, G, MS, HS, b, a)
             bound = G[BOUND, b, 0]
             ok = True
+            if sticking != STICK_NONE:  # a becomes the end velocities, friction's stops applied
+                for j in range(nv):
+                    a[j] = G[V, b, j] + dt * a[j]
+                _stick_row(fkind, G, o_minv, b, a, dt)
             for j in range(nv):
                 if fkind == FR_DAHL or fkind == FR_LUGRE:
                     _advance_friction_state(fkind, G, G, b, j, dt)
-                vj = _stick(sticking, G, b, j, G[V, b, j] + dt * a[j])
+                vj = a[j] if sticking != STICK_NONE else G[V, b, j] + dt * a[j]
                 qj = G[Q, b, j] + dt * vj
                 G[V, b, j] = vj
                 G[Q, b, j] = qj
@@ -317,6 +392,7 @@ def finish(n, n0, KI, G, MT, MC):
                 else:
                     G[TAU, b, j] = command
     fkind = KI[K_FRICTION]
+    sticking = KI[K_STICKING] != STICK_NONE
     log_every = KI[K_LOG_EVERY]
     logging = n % log_every == 0
     samples = KI[H_SAMPLES]
@@ -327,6 +403,8 @@ def finish(n, n0, KI, G, MT, MC):
             f = _friction_torque(fkind, G, G, b, j)
             d = G[d_row, b, j]
             G[FRICTION, b, j] = f
+            if sticking:
+                G[FSTICK, b, j] = _sticking_torque(fkind, G, G, b, j)
             G[TOTAL, b, j] = G[TAU, b, j] - f - d
             if logging:
                 G[i_log + LOG_Q * samples, b, j] = G[Q, b, j]
@@ -347,8 +425,8 @@ def step(n, n0, KI, G, MS, HS):
 
 # -- the workspace's int array KI: the settings K_*, then sizes and row offsets into G, then the rows'
 # alive flags and the steps they died at
-H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_ALIVE = range(N_INT, N_INT + 8)
-N_HEADER = N_INT + 8
+H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_MINV, O_ALIVE = range(N_INT, N_INT + 9)
+N_HEADER = N_INT + 9
 
 
 class Workspace:
@@ -358,7 +436,8 @@ class Workspace:
 
     Views for the Python side: ``S`` = ``P`` = the state, parameter and settings rows (index them
     with the slot constants: ``S[Q]``, ``P[LIMIT]``), ``R`` (3, tc, B, nv), ``NZ`` (2, tcn, B, nv),
-    ``DIST`` (t, B, nv), ``LOG`` (5, samples, B, nv), ``K`` (the integer settings), ``alive``, ``died`` (B,).
+    ``DIST`` (t, B, nv), ``LOG`` (5, samples, B, nv), ``MINV`` (nv, B, nv: ``MINV[i, b, j]`` =
+    ``(M(q_b)^-1)_ij`` for the sticking rule), ``K`` (the integer settings), ``alive``, ``died`` (B,).
     Only the state, parameters, settings and noise start at zero; the chunk's references and
     disturbances are written before they are read, and the log as the run goes.
 
@@ -373,12 +452,14 @@ class Workspace:
         o_nz = o_r + 3 * tc
         o_dist = o_nz + 2 * tcn
         o_log = o_dist + t
-        rows = o_log + 5 * samples
+        o_minv = o_log + 5 * samples
+        rows = o_minv + nv
         self.G = np.empty((rows, B, nv))
         self.G[:N_FIXED] = 0.0  # state, parameters, settings
         self.G[o_nz:o_dist] = 0.0  # noise
+        self.G[o_minv:] = 0.0  # M^-1 of the sticking rule
         self.KI = np.zeros(N_HEADER + 2 * B, dtype=np.int64)
-        self.KI[[H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_ALIVE]] = (
+        self.KI[[H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_MINV, O_ALIVE]] = (
             tc,
             tcn,
             samples,
@@ -386,13 +467,15 @@ class Workspace:
             o_nz,
             o_dist,
             o_log,
+            o_minv,
             N_HEADER,
         )
         self.S = self.P = self.G[:N_FIXED]
         self.R = self.G[o_r:o_nz].reshape(3, tc, B, nv)
         self.NZ = self.G[o_nz:o_dist].reshape(2, tcn, B, nv)
         self.DIST = self.G[o_dist:o_log]
-        self.LOG = self.G[o_log:].reshape(5, samples, B, nv)
+        self.LOG = self.G[o_log:o_minv].reshape(5, samples, B, nv)
+        self.MINV = self.G[o_minv:]
         self.K = self.KI[:N_INT]
         self.alive = self.KI[N_HEADER : N_HEADER + B]
         self.died = self.KI[N_HEADER + B :]

@@ -25,7 +25,7 @@ import numpy as np
 
 from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
-from pidrobust.dynamics.forward import NominalTerms, PlantOutputs
+from pidrobust.dynamics.forward import InverseInertia, NominalTerms, PlantOutputs
 from pidrobust.dynamics.stability import stable_period
 from pidrobust.exceptions import (
     DimensionError,
@@ -255,7 +255,23 @@ def _mass_matrices(plant: Robot, trajectory: Trajectory, duration: float, sample
 
 
 def check_stability(s: Scenario, period: float) -> None:
-    """Raise UnstableSettingsError when the control period is too long for the gains."""
+    """Raise UnstableSettingsError when the control period is too long for the gains, or the physics
+    step too long for the friction's damping (:meth:`~pidrobust.plant.friction.Friction.damping`)."""
+    damping = np.broadcast_to(np.asarray(s.friction.damping(), dtype=float), (s.plant.nv,))
+    if np.any(damping > 0):
+        M = _mass_matrices(s.plant, s.trajectory, s.duration, 200)
+        friction_limit = stable_period(M, np.diag(damping)[None], False)
+        if float(s.dt) >= friction_limit:
+            j = int(np.argmax(damping / np.diagonal(M, axis1=1, axis2=2).min(axis=0)))
+            raise UnstableSettingsError(
+                f"physics step dt = {float(s.dt) * 1e3:.4g} ms is too long for the friction's damping: an explicit "
+                f"step holds a damper only while dt * lambda_max(M^-1 D) < 2, i.e. below {friction_limit * 1e3:.4g} ms "
+                f"along the reference (stiffest at {s.plant.joint_names[j]!r}: {damping[j]:.3g} N m s/rad on "
+                f"M_jj down to {np.diagonal(M, axis1=1, axis2=2)[:, j].min():.3g} kg m^2). Use dt below "
+                f"{friction_limit * 1e3:.4g} ms, less viscous friction, or rotor inertia (armature) at that joint; "
+                "stability_check=False (--no-stability-check) runs it anyway.",
+                friction_limit,
+            )
     limit = stability_limit(s.plant, s.controller, s.trajectory, s.duration, s.delay)
     if period >= limit:
         rule = "period * lambda_max(M^-1 D) < 1 (one-period delay)" if s.delay else "period * lambda_max(M^-1 D) < 2"
@@ -352,7 +368,7 @@ BATCH_KEY_FIELDS = (
     "mimic joints",
     "measurement resolution",
     "controller class",
-    "friction class",
+    "friction class and sticking",
 )
 
 
@@ -381,7 +397,7 @@ def batch_key(s: Scenario) -> tuple:
         s.plant.has_mimic,
         None if m is None else (m.q_resolution, m.v_resolution),
         type(s.controller).__name__ if law is None else law[0],
-        None if friction is None else friction[0],
+        None if friction is None else (friction[0], getattr(s.friction, "sticking", "none")),
     )
 
 
@@ -433,7 +449,7 @@ def _run_batch(
             fields = [name for name, a, b in zip(BATCH_KEY_FIELDS, key, other, strict=True) if a != b]
             hint = (
                 "split the batch by class"
-                if set(fields) <= {"controller class", "friction class"}
+                if set(fields) <= {"controller class", "friction class and sticking"}
                 else "split it into batches"
             )
             raise ParameterError(
@@ -506,6 +522,8 @@ def _run_batch(
         dt, timing.control_period, m0.q_resolution if measuring else 0.0, m0.v_resolution if measuring else 0.0
     )
     plant = PlantOutputs([s.plant for s in scenarios], S[kernel.Q], S[kernel.V], S[kernel.TOTAL], threads)
+    # the sticking rule's M(q)^-1, refreshed at each chunk's start
+    inverse_inertia = InverseInertia([s.plant for s in scenarios]) if K[kernel.K_STICKING] else None
     K[kernel.K_DYN] = plant.kind
     nominal = None
     MT, MC = S[kernel.MODEL], np.zeros((1, 1, 1))  # the model terms finish() reads: a Python law's torque ...
@@ -560,6 +578,8 @@ def _run_batch(
             log_slice = ((first_logged - n0) // ratio, timing.log_every // ratio, first_logged // timing.log_every)
         _sample_rows(references, t_ctrl, R, logged_refs, log_slice)
         _disturbance_rows(disturbances, t_chunk, nv, ws.DIST)
+        if inverse_inertia is not None:
+            inverse_inertia(S[kernel.Q], ws.MINV)
         if measuring:
             for i, (s, rng) in enumerate(zip(scenarios, noise_rngs, strict=True)):
                 ws.NZ[0, : len(t_ctrl), i], ws.NZ[1, : len(t_ctrl), i] = s.measurement.draw(rng, len(t_ctrl), nq, nv)
