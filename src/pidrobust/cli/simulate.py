@@ -98,7 +98,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from pidrobust.model.trajectory import check_limits
     from pidrobust.sim.simulate import simulate
 
+    from pidrobust.sim.warnings import scenario_warnings
+
     scenario, design = build_scenario(spec_from_args(args), with_design=True)
+    for warning in scenario_warnings(scenario):  # before the run: what the settings will not do
+        print(f"pidrobust simulate: warning: {warning}", file=sys.stderr)
     if args.trajectory is not None:
         for problem in check_limits(scenario.plant, scenario.trajectory, scenario.duration).problems():
             print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
@@ -125,6 +129,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
                     "joint_names": list(result.joint_names),
                     "metrics": metrics.to_dict(),
                     "design": None if design is None else design.to_dict(),
+                    "warnings": list(result.warnings),
                 }
             )
         )

@@ -69,6 +69,8 @@ class Result:
         joint_names: names of the nv joints.
         settings: the scenario's settings (JSON-friendly dict).
         log_interval: spacing of the samples [s].
+        warnings: settings of the scenario that did nothing on some joints, one line each
+            (:func:`pidrobust.sim.warnings.scenario_warnings`).
     """
 
     t: np.ndarray
@@ -84,6 +86,7 @@ class Result:
     joint_names: tuple[str, ...]
     settings: dict = field(default_factory=dict)
     log_interval: float = 0.0
+    warnings: tuple[str, ...] = ()
 
     @property
     def error(self) -> np.ndarray:
@@ -139,6 +142,7 @@ class Result:
             "joint_names": list(self.joint_names),
             "settings": self.settings,
             "log_interval": self.log_interval,
+            "warnings": list(self.warnings),
         }
         arrays = {name: getattr(self, name) for name in ARRAYS}
 
@@ -169,6 +173,7 @@ class Result:
             joint_names=tuple(meta["joint_names"]),
             settings=meta["settings"],
             log_interval=float(meta["log_interval"]),
+            warnings=tuple(meta.get("warnings", ())),
         )
 
     def to_csv(self, path: str | os.PathLike) -> Path:

@@ -42,6 +42,7 @@ from pidrobust.plant.measurement import Measurement
 from pidrobust.sim import kernel
 from pidrobust.sim.result import Result
 from pidrobust.sim.stacking import stack
+from pidrobust.sim.warnings import scenario_warnings
 
 _LOGGED_CHANNELS = 8  # q, v, q_ref, v_ref, a_ref, tau, tau_friction, tau_disturbance
 
@@ -786,6 +787,7 @@ def _result(s, timing, limit, row, n, LOG, references: dict | None = None):
         joint_names=tuple(s.plant.joint_names),
         settings=s.describe(),
         log_interval=timing.log_every * float(s.dt),
+        warnings=scenario_warnings(s),
     )
 
 

@@ -1,0 +1,54 @@
+"""What a scenario says it does but will not: settings that resolve to nothing on some joints.
+
+Each warning is one line naming the joints and what to use instead; :func:`scenario_warnings` is
+what :class:`~pidrobust.sim.result.Result` carries (``Result.warnings``) and what the command line
+prints on stderr (and ``--json`` lists under ``"warnings"``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pidrobust.plant.disturbance import NoDisturbance
+from pidrobust.plant.friction import NoFriction
+
+__all__ = ["scenario_warnings"]
+
+
+def _joints(names, mask) -> str:
+    return ", ".join(n for n, m in zip(names, mask, strict=True) if m)
+
+
+def scenario_warnings(s) -> tuple[str, ...]:
+    """One line per setting of the scenario ``s`` that silently does nothing on some joints:
+
+    - a friction model (not "none") with neither a friction level nor damping on a joint (e.g.
+      ``static`` read from a URDF without ``<dynamics friction damping>``);
+    - a disturbance (not "none") whose bound is zero on a joint.
+    """
+    names = tuple(s.plant.joint_names)
+    nv = len(names)
+    out = []
+    friction = s.friction
+    if not isinstance(friction, NoFriction) and type(friction).__name__ != "Friction":
+        level = np.broadcast_to(np.asarray(friction.level(), dtype=float), (nv,))
+        damping = np.broadcast_to(np.asarray(friction.damping(), dtype=float), (nv,))
+        idle = (level == 0) & (damping == 0)
+        if idle.any():
+            every = "every joint" if idle.all() else f"joints {_joints(names, idle)}"
+            out.append(
+                f"friction {friction.name!r} is zero on {every} of {s.plant.name!r} (its URDF gives no "
+                "<dynamics friction damping> there, or the values are 0), so those joints run without friction; "
+                "use friction 'typical' (2 % Coulomb, 1 % viscous of each joint's effort limit) or explicit values, "
+                "e.g. 'static:coulomb=1,viscous=0.5'"
+            )
+    disturbance = s.disturbance
+    if not isinstance(disturbance, NoDisturbance) and type(disturbance).__name__ != "Disturbance":
+        bound = np.broadcast_to(np.asarray(disturbance.bound(), dtype=float), (nv,))
+        if np.any(bound == 0):
+            every = "every joint" if np.all(bound == 0) else f"joints {_joints(names, bound == 0)}"
+            out.append(
+                f"disturbance {disturbance.name!r} is zero on {every}: those joints feel no disturbance; give a "
+                "non-zero value per joint, e.g. 'constant:-10,20'"
+            )
+    return tuple(out)
