@@ -63,7 +63,6 @@ def test_numpy_stick_equals_the_kernels(name, rng):
     np.testing.assert_array_equal(got[~stopped], v_new[~stopped])
 
 
-
 def test_friction_stops_what_it_reverses_and_lets_the_drive_reverse(rng):
     """A reversal that the Coulomb torque makes ends at rest; one the drive makes (the velocity without
     friction reverses too) passes through zero; without reversal v_new stands; never a reversal against v
@@ -73,7 +72,7 @@ def test_friction_stops_what_it_reverses_and_lets_the_drive_reverse(rng):
     im, dt = np.full((5000, 1, 1), 2.0), 0.1  # the Coulomb torque changes v by dt im Fc = 0.2 per step
     fs = model.sticking_torque(v, None)
     v_free = v + rng.uniform(-1.5, 1.5, (5000, 1))  # the step without friction
-    v_new = v_free - dt * im * fs
+    v_new = v_free - dt * im[:, :, 0] * fs
     out = model.stick(v, v_new, fs, im, dt)
     by_friction = (v_new * v < 0) & (v_free * v > 0)
     np.testing.assert_array_equal(out[by_friction], 0.0)
@@ -88,7 +87,9 @@ def test_a_damper_alone_never_stops_a_joint(rng):
     v_new = rng.uniform(-1, 1, (5000, 1))
     out = model.stick(v, v_new, model.sticking_torque(v, None), np.full((5000, 1, 1), 3.0), 0.1)
     np.testing.assert_array_equal(out, v_new)
-    np.testing.assert_array_equal(Dahl().stick(v, v_new, v, np.ones((1, 1)), 0.1), v_new)  # Dahl (the paper's) has no rule
+    np.testing.assert_array_equal(
+        Dahl().stick(v, v_new, v, np.ones((1, 1)), 0.1), v_new
+    )  # Dahl (the paper's) has no rule
 
 
 def test_a_joint_at_rest_is_held_below_the_static_level_only():
@@ -143,9 +144,7 @@ def test_no_step_rate_sign_chatter_from_friction(asr, name, dt, armature):
     scenario = Scenario(robot, controller, reference, duration=0.5, dt=dt, friction=MODELS[name], log_every=1)
     result = simulate(scenario)
     assert np.all(np.isfinite(result.v))
-    # chatter would flip every step (hundreds of flips); a reversal the drive or the other joint's stop makes
-    # passes through zero and may, once in a while, look like one + - + triple
-    assert _step_rate_flips(result.v) <= 1
+    assert _step_rate_flips(result.v) == 0
 
 
 @pytest.fixture(scope="module")

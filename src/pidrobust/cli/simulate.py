@@ -97,7 +97,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from pidrobust.io.scenario_spec import build_scenario
     from pidrobust.model.trajectory import check_limits
     from pidrobust.sim.simulate import simulate
-
     from pidrobust.sim.warnings import scenario_warnings
 
     scenario, design = build_scenario(spec_from_args(args), with_design=True)

@@ -24,17 +24,19 @@ What the design then says per joint (:class:`RobustPIDDesign`'s ``limiting``, ``
 - what limits the gain: ``"control period"`` (designed gamma: Kd at the budget
   ``2 / (margin h)`` against the joint's effective inertia), ``"given gamma"``, or
   ``"torque limit"`` (the reference's torque G + M a_ref exceeds it somewhere);
-- CHOICE, a predicted worst error [rad] of the loop after start-up: a torque step ``w`` of
-  ``2 Fc + 2 |Td|`` (friction reversing, the disturbance bound both ways) plus the inertia the
-  feedforward misses, ``max |(M a_ref)_j - m_hat_j a_ref_j|``, acts through the proportional
-  action (``w / Kp``), and gravity's drift along the reference through the integral
-  (``max |dG_j/dt| / Ki``); an estimate to compare with the tolerance, not a bound;
+- a predicted worst error [rad] of the run (:mod:`pidrobust.control.prediction`): along the
+  reference, the model mismatch the decentralized law must reject (the simulated arm's RNEA minus
+  ``m_hat a_ref``: gravity, the inertia the feed-forward misses, Coriolis), the friction model's
+  torque at the reference velocity and the disturbance, from the initial integral (0, or bumpless),
+  through the law's linear error dynamics, with the lag of the control period and the delay; the
+  table says which term dominates each joint (``start-up``, ``model``, ``friction``,
+  ``disturbance``). Without a reference, the friction and disturbance levels reversing through
+  ``Kp``. Measured on six arms (tests/control/test_prediction.py) within 0.5-1.25x of the run
+  where it is above 1e-5 rad;
 - joints above the ``tolerance`` (default 1 mrad) are flagged with what would lift the limit:
   the gains must grow by ``r = predicted / tolerance``, i.e. a control period ``h / r`` or about
-  ``(r - 1)`` times the joint's effective inertia added as rotor inertia (armature). Measured on
-  xArm7 (URDF friction, 5 s at 0.1 ms) the runs reach 0.8-0.9 of the prediction with 0.02 kg m^2
-  of armature, and stay 3-7 times below it without (a light joint sticks rather than feeling the
-  full reversal through its P action): conservative, and close where the design holds;
+  ``(r - 1)`` times the joint's effective inertia added as rotor inertia (armature). Every
+  term of the prediction scales as ``1 / k``, so stiffer gains lower it in proportion;
 - the conditioning of M(q) over the region (its largest condition number and smallest eigenvalue):
   the default reference keeps within 3x of home's condition number or warns
   (:func:`pidrobust.model.trajectory.default_reference`); where it stays poor (xArm7's wrist,
@@ -212,8 +214,10 @@ class RobustPIDDesign:
         inertia: the :class:`InertiaBounds` the design used.
         limiting: per joint, what limits its gain: ``"control period"``, ``"given gamma"`` or
             ``"torque limit"`` (module notes).
-        predicted_error: per joint, the predicted worst tracking error after start-up [rad]
-            under the friction and disturbance levels given to the design, shape (nv,).
+        predicted_error: per joint, the predicted worst tracking error of the run [rad], shape
+            (nv,) (:func:`pidrobust.control.prediction.predict_error`).
+        dominant: per joint, the term that dominates it (``start-up``, ``model``, ``friction``,
+            ``disturbance``).
         tolerance: the error [rad] above which a joint is flagged (:attr:`flagged`).
         remedies: per joint, what would bring a flagged joint within the tolerance ('' if none
             is needed).
@@ -555,7 +559,9 @@ def _predicted_error(
     nv = simulated.nv
     if trajectory is None:
         w = 2.0 * friction_level + 2.0 * disturbance_level
-        dominant = tuple("friction" if f >= d else "disturbance" for f, d in zip(friction_level, disturbance_level))
+        dominant = tuple(
+            "friction" if f >= d else "disturbance" for f, d in zip(friction_level, disturbance_level, strict=True)
+        )
         return w / np.broadcast_to(ctrl.Kp, (nv,)), dominant, np.zeros(nv)
     duration = 10.0 if duration is None else float(duration)
     prediction = predict_error(

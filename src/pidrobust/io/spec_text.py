@@ -146,7 +146,9 @@ def friction_keys() -> dict[str, tuple[str, ...]]:
     keys = {}
     for name, cls in FRICTION_MODELS.items():
         params = inspect.signature(cls).parameters.values()
-        keys[name] = tuple(p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY))
+        keys[name] = tuple(
+            p.name for p in params if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) and p.name != "sticking"
+        )
     keys["typical"] = ("coulomb", "viscous")
     return keys
 

@@ -109,12 +109,9 @@ class Friction:
         level = self.static_level()
         held = (v == 0) & (level > 0) & (np.abs(out) <= dt * np.diagonal(Minv, axis1=-2, axis2=-1) * level)
         stops = held | ((v != 0) & (out * v < 0) & (fs * v > 0) & (v_free * v > 0))
-        for row in zip(*np.nonzero(stops.any(axis=-1))) if out.ndim > 1 else [()] * bool(stops.any()):
-            joints = np.flatnonzero(stops[row])
-            for _ in range(1 if len(joints) == 1 else 8):  # the kernel's STOP_SWEEPS
-                for j in joints:
-                    out[row] -= Minv[row][j] * (out[row][j] / Minv[row][j, j])
-            out[row][joints] = 0.0
+        rows = list(zip(*np.nonzero(stops.any(axis=-1)), strict=True)) if out.ndim > 1 else [()] * bool(stops.any())
+        for row in rows:
+            _stop_joints(out[row], stops[row], Minv[row], v[row], level, dt)
         return out
 
     def steady_state(self, v: np.ndarray) -> np.ndarray:
@@ -151,6 +148,28 @@ class Friction:
         """``(kind, (F0, ..., F5))`` for the compiled step (:mod:`pidrobust.sim.kernel`), or None: a
         model the kernel does not know (a user's subclass) runs through the generic Python path."""
         return ("none", ()) if type(self) in (Friction, NoFriction) else None
+
+
+def _stop_joints(v_new, stops, Minv, v, level, dt) -> None:
+    """One row's stops (:meth:`Friction.stick`), in place: the friction impulses bring the stopped joints
+    to rest through M^-1, and a joint those impulses reverse or leave within its static level stops
+    too (the compiled step's ``_stick_row``)."""
+    before = v_new.copy()
+    stops = stops.copy()
+    level = np.broadcast_to(level, v_new.shape)
+    while True:
+        joints = np.flatnonzero(stops)
+        for _ in range(1 if len(joints) == 1 else 8):  # the kernel's STOP_SWEEPS
+            for j in joints:
+                v_new -= Minv[j] * (v_new[j] / Minv[j, j])
+        v_new[joints] = 0.0
+        moving = v != 0
+        hit = ~stops & np.where(
+            moving, (v_new * v < 0) & (before * v >= 0), (level > 0) & (np.abs(v_new) <= dt * np.diag(Minv) * level)
+        )
+        if not hit.any():
+            return
+        stops |= hit
 
 
 def _sign(v, smoothing):

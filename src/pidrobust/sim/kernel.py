@@ -131,7 +131,7 @@ def _friction_torque(kind, P, S, b, j):
 def _sticking_torque(kind, P, S, b, j):
     """The part [N m] of row b, joint j's friction torque that can stop the joint: the Coulomb /
     Stribeck term (of sgn(v)) or LuGre's bristle force, not the viscous term (a damper, linear in v,
-    slows a joint but never stops it); the whole torque of a user's model."""
+    slows a joint but never stops it); a user's model's own (its ``sticking_torque``, by the loop)."""
     v = S[V, b, j]
     if kind == FR_VISCOUS_COULOMB:
         return P[F1, b, j] * _sign(v, P[F2, b, j])
@@ -139,19 +139,22 @@ def _sticking_torque(kind, P, S, b, j):
         return _stribeck(v, P[F0, b, j], P[F1, b, j], P[F2, b, j]) * _sign(v, P[F4, b, j])
     if kind == FR_LUGRE:
         return _friction_torque(kind, P, S, b, j) - P[F2, b, j] * v
-    if kind == FR_PYTHON:
-        return S[FRICTION, b, j]
+    if kind == FR_PYTHON:  # written by the loop from the model's sticking_torque()
+        return S[FSTICK, b, j]
     return 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _static_level(kind, P, b, j):
     """The torque [N m] below which a joint at rest stays at rest (stiction): Fc of viscous + Coulomb,
-    Fs of Stribeck (exact sign only; the tanh variants and the other models hold nothing)."""
+    Fs of Stribeck (exact sign only; the tanh variants and the other models hold nothing); a user's
+    model's ``static_level()``, packed in F0."""
     if kind == FR_VISCOUS_COULOMB and P[F2, b, j] == 0.0:
         return P[F1, b, j]
     if kind == FR_STRIBECK and P[F4, b, j] == 0.0:
         return P[F1, b, j]
+    if kind == FR_PYTHON:  # packed from the model's static_level()
+        return P[F0, b, j]
     return 0.0
 
 
@@ -191,8 +194,10 @@ def _stick_row(fkind, S, o_minv, b, v_new, dt):
 
     The joints that stop get the friction impulses that bring them to rest, and those act on the
     other joints through M^-1 as any joint torque does: ``v_new -= M^-1[:, S] lambda`` with
-    ``M^-1[S, S] lambda = v_new[S]`` (solved by Gauss-Seidel sweeps), the velocity-level constraint of
-    a joint held by its friction.
+    ``M^-1[S, S] lambda = v_new[S]`` (Gauss-Seidel sweeps: M-orthogonal projections, exact for one
+    joint), the velocity-level constraint of joints held by their friction. A joint that these
+    impulses reverse (moving) or leave within its static level (at rest) stops too, and the set is
+    solved again.
     """
     nv = S.shape[2]
     stopped = 0
@@ -203,15 +208,33 @@ def _stick_row(fkind, S, o_minv, b, v_new, dt):
             count += 1
     if count == 0:
         return
-    for sweep in range(1 if count == 1 else STOP_SWEEPS):
+    before = v_new.copy()
+    while True:
+        for _sweep in range(1 if count == 1 else STOP_SWEEPS):
+            for j in range(nv):
+                if stopped & (1 << j):
+                    lam = v_new[j] / S[o_minv + j, b, j]
+                    for i in range(nv):
+                        v_new[i] -= S[o_minv + j, b, i] * lam
         for j in range(nv):
             if stopped & (1 << j):
-                lam = v_new[j] / S[o_minv + j, b, j]
-                for i in range(nv):
-                    v_new[i] -= S[o_minv + j, b, i] * lam
-    for j in range(nv):
-        if stopped & (1 << j):
-            v_new[j] = 0.0
+                v_new[j] = 0.0
+        added = 0
+        for j in range(nv):
+            if stopped & (1 << j):
+                continue
+            v = S[V, b, j]
+            if v != 0.0:
+                hit = v_new[j] * v < 0.0 and before[j] * v >= 0.0  # reversed by the stops' impulses
+            else:
+                level = _static_level(fkind, S, b, j)
+                hit = level > 0.0 and abs(v_new[j]) <= dt * S[o_minv + j, b, j] * level
+            if hit:
+                stopped |= 1 << j
+                count += 1
+                added += 1
+        if added == 0:
+            return
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -415,6 +415,8 @@ def _parameters(scenarios: list[Scenario], limits: list, P: np.ndarray) -> tuple
             range(kernel.F0, kernel.F0 + 6), () if frictions[b] is None else frictions[b][1], strict=False
         ):
             P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+        if frictions[b] is None:  # a user's model: the sticking rule's static level
+            P[kernel.F0, b] = np.broadcast_to(np.asarray(s.friction.static_level(), dtype=float), (nv,))
         P[kernel.LIMIT, b] = np.inf if limits[b] is None else limits[b]
         P[kernel.BOUND, b] = float(s.divergence_bound)
     law = "python" if laws[0] is None else laws[0][0]
@@ -524,7 +526,8 @@ def _run_batch(
     )
     plant = PlantOutputs([s.plant for s in scenarios], S[kernel.Q], S[kernel.V], S[kernel.TOTAL], threads)
     # the sticking rule's M(q)^-1, refreshed at each chunk's start
-    inverse_inertia = InverseInertia([s.plant for s in scenarios]) if K[kernel.K_STICKING] else None
+    sticking = K[kernel.K_STICKING] != kernel.STICK_NONE
+    inverse_inertia = InverseInertia([s.plant for s in scenarios]) if sticking else None
     K[kernel.K_DYN] = plant.kind
     nominal = None
     MT, MC = S[kernel.MODEL], np.zeros((1, 1, 1))  # the model terms finish() reads: a Python law's torque ...
@@ -610,6 +613,8 @@ def _run_batch(
                     nominal_call()
             if python_friction is not None:
                 S_FRICTION[:] = python_friction.torque(S_V, S_Z)
+                if sticking:
+                    S[kernel.FSTICK] = python_friction.sticking_torque(S_V, S_Z)
             finish(n, n0, KI, G, MT, MC)
             if newly:
                 diverged(n, (n - n0) // ratio)
