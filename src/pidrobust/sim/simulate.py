@@ -25,7 +25,7 @@ import numpy as np
 
 from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
-from pidrobust.dynamics.forward import NominalTerms, PlantOutputs
+from pidrobust.dynamics.forward import InverseInertia, NominalTerms, PlantOutputs
 from pidrobust.dynamics.stability import stable_period
 from pidrobust.exceptions import (
     DimensionError,
@@ -42,6 +42,7 @@ from pidrobust.plant.measurement import Measurement
 from pidrobust.sim import kernel
 from pidrobust.sim.result import Result
 from pidrobust.sim.stacking import stack
+from pidrobust.sim.warnings import scenario_warnings
 
 _LOGGED_CHANNELS = 8  # q, v, q_ref, v_ref, a_ref, tau, tau_friction, tau_disturbance
 
@@ -257,8 +258,9 @@ def _mass_matrices(plant: Robot, trajectory: Trajectory, duration: float, sample
 
 
 def check_stability(s: Scenario, period: float) -> None:
-    """Raise UnstableSettingsError when the control period is too long for the gains (a
-    ParameterError when the controller cannot say its velocity gain)."""
+    """Raise UnstableSettingsError when the control period is too long for the gains, or the physics
+    step too long for the friction's damping (:meth:`~pidrobust.plant.friction.Friction.damping`); a
+    ParameterError when the controller cannot say its velocity gain."""
     law = type(s.controller)
     if all(
         getattr(law, m) is getattr(Controller, m) for m in ("damping_matrix", "damping_matrices", "linear_feedback")
@@ -267,6 +269,21 @@ def check_stability(s: Scenario, period: float) -> None:
             f"the stability check needs {law.__name__}'s velocity gain, and it defines neither damping_matrix(q) "
             "(N m s/rad, shape (nv, nv)) nor linear_feedback(q): define one, or pass stability_check=False"
         )
+    damping = np.broadcast_to(np.asarray(s.friction.damping(), dtype=float), (s.plant.nv,))
+    if np.any(damping > 0):
+        M = _mass_matrices(s.plant, s.trajectory, s.duration, 200)
+        friction_limit = stable_period(M, np.diag(damping)[None], False)
+        if float(s.dt) >= friction_limit:
+            j = int(np.argmax(damping / np.diagonal(M, axis1=1, axis2=2).min(axis=0)))
+            raise UnstableSettingsError(
+                f"physics step dt = {float(s.dt) * 1e3:.4g} ms is too long for the friction's damping: an explicit "
+                f"step holds a damper only while dt * lambda_max(M^-1 D) < 2, i.e. below {friction_limit * 1e3:.4g} ms "
+                f"along the reference (stiffest at {s.plant.joint_names[j]!r}: {damping[j]:.3g} N m s/rad on "
+                f"M_jj down to {np.diagonal(M, axis1=1, axis2=2)[:, j].min():.3g} kg m^2). Use dt below "
+                f"{friction_limit * 1e3:.4g} ms, less viscous friction, or rotor inertia (armature) at that joint; "
+                "stability_check=False runs it anyway.",
+                friction_limit,
+            )
     limit = stability_limit(s.plant, s.controller, s.trajectory, s.duration, s.delay)
     if period >= limit:
         rule = "period * lambda_max(M^-1 D) < 1 (one-period delay)" if s.delay else "period * lambda_max(M^-1 D) < 2"
@@ -367,7 +384,7 @@ BATCH_KEY_FIELDS = (
     "mimic joints",
     "measurement resolution",
     "controller class",
-    "friction class",
+    "friction class and sticking",
 )
 
 
@@ -396,7 +413,7 @@ def batch_key(s: Scenario) -> tuple:
         s.plant.has_mimic,
         None if m is None else (m.q_resolution, m.v_resolution),
         type(s.controller).__name__ if law is None else law[0],
-        None if friction is None else friction[0],
+        None if friction is None else (friction[0], getattr(s.friction, "sticking", "none")),
     )
 
 
@@ -413,6 +430,8 @@ def _parameters(scenarios: list[Scenario], limits: list, P: np.ndarray) -> tuple
             range(kernel.F0, kernel.F0 + 6), () if frictions[b] is None else frictions[b][1], strict=False
         ):
             P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+        if frictions[b] is None:  # a user's model: the sticking rule's static level
+            P[kernel.F0, b] = np.broadcast_to(np.asarray(s.friction.static_level(), dtype=float), (nv,))
         P[kernel.LIMIT, b] = np.inf if limits[b] is None else limits[b]
         P[kernel.BOUND, b] = float(s.divergence_bound)
     law = "python" if laws[0] is None else laws[0][0]
@@ -448,7 +467,7 @@ def _run_batch(
             fields = [name for name, a, b in zip(BATCH_KEY_FIELDS, key, other, strict=True) if a != b]
             hint = (
                 "split the batch by class"
-                if set(fields) <= {"controller class", "friction class"}
+                if set(fields) <= {"controller class", "friction class and sticking"}
                 else "split it into batches"
             )
             raise ParameterError(
@@ -521,6 +540,9 @@ def _run_batch(
         dt, timing.control_period, m0.q_resolution if measuring else 0.0, m0.v_resolution if measuring else 0.0
     )
     plant = PlantOutputs([s.plant for s in scenarios], S[kernel.Q], S[kernel.V], S[kernel.TOTAL], threads)
+    # the sticking rule's M(q)^-1, refreshed at each chunk's start
+    sticking = K[kernel.K_STICKING] != kernel.STICK_NONE
+    inverse_inertia = InverseInertia([s.plant for s in scenarios]) if sticking else None
     K[kernel.K_DYN] = plant.kind
     nominal = None
     MT, MC = S[kernel.MODEL], np.zeros((1, 1, 1))  # the model terms finish() reads: a Python law's torque ...
@@ -575,6 +597,8 @@ def _run_batch(
             log_slice = ((first_logged - n0) // ratio, timing.log_every // ratio, first_logged // timing.log_every)
         _sample_rows(references, t_ctrl, R, logged_refs, log_slice)
         _disturbance_rows(disturbances, t_chunk, nv, ws.DIST)
+        if inverse_inertia is not None:
+            inverse_inertia(S[kernel.Q], ws.MINV)
         if measuring:
             for i, (s, rng) in enumerate(zip(scenarios, noise_rngs, strict=True)):
                 ws.NZ[0, : len(t_ctrl), i], ws.NZ[1, : len(t_ctrl), i] = s.measurement.draw(rng, len(t_ctrl), nq, nv)
@@ -604,6 +628,8 @@ def _run_batch(
                     nominal_call()
             if python_friction is not None:
                 S_FRICTION[:] = python_friction.torque(S_V, S_Z)
+                if sticking:
+                    S[kernel.FSTICK] = python_friction.sticking_torque(S_V, S_Z)
             finish(n, n0, KI, G, MT, MC)
             if newly:
                 diverged(n, (n - n0) // ratio)
@@ -813,6 +839,7 @@ def _result(s, timing, limit, row, n, LOG, references: dict | None = None):
         joint_names=tuple(s.plant.joint_names),
         settings=s.describe(),
         log_interval=timing.log_every * float(s.dt),
+        warnings=scenario_warnings(s),
     )
 
 
