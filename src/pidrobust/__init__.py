@@ -28,23 +28,52 @@ import os as _os
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 _os.environ.setdefault("GOMP_SPINCOUNT", "100000")
 
-from pidrobust.batch.sweep import sweep  # noqa: E402
-from pidrobust.control.laws import CONTROLLERS, Controller, make_controller  # noqa: E402
-from pidrobust.exceptions import (  # noqa: E402
-    DimensionError,
-    ParameterError,
-    PidRobustError,
-    ResultFileError,
-    RobotLoadError,
-    SimulationDiverged,
-    UnstableSettingsError,
-    ViewerError,
-)
-from pidrobust.model.loader import load_robot  # noqa: E402
-from pidrobust.model.robot import Robot  # noqa: E402
-from pidrobust.sim.result import Result  # noqa: E402
-from pidrobust.sim.simulate import Scenario, simulate, simulate_batch  # noqa: E402
-from pidrobust.studies import analysis, paper  # noqa: E402
+# The façade's names are imported on first use (PEP 562): ``import pidrobust.cli.main`` stays light,
+# so that the command installs its Ctrl-C / SIGTERM handlers before the heavy imports (Pinocchio,
+# numba, the studies), and a signal during them is handled like any other (issue 23).
+_LAZY = {
+    "sweep": "pidrobust.batch.sweep",
+    "CONTROLLERS": "pidrobust.control.laws",
+    "Controller": "pidrobust.control.laws",
+    "make_controller": "pidrobust.control.laws",
+    "DimensionError": "pidrobust.exceptions",
+    "ParameterError": "pidrobust.exceptions",
+    "PidRobustError": "pidrobust.exceptions",
+    "ResultFileError": "pidrobust.exceptions",
+    "RobotLoadError": "pidrobust.exceptions",
+    "SimulationDiverged": "pidrobust.exceptions",
+    "UnstableSettingsError": "pidrobust.exceptions",
+    "ViewerError": "pidrobust.exceptions",
+    "load_robot": "pidrobust.model.loader",
+    "Robot": "pidrobust.model.robot",
+    "Result": "pidrobust.sim.result",
+    "Scenario": "pidrobust.sim.simulate",
+    "simulate": "pidrobust.sim.simulate",
+    "simulate_batch": "pidrobust.sim.simulate",
+}
+#: Sub-packages the façade names.
+_MODULES = {"analysis": "pidrobust.studies.analysis", "paper": "pidrobust.studies.paper"}
+
+
+def __getattr__(name: str):
+    import importlib
+
+    if name in _LAZY or name in _MODULES:
+        value = importlib.import_module(_MODULES[name]) if name in _MODULES else None
+        value = getattr(importlib.import_module(_LAZY[name]), name) if value is None else value
+        globals()[name] = value
+        return value
+    try:  # a sub-package used as an attribute (pidrobust.studies.paper.cases) before its import
+        return importlib.import_module(f"{__name__}.{name}")
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__name__}.{name}":
+            raise
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY) | set(_MODULES))
+
 
 __version__ = "0.1.0"
 

@@ -73,7 +73,9 @@ _AGAIN_S = 2.0
 _AGAIN_IN_COMPILER_S = 0.05
 #: Timers that send a stop signal again; cancelled when the command ends.
 _TIMERS: list[threading.Timer] = []
+#: Set while a command runs; a timer sends a signal only while it is set, under the lock.
 _ACTIVE = threading.Event()
+_LOCK = threading.Lock()
 
 
 def _in_compiler(frame) -> bool:
@@ -90,8 +92,9 @@ def _send_again(signum: int, after: float) -> None:
     """Send ``signum`` to this process again after ``after`` seconds, unless the command ended."""
 
     def fire() -> None:
-        if _ACTIVE.is_set():
-            os.kill(os.getpid(), signum)
+        with _LOCK:  # never after the command ended (its handlers may be gone)
+            if _ACTIVE.is_set():
+                os.kill(os.getpid(), signum)
 
     timer = threading.Timer(after, fire)
     timer.daemon = True
@@ -99,10 +102,17 @@ def _send_again(signum: int, after: float) -> None:
     timer.start()
 
 
+def _pending_signals() -> None:
+    """A Python call: a signal already delivered (its C handler ran) reaches the Python handler
+    here, while ours (which now ignores it) is still installed."""
+
+
 def _stop(signum, frame, exception: type[BaseException]) -> None:
     """Raise ``exception`` for a stop signal, where it cannot be lost: inside numba's compiler it
     is raised just after (the signal is sent again in a moment); anywhere else it is raised now,
     and sent again every few seconds while the command has not ended (a library swallowed it)."""
+    if not _ACTIVE.is_set():  # a signal sent again just as the command ended: it has ended
+        return
     _RECEIVED.add(signum)
     if _in_compiler(frame):
         _send_again(signum, _AGAIN_IN_COMPILER_S)
@@ -133,9 +143,11 @@ def _signal_handlers():
     try:
         yield
     finally:
-        _ACTIVE.clear()
+        with _LOCK:
+            _ACTIVE.clear()
         while _TIMERS:
             _TIMERS.pop().cancel()
+        _pending_signals()
         for s, handler in previous.items():
             signal.signal(s, handler)
 
