@@ -160,7 +160,9 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    name = "pidrobust"
+    words = list(sys.argv[1:] if argv is None else argv)
+    first = next((w for w in words if not w.startswith("-")), None)  # the command, before it is parsed
+    name = f"pidrobust {first}" if first in {m.rsplit(".", 1)[1] for m in COMMAND_MODULES} else "pidrobust"
     args = None
     try:
         args = build_parser().parse_args(argv)
