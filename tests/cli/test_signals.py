@@ -25,13 +25,14 @@ import pidrobust
 
 SRC = str(Path(pidrobust.__file__).parents[1])
 
-#: A sweep of the paper arm (mimic joints: several rows make a numba typed list) of about 5 s.
-SWEEP = "[base]\nduration = 1.5\n[grid]\ngamma = [0.02, 0.025, 0.03, 0.035]\nkv = [20.0, 25.0]\n"
+#: A sweep of the paper arm (mimic joints: several rows make a numba typed list), 10 s or more:
+#: the signal always comes before its end.
+SWEEP = "[base]\nduration = 6\n[grid]\ngamma = [0.02, 0.025, 0.03, 0.035]\nkv = [20.0, 25.0]\n"
 
 #: (command, signal) of each try; the moment of each is drawn below.
 TRIES = [("sweep", signal.SIGINT)] * 6 + [("sweep", signal.SIGTERM)] * 3 + [("simulate", signal.SIGINT)] * 2
 EXPECTED = {signal.SIGINT: 130, signal.SIGTERM: 143}
-MOMENTS = np.random.default_rng(23).uniform(0.3, 4.0, size=len(TRIES))
+MOMENTS = np.random.default_rng(23).uniform(0.1, 4.0, size=len(TRIES))
 
 
 def _start(command: str, tmp: Path) -> subprocess.Popen:
@@ -39,7 +40,7 @@ def _start(command: str, tmp: Path) -> subprocess.Popen:
         (tmp / "s.toml").write_text(SWEEP)
         argv = ["sweep", str(tmp / "s.toml"), "--out", str(tmp / "out")]
     else:
-        argv = ["simulate", "--duration", "30", "--out", str(tmp / "run.npz")]
+        argv = ["simulate", "--duration", "200", "--out", str(tmp / "run.npz")]
     env = {**os.environ, "PYTHONPATH": SRC}
     return subprocess.Popen(
         [sys.executable, "-m", "pidrobust", *argv],

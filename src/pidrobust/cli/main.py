@@ -68,8 +68,8 @@ class Terminated(BaseException):
 #: The stop signals received by this command (a library may swallow the exception they raise).
 _RECEIVED: set[int] = set()
 #: Seconds after which a stop signal is sent again while the command still runs: the exception
-#: it raised was swallowed (or a finally block hangs). Short inside numba's compiler.
-_AGAIN_S = 2.0
+#: it raised was swallowed (or a finally block hangs). Short inside code that swallows it.
+_AGAIN_S = 0.5
 _AGAIN_IN_COMPILER_S = 0.05
 #: Timers that send a stop signal again; cancelled when the command ends.
 _TIMERS: list[threading.Timer] = []
@@ -78,11 +78,19 @@ _ACTIVE = threading.Event()
 _LOCK = threading.Lock()
 
 
+#: Modules in whose frames a stop exception is not raised: numba's and llvmlite's compiler catch
+#: exceptions (a KeyboardInterrupt raised while numba typed a typed list was swallowed and the
+#: sweep ran on to exit 0), and so does an import inside a library's ``try: import x except
+#: BaseException`` (trimesh's optional shapely: a Ctrl-C lost while simulate started).
+_SWALLOWING = ("numba.", "llvmlite.", "importlib._bootstrap", "_frozen_importlib")
+
+
 def _in_compiler(frame) -> bool:
-    """True when the interrupted code is numba's or llvmlite's, whose compiler catches exceptions
-    (a KeyboardInterrupt raised while it types a typed list was swallowed and the sweep ran on)."""
+    """True when the interrupted code runs inside :data:`_SWALLOWING`: the signal waits until it is left."""
     while frame is not None:
-        if frame.f_globals.get("__name__", "").startswith(("numba.", "llvmlite.")):
+        if frame.f_globals.get("__name__", "").startswith(_SWALLOWING) or frame.f_code.co_filename.startswith(
+            "<frozen importlib"
+        ):
             return True
         frame = frame.f_back
     return False
@@ -160,9 +168,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    words = list(sys.argv[1:] if argv is None else argv)
-    first = next((w for w in words if not w.startswith("-")), None)  # the command, before it is parsed
-    name = f"pidrobust {first}" if first in {m.rsplit(".", 1)[1] for m in COMMAND_MODULES} else "pidrobust"
+    words = [w for w in (sys.argv[1:] if argv is None else argv) if not w.startswith("-")]
+    name = "pidrobust"  # the command (and study) of argv, before it is parsed: for an early Ctrl-C
+    if words and words[0] in {m.rsplit(".", 1)[1] for m in COMMAND_MODULES}:
+        name = " ".join(["pidrobust", *words[: 2 if words[0] == "analyze" else 1]])
     args = None
     try:
         args = build_parser().parse_args(argv)
