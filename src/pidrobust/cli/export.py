@@ -1,9 +1,12 @@
 """``pidrobust export``: designed gains out of pidrobust, for a robot controller or as data.
 
-``--format ros2-control`` writes a parameter file for ros2_controllers' ``pid_controller``;
-``json`` / ``yaml`` the whole design with units. The gains are those ``pidrobust simulate``
-would use with the same options (:func:`pidrobust.io.gain_files.export_from_spec`), at the
-control period ``--control-period`` (default 1 ms, a 1 kHz controller manager).
+``--format ros2-control`` writes a parameter file for ros2_controllers' ``pid_controller`` of
+one ROS 2 release (``--ros-distro``); ``json`` / ``yaml`` the whole design with units. The gains
+are those ``pidrobust simulate`` would use with the same options
+(:func:`pidrobust.io.gain_files.export_from_spec`), at the control period ``--control-period``
+(default 1 ms, a 1 kHz controller manager). Finger / gripper joints are left out unless
+``--include-fingers``. The scenario runs with the exported controller (``simulate --controller
+ros2-pid``) and with the full law, and both max |e| per joint are printed and written.
 """
 
 from __future__ import annotations
@@ -12,6 +15,8 @@ import argparse
 import re
 import sys
 from pathlib import Path
+
+import numpy as np
 
 from pidrobust.cli.common import format_table, joint_numbers, positive_float, torque_limit
 from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options
@@ -33,12 +38,39 @@ def default_out(robot: str, fmt: str) -> Path:
 
 
 def gain_table(export) -> str:
-    """The exported per-joint gains as a text table: p [N m/rad], i [N m/(rad s)], d [N m s/rad],
-    the clamp [N m]."""
-    rows = [("joint", "p [N m/rad]", "i [N m/(rad s)]", "d [N m s/rad]", "clamp [N m]")]
+    """The exported per-joint gains as a text table: p, i, d, the clamp and the simulated max |e|
+    as exported and with the full law, each in its joint's unit (revolute: N m/rad, N m/(rad s),
+    N m s/rad, N m, rad; prismatic: N/m, N/(m s), N s/m, N, m)."""
+    humble = export.distro == "humble"
+    rows = [
+        (
+            "joint",
+            "p",
+            "i",
+            "d",
+            "clamp" + (" (hardware)" if humble else ""),
+            f"max|e| as exported ({export.distro})",
+            f"max|e| full {export.controller}",
+        )
+    ]
     for j, name in enumerate(export.joint_names):
-        clamp = "none" if export.effort_limit is None else f"{export.effort_limit[j]:.4g}"
-        rows.append((name, f"{export.p[j]:.6g}", f"{export.i[j]:.6g}", f"{export.d[j]:.6g}", clamp))
+        u = {key: export.unit(key, j) for key in ("p", "i", "d", "effort_limit", "max_abs_error")}.get
+        limit = None if export.effort_limit is None else export.effort_limit[j]
+        clamp = "none" if limit is None or not np.isfinite(limit) else f"{limit:.4g} {u('effort_limit')}"
+        errors = [
+            "-" if x is None else ("diverged" if not np.isfinite(x[j]) else f"{x[j]:.3g} {u('max_abs_error')}")
+            for x in (export.as_exported, export.full_law)
+        ]
+        rows.append(
+            (
+                name,
+                f"{export.p[j]:.6g} {u('p')}",
+                f"{export.i[j]:.6g} {u('i')}",
+                f"{export.d[j]:.6g} {u('d')}",
+                clamp,
+                *errors,
+            )
+        )
     return format_table(rows, align="lr")
 
 
@@ -59,7 +91,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         "robot": args.robot,
         "controller": args.controller,
         "lock": parse_locks(args.lock) or None,
-        "lock_fingers": args.lock_fingers,
+        "lock_fingers": args.lock_fingers and not args.include_fingers,
         "trajectory": args.trajectory,
         "reference": args.reference,
         "auto_gains": args.auto_gains,
@@ -67,17 +99,31 @@ def cmd_export(args: argparse.Namespace) -> int:
         "dt": args.control_period,
         "delay": args.delay,
         "torque_limit": args.torque_limit,
+        "tolerance": args.tolerance,
         **gains,
     }
-    export = export_from_spec(spec)
-    options = {"controller_name": args.controller_name, "distro": args.ros_distro}
+    export = export_from_spec(
+        spec,
+        distro=args.ros_distro,
+        antiwindup_strategy=args.antiwindup_strategy,
+        include_fingers=args.include_fingers,
+        simulate=not args.no_simulate,
+    )
+    options = {"controller_name": args.controller_name}
     if args.out == "-":
+        for line in export.warnings():
+            print(f"pidrobust export: WARNING {line}", file=sys.stderr)
         sys.stdout.write(render(export, args.format, **options))
         for line in export.notes():
             print(f"pidrobust export: {line}", file=sys.stderr)
         return 0
+    for line in export.warnings():  # before the file is written
+        print(f"WARNING {line}")
     path = write_gains(export, args.out or default_out(args.robot, args.format), args.format, **options)
-    print(f"wrote {path}: {export.controller} gains for {export.robot} ({', '.join(export.joint_names)})")
+    print(
+        f"wrote {path}: {export.controller} gains for {export.robot} ({', '.join(export.joint_names)}), "
+        f"pid_controller of ROS 2 {export.distro}"
+    )
     print(gain_table(export))
     for line in export.notes():
         print(line)
@@ -87,7 +133,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 def register(sub) -> None:
     """Add ``pidrobust export`` to the sub-command parsers ``sub``."""
     from pidrobust.control.export import ROS_DISTROS
-    from pidrobust.control.laws import CONTROLLERS
+    from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, CONTROLLERS
     from pidrobust.io.gain_files import FORMATS
 
     p = sub.add_parser(
@@ -116,7 +162,30 @@ def register(sub) -> None:
         default="urdf",
         help="output clamp: 'urdf' (effort limits, default; unlimited where none), 'none' or values [N m]",
     )
-    p.add_argument("--ros-distro", default="jazzy", choices=ROS_DISTROS, help="pid_controller parameter names")
+    p.add_argument(
+        "--ros-distro",
+        default="jazzy",
+        choices=ROS_DISTROS,
+        help="the ROS 2 release whose pid_controller parameters and semantics to write and simulate "
+        "(rolling: upstream master)",
+    )
+    p.add_argument(
+        "--antiwindup-strategy",
+        default=None,
+        choices=sorted({s for v in ANTIWINDUP_STRATEGIES.values() for s in v}),
+        help="pid_controller's anti-windup strategy (jazzy and later; default conditional_integration; "
+        "legacy: jazzy only)",
+    )
+    p.add_argument(
+        "--include-fingers",
+        action="store_true",
+        help="export finger / gripper joints too (left out by default: they belong to a gripper controller)",
+    )
+    p.add_argument(
+        "--no-simulate",
+        action="store_true",
+        help="do not run the scenario with the exported controller and with the full law",
+    )
     p.add_argument("--controller-name", default="pid_controller", help="the controller's name in the file")
     for key, (option, _old, text) in GAIN_OPTIONS.items():
         p.add_argument(option, dest=key, type=joint_numbers, default=None, help=f"{text}; one value or one per joint")

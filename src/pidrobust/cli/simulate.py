@@ -62,7 +62,7 @@ def spec_from_args(args: argparse.Namespace) -> dict:
             f"controller {args.controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in accepted)}; "
             f"got {', '.join(GAIN_OPTIONS[k][0] for k in sorted(given - set(accepted)))}"
         )
-    if args.auto_gains and args.controller != "robust-pid":
+    if args.auto_gains and args.controller not in ("robust-pid", "ros2-pid"):
         raise ParameterError(f"--auto-gains designs robust-pid gains; controller {args.controller!r} takes its own")
     return {
         "robot": args.robot,
@@ -88,6 +88,11 @@ def spec_from_args(args: argparse.Namespace) -> dict:
         "torque_limit": args.torque_limit,
         "tolerance": args.tolerance,
         "bumpless": args.bumpless,
+        **(
+            {"ros_distro": args.ros_distro, "antiwindup_strategy": args.antiwindup_strategy}
+            if args.controller == "ros2-pid"
+            else {}
+        ),
         **{k: gains[k] for k in GAIN_OPTIONS if k in given},
     }
 
@@ -157,11 +162,23 @@ def report_lines(result: Result, design: RobustPIDDesign | None = None) -> list[
 
 def register(sub) -> None:
     """Add ``pidrobust simulate`` to the sub-command parsers ``sub``."""
-    from pidrobust.control.laws import CONTROLLERS
+    from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, CONTROLLERS, ROS_DISTROS
 
     p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
     p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS, help="control law")
+    p.add_argument(
+        "--ros-distro",
+        default="jazzy",
+        choices=ROS_DISTROS,
+        help="ros2-pid: the ROS 2 release whose pid_controller to run (rolling: upstream master)",
+    )
+    p.add_argument(
+        "--antiwindup-strategy",
+        default=None,
+        choices=sorted({s for v in ANTIWINDUP_STRATEGIES.values() for s in v}),
+        help="ros2-pid: pid_controller's anti-windup strategy (jazzy and later; default conditional_integration)",
+    )
     p.add_argument(
         "--duration",
         type=positive_float,

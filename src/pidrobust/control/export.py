@@ -1,22 +1,26 @@
-"""Designed gains as a per-joint PID a robot controller can run (ros2_controllers' ``pid_controller``).
+"""Designed gains as the per-joint PID a robot controller runs (ros2_controllers' ``pid_controller``).
 
-A target such as ros2_controllers' ``pid_controller`` runs, per joint and at a fixed period,
-``u = p e + i sum(e) dt + d de`` with ``e = q_ref - q`` [rad], ``de = v_ref - v`` [rad/s] (its
-``reference_and_state_interfaces: [position, velocity]``), clamps ``u`` and freezes the integral
-while clamped (``antiwindup_strategy: conditional_integration``, the simulator's anti-windup).
+``pid_controller`` with ``reference_and_state_interfaces: [position, velocity]`` and
+``command_interface: effort`` sends, per joint at each update, ``ff + pid(e, de)`` with
+``e = q_ref - q`` [rad or m] and the derivative on the velocity error ``de = v_ref - v``; its
+``feedforward_gain`` multiplies the *velocity* reference (``values_dot``), once feed-forward is
+switched on. How each ROS 2 release integrates, clamps and winds up is
+:class:`~pidrobust.control.laws.ROS2PID` (the ``ros2-pid`` law, which the simulator runs).
 :func:`gain_export` gives a controller's gains in that form, with what the form cannot hold:
 
 - ``robust-pid`` (Eq. 8) and ``pid``: p = Kp, i = Ki, d = Kd exactly; the robust PID's
-  acceleration feed-forward ``m_hat a_ref`` has no place in ``pid_controller`` (its
-  ``feedforward_gain`` multiplies the position reference), so it is listed as not expressed;
+  acceleration feed-forward ``m_hat a_ref`` has no place in ``pid_controller`` (it has no
+  acceleration feed-forward, and the joints' effort command interfaces it claims cannot be
+  claimed by a second controller that would add it), so it is listed as not expressed;
 - ``pd-gravity``: p, d exactly, the gravity term ``G^(q)`` is not expressed;
 - the model-based laws (``computed-torque``, ``paper-eq5``, ``nonlinear-hinf``): their linear
   feedback ``(P, Ki, D)`` depends on ``M^(q)``; CHOICE: the diagonal at the home configuration
   is exported and the model terms (``M^(q) a_ref``, ``C^ v + G^``, the coupling and the
-  configuration dependence of ``M^``) are listed as not expressed.
+  configuration dependence of ``M^``) are listed as not expressed;
+- ``ros2-pid``: itself, exactly.
 
-Units: p [N m/rad], i [N m/(rad s)], d [N m s/rad], effort limits [N m] (N and m for a
-prismatic joint), periods [s].
+Units: revolute joints p [N m/rad], i [N m/(rad s)], d [N m s/rad], clamps [N m]; prismatic
+joints p [N/m], i [N/(m s)], d [N s/m], clamps [N]; periods [s].
 """
 
 from __future__ import annotations
@@ -27,18 +31,28 @@ from dataclasses import dataclass
 import numpy as np
 
 from pidrobust._checks import as_list, scalar
-from pidrobust.control.laws import Controller
+from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, ROS2PID, ROS_DISTROS, Controller
 from pidrobust.exceptions import ParameterError, UnstableSettingsError
 from pidrobust.model.robot import Robot
 
-__all__ = ["NOT_EXPRESSED", "ROS_DISTROS", "UNITS", "GainExport", "gain_export"]
+__all__ = [
+    "NOT_EXPRESSED",
+    "RELEASE_LIMITS",
+    "ROS_DISTROS",
+    "UNITS",
+    "GainExport",
+    "gain_export",
+    "joint_kinds",
+    "ros2_pid_law",
+]
 
-#: The units of every per-joint quantity of an export.
+#: The units of the export's quantities (revolute joints; :data:`PRISMATIC_UNITS` for prismatic ones).
 UNITS: dict[str, str] = {
     "p": "N m/rad",
     "i": "N m/(rad s)",
     "d": "N m s/rad",
     "effort_limit": "N m",
+    "max_abs_error": "rad",
     "control_period": "s",
     "max_stable_period": "s",
     "update_rate": "Hz",
@@ -52,6 +66,15 @@ UNITS: dict[str, str] = {
     "Kd": "N m s/rad",
     "M_jj": "kg m^2",
 }
+#: The per-joint units of a prismatic joint.
+PRISMATIC_UNITS: dict[str, str] = {
+    "p": "N/m",
+    "i": "N/(m s)",
+    "d": "N s/m",
+    "effort_limit": "N",
+    "max_abs_error": "m",
+    "m_hat": "kg",
+}
 
 _MODEL_TERMS = (
     "the model terms M^(q) a_ref and n^(q, v) = C^(q, v) v + G^(q) of the nominal model",
@@ -62,21 +85,70 @@ _MODEL_TERMS = (
 #: Law name -> the terms of its torque that a per-joint PID cannot express (empty: exact).
 NOT_EXPRESSED: dict[str, tuple[str, ...]] = {
     "robust-pid": (
-        "the acceleration feed-forward m_hat * a_ref [N m] (Eq. 8's first term; pid_controller's "
-        "feedforward_gain multiplies the position reference, not its acceleration): add it on the effort "
-        "command from the trajectory source, or expect a larger tracking error while the arm accelerates",
+        "the acceleration feed-forward m_hat * a_ref [N m] (Eq. 8's first term): pid_controller has no "
+        "acceleration feed-forward (its feedforward_gain multiplies the velocity reference values_dot), and "
+        "the effort command interfaces it claims cannot be claimed by a second controller that would add it; "
+        "the exported controller tracks as 'as exported' below says, or add the term in a controller or "
+        "hardware interface of your own",
     ),
     "pid": (),
     "pd-gravity": ("the gravity compensation G^(q) of the nominal model",),
     "computed-torque": _MODEL_TERMS,
     "paper-eq5": _MODEL_TERMS,
     "nonlinear-hinf": _MODEL_TERMS,
+    "ros2-pid": (),
 }
 
-#: ROS 2 distributions whose pid_controller parameters :meth:`GainExport.ros2_control` knows:
-#: ``humble`` (boolean ``antiwindup`` and the integral clamps), ``jazzy`` and newer
-#: (``antiwindup_strategy``, output clamps ``u_clamp_*``).
-ROS_DISTROS: tuple[str, ...] = ("humble", "jazzy", "kilted", "rolling")
+#: Release -> what its pid_controller cannot express of an export, and what to do instead.
+RELEASE_LIMITS: dict[str, tuple[str, ...]] = {
+    "humble": (
+        "Humble's pid_controller has no output clamp (control_toolbox 3.7 declares no u_clamp_max / "
+        "u_clamp_min and no antiwindup_strategy; an undeclared key would be accepted silently and ignored): "
+        "the effort command is not limited by the controller. Limit it in the hardware (the robot's driver or "
+        "its ros2_control hardware component) to the joints' effort limits; this file clamps the integral "
+        "term there (i_clamp_max / i_clamp_min with antiwindup: true). Jazzy and later clamp the output themselves",
+    ),
+    "jazzy": (),
+    "kilted": (),
+    "rolling": (),
+}
+
+
+def joint_kinds(robot: Robot) -> tuple[str, ...]:
+    """``"prismatic"`` or ``"revolute"`` for each of the robot's nv joints (velocity order)."""
+    kinds = ["revolute"] * robot.nv
+    model = robot.model
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        if joint.shortname().startswith("JointModelP") and joint.nv == 1 and 0 <= joint.idx_v < robot.nv:
+            kinds[joint.idx_v] = "prismatic"
+    return tuple(kinds)
+
+
+def ros2_pid_law(p, i, d, effort_limit=None, distro: str = "jazzy", antiwindup_strategy: str | None = None) -> ROS2PID:
+    """The ``ros2-pid`` law of an exported file: gains p [N m/rad], i [N m/(rad s)], d [N m s/rad]
+    (N/m, ... for prismatic joints), shape (nv,) or scalars, clamped at ``effort_limit`` [N m]
+    (None or inf: unlimited) as :meth:`GainExport.ros2_control` writes it for ``distro``:
+    ``u_clamp`` = ``i_clamp`` = the limit (Humble: ``i_clamp`` with ``antiwindup: true`` and no
+    output clamp), feed-forward gain 0, the anti-windup ``antiwindup_strategy`` (default
+    ``conditional_integration``)."""
+    limit = np.inf if effort_limit is None else np.asarray(effort_limit, dtype=float)
+    if distro == "humble":
+        if antiwindup_strategy is not None:
+            raise ParameterError("Humble has no antiwindup_strategy (its control_toolbox 3.7 takes antiwindup: true)")
+        return ROS2PID(Kp=p, Ki=i, Kd=d, distro=distro, i_clamp=limit, antiwindup=True)
+    return ROS2PID(
+        Kp=p, Ki=i, Kd=d, distro=distro, u_clamp=limit, i_clamp=limit, antiwindup_strategy=antiwindup_strategy
+    )
+
+
+def _digits(a: float, b: float) -> tuple[str, str]:
+    """``a`` and ``b`` with as few significant digits (>= 4) as tell them apart."""
+    for n in range(4, 18):
+        x, y = f"{a:.{n}g}", f"{b:.{n}g}"
+        if x != y:
+            return x, y
+    return f"{a!r}", f"{b!r}"
 
 
 @dataclass(frozen=True)
@@ -84,7 +156,8 @@ class GainExport:
     """One controller's gains as a per-joint PID for a robot; arrays have shape (nv,).
 
     Attributes:
-        robot: the robot's name; joint_names: its nv joints.
+        robot: the robot's name; joint_names: its nv joints; joint_kinds: "revolute" or
+            "prismatic" per joint (units: see the module notes).
         controller: the law's name (``pidrobust.control.laws.CONTROLLERS``).
         p [N m/rad], i [N m/(rad s)], d [N m s/rad]: the per-joint PID gains.
         control_period: the period the gains were designed or checked for [s].
@@ -96,7 +169,15 @@ class GainExport:
         not_expressed: the law's terms a per-joint PID cannot hold (one sentence each).
         parameters: the law's own gains (``Controller.gains()``).
         design: the design's ``to_dict()`` when the gains were designed, else None.
-        delay: whether the gains were checked for a one-period torque delay.
+        delay: whether the gains were checked for a one-period delay.
+        distro: the ROS 2 release the file and the ``as_exported`` run are for.
+        antiwindup_strategy: the strategy written (Jazzy on; None: ``conditional_integration``).
+        left_out: joints of the robot not in the export (finger / gripper joints, locked).
+        as_exported, full_law: max |e| per joint [rad or m] of the scenario run with the exported
+            controller (the ``ros2-pid`` law of ``distro``) and with the full designed law, or None
+            (not simulated; inf: the run diverged).
+        simulation: how those runs were made (duration, dt, reference, ...), or None.
+        tolerance: [rad] the cost of what is not expressed beyond which the export warns.
     """
 
     robot: str
@@ -113,6 +194,14 @@ class GainExport:
     parameters: dict
     design: dict | None = None
     delay: bool = False
+    joint_kinds: tuple[str, ...] = ()
+    distro: str = "jazzy"
+    antiwindup_strategy: str | None = None
+    left_out: tuple[str, ...] = ()
+    as_exported: np.ndarray | None = None
+    full_law: np.ndarray | None = None
+    simulation: dict | None = None
+    tolerance: float | None = None
 
     @property
     def exact(self) -> bool:
@@ -124,19 +213,65 @@ class GainExport:
         """The controller manager's ``update_rate`` [Hz]: ``1 / control_period`` rounded."""
         return max(1, round(1.0 / self.control_period))
 
+    def kind(self, j: int) -> str:
+        """Joint j's kind, "revolute" or "prismatic"."""
+        return self.joint_kinds[j] if self.joint_kinds else "revolute"
+
+    def unit(self, key: str, j: int) -> str:
+        """The unit of the per-joint quantity ``key`` (p, i, d, effort_limit, max_abs_error) of joint j."""
+        return (PRISMATIC_UNITS if self.kind(j) == "prismatic" else UNITS)[key]
+
+    def ros2_law(self) -> ROS2PID:
+        """The ``ros2-pid`` law the exported file describes (what ``as_exported`` simulates)."""
+        return ros2_pid_law(self.p, self.i, self.d, self.effort_limit, self.distro, self.antiwindup_strategy)
+
+    def release_notes(self) -> list[str]:
+        """What the release cannot express, and what to do instead (one sentence each)."""
+        return list(RELEASE_LIMITS[self.distro])
+
+    def warnings(self) -> list[str]:
+        """Joints whose exported controller tracks worse than the full law by more than the tolerance."""
+        if self.as_exported is None or self.full_law is None or self.tolerance is None:
+            return []
+        out = []
+        for j, name in enumerate(self.joint_names):
+            a, f = float(self.as_exported[j]), float(self.full_law[j])
+            if not a - f > self.tolerance:
+                continue
+            unit = self.unit("max_abs_error", j)
+            what = ", ".join(t.split(" (")[0].split(":")[0] for t in self.not_expressed) or "the release's PID"
+            out.append(
+                f"{name}: without {what} the exported controller tracks to max|e| = {a:.3g} {unit}, the full "
+                f"law to {f:.3g} {unit}: it costs {a - f:.3g} {unit}, more than the tolerance {self.tolerance:.3g}"
+            )
+        return out
+
     def notes(self) -> list[str]:
-        """Sentences about the export: the period, the stability margin and what is not expressed."""
+        """Sentences about the export: the period, the stability margin, the joints left out,
+        what the release and the form cannot express, and the simulated errors."""
         lines = [
             f"designed for a control period of {self.control_period * 1e3:.4g} ms (update_rate "
             f"{self.update_rate} Hz); stable up to {self.max_stable_period * 1e3:.4g} ms"
             + (" with a one-period delay" if self.delay else "")
         ]
         if not math.isclose(1.0 / self.update_rate, self.control_period, rel_tol=1e-9):
+            runs, asked = _digits(1e3 / self.update_rate, self.control_period * 1e3)
+            lines.append(f"update_rate is an integer: {self.update_rate} Hz runs at {runs} ms, not {asked} ms")
+        if self.left_out:
             lines.append(
-                f"update_rate is an integer: {self.update_rate} Hz runs at {1e3 / self.update_rate:.4g} ms, "
-                f"not {self.control_period * 1e3:.4g} ms"
+                f"left out: {', '.join(self.left_out)} (finger / gripper joints, held at their home value in the "
+                "design and the runs; they belong to a gripper controller; --include-fingers exports them)"
             )
+        lines += self.release_notes()
         lines += [f"not expressed: {term}" for term in self.not_expressed]
+        if self.as_exported is not None and self.full_law is not None:
+            sim = self.simulation or {}
+            lines.append(
+                f"simulated ({sim.get('duration', float('nan')):g} s of the reference at dt = "
+                f"{sim.get('dt', float('nan')):g} s, max|e| per joint [rad; m for prismatic joints]): as exported "
+                f"(pid_controller as {self.distro} runs it) {_figures(self.as_exported)}; full {self.controller} "
+                f"law {_figures(self.full_law)}"
+            )
         return lines
 
     def to_dict(self) -> dict:
@@ -145,6 +280,9 @@ class GainExport:
             "robot": self.robot,
             "controller": self.controller,
             "joint_names": list(self.joint_names),
+            "joint_kinds": [self.kind(j) for j in range(len(self.joint_names))],
+            "left_out_joints": list(self.left_out),
+            "ros_distro": self.distro,
             "control_period": self.control_period,
             "update_rate": self.update_rate,
             "max_stable_period": self.max_stable_period,
@@ -156,39 +294,65 @@ class GainExport:
             "acceleration_feedforward_m_hat": None if self.feedforward is None else as_list(self.feedforward),
             "exact": self.exact,
             "not_expressed": list(self.not_expressed),
+            "release_limits": self.release_notes(),
+            "as_exported": {"max_abs_error": _json_errors(self.as_exported)},
+            "full_law": {"max_abs_error": _json_errors(self.full_law)},
+            "simulation": self.simulation,
+            "warnings": self.warnings(),
             "parameters": self.parameters,
             "design": self.design,
-            "units": {**UNITS, "effort_limit": "N m (null: unlimited)"},
+            "units": {
+                **UNITS,
+                "effort_limit": "N m (null: unlimited)",
+                "max_abs_error": "rad (null: not simulated or diverged)",
+                "prismatic joints": PRISMATIC_UNITS,
+            },
         }
 
-    def ros2_control(self, controller_name: str = "pid_controller", distro: str = "jazzy") -> dict:
+    def ros2_control(self, controller_name: str = "pid_controller", distro: str | None = None) -> dict:
         """Parameters of ros2_controllers' ``pid_controller`` (and the controller manager's
-        ``update_rate``) as a dict to write as YAML.
+        ``update_rate``) as a dict to write as YAML: only keys the release declares.
 
         Args:
             controller_name: the controller's name in the controller manager.
-            distro: one of :data:`ROS_DISTROS` (the anti-windup parameters changed after Humble).
+            distro: one of :data:`ROS_DISTROS` (default the export's; another one is refused when
+                the export holds simulated errors, which are the release's).
         """
+        distro = self.distro if distro is None else distro
         if distro not in ROS_DISTROS:
             raise ParameterError(f"unknown ROS 2 distribution {distro!r}; valid: {', '.join(ROS_DISTROS)}")
+        if distro != self.distro and self.as_exported is not None:
+            raise ParameterError(
+                f"this export was simulated for {self.distro}, not {distro}: export again with that distribution"
+            )
         if not controller_name or not str(controller_name).replace("_", "").isalnum():
             raise ParameterError(f"controller_name must be letters, digits and '_', got {controller_name!r}")
+        strategy = self.antiwindup_strategy or "conditional_integration"
+        if distro != "humble" and strategy not in ANTIWINDUP_STRATEGIES[distro]:
+            raise ParameterError(
+                f"antiwindup_strategy {strategy!r} is not one of {distro}'s: {', '.join(ANTIWINDUP_STRATEGIES[distro])}"
+            )
         limit = None if self.effort_limit is None else np.asarray(self.effort_limit, dtype=float)
         gains = {}
         for j, name in enumerate(self.joint_names):
-            g = {"p": float(self.p[j]), "i": float(self.i[j]), "d": float(self.d[j]), "feedforward_gain": 0.0}
+            g = {"p": float(self.p[j]), "i": float(self.i[j]), "d": float(self.d[j])}
             u = math.inf if limit is None else float(limit[j])
             if distro == "humble":
-                g.update(antiwindup=limit is not None, i_clamp_max=u, i_clamp_min=-u)
+                g.update(i_clamp_max=u, i_clamp_min=-u, antiwindup=True)
             else:
-                g.update(
-                    antiwindup_strategy="none" if limit is None else "conditional_integration",
-                    u_clamp_max=u,
-                    u_clamp_min=-u,
-                    i_clamp_max=u,
-                    i_clamp_min=-u,
-                )
+                g.update(u_clamp_max=u, u_clamp_min=-u, i_clamp_max=u, i_clamp_min=-u, antiwindup_strategy=strategy)
+                if strategy == "legacy":
+                    g["antiwindup"] = True
+            g["feedforward_gain"] = 0.0
             gains[name] = g
+        params = {
+            "dof_names": list(self.joint_names),
+            "command_interface": "effort",
+            "reference_and_state_interfaces": ["position", "velocity"],
+        }
+        if distro == "jazzy":
+            params["enable_feedforward"] = False
+        params["gains"] = gains
         return {
             "controller_manager": {
                 "ros__parameters": {
@@ -196,15 +360,18 @@ class GainExport:
                     controller_name: {"type": "pid_controller/PidController"},
                 }
             },
-            controller_name: {
-                "ros__parameters": {
-                    "dof_names": list(self.joint_names),
-                    "command_interface": "effort",
-                    "reference_and_state_interfaces": ["position", "velocity"],
-                    "gains": gains,
-                }
-            },
+            controller_name: {"ros__parameters": params},
         }
+
+
+def _figures(x) -> str:
+    return "[" + ", ".join("diverged" if not np.isfinite(v) else f"{v:.3g}" for v in np.asarray(x, dtype=float)) + "]"
+
+
+def _json_errors(x) -> list | None:
+    if x is None:
+        return None
+    return [float(v) if np.isfinite(v) else None for v in np.asarray(x, dtype=float)]
 
 
 def gain_export(
@@ -217,12 +384,15 @@ def gain_export(
     design=None,
     delay: bool = False,
     configuration=None,
+    distro: str = "jazzy",
+    antiwindup_strategy: str | None = None,
+    left_out: tuple[str, ...] = (),
 ) -> GainExport:
     """The per-joint PID of ``controller`` on ``robot`` (see the module notes).
 
     Args:
         controller: a built-in law with its gains.
-        robot: the arm the gains are for (its name, joint names and home configuration).
+        robot: the arm the gains are for (its name, joint names and kinds, home configuration).
         control_period: the period the gains are for [s] > 0.
         max_stable_period: their largest stable period [s] (from the design or the simulator's
             stability rule); the export is refused when ``control_period`` is not below it.
@@ -231,15 +401,24 @@ def gain_export(
         delay: the gains were checked for a one-period delay.
         configuration: where model-based laws' linear feedback is taken [rad], shape (nq,)
             (default the robot's home).
+        distro: the ROS 2 release (:data:`ROS_DISTROS`); antiwindup_strategy: its strategy
+            (Jazzy on; default ``conditional_integration``).
+        left_out: joints of the full robot that are not exported (locked fingers).
 
     Raises:
         UnstableSettingsError: ``control_period >= max_stable_period``.
-        ParameterError: a law this module does not know (a user subclass).
+        ParameterError: a law this module does not know (a user subclass), an unknown release or
+            a strategy the release does not have.
     """
     h = scalar(control_period, "control_period [s]", positive=True)
     limit = scalar(max_stable_period, "max_stable_period [s]", positive=True)
     if controller.name not in NOT_EXPRESSED:
         raise ParameterError(f"cannot export controller {controller.name!r}: known laws are {', '.join(NOT_EXPRESSED)}")
+    if distro not in ROS_DISTROS:
+        raise ParameterError(f"unknown ROS 2 distribution {distro!r}; valid: {', '.join(ROS_DISTROS)}")
+    if antiwindup_strategy is not None and antiwindup_strategy not in ANTIWINDUP_STRATEGIES[distro]:
+        valid = ", ".join(ANTIWINDUP_STRATEGIES[distro]) or "none (Humble takes antiwindup: true)"
+        raise ParameterError(f"antiwindup_strategy {antiwindup_strategy!r} is not one of {distro}'s: {valid}")
     if h >= limit:
         raise UnstableSettingsError(
             f"{controller.name} with these gains is stable only below {limit * 1e3:.4g} ms, not at a control "
@@ -249,7 +428,9 @@ def gain_export(
     nv = robot.nv
     controller.check_joints(nv)
     q = robot.q_home if configuration is None else np.asarray(configuration, dtype=float)
-    P, Ki, D = (np.diagonal(np.asarray(x, dtype=float)).copy() for x in controller.linear_feedback(q))
+    P, Ki, D = (
+        np.broadcast_to(np.diagonal(np.asarray(x, dtype=float)), (nv,)).copy() for x in controller.linear_feedback(q)
+    )
     effort = None
     if torque_limit is not None:
         effort = np.broadcast_to(np.asarray(torque_limit, dtype=float), (nv,)).copy()
@@ -269,4 +450,8 @@ def gain_export(
         parameters=controller.gains(),
         design=None if design is None else design.to_dict(),
         delay=bool(delay),
+        joint_kinds=joint_kinds(robot),
+        distro=distro,
+        antiwindup_strategy=antiwindup_strategy,
+        left_out=tuple(left_out),
     )

@@ -23,8 +23,9 @@ GAINS: dict[str, tuple[str, ...]] = {
     "nonlinear-hinf": ("kp", "kv", "gamma"),
     "pid": ("Kp", "Ki", "Kd"),
     "pd-gravity": ("Kp", "Kd"),
+    "ros2-pid": ("Kp", "Ki", "Kd"),
 }
 #: Every gain name of any law.
 ALL_GAINS: list[str] = sorted({g for names in GAINS.values() for g in names})
 #: Laws that use no robot model (no ``nominal`` needed).
-MODEL_FREE: tuple[str, ...] = ("robust-pid", "pid")
+MODEL_FREE: tuple[str, ...] = ("robust-pid", "pid", "ros2-pid")

@@ -17,6 +17,9 @@ Names (``CONTROLLERS``):
 - ``nonlinear-hinf``: Eq. 5 + Eq. 7, the nonlinear H-infinity law with the full nominal model:
   paper-eq5 plus ``k s``, ``s = de + kv e + kp I``, ``k = 1/gamma^2``.
 - ``pid``: independent joint PID; ``pd-gravity``: PD plus the nominal gravity.
+- ``ros2-pid``: ros2_controllers' ``pid_controller`` as a ROS 2 release computes it
+  (:class:`ROS2PID`: its integral convention, anti-windup, clamps and feed-forward); what
+  ``pidrobust export`` writes, as it will run. It runs through the generic (Python) path.
 """
 
 from __future__ import annotations
@@ -362,6 +365,233 @@ class PDGravity(_ModelBased):
         return ("pd-gravity", (0.0, self.Kd, self.Kp, 0.0)) if type(self) is PDGravity else None
 
 
+#: ROS 2 releases whose ``pid_controller`` (ros2_controllers) and PID (control_toolbox) the
+#: ``ros2-pid`` law reproduces: ``humble`` (control_toolbox 3.7), ``jazzy`` (4.x, >= 4.5),
+#: ``kilted`` (5.x) and ``rolling`` (upstream master, 6.x).
+ROS_DISTROS: tuple[str, ...] = ("humble", "jazzy", "kilted", "rolling")
+
+#: Release -> the anti-windup strategies its control_toolbox accepts (Humble: none, a boolean ``antiwindup``).
+ANTIWINDUP_STRATEGIES: dict[str, tuple[str, ...]] = {
+    "humble": (),
+    "jazzy": ("back_calculation", "conditional_integration", "legacy", "none"),
+    "kilted": ("back_calculation", "conditional_integration", "none"),
+    "rolling": ("back_calculation", "conditional_integration", "none"),
+}
+
+_EPS = float(np.finfo(float).eps)  # control_toolbox's is_zero() tolerance
+
+
+class ROS2PID(Controller):
+    """ros2_controllers' ``pid_controller`` as a ROS 2 release computes it, one PID per joint.
+
+    With ``reference_and_state_interfaces: [position, velocity]`` and ``command_interface: effort``
+    the controller sends, per joint at each update, ``tau = ff + pid(e, de)`` [N m] with
+    ``e = q_ref - q`` [rad] and the derivative on the velocity error ``de = v_ref - v`` [rad/s];
+    ``ff = feedforward_gain * v_ref`` (the velocity reference, ``values_dot``), added outside the
+    PID's clamp, and only when feed-forward is on: Humble's ``~/set_feedforward_control`` service,
+    Jazzy's ``enable_feedforward`` (both: ``feedforward``), always from Kilted on. ``pid`` is
+    control_toolbox's ``Pid::compute_command``:
+
+    - ``humble`` (3.7): ``I += dt e`` first (the current error included), ``i_term = i I``; with
+      ``antiwindup`` ``I`` is clamped to ``[-i_clamp, i_clamp] / i``, without it ``i_term`` is; no
+      output clamp (``u_clamp`` must stay inf: the hardware must limit the effort);
+    - ``jazzy`` and later: ``i_term`` sums ``dt i e`` [N m]; with the strategies ``none``,
+      ``conditional_integration`` and ``back_calculation`` the command uses the i_term of the
+      errors up to the previous update, then the output is clamped to ``+-u_clamp`` and
+      i_term updated: ``none`` always, ``conditional_integration`` unless the output is clamped
+      *and* ``e`` has the sign of the unclamped command (the error pushes further into
+      saturation), ``back_calculation`` adds ``dt (i e + (cmd - cmd_unsat) / T)`` (``T =
+      tracking_time_constant``; 0 means ``sqrt(d / i)``, or ``p / i`` when d = 0); Jazzy's
+      ``legacy`` integrates first, clamping i_term (``antiwindup``) or only its contribution;
+      errors within ``error_deadband`` are not integrated; i_term is clamped to ``+-i_clamp``
+      after every update.
+
+    After the law, the scenario's ``torque_limit`` (the actuator) clips what reaches the plant,
+    without the PID knowing: that is how an unclamped Humble controller meets its hardware.
+    CHOICE: symmetric clamps (``u_clamp_max = u_clamp``, ``u_clamp_min = -u_clamp``; the same for
+    i_clamp); the defaults are what ``pidrobust export`` writes (clamps inf, Jazzy and later
+    ``conditional_integration``, Humble ``antiwindup: true``), not the releases' own defaults
+    (Humble's i_clamp of 0 switches the integral off; Jazzy's strategy is ``legacy``, Kilted's ``none``).
+
+    Runs through the simulator's generic (Python, slower) path.
+
+    Args:
+        Kp [N m/rad], Ki [N m/(rad s)], Kd [N m s/rad]: ``p``, ``i``, ``d``, >= 0.
+        distro: one of :data:`ROS_DISTROS`.
+        u_clamp: the output clamp [N m] > 0 (inf: none); Humble has none.
+        i_clamp: the integral clamp [N m] >= 0 (inf: none).
+        antiwindup_strategy: one of :data:`ANTIWINDUP_STRATEGIES` of the release (Jazzy on).
+        antiwindup: the boolean of Humble and of Jazzy's ``legacy`` strategy.
+        feedforward_gain [N m s/rad]: multiplies v_ref; feedforward: switched on (Humble, Jazzy).
+        tracking_time_constant [s] >= 0, error_deadband [rad] >= 0 (Jazzy on; default 1e-16,
+            pid_controller's); angle_wraparound: the error is wrapped into [-pi, pi).
+    """
+
+    name = "ros2-pid"
+    constant_damping = True
+
+    def __init__(
+        self,
+        Kp=2000.0,
+        Ki=1000.0,
+        Kd=100.0,
+        *,
+        distro: str = "jazzy",
+        u_clamp=np.inf,
+        i_clamp=np.inf,
+        antiwindup_strategy: str | None = None,
+        antiwindup: bool | None = None,
+        feedforward_gain=0.0,
+        feedforward: bool = False,
+        tracking_time_constant=0.0,
+        error_deadband=1e-16,
+        angle_wraparound: bool = False,
+    ):
+        super().__init__()
+        if distro not in ROS_DISTROS:
+            raise ParameterError(f"unknown ROS 2 distribution {distro!r}; valid: {', '.join(ROS_DISTROS)}")
+        self.distro = distro
+        self.Kp = per_joint(Kp, "Kp (p)", nonnegative=True)
+        self.Ki = per_joint(Ki, "Ki (i)", nonnegative=True)
+        self.Kd = per_joint(Kd, "Kd (d)", nonnegative=True)
+        self.u_clamp = _clamp(u_clamp, "u_clamp", positive=True)
+        self.i_clamp = _clamp(i_clamp, "i_clamp", positive=False)
+        strategies = ANTIWINDUP_STRATEGIES[distro]
+        if distro == "humble":
+            if antiwindup_strategy is not None:
+                raise ParameterError(
+                    "Humble's control_toolbox (3.7) has no antiwindup_strategy; it takes the boolean antiwindup"
+                )
+            if np.any(np.isfinite(self.u_clamp)):
+                raise ParameterError(
+                    "Humble's control_toolbox (3.7) has no output clamp (u_clamp_max / u_clamp_min): leave u_clamp "
+                    "inf and limit the effort in the hardware (the scenario's torque_limit)"
+                )
+            self.antiwindup = True if antiwindup is None else bool(antiwindup)
+            self.antiwindup_strategy = None
+        else:
+            strategy = "conditional_integration" if antiwindup_strategy is None else antiwindup_strategy
+            if strategy not in strategies:
+                raise ParameterError(
+                    f"antiwindup_strategy {strategy!r} is not one of {distro}'s: {', '.join(strategies)}"
+                )
+            self.antiwindup_strategy = strategy
+            self.antiwindup = bool(antiwindup) if antiwindup is not None else False
+            if antiwindup is not None and strategy != "legacy":
+                raise ParameterError(
+                    f"antiwindup (a boolean) belongs to Humble and Jazzy's 'legacy' strategy, not {strategy!r}"
+                )
+        self.feedforward_gain = per_joint(feedforward_gain, "feedforward_gain")
+        self.feedforward = bool(feedforward) or distro in ("kilted", "rolling")
+        T = per_joint(tracking_time_constant, "tracking_time_constant [s]", nonnegative=True)
+        default_T = np.where(
+            np.abs(self.Kd) > _EPS,
+            np.sqrt(np.divide(self.Kd, self.Ki, out=np.ones_like(self.Kd * self.Ki), where=self.Ki != 0)),
+            np.divide(self.Kp, self.Ki, out=np.ones_like(self.Kp * self.Ki), where=self.Ki != 0),
+        )
+        self.tracking_time_constant = np.where((np.abs(T) <= _EPS) & (np.abs(self.Ki) > _EPS), default_T, T)
+        self.error_deadband = per_joint(error_deadband, "error_deadband [rad]", nonnegative=True)
+        self.angle_wraparound = bool(angle_wraparound)
+
+    def reset(self, shape, period, torque_limit=None):
+        super().reset(shape, period, torque_limit)
+        self._i_term = None  # Jazzy on: the i_term [N m], from the integral the run starts with
+
+    def __call__(self, t, q, v, q_ref, v_ref, a_ref):
+        dt = self._period
+        e = q_ref - q
+        if self.angle_wraparound:  # angles::shortest_angular_distance(q, q_ref)
+            e = np.mod(e + np.pi, 2 * np.pi) - np.pi
+        de = v_ref - v
+        p, i, d = self.Kp, self.Ki, self.Kd
+        ic = self.i_clamp
+        if self.distro == "humble":
+            integral = self._integral + dt * e
+            if self.antiwindup:  # the integral itself is held within +-i_clamp / i (where i != 0)
+                bound = np.where(i != 0, ic / np.where(i != 0, i, 1.0), np.inf)
+                integral = np.clip(integral, -bound, bound)
+                i_term = i * integral
+            else:
+                i_term = np.clip(i * integral, -ic, ic)
+            self._integral = integral
+            command = p * e + i_term + d * de
+        else:
+            command = self._compute(e, de, dt, p, i, d, ic)
+        if self.feedforward:
+            command = self.feedforward_gain * v_ref + command
+        if self._limit is not None:  # the actuator: the PID does not see it
+            command = np.clip(command, -self._limit, self._limit)
+        return command
+
+    def _compute(self, e, de, dt, p, i, d, ic):
+        """control_toolbox's compute_command from Jazzy (4.5) on; updates the i_term."""
+        if self._i_term is None:
+            self._i_term = i * self._integral
+        it = self._i_term
+        active = ~(np.abs(e) <= self.error_deadband)  # outside the error deadband: integrate
+        strategy = self.antiwindup_strategy
+        p_term, d_term = p * e, d * de
+        if strategy == "legacy":
+            if self.antiwindup:
+                it = np.where(active, np.clip(it + i * dt * e, -ic, ic), it)
+                unsat = p_term + it + d_term
+            else:
+                it = np.where(active, it + i * dt * e, it)
+                unsat = p_term + np.clip(it, -ic, ic) + d_term
+        else:
+            unsat = p_term + it + d_term
+        u = self.u_clamp
+        command = np.clip(unsat, -u, u) if np.any(np.isfinite(u)) else unsat
+        if strategy == "back_calculation":
+            step = dt * (i * e + 1 / self.tracking_time_constant * (command - unsat))
+            it = np.where(active & (np.abs(i) > _EPS), it + step, it)
+        elif strategy == "conditional_integration":
+            frozen = ~(np.abs(unsat - command) <= _EPS) & (e * unsat > 0)
+            it = np.where(active & ~frozen, it + dt * i * e, it)
+        elif strategy == "none":
+            it = np.where(active, it + dt * i * e, it)
+        self._i_term = np.clip(it, -ic, ic)
+        return command
+
+    def linear_feedback(self, q):
+        nv = q.shape[-1]
+        return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
+
+    def gains(self):
+        return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
+
+    def describe(self):
+        settings = {
+            "distro": self.distro,
+            "u_clamp": _inf_list(self.u_clamp),
+            "i_clamp": _inf_list(self.i_clamp),
+            "antiwindup_strategy": self.antiwindup_strategy,
+            "antiwindup": self.antiwindup,
+            "feedforward_gain": as_list(self.feedforward_gain),
+            "feedforward": self.feedforward,
+        }
+        return {**super().describe(), **settings}
+
+
+def _clamp(value, name: str, *, positive: bool) -> np.ndarray:
+    """A clamp [N m] per joint: > 0 (``positive``) or >= 0, inf allowed (no clamp)."""
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number or an array of numbers [N m], got {value!r}") from None
+    if arr.ndim > 2 or np.any(np.isnan(arr)) or np.any(arr <= 0 if positive else arr < 0):
+        raise ParameterError(f"{name} must be {'> 0' if positive else '>= 0'} [N m] (inf: none), got {arr.tolist()}")
+    return arr
+
+
+def _inf_list(x) -> list | float | None:
+    """A clamp as JSON: inf becomes None."""
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim == 0:
+        return float(arr) if np.isfinite(arr) else None
+    return [float(v) if np.isfinite(v) else None for v in arr.ravel()]
+
+
 #: Controller names accepted by :func:`make_controller` and ``--controller``.
 CONTROLLERS = tuple(GAINS)
 
@@ -374,7 +604,8 @@ def make_controller(name: str, nominal=None, **gains) -> Controller:
         nominal: the controller's model (a ``Robot``), needed by the model-based laws.
         gains: keyword gains of that controller (``kp, kv, gamma, m_hat`` for robust-pid; ``kp, kv``
             for computed-torque and paper-eq5; plus ``gamma`` for nonlinear-hinf; ``Kp, Ki, Kd`` for
-            pid; ``Kp, Kd`` for pd-gravity). Unset gains take the paper's values.
+            pid; ``Kp, Kd`` for pd-gravity; ``Kp, Ki, Kd`` and the settings of :class:`ROS2PID`
+            (``distro``, ``u_clamp``, ...) for ros2-pid). Unset gains take the paper's values.
     """
     gains = {k: v for k, v in gains.items() if v is not None}
     builders = {
@@ -384,6 +615,7 @@ def make_controller(name: str, nominal=None, **gains) -> Controller:
         "nonlinear-hinf": lambda: ReferenceErrorLaw(nominal, **{"gamma": GAMMA, **gains}),
         "pid": lambda: PID(**gains),
         "pd-gravity": lambda: PDGravity(nominal, **gains),
+        "ros2-pid": lambda: ROS2PID(**gains),
     }
     if name not in builders:
         raise ParameterError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}")
@@ -409,6 +641,11 @@ def bumpless_integral(controller: Controller, model, q0) -> np.ndarray:
     Raises:
         ParameterError: a law without an integral of the error (only the robust PID and PID have one).
     """
+    if isinstance(controller, ROS2PID):
+        raise ParameterError(
+            "pid_controller starts its integral at 0 on activation (save_i_term keeps it only across a "
+            "re-activation): a bumpless start is not something the exported controller can do"
+        )
     Ki = getattr(controller, "Ki", None)
     if Ki is None or not getattr(controller, "uses_integral", True):
         raise ParameterError(

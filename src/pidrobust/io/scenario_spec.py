@@ -35,6 +35,10 @@ Keys (all optional; defaults in ``DEFAULTS``):
                  CHOICE: off by default, the paper's law as published (and the paper's study)
     tolerance    [rad]: designed joints whose predicted worst error exceeds it are flagged
                  (default pidrobust.control.design.DEFAULT_TOLERANCE, 1 mrad)
+    ros_distro, antiwindup_strategy   the ROS 2 release ("humble", "jazzy" (default), "kilted",
+                 "rolling") and anti-windup strategy of the ros2-pid law (pid_controller as that
+                 release runs it); without Kp, Ki, Kd it takes the robust PID's gains (designed
+                 as above) and clamps at torque_limit, as ``pidrobust export`` writes them
 
 Robots are loaded once per process and thread (threads never share a Robot's Data) and plants
 with the same payload and mass scale are shared, so a batch of scenarios on one plant groups its
@@ -78,6 +82,8 @@ DEFAULTS = {
     "stability_check": True,
     "tolerance": None,
     "bumpless": False,
+    "ros_distro": "jazzy",
+    "antiwindup_strategy": None,
 }
 
 
@@ -206,7 +212,7 @@ def check_spec(spec: dict) -> dict:
     Raises:
         ParameterError: the first problem, naming the key.
     """
-    from pidrobust.control.laws import CONTROLLERS
+    from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, CONTROLLERS, ROS_DISTROS
     from pidrobust.model.robot import Robot
 
     if not isinstance(spec, dict):
@@ -218,6 +224,9 @@ def check_spec(spec: dict) -> dict:
     for key in ("delay", "stability_check", "auto_gains", "lock_fingers", "bumpless"):
         s[key] = _flag(s[key], key)
     s["controller"] = _text(s["controller"], "controller", optional=False, choices=CONTROLLERS)
+    s["ros_distro"] = _text(s["ros_distro"], "ros_distro", optional=False, choices=ROS_DISTROS)
+    strategies = ANTIWINDUP_STRATEGIES[s["ros_distro"]]
+    s["antiwindup_strategy"] = _text(s["antiwindup_strategy"], "antiwindup_strategy", choices=strategies or ("",))
     s["trajectory"] = _text(s["trajectory"], "trajectory")
     s["reference"] = _text(s["reference"], "reference", choices=("sines", "quintic"))
     s["friction"] = _text(s["friction"], "friction") or "none"
@@ -250,7 +259,12 @@ def check_spec(spec: dict) -> dict:
         raise ParameterError(
             f"controller {s['controller']!r} takes gains {list(GAINS[s['controller']])}, got {sorted(wrong)}"
         )
-    if s["auto_gains"] and s["controller"] != "robust-pid":
+    pid_gains = {k for k in ("Kp", "Ki", "Kd") if spec.get(k) is not None}
+    if s["controller"] == "ros2-pid" and pid_gains and len(pid_gains) < 3:
+        raise ParameterError(
+            f"controller 'ros2-pid' takes Kp, Ki and Kd together (or none: the robust PID's), got {sorted(pid_gains)}"
+        )
+    if s["auto_gains"] and s["controller"] not in ("robust-pid", "ros2-pid"):
         raise ParameterError(f"auto_gains designs robust-pid gains; controller {s['controller']!r} takes its own")
     if s["duration"] is not None:
         run_steps(s["duration"], s["dt"])
@@ -314,6 +328,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
     name = s["controller"]
     given = {k: _gain(spec[k]) for k in ALL_GAINS if spec.get(k) is not None}
+    exported = name == "ros2-pid"
+    if exported and not given:
+        name = "robust-pid"  # pid_controller with the robust PID's gains, as `pidrobust export` writes them
     trajectory, duration = _reference(s, robot)
     dt = s["dt"]
     period = dt if s["control_dt"] is None else s["control_dt"]
@@ -348,6 +365,8 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         )
         given = design.gains()
     controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
+    if exported:
+        controller = _as_exported(controller, plant, limit, s["ros_distro"], s["antiwindup_strategy"])
     integral0 = None
     if s["bumpless"]:
         from pidrobust.control.laws import bumpless_integral
@@ -381,6 +400,19 @@ def build_scenario(spec: dict, *, with_design: bool = False):
         label=str(spec),
     )
     return (scenario, design) if with_design else scenario
+
+
+def _as_exported(controller, plant, limit, distro: str, strategy):
+    """``controller`` as the ros2-pid law that ``pidrobust export`` writes (its per-joint gains,
+    clamped at the torque limit) for the release ``distro``."""
+    from pidrobust.control.export import ros2_pid_law
+    from pidrobust.sim.simulate import parse_torque_limit
+
+    P, Ki, D = (np.diagonal(np.asarray(x, dtype=float)) for x in controller.linear_feedback(plant.q_home))
+    clamp = parse_torque_limit(
+        limit, plant.nv, plant.effort_limit, robot_name=plant.name, no_effort_limit_is_unlimited=True
+    )
+    return ros2_pid_law(P, Ki, D, clamp, distro, strategy)
 
 
 def _design_limit(robot, limit):
