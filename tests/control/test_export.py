@@ -70,12 +70,12 @@ def test_ros2_control_parameters_per_joint(ur5):
     assert all(g["antiwindup"] is True and "u_clamp_max" not in g for g in humble.values())
 
 
-def test_no_clamp_means_no_antiwindup_and_infinite_clamps(paper_robot):
-    """Without a torque limit the clamps are infinite and the anti-windup strategy is 'none'."""
+def test_no_clamp_means_infinite_clamps(paper_robot):
+    """Without a torque limit the clamps are infinite (conditional integration then never stops the integral)."""
     ex = gain_export(RobustPID(), paper_robot, 1e-4, max_stable_period=6.67e-4)
     g = ex.ros2_control()["pid_controller"]["ros__parameters"]["gains"]["joint1"]
-    assert g["antiwindup_strategy"] == "none" and math.isinf(g["u_clamp_max"])
-    assert ex.to_dict()["effort_limit"] is None
+    assert g["antiwindup_strategy"] == "conditional_integration" and math.isinf(g["u_clamp_max"])
+    assert math.isinf(g["i_clamp_max"]) and ex.to_dict()["effort_limit"] is None
 
 
 def test_bad_distro_and_controller_name_are_refused(paper_robot):
@@ -87,7 +87,34 @@ def test_bad_distro_and_controller_name_are_refused(paper_robot):
         ex.ros2_control(controller_name="my pid")
 
 
-def test_a_non_integer_update_rate_is_said(paper_robot):
-    """A period whose inverse is not a whole number of Hz gives a note with the rate that runs."""
+def test_a_non_integer_update_rate_is_said_with_the_digits_that_differ(paper_robot):
+    """3e-4 s is 3333 Hz, which runs at 0.30003 ms: the note shows enough digits to tell them apart."""
     ex = gain_export(RobustPID(), paper_robot, 3e-4, max_stable_period=6.67e-4)
-    assert ex.update_rate == 3333 and any("integer" in n for n in ex.notes())
+    assert ex.update_rate == 3333
+    note = next(n for n in ex.notes() if "integer" in n)
+    assert "runs at 0.30003 ms, not 0.3 ms" in note
+
+
+def test_prismatic_joints_get_linear_units(cartesian_robot):
+    """A prismatic joint's gains are in N/m, N/(m s), N s/m and its clamp in N, not rotary units."""
+    ex = gain_export(PID(Kp=1, Ki=1, Kd=1), cartesian_robot, 1e-3, max_stable_period=1.0)
+    assert ex.joint_kinds == ("prismatic", "prismatic")
+    assert [ex.unit(k, 0) for k in ("p", "i", "d", "effort_limit")] == ["N/m", "N/(m s)", "N s/m", "N"]
+
+
+def test_the_feedforward_note_names_the_velocity_reference_not_the_position():
+    """The robust PID's note says feedforward_gain multiplies the velocity reference (values_dot)."""
+    note = NOT_EXPRESSED["robust-pid"][0]
+    assert "velocity reference values_dot" in note and "position reference" not in note
+
+
+def test_a_strategy_the_release_lacks_is_refused(paper_robot):
+    """'legacy' exists on Jazzy only; Humble has no strategy at all: both refused naming the release's list."""
+    with pytest.raises(ParameterError, match="kilted"):
+        gain_export(
+            RobustPID(), paper_robot, 1e-4, max_stable_period=6.67e-4, distro="kilted", antiwindup_strategy="legacy"
+        )
+    with pytest.raises(ParameterError, match="humble"):
+        gain_export(
+            RobustPID(), paper_robot, 1e-4, max_stable_period=6.67e-4, distro="humble", antiwindup_strategy="none"
+        )

@@ -63,3 +63,72 @@ def test_unknown_format_is_refused():
     with pytest.raises(ParameterError, match="ros2-control"):
         render(ex, "toml")
     assert set(FORMATS) == {"ros2-control", "json", "yaml"}
+
+
+@pytest.mark.parametrize(
+    "spec, distro",
+    [
+        ({"robot": "ur5", "dt": 1e-3, "torque_limit": "urdf", "duration": 2.0}, "jazzy"),
+        ({"robot": "ur5", "dt": 1e-3, "torque_limit": "urdf", "duration": 2.0}, "humble"),
+        ({"robot": "panda", "dt": 1e-3, "torque_limit": "urdf", "duration": 2.0}, "kilted"),
+        ({"robot": "paper", "dt": 1e-4, "duration": 1.0}, "rolling"),
+    ],
+)
+def test_as_exported_equals_a_simulate_run_of_the_exported_file(spec, distro):
+    """as_exported is `simulate` of ros2-pid with the gains read back from the file (to 1e-9 rad), and
+    full_law is `simulate` of the spec itself."""
+    from pidrobust.sim.simulate import simulate
+
+    ex = export_from_spec(spec, distro=distro)
+    params = yaml.safe_load(render(ex, "ros2-control"))["pid_controller"]["ros__parameters"]
+    gains = {key: [params["gains"][n][key] for n in params["dof_names"]] for key in ("p", "i", "d")}
+    common = {**spec, "log_every": 1, "lock_fingers": bool(ex.left_out)}
+    run = {
+        **common,
+        "controller": "ros2-pid",
+        "Kp": gains["p"],
+        "Ki": gains["i"],
+        "Kd": gains["d"],
+        "ros_distro": distro,
+    }
+    as_run = simulate(build_scenario(run)).metrics().max_abs_error
+    np.testing.assert_allclose(as_run, ex.as_exported, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(simulate(build_scenario(common)).metrics().max_abs_error, ex.full_law, rtol=0, atol=1e-9)
+    assert np.all(ex.as_exported > 0) and not np.array_equal(ex.as_exported, ex.full_law)
+
+
+def test_json_holds_both_errors_per_joint():
+    """--format json has as_exported.max_abs_error and full_law.max_abs_error, one number per joint [rad]."""
+    ex = export_from_spec({"robot": "ur5", "dt": 1e-3, "torque_limit": "urdf", "duration": 1.0})
+    data = json.loads(render(ex, "json"))
+    for key in ("as_exported", "full_law"):
+        assert len(data[key]["max_abs_error"]) == 6 and all(x > 0 for x in data[key]["max_abs_error"])
+    assert data["ros_distro"] == "jazzy" and data["units"]["max_abs_error"].startswith("rad")
+
+
+def test_the_header_holds_both_errors_and_a_warning_beyond_the_tolerance():
+    """With a tolerance below the cost of the missing feed-forward, warnings name the joints; the header has them."""
+    ex = export_from_spec({"robot": "ur5", "dt": 1e-3, "torque_limit": "urdf", "duration": 1.0, "tolerance": 1e-6})
+    costly = [n for j, n in enumerate(ex.joint_names) if ex.as_exported[j] - ex.full_law[j] > 1e-6]
+    assert costly and [w.split(":")[0] for w in ex.warnings()] == costly
+    header = render(ex, "ros2-control").split("controller_manager:")[0]
+    assert "as exported (pid_controller as jazzy runs it)" in header and ex.warnings()[0][:40] in header
+    assert not export_from_spec({"robot": "ur5", "dt": 1e-3, "duration": 1.0, "tolerance": 1.0}).warnings()
+
+
+def test_fingers_are_left_out_unless_included():
+    """Panda exports its 7 arm joints by default; include_fingers exports the two prismatic fingers too."""
+    ex = export_from_spec({"robot": "panda", "dt": 1e-3, "duration": 1.0}, simulate=False)
+    assert len(ex.joint_names) == 7 and ex.left_out == ("panda_finger_joint1", "panda_finger_joint2")
+    full = export_from_spec({"robot": "panda", "dt": 1e-3, "duration": 1.0}, include_fingers=True, simulate=False)
+    assert full.joint_names[-2:] == ex.left_out and full.joint_kinds[-2:] == ("prismatic", "prismatic")
+    assert full.unit("p", 8) == "N/m" and not full.left_out
+
+
+def test_a_simulated_export_refuses_another_release():
+    """The errors are those of one release: rendering the file of another is refused."""
+    from pidrobust.exceptions import ParameterError
+
+    ex = export_from_spec({"robot": "ur5", "dt": 1e-3, "duration": 0.5}, distro="jazzy")
+    with pytest.raises(ParameterError, match="simulated for jazzy"):
+        render(ex, "ros2-control", distro="humble")

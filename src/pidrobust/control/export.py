@@ -85,7 +85,7 @@ _MODEL_TERMS = (
 #: Law name -> the terms of its torque that a per-joint PID cannot express (empty: exact).
 NOT_EXPRESSED: dict[str, tuple[str, ...]] = {
     "robust-pid": (
-        "the acceleration feed-forward m_hat * a_ref [N m] (Eq. 8's first term): pid_controller has no "
+        "the acceleration feed-forward m_hat * a_ref [N m; N on a prismatic joint] (Eq. 8's first term): pid_controller has no "
         "acceleration feed-forward (its feedforward_gain multiplies the velocity reference values_dot), and "
         "the effort command interfaces it claims cannot be claimed by a second controller that would add it; "
         "the exported controller tracks as 'as exported' below says, or add the term in a controller or "

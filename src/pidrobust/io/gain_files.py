@@ -210,6 +210,9 @@ def render(export: GainExport, fmt: str, *, controller_name: str = "pid_controll
     if fmt == "json":
         return json.dumps(export.to_dict(), indent=2, allow_nan=False) + "\n"
     distro = export.distro if distro is None else distro
+    if fmt == "ros2-control" and distro != export.distro:
+        export.ros2_control(controller_name, distro)  # refused when the export was simulated for its own release
+        export = dataclasses.replace(export, distro=distro)
     data = export.ros2_control(controller_name, distro) if fmt == "ros2-control" else export.to_dict()
     return _header(export, fmt, distro) + yaml.safe_dump(data, sort_keys=False, default_flow_style=False, width=100)
 
