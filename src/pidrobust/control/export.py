@@ -99,6 +99,15 @@ NOT_EXPRESSED: dict[str, tuple[str, ...]] = {
     "ros2-pid": (),
 }
 
+#: Law name -> what its export drops, in a few words (the warnings').
+_DROPPED: dict[str, str] = {
+    "robust-pid": "the acceleration feed-forward m_hat a_ref",
+    "pd-gravity": "the gravity compensation G^(q)",
+    "computed-torque": "the model terms",
+    "paper-eq5": "the model terms",
+    "nonlinear-hinf": "the model terms",
+}
+
 #: Release -> what its pid_controller cannot express of an export, and what to do instead.
 RELEASE_LIMITS: dict[str, tuple[str, ...]] = {
     "humble": (
@@ -239,10 +248,11 @@ class GainExport:
             if not a - f > self.tolerance:
                 continue
             unit = self.unit("max_abs_error", j)
-            what = ", ".join(t.split(" (")[0].split(":")[0] for t in self.not_expressed) or "the release's PID"
+            what = _DROPPED.get(self.controller, "pid_controller's integral and anti-windup rules")
             out.append(
-                f"{name}: without {what} the exported controller tracks to max|e| = {a:.3g} {unit}, the full "
-                f"law to {f:.3g} {unit}: it costs {a - f:.3g} {unit}, more than the tolerance {self.tolerance:.3g}"
+                f"{name}: the exported controller (without {what}) tracks to max|e| = {a:.3g} {unit}, the full "
+                f"{self.controller} law to {f:.3g} {unit}: {a - f:.3g} {unit} more, beyond the tolerance "
+                f"{self.tolerance:.3g}"
             )
         return out
 
