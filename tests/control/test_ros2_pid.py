@@ -153,3 +153,11 @@ def test_a_batch_equals_its_members_alone(ur5):
     batch = simulate_batch(scenarios)
     for s, r in zip(scenarios, batch, strict=True):
         np.testing.assert_array_equal(simulate(s).q, r.q)
+
+
+def test_the_integral_reads_back_as_an_integral_of_the_error():
+    """From Jazzy on the state is i_term [N m]; `integral` gives it as i_term / i [rad s]."""
+    c = law(antiwindup_strategy="none")
+    for _ in range(4):
+        call(c, e=0.2)
+    assert c.integral[0] == pytest.approx(4 * DT * 0.2, rel=1e-12)

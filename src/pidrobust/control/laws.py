@@ -543,7 +543,8 @@ class ROS2PID(Controller):
         u = self.u_clamp
         command = np.clip(unsat, -u, u) if np.any(np.isfinite(u)) else unsat
         if strategy == "back_calculation":
-            step = dt * (i * e + 1 / self.tracking_time_constant * (command - unsat))
+            with np.errstate(divide="ignore", invalid="ignore"):  # T = 0 only where i = 0, which is not integrated
+                step = dt * (i * e + 1 / self.tracking_time_constant * (command - unsat))
             it = np.where(active & (np.abs(i) > _EPS), it + step, it)
         elif strategy == "conditional_integration":
             frozen = ~(np.abs(unsat - command) <= _EPS) & (e * unsat > 0)
@@ -552,6 +553,14 @@ class ROS2PID(Controller):
             it = np.where(active, it + dt * i * e, it)
         self._i_term = np.clip(it, -ic, ic)
         return command
+
+    @property
+    def integral(self) -> np.ndarray | None:
+        """The integral of the error [rad s], shape (..., nv) (Jazzy on: i_term / i, 0 where i = 0)."""
+        if self.distro == "humble" or getattr(self, "_i_term", None) is None:
+            return self._integral
+        i = np.broadcast_to(self.Ki, self._i_term.shape)
+        return np.divide(self._i_term, i, out=np.zeros_like(self._i_term), where=i != 0)
 
     def linear_feedback(self, q):
         nv = q.shape[-1]
