@@ -161,3 +161,15 @@ def test_the_integral_reads_back_as_an_integral_of_the_error():
     for _ in range(4):
         call(c, e=0.2)
     assert c.integral[0] == pytest.approx(4 * DT * 0.2, rel=1e-12)
+
+
+def test_a_spec_refuses_a_strategy_the_release_lacks():
+    """ros_distro humble with an antiwindup_strategy, or kilted with 'legacy': ParameterError naming the release."""
+    from pidrobust.io.scenario_spec import check_spec
+
+    with pytest.raises(ParameterError, match="humble's pid_controller has none"):
+        check_spec({"controller": "ros2-pid", "ros_distro": "humble", "antiwindup_strategy": "none"})
+    with pytest.raises(ParameterError, match="antiwindup_strategy"):
+        check_spec({"controller": "ros2-pid", "ros_distro": "kilted", "antiwindup_strategy": "legacy"})
+    with pytest.raises(ParameterError, match="Kp, Ki and Kd together"):
+        check_spec({"controller": "ros2-pid", "Kp": 1.0})

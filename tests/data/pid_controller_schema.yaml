@@ -12,7 +12,9 @@
 #   ros2_control      jazzy 9ffbf97fd679 (kilted cbe7d2c38b71, master 53b9999d1990):
 #                     controller_manager/src/controller_manager_parameters.yaml (update_rate);
 #                     humble 0941f73c3c03: controller_manager/src/controller_manager.cpp
-#                     (get_parameter("update_rate", unsigned int))
+#                     (get_parameter("update_rate", unsigned int)); controller nodes accept undeclared
+#                     keys silently: controller_interface/include/controller_interface/
+#                     controller_interface_base.hpp (humble: allow_undeclared_parameters(true))
 #   rcl               humble 6d0fd90e: rcl_yaml_param_parser/src/parse.c get_value (a YAML scalar is
 #                     a bool (true/false/yes/no/on/off words), else int64 when strtoll takes it all,
 #                     else double when strtod takes it all or it is [+-].inf / .nan, else a string)

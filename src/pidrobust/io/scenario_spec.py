@@ -226,7 +226,11 @@ def check_spec(spec: dict) -> dict:
     s["controller"] = _text(s["controller"], "controller", optional=False, choices=CONTROLLERS)
     s["ros_distro"] = _text(s["ros_distro"], "ros_distro", optional=False, choices=ROS_DISTROS)
     strategies = ANTIWINDUP_STRATEGIES[s["ros_distro"]]
-    s["antiwindup_strategy"] = _text(s["antiwindup_strategy"], "antiwindup_strategy", choices=strategies or ("",))
+    if s["antiwindup_strategy"] is not None and not strategies:
+        raise ParameterError(
+            f"antiwindup_strategy: {s['ros_distro']}'s pid_controller has none (control_toolbox 3.7 takes antiwindup)"
+        )
+    s["antiwindup_strategy"] = _text(s["antiwindup_strategy"], "antiwindup_strategy", choices=strategies or None)
     s["trajectory"] = _text(s["trajectory"], "trajectory")
     s["reference"] = _text(s["reference"], "reference", choices=("sines", "quintic"))
     s["friction"] = _text(s["friction"], "friction") or "none"
