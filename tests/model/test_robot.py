@@ -209,3 +209,27 @@ def test_pinocchio_failure_is_surfaced():
 def test_prismatic_mimic_joints_are_independent_by_default(panda):
     """Panda's prismatic finger mimic becomes an independent joint (Pinocchio's Coriolis is wrong otherwise)."""
     assert not panda.has_mimic and panda.nv == 9
+
+
+def test_fingerprint_is_equal_for_copies_and_changes_with_what_the_dynamics_read(ur5):
+    """Copies share a fingerprint; an inertia, a joint placement, the armature or gravity changed in place each change it."""
+    import pinocchio as pin
+
+    base = ur5.fingerprint()
+    assert ur5.copy().fingerprint() == base and len(base) == 32
+    changes = [
+        lambda m: m.inertias.__setitem__(
+            2, pin.Inertia(m.inertias[2].mass * 1.01, m.inertias[2].lever, m.inertias[2].inertia)
+        ),
+        lambda m: m.jointPlacements.__setitem__(
+            3, pin.SE3(m.jointPlacements[3].rotation, m.jointPlacements[3].translation + 1e-9)
+        ),
+        lambda m: m.armature.__setitem__(0, 1e-6),
+        lambda m: setattr(m, "gravity", pin.Motion(np.array([0, 0, -9.8, 0, 0, 0]))),
+    ]
+    seen = {base}
+    for change in changes:
+        robot = ur5.copy()
+        change(robot.model)
+        seen.add(robot.fingerprint())
+    assert len(seen) == len(changes) + 1

@@ -7,6 +7,7 @@ the whole run up front keeps the simulation step free of trajectory code.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -173,6 +174,15 @@ ACCELERATION_TIME = 0.2
 LIMIT_FRACTION = 0.8
 #: URDF velocity limits at or above this [rad/s or m/s] are placeholders for "no limit".
 _NO_VELOCITY_LIMIT = 1e3
+
+
+def content_key(trajectory) -> str | None:
+    """A text that equals another reference's exactly when both give the same samples: the
+    ``describe()`` of a built-in reference (which holds all its data), as sorted JSON; None for any
+    other (a user's class may keep data its ``describe()`` leaves out: never compare it by value)."""
+    if type(trajectory).__module__ != __name__ or not hasattr(trajectory, "describe"):
+        return None
+    return json.dumps(trajectory.describe(), sort_keys=True)
 
 
 def _finite_limits(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

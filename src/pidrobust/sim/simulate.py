@@ -16,9 +16,7 @@ explicit loop cannot hold (``period * lambda_max(M(q)^-1 D) < 2``, ``< 1`` with 
 
 from __future__ import annotations
 
-import json
 import math
-import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,7 +24,7 @@ import numpy as np
 from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import NominalTerms, PlantOutputs
-from pidrobust.dynamics.stability import stable_period
+from pidrobust.dynamics.stability import stability_limit
 from pidrobust.exceptions import (
     DimensionError,
     ParameterError,
@@ -35,7 +33,7 @@ from pidrobust.exceptions import (
     UnstableSettingsError,
 )
 from pidrobust.model.robot import Robot
-from pidrobust.model.trajectory import Trajectory
+from pidrobust.model.trajectory import Trajectory, content_key
 from pidrobust.plant.disturbance import Disturbance, NoDisturbance
 from pidrobust.plant.friction import Friction, NoFriction
 from pidrobust.plant.measurement import Measurement
@@ -195,63 +193,6 @@ def parse_torque_limit(
     if not np.all(limit > 0):
         raise ParameterError(f"torque_limit must be > 0 [N m], got {limit.tolist()}")
     return limit
-
-
-def stability_limit(
-    plant: Robot,
-    controller: Controller,
-    trajectory: Trajectory,
-    duration: float,
-    delay: bool = False,
-    samples: int = 200,
-) -> float:
-    """The largest stable control period [s] for this plant, controller and reference.
-
-    Along ``samples`` points of the reference, ``lambda = max eig(M(q)^-1 D(q))`` with ``D`` the
-    controller's velocity gain; an explicit / zero-order-hold loop needs ``period * lambda < 2``
-    (``< 1`` with a one-period delay: ``z^2 - z + h lambda`` has its roots inside the unit circle
-    only then).
-    """
-    M = _mass_matrices(plant, trajectory, duration, samples)
-    if controller.constant_damping:
-        D = controller.damping_matrix(plant.q_home)[None]
-    else:
-        q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
-        nominal = getattr(controller, "nominal", None)  # a model-based law: its model's M, cached as the plant's
-        nominal_mass = None if nominal is None else _mass_matrices(nominal, trajectory, duration, samples)
-        D = controller.damping_matrices(q_ref, nominal_mass)
-    # a batch's scenarios often share plant, gains and reference: the limit is cached by M (the
-    # cached array itself, kept alive here) and D's value
-    key = (id(M), D.shape, D.tobytes(), bool(delay))
-    with _MASS_LOCK:
-        hit = _LIMIT_CACHE.get(key)
-    if hit is not None and hit[0] is M:
-        return hit[1]
-    limit = stable_period(M, D, delay)
-    with _MASS_LOCK:
-        if len(_LIMIT_CACHE) >= 1024:
-            _LIMIT_CACHE.pop(next(iter(_LIMIT_CACHE)))
-        _LIMIT_CACHE[key] = (M, limit)
-    return limit
-
-
-_MASS_CACHE: dict = {}
-_LIMIT_CACHE: dict = {}
-_MASS_LOCK = threading.Lock()  # the check uses the Robot's own Data: one thread at a time
-
-
-def _mass_matrices(plant: Robot, trajectory: Trajectory, duration: float, samples: int) -> np.ndarray:
-    """M(q) [kg m^2] along ``samples`` points of the reference, shape (samples, nv, nv).
-
-    Cached by plant object and reference value (a batch re-uses them)."""
-    key = (id(plant), json.dumps(trajectory.describe(), sort_keys=True), float(duration), samples)
-    with _MASS_LOCK:
-        if key not in _MASS_CACHE:
-            if len(_MASS_CACHE) >= 64:
-                _MASS_CACHE.pop(next(iter(_MASS_CACHE)))
-            q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
-            _MASS_CACHE[key] = (plant, np.stack([plant.mass_matrix(q) for q in q_ref]))
-        return _MASS_CACHE[key][1]
 
 
 def check_stability(s: Scenario, period: float) -> None:
@@ -693,13 +634,10 @@ def _rows_of(objects, by_value: bool = False) -> dict:
 
 
 def _reference_key(trajectory) -> int | str:
-    """Equal built-in references (their ``describe()`` holds all their data) share a key; others by id."""
-    if type(trajectory).__module__ == _BUILTIN_REFERENCES:
-        return json.dumps(trajectory.describe(), sort_keys=True)
-    return id(trajectory)
-
-
-_BUILTIN_REFERENCES = Trajectory.__module__
+    """Equal built-in references (their ``describe()`` holds all their data) share a key; others
+    the object's identity (a key for the objects of one run, never kept past it)."""
+    key = content_key(trajectory)
+    return id(trajectory) if key is None else key
 
 
 def _sample_rows(groups: dict, t, out: np.ndarray, logged: dict | None = None, log_slice=None) -> np.ndarray:

@@ -395,7 +395,7 @@ def attenuation_study(
     plant = _common.resolve_robot(robot)
     gains = dict(gamma=gamma, kp=kp, kv=kv, m_hat=m_hat)
     if dt is None:
-        from pidrobust.sim.simulate import stability_limit
+        from pidrobust.dynamics.stability import stability_limit
 
         probe = _common.build_controller(controller, plant, **gains)
         dt = min(1e-4, 0.5 * stability_limit(plant, probe, _common.reference_for(plant), duration))

@@ -26,10 +26,10 @@ import numpy as np
 
 from pidrobust._checks import run_steps
 from pidrobust.batch.runner import RunRecord, run_scenarios
+from pidrobust.dynamics.stability import stability_limit
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
 from pidrobust.plant.measurement import Measurement
-from pidrobust.sim.simulate import stability_limit
 from pidrobust.studies import paper
 from pidrobust.studies.analysis import _common
 

@@ -342,8 +342,8 @@ def monte_carlo(
         progress: ``progress(done, total)`` after each batch of runs.
     """
     from pidrobust.batch.sweep import run_sweep
+    from pidrobust.dynamics.stability import stability_limit
     from pidrobust.io.scenario_spec import spec_robot
-    from pidrobust.sim.simulate import stability_limit
 
     controllers = tuple(controllers)
     if not controllers:

@@ -2,7 +2,7 @@
 
 Three numbers for one plant, controller and reference:
 
-- **predicted** (the lambda rule, :func:`pidrobust.sim.simulate.stability_limit`):
+- **predicted** (the lambda rule, :func:`pidrobust.dynamics.stability.stability_limit`):
   ``h < 2 / max_t lambda_max(M(q_ref(t))^-1 D)`` with D the controller's velocity gain
   (``< 1 / ...`` with a one-period delay). For the robust PID, D = Kd I and the rule reads
   ``h < 2 lambda_min(M) / Kd``: the lightest inertia direction along the reference sets the rate.
@@ -25,9 +25,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pidrobust.control.laws import Controller
+from pidrobust.dynamics.stability import stability_limit
 from pidrobust.exceptions import ParameterError, SimulationDiverged
 from pidrobust.model.robot import Robot
-from pidrobust.sim.simulate import stability_limit
 from pidrobust.studies import paper
 from pidrobust.studies.analysis import _common
 
