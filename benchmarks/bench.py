@@ -13,6 +13,16 @@ is a median over ``--repeat`` repetitions:
   1000 scenarios (10 plants with different payloads x 100 gain / friction / seed variations).
 - ``batch_ct_panda_rate``: the same Panda batch with the classical computed torque (its nominal
   RNEA terms from one ``rneaInParallel`` call per nominal model per control tick).
+- ``batch_panda_ratio``: the Panda batch above (10 plants x 100 rows) per row-step, divided by
+  Pinocchio's own ``abaInParallel`` on the same groups (one call per plant per step, preallocated
+  column-major arrays, the same threads).
+- ``batch_paper_ratio``: the paper batch above per row-step, divided by its mimic route in a plain
+  loop (``crba`` + ``nonLinearEffects`` per row, each row on its plant's own Data).
+- ``batch_distinct_panda_ratio``: 1000 Panda scenarios each with its own payload (a Monte Carlo
+  study's shape: every row its own plant, fresh plants each repetition so no cache helps), the
+  whole ``simulate_batch`` call (setup included) per row-step, divided by a plain loop of
+  ``pinocchio.aba`` per row on the same 1000 models; ``distinct_setup_ms``: the setup per plant
+  (the same call with one step, per row).
 - ``reproduce_seconds``: wall time of the whole ``pidrobust reproduce`` command (a subprocess, the
   numba cache warm); ``reproduce_cold_seconds``: the same with an empty numba cache (a fresh
   ``NUMBA_CACHE_DIR``), i.e. the first run after ``pip install .``.
@@ -27,6 +37,7 @@ os.environ.setdefault("GOMP_SPINCOUNT", "100000")
 
 import argparse
 import json
+import math
 import platform
 import statistics
 import time
@@ -48,6 +59,10 @@ TARGETS = {
     "batch_paper_rate": (">=", 1.0e6),
     "batch_panda_rate": (">=", 0.4e6),
     "batch_ct_panda_rate": (">=", 0.25e6),
+    "batch_panda_ratio": ("<=", 1.3),
+    "batch_paper_ratio": ("<=", 1.5),
+    "batch_distinct_panda_ratio": ("<=", 1.5),
+    "distinct_setup_ms": ("<=", 1.0),
     "reproduce_seconds": ("<=", 8.0),
     "reproduce_cold_seconds": ("<=", 20.0),
 }
@@ -106,6 +121,61 @@ def panda_ct_scenario(robot, plant, reference, i: int, steps: int, dt: float = 1
     )
 
 
+def parallel_aba_step(plants, rows: int, steps: int, threads: int) -> float:
+    """Seconds per row-step of ``abaInParallel``, one call per plant per step on preallocated
+    column-major (nv, rows) arrays: Pinocchio's own batch route, the floor of a same-plant batch."""
+    model = plants[0].model
+    pools = [pin.ModelPool(p.model, threads) for p in plants]
+    q = np.asfortranarray(np.repeat(pin.neutral(model)[:, None], rows, axis=1))
+    v, tau, a = (np.zeros((model.nv, rows), order="F") for _ in range(3))
+    start = time.perf_counter()
+    for _ in range(steps):
+        for pool in pools:
+            pin.abaInParallel(threads, pool, q, v, tau, a)
+    return (time.perf_counter() - start) / (steps * rows * len(plants))
+
+
+def mimic_route_step(plants, rows: int, steps: int) -> float:
+    """Seconds per row-step of ``crba`` + ``nonLinearEffects`` per row in a plain loop (each row on its
+    plant's own Data): the mimic plant's Pinocchio calls, the floor of a paper-arm batch."""
+    work = [(p.model, p.model.createData()) for p in plants for _ in range(rows)]
+    q, v = pin.neutral(plants[0].model), np.zeros(plants[0].nv)
+    crba, nle = pin.crba, pin.nonLinearEffects
+    start = time.perf_counter()
+    for _ in range(steps):
+        for model, data in work:
+            crba(model, data, q)
+            nle(model, data, q, v)
+    return (time.perf_counter() - start) / (steps * len(work))
+
+
+def aba_rows_step(plants, steps: int) -> float:
+    """Seconds per row-step of a plain loop of ``pinocchio.aba`` over rows each on its own model."""
+    work = [(p.model, p.model.createData()) for p in plants]
+    q, v, tau = pin.neutral(plants[0].model), np.zeros(plants[0].nv), np.zeros(plants[0].nv)
+    aba = pin.aba
+    start = time.perf_counter()
+    for _ in range(steps):
+        for model, data in work:
+            aba(model, data, q, v, tau)
+    return (time.perf_counter() - start) / (steps * len(work))
+
+
+def distinct_panda(panda, reference, n: int, steps: int, rep: int) -> tuple[float, float, float]:
+    """(batch s / row-step, plain aba loop s / row-step, setup s / plant) for n Panda scenarios each
+    on its own plant (payload 0.2 kg + a per-row, per-repetition offset: the caches never help)."""
+
+    def plants(offset):
+        return [panda.with_payload(panda.end_effector_frame, 0.2 + 1e-4 * i + offset) for i in range(n)]
+
+    base = plants(0.3 + 0.01 * rep)
+    setup = [panda_scenario(p, reference, i, 1) for i, p in enumerate(plants(0.6 + 0.01 * rep))]
+    run = [panda_scenario(p, reference, i, steps) for i, p in enumerate(base)]
+    setup_s = per_step(lambda: simulate_batch(setup), n)
+    batch = per_step(lambda: simulate_batch(run), n * steps)
+    return batch, aba_rows_step(base, steps), setup_s
+
+
 def reproduce_command_seconds(cold: bool, quick: bool) -> float:
     """Wall time of ``pidrobust reproduce`` in a subprocess (cold: an empty numba cache)."""
     import subprocess
@@ -130,7 +200,7 @@ def per_step(run, steps: int) -> float:
     return (time.perf_counter() - start) / steps
 
 
-def measure(repeat: int, quick: bool) -> dict:
+def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
     single_steps = 5000 if quick else 20000
     batch_steps = 200 if quick else 2000
     paper_arm = pidrobust.load_robot("paper")
@@ -138,33 +208,49 @@ def measure(repeat: int, quick: bool) -> dict:
     panda = panda_locked()
     panda_ref = default_reference(panda)
     samples = {k: [] for k in ("aba2", "aba7", "paper", "panda")}
-    for _ in range(repeat):  # interleaved: baseline, run, baseline, run ...
+    for _ in range(0 if batches_only else repeat):  # interleaved: baseline, run, baseline, run ...
         samples["aba2"].append(bare_aba_step(pendulum, single_steps))
         samples["paper"].append(per_step(lambda: simulate(paper_scenario(paper_arm, 0, single_steps)), single_steps))
         samples["aba7"].append(bare_aba_step(panda, single_steps))
         samples["panda"].append(
             per_step(lambda: simulate(panda_scenario(panda, panda_ref, 0, single_steps)), single_steps)
         )
-    med = {k: statistics.median(v) for k, v in samples.items()}
+    med = {k: statistics.median(v) if v else math.nan for k, v in samples.items()}
     n = 200 if quick else 1000
     paper_plants = [paper_arm.with_mass_scale(1 + 0.02 * j, ["link2"]) for j in range(10)]
     panda_plants = [panda.with_payload(panda.end_effector_frame, 0.2 * (j + 1)) for j in range(10)]
     paper_batch = [paper_scenario(paper_plants[i % 10], i, batch_steps) for i in range(n)]
     panda_batch = [panda_scenario(panda_plants[i % 10], panda_ref, i, batch_steps) for i in range(n)]
     ct_batch = [panda_ct_scenario(panda, panda_plants[i % 10], panda_ref, i, batch_steps) for i in range(n)]
+    for batch in (paper_batch, panda_batch, ct_batch):  # compiled code loaded, caches warm
+        simulate_batch(batch[:2])
     rates = {"paper": [], "panda": [], "ct": []}
-    for _ in range(max(1, repeat // 2)):
+    ratios = {"panda": [], "paper": [], "distinct": [], "setup": []}
+    threads = min(os.cpu_count() or 1, 4)  # BatchDynamics' default
+    for rep in range(max(1, repeat // 2)):
         rates["paper"].append(n * batch_steps / (per_step(lambda: simulate_batch(paper_batch), 1)))
+        ratios["paper"].append(1.0 / rates["paper"][-1] / mimic_route_step(paper_plants, n // 10, batch_steps))
         rates["panda"].append(n * batch_steps / (per_step(lambda: simulate_batch(panda_batch), 1)))
+        floor = parallel_aba_step(panda_plants, n // 10, batch_steps, threads)
+        ratios["panda"].append(1.0 / rates["panda"][-1] / floor)
         rates["ct"].append(n * batch_steps / (per_step(lambda: simulate_batch(ct_batch), 1)))
-    reproduce_cold_seconds = reproduce_command_seconds(True, quick)
-    reproduce_seconds = statistics.median(reproduce_command_seconds(False, quick) for _ in range(3))
+        batch, loop, setup = distinct_panda(panda, panda_ref, n, batch_steps, rep)
+        ratios["distinct"].append(batch / loop)
+        ratios["setup"].append(setup)
+    reproduce_cold_seconds = math.nan if batches_only else reproduce_command_seconds(True, quick)
+    reproduce_seconds = (
+        math.nan if batches_only else statistics.median(reproduce_command_seconds(False, quick) for _ in range(3))
+    )
     return {
         "single_paper_ratio": med["paper"] / med["aba2"],
         "single_panda_ratio": med["panda"] / med["aba7"],
         "batch_paper_rate": statistics.median(rates["paper"]),
         "batch_panda_rate": statistics.median(rates["panda"]),
         "batch_ct_panda_rate": statistics.median(rates["ct"]),
+        "batch_panda_ratio": statistics.median(ratios["panda"]),
+        "batch_paper_ratio": statistics.median(ratios["paper"]),
+        "batch_distinct_panda_ratio": statistics.median(ratios["distinct"]),
+        "distinct_setup_ms": statistics.median(ratios["setup"]) * 1e3,
         "reproduce_seconds": reproduce_seconds,
         "reproduce_cold_seconds": reproduce_cold_seconds,
         "baseline_us": {"aba_double_pendulum": med["aba2"] * 1e6, "aba_panda": med["aba7"] * 1e6},
@@ -180,8 +266,11 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--quick", action="store_true", help="shorter runs (rougher figures)")
+    parser.add_argument(
+        "--batches-only", action="store_true", help="only the batch figures (no single runs, no reproduce)"
+    )
     args = parser.parse_args()
-    figures = measure(args.repeat, args.quick)
+    figures = measure(args.repeat, args.quick, args.batches_only)
     if args.json:
         print(json.dumps(figures))
         return
@@ -189,6 +278,8 @@ def main() -> None:
     for key, (op, goal) in TARGETS.items():
         value = figures[key]
         met = value <= goal if op == "<=" else value >= goal
+        if math.isnan(value):
+            continue
         fmt = (lambda x: f"{x:,.0f}") if "rate" in key else (lambda x: f"{x:.2f}")
         print(f"{key:<22}{fmt(value):>14}{op + ' ' + fmt(goal):>14}  {'yes' if met else 'NO'}")
     print(f"baselines [us/step]: {figures['baseline_us']}; pidrobust steps [us]: {figures['step_us']}")

@@ -67,20 +67,20 @@ def test_thread_count_does_not_change_the_bits(arm):
 
 
 @pytest.mark.parametrize("layout", ["interleaved", "contiguous"])
-def test_rows_on_different_plants_are_grouped_by_object(arm, layout):
-    """Rows holding the same plant object form one group; each row is computed on its own plant."""
+def test_rows_on_different_plants_are_grouped_by_content(arm, layout):
+    """Rows holding equal plants (by content: copies too) form one group; each row is computed on its own plant."""
     heavy = arm.with_payload(arm.entry.flange, 2.0)
-    twin = arm.copy()  # equal to `arm` but another object: its own group
+    twin = arm.copy()  # equal to `arm` but another object: in arm's group (grouped by content)
     if layout == "interleaved":
         plants = [arm, heavy, arm, twin, heavy, arm]
     else:
         plants = [arm, arm, arm, heavy, heavy, twin]
     dynamics = BatchDynamics(plants)
-    assert len(dynamics.groups) == 3 and not dynamics.single_group
+    assert len(dynamics.groups) == 2 and not dynamics.single_group
     covered = sorted(i for rows, _, _ in dynamics.groups for i in np.arange(len(plants))[rows])
     assert covered == list(range(len(plants)))
     for rows, robot, _ in dynamics.groups:
-        assert all(plants[i] is robot for i in np.arange(len(plants))[rows])
+        assert all(plants[i].fingerprint() == robot.fingerprint() for i in np.arange(len(plants))[rows])
     q, v, tau = _states(arm, len(plants), seed=4)
     a = dynamics(q, v, tau)
     np.testing.assert_array_equal(a, _one_by_one(plants, q, v, tau))
@@ -122,3 +122,34 @@ def test_mimic_model_with_more_than_two_joints_uses_the_cholesky_solve():
     for i in range(3):
         np.testing.assert_allclose(arm.inverse_dynamics(q[i], v[i], a[i]), tau[i], rtol=1e-9, atol=1e-9)
     np.testing.assert_array_equal(a, _one_by_one([arm] * 3, q, v, tau))
+
+
+@pytest.mark.parametrize("layout", ["lone rows", "contiguous group and lone rows", "interleaved groups", "one row"])
+def test_plant_outputs_layouts_give_the_one_by_one_accelerations(arm, layout):
+    """PlantOutputs' rows (lone rows by direct calls, contiguous groups on views, interleaved groups gathered; mimic rows
+    by CRBA + nonLinearEffects) give the single-row accelerations bit for bit, and follow the state they read."""
+    from pidrobust.dynamics.forward import PlantOutputs, solve_mass_row
+
+    heavy, light = arm.with_mass_scale(1.5), arm.with_mass_scale(0.7)
+    plants = {
+        "lone rows": [arm, heavy, light],
+        "contiguous group and lone rows": [arm, arm.copy(), arm, heavy, light],
+        "interleaved groups": [arm, heavy, arm, heavy, light, arm],
+        "one row": [heavy],
+    }[layout]
+    n = len(plants)
+    for seed in (8, 9):  # the same outputs object, a new state written into the arrays it reads
+        q, v, tau = _states(arm, n, seed=seed)
+        if seed == 8:
+            Q, V, T = q.copy(), v.copy(), tau.copy()
+            outputs = PlantOutputs(plants, Q, V, T)
+        else:
+            Q[:], V[:], T[:] = q, v, tau
+        MS, HS = outputs()
+        a = np.empty((n, arm.nv))
+        for b in range(n):
+            if outputs.kind == 0:
+                a[b] = HS[b]
+            else:
+                solve_mass_row(MS[b], HS[b], T[b], a[b])
+        np.testing.assert_array_equal(a, _one_by_one(plants, q, v, tau))

@@ -20,7 +20,7 @@ import pinocchio as pin
 from numba import njit
 from numba.typed import List
 
-__all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "solve_mass_row"]
+__all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "content_groups", "solve_mass_row"]
 
 
 # -- the one solve of M(q) a = tau - h (compiled; the simulator's step calls it too)
@@ -58,59 +58,70 @@ def solve_mass_row(M, h, tau, a):
         a[i] /= L[i, i]
 
 
+def content_groups(robots, memo: dict | None = None) -> list[tuple[list[int], object]]:
+    """Rows grouped by the robot's content: ``[(rows, robot), ...]`` in first-row order, where
+    rows holding equal models (equal :meth:`~pidrobust.model.robot.Robot.fingerprint`, e.g. copies)
+    share a group and ``robot`` is the group's first. Each distinct object is fingerprinted once
+    (``memo``: id -> fingerprint of the caller's objects, for one call only)."""
+    by_object: dict[int, str] = {} if memo is None else memo  # the objects are alive and unchanged
+    groups: dict[str, tuple[list[int], object]] = {}
+    for i, robot in enumerate(robots):
+        key = by_object.get(id(robot))
+        if key is None:
+            key = by_object[id(robot)] = robot.fingerprint()
+        groups.setdefault(key, ([], robot))[0].append(i)
+    return list(groups.values())
+
+
+def _index(rows: list[int]):
+    """A slice for contiguous rows (a view when indexing), else the index array."""
+    contiguous = rows == list(range(rows[0], rows[0] + len(rows)))
+    return slice(rows[0], rows[0] + len(rows)) if contiguous else np.array(rows)
+
+
 class BatchDynamics:
     """``a = FD(q, v, tau)`` for ``B`` rows, each row simulated on its own plant.
 
     Args:
-        plants: one ``Robot`` per row (rows holding the same object are grouped).
+        plants: one ``Robot`` per row (rows holding equal models, by content, are grouped).
         threads: C++ threads for the parallel calls (default: the number of cores, at most 4).
+
+    Attributes:
+        groups: ``(rows, robot, pool)`` per group: rows a slice or an index array, the group's
+            robot, a ``ModelPool`` for groups of several ABA rows (else None).
+        data: one ``Data`` per group (never a Robot's own), in the order of ``groups``.
     """
 
-    def __init__(self, plants, threads: int | None = None):
+    def __init__(self, plants, threads: int | None = None, memo: dict | None = None):
         self.threads = threads or min(os.cpu_count() or 1, 4)
         self.nv = plants[0].nv
         self.B = len(plants)
-        order: dict[int, list[int]] = {}
-        robots: dict[int, object] = {}
-        for i, robot in enumerate(plants):
-            order.setdefault(id(robot), []).append(i)
-            robots[id(robot)] = robot
-        self.groups = []
-        for key, rows in order.items():
-            robot = robots[key]
-            pool = pin.ModelPool(robot.model, self.threads) if len(rows) > 1 else None
-            contiguous = rows == list(range(rows[0], rows[0] + len(rows)))
-            index = slice(rows[0], rows[0] + len(rows)) if contiguous else np.array(rows)  # a slice is a view
-            self.groups.append((index, robot, pool))
+        self.groups, self.members = [], []  # members: each group's rows as a list
+        for rows, robot in content_groups(plants, memo):
+            pool = pin.ModelPool(robot.model, self.threads) if len(rows) > 1 and not robot.has_mimic else None
+            self.groups.append((_index(rows), robot, pool))
+            self.members.append(rows)
         # each call works on Data of its own: never the Robot's, so that one plant or nominal model
         # can serve runs on several threads at once
-        self.data = {id(robot): robot.model.createData() for _, robot, _ in self.groups}
+        self.data = [robot.model.createData() for _, robot, _ in self.groups]
         self.single_group = len(self.groups) == 1
 
     def __call__(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations [rad/s^2], shape (B, nv), for q (B, nq), v (B, nv), tau (B, nv)."""
         a = np.empty((self.B, self.nv))
-        for rows, robot, pool in self.groups:
+        for (rows, robot, pool), data in zip(self.groups, self.data, strict=True):
+            index = np.arange(self.B)[rows]
             if robot.has_mimic:
-                data = self.data[id(robot)]
-                for i in np.arange(self.B)[rows]:
+                for i in index:
                     pin.crba(robot.model, data, q[i])
                     pin.nonLinearEffects(robot.model, data, q[i], v[i])
                     solve_mass_row(data.M, data.nle, np.ascontiguousarray(tau[i]), a[i])
-            else:
-                self.aba(rows, robot, pool, q, v, tau, a)
+            elif pool is None:
+                for i in index:
+                    a[i] = pin.aba(robot.model, data, q[i], v[i], tau[i], pin.Convention.WORLD)
+            else:  # the WORLD convention is abaInParallel's: a row alone and in a batch agree bit for bit
+                a[rows] = pin.abaInParallel(self.threads, pool, q[rows].T, v[rows].T, tau[rows].T).T
         return a
-
-    def aba(self, rows, robot, pool, q, v, tau, out: np.ndarray) -> None:
-        """ABA of one group's rows of q, v, tau (B, nv) into ``out[rows]`` (B, nv) [rad/s^2].
-
-        The WORLD convention is what ``abaInParallel`` uses: a row alone and in a batch agree bit for bit.
-        """
-        if pool is None:
-            i = rows.start if isinstance(rows, slice) else int(rows[0])
-            out[i] = pin.aba(robot.model, self.data[id(robot)], q[i], v[i], tau[i], pin.Convention.WORLD)
-        else:
-            out[rows] = pin.abaInParallel(self.threads, pool, q[rows].T, v[rows].T, tau[rows].T).T
 
 
 #: Layouts of :class:`PlantOutputs` (as :mod:`pidrobust.sim.kernel` reads them).
@@ -120,17 +131,20 @@ OUT_ACC, OUT_MASS = range(2)
 class PlantOutputs:
     """The Pinocchio calls of one physics step of B plants, written where the compiled step reads them.
 
-    Built on :class:`BatchDynamics`'s grouping (rows on the same plant object share one parallel
-    call). For state arrays ``q``, ``v``, ``tau`` of shape (B, nv), :meth:`__call__` makes the calls;
-    the compiled step reads their outputs from ``(MS, HS)``, in the layout ``kind``:
+    Rows are grouped by the plant's content (:func:`content_groups`). For state arrays ``q``,
+    ``v``, ``tau`` of shape (B, nv), :meth:`__call__` makes the calls; the compiled step reads
+    their outputs from ``(MS, HS)``, row by row, in the layout ``kind``:
 
     - ``OUT_ACC`` (models without mimic joints): ``HS[b]`` = row b's accelerations (nv,) by ABA
-      (WORLD convention, as ``abaInParallel``; a single row reads ``data.ddq`` in place: no copy);
-      MS is unused;
+      (WORLD convention, as ``abaInParallel``); MS is unused. A row alone in its group is one
+      ``pinocchio.aba`` call on its group's Data, read in place from ``data.ddq`` (no parallel call
+      for one row, no copy); a group of several rows is one in-place ``abaInParallel`` call on
+      column-major views (rows that are not contiguous are gathered first);
     - ``OUT_MASS`` (models with mimic joints): ``MS[b]`` = ``M(q_b)`` (nv, nv) by CRBA and
       ``HS[b]`` = ``h(q_b, v_b)`` (nv,) by ``nonLinearEffects``, each read in place from row b's own
-      ``Data`` (a (1, ·) array view for one row, a numba typed list of views for several).
+      ``Data``.
 
+    For one row MS, HS are (1, ·) array views; for several, numba typed lists of the rows' arrays.
     A row gives the same numbers alone and in a batch: the same algorithm serves both.
 
     Args:
@@ -138,36 +152,24 @@ class PlantOutputs:
             run's state; they must stay the same objects); threads: C++ threads of the parallel calls.
     """
 
-    def __init__(self, plants, q: np.ndarray, v: np.ndarray, tau: np.ndarray, threads: int | None = None):
-        self.base = BatchDynamics(plants, threads)
+    def __init__(
+        self,
+        plants,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        threads: int | None = None,
+        memo: dict | None = None,
+    ):
+        self.base = BatchDynamics(plants, threads, memo)
         self.q, self.v, self.tau = q, v, tau
-        nv, B = self.base.nv, self.base.B
         mimic = plants[0].has_mimic
         if any(p.has_mimic != mimic for p in plants):
             from pidrobust.exceptions import ParameterError
 
             raise ParameterError("a batch cannot mix plants with and without mimic joints; split it")
-        self._row0 = (q[0], v[0], tau[0])  # persistent (nv,) views of row 0
-        self._model = plants[0].model
-        unused = np.zeros((1, 1, 1))
-        if not mimic:
-            self.kind = OUT_ACC
-            if B == 1:
-                self._data = self._model.createData()
-                self.MS, self.HS = unused, self._data.ddq.reshape(1, nv)
-            else:
-                self._acc = np.empty((B, nv))
-                self.MS, self.HS = unused, self._acc
-        else:
-            self.kind = OUT_MASS
-            # one Data per row (rows on one plant share its model), read in place by the step
-            self._rows = [(p.model, p.model.createData(), q[b], v[b]) for b, p in enumerate(plants)]
-            datas = [data for _, data, _, _ in self._rows]
-            if B == 1:
-                self.MS, self.HS = datas[0].M.reshape(1, nv, nv), datas[0].nle.reshape(1, nv)
-            else:
-                self.MS, self.HS = List([d.M for d in datas]), List([d.nle for d in datas])
-        self.calls = self._specialized()
+        self.kind = OUT_MASS if mimic else OUT_ACC
+        self.MS, self.HS, self.calls = self._mass_layout() if mimic else self._acc_layout()
 
     def __call__(self):
         """Make this step's Pinocchio calls on the current q, v, tau; returns (MS, HS)."""
@@ -175,25 +177,67 @@ class PlantOutputs:
             call()
         return self.MS, self.HS
 
-    def _specialized(self):
-        """The cheapest callables that make this step's calls, in order (the simulator calls them
-        every step): one Pinocchio function bound to its arguments per call where one row makes
-        them (no Python frame), else one function that loops over the groups or rows."""
-        B, model = self.base.B, self._model
-        if self.kind == OUT_ACC and B == 1:  # one C call, no Python frame
-            q0, v0, t0 = self._row0
-            return (functools.partial(pin.aba, model, self._data, q0, v0, t0, pin.Convention.WORLD),)
-        if self.kind == OUT_ACC:
+    def _acc_layout(self):
+        """(MS, HS, calls) of ABA plants: the cheapest callables, in order (the simulator calls them
+        every step): one Pinocchio function bound to its arguments per call where one row makes it
+        (no Python frame), else one function over the lone rows and the parallel groups."""
+        base, q, v, tau = self.base, self.q, self.v, self.tau
+        nv, world, aba = base.nv, pin.Convention.WORLD, pin.aba
+        unused = np.zeros((1, 1, 1))
+        lone, parallel, rows_out = [], [], [None] * base.B
+        for (rows, robot, pool), data, index in zip(base.groups, base.data, base.members, strict=True):
+            if pool is None:  # one row: its own call, its output read in place from data.ddq
+                (b,) = index
+                lone.append(functools.partial(aba, robot.model, data, q[b], v[b], tau[b], world))
+                rows_out[b] = data.ddq
+                continue
+            out = np.empty((len(index), nv))  # row r of the group: out[r], contiguous
+            if isinstance(rows, slice):
+                inputs = (q[rows].T, v[rows].T, tau[rows].T)  # column-major views: no copy
+                parallel.append((None, pool, inputs, out.T))
+            else:
+                gathered = tuple(np.empty((len(index), nv)) for _ in range(3))
+                parallel.append((rows, pool, gathered, out.T))
+            for r, b in enumerate(index):
+                rows_out[b] = out[r]
+        if base.B == 1:
+            return unused, rows_out[0].reshape(1, nv), tuple(lone)
+        threads, parallel_aba = base.threads, pin.abaInParallel
+        state = (q, v, tau)
 
-            def aba_groups():
-                for rows, robot, pool in self.base.groups:
-                    self.base.aba(rows, robot, pool, self.q, self.v, self.tau, self._acc)
+        def aba_rows():
+            for call in lone:
+                call()
+            for index, pool, inputs, out in parallel:
+                if index is not None:  # gather the group's rows (row-major buffers, read column-major)
+                    for x, buffer in zip(state, inputs, strict=True):
+                        np.take(x, index, axis=0, out=buffer)
+                    parallel_aba(threads, pool, inputs[0].T, inputs[1].T, inputs[2].T, out)
+                else:
+                    parallel_aba(threads, pool, *inputs, out)
 
-            return (aba_groups,)
+        def lone_rows():  # every row alone (a Monte Carlo study's plants): the bound calls only
+            for call in lone:
+                call()
+
+        return unused, List(rows_out), (aba_rows if parallel else lone_rows,)
+
+    def _mass_layout(self):
+        """(MS, HS, calls) of mimic plants: CRBA and nonLinearEffects per row on the row's own Data
+        (rows on one plant share its model), read in place by the step."""
+        base, q, v = self.base, self.q, self.v
+        nv = base.nv
+        models = [None] * base.B
+        for (_, robot, _), index in zip(base.groups, base.members, strict=True):
+            for b in index:
+                models[b] = robot.model
+        self._rows = [(model, model.createData(), q[b], v[b]) for b, model in enumerate(models)]
+        datas = [data for _, data, _, _ in self._rows]
         crba, nle = pin.crba, pin.nonLinearEffects
-        if B == 1:
+        if base.B == 1:
             ((model, data, q0, v0),) = self._rows
-            return functools.partial(crba, model, data, q0), functools.partial(nle, model, data, q0, v0)
+            calls = functools.partial(crba, model, data, q0), functools.partial(nle, model, data, q0, v0)
+            return datas[0].M.reshape(1, nv, nv), datas[0].nle.reshape(1, nv), calls
         rows = self._rows
 
         def mass_terms():
@@ -201,7 +245,7 @@ class PlantOutputs:
                 crba(model, data, qb)
                 nle(model, data, qb, vb)
 
-        return (mass_terms,)
+        return List([d.M for d in datas]), List([d.nle for d in datas]), (mass_terms,)
 
 
 class NominalTerms:
@@ -223,10 +267,17 @@ class NominalTerms:
     """
 
     def __init__(
-        self, nominals, kind: str, qm: np.ndarray, vm: np.ndarray, pre: np.ndarray, threads: int | None = None
+        self,
+        nominals,
+        kind: str,
+        qm: np.ndarray,
+        vm: np.ndarray,
+        pre: np.ndarray,
+        threads: int | None = None,
+        memo: dict | None = None,
     ):
         self.kind = kind
-        self.base = BatchDynamics(nominals, threads)
+        self.base = BatchDynamics(nominals, threads, memo)
         nv, B = self.base.nv, self.base.B
         self.nv, self.B = nv, B
         zero = np.zeros((B, nv))
@@ -238,7 +289,7 @@ class NominalTerms:
         # Data of its own per row for the Coriolis matrix (read in place), one per group for RNEA
         self._cdata = [nominals[b].model.createData() for b in range(B)] if coriolis else []
         if B == 1:
-            data = self.base.data[id(nominals[0])]
+            data = self.base.data[0]
             self.MT = data.tau.reshape(1, nv)
             self.MC = self._cdata[0].C.reshape(1, nv, nv) if coriolis else np.zeros((1, 1, 1))
         else:
@@ -257,7 +308,7 @@ class NominalTerms:
         q, v, a, vm = self._q, self._v, self._a, self._vm
         if self.B == 1:
             ((_, robot, _),) = self.base.groups
-            model, data, q0, v0, a0, vm0 = robot.model, self.base.data[id(robot)], q[0], v[0], a[0], vm[0]
+            model, data, q0, v0, a0, vm0 = robot.model, self.base.data[0], q[0], v[0], a[0], vm[0]
             if self.kind != "reference-error":
                 return functools.partial(rnea, model, data, q0, v0, a0)  # writes data.tau: MT
             cdata = self._cdata[0]
@@ -267,15 +318,20 @@ class NominalTerms:
                 coriolis(model, cdata, q0, vm0)
 
             return rnea_and_coriolis_one
-        groups = [(rows, robot, pool, np.arange(self.B)[rows]) for rows, robot, pool in self.base.groups]
+        groups = [
+            (rows, robot, pool, index, data)
+            for (rows, robot, pool), data, index in zip(
+                self.base.groups, self.base.data, self.base.members, strict=True
+            )
+        ]
         rows_c = [(self._models[b], self._cdata[b], q[b], vm[b]) for b in range(self.B)] if self._cdata else []
         MT, threads = self.MT, self.base.threads
 
         def terms():
-            for rows, robot, pool, index in groups:
+            for rows, robot, pool, index, data in groups:
                 if pool is None:
                     for i in index:
-                        MT[i] = rnea(robot.model, self.base.data[id(robot)], q[i], v[i], a[i])
+                        MT[i] = rnea(robot.model, data, q[i], v[i], a[i])
                 else:
                     MT[rows] = pin.rneaInParallel(threads, pool, q[rows].T, v[rows].T, a[rows].T).T
             for model, cdata, qb, vb in rows_c:

@@ -24,9 +24,11 @@ from pidrobust.model.trajectory import content_key
 
 __all__ = [
     "diagonal_lambda_max",
+    "fingerprint",
     "mass_matrices",
     "mass_matrices_along",
     "max_stable_period",
+    "period_is_stable",
     "rule",
     "stability_limit",
     "stable_period",
@@ -79,18 +81,19 @@ def mass_matrices(robot, configurations) -> np.ndarray:
     Q = np.atleast_2d(np.asarray(configurations, dtype=float))
     if Q.ndim != 2 or Q.shape[1] != robot.nq:
         raise DimensionError(f"configurations must have shape (S, {robot.nq}), got {Q.shape}")
-    model = robot.model
+    model, crba = robot.model, pin.crba
     data = model.createData()
-    out = np.empty((len(Q), robot.nv, robot.nv))
+    M = np.empty((len(Q), robot.nv, robot.nv))
     for i, q in enumerate(Q):
-        M = pin.crba(model, data, q)
-        out[i] = np.triu(M) + np.triu(M, 1).T
-    return out
+        M[i] = crba(model, data, q)
+    return np.triu(M) + np.swapaxes(np.triu(M, 1), -1, -2)  # the upper triangle mirrored, as Robot.mass_matrix
 
 
 _MASS_CACHE: dict = {}
 _LIMIT_CACHE: dict = {}
-_LOCK = threading.Lock()  # guards the two dictionaries (the values are computed outside it)
+_Q_CACHE: dict = {}
+_CERTIFIED: dict = {}  # periods [s] a certificate showed stable, by the limit's key
+_LOCK = threading.Lock()  # guards the dictionaries (the values are computed outside it)
 
 
 def _bounded_put(cache: dict, key, value, size: int):
@@ -101,25 +104,59 @@ def _bounded_put(cache: dict, key, value, size: int):
     return value
 
 
-def _along_key(robot, trajectory, duration: float, samples: int):
+def fingerprint(robot, memo: dict | None = None) -> str:
+    """``robot.fingerprint()``, once per object with a ``memo`` (id -> fingerprint) that lives for one
+    call only (a batch's scenarios share plant objects; nothing changes them during the call)."""
+    if memo is None:
+        return robot.fingerprint()
+    key = memo.get(id(robot))
+    if key is None:
+        key = memo[id(robot)] = robot.fingerprint()
+    return key
+
+
+def _along_key(robot, trajectory, duration: float, samples: int, memo: dict | None = None):
     """The cache key of M along a reference: the robot's content and the reference's value (None:
     a reference whose value is not known by content, a user's class, which is never cached)."""
     value = content_key(trajectory)
-    return None if value is None else (robot.fingerprint(), value, float(duration), int(samples))
+    return None if value is None else (fingerprint(robot, memo), value, float(duration), int(samples))
 
 
-def mass_matrices_along(robot, trajectory, duration: float, samples: int = 200) -> np.ndarray:
-    """M(q_ref(t)) [kg m^2] at ``samples`` times evenly spaced over [0, duration] [s], shape
-    (samples, nv, nv). Cached by the robot's fingerprint and the reference's value (a batch
-    re-uses them); a read-only array."""
-    key = _along_key(robot, trajectory, duration, samples)
+def _reference_samples(trajectory, duration: float, samples: int, key) -> np.ndarray:
+    """q_ref at ``samples`` times over [0, duration] [s], (samples, nq); cached by value with a key."""
+    key = None if key is None else key[1:]
+    hit = None if key is None else _Q_CACHE.get(key)
+    if hit is not None:
+        return hit
+    q_ref = trajectory.sample(np.linspace(0.0, duration, samples))[0]
+    q_ref.flags.writeable = False
+    return q_ref if key is None else _bounded_put(_Q_CACHE, key, q_ref, 64)
+
+
+def _along(robot, trajectory, duration: float, samples: int, key) -> np.ndarray:
     hit = None if key is None else _MASS_CACHE.get(key)
     if hit is not None:
         return hit
-    q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
-    M = mass_matrices(robot, q_ref)
+    M = mass_matrices(robot, _reference_samples(trajectory, duration, samples, key))
     M.flags.writeable = False
     return M if key is None else _bounded_put(_MASS_CACHE, key, M, 64)
+
+
+def mass_matrices_along(robot, trajectory, duration: float, samples: int = 200, memo: dict | None = None) -> np.ndarray:
+    """M(q_ref(t)) [kg m^2] at ``samples`` times evenly spaced over [0, duration] [s], shape
+    (samples, nv, nv). Cached by the robot's fingerprint and the reference's value (a batch
+    re-uses them); a read-only array. ``memo``: see :func:`fingerprint`."""
+    return _along(robot, trajectory, duration, samples, _along_key(robot, trajectory, duration, samples, memo))
+
+
+def _damping(plant, controller, trajectory, duration: float, samples: int, mass_key, memo=None) -> np.ndarray:
+    """The controller's velocity gain D [N m s/rad] along the reference, (1 or samples, nv, nv)."""
+    if controller.constant_damping:
+        return controller.damping_matrix(plant.q_home)[None]
+    q_ref = _reference_samples(trajectory, duration, samples, mass_key)
+    nominal = getattr(controller, "nominal", None)  # a model-based law: its model's M, cached too
+    nominal_mass = None if nominal is None else mass_matrices_along(nominal, trajectory, duration, samples, memo)
+    return controller.damping_matrices(q_ref, nominal_mass)
 
 
 def stability_limit(
@@ -129,30 +166,69 @@ def stability_limit(
     duration: float,
     delay: bool = False,
     samples: int = 200,
+    memo: dict | None = None,
 ) -> float:
     """The largest stable control period [s] for this plant, controller and reference.
 
     Along ``samples`` points of the reference, ``lambda = max eig(M(q)^-1 D(q))`` with ``D`` the
     controller's velocity gain (``controller.damping_matrix`` / ``damping_matrices``; a
     model-based law's D comes from its nominal model's M); the limit is :func:`stable_period`.
-    Cached by the plant's and the nominal model's fingerprints, the reference's value and D.
+    Cached by the plant's and the nominal model's fingerprints, the reference's value and D
+    (``memo``: see :func:`fingerprint`).
     """
-    M = mass_matrices_along(plant, trajectory, duration, samples)
-    nominal = None
-    if controller.constant_damping:
-        D = controller.damping_matrix(plant.q_home)[None]
-    else:
-        q_ref, _, _ = trajectory.sample(np.linspace(0.0, duration, samples))
-        nominal = getattr(controller, "nominal", None)  # a model-based law: its model's M, cached too
-        nominal_mass = None if nominal is None else mass_matrices_along(nominal, trajectory, duration, samples)
-        D = controller.damping_matrices(q_ref, nominal_mass)
-    mass_key = _along_key(plant, trajectory, duration, samples)
+    mass_key = _along_key(plant, trajectory, duration, samples, memo)
+    D = _damping(plant, controller, trajectory, duration, samples, mass_key, memo)
     key = None if mass_key is None else (mass_key, D.shape, D.tobytes(), bool(delay))
     hit = None if key is None else _LIMIT_CACHE.get(key)
     if hit is not None:
         return hit
-    limit = stable_period(M, D, delay)
+    limit = stable_period(_along(plant, trajectory, duration, samples, mass_key), D, delay)
     return limit if key is None else _bounded_put(_LIMIT_CACHE, key, limit, 1024)
+
+
+#: The relative margin of :func:`period_is_stable`'s certificate: a period it certifies is at least
+#: this much below the limit, far beyond the eigenvalue solver's round-off.
+CERTIFICATE_MARGIN = 1e-9
+
+
+def period_is_stable(
+    plant,
+    controller,
+    trajectory,
+    duration: float,
+    period: float,
+    delay: bool = False,
+    samples: int = 200,
+    memo: dict | None = None,
+) -> bool:
+    """``period < stability_limit(...)`` [s], decided without the eigenvalues where it can.
+
+    For a symmetric D, ``h lambda_max(M^-1 D) < rule`` holds exactly when ``(rule / h) M - D`` is
+    positive definite (congruence with ``M = L L^T``): one Cholesky factorization per sample (5x
+    cheaper than the eigenvalues), with the period raised by :data:`CERTIFICATE_MARGIN` so that a
+    certified period is below the limit beyond round-off. Uncertified periods (and non-symmetric
+    D) are compared with :func:`stability_limit` itself: the answer is always that comparison.
+    """
+    mass_key = _along_key(plant, trajectory, duration, samples, memo)
+    D = _damping(plant, controller, trajectory, duration, samples, mass_key, memo)
+    key = None if mass_key is None else (mass_key, D.shape, D.tobytes(), bool(delay))
+    hit = None if key is None else _LIMIT_CACHE.get(key)
+    if hit is not None:
+        return period < hit
+    if key is not None and period <= _CERTIFIED.get(key, 0.0):
+        return True
+    if np.array_equal(D, np.swapaxes(D, -1, -2)):
+        M = _along(plant, trajectory, duration, samples, mass_key)
+        c = rule(delay) / (float(period) * (1.0 + CERTIFICATE_MARGIN))
+        try:
+            np.linalg.cholesky(c * M - D)
+        except np.linalg.LinAlgError:
+            pass
+        else:
+            if key is not None:
+                _bounded_put(_CERTIFIED, key, max(float(period), _CERTIFIED.get(key, 0.0)), 1024)
+            return True
+    return period < stability_limit(plant, controller, trajectory, duration, delay, samples, memo)
 
 
 def max_stable_period(robot, controller, configurations, delay: bool = False) -> float:

@@ -24,7 +24,7 @@ import numpy as np
 from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import NominalTerms, PlantOutputs
-from pidrobust.dynamics.stability import stability_limit
+from pidrobust.dynamics.stability import period_is_stable, stability_limit
 from pidrobust.exceptions import (
     DimensionError,
     ParameterError,
@@ -195,10 +195,11 @@ def parse_torque_limit(
     return limit
 
 
-def check_stability(s: Scenario, period: float) -> None:
-    """Raise UnstableSettingsError when the control period is too long for the gains."""
-    limit = stability_limit(s.plant, s.controller, s.trajectory, s.duration, s.delay)
-    if period >= limit:
+def check_stability(s: Scenario, period: float, memo: dict | None = None) -> None:
+    """Raise UnstableSettingsError when the control period is too long for the gains (``memo``:
+    fingerprints of this call's robots, :func:`pidrobust.dynamics.stability.fingerprint`)."""
+    if not period_is_stable(s.plant, s.controller, s.trajectory, s.duration, period, s.delay, memo=memo):
+        limit = stability_limit(s.plant, s.controller, s.trajectory, s.duration, s.delay, memo=memo)
         rule = "period * lambda_max(M^-1 D) < 1 (one-period delay)" if s.delay else "period * lambda_max(M^-1 D) < 2"
         raise UnstableSettingsError(
             f"control period {period * 1e3:.4g} ms is unstable for {s.controller.name} with these gains "
@@ -266,10 +267,10 @@ def simulate_batch(
         raise ParameterError(f"on_error must be 'raise' or 'return', got {on_error!r}")
     if not scenarios:
         raise ParameterError("simulate_batch needs at least one scenario")
-    prepared, refused = [], {}
+    prepared, refused, memo = [], {}, {}
     for i, s in enumerate(scenarios):
         try:
-            prepared.append(_prepare(s))
+            prepared.append(_prepare(s, memo))
         except PidRobustError as exc:
             if on_error == "raise":
                 raise
@@ -580,7 +581,7 @@ class State:
         )
 
 
-def _prepare(s: Scenario):
+def _prepare(s: Scenario, memo: dict | None = None):
     """Validate one scenario (before any step); returns its timing and torque limit."""
     plant = s.plant
     timing = _timing(s)
@@ -601,7 +602,7 @@ def _prepare(s: Scenario):
             f"max_log_bytes = {s.max_log_bytes / 1e9:.3g} GB; use log_every >= {fit}"
         )
     if s.stability_check:
-        check_stability(s, timing.control_period)
+        check_stability(s, timing.control_period, memo)
     return timing, limit
 
 
