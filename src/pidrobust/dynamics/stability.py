@@ -23,6 +23,7 @@ from pidrobust.exceptions import DimensionError
 from pidrobust.model.trajectory import content_key
 
 __all__ = [
+    "certified_stable",
     "diagonal_lambda_max",
     "fingerprint",
     "mass_matrices",
@@ -191,6 +192,20 @@ def stability_limit(
 CERTIFICATE_MARGIN = 1e-9
 
 
+def certified_stable(M: np.ndarray, D: np.ndarray, period: float, delay: bool = False) -> bool:
+    """True when ``period < stable_period(M, D, delay)`` is certain without the eigenvalues: D
+    symmetric and ``(rule / h) M - D`` positive definite at every sample (one Cholesky each; the
+    period raised by :data:`CERTIFICATE_MARGIN`). False means "not certified", not "unstable"."""
+    if not np.array_equal(D, np.swapaxes(D, -1, -2)):
+        return False
+    c = rule(delay) / (float(period) * (1.0 + CERTIFICATE_MARGIN))
+    try:
+        np.linalg.cholesky(c * M - D)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
 def period_is_stable(
     plant,
     controller,
@@ -217,17 +232,10 @@ def period_is_stable(
         return period < hit
     if key is not None and period <= _CERTIFIED.get(key, 0.0):
         return True
-    if np.array_equal(D, np.swapaxes(D, -1, -2)):
-        M = _along(plant, trajectory, duration, samples, mass_key)
-        c = rule(delay) / (float(period) * (1.0 + CERTIFICATE_MARGIN))
-        try:
-            np.linalg.cholesky(c * M - D)
-        except np.linalg.LinAlgError:
-            pass
-        else:
-            if key is not None:
-                _bounded_put(_CERTIFIED, key, max(float(period), _CERTIFIED.get(key, 0.0)), 1024)
-            return True
+    if certified_stable(_along(plant, trajectory, duration, samples, mass_key), D, period, delay):
+        if key is not None:
+            _bounded_put(_CERTIFIED, key, max(float(period), _CERTIFIED.get(key, 0.0)), 1024)
+        return True
     return period < stability_limit(plant, controller, trajectory, duration, delay, samples, memo)
 
 
