@@ -30,7 +30,7 @@ def _kernel_rows(model, v, z, inverse_inertia):
     B, nv = v.shape
     G = np.zeros((kernel.N_FIXED + nv, B, nv))
     G[kernel.N_FIXED :] = np.transpose(inverse_inertia, (1, 0, 2))
-    for slot, value in zip(range(kernel.F0, kernel.F0 + 6), model.kernel_parameters()[1], strict=False):
+    for slot, value in enumerate(kernel.slot_values(kernel.FRICTION_SLOTS, model.kernel_parameters()), start=kernel.F0):
         G[slot] = value
     G[kernel.V], G[kernel.Z] = v, z
     fkind = kernel.FRICTION_KINDS.index(model.kernel_parameters()[0])
@@ -63,7 +63,6 @@ def test_numpy_stick_equals_the_kernels(name, rng):
     np.testing.assert_array_equal(got[~stopped], v_new[~stopped])
 
 
-
 def test_friction_stops_what_it_reverses_and_lets_the_drive_reverse(rng):
     """A reversal that the Coulomb torque makes ends at rest; one the drive makes (the velocity without
     friction reverses too) passes through zero; without reversal v_new stands; never a reversal against v
@@ -88,7 +87,9 @@ def test_a_damper_alone_never_stops_a_joint(rng):
     v_new = rng.uniform(-1, 1, (5000, 1))
     out = model.stick(v, v_new, model.sticking_torque(v, None), np.full((5000, 1, 1), 3.0), 0.1)
     np.testing.assert_array_equal(out, v_new)
-    np.testing.assert_array_equal(Dahl().stick(v, v_new, v, np.ones((1, 1)), 0.1), v_new)  # Dahl (the paper's) has no rule
+    np.testing.assert_array_equal(
+        Dahl().stick(v, v_new, v, np.ones((1, 1)), 0.1), v_new
+    )  # Dahl (the paper's) has no rule
 
 
 def test_a_joint_at_rest_is_held_below_the_static_level_only():

@@ -98,8 +98,9 @@ class Controller:
         """The gains, JSON-friendly."""
         return {}
 
-    def kernel_parameters(self) -> tuple[str, tuple] | None:
-        """``(kind, (L0, L1, L2, L3))`` for the compiled step (:mod:`pidrobust.sim.kernel`), or None:
+    def kernel_parameters(self) -> tuple[str, dict] | None:
+        """``(kind, {name: value})`` for the compiled step, the names those of the kind's slots
+        (:data:`pidrobust.sim.kernel.LAW_SLOTS`; packing refuses a missing or extra name), or None:
         a law the kernel does not know (a user's subclass) runs through the generic Python path."""
         return None
 
@@ -156,7 +157,9 @@ class RobustPID(Controller):
         return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
 
     def kernel_parameters(self):
-        return ("robust-pid", (self.m_hat, self.Kd, self.Kp, self.Ki)) if type(self) is RobustPID else None
+        if type(self) is not RobustPID:
+            return None
+        return ("robust-pid", {"m_hat": self.m_hat, "Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki})
 
     def gains(self):
         return {
@@ -252,7 +255,7 @@ class ComputedTorque(_ModelBased):
         return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
 
     def kernel_parameters(self):
-        return ("computed-torque", (self.kp, self.kv, 0.0, 0.0)) if type(self) is ComputedTorque else None
+        return ("computed-torque", {"kp": self.kp, "kv": self.kv}) if type(self) is ComputedTorque else None
 
 
 def reference_torque(model, data, q, v, s, qdd_r) -> np.ndarray:
@@ -306,7 +309,9 @@ class ReferenceErrorLaw(_ModelBased):
         return out
 
     def kernel_parameters(self):
-        return ("reference-error", (self.kp, self.kv, self.k, 0.0)) if type(self) is ReferenceErrorLaw else None
+        if type(self) is not ReferenceErrorLaw:
+            return None
+        return ("reference-error", {"kp": self.kp, "kv": self.kv, "k": self.k})
 
 
 class PID(Controller):
@@ -332,7 +337,7 @@ class PID(Controller):
         return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
 
     def kernel_parameters(self):
-        return ("pid", (0.0, self.Kd, self.Kp, self.Ki)) if type(self) is PID else None
+        return ("pid", {"Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki}) if type(self) is PID else None
 
 
 class PDGravity(_ModelBased):
@@ -359,7 +364,7 @@ class PDGravity(_ModelBased):
         return {"Kp": as_list(self.Kp), "Kd": as_list(self.Kd)}
 
     def kernel_parameters(self):
-        return ("pd-gravity", (0.0, self.Kd, self.Kp, 0.0)) if type(self) is PDGravity else None
+        return ("pd-gravity", {"Kd": self.Kd, "Kp": self.Kp}) if type(self) is PDGravity else None
 
 
 #: Controller names accepted by :func:`make_controller` and ``--controller``.

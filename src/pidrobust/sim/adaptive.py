@@ -29,6 +29,7 @@ from numba import njit
 
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.trajectory import SumOfSines
+from pidrobust.sim import kernel
 from pidrobust.sim.kernel import (
     FRICTION_KINDS,
     LAW_KINDS,
@@ -243,10 +244,10 @@ def _ode_parameters(s) -> tuple:
             f"the adaptive solver runs the friction models {', '.join(_SUPPORTED_FRICTION)}, got {s.friction.name!r}"
         )
     L = np.zeros((4, 2))
-    for i, value in enumerate(law[1]):
+    for i, value in enumerate(kernel.slot_values(kernel.LAW_SLOTS, law, "controller parameters")):
         L[i] = np.broadcast_to(np.asarray(value, dtype=float), (2,))
     FP = np.zeros((3, 2))
-    for i, value in enumerate(fr[1]):
+    for i, value in enumerate(kernel.slot_values(kernel.FRICTION_SLOTS, fr, "friction parameters")):
         FP[i] = np.broadcast_to(np.asarray(value, dtype=float), (2,))
     th = arm_coefficients(s.plant)
     nominal = getattr(s.controller, "nominal", None)

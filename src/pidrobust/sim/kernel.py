@@ -42,6 +42,8 @@ from pidrobust.dynamics.forward import OUT_ACC, OUT_MASS, solve_mass_row
 
 __all__ = [
     "FRICTION_KINDS",
+    "FRICTION_SLOTS",
+    "LAW_SLOTS",
     "LAW_KINDS",
     "N_FIXED",
     "N_INT",
@@ -49,6 +51,8 @@ __all__ = [
     "N_STATE",
     "Workspace",
     "finish",
+    "pack_parameters",
+    "slot_values",
     "start",
     "step",
 ]
@@ -83,6 +87,70 @@ FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
 #: judged with the row's M(q)^-1 (the workspace's MINV rows, refreshed by the loop once per chunk).
 STICK_NONE, STICK_NO_REVERSAL = range(2)
 STICKING_KINDS = ("none", "no-reversal")
+#: The parameter slots of each law kind by name, in slot order L0 .. L3 (None: a slot the law does
+#: not read, packed as 0): what ``Controller.kernel_parameters()`` names.
+LAW_SLOTS = {
+    "robust-pid": ("m_hat", "Kd", "Kp", "Ki"),
+    "pid": (None, "Kd", "Kp", "Ki"),
+    "pd-gravity": (None, "Kd", "Kp", None),
+    "computed-torque": ("kp", "kv", None, None),
+    "reference-error": ("kp", "kv", "k", None),
+}
+#: The parameter slots of each friction kind by name, in slot order F0 .. F5 (as :func:`_friction_torque`
+#: reads them): what ``Friction.kernel_parameters()`` names.
+FRICTION_SLOTS = {
+    "none": (),
+    "static": ("viscous", "coulomb", "smoothing"),
+    "stribeck": ("coulomb", "static", "stribeck_velocity", "viscous", "smoothing"),
+    "dahl": ("sigma0", "sigma1", "coulomb"),
+    "lugre": ("sigma0", "sigma1", "sigma2", "coulomb", "static", "stribeck_velocity"),
+}
+
+
+def slot_values(table: dict, parameters, what: str = "parameters") -> tuple:
+    """The values of ``parameters = (kind, values)`` in the slot order of ``table`` (:data:`LAW_SLOTS`
+    or :data:`FRICTION_SLOTS`), 0.0 in the slots the kind does not read.
+
+    ``values`` is a mapping name -> value (its names must be exactly the kind's) or a sequence
+    with one value per slot. A missing, extra or unknown parameter, a wrong count or an unknown
+    kind raises ParameterError naming them: nothing is dropped silently."""
+    from pidrobust.exceptions import ParameterError
+
+    kind, values = parameters
+    if kind not in table:
+        raise ParameterError(f"{what}: unknown kernel kind {kind!r}; valid: {sorted(table)}")
+    names = table[kind]
+    if isinstance(values, dict):
+        expected = [n for n in names if n is not None]
+        missing = [n for n in expected if n not in values]
+        extra = [n for n in values if n not in expected]
+        if missing or extra:
+            raise ParameterError(f"{what} of kind {kind!r} take {expected}; missing {missing}, extra {extra}")
+        return tuple(0.0 if n is None else values[n] for n in names)
+    values = tuple(values)
+    if len(values) != len(names):
+        raise ParameterError(f"{what} of kind {kind!r} take {len(names)} values {list(names)}, got {len(values)}")
+    return values
+
+
+def pack_parameters(controllers, frictions, P: np.ndarray) -> tuple[str, str]:
+    """Write each row's law and friction parameters into their slots of P (rows L0 .. F5, shape
+    (B, nv) each), checked by :func:`slot_values`. Returns (law kind, friction kind); "python" for
+    a law or friction model the kernel does not know (the generic path)."""
+    nv = P.shape[2]
+    laws = [c.kernel_parameters() for c in controllers]
+    kinds = [f.kernel_parameters() for f in frictions]
+    for b, (law, friction) in enumerate(zip(laws, kinds, strict=True)):
+        if law is not None:
+            for slot, value in enumerate(slot_values(LAW_SLOTS, law, "controller parameters"), start=L0):
+                P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+        if friction is not None:
+            for slot, value in enumerate(slot_values(FRICTION_SLOTS, friction, "friction parameters"), start=F0):
+                P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+    law = "python" if laws[0] is None else laws[0][0]
+    return law, "python" if kinds[0] is None else kinds[0][0]
+
+
 #: Plant output layouts (module notes).
 DYN_ACC, DYN_MASS = OUT_ACC, OUT_MASS
 #: Log channels of ``LOG`` (5, samples, B, nv).

@@ -23,7 +23,6 @@ import numpy as np
 
 from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
-from pidrobust.dynamics.forward import InverseInertia, NominalTerms, PlantOutputs
 from pidrobust.dynamics.stability import (
     certified_stable,
     mass_matrices_along,
@@ -35,18 +34,15 @@ from pidrobust.exceptions import (
     DimensionError,
     ParameterError,
     PidRobustError,
-    SimulationDiverged,
     UnstableSettingsError,
 )
 from pidrobust.model.robot import Robot
-from pidrobust.model.trajectory import Trajectory, content_key
+from pidrobust.model.trajectory import Trajectory
 from pidrobust.plant.disturbance import Disturbance, NoDisturbance
 from pidrobust.plant.friction import Friction, NoFriction
 from pidrobust.plant.measurement import Measurement
-from pidrobust.sim import kernel
+from pidrobust.sim import kernel, loop
 from pidrobust.sim.result import Result
-from pidrobust.sim.stacking import stack
-from pidrobust.sim.warnings import scenario_warnings
 
 _LOGGED_CHANNELS = 8  # q, v, q_ref, v_ref, a_ref, tau, tau_friction, tau_disturbance
 
@@ -300,9 +296,11 @@ def simulate_batch(
                 raise
             refused[i] = exc
     if not refused:
-        return _run_batch(scenarios, prepared, on_error, threads, chunk_steps, return_state, progress)
+        return _run_batch(scenarios, prepared, on_error, threads, chunk_steps, return_state, progress, memo)
     kept = [s for i, s in enumerate(scenarios) if i not in refused]
-    results, state = _run_batch(kept, prepared, on_error, threads, chunk_steps, True, progress) if kept else ([], None)
+    results, state = (
+        _run_batch(kept, prepared, on_error, threads, chunk_steps, True, progress, memo) if kept else ([], None)
+    )
     ran = iter(results)
     out = [refused[i] if i in refused else next(ran) for i in range(len(scenarios))]
     return (out, state) if return_state else out
@@ -351,47 +349,15 @@ def batch_key(s: Scenario) -> tuple:
     )
 
 
-def _parameters(scenarios: list[Scenario], limits: list, P: np.ndarray) -> tuple[str, str]:
-    """Fill the stacked parameters P (N_PARAM, B, nv); returns the law kind and the friction kind."""
-    nv = P.shape[2]
-    laws = [s.controller.kernel_parameters() for s in scenarios]
-    frictions = [s.friction.kernel_parameters() for s in scenarios]
-    for b, s in enumerate(scenarios):
-        if laws[b] is not None:
-            for slot, value in zip((kernel.L0, kernel.L1, kernel.L2, kernel.L3), laws[b][1], strict=True):
-                P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
-        for slot, value in zip(
-            range(kernel.F0, kernel.F0 + 6), () if frictions[b] is None else frictions[b][1], strict=False
-        ):
-            P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
-        P[kernel.LIMIT, b] = np.inf if limits[b] is None else limits[b]
-        P[kernel.BOUND, b] = float(s.divergence_bound)
-    law = "python" if laws[0] is None else laws[0][0]
-    return law, "python" if frictions[0] is None else frictions[0][0]
-
-
-def _run_batch(
-    scenarios: list[Scenario],
-    prepared: list,
-    on_error: str,
-    threads,
-    chunk_steps: int,
-    return_state: bool = False,
-    progress=None,
-) -> list:
-    """simulate_batch on validated scenarios (``prepared``: their (timing, torque limit) pairs).
-
-    The loop: per physics step one compiled call (:func:`pidrobust.sim.kernel.step`, or
-    ``start`` and ``finish`` around the model terms of a model-based or Python law) and the
-    plant's Pinocchio calls (:class:`~pidrobust.dynamics.forward.PlantOutputs`).
-    """
+def _validate_batch(scenarios: list[Scenario], prepared: list):
+    """The batch's shared timing and each row's torque limit, after checking that the scenarios can
+    share one batch (:func:`batch_key`), integrate as vectors and fit the log budget."""
     B = len(scenarios)
     first = scenarios[0]
     nq, nv = first.plant.nq, first.plant.nv
     timings = [p[0] for p in prepared]
     limits = [p[1] for p in prepared]
     timing = timings[0]
-    dt = float(first.dt)
     key = batch_key(first)
     for i, s in enumerate(scenarios[1:], start=1):
         other = batch_key(s)
@@ -421,168 +387,32 @@ def _run_batch(
             f"raise log_every (>= {math.ceil(timing.log_every * samples_total / budget)}) or split the batch"
         )
 
-    ratio = timing.ratio
-    # a chunk's references and disturbances: at most chunk_steps steps and about 2**20 numbers per
-    # channel (8 MB), never longer than the run
-    per_step = B * nv
-    chunk = min(int(chunk_steps), max(1, 2**20 // per_step), timing.steps)
-    chunk = ratio * max(1, -(-chunk // ratio))
-    ws = kernel.Workspace(B, nv, chunk // ratio, chunk, timing.samples, first.measurement is not None)
-    S, P, K, LOG, died = ws.S, ws.P, ws.K, ws.LOG, ws.died
-    law, friction_kind = _parameters(scenarios, limits, P)
-    any_limit = any(limit is not None for limit in limits)
-    references = _rows_of([s.trajectory for s in scenarios], by_value=True)
-    # when every logged step is a control step, the Results' references come from the chunks' samples
-    logged_refs = log_slice = None
-    if timing.log_every % timing.ratio == 0:
-        logged_refs = {key: np.empty((3, timing.samples, nq)) for key in references}
-    q_start, v_start, _ = _sample_rows(references, np.zeros(1), np.empty((3, 1, B, nq)))[:, 0]
-    for i, s in enumerate(scenarios):
-        qi = q_start[i] if s.q0 is None else np.asarray(s.q0, dtype=float)
-        vi = v_start[i] if s.v0 is None else np.asarray(s.v0, dtype=float)
-        if qi.shape != (nq,) or vi.shape != (nv,):
-            raise DimensionError(f"q0 must have shape ({nq},) and v0 ({nv},), got {qi.shape} and {vi.shape}")
-        S[kernel.Q, i], S[kernel.V, i] = qi, vi
-        if s.integral0 is not None:
-            integral0 = np.asarray(s.integral0, dtype=float)
-            if integral0.shape != (nv,) or not np.all(np.isfinite(integral0)):
-                raise DimensionError(f"integral0 must be {nv} finite numbers [rad s], got {integral0!r}")
-            S[kernel.INTEGRAL, i] = integral0
-    python_law = python_friction = None
-    if friction_kind == "python":  # a user's friction model: the generic path, two Python calls per step
-        python_friction = stack([s.friction for s in scenarios], nv, "friction")
-        friction_state = python_friction.state_size > 0
-    if law == "python":  # a user's controller: the generic path, one Python call per control tick
-        python_law = stack([s.controller for s in scenarios], nv, "controller")
-        python_law.reset((B, nv), timing.control_period, np.stack(P[kernel.LIMIT]) if any_limit else None)
-        if hasattr(python_law, "_integral"):  # the generic path keeps its own integral: start it as the kernel's
-            python_law._integral[...] = S[kernel.INTEGRAL]
-    measuring = first.measurement is not None
-    m0 = first.measurement
-    K[kernel.K_LAW] = kernel.LAW_KINDS.index(law)
-    K[kernel.K_FRICTION] = kernel.FRICTION_KINDS.index(friction_kind)
-    K[kernel.K_STICKING] = kernel.STICKING_KINDS.index(getattr(first.friction, "sticking", "none"))
-    K[kernel.K_RATIO] = timing.ratio
-    K[kernel.K_LOG_EVERY] = timing.log_every
-    K[kernel.K_DELAY] = int(bool(first.delay))
-    K[kernel.K_LIMITED] = int(any_limit)
-    K[kernel.K_MEASURING] = int(measuring)
-    K[kernel.K_USES_INTEGRAL] = int(bool(getattr(first.controller, "uses_integral", True)))
-    ws.set_settings(
-        dt, timing.control_period, m0.q_resolution if measuring else 0.0, m0.v_resolution if measuring else 0.0
-    )
-    plant = PlantOutputs([s.plant for s in scenarios], S[kernel.Q], S[kernel.V], S[kernel.TOTAL], threads)
-    # the sticking rule's M(q)^-1, refreshed at each chunk's start
-    inverse_inertia = InverseInertia([s.plant for s in scenarios]) if K[kernel.K_STICKING] else None
-    K[kernel.K_DYN] = plant.kind
-    nominal = None
-    MT, MC = S[kernel.MODEL], np.zeros((1, 1, 1))  # the model terms finish() reads: a Python law's torque ...
-    if law in ("pd-gravity", "computed-torque", "reference-error"):
-        nominal = NominalTerms(
-            [s.controller.nominal for s in scenarios], law, S[kernel.QM], S[kernel.VM], S[kernel.PRE], threads
-        )
-        MT, MC = nominal.MT, nominal.MC  # ... or the nominal model's, read in place
-    fused = nominal is None and python_law is None and python_friction is None
-    S_V, S_Z, S_FRICTION = S[kernel.V], S[kernel.Z], S[kernel.FRICTION]
-    noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
-    errors: list = [None] * B
-    logged = np.full(B, timing.samples, dtype=np.int64)
-    KI, G, R = ws.KI, ws.G, ws.R
-    MS, HS = plant.MS, plant.HS
-    # the plant's Pinocchio calls (one, or CRBA and nonLinearEffects of one mimic row), written in
-    # place where MS, HS read
-    plant_step, second_call = (*plant.calls, None)[:2]
-    S_QM, S_VM, S_MODEL = S[kernel.QM], S[kernel.VM], S[kernel.MODEL]
-    nominal_call = nominal.call if nominal is not None else None
-    step, start, finish = kernel.step, kernel.start, kernel.finish
-    disturbances = [s.disturbance for s in scenarios]
+    return timing, limits
 
-    def diverged(n: int, k: int) -> None:
-        """Record the rows that diverged at step n; raise or park them."""
-        for i in np.flatnonzero(died == n):
-            q_i, v_i = S[kernel.Q, i].copy(), S[kernel.V, i].copy()
-            finite = bool(np.all(np.isfinite(q_i)) and np.all(np.isfinite(v_i)))
-            bound = P[kernel.BOUND, i, 0]
-            reason = "non-finite state" if not finite else f"|q| or |v| exceeded divergence_bound = {bound:g}"
-            errors[i] = SimulationDiverged(n * dt, n, reason, q_i, v_i)
-            logged[i] = (n - 1) // timing.log_every + 1
-            if on_error == "raise":
-                errors[i].partial_result = _result(scenarios[i], timing, limits[i], i, logged[i], LOG, logged_refs)
-                raise errors[i]
-            S[kernel.Q, i] = R[0, k, i]  # park at rest on the reference: finite numbers
-            S[kernel.V, i] = 0.0
-            S[kernel.Z, i] = 0.0
-            S[kernel.TOTAL, i] = 0.0
 
-    n0 = 0
-    last_k = 0
-    for n0 in range(0, timing.steps, chunk):
-        if progress is not None:
-            progress(n0, timing.steps)
-        n1 = min(n0 + chunk, timing.steps)
-        t_chunk = np.arange(n0, n1) * dt
-        t_ctrl = t_chunk[::ratio]
-        last_k = len(t_ctrl) - 1
-        if logged_refs is not None:
-            first_logged = -(-n0 // timing.log_every) * timing.log_every
-            log_slice = ((first_logged - n0) // ratio, timing.log_every // ratio, first_logged // timing.log_every)
-        _sample_rows(references, t_ctrl, R, logged_refs, log_slice)
-        _disturbance_rows(disturbances, t_chunk, nv, ws.DIST)
-        if inverse_inertia is not None:
-            inverse_inertia(S[kernel.Q], ws.MINV)
-        if measuring:
-            for i, (s, rng) in enumerate(zip(scenarios, noise_rngs, strict=True)):
-                ws.NZ[0, : len(t_ctrl), i], ws.NZ[1, : len(t_ctrl), i] = s.measurement.draw(rng, len(t_ctrl), nq, nv)
-        if fused and second_call is None:  # one compiled call and the plant's Pinocchio call(s) per step
-            for n in range(n0, n1):
-                if step(n, n0, KI, G, MS, HS):
-                    diverged(n, (n - n0) // ratio)
-                plant_step()
-            continue
-        if fused:  # the same, a mimic plant's two calls (CRBA, nonLinearEffects) made without a Python frame
-            for n in range(n0, n1):
-                if step(n, n0, KI, G, MS, HS):
-                    diverged(n, (n - n0) // ratio)
-                plant_step()
-                second_call()
-            continue
-        for n in range(n0, n1):  # the kernel's halves around the Python / nominal terms
-            if python_friction is not None and friction_state and n > 0:
-                S_Z[:] = python_friction.advance(S_V, S_Z, dt)  # with the v of step n - 1, as the kernel
-            newly = start(n, n0, KI, G, MS, HS, True)
-            local = n - n0
-            if local % ratio == 0:
-                k = local // ratio
-                if python_law is not None:
-                    S_MODEL[:] = python_law(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k])
-                elif nominal is not None:
-                    nominal_call()
-            if python_friction is not None:
-                S_FRICTION[:] = python_friction.torque(S_V, S_Z)
-            finish(n, n0, KI, G, MT, MC)
-            if newly:
-                diverged(n, (n - n0) // ratio)
-            plant_step()
-            if second_call is not None:
-                second_call()
-    if python_friction is not None and friction_state:
-        S_Z[:] = python_friction.advance(S_V, S_Z, dt)
-    if progress is not None:
-        progress(timing.steps, timing.steps)
-    newly = start(timing.steps, n0, KI, G, MS, HS, False)
-    if newly:
-        diverged(timing.steps, last_k)
-    out = []
-    for i, s in enumerate(scenarios):
-        result = _result(s, timing, limits[i], i, logged[i], LOG, logged_refs)
-        if errors[i] is not None:
-            errors[i].partial_result = result
-            out.append(errors[i])
-        else:
-            out.append(result)
-    if return_state:
-        return out, State.from_array(S)
-    return out
+def _run_batch(
+    scenarios: list[Scenario],
+    prepared: list,
+    on_error: str,
+    threads,
+    chunk_steps: int,
+    return_state: bool = False,
+    progress=None,
+    memo: dict | None = None,
+) -> list:
+    """simulate_batch on validated scenarios (``prepared``: their (timing, torque limit) pairs):
+    check that they share a batch, then pack, step and collect (:mod:`pidrobust.sim.loop`)."""
+    timing, limits = _validate_batch(scenarios, prepared)
+    B, nv = len(scenarios), scenarios[0].plant.nv
+    batch = loop.Batch(scenarios, timing, limits, on_error)
+    chunk = loop.chunk_length(timing, B, nv, chunk_steps)
+    ws = loop.workspace(batch, chunk)
+    references = loop.rows_of([s.trajectory for s in scenarios], by_value=True)
+    law, friction_kind = loop.pack(batch, ws, references)
+    stepper = loop.Stepper(batch, ws, law, friction_kind, references, threads, memo)
+    stepper.run(chunk, progress)
+    out = loop.collect(stepper)
+    return (out, State.from_array(ws.S)) if return_state else out
 
 
 @dataclass(frozen=True)
@@ -651,94 +481,3 @@ def _is_vector_space(robot: Robot) -> bool:
     """True when q + v dt is the exact configuration update (1-dof revolute / prismatic joints)."""
     model = robot.model
     return model.nq == model.nv and all(j.shortname() in _VECTOR_JOINTS for j in list(model.joints)[1:])
-
-
-def _rows_of(objects, by_value: bool = False) -> dict:
-    """key -> (an object, the rows holding it): shared objects are sampled once. ``by_value``: the
-    built-in references (whose ``describe()`` holds all their data) are shared when equal."""
-    groups: dict = {}
-    for i, x in enumerate(objects):
-        groups.setdefault(_reference_key(x) if by_value else id(x), (x, []))[1].append(i)
-    return groups
-
-
-def _reference_key(trajectory) -> int | str:
-    """Equal built-in references (their ``describe()`` holds all their data) share a key; others
-    the object's identity (a key for the objects of one run, never kept past it)."""
-    key = content_key(trajectory)
-    return id(trajectory) if key is None else key
-
-
-def _sample_rows(groups: dict, t, out: np.ndarray, logged: dict | None = None, log_slice=None) -> np.ndarray:
-    """References at times t (T,) of the rows of ``groups`` (:func:`_rows_of`): q_ref, v_ref, a_ref
-    written into ``out[:, :T]``, shape (3, >= T, B, nq).
-
-    With ``logged`` (group key -> (3, samples, nq)) and ``log_slice = (first, step, i0)``, the
-    samples ``first::step`` (the logged steps, which are control steps) also go to the Results'
-    references from log sample i0 on: each reference is sampled once per run.
-    """
-    T = t.shape[0]
-    for key, (traj, rows) in groups.items():
-        for c, x in enumerate(traj.sample(t)):
-            out[c, :T][:, rows] = x[:, None, :]
-            if logged is not None:
-                first, step, i0 = log_slice
-                part = x[first::step]
-                logged[key][c, i0 : i0 + len(part)] = part
-    return out
-
-
-def _disturbance_rows(disturbances, t, nv, out: np.ndarray) -> None:
-    """Disturbance torques of B scenarios at times t (T,) into ``out[:T]`` (>= T, B, nv)."""
-    T = t.shape[0]
-    for d, rows in _rows_of(disturbances).values():
-        values = d.values(t)
-        if values.shape[-1] not in (1, nv):
-            raise DimensionError(f"the disturbance has {values.shape[-1]} torques per step, the plant has nv = {nv}")
-        values = np.broadcast_to(values, (T, nv))
-        if not np.all(np.isfinite(values)):
-            raise ParameterError("the disturbance is not finite on the simulated horizon")
-        out[:T][:, rows] = values[:, None, :]
-
-
-def _result(s, timing, limit, row, n, LOG, references: dict | None = None):
-    """The Result of row ``row`` from its first n log samples. ``references``: the references the
-    run logged (reference key -> (3, samples, nq)); a reference not in it is sampled here.
-
-    The Result's logged arrays are read-only views of the run's log (and of the shared logged
-    references), not copies: fresh memory is slow to touch, and a copy of every log doubled it.
-    """
-    nv = s.plant.nv
-    t = np.arange(n) * timing.log_every * float(s.dt)
-    key = _reference_key(s.trajectory)
-    if references is not None and key in references:
-        q_ref, v_ref, a_ref = (_read_only(x[:n]) for x in references[key])
-    else:
-        q_ref, v_ref, a_ref = s.trajectory.sample(t)
-    q, v, tau, tau_friction, tau_disturbance = (
-        _read_only(LOG[channel, :n, row])
-        for channel in (kernel.LOG_Q, kernel.LOG_V, kernel.LOG_TAU, kernel.LOG_FRICTION, kernel.LOG_DISTURBANCE)
-    )
-    return Result(
-        t=t,
-        q=q,
-        v=v,
-        q_ref=q_ref,
-        v_ref=v_ref,
-        a_ref=a_ref,
-        tau=tau,
-        tau_friction=tau_friction,
-        tau_disturbance=tau_disturbance,
-        torque_limit=np.full(nv, np.inf) if limit is None else limit.copy(),
-        joint_names=tuple(s.plant.joint_names),
-        settings=s.describe(),
-        log_interval=timing.log_every * float(s.dt),
-        warnings=scenario_warnings(s),
-    )
-
-
-def _read_only(x: np.ndarray) -> np.ndarray:
-    """A read-only view of x."""
-    view = x.view()
-    view.flags.writeable = False
-    return view
