@@ -44,8 +44,9 @@ def export_from_spec(spec: dict) -> GainExport:
         UnstableSettingsError: the gains are not stable at the control period.
         ParameterError: a bad spec (as :func:`~pidrobust.io.scenario_spec.build_scenario`).
     """
+    from pidrobust.dynamics.stability import stability_limit
     from pidrobust.io.scenario_spec import build_scenario
-    from pidrobust.sim.simulate import parse_torque_limit, stability_limit
+    from pidrobust.plant.limits import parse_torque_limit
 
     scenario, design = build_scenario({**spec, "stability_check": False}, with_design=True)
     robot = scenario.plant

@@ -179,16 +179,9 @@ def _text(value, key: str, *, optional: bool = True, choices: tuple[str, ...] | 
 
 def _torque_limit_value(value):
     """None (no limit), "urdf", or positive finite limits [N m] (a number or a list per joint)."""
-    if value is None or (isinstance(value, str) and value.strip().lower() == "none"):
-        return None
-    if isinstance(value, str):
-        if value.strip().lower() != "urdf":
-            raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
-        return "urdf"
-    if isinstance(value, bool | np.bool_):
-        raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
-    arr = per_joint(value, "scenario key 'torque_limit' [N m]", positive=True)
-    return float(arr) if arr.ndim == 0 else arr
+    from pidrobust.plant.limits import torque_limit_setting
+
+    return torque_limit_setting(value, "scenario key 'torque_limit'")
 
 
 def check_spec(spec: dict) -> dict:
@@ -390,13 +383,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
 def _design_limit(robot, limit):
     """The torque limit [N m] a design checks the reference against, (nv,) or None (no limit, or
     one the scenario's own checks will refuse)."""
-    if limit is None:
-        return None
-    try:
-        arr = robot.effort_limit if isinstance(limit, str) and limit == "urdf" else np.asarray(limit, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    return arr if np.all(np.isfinite(arr) & (arr > 0)) else None
+    from pidrobust.plant.limits import design_torque_limit
+
+    return design_torque_limit(limit, robot)
 
 
 @lru_cache(maxsize=256)

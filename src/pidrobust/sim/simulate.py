@@ -40,6 +40,7 @@ from pidrobust.model.robot import Robot
 from pidrobust.model.trajectory import Trajectory
 from pidrobust.plant.disturbance import Disturbance, NoDisturbance
 from pidrobust.plant.friction import Friction, NoFriction
+from pidrobust.plant.limits import parse_torque_limit
 from pidrobust.plant.measurement import Measurement
 from pidrobust.sim import kernel, loop
 from pidrobust.sim.result import Result
@@ -161,41 +162,6 @@ def _timing(s: Scenario) -> _Timing:
 
 def _torque_limit(s: Scenario) -> np.ndarray | None:
     return parse_torque_limit(s.torque_limit, s.plant.nv, s.plant.effort_limit, robot_name=s.plant.name)
-
-
-def parse_torque_limit(
-    value, nv: int, effort_limit, *, robot_name: str = "the robot", no_effort_limit_is_unlimited: bool = False
-) -> np.ndarray | None:
-    """A torque-limit setting as per-joint limits [N m], shape (nv,), or None for no limit.
-
-    Args:
-        value: None, ``"urdf"`` (the URDF effort limits ``effort_limit``) or one / nv values > 0.
-        no_effort_limit_is_unlimited: with ``"urdf"``, a joint without a positive effort limit is
-            unlimited (inf) instead of an error.
-    """
-    if value is None:
-        return None
-    if isinstance(value, str):
-        if value != "urdf":
-            raise ParameterError(f"torque_limit must be None, 'urdf' or per-joint values [N m], got {value!r}")
-        limit = np.asarray(effort_limit, dtype=float)
-        if not np.all(limit > 0):
-            if no_effort_limit_is_unlimited:
-                return np.where(limit > 0, limit, np.inf)
-            raise ParameterError(
-                f"the URDF of {robot_name!r} gives no positive effort limit for every joint: {limit.tolist()}"
-            )
-        return limit.copy()
-    try:
-        limit = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"torque_limit must be numbers [N m], got {value!r}") from None
-    if limit.ndim > 1 or limit.size not in (1, nv):
-        raise DimensionError(f"torque_limit must be one value or nv = {nv} values [N m], got shape {limit.shape}")
-    limit = np.broadcast_to(limit, (nv,)).copy()
-    if not np.all(limit > 0):
-        raise ParameterError(f"torque_limit must be > 0 [N m], got {limit.tolist()}")
-    return limit
 
 
 def check_stability(s: Scenario, period: float, memo: dict | None = None) -> None:

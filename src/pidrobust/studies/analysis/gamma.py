@@ -179,7 +179,7 @@ class _GammaRun:
 
 def _limit(robot: Robot, torque_limit) -> np.ndarray:
     """Per-joint limits [N m] (inf where none), as the simulator parses them."""
-    from pidrobust.sim.simulate import parse_torque_limit
+    from pidrobust.plant.limits import parse_torque_limit
 
     limit = parse_torque_limit(
         torque_limit, robot.nv, robot.effort_limit, robot_name=robot.name, no_effort_limit_is_unlimited=True

@@ -180,7 +180,7 @@ def _search_between(points, target, metric, limit, sweeper, steps, tried) -> tup
 
 def _as_limit(torque_limit, sweep: GammaSweep) -> np.ndarray:
     """Per-joint limits [N m] (inf where none), as the simulator parses them."""
-    from pidrobust.sim.simulate import parse_torque_limit
+    from pidrobust.plant.limits import parse_torque_limit
 
     nv = len(sweep.joint_names)
     limit = parse_torque_limit(torque_limit, nv, sweep.effort_limit, no_effort_limit_is_unlimited=True)
