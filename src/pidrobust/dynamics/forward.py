@@ -12,50 +12,19 @@ the same numbers alone or in a batch.
 from __future__ import annotations
 
 import functools
-import math
 import os
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 from numba.typed import List
+
+from pidrobust.model.solve import solve_mass_row
 
 __all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "content_groups", "solve_mass_row"]
 
 
-# -- the one solve of M(q) a = tau - h (compiled; the simulator's step calls it too)
-@njit(cache=True, error_model="numpy", inline="always")
-def solve_mass_row(M, h, tau, a):
-    """a = M^-1 (tau - h) [rad/s^2] for one row: M (nv, nv) symmetric [kg m^2], h, tau, a (nv,).
-
-    Closed form for 2 joints; otherwise M = L L^T by Cholesky (lower triangle of M) and two
-    triangular solves. A singular or non-finite M (a diverged state) gives NaN or inf, which the
-    simulator reports.
-    """
-    nv = a.shape[0]
-    if nv == 2:
-        m00, m01, m11 = M[0, 0], M[1, 0], M[1, 1]
-        b0, b1 = tau[0] - h[0], tau[1] - h[1]
-        det = m00 * m11 - m01 * m01
-        a[0] = (m11 * b0 - m01 * b1) / det
-        a[1] = (m00 * b1 - m01 * b0) / det
-        return
-    L = np.empty((nv, nv))
-    for i in range(nv):
-        a[i] = tau[i] - h[i]
-        for j in range(i + 1):
-            m = M[i, j]
-            for k in range(j):
-                m -= L[i, k] * L[j, k]
-            L[i, j] = math.sqrt(m) if i == j else m / L[j, j]
-    for i in range(nv):  # L y = rhs
-        for k in range(i):
-            a[i] -= L[i, k] * a[k]
-        a[i] /= L[i, i]
-    for i in range(nv - 1, -1, -1):  # L^T a = y
-        for k in range(i + 1, nv):
-            a[i] -= L[k, i] * a[k]
-        a[i] /= L[i, i]
+# the one solve of M(q) a = tau - h lives with the model (Robot.forward_dynamics uses it too);
+# the simulator's compiled step calls it from here
 
 
 def content_groups(robots, memo: dict | None = None) -> list[tuple[list[int], object]]:

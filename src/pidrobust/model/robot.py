@@ -14,6 +14,7 @@ import pinocchio as pin
 
 from pidrobust.exceptions import DimensionError, ParameterError
 from pidrobust.model.registry import ArmEntry
+from pidrobust.model.solve import solve_mass_row
 
 
 @dataclass(frozen=True)
@@ -185,7 +186,8 @@ class Robot:
         """Joint acceleration a = M(q)^-1 (tau - C(q, v) v - G(q)) [rad/s^2], shape (nv,).
 
         ABA where Pinocchio supports it; for models with mimic joints (the paper arm's geared
-        rotor) CRBA plus a linear solve (closed form for two joints).
+        rotor) CRBA plus the simulator's solve (:func:`pidrobust.model.solve.solve_mass_row`:
+        closed form for two joints, Cholesky otherwise).
         """
         q, v, tau = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v"), self._vec(tau, self.nv, "tau")
         return self._forward_dynamics_unchecked(q, v, tau)
@@ -193,14 +195,11 @@ class Robot:
     def _forward_dynamics_unchecked(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if not self.has_mimic:
             return pin.aba(self.model, self.data, q, v, tau)
-        M = pin.crba(self.model, self.data, q)  # Pinocchio >= 3 returns the full symmetric matrix
-        b = tau - pin.nonLinearEffects(self.model, self.data, q, v)
-        if self.nv == 2:  # closed-form 2x2 solve: 5x cheaper than LAPACK for the paper arm
-            (m00, m01), (_, m11) = M.tolist()
-            b0, b1 = b.tolist()
-            det = m00 * m11 - m01 * m01
-            return np.array([(m11 * b0 - m01 * b1) / det, (m00 * b1 - m01 * b0) / det])
-        return np.linalg.solve(M, b)
+        M = pin.crba(self.model, self.data, q)  # full and symmetric (Pinocchio >= 3); the solve reads the lower half
+        h = pin.nonLinearEffects(self.model, self.data, q, v)
+        a = np.empty(self.nv)
+        solve_mass_row(M, h, np.ascontiguousarray(tau, dtype=float), a)  # the simulator's solve, bit for bit
+        return a
 
     def integrate(self, q, v, dt: float) -> np.ndarray:
         """Configuration reached from q moving at velocity v [rad/s] for dt [s], shape (nq,)."""
