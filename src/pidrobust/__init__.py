@@ -16,6 +16,7 @@ This module is the public façade: what the README's examples need.
 """
 
 import os as _os
+import sys as _sys
 
 # Pinocchio's parallel dynamics (abaInParallel / rneaInParallel) use OpenMP (GNU libgomp). With
 # the default active wait its idle threads spin between calls for a long time and starve the
@@ -23,10 +24,14 @@ import os as _os
 # measured with the NumPy step); with a passive wait and no spinning at all, each of a step's
 # parallel calls pays a thread wake-up (1000 Panda scenarios in 10 groups: 0.30 M/s). A passive
 # wait after a short spin (GOMP_SPINCOUNT = 1e5 iterations, well under a millisecond) bridges the
-# calls within a step and sleeps between steps: 0.42 M/s. The runtime reads these when Pinocchio
-# is first imported; set them yourself to override.
-_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-_os.environ.setdefault("GOMP_SPINCOUNT", "100000")
+# calls within a step and sleeps between steps: 0.42 M/s. libgomp reads these once, when it is
+# loaded (at ``import pinocchio``, which the line below the block triggers): they cannot be set
+# later where batches start, hence here. Only what the user did not set, only when Pinocchio is
+# not loaded yet (afterwards they would change nothing in this process), and not at all with
+# PIDROBUST_OPENMP_DEFAULTS=0 in the environment.
+if _os.environ.get("PIDROBUST_OPENMP_DEFAULTS", "1") != "0" and "pinocchio" not in _sys.modules:
+    _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    _os.environ.setdefault("GOMP_SPINCOUNT", "100000")
 
 from pidrobust.batch.sweep import sweep  # noqa: E402
 from pidrobust.control.laws import CONTROLLERS, Controller, make_controller  # noqa: E402
