@@ -193,3 +193,16 @@ def test_flag_given_as_text_false_is_never_read_as_true(key):
         return
     flag = {"delay": scenario.delay, "stability_check": scenario.stability_check, "auto_gains": design is not None}
     assert flag[key] is False
+
+
+def test_scenarios_built_in_one_thread_share_no_robot():
+    """Two scenarios built from specs in the same thread hold distinct plant and nominal Robots (changing one changes
+    neither the other nor the next build)."""
+    from pidrobust.io.scenario_spec import build_scenario
+
+    spec = {"robot": "ur5", "controller": "computed-torque", "duration": 0.1, "dt": 1e-3}
+    a, b = build_scenario(spec), build_scenario(spec)
+    assert a.plant is not b.plant and a.controller.nominal is not b.controller.nominal
+    assert a.plant is not a.controller.nominal
+    a.plant.model.armature[:] = 0.5
+    assert not b.plant.armature.any() and not build_scenario(spec).plant.armature.any()

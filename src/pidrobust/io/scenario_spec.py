@@ -303,8 +303,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     s = check_spec(spec)
     source = _source(s["robot"])
     locks, thread = (s["lock_fingers"], s["lock"], s["armature"]), threading.get_ident()
-    robot = _robot(source, locks, thread)
-    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
+    # every Scenario gets robots of its own (copies of the cached, never handed-out templates)
+    robot = _robot(source, locks, thread).copy()
+    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread).copy()
     name = s["controller"]
     given = {k: _gain(spec[k]) for k in ALL_GAINS if spec.get(k) is not None}
     trajectory, duration = _reference(s, robot)
@@ -344,7 +345,7 @@ def build_scenario(spec: dict, *, with_design: bool = False):
             simulated=plant,
         )
         given = design.gains()
-    controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
+    controller = make_controller(name, nominal=_nominal(source, locks, thread).copy(), **given)
     integral0 = None
     if s["bumpless"]:
         from pidrobust.control.laws import bumpless_integral
