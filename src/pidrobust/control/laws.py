@@ -54,9 +54,17 @@ class Controller:
         self._limit = None if torque_limit is None else np.asarray(torque_limit, dtype=float)
 
     def __call__(self, t, q, v, q_ref, v_ref, a_ref) -> np.ndarray:
+        """The torque [N m] at time t [s], advancing the integral this object keeps (:meth:`reset`)."""
+        tau, self._integral = self.command(t, q, v, q_ref, v_ref, a_ref, self._integral)
+        return tau
+
+    def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
+        """``(tau [N m], the new integral [rad s])`` from the integral so far: the law without state
+        of its own (the simulator keeps the integral in the run's State, as for the built-in laws).
+        Saturated joints (the torque limit of :meth:`reset`) keep their previous integral."""
         e = q_ref - q
         de = v_ref - v
-        previous = self._integral
+        previous = integral
         integral = previous + e * self._period if self.uses_integral else previous
         tau = self.torque(q, v, e, de, integral, q_ref, v_ref, a_ref)
         if self._limit is not None:
@@ -65,8 +73,7 @@ class Controller:
             if np.any(saturated):
                 integral = np.where(saturated, previous, integral)
                 tau = clipped
-        self._integral = integral
-        return tau
+        return tau, integral
 
     # -- to implement ------------------------------------------------------------
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref) -> np.ndarray:

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import InverseInertia, NominalTerms, PlantOutputs
 from pidrobust.exceptions import DimensionError, ParameterError, SimulationDiverged
 from pidrobust.model.trajectory import content_key
@@ -108,8 +109,9 @@ class Stepper:
     """Advances a packed workspace over the run, chunk by chunk (:meth:`run`).
 
     Holds the plant's Pinocchio calls, the nominal model terms of a model-based law, the generic
-    adapters of a user's controller or friction model (stacked over the rows), the rows' errors
-    and log lengths. The loop variant is chosen once: :meth:`fused` (one compiled call and the
+    adapters of a user's controller or friction model (stacked over the rows; a controller that
+    keeps :class:`~pidrobust.control.laws.Controller`'s ``__call__`` runs through its stateless
+    ``command`` with the run's integral), the rows' errors and log lengths. The loop variant is chosen once: :meth:`fused` (one compiled call and the
     plant's call per step), :meth:`fused_two_calls` (a mimic row's CRBA and nonLinearEffects, bound),
     :meth:`split` (the kernel's halves around Python or nominal terms).
     """
@@ -144,10 +146,9 @@ class Stepper:
             self.python_law = stack([s.controller for s in scenarios], nv, "controller")
             limited = ws.K[kernel.K_LIMITED] != 0
             self.python_law.reset((B, nv), timing.control_period, np.stack(ws.P[kernel.LIMIT]) if limited else None)
-            if hasattr(
-                self.python_law, "_integral"
-            ):  # the generic path keeps its own integral: start it as the kernel's
-                self.python_law._integral[...] = S[kernel.INTEGRAL]
+            # a law that keeps Controller's protocol runs statelessly: its integral is the run's
+            # (S[INTEGRAL], which finish() leaves as written); one that overrides __call__ keeps its own
+            self.stateless_law = type(self.python_law).__call__ is Controller.__call__
         measuring = scenarios[0].measurement is not None
         self.noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
         self.disturbances = [s.disturbance for s in scenarios]
@@ -222,6 +223,8 @@ class Stepper:
             S[x] for x in (kernel.V, kernel.Z, kernel.FRICTION, kernel.QM, kernel.VM, kernel.MODEL)
         )
         python_law, python_friction = self.python_law, self.python_friction
+        command = python_law.command if python_law is not None and self.stateless_law else None
+        S_INTEGRAL = S[kernel.INTEGRAL]
         friction_state = python_friction is not None and python_friction.state_size > 0
         nominal_call = self.nominal.call if self.nominal is not None else None
         calls, ratio = self.plant.calls, self.batch.timing.ratio
@@ -232,7 +235,9 @@ class Stepper:
             local = n - n0
             if local % ratio == 0:
                 k = local // ratio
-                if python_law is not None:
+                if command is not None:
+                    S_MODEL[:], S_INTEGRAL[:] = command(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k], S_INTEGRAL)
+                elif python_law is not None:
                     S_MODEL[:] = python_law(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k])
                 elif nominal_call is not None:
                     nominal_call()
