@@ -30,7 +30,7 @@ def _kernel_rows(model, v, z, inverse_inertia):
     B, nv = v.shape
     G = np.zeros((kernel.N_FIXED + nv, B, nv))
     G[kernel.N_FIXED :] = np.transpose(inverse_inertia, (1, 0, 2))
-    for slot, value in zip(range(kernel.F0, kernel.F0 + 6), model.kernel_parameters()[1], strict=False):
+    for slot, value in enumerate(kernel.slot_values(kernel.FRICTION_SLOTS, model.kernel_parameters()), start=kernel.F0):
         G[slot] = value
     G[kernel.V], G[kernel.Z] = v, z
     fkind = kernel.FRICTION_KINDS.index(model.kernel_parameters()[0])

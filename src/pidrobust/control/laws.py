@@ -54,9 +54,17 @@ class Controller:
         self._limit = None if torque_limit is None else np.asarray(torque_limit, dtype=float)
 
     def __call__(self, t, q, v, q_ref, v_ref, a_ref) -> np.ndarray:
+        """The torque [N m] at time t [s], advancing the integral this object keeps (:meth:`reset`)."""
+        tau, self._integral = self.command(t, q, v, q_ref, v_ref, a_ref, self._integral)
+        return tau
+
+    def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
+        """``(tau [N m], the new integral [rad s])`` from the integral so far: the law without state
+        of its own (the simulator keeps the integral in the run's State, as for the built-in laws).
+        Saturated joints (the torque limit of :meth:`reset`) keep their previous integral."""
         e = q_ref - q
         de = v_ref - v
-        previous = self._integral
+        previous = integral
         integral = previous + e * self._period if self.uses_integral else previous
         tau = self.torque(q, v, e, de, integral, q_ref, v_ref, a_ref)
         if self._limit is not None:
@@ -65,8 +73,7 @@ class Controller:
             if np.any(saturated):
                 integral = np.where(saturated, previous, integral)
                 tau = clipped
-        self._integral = integral
-        return tau
+        return tau, integral
 
     # -- to implement ------------------------------------------------------------
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref) -> np.ndarray:
@@ -98,8 +105,9 @@ class Controller:
         """The gains, JSON-friendly."""
         return {}
 
-    def kernel_parameters(self) -> tuple[str, tuple] | None:
-        """``(kind, (L0, L1, L2, L3))`` for the compiled step (:mod:`pidrobust.sim.kernel`), or None:
+    def kernel_parameters(self) -> tuple[str, dict] | None:
+        """``(kind, {name: value})`` for the compiled step, the names those of the kind's slots
+        (:data:`pidrobust.sim.kernel.LAW_SLOTS`; packing refuses a missing or extra name), or None:
         a law the kernel does not know (a user's subclass) runs through the generic Python path."""
         return None
 
@@ -156,7 +164,9 @@ class RobustPID(Controller):
         return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
 
     def kernel_parameters(self):
-        return ("robust-pid", (self.m_hat, self.Kd, self.Kp, self.Ki)) if type(self) is RobustPID else None
+        if type(self) is not RobustPID:
+            return None
+        return ("robust-pid", {"m_hat": self.m_hat, "Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki})
 
     def gains(self):
         return {
@@ -252,7 +262,7 @@ class ComputedTorque(_ModelBased):
         return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
 
     def kernel_parameters(self):
-        return ("computed-torque", (self.kp, self.kv, 0.0, 0.0)) if type(self) is ComputedTorque else None
+        return ("computed-torque", {"kp": self.kp, "kv": self.kv}) if type(self) is ComputedTorque else None
 
 
 def reference_torque(model, data, q, v, s, qdd_r) -> np.ndarray:
@@ -306,7 +316,9 @@ class ReferenceErrorLaw(_ModelBased):
         return out
 
     def kernel_parameters(self):
-        return ("reference-error", (self.kp, self.kv, self.k, 0.0)) if type(self) is ReferenceErrorLaw else None
+        if type(self) is not ReferenceErrorLaw:
+            return None
+        return ("reference-error", {"kp": self.kp, "kv": self.kv, "k": self.k})
 
 
 class PID(Controller):
@@ -332,7 +344,7 @@ class PID(Controller):
         return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
 
     def kernel_parameters(self):
-        return ("pid", (0.0, self.Kd, self.Kp, self.Ki)) if type(self) is PID else None
+        return ("pid", {"Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki}) if type(self) is PID else None
 
 
 class PDGravity(_ModelBased):
@@ -359,7 +371,7 @@ class PDGravity(_ModelBased):
         return {"Kp": as_list(self.Kp), "Kd": as_list(self.Kd)}
 
     def kernel_parameters(self):
-        return ("pd-gravity", (0.0, self.Kd, self.Kp, 0.0)) if type(self) is PDGravity else None
+        return ("pd-gravity", {"Kd": self.Kd, "Kp": self.Kp}) if type(self) is PDGravity else None
 
 
 #: Controller names accepted by :func:`make_controller` and ``--controller``.

@@ -1,12 +1,44 @@
-"""The stability rule of an explicit / zero-order-hold loop with velocity feedback."""
+"""The stability rule of an explicit / zero-order-hold loop with velocity feedback, and every
+query of the largest stable period built on it (one home: the simulator's pre-check, the
+design, the analyses all ask here).
+
+The rule: a loop whose velocity feedback is ``tau = -D v + ...``, sampled with period ``h`` and
+integrated explicitly, is stable while ``h * lambda_max(M(q)^-1 D) < 2`` (``< 1`` with a
+one-period delay: ``z^2 - z + h lambda`` has its roots inside the unit circle only then).
+
+Caches of model-derived values (the mass matrices along a reference, the limits) are keyed by
+the robot's content (:meth:`pidrobust.model.robot.Robot.fingerprint`) and the reference's value,
+never by object identity: a model changed in place is never answered from a stale entry.
+"""
 
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
+import pinocchio as pin
 
-__all__ = ["stable_period"]
+from pidrobust.exceptions import DimensionError
+from pidrobust.model.trajectory import content_key
+
+__all__ = [
+    "certified_stable",
+    "diagonal_lambda_max",
+    "fingerprint",
+    "mass_matrices",
+    "mass_matrices_along",
+    "max_stable_period",
+    "period_is_stable",
+    "rule",
+    "stability_limit",
+    "stable_period",
+]
+
+
+def rule(delay: bool = False) -> float:
+    """The bound on ``h * lambda_max(M^-1 D)``: 2, or 1 with a one-period delay."""
+    return 1.0 if delay else 2.0
 
 
 def stable_period(M: np.ndarray, D: np.ndarray, delay: bool = False) -> float:
@@ -28,8 +60,188 @@ def stable_period(M: np.ndarray, D: np.ndarray, delay: bool = False) -> float:
             X = np.linalg.solve(L, np.broadcast_to(D, M.shape))
             A = np.linalg.solve(L, np.swapaxes(X, -1, -2))
             lam = float(np.max(np.linalg.eigvalsh(0.5 * (A + np.swapaxes(A, -1, -2)))))
-            return math.inf if lam <= 0 else (1.0 if delay else 2.0) / lam
+            return math.inf if lam <= 0 else rule(delay) / lam
     lam = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, D)))))
     if lam <= 0:
         return math.inf
-    return (1.0 if delay else 2.0) / lam
+    return rule(delay) / lam
+
+
+def diagonal_lambda_max(M: np.ndarray, d: np.ndarray) -> float:
+    """max over the stack M (S, nv, nv) [kg m^2] of lambda_max(M^-1 diag(d)), d (nv,) > 0
+    [N m s/rad], via the symmetric form ``sqrt(d) M^-1 sqrt(d)`` (the design's budget)."""
+    s = np.sqrt(d)
+    sym = s[:, None] * np.linalg.inv(M) * s[None, :]
+    return float(np.linalg.eigvalsh(sym)[:, -1].max())
+
+
+def mass_matrices(robot, configurations) -> np.ndarray:
+    """M(q) [kg m^2] by CRBA at configurations (S, nq), shape (S, nv, nv), symmetric.
+
+    Computed on a ``Data`` of its own (never the Robot's): safe on several threads at once."""
+    Q = np.atleast_2d(np.asarray(configurations, dtype=float))
+    if Q.ndim != 2 or Q.shape[1] != robot.nq:
+        raise DimensionError(f"configurations must have shape (S, {robot.nq}), got {Q.shape}")
+    model, crba = robot.model, pin.crba
+    data = model.createData()
+    M = np.empty((len(Q), robot.nv, robot.nv))
+    for i, q in enumerate(Q):
+        M[i] = crba(model, data, q)
+    return np.triu(M) + np.swapaxes(np.triu(M, 1), -1, -2)  # the upper triangle mirrored, as Robot.mass_matrix
+
+
+_MASS_CACHE: dict = {}
+_LIMIT_CACHE: dict = {}
+_Q_CACHE: dict = {}
+_CERTIFIED: dict = {}  # periods [s] a certificate showed stable, by the limit's key
+_LOCK = threading.Lock()  # guards the dictionaries (the values are computed outside it)
+
+
+def _bounded_put(cache: dict, key, value, size: int):
+    with _LOCK:
+        if key not in cache and len(cache) >= size:
+            cache.pop(next(iter(cache)))
+        cache[key] = value
+    return value
+
+
+def fingerprint(robot, memo: dict | None = None) -> str:
+    """``robot.fingerprint()``, once per object with a ``memo`` (id -> fingerprint) that lives for one
+    call only (a batch's scenarios share plant objects; nothing changes them during the call)."""
+    if memo is None:
+        return robot.fingerprint()
+    key = memo.get(id(robot))
+    if key is None:
+        key = memo[id(robot)] = robot.fingerprint()
+    return key
+
+
+def _along_key(robot, trajectory, duration: float, samples: int, memo: dict | None = None):
+    """The cache key of M along a reference: the robot's content and the reference's value (None:
+    a reference whose value is not known by content, a user's class, which is never cached)."""
+    value = content_key(trajectory)
+    return None if value is None else (fingerprint(robot, memo), value, float(duration), int(samples))
+
+
+def _reference_samples(trajectory, duration: float, samples: int, key) -> np.ndarray:
+    """q_ref at ``samples`` times over [0, duration] [s], (samples, nq); cached by value with a key."""
+    key = None if key is None else key[1:]
+    hit = None if key is None else _Q_CACHE.get(key)
+    if hit is not None:
+        return hit
+    q_ref = trajectory.sample(np.linspace(0.0, duration, samples))[0]
+    q_ref.flags.writeable = False
+    return q_ref if key is None else _bounded_put(_Q_CACHE, key, q_ref, 64)
+
+
+def _along(robot, trajectory, duration: float, samples: int, key) -> np.ndarray:
+    hit = None if key is None else _MASS_CACHE.get(key)
+    if hit is not None:
+        return hit
+    M = mass_matrices(robot, _reference_samples(trajectory, duration, samples, key))
+    M.flags.writeable = False
+    return M if key is None else _bounded_put(_MASS_CACHE, key, M, 64)
+
+
+def mass_matrices_along(robot, trajectory, duration: float, samples: int = 200, memo: dict | None = None) -> np.ndarray:
+    """M(q_ref(t)) [kg m^2] at ``samples`` times evenly spaced over [0, duration] [s], shape
+    (samples, nv, nv). Cached by the robot's fingerprint and the reference's value (a batch
+    re-uses them); a read-only array. ``memo``: see :func:`fingerprint`."""
+    return _along(robot, trajectory, duration, samples, _along_key(robot, trajectory, duration, samples, memo))
+
+
+def _damping(plant, controller, trajectory, duration: float, samples: int, mass_key, memo=None) -> np.ndarray:
+    """The controller's velocity gain D [N m s/rad] along the reference, (1 or samples, nv, nv)."""
+    if controller.constant_damping:
+        return controller.damping_matrix(plant.q_home)[None]
+    q_ref = _reference_samples(trajectory, duration, samples, mass_key)
+    nominal = getattr(controller, "nominal", None)  # a model-based law: its model's M, cached too
+    nominal_mass = None if nominal is None else mass_matrices_along(nominal, trajectory, duration, samples, memo)
+    return controller.damping_matrices(q_ref, nominal_mass)
+
+
+def stability_limit(
+    plant,
+    controller,
+    trajectory,
+    duration: float,
+    delay: bool = False,
+    samples: int = 200,
+    memo: dict | None = None,
+) -> float:
+    """The largest stable control period [s] for this plant, controller and reference.
+
+    Along ``samples`` points of the reference, ``lambda = max eig(M(q)^-1 D(q))`` with ``D`` the
+    controller's velocity gain (``controller.damping_matrix`` / ``damping_matrices``; a
+    model-based law's D comes from its nominal model's M); the limit is :func:`stable_period`.
+    Cached by the plant's and the nominal model's fingerprints, the reference's value and D
+    (``memo``: see :func:`fingerprint`).
+    """
+    mass_key = _along_key(plant, trajectory, duration, samples, memo)
+    D = _damping(plant, controller, trajectory, duration, samples, mass_key, memo)
+    key = None if mass_key is None else (mass_key, D.shape, D.tobytes(), bool(delay))
+    hit = None if key is None else _LIMIT_CACHE.get(key)
+    if hit is not None:
+        return hit
+    limit = stable_period(_along(plant, trajectory, duration, samples, mass_key), D, delay)
+    return limit if key is None else _bounded_put(_LIMIT_CACHE, key, limit, 1024)
+
+
+#: The relative margin of :func:`period_is_stable`'s certificate: a period it certifies is at least
+#: this much below the limit, far beyond the eigenvalue solver's round-off.
+CERTIFICATE_MARGIN = 1e-9
+
+
+def certified_stable(M: np.ndarray, D: np.ndarray, period: float, delay: bool = False) -> bool:
+    """True when ``period < stable_period(M, D, delay)`` is certain without the eigenvalues: D
+    symmetric and ``(rule / h) M - D`` positive definite at every sample (one Cholesky each; the
+    period raised by :data:`CERTIFICATE_MARGIN`). False means "not certified", not "unstable"."""
+    if not np.array_equal(D, np.swapaxes(D, -1, -2)):
+        return False
+    c = rule(delay) / (float(period) * (1.0 + CERTIFICATE_MARGIN))
+    try:
+        np.linalg.cholesky(c * M - D)
+    except np.linalg.LinAlgError:
+        return False
+    return True
+
+
+def period_is_stable(
+    plant,
+    controller,
+    trajectory,
+    duration: float,
+    period: float,
+    delay: bool = False,
+    samples: int = 200,
+    memo: dict | None = None,
+) -> bool:
+    """``period < stability_limit(...)`` [s], decided without the eigenvalues where it can.
+
+    For a symmetric D, ``h lambda_max(M^-1 D) < rule`` holds exactly when ``(rule / h) M - D`` is
+    positive definite (congruence with ``M = L L^T``): one Cholesky factorization per sample (5x
+    cheaper than the eigenvalues), with the period raised by :data:`CERTIFICATE_MARGIN` so that a
+    certified period is below the limit beyond round-off. Uncertified periods (and non-symmetric
+    D) are compared with :func:`stability_limit` itself: the answer is always that comparison.
+    """
+    mass_key = _along_key(plant, trajectory, duration, samples, memo)
+    D = _damping(plant, controller, trajectory, duration, samples, mass_key, memo)
+    key = None if mass_key is None else (mass_key, D.shape, D.tobytes(), bool(delay))
+    hit = None if key is None else _LIMIT_CACHE.get(key)
+    if hit is not None:
+        return period < hit
+    if key is not None and period <= _CERTIFIED.get(key, 0.0):
+        return True
+    if certified_stable(_along(plant, trajectory, duration, samples, mass_key), D, period, delay):
+        if key is not None:
+            _bounded_put(_CERTIFIED, key, max(float(period), _CERTIFIED.get(key, 0.0)), 1024)
+        return True
+    return period < stability_limit(plant, controller, trajectory, duration, delay, samples, memo)
+
+
+def max_stable_period(robot, controller, configurations, delay: bool = False) -> float:
+    """Largest stable control period [s] of ``controller`` on ``robot`` over ``configurations``
+    (S, nq): ``(1 or 2) / max_q lambda_max(M(q)^-1 D(q))`` with ``D`` the controller's velocity
+    gain (:func:`stable_period`; not cached)."""
+    Q = np.atleast_2d(np.asarray(configurations, dtype=float))
+    return stable_period(mass_matrices(robot, Q), np.stack([controller.damping_matrix(q) for q in Q]), delay)

@@ -179,16 +179,9 @@ def _text(value, key: str, *, optional: bool = True, choices: tuple[str, ...] | 
 
 def _torque_limit_value(value):
     """None (no limit), "urdf", or positive finite limits [N m] (a number or a list per joint)."""
-    if value is None or (isinstance(value, str) and value.strip().lower() == "none"):
-        return None
-    if isinstance(value, str):
-        if value.strip().lower() != "urdf":
-            raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
-        return "urdf"
-    if isinstance(value, bool | np.bool_):
-        raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
-    arr = per_joint(value, "scenario key 'torque_limit' [N m]", positive=True)
-    return float(arr) if arr.ndim == 0 else arr
+    from pidrobust.plant.limits import torque_limit_setting
+
+    return torque_limit_setting(value, "scenario key 'torque_limit'")
 
 
 def check_spec(spec: dict) -> dict:
@@ -310,8 +303,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     s = check_spec(spec)
     source = _source(s["robot"])
     locks, thread = (s["lock_fingers"], s["lock"], s["armature"]), threading.get_ident()
-    robot = _robot(source, locks, thread)
-    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
+    # every Scenario gets robots of its own (copies of the cached, never handed-out templates)
+    robot = _robot(source, locks, thread).copy()
+    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread).copy()
     name = s["controller"]
     given = {k: _gain(spec[k]) for k in ALL_GAINS if spec.get(k) is not None}
     trajectory, duration = _reference(s, robot)
@@ -351,7 +345,7 @@ def build_scenario(spec: dict, *, with_design: bool = False):
             simulated=plant,
         )
         given = design.gains()
-    controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
+    controller = make_controller(name, nominal=_nominal(source, locks, thread).copy(), **given)
     integral0 = None
     if s["bumpless"]:
         from pidrobust.control.laws import bumpless_integral
@@ -390,13 +384,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
 def _design_limit(robot, limit):
     """The torque limit [N m] a design checks the reference against, (nv,) or None (no limit, or
     one the scenario's own checks will refuse)."""
-    if limit is None:
-        return None
-    try:
-        arr = robot.effort_limit if isinstance(limit, str) and limit == "urdf" else np.asarray(limit, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    return arr if np.all(np.isfinite(arr) & (arr > 0)) else None
+    from pidrobust.plant.limits import design_torque_limit
+
+    return design_torque_limit(limit, robot)
 
 
 @lru_cache(maxsize=256)
