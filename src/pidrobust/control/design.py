@@ -449,27 +449,7 @@ def design_robust_pid(
     budget = rule / (margin * h)  # allowed lambda_max(M^-1 Kd)
     shape = region.effective
     Kd_budget = shape * (budget / _diagonal_lambda_max(M, shape))
-    capped = np.zeros(nv, dtype=bool)
-    if m_hat is None:
-        m = bounds.middle
-        if gamma is None:
-            cap = 0.5 * Kd_budget / kv_arr
-            capped = m > cap
-            m = np.minimum(m, cap)
-    else:
-        m = np.broadcast_to(per_joint(m_hat, "m_hat", positive=True), (nv,)).copy()
-    if gamma is None:
-        k = Kd_budget - kv_arr * m
-        if np.any(k <= 0):
-            j = int(np.argmin(k))
-            raise ParameterError(
-                f"joint {names[j]!r}: a control period of {h * 1e3:.4g} ms (margin {margin:g}) allows "
-                f"Kd <= {Kd_budget[j]:.4g} N m s/rad, but kv m_hat = {kv_arr[j] * m[j]:.4g} already; lower kv "
-                "or m_hat, or shorten the control period"
-            )
-        gamma_arr = 1.0 / np.sqrt(k)
-    else:
-        gamma_arr = np.broadcast_to(per_joint(gamma, "gamma", positive=True), (nv,)).copy()
+    m, capped, gamma_arr = _nominal_and_gamma(bounds.middle, Kd_budget, kv_arr, m_hat, gamma, names, h, margin)
     ctrl = RobustPID(kp=kp_arr, kv=kv_arr, gamma=gamma_arr, m_hat=m)
     Kd = np.broadcast_to(ctrl.Kd, (nv,))
     limit = rule / _diagonal_lambda_max(M, Kd)
@@ -495,27 +475,9 @@ def design_robust_pid(
         disturbance=disturbance,
         integral0=_bumpless_integral(robot, ctrl, trajectory) if bumpless and trajectory is not None else None,
     )
-    limiting, remedies = [], []
-    for j in range(nv):
-        factor = "control period" if gamma is None else "given gamma"
-        if limit_arr is not None and needed[j] > limit_arr[j]:
-            factor = "torque limit"
-        limiting.append(factor)
-        r = predicted[j] / tolerance
-        if r <= 1.0 and factor != "torque limit":
-            remedies.append("")
-        elif factor == "torque limit":
-            remedies.append(
-                f"the reference needs {needed[j]:.3g} N m, above the limit {limit_arr[j]:.3g} N m: a slower or "
-                "smaller reference, or a stronger actuator"
-            )
-        elif factor == "given gamma":
-            remedies.append(f"a gamma about {1 / math.sqrt(r):.2g} times the given one (stiffer), if the period allows")
-        else:
-            remedies.append(
-                f"gains {r:.2g}x stiffer: a control period <= {h / r * 1e3:.3g} ms, or about "
-                f"{(r - 1.0) * region.effective[j]:.3g} kg m^2 of rotor inertia (armature) at the joint"
-            )
+    limiting, remedies = _limits_and_remedies(
+        predicted / tolerance, needed, limit_arr, gamma is not None, h, region.effective
+    )
     return RobustPIDDesign(
         kp=kp_arr,
         kv=kv_arr,
@@ -540,6 +502,60 @@ def design_robust_pid(
         remedies=tuple(remedies),
         conditioning=_conditioning(M),
     )
+
+
+def _nominal_and_gamma(middle, Kd_budget, kv, m_hat, gamma, names, h, margin):
+    """(m_hat (nv,), capped (nv,) bool, gamma (nv,)): the given values, or m_hat the middle of M_jj's
+    range capped at ``Kd_budget / (2 kv)`` and gamma the stiffest the budget allows (module notes)."""
+    nv = len(names)
+    capped = np.zeros(nv, dtype=bool)
+    if m_hat is None:
+        m = middle
+        if gamma is None:
+            cap = 0.5 * Kd_budget / kv
+            capped = m > cap
+            m = np.minimum(m, cap)
+    else:
+        m = np.broadcast_to(per_joint(m_hat, "m_hat", positive=True), (nv,)).copy()
+    if gamma is not None:
+        return m, capped, np.broadcast_to(per_joint(gamma, "gamma", positive=True), (nv,)).copy()
+    k = Kd_budget - kv * m
+    if np.any(k <= 0):
+        j = int(np.argmin(k))
+        raise ParameterError(
+            f"joint {names[j]!r}: a control period of {h * 1e3:.4g} ms (margin {margin:g}) allows "
+            f"Kd <= {Kd_budget[j]:.4g} N m s/rad, but kv m_hat = {kv[j] * m[j]:.4g} already; lower kv "
+            "or m_hat, or shorten the control period"
+        )
+    return m, capped, 1.0 / np.sqrt(k)
+
+
+def _limits_and_remedies(ratio, needed, limit, given_gamma: bool, h: float, effective):
+    """Per joint, what limits the gain and what would bring it within the tolerance (module notes).
+
+    ``ratio``: predicted error / tolerance (nv,); ``needed``: the reference's peak torque [N m];
+    ``limit``: the torque limit [N m] or None; ``effective``: effective inertias [kg m^2]."""
+    limiting, remedies = [], []
+    for j, r in enumerate(ratio):
+        factor = "given gamma" if given_gamma else "control period"
+        if limit is not None and needed[j] > limit[j]:
+            factor = "torque limit"
+        limiting.append(factor)
+        if factor == "torque limit":
+            remedies.append(
+                f"the reference needs {needed[j]:.3g} N m, above the limit {limit[j]:.3g} N m: a slower or "
+                "smaller reference, or a stronger actuator"
+            )
+        elif r <= 1.0:
+            remedies.append("")
+        elif factor == "given gamma":
+            remedies.append(f"a gamma about {1 / math.sqrt(r):.2g} times the given one (stiffer), if the period allows")
+        else:
+            remedies.append(
+                f"gains {r:.2g}x stiffer: a control period <= {h / r * 1e3:.3g} ms, or about "
+                f"{(r - 1.0) * effective[j]:.3g} kg m^2 of rotor inertia (armature) at the joint"
+            )
+    return limiting, remedies
 
 
 def _conditioning(M: np.ndarray) -> tuple[float, float]:
