@@ -52,14 +52,14 @@ def test_conditional_integration_stops_only_when_saturated_and_pushing_further()
     c = law(u_clamp=0.5)
     for _ in range(3):
         assert call(c, e=0.1) == 0.5  # p e = 1 > 0.5: clamped, e pushes further: frozen
-    assert c._i_term[0] == 0.0
+    assert c.integral[0] == 0.0
     c = law(u_clamp=0.5)
     call(c, e=0.1, de=-1.0)  # unclamped command 1 - 2 = -1 is clamped, e > 0 opposes it: integrates
-    assert c._i_term[0] == pytest.approx(100 * DT * 0.1, rel=1e-12)
+    assert c.integral[0] == pytest.approx(DT * 0.1, rel=1e-12)
     c = law(u_clamp=0.5, antiwindup_strategy="none")
     for _ in range(3):
         call(c, e=0.1)
-    assert c._i_term[0] == pytest.approx(3 * 100 * DT * 0.1, rel=1e-12)
+    assert c.integral[0] == pytest.approx(3 * DT * 0.1, rel=1e-12)
 
 
 def test_the_integral_term_is_held_within_i_clamp():
@@ -68,7 +68,7 @@ def test_the_integral_term_is_held_within_i_clamp():
     c = law(i_clamp=0.02, antiwindup_strategy="none")
     for _ in range(100):
         call(c, e=1.0)
-    assert c._i_term[0] == 0.02
+    assert 100 * c.integral[0] == pytest.approx(0.02, rel=1e-12)
     h = law("humble", i_clamp=0.02)
     for _ in range(100):
         out = call(h, e=1.0)
@@ -156,7 +156,7 @@ def test_a_batch_equals_its_members_alone(ur5):
 
 
 def test_the_integral_reads_back_as_an_integral_of_the_error():
-    """From Jazzy on the state is i_term [N m]; `integral` gives it as i_term / i [rad s]."""
+    """From Jazzy on control_toolbox keeps i_term [N m]; the law's state is i_term / i [rad s]."""
     c = law(antiwindup_strategy="none")
     for _ in range(4):
         call(c, e=0.2)
@@ -173,3 +173,18 @@ def test_a_spec_refuses_a_strategy_the_release_lacks():
         check_spec({"controller": "ros2-pid", "ros_distro": "kilted", "antiwindup_strategy": "legacy"})
     with pytest.raises(ParameterError, match="Kp, Ki and Kd together"):
         check_spec({"controller": "ros2-pid", "Kp": 1.0})
+
+
+def test_integral0_starts_the_integral_term(ur5):
+    """A scenario's integral0 [rad s] starts the law's i_term at i * integral0 (the run's State holds it)."""
+    from pidrobust.model.trajectory import default_reference
+
+    ref = default_reference(ur5, 0.01)
+    d = design_robust_pid(ur5, 1e-3)
+    start = ur5.gravity(ref.sample(np.zeros(1))[0][0]) / d.Ki
+    runs = [
+        simulate(Scenario(ur5, ROS2PID(Kp=d.Kp, Ki=d.Ki, Kd=d.Kd), ref, duration=0.01, dt=1e-3, integral0=x))
+        for x in (None, start)
+    ]
+    np.testing.assert_allclose(runs[1].tau[0], ur5.gravity(ref.sample(np.zeros(1))[0][0]), rtol=1e-9)
+    assert np.abs(runs[1].error).max() < np.abs(runs[0].error).max()

@@ -24,17 +24,19 @@ What the design then says per joint (:class:`RobustPIDDesign`'s ``limiting``, ``
 - what limits the gain: ``"control period"`` (designed gamma: Kd at the budget
   ``2 / (margin h)`` against the joint's effective inertia), ``"given gamma"``, or
   ``"torque limit"`` (the reference's torque G + M a_ref exceeds it somewhere);
-- CHOICE, a predicted worst error [rad] of the loop after start-up: a torque step ``w`` of
-  ``2 Fc + 2 |Td|`` (friction reversing, the disturbance bound both ways) plus the inertia the
-  feedforward misses, ``max |(M a_ref)_j - m_hat_j a_ref_j|``, acts through the proportional
-  action (``w / Kp``), and gravity's drift along the reference through the integral
-  (``max |dG_j/dt| / Ki``); an estimate to compare with the tolerance, not a bound;
+- a predicted worst error [rad] of the run (:mod:`pidrobust.control.prediction`): along the
+  reference, the model mismatch the decentralized law must reject (the simulated arm's RNEA minus
+  ``m_hat a_ref``: gravity, the inertia the feed-forward misses, Coriolis), the friction model's
+  torque at the reference velocity and the disturbance, from the initial integral (0, or bumpless),
+  through the law's linear error dynamics, with the lag of the control period and the delay; the
+  table says which term dominates each joint (``start-up``, ``model``, ``friction``,
+  ``disturbance``). Without a reference, the friction and disturbance levels reversing through
+  ``Kp``. Measured on six arms (tests/control/test_prediction.py) within 0.5-1.25x of the run
+  where it is above 1e-5 rad;
 - joints above the ``tolerance`` (default 1 mrad) are flagged with what would lift the limit:
   the gains must grow by ``r = predicted / tolerance``, i.e. a control period ``h / r`` or about
-  ``(r - 1)`` times the joint's effective inertia added as rotor inertia (armature). Measured on
-  xArm7 (URDF friction, 5 s at 0.1 ms) the runs reach 0.8-0.9 of the prediction with 0.02 kg m^2
-  of armature, and stay 3-7 times below it without (a light joint sticks rather than feeling the
-  full reversal through its P action): conservative, and close where the design holds;
+  ``(r - 1)`` times the joint's effective inertia added as rotor inertia (armature). Every
+  term of the prediction scales as ``1 / k``, so stiffer gains lower it in proportion;
 - the conditioning of M(q) over the region (its largest condition number and smallest eigenvalue):
   the default reference keeps within 3x of home's condition number or warns
   (:func:`pidrobust.model.trajectory.default_reference`); where it stays poor (xArm7's wrist,
@@ -212,8 +214,10 @@ class RobustPIDDesign:
         inertia: the :class:`InertiaBounds` the design used.
         limiting: per joint, what limits its gain: ``"control period"``, ``"given gamma"`` or
             ``"torque limit"`` (module notes).
-        predicted_error: per joint, the predicted worst tracking error after start-up [rad]
-            under the friction and disturbance levels given to the design, shape (nv,).
+        predicted_error: per joint, the predicted worst tracking error of the run [rad], shape
+            (nv,) (:func:`pidrobust.control.prediction.predict_error`).
+        dominant: per joint, the term that dominates it (``start-up``, ``model``, ``friction``,
+            ``disturbance``).
         tolerance: the error [rad] above which a joint is flagged (:attr:`flagged`).
         remedies: per joint, what would bring a flagged joint within the tolerance ('' if none
             is needed).
@@ -445,27 +449,7 @@ def design_robust_pid(
     budget = rule / (margin * h)  # allowed lambda_max(M^-1 Kd)
     shape = region.effective
     Kd_budget = shape * (budget / _diagonal_lambda_max(M, shape))
-    capped = np.zeros(nv, dtype=bool)
-    if m_hat is None:
-        m = bounds.middle
-        if gamma is None:
-            cap = 0.5 * Kd_budget / kv_arr
-            capped = m > cap
-            m = np.minimum(m, cap)
-    else:
-        m = np.broadcast_to(per_joint(m_hat, "m_hat", positive=True), (nv,)).copy()
-    if gamma is None:
-        k = Kd_budget - kv_arr * m
-        if np.any(k <= 0):
-            j = int(np.argmin(k))
-            raise ParameterError(
-                f"joint {names[j]!r}: a control period of {h * 1e3:.4g} ms (margin {margin:g}) allows "
-                f"Kd <= {Kd_budget[j]:.4g} N m s/rad, but kv m_hat = {kv_arr[j] * m[j]:.4g} already; lower kv "
-                "or m_hat, or shorten the control period"
-            )
-        gamma_arr = 1.0 / np.sqrt(k)
-    else:
-        gamma_arr = np.broadcast_to(per_joint(gamma, "gamma", positive=True), (nv,)).copy()
+    m, capped, gamma_arr = _nominal_and_gamma(bounds.middle, Kd_budget, kv_arr, m_hat, gamma, names, h, margin)
     ctrl = RobustPID(kp=kp_arr, kv=kv_arr, gamma=gamma_arr, m_hat=m)
     Kd = np.broadcast_to(ctrl.Kd, (nv,))
     limit = rule / _diagonal_lambda_max(M, Kd)
@@ -491,27 +475,9 @@ def design_robust_pid(
         disturbance=disturbance,
         integral0=_bumpless_integral(robot, ctrl, trajectory) if bumpless and trajectory is not None else None,
     )
-    limiting, remedies = [], []
-    for j in range(nv):
-        factor = "control period" if gamma is None else "given gamma"
-        if limit_arr is not None and needed[j] > limit_arr[j]:
-            factor = "torque limit"
-        limiting.append(factor)
-        r = predicted[j] / tolerance
-        if r <= 1.0 and factor != "torque limit":
-            remedies.append("")
-        elif factor == "torque limit":
-            remedies.append(
-                f"the reference needs {needed[j]:.3g} N m, above the limit {limit_arr[j]:.3g} N m: a slower or "
-                "smaller reference, or a stronger actuator"
-            )
-        elif factor == "given gamma":
-            remedies.append(f"a gamma about {1 / math.sqrt(r):.2g} times the given one (stiffer), if the period allows")
-        else:
-            remedies.append(
-                f"gains {r:.2g}x stiffer: a control period <= {h / r * 1e3:.3g} ms, or about "
-                f"{(r - 1.0) * region.effective[j]:.3g} kg m^2 of rotor inertia (armature) at the joint"
-            )
+    limiting, remedies = _limits_and_remedies(
+        predicted / tolerance, needed, limit_arr, gamma is not None, h, region.effective
+    )
     return RobustPIDDesign(
         kp=kp_arr,
         kv=kv_arr,
@@ -538,6 +504,60 @@ def design_robust_pid(
     )
 
 
+def _nominal_and_gamma(middle, Kd_budget, kv, m_hat, gamma, names, h, margin):
+    """(m_hat (nv,), capped (nv,) bool, gamma (nv,)): the given values, or m_hat the middle of M_jj's
+    range capped at ``Kd_budget / (2 kv)`` and gamma the stiffest the budget allows (module notes)."""
+    nv = len(names)
+    capped = np.zeros(nv, dtype=bool)
+    if m_hat is None:
+        m = middle
+        if gamma is None:
+            cap = 0.5 * Kd_budget / kv
+            capped = m > cap
+            m = np.minimum(m, cap)
+    else:
+        m = np.broadcast_to(per_joint(m_hat, "m_hat", positive=True), (nv,)).copy()
+    if gamma is not None:
+        return m, capped, np.broadcast_to(per_joint(gamma, "gamma", positive=True), (nv,)).copy()
+    k = Kd_budget - kv * m
+    if np.any(k <= 0):
+        j = int(np.argmin(k))
+        raise ParameterError(
+            f"joint {names[j]!r}: a control period of {h * 1e3:.4g} ms (margin {margin:g}) allows "
+            f"Kd <= {Kd_budget[j]:.4g} N m s/rad, but kv m_hat = {kv[j] * m[j]:.4g} already; lower kv "
+            "or m_hat, or shorten the control period"
+        )
+    return m, capped, 1.0 / np.sqrt(k)
+
+
+def _limits_and_remedies(ratio, needed, limit, given_gamma: bool, h: float, effective):
+    """Per joint, what limits the gain and what would bring it within the tolerance (module notes).
+
+    ``ratio``: predicted error / tolerance (nv,); ``needed``: the reference's peak torque [N m];
+    ``limit``: the torque limit [N m] or None; ``effective``: effective inertias [kg m^2]."""
+    limiting, remedies = [], []
+    for j, r in enumerate(ratio):
+        factor = "given gamma" if given_gamma else "control period"
+        if limit is not None and needed[j] > limit[j]:
+            factor = "torque limit"
+        limiting.append(factor)
+        if factor == "torque limit":
+            remedies.append(
+                f"the reference needs {needed[j]:.3g} N m, above the limit {limit[j]:.3g} N m: a slower or "
+                "smaller reference, or a stronger actuator"
+            )
+        elif r <= 1.0:
+            remedies.append("")
+        elif factor == "given gamma":
+            remedies.append(f"a gamma about {1 / math.sqrt(r):.2g} times the given one (stiffer), if the period allows")
+        else:
+            remedies.append(
+                f"gains {r:.2g}x stiffer: a control period <= {h / r * 1e3:.3g} ms, or about "
+                f"{(r - 1.0) * effective[j]:.3g} kg m^2 of rotor inertia (armature) at the joint"
+            )
+    return limiting, remedies
+
+
 def _conditioning(M: np.ndarray) -> tuple[float, float]:
     """(max condition number, min smallest eigenvalue [kg m^2]) of a stack of mass matrices (S, nv, nv)."""
     ev = np.linalg.eigvalsh(M)
@@ -555,7 +575,9 @@ def _predicted_error(
     nv = simulated.nv
     if trajectory is None:
         w = 2.0 * friction_level + 2.0 * disturbance_level
-        dominant = tuple("friction" if f >= d else "disturbance" for f, d in zip(friction_level, disturbance_level))
+        dominant = tuple(
+            "friction" if f >= d else "disturbance" for f, d in zip(friction_level, disturbance_level, strict=True)
+        )
         return w / np.broadcast_to(ctrl.Kp, (nv,)), dominant, np.zeros(nv)
     duration = 10.0 if duration is None else float(duration)
     prediction = predict_error(

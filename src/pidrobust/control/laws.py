@@ -57,9 +57,17 @@ class Controller:
         self._limit = None if torque_limit is None else np.asarray(torque_limit, dtype=float)
 
     def __call__(self, t, q, v, q_ref, v_ref, a_ref) -> np.ndarray:
+        """The torque [N m] at time t [s], advancing the integral this object keeps (:meth:`reset`)."""
+        tau, self._integral = self.command(t, q, v, q_ref, v_ref, a_ref, self._integral)
+        return tau
+
+    def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
+        """``(tau [N m], the new integral [rad s])`` from the integral so far: the law without state
+        of its own (the simulator keeps the integral in the run's State, as for the built-in laws).
+        Saturated joints (the torque limit of :meth:`reset`) keep their previous integral."""
         e = q_ref - q
         de = v_ref - v
-        previous = self._integral
+        previous = integral
         integral = previous + e * self._period if self.uses_integral else previous
         tau = self.torque(q, v, e, de, integral, q_ref, v_ref, a_ref)
         if self._limit is not None:
@@ -68,8 +76,7 @@ class Controller:
             if np.any(saturated):
                 integral = np.where(saturated, previous, integral)
                 tau = clipped
-        self._integral = integral
-        return tau
+        return tau, integral
 
     # -- to implement ------------------------------------------------------------
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref) -> np.ndarray:
@@ -101,8 +108,9 @@ class Controller:
         """The gains, JSON-friendly."""
         return {}
 
-    def kernel_parameters(self) -> tuple[str, tuple] | None:
-        """``(kind, (L0, L1, L2, L3))`` for the compiled step (:mod:`pidrobust.sim.kernel`), or None:
+    def kernel_parameters(self) -> tuple[str, dict] | None:
+        """``(kind, {name: value})`` for the compiled step, the names those of the kind's slots
+        (:data:`pidrobust.sim.kernel.LAW_SLOTS`; packing refuses a missing or extra name), or None:
         a law the kernel does not know (a user's subclass) runs through the generic Python path."""
         return None
 
@@ -159,7 +167,9 @@ class RobustPID(Controller):
         return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
 
     def kernel_parameters(self):
-        return ("robust-pid", (self.m_hat, self.Kd, self.Kp, self.Ki)) if type(self) is RobustPID else None
+        if type(self) is not RobustPID:
+            return None
+        return ("robust-pid", {"m_hat": self.m_hat, "Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki})
 
     def gains(self):
         return {
@@ -255,7 +265,7 @@ class ComputedTorque(_ModelBased):
         return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
 
     def kernel_parameters(self):
-        return ("computed-torque", (self.kp, self.kv, 0.0, 0.0)) if type(self) is ComputedTorque else None
+        return ("computed-torque", {"kp": self.kp, "kv": self.kv}) if type(self) is ComputedTorque else None
 
 
 def reference_torque(model, data, q, v, s, qdd_r) -> np.ndarray:
@@ -309,7 +319,9 @@ class ReferenceErrorLaw(_ModelBased):
         return out
 
     def kernel_parameters(self):
-        return ("reference-error", (self.kp, self.kv, self.k, 0.0)) if type(self) is ReferenceErrorLaw else None
+        if type(self) is not ReferenceErrorLaw:
+            return None
+        return ("reference-error", {"kp": self.kp, "kv": self.kv, "k": self.k})
 
 
 class PID(Controller):
@@ -335,7 +347,7 @@ class PID(Controller):
         return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
 
     def kernel_parameters(self):
-        return ("pid", (0.0, self.Kd, self.Kp, self.Ki)) if type(self) is PID else None
+        return ("pid", {"Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki}) if type(self) is PID else None
 
 
 class PDGravity(_ModelBased):
@@ -362,7 +374,7 @@ class PDGravity(_ModelBased):
         return {"Kp": as_list(self.Kp), "Kd": as_list(self.Kd)}
 
     def kernel_parameters(self):
-        return ("pd-gravity", (0.0, self.Kd, self.Kp, 0.0)) if type(self) is PDGravity else None
+        return ("pd-gravity", {"Kd": self.Kd, "Kp": self.Kp}) if type(self) is PDGravity else None
 
 
 #: ROS 2 releases whose ``pid_controller`` (ros2_controllers) and PID (control_toolbox) the
@@ -413,7 +425,8 @@ class ROS2PID(Controller):
     ``conditional_integration``, Humble ``antiwindup: true``), not the releases' own defaults
     (Humble's i_clamp of 0 switches the integral off; Jazzy's strategy is ``legacy``, Kilted's ``none``).
 
-    Runs through the simulator's generic (Python, slower) path.
+    Runs through the simulator's generic (Python, slower) path, statelessly: its integral is the
+    run's (``Scenario.integral0`` starts it), so one Scenario runs on several threads at once.
 
     Args:
         Kp [N m/rad], Ki [N m/(rad s)], Kd [N m s/rad]: ``p``, ``i``, ``d``, >= 0.
@@ -493,11 +506,12 @@ class ROS2PID(Controller):
         self.error_deadband = per_joint(error_deadband, "error_deadband [rad]", nonnegative=True)
         self.angle_wraparound = bool(angle_wraparound)
 
-    def reset(self, shape, period, torque_limit=None):
-        super().reset(shape, period, torque_limit)
-        self._i_term = None  # Jazzy on: the i_term [N m], from the integral the run starts with
+    def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
+        """``(tau [N m], the new integral [rad s])``: one update of pid_controller (see the class notes).
 
-    def __call__(self, t, q, v, q_ref, v_ref, a_ref):
+        The state is the run's integral of the error [rad s] (the simulator's State): Humble's
+        ``I`` itself; from Jazzy on control_toolbox keeps ``i_term = i I`` [N m], formed from it
+        and returned as ``i_term / i`` (unchanged where i = 0)."""
         dt = self._period
         e = q_ref - q
         if self.angle_wraparound:  # angles::shortest_angular_distance(q, q_ref)
@@ -506,28 +520,25 @@ class ROS2PID(Controller):
         p, i, d = self.Kp, self.Ki, self.Kd
         ic = self.i_clamp
         if self.distro == "humble":
-            integral = self._integral + dt * e
+            integral = integral + dt * e
             if self.antiwindup:  # the integral itself is held within +-i_clamp / i (where i != 0)
                 bound = np.where(i != 0, ic / np.where(i != 0, i, 1.0), np.inf)
                 integral = np.clip(integral, -bound, bound)
                 i_term = i * integral
             else:
                 i_term = np.clip(i * integral, -ic, ic)
-            self._integral = integral
             command = p * e + i_term + d * de
         else:
-            command = self._compute(e, de, dt, p, i, d, ic)
+            i_term, command = self._compute(e, de, dt, p, i, d, ic, i * integral)
+            integral = np.where(i != 0, i_term / np.where(i != 0, i, 1.0), integral)
         if self.feedforward:
             command = self.feedforward_gain * v_ref + command
         if self._limit is not None:  # the actuator: the PID does not see it
             command = np.clip(command, -self._limit, self._limit)
-        return command
+        return command, integral
 
-    def _compute(self, e, de, dt, p, i, d, ic):
-        """control_toolbox's compute_command from Jazzy (4.5) on; updates the i_term."""
-        if self._i_term is None:
-            self._i_term = i * self._integral
-        it = self._i_term
+    def _compute(self, e, de, dt, p, i, d, ic, it):
+        """control_toolbox's compute_command from Jazzy (4.5) on: ``(the new i_term, the command)`` [N m]."""
         active = ~(np.abs(e) <= self.error_deadband)  # outside the error deadband: integrate
         strategy = self.antiwindup_strategy
         p_term, d_term = p * e, d * de
@@ -551,16 +562,7 @@ class ROS2PID(Controller):
             it = np.where(active & ~frozen, it + dt * i * e, it)
         elif strategy == "none":
             it = np.where(active, it + dt * i * e, it)
-        self._i_term = np.clip(it, -ic, ic)
-        return command
-
-    @property
-    def integral(self) -> np.ndarray | None:
-        """The integral of the error [rad s], shape (..., nv) (Jazzy on: i_term / i, 0 where i = 0)."""
-        if self.distro == "humble" or getattr(self, "_i_term", None) is None:
-            return self._integral
-        i = np.broadcast_to(self.Ki, self._i_term.shape)
-        return np.divide(self._i_term, i, out=np.zeros_like(self._i_term), where=i != 0)
+        return np.clip(it, -ic, ic), command
 
     def linear_feedback(self, q):
         nv = q.shape[-1]

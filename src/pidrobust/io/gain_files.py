@@ -65,8 +65,9 @@ def export_from_spec(
         ParameterError: a bad spec (as :func:`~pidrobust.io.scenario_spec.build_scenario`).
     """
     from pidrobust.control.design import DEFAULT_TOLERANCE
+    from pidrobust.dynamics.stability import stability_limit
     from pidrobust.io.scenario_spec import build_scenario
-    from pidrobust.sim.simulate import parse_torque_limit, stability_limit
+    from pidrobust.plant.limits import parse_torque_limit
 
     spec, left_out = _fingers(spec, include_fingers)
     run_spec = {**spec, "stability_check": False}

@@ -185,16 +185,9 @@ def _text(value, key: str, *, optional: bool = True, choices: tuple[str, ...] | 
 
 def _torque_limit_value(value):
     """None (no limit), "urdf", or positive finite limits [N m] (a number or a list per joint)."""
-    if value is None or (isinstance(value, str) and value.strip().lower() == "none"):
-        return None
-    if isinstance(value, str):
-        if value.strip().lower() != "urdf":
-            raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
-        return "urdf"
-    if isinstance(value, bool | np.bool_):
-        raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
-    arr = per_joint(value, "scenario key 'torque_limit' [N m]", positive=True)
-    return float(arr) if arr.ndim == 0 else arr
+    from pidrobust.plant.limits import torque_limit_setting
+
+    return torque_limit_setting(value, "scenario key 'torque_limit'")
 
 
 def check_spec(spec: dict) -> dict:
@@ -328,8 +321,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     s = check_spec(spec)
     source = _source(s["robot"])
     locks, thread = (s["lock_fingers"], s["lock"], s["armature"]), threading.get_ident()
-    robot = _robot(source, locks, thread)
-    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
+    # every Scenario gets robots of its own (copies of the cached, never handed-out templates)
+    robot = _robot(source, locks, thread).copy()
+    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread).copy()
     name = s["controller"]
     given = {k: _gain(spec[k]) for k in ALL_GAINS if spec.get(k) is not None}
     exported = name == "ros2-pid"
@@ -372,7 +366,7 @@ def build_scenario(spec: dict, *, with_design: bool = False):
             simulated=plant,
         )
         given = design.gains()
-    controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
+    controller = make_controller(name, nominal=_nominal(source, locks, thread).copy(), **given)
     if exported:
         controller = _as_exported(controller, plant, limit, s["ros_distro"], s["antiwindup_strategy"])
     integral0 = None
@@ -414,7 +408,7 @@ def _as_exported(controller, plant, limit, distro: str, strategy):
     """``controller`` as the ros2-pid law that ``pidrobust export`` writes (its per-joint gains,
     clamped at the torque limit) for the release ``distro``."""
     from pidrobust.control.export import ros2_pid_law
-    from pidrobust.sim.simulate import parse_torque_limit
+    from pidrobust.plant.limits import parse_torque_limit
 
     P, Ki, D = (np.diagonal(np.asarray(x, dtype=float)) for x in controller.linear_feedback(plant.q_home))
     clamp = parse_torque_limit(
@@ -426,13 +420,9 @@ def _as_exported(controller, plant, limit, distro: str, strategy):
 def _design_limit(robot, limit):
     """The torque limit [N m] a design checks the reference against, (nv,) or None (no limit, or
     one the scenario's own checks will refuse)."""
-    if limit is None:
-        return None
-    try:
-        arr = robot.effort_limit if isinstance(limit, str) and limit == "urdf" else np.asarray(limit, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    return arr if np.all(np.isfinite(arr) & (arr > 0)) else None
+    from pidrobust.plant.limits import design_torque_limit
+
+    return design_torque_limit(limit, robot)
 
 
 @lru_cache(maxsize=256)
