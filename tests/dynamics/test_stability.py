@@ -125,10 +125,6 @@ def _scale_in_place(robot, factor: float) -> None:
         robot.model.inertias[j] = pin.Inertia(Y.mass * factor, Y.lever, Y.inertia * factor)
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="issue 22 / 25: the stability pre-check caches M(q) by the Robot object's id, not by the model's content",
-)
 @pytest.mark.parametrize("factor", [0.1, 10.0], ids=["lighter", "heavier"])
 def test_stability_limit_follows_a_model_changed_in_place(factor):
     """A model changed in place after one check gives the limit of a fresh robot with the same change (issue 23 keeps it)."""

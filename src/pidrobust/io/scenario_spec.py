@@ -35,6 +35,10 @@ Keys (all optional; defaults in ``DEFAULTS``):
                  CHOICE: off by default, the paper's law as published (and the paper's study)
     tolerance    [rad]: designed joints whose predicted worst error exceeds it are flagged
                  (default pidrobust.control.design.DEFAULT_TOLERANCE, 1 mrad)
+    ros_distro, antiwindup_strategy   the ROS 2 release ("humble", "jazzy" (default), "kilted",
+                 "rolling") and anti-windup strategy of the ros2-pid law (pid_controller as that
+                 release runs it); without Kp, Ki, Kd it takes the robust PID's gains (designed
+                 as above) and clamps at torque_limit, as ``pidrobust export`` writes them
 
 Robots are loaded once per process and thread (threads never share a Robot's Data) and plants
 with the same payload and mass scale are shared, so a batch of scenarios on one plant groups its
@@ -78,6 +82,8 @@ DEFAULTS = {
     "stability_check": True,
     "tolerance": None,
     "bumpless": False,
+    "ros_distro": "jazzy",
+    "antiwindup_strategy": None,
 }
 
 
@@ -179,20 +185,9 @@ def _text(value, key: str, *, optional: bool = True, choices: tuple[str, ...] | 
 
 def _torque_limit_value(value):
     """None (no limit), "urdf", or positive finite limits [N m] (a number or a list per joint)."""
-    if value is None or (isinstance(value, str) and value.strip().lower() == "none"):
-        return None
-    if isinstance(value, str):
-        if value.strip().lower() != "urdf":
-            raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
-        return "urdf"
-    if isinstance(value, bool | np.bool_):
-        raise ParameterError(f"scenario key 'torque_limit' must be 'urdf', 'none' or numbers [N m], got {value!r}")
-    arr = per_joint(value, "scenario key 'torque_limit' [N m]", positive=True)
-    if arr.ndim > 1:
-        raise ParameterError(
-            f"scenario key 'torque_limit' must be a number or a flat list, one per joint, got {value!r}"
-        )
-    return float(arr) if arr.ndim == 0 else arr
+    from pidrobust.plant.limits import torque_limit_setting
+
+    return torque_limit_setting(value, "scenario key 'torque_limit'")
 
 
 def check_spec(spec: dict) -> dict:
@@ -210,7 +205,7 @@ def check_spec(spec: dict) -> dict:
     Raises:
         ParameterError: the first problem, naming the key.
     """
-    from pidrobust.control.laws import CONTROLLERS
+    from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, CONTROLLERS, ROS_DISTROS
     from pidrobust.model.robot import Robot
 
     if not isinstance(spec, dict):
@@ -222,6 +217,13 @@ def check_spec(spec: dict) -> dict:
     for key in ("delay", "stability_check", "auto_gains", "lock_fingers", "bumpless"):
         s[key] = _flag(s[key], key)
     s["controller"] = _text(s["controller"], "controller", optional=False, choices=CONTROLLERS)
+    s["ros_distro"] = _text(s["ros_distro"], "ros_distro", optional=False, choices=ROS_DISTROS)
+    strategies = ANTIWINDUP_STRATEGIES[s["ros_distro"]]
+    if s["antiwindup_strategy"] is not None and not strategies:
+        raise ParameterError(
+            f"antiwindup_strategy: {s['ros_distro']}'s pid_controller has none (control_toolbox 3.7 takes antiwindup)"
+        )
+    s["antiwindup_strategy"] = _text(s["antiwindup_strategy"], "antiwindup_strategy", choices=strategies or None)
     s["trajectory"] = _text(s["trajectory"], "trajectory")
     s["reference"] = _text(s["reference"], "reference", choices=("sines", "quintic"))
     s["friction"] = _text(s["friction"], "friction") or "none"
@@ -257,7 +259,12 @@ def check_spec(spec: dict) -> dict:
         raise ParameterError(
             f"controller {s['controller']!r} takes gains {list(GAINS[s['controller']])}, got {sorted(wrong)}"
         )
-    if s["auto_gains"] and s["controller"] != "robust-pid":
+    pid_gains = {k for k in ("Kp", "Ki", "Kd") if spec.get(k) is not None}
+    if s["controller"] == "ros2-pid" and pid_gains and len(pid_gains) < 3:
+        raise ParameterError(
+            f"controller 'ros2-pid' takes Kp, Ki and Kd together (or none: the robust PID's), got {sorted(pid_gains)}"
+        )
+    if s["auto_gains"] and s["controller"] not in ("robust-pid", "ros2-pid"):
         raise ParameterError(f"auto_gains designs robust-pid gains; controller {s['controller']!r} takes its own")
     if s["duration"] is not None:
         run_steps(s["duration"], s["dt"])
@@ -317,10 +324,14 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     s = check_spec(spec)
     source = _source(s["robot"])
     locks, thread = (s["lock_fingers"], s["lock"], s["armature"]), threading.get_ident()
-    robot = _robot(source, locks, thread)
-    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread)
+    # every Scenario gets robots of its own (copies of the cached, never handed-out templates)
+    robot = _robot(source, locks, thread).copy()
+    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread).copy()
     name = s["controller"]
     given = {k: _gain(spec[k]) for k in ALL_GAINS if spec.get(k) is not None}
+    exported = name == "ros2-pid"
+    if exported and not given:
+        name = "robust-pid"  # pid_controller with the robust PID's gains, as `pidrobust export` writes them
     trajectory, duration = _reference(s, robot)
     dt = s["dt"]
     period = dt if s["control_dt"] is None else s["control_dt"]
@@ -358,7 +369,9 @@ def build_scenario(spec: dict, *, with_design: bool = False):
             simulated=plant,
         )
         given = design.gains()
-    controller = make_controller(name, nominal=_nominal(source, locks, thread), **given)
+    controller = make_controller(name, nominal=_nominal(source, locks, thread).copy(), **given)
+    if exported:
+        controller = _as_exported(controller, plant, limit, s["ros_distro"], s["antiwindup_strategy"])
     integral0 = None
     if s["bumpless"]:
         from pidrobust.control.laws import bumpless_integral
@@ -394,16 +407,25 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     return (scenario, design) if with_design else scenario
 
 
+def _as_exported(controller, plant, limit, distro: str, strategy):
+    """``controller`` as the ros2-pid law that ``pidrobust export`` writes (its per-joint gains,
+    clamped at the torque limit) for the release ``distro``."""
+    from pidrobust.control.export import ros2_pid_law
+    from pidrobust.plant.limits import parse_torque_limit
+
+    P, Ki, D = (np.diagonal(np.asarray(x, dtype=float)) for x in controller.linear_feedback(plant.q_home))
+    clamp = parse_torque_limit(
+        limit, plant.nv, plant.effort_limit, robot_name=plant.name, no_effort_limit_is_unlimited=True
+    )
+    return ros2_pid_law(P, Ki, D, clamp, distro, strategy)
+
+
 def _design_limit(robot, limit):
     """The torque limit [N m] a design checks the reference against, (nv,) or None (no limit, or
     one the scenario's own checks will refuse)."""
-    if limit is None:
-        return None
-    try:
-        arr = robot.effort_limit if isinstance(limit, str) and limit == "urdf" else np.asarray(limit, dtype=float)
-    except (TypeError, ValueError):
-        return None
-    return arr if np.all(np.isfinite(arr) & (arr > 0)) else None
+    from pidrobust.plant.limits import design_torque_limit
+
+    return design_torque_limit(limit, robot)
 
 
 @lru_cache(maxsize=256)
