@@ -90,18 +90,24 @@ CASES = {
     "check --samples 1e20": (["check", "--samples", "99999999999999999999"], "--samples"),
     "analyze montecarlo --samples 1e9": (["analyze", "montecarlo", "--samples", "1000000000"], "--samples"),
     "analyze attenuation --signals 1e9": (["analyze", "attenuation", "--signals", "1000000000"], "--signals"),
-    "reproduce --readings --horizons 1e9": (["reproduce", "--readings", "--horizons", "1e9"], "more than the limit"),
+    "reproduce --readings --horizons 1e9": (
+        ["reproduce", "--readings", "--horizons", "1e9", "--out", "{tmp}/r"],
+        "more than the limit",
+    ),
     "reproduce --readings --horizons 1e6": (
-        ["reproduce", "--readings", "--horizons", "1e6"],
+        ["reproduce", "--readings", "--horizons", "1e6", "--out", "{tmp}/r"],
         "give shorter --horizons",
     ),
     "reproduce --readings: memory": (
-        ["reproduce", "--readings", "--cases", "case1", "--horizons", "1e5", "--jobs", "1024"],
+        ["reproduce", "--readings", "--cases", "case1", "--horizons", "1e5", "--jobs", "1024", "--out", "{tmp}/r"],
         "of memory, more than this machine has free",
     ),
     # hints name the command's options only
     "simulate unstable: --no-stability-check": ([*S, "--dt", "1e-3"], "--no-stability-check runs it anyway"),
-    "reproduce unstable: no such option": (["reproduce", "--dt", "1e-3"], "stability_check=False runs it anyway"),
+    "reproduce unstable: no such option": (
+        ["reproduce", "--dt", "1e-3", "--out", "{tmp}/r"],
+        "stability_check=False runs it anyway",
+    ),
     "simulate massless joint: --lock": ([*S, "--robot", "{tmp}/massless.urdf"], "(--lock j2=0 or --lock-fingers;"),
     "analyze massless joint: no --lock": ([*G, "--robot", "{tmp}/massless.urdf"], "(lock j2=0 or lock_fingers;"),
     # a directory or a truncated file is named as such
