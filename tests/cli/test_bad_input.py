@@ -202,3 +202,23 @@ def test_torque_limit_none_works_in_simulate_and_analyze(capsys):
     assert main([*S, "--torque-limit", "none", "--json"]) == 0
     capsys.readouterr()
     assert main([*G, "--torque-limit", "none", "--json"]) == 0
+
+
+@pytest.mark.parametrize("command, hint", [(["analyze", "montecarlo"], True), (["simulate"], False)])
+def test_a_process_limit_is_named_with_jobs_only_where_the_command_has_it(command, hint, monkeypatch, capsys):
+    """EAGAIN from starting workers: 'a process or memory limit', and 'fewer --jobs' only for a command with --jobs."""
+    import errno
+
+    import pidrobust.cli.analyze as analyze
+    import pidrobust.cli.simulate as simulate
+
+    def limited(args):
+        raise BlockingIOError(errno.EAGAIN, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(analyze, "cmd_montecarlo", limited)
+    monkeypatch.setattr(simulate, "cmd_simulate", limited)
+    assert main(command) == 2
+    err = capsys.readouterr().err
+    assert "cannot start a process or thread (a process or memory limit" in err and "cannot access" not in err
+    assert ("fewer --jobs" in err) is hint
+    assert not foreign_options(command, err)
