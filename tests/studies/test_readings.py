@@ -129,7 +129,7 @@ def test_identity_model_is_the_crudest_model():
     ],
 )
 def test_euler_step_is_converged(law, k, dt, paper_robot):
-    """EULER_DT's step: the metrics agree with a 5x finer step to 1 % (a distance moves by < 0.01)."""
+    """euler_dt's step: the metrics agree with a 5x finer step to 1 % (a distance moves by < 0.01)."""
     for case in ("case2-static", "case3-dahl"):
         s = R.scenario(R.Run(case, law, k, "every case", "on reference", "euler"), 3.0)
         assert s.dt == dt
@@ -213,3 +213,12 @@ def test_cli_readings_report(tmp_path, capsys):
     assert cli.main(["reproduce", "--readings", "--horizons", "x", "--out", str(out)]) == 2
     assert cli.main(["reproduce", "--horizons", "10", "--out", str(out)]) == 2
     assert "add --readings" in capsys.readouterr().err
+
+
+def test_euler_dt_old_spelling_warns_and_agrees():
+    """EULER_DT (deprecated) warns and gives euler_dt's step."""
+    from pidrobust.studies.paper import readings
+
+    run = readings.runs_of(readings.DEFAULT_GRID)[0]
+    with pytest.warns(DeprecationWarning, match="euler_dt"):
+        assert readings.EULER_DT(run) == readings.euler_dt(run)

@@ -17,7 +17,7 @@ A *reading* fixes, for the rows of one law of Tables 1-3:
 - ``integrator``: ``euler`` (our semi-implicit Euler, compiled kernel, at a converged step:
   0.2 ms for Eq. 5, the H-infinity law and the robust PID at k = 1/gamma^2 (the default study's),
   0.5 ms for the robust PID at k = 1/gamma, 1 ms for the classical computed torque, see
-  :func:`EULER_DT`), ``rk45`` (scipy's solve_ivp at its default rtol 1e-3, atol 1e-6) or
+  :func:`euler_dt`), ``rk45`` (scipy's solve_ivp at its default rtol 1e-3, atol 1e-6) or
   ``rk45-tight`` (rtol 1e-6, atol 1e-9), the law evaluated inside the solver
   (:mod:`pidrobust.sim.adaptive`);
 - ``sampling``: the "2 norm" (and max |e|) over samples every 1, 5, 10, 20, 50 or 100 ms, or at
@@ -64,6 +64,7 @@ __all__ = [
     "CT_LAWS",
     "DEFAULT_GRID",
     "EULER_DT",
+    "euler_dt",
     "Grid",
     "Readings",
     "Run",
@@ -179,10 +180,19 @@ def _td_for(case: str, td: str) -> str:
 #: the H-infinity law (Eq. 5 + 7; with friction that sticks, its error converges at first order in
 #: the step: 2.9 % off at 1 ms, 0.5 % at 0.2 ms) and for Eq. 5 (its error grows without bound and is
 #: step-sensitive late in the run).
-def EULER_DT(run: Run) -> float:  # noqa: N802 - a documented constant-like rule
+def euler_dt(run: Run) -> float:
+    """The Euler step [s] of a run (the rule above)."""
     if run.law in ("eq5", "hinf") or (run.law == "robust-pid" and run.k == "1/gamma^2"):
         return paper.DT
     return 5e-4 if run.law == "robust-pid" else 1e-3
+
+
+def EULER_DT(run: Run) -> float:  # noqa: N802 - the old spelling
+    """Deprecated spelling of :func:`euler_dt` (a function, not a constant), kept for one release."""
+    import warnings
+
+    warnings.warn("EULER_DT is deprecated: use euler_dt", DeprecationWarning, stacklevel=2)
+    return euler_dt(run)
 
 
 def _gamma(k: str) -> float:
@@ -208,7 +218,7 @@ def identity_model(nv: int = 2) -> Robot:
 
 def scenario(run: Run, duration: float):
     """The Scenario of one run (Euler settings; the adaptive solver takes the same one)."""
-    dt = EULER_DT(run)
+    dt = euler_dt(run)
     if run.law == "robust-pid":
         base = "robust-pid"
     else:
