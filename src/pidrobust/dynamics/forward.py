@@ -20,7 +20,7 @@ from numba.typed import List
 
 from pidrobust.model.solve import solve_mass_row
 
-__all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "content_groups", "solve_mass_row"]
+__all__ = ["NOMINAL_TERMS", "BatchDynamics", "NominalTerms", "PlantOutputs", "content_groups", "solve_mass_row"]
 
 
 # the one solve of M(q) a = tau - h lives with the model (Robot.forward_dynamics uses it too);
@@ -217,44 +217,57 @@ class PlantOutputs:
         return List([d.M for d in datas]), List([d.nle for d in datas]), (mass_terms,)
 
 
-class NominalTerms:
-    """The model terms of the model-based laws, from each row's nominal model, on a control tick.
+#: The terms :class:`NominalTerms` computes: ``"gravity"``: ``G^(q_m)`` (as ``RNEA(q_m, 0, 0)``);
+#: ``"rnea"``: ``RNEA^(q_m, v_m, pre)``; ``"rnea+coriolis"``: that and the Coriolis matrix ``C^(q_m, v_m)``.
+NOMINAL_TERMS = ("gravity", "rnea", "rnea+coriolis")
+#: The law names NominalTerms took before it named its terms (deprecated, kept one release).
+_LAW_TERMS = {"pd-gravity": "gravity", "computed-torque": "rnea", "reference-error": "rnea+coriolis"}
 
-    ``kind`` is the law's: ``"pd-gravity"``: ``G^(q_m)`` (as ``RNEA(q_m, 0, 0)``); ``"computed-torque"``:
-    ``RNEA^(q_m, v_m, a)`` with a = pre; ``"reference-error"``: ``RNEA^(q_m, v_m, qdd_r)`` (pre = qdd_r)
-    and the Coriolis matrix ``C^(q_m, v_m)``, which the compiled step multiplies by its s. Rows on the
-    same nominal object share one ``rneaInParallel`` call; the Coriolis matrix (no parallel
-    version) is one call per row.
+
+class NominalTerms:
+    """Model terms from each row's nominal model, on a control tick: what the model-based laws need.
+
+    ``terms`` (:data:`NOMINAL_TERMS`) names them: ``"gravity"`` (PD + gravity's ``G^``),
+    ``"rnea"`` (computed torque's ``RNEA^(q_m, v_m, a)`` with a = pre), ``"rnea+coriolis"`` (Eq. 5's
+    ``RNEA^(q_m, v_m, qdd_r)`` with pre = qdd_r, and ``C^(q_m, v_m)``, which the compiled step
+    multiplies by its s). Rows on equal nominal models share one ``rneaInParallel`` call; the
+    Coriolis matrix (no parallel version) is one call per row. The old law names
+    (``"pd-gravity"``, ``"computed-torque"``, ``"reference-error"``) are accepted for one release.
 
     :meth:`__call__` makes the calls; the compiled step reads ``MT[b]`` (nv,), the RNEA term [N m],
-    and ``MC[b]`` (nv, nv), the Coriolis matrix [N m s] (``"reference-error"`` only): for one row
+    and ``MC[b]`` (nv, nv), the Coriolis matrix [N m s] (``"rnea+coriolis"`` only): for one row
     views of its ``Data`` (no copy), for several a (B, nv) buffer and a numba typed list of views.
 
     Args:
-        nominals: one ``Robot`` per row; kind: as above; qm, vm, pre: the (B, nv) arrays the calls
+        nominals: one ``Robot`` per row; terms: as above; qm, vm, pre: the (B, nv) arrays the calls
             read (views into the run's state; they must stay the same objects); threads: C++ threads.
     """
 
     def __init__(
         self,
         nominals,
-        kind: str,
+        terms: str,
         qm: np.ndarray,
         vm: np.ndarray,
         pre: np.ndarray,
         threads: int | None = None,
         memo: dict | None = None,
     ):
-        self.kind = kind
+        terms = _LAW_TERMS.get(terms, terms)
+        if terms not in NOMINAL_TERMS:
+            from pidrobust.exceptions import ParameterError
+
+            raise ParameterError(f"unknown nominal terms {terms!r}; valid: {', '.join(NOMINAL_TERMS)}")
+        self.terms = terms
         self.base = BatchDynamics(nominals, threads, memo)
         nv, B = self.base.nv, self.base.B
         self.nv, self.B = nv, B
         zero = np.zeros((B, nv))
         self._q = qm
-        self._v = zero if kind == "pd-gravity" else vm
-        self._a = zero if kind == "pd-gravity" else pre
+        self._v = zero if terms == "gravity" else vm
+        self._a = zero if terms == "gravity" else pre
         self._vm = vm
-        coriolis = kind == "reference-error"
+        coriolis = terms == "rnea+coriolis"
         # Data of its own per row for the Coriolis matrix (read in place), one per group for RNEA
         self._cdata = [nominals[b].model.createData() for b in range(B)] if coriolis else []
         if B == 1:
@@ -278,7 +291,7 @@ class NominalTerms:
         if self.B == 1:
             ((_, robot, _),) = self.base.groups
             model, data, q0, v0, a0, vm0 = robot.model, self.base.data[0], q[0], v[0], a[0], vm[0]
-            if self.kind != "reference-error":
+            if self.terms != "rnea+coriolis":
                 return functools.partial(rnea, model, data, q0, v0, a0)  # writes data.tau: MT
             cdata = self._cdata[0]
 

@@ -29,8 +29,9 @@ from pidrobust.sim.result import Result
 from pidrobust.sim.stacking import stack
 from pidrobust.sim.warnings import scenario_warnings
 
-#: The laws whose model terms come from the nominal model (:class:`NominalTerms`) each control tick.
-MODEL_BASED_KINDS = ("pd-gravity", "computed-torque", "reference-error")
+#: The laws whose model terms come from the nominal model each control tick, and which terms
+#: (:data:`pidrobust.dynamics.forward.NOMINAL_TERMS`).
+MODEL_TERMS = {"pd-gravity": "gravity", "computed-torque": "rnea", "reference-error": "rnea+coriolis"}
 
 
 @dataclass
@@ -135,9 +136,11 @@ class Stepper:
         self.inverse_inertia = InverseInertia([s.plant for s in scenarios]) if ws.K[kernel.K_STICKING] else None
         self.nominal = None
         self.MT, self.MC = S[kernel.MODEL], np.zeros((1, 1, 1))  # a Python law's torque ...
-        if law in MODEL_BASED_KINDS:
+        if law in MODEL_TERMS:
             nominals = [s.controller.nominal for s in scenarios]
-            self.nominal = NominalTerms(nominals, law, S[kernel.QM], S[kernel.VM], S[kernel.PRE], threads, memo)
+            self.nominal = NominalTerms(
+                nominals, MODEL_TERMS[law], S[kernel.QM], S[kernel.VM], S[kernel.PRE], threads, memo
+            )
             self.MT, self.MC = self.nominal.MT, self.nominal.MC  # ... or the nominal model's, read in place
         self.python_friction = self.python_law = None
         if friction_kind == "python":  # a user's friction model: the generic path, two Python calls per step
