@@ -72,7 +72,7 @@ def test_friction_stops_what_it_reverses_and_lets_the_drive_reverse(rng):
     im, dt = np.full((5000, 1, 1), 2.0), 0.1  # the Coulomb torque changes v by dt im Fc = 0.2 per step
     fs = model.sticking_torque(v, None)
     v_free = v + rng.uniform(-1.5, 1.5, (5000, 1))  # the step without friction
-    v_new = v_free - dt * im * fs
+    v_new = v_free - dt * im[:, :, 0] * fs
     out = model.stick(v, v_new, fs, im, dt)
     by_friction = (v_new * v < 0) & (v_free * v > 0)
     np.testing.assert_array_equal(out[by_friction], 0.0)
@@ -144,9 +144,7 @@ def test_no_step_rate_sign_chatter_from_friction(asr, name, dt, armature):
     scenario = Scenario(robot, controller, reference, duration=0.5, dt=dt, friction=MODELS[name], log_every=1)
     result = simulate(scenario)
     assert np.all(np.isfinite(result.v))
-    # chatter would flip every step (hundreds of flips); a reversal the drive or the other joint's stop makes
-    # passes through zero and may, once in a while, look like one + - + triple
-    assert _step_rate_flips(result.v) <= 1
+    assert _step_rate_flips(result.v) == 0
 
 
 @pytest.fixture(scope="module")

@@ -70,6 +70,8 @@ def pack(batch: Batch, ws: kernel.Workspace, references: dict) -> tuple[str, str
         [s.controller for s in batch.scenarios], [s.friction for s in batch.scenarios], ws.P
     )
     for b, s in enumerate(batch.scenarios):
+        if friction_kind == "python":  # a user's model: the sticking rule's static level
+            ws.P[kernel.F0, b] = np.broadcast_to(np.asarray(s.friction.static_level(), dtype=float), ws.P.shape[2:])
         ws.P[kernel.LIMIT, b] = np.inf if batch.limits[b] is None else batch.limits[b]
         ws.P[kernel.BOUND, b] = float(s.divergence_bound)
     _initial_state(batch, ws.S, references)
@@ -133,7 +135,8 @@ class Stepper:
         )
         ws.K[kernel.K_DYN] = self.plant.kind
         # the sticking rule's M(q)^-1, refreshed at each chunk's start
-        self.inverse_inertia = InverseInertia([s.plant for s in scenarios]) if ws.K[kernel.K_STICKING] else None
+        self.sticking = ws.K[kernel.K_STICKING] != kernel.STICK_NONE
+        self.inverse_inertia = InverseInertia([s.plant for s in scenarios]) if self.sticking else None
         self.nominal = None
         self.MT, self.MC = S[kernel.MODEL], np.zeros((1, 1, 1))  # a Python law's torque ...
         if law in MODEL_TERMS:
@@ -227,6 +230,7 @@ class Stepper:
         )
         python_law, python_friction = self.python_law, self.python_friction
         command = python_law.command if python_law is not None and self.stateless_law else None
+        sticking, S_FSTICK = self.sticking, S[kernel.FSTICK]
         S_INTEGRAL = S[kernel.INTEGRAL]
         friction_state = python_friction is not None and python_friction.state_size > 0
         nominal_call = self.nominal.call if self.nominal is not None else None
@@ -246,6 +250,8 @@ class Stepper:
                     nominal_call()
             if python_friction is not None:
                 S_FRICTION[:] = python_friction.torque(S_V, S_Z)
+                if sticking:
+                    S_FSTICK[:] = python_friction.sticking_torque(S_V, S_Z)
             finish(n, n0, KI, G, MT, MC)
             if newly:
                 self.diverged(n, (n - n0) // ratio)
