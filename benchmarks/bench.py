@@ -22,7 +22,9 @@ is a median over ``--repeat`` repetitions:
   study's shape: every row its own plant, fresh plants each repetition so no cache helps), the
   whole ``simulate_batch`` call (setup included) per row-step, divided by a plain loop of
   ``pinocchio.aba`` per row on the same 1000 models; ``distinct_setup_ms``: the setup per plant
-  (the same call with one step, per row).
+  (the same call with one step, per row), also in units of one row's ``pinocchio.aba`` call
+  (``distinct_setup_aba_calls``: 1 ms is about 450 of them at 2.2 us). Each ratio's baseline is
+  measured just before and just after its run (the mean), so that a load change cancels.
 - ``reproduce_seconds``: wall time of the whole ``pidrobust reproduce`` command (a subprocess, the
   numba cache warm); ``reproduce_cold_seconds``: the same with an empty numba cache (a fresh
   ``NUMBA_CACHE_DIR``), i.e. the first run after ``pip install .``.
@@ -171,9 +173,10 @@ def distinct_panda(panda, reference, n: int, steps: int, rep: int) -> tuple[floa
     base = plants(0.3 + 0.01 * rep)
     setup = [panda_scenario(p, reference, i, 1) for i, p in enumerate(plants(0.6 + 0.01 * rep))]
     run = [panda_scenario(p, reference, i, steps) for i, p in enumerate(base)]
+    loop_before = aba_rows_step(base, steps)
     setup_s = per_step(lambda: simulate_batch(setup), n)
     batch = per_step(lambda: simulate_batch(run), n * steps)
-    return batch, aba_rows_step(base, steps), setup_s
+    return batch, 0.5 * (loop_before + aba_rows_step(base, steps)), setup_s
 
 
 def reproduce_command_seconds(cold: bool, quick: bool) -> float:
@@ -225,18 +228,31 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
     for batch in (paper_batch, panda_batch, ct_batch):  # compiled code loaded, caches warm
         simulate_batch(batch[:2])
     rates = {"paper": [], "panda": [], "ct": []}
-    ratios = {"panda": [], "paper": [], "distinct": [], "setup": []}
+    ratios = {"panda": [], "paper": [], "distinct": [], "setup": [], "setup_aba": []}
     threads = min(os.cpu_count() or 1, 4)  # BatchDynamics' default
-    for rep in range(max(1, repeat // 2)):
-        rates["paper"].append(n * batch_steps / (per_step(lambda: simulate_batch(paper_batch), 1)))
-        ratios["paper"].append(1.0 / rates["paper"][-1] / mimic_route_step(paper_plants, n // 10, batch_steps))
-        rates["panda"].append(n * batch_steps / (per_step(lambda: simulate_batch(panda_batch), 1)))
-        floor = parallel_aba_step(panda_plants, n // 10, batch_steps, threads)
-        ratios["panda"].append(1.0 / rates["panda"][-1] / floor)
+
+    def bracketed(floor, run):
+        """(run's seconds, the floor's mean per row-step measured just before and just after it)."""
+        before = floor()
+        seconds = per_step(run, 1)
+        return seconds, 0.5 * (before + floor())
+
+    for rep in range(max(1, repeat // 2)):  # each ratio's floor brackets its run: load drifts cancel
+        seconds, floor = bracketed(
+            lambda: mimic_route_step(paper_plants, n // 10, batch_steps), lambda: simulate_batch(paper_batch)
+        )
+        rates["paper"].append(n * batch_steps / seconds)
+        ratios["paper"].append(seconds / (n * batch_steps) / floor)
+        seconds, floor = bracketed(
+            lambda: parallel_aba_step(panda_plants, n // 10, batch_steps, threads), lambda: simulate_batch(panda_batch)
+        )
+        rates["panda"].append(n * batch_steps / seconds)
+        ratios["panda"].append(seconds / (n * batch_steps) / floor)
         rates["ct"].append(n * batch_steps / (per_step(lambda: simulate_batch(ct_batch), 1)))
         batch, loop, setup = distinct_panda(panda, panda_ref, n, batch_steps, rep)
         ratios["distinct"].append(batch / loop)
         ratios["setup"].append(setup)
+        ratios["setup_aba"].append(setup / loop)
     reproduce_cold_seconds = math.nan if batches_only else reproduce_command_seconds(True, quick)
     reproduce_seconds = (
         math.nan if batches_only else statistics.median(reproduce_command_seconds(False, quick) for _ in range(3))
@@ -251,6 +267,7 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
         "batch_paper_ratio": statistics.median(ratios["paper"]),
         "batch_distinct_panda_ratio": statistics.median(ratios["distinct"]),
         "distinct_setup_ms": statistics.median(ratios["setup"]) * 1e3,
+        "distinct_setup_aba_calls": statistics.median(ratios["setup_aba"]),
         "reproduce_seconds": reproduce_seconds,
         "reproduce_cold_seconds": reproduce_cold_seconds,
         "baseline_us": {"aba_double_pendulum": med["aba2"] * 1e6, "aba_panda": med["aba7"] * 1e6},
