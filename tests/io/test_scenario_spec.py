@@ -206,3 +206,16 @@ def test_scenarios_built_in_one_thread_share_no_robot():
     assert a.plant is not a.controller.nominal
     a.plant.model.armature[:] = 0.5
     assert not b.plant.armature.any() and not build_scenario(spec).plant.armature.any()
+
+
+def test_a_robot_object_changed_in_place_is_built_as_changed():
+    """A spec holding a Robot object, built, then the robot changed in place: the next build sees the change (the
+    spec caches key a Robot by content, not by identity)."""
+    from pidrobust import load_robot
+    from pidrobust.io.scenario_spec import build_scenario
+
+    robot = load_robot("ur5")
+    spec = {"robot": robot, "controller": "pid", "duration": 0.1, "dt": 1e-3}
+    assert not build_scenario(spec).plant.armature.any()
+    robot.model.armature[:] = 0.25
+    np.testing.assert_array_equal(build_scenario(spec).plant.armature, np.full(robot.nv, 0.25))

@@ -88,14 +88,14 @@ def _robot(source, lock_fingers, thread: int):
     bool, or a tuple ``(lock_fingers, ((joint, value), ...)[, armature])`` with joints to lock and
     the armature (:func:`_armature_key`) as well."""
     from pidrobust.model.loader import load_robot
-    from pidrobust.model.robot import Robot
 
     fingers, locks, armature = (
         (tuple(lock_fingers) + (None,))[:3] if isinstance(lock_fingers, tuple) else (lock_fingers, (), None)
     )
     if isinstance(armature, tuple):  # ("named", ((joint, value), ...)) or ("per-joint", (v1, v2, ...))
         armature = dict(armature[1]) if armature[0] == "named" else np.array(armature[1])
-    if isinstance(source, Robot):
+    if isinstance(source, _RobotSource):
+        source = source.robot
         if fingers or locks:
             raise ParameterError("lock / lock_fingers apply to a robot loaded from a source string, not a Robot object")
         return source.copy() if armature is None else source.with_armature(armature)
@@ -142,7 +142,21 @@ def spec_robot(robot, lock_fingers: bool = False):
 def _source(robot):
     from pidrobust.model.robot import Robot
 
-    return robot if isinstance(robot, Robot) else str(robot)
+    return _RobotSource(robot) if isinstance(robot, Robot) else str(robot)
+
+
+class _RobotSource:
+    """A Robot object as a cache key: equal by content (its fingerprint, read now), never by the
+    object's identity, so that a robot changed in place is not answered by a copy of its old self."""
+
+    def __init__(self, robot):
+        self.robot, self.key = robot, robot.fingerprint()
+
+    def __hash__(self) -> int:
+        return hash(self.key)
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, _RobotSource) and other.key == self.key
 
 
 def _number(value, key: str, **checks) -> float:
