@@ -36,9 +36,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
     tolerance    [rad]: designed joints whose predicted worst error exceeds it are flagged
                  (default pidrobust.control.design.DEFAULT_TOLERANCE, 1 mrad)
 
-Robots are loaded once per process and thread (threads never share a Robot's Data) and plants
-with the same payload and mass scale are shared, so a batch of scenarios on one plant groups its
-dynamics calls.
+Robots are loaded once per process and thread and kept as templates (a Robot object given as
+the source is keyed by its content); every Scenario gets copies of its own (plant, nominal model),
+and a batch still groups the dynamics calls of equal plants (the simulator groups rows by content).
 """
 
 from __future__ import annotations
