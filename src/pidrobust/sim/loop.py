@@ -69,11 +69,12 @@ def pack(batch: Batch, ws: kernel.Workspace, references: dict) -> tuple[str, str
     law, friction_kind = kernel.pack_parameters(
         [s.controller for s in batch.scenarios], [s.friction for s in batch.scenarios], ws.P
     )
+    nv = ws.P.shape[2]
     for b, s in enumerate(batch.scenarios):
-        if friction_kind == "python":  # a user's model: the sticking rule's static level
-            ws.P[kernel.F0, b] = np.broadcast_to(np.asarray(s.friction.static_level(), dtype=float), ws.P.shape[2:])
         ws.P[kernel.LIMIT, b] = np.inf if batch.limits[b] is None else batch.limits[b]
         ws.P[kernel.BOUND, b] = float(s.divergence_bound)
+        if friction_kind == "python":  # a user's model: the sticking rule's static level
+            ws.P[kernel.F0, b] = np.broadcast_to(np.asarray(s.friction.static_level(), dtype=float), (nv,))
     _initial_state(batch, ws.S, references)
     first, timing = batch.scenarios[0], batch.timing
     K, m0 = ws.K, first.measurement
