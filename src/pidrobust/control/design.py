@@ -58,7 +58,9 @@ from pidrobust._checks import as_list, per_joint, scalar
 from pidrobust._text import format_table
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
-from pidrobust.control.laws import ComputedTorque, Controller, RobustPID
+from pidrobust.control.laws import ComputedTorque, RobustPID
+from pidrobust.dynamics.stability import diagonal_lambda_max, mass_matrices, max_stable_period
+from pidrobust.dynamics.stability import rule as stability_rule
 from pidrobust.exceptions import DimensionError, ParameterError
 from pidrobust.model.robot import Robot
 from pidrobust.model.trajectory import Trajectory
@@ -105,13 +107,6 @@ def sample_configurations(robot: Robot, samples: int = DEFAULT_SAMPLES, seed: in
     return np.vstack([home, rng.uniform(low, high, size=(int(samples), robot.nq))])
 
 
-def _mass_matrices(robot, configurations: np.ndarray) -> np.ndarray:
-    configurations = np.atleast_2d(np.asarray(configurations, dtype=float))
-    if configurations.shape[1] != robot.nq:
-        raise DimensionError(f"configurations must have shape (S, {robot.nq}), got {configurations.shape}")
-    return np.stack([robot.mass_matrix(q) for q in configurations])
-
-
 @dataclass(frozen=True)
 class InertiaBounds:
     """The joint-space inertia of an arm over sampled configurations.
@@ -154,31 +149,12 @@ def inertia_bounds(robot: Robot, samples: int = DEFAULT_SAMPLES, seed: int = 0, 
         configurations: explicit configurations [rad], shape (S, nq).
     """
     Q = sample_configurations(robot, samples, seed) if configurations is None else configurations
-    M = _mass_matrices(robot, Q)
+    M = mass_matrices(robot, Q)
     diag = np.diagonal(M, axis1=1, axis2=2)
     inv_diag = np.diagonal(np.linalg.inv(M), axis1=1, axis2=2)
     if not (np.all(diag > 0) and np.all(inv_diag > 0)):
         raise ParameterError(f"robot {robot.name!r}: M(q) is not positive definite at some sampled configuration")
     return InertiaBounds(diag.min(axis=0), diag.max(axis=0), (1.0 / inv_diag).min(axis=0), len(Q), int(seed))
-
-
-def max_stable_period(robot: Robot, controller: Controller, configurations, delay: bool = False) -> float:
-    """Largest stable control period [s] of ``controller`` on ``robot`` over ``configurations``.
-
-    ``(1 or 2) / max_q lambda_max(M(q)^-1 D(q))`` with ``D`` the controller's velocity gain (the
-    simulator's rule; 1 with a one-period delay, 2 without).
-    """
-    from pidrobust.dynamics.stability import stable_period
-
-    Q = np.atleast_2d(np.asarray(configurations, dtype=float))
-    return stable_period(_mass_matrices(robot, Q), np.stack([controller.damping_matrix(q) for q in Q]), delay)
-
-
-def _diagonal_lambda_max(M: np.ndarray, d: np.ndarray) -> float:
-    """max over the stack M (S, nv, nv) of lambda_max(M^-1 diag(d)), via the symmetric form."""
-    s = np.sqrt(d)
-    sym = s[:, None] * np.linalg.inv(M) * s[None, :]
-    return float(np.linalg.eigvalsh(sym)[:, -1].max())
 
 
 def _wrap(text: str, width: int | None) -> str:
@@ -444,17 +420,17 @@ def design_robust_pid(
     Q, region_name = design_configurations(robot, trajectory, duration, samples, seed)
     region = bounds if trajectory is None else inertia_bounds(robot, configurations=Q)
     stability_robot = robot if plant is None else plant
-    M = _mass_matrices(stability_robot, Q)
-    rule = 1.0 if delay else 2.0
+    M = mass_matrices(stability_robot, Q)
+    rule = stability_rule(delay)
     budget = rule / (margin * h)  # allowed lambda_max(M^-1 Kd)
     shape = region.effective
-    Kd_budget = shape * (budget / _diagonal_lambda_max(M, shape))
+    Kd_budget = shape * (budget / diagonal_lambda_max(M, shape))
     m, capped, gamma_arr = _nominal_and_gamma(bounds.middle, Kd_budget, kv_arr, m_hat, gamma, names, h, margin)
     ctrl = RobustPID(kp=kp_arr, kv=kv_arr, gamma=gamma_arr, m_hat=m)
     Kd = np.broadcast_to(ctrl.Kd, (nv,))
-    limit = rule / _diagonal_lambda_max(M, Kd)
+    limit = rule / diagonal_lambda_max(M, Kd)
     limit_ranges = (
-        limit if trajectory is None else rule / _diagonal_lambda_max(_mass_matrices(stability_robot, Q_ranges), Kd)
+        limit if trajectory is None else rule / diagonal_lambda_max(mass_matrices(stability_robot, Q_ranges), Kd)
     )
     tolerance = scalar(tolerance, "tolerance [rad]", positive=True)
     levels = [
