@@ -1,0 +1,685 @@
+"""Tune a controller by hand: sliders, and the run redrawn at each move (Jupyter, ipywidgets).
+
+``Tuner(robot, controller="robust-pid", **scenario options)`` holds a scenario of the spec
+grammar (:func:`pidrobust.io.scenario_spec.build_scenario`: the keys of the CLI and of sweep
+files) and re-runs it whenever a slider moves: the law's gains, the control period, the
+friction model and its level, a payload at the flange and a constant disturbance torque, for
+all joints together or one joint at a time. Each run redraws the tracking error and the torque
+per joint, the metrics table with the design's predicted worst error beside the simulated one
+(:func:`pidrobust.control.design.design_robust_pid`, robust PID only), the stability check
+(the largest stable control period against the chosen one) and a Meshcat view of the run.
+
+```python
+from pidrobust.viz.tuner import Tuner
+
+tuner = Tuner("paper")            # the paper's case 1 over 10 s; a notebook shows it as a widget
+result = tuner.set(gamma=0.02)    # what the sliders do, from code: returns the new Result
+tuner.result.metrics().max_abs_error, tuner.scenario.controller.gamma
+```
+
+What the tuner sets (``.set(**values)``, the sliders): the law's gains of
+:data:`pidrobust.control.gains.GAINS` (a number: every joint; a list: one per joint),
+``control_dt`` [s] (a multiple of ``dt``), ``friction`` (``"none"``, ``"static"`` or a model the
+arm's registry entry parameterizes, e.g. ``"dahl"`` on the paper arm), ``friction_level``
+(its Coulomb level per joint [N m]), ``payload_kg`` (a point mass at the flange [kg], plant
+only) and ``disturbance`` (a constant torque per joint [N m]). Any other spec key (``duration``,
+``dt``, ``noise``, ``torque_limit``, ...) is passed on as it is.
+
+CHOICES:
+- the figure is a matplotlib Agg figure drawn to PNG into an ``ipywidgets.Image``, not an
+  ipympl canvas: it shows in every frontend (JupyterLab, Notebook, Voila, VS Code) without a
+  front-end extension, the same bytes land in a saved notebook and on the documentation site,
+  and one PNG of a reused figure costs a fraction of a run;
+- slider moves are queued to one worker thread, which takes all the moves made while it ran
+  and runs the latest values once (coalescing); ``.set`` runs in the caller's thread;
+- an unstable setting (the control period at or above the stable one) and a diverged run are
+  shown with their reason while the last good run stays on screen and in :attr:`Tuner.result`;
+- the default horizon is 10 s (the spec grammar's is 20 s); the default disturbance is the
+  arm's registry entry's when it is a constant torque (the paper arm: Td = (-10, 20) N m, the
+  paper's case 1), else none.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+import threading
+import time
+
+import numpy as np
+
+from pidrobust.exceptions import (
+    DimensionError,
+    ParameterError,
+    PidRobustError,
+    SimulationDiverged,
+    UnstableSettingsError,
+)
+
+__all__ = ["Tuner"]
+
+#: The tuner's own settings (beyond the law's gains), in slider order.
+SETTINGS = ("control_dt", "friction", "friction_level", "payload_kg", "disturbance")
+#: Multiples of dt the control-period slider offers (roughly log-spaced).
+PERIOD_MULTIPLES = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60, 80, 100)
+#: Decades each side of a gain's starting value its log slider spans.
+GAIN_DECADES = 2.0
+#: Default horizon [s].
+DEFAULT_DURATION = 10.0
+#: Coulomb level of the "static" model on an arm whose URDF gives none: this fraction of each
+#: joint's effort limit (pidrobust.plant.friction.typical_friction's default).
+TYPICAL_COULOMB = 0.02
+ALL = "all joints"
+
+
+def _widgets():
+    try:
+        import ipywidgets
+    except ImportError:
+        raise ImportError(
+            "the tuner needs ipywidgets: pip install ipywidgets (or pip install 'pidrobust[notebooks]')"
+        ) from None
+    return ipywidgets
+
+
+def _text_numbers(values) -> str:
+    """Numbers as spec text that reads back exactly (repr of each float)."""
+    return ",".join(repr(float(x)) for x in np.atleast_1d(values))
+
+
+class Tuner:
+    """An interactive tuner of one scenario (see the module notes).
+
+    Args:
+        robot: an arm :func:`pidrobust.load_robot` takes (``"paper"``, ``"ur5"``, a URDF path) or
+            a :class:`~pidrobust.model.robot.Robot`.
+        controller: a name of :data:`pidrobust.control.laws.CONTROLLERS`.
+        view: draw a Meshcat view of each run (recorded, shown inline; no server).
+        dpi: resolution of the figure [dots per inch].
+        options: scenario spec keys (:mod:`pidrobust.io.scenario_spec`) and the tuner's settings
+            (``control_dt``, ``friction``, ``friction_level``, ``payload_kg``, ``disturbance``) and
+            gains as starting values. Gains not given are the arm's published ones (the paper
+            arm) or designed for the control period (:func:`pidrobust.control.design.design_robust_pid`).
+
+    Attributes:
+        result: the last good :class:`~pidrobust.sim.result.Result`; scenario: its Scenario.
+        design: the :class:`~pidrobust.control.design.RobustPIDDesign` of the last good run's gains
+            (None for other laws).
+        stable_period: the largest stable control period [s] of the current setting.
+        error: why the last setting did not give a run (an exception), or None.
+        runs: how many runs the tuner has made.
+        widget: the ipywidgets object to display (a Tuner that is a cell's value shows it).
+
+    Raises:
+        ParameterError: an invalid option (the message names it), or a starting setting that does
+            not run (unstable or diverged: nothing good to show).
+    """
+
+    def __init__(self, robot="paper", controller: str = "robust-pid", *, view: bool = True, dpi: int = 72, **options):
+        from pidrobust.control.gains import GAINS
+        from pidrobust.io.scenario_spec import build_scenario, check_spec, spec_robot
+
+        if controller not in GAINS:
+            raise ParameterError(f"unknown controller {controller!r}; valid names: {', '.join(GAINS)}")
+        self.controller_name = controller
+        self.gain_names: tuple[str, ...] = GAINS[controller]
+        self._dpi = int(dpi)
+        tuned = {k: options.pop(k) for k in SETTINGS if k in options}
+        base = {"robot": robot, "controller": controller, "duration": DEFAULT_DURATION, **options}
+        check_spec({k: v for k, v in base.items() if k not in SETTINGS})
+        self._base = base
+        self.robot = spec_robot(robot, base.get("lock_fingers", False))
+        nv = self.robot.nv
+        self.joint_names = tuple(self.robot.joint_names)
+        # the starting gains: the spec's (given, the arm's published ones, or designed for the period)
+        start = build_scenario({**base, "control_dt": tuned.get("control_dt")})
+        self.dt = float(start.dt)
+        self._values: dict = {}
+        for name in self.gain_names:
+            self._values[name] = np.broadcast_to(np.asarray(getattr(start.controller, name), dtype=float), (nv,)).copy()
+        entry = self.robot.entry
+        self.friction_models = ("none", "static", *sorted(set(entry.friction) - {"static"} if entry else ()))
+        self._values["control_dt"] = float(start.control_period or self.dt)
+        self._values["friction"] = "none"
+        self._values["friction_level"] = self._default_friction_level()
+        self._values["payload_kg"] = 0.0
+        self._values["disturbance"] = self._default_disturbance()
+        self.result = None
+        self.scenario = None
+        self.design = None
+        self.stable_period = math.nan
+        self.error: Exception | None = None
+        self.runs = 0
+        self.status = ""
+        self._run_lock = threading.RLock()
+        self._pending: dict = {}
+        self._pending_lock = threading.Lock()
+        self._wake = threading.Event()
+        self._idle = threading.Event()
+        self._idle.set()
+        self._worker: threading.Thread | None = None
+        self._syncing = False
+        self._figure = None
+        self._view = None
+        self._want_view = bool(view)
+        self._build_widget()
+        values = dict(tuned)
+        values.update({k: base.pop(k) for k in list(base) if k in self.gain_names})
+        try:
+            self.set(**values)
+        except (UnstableSettingsError, SimulationDiverged) as exc:
+            raise ParameterError(f"the starting setting does not run: {exc}") from None
+
+    # ------------------------------------------------------------------ settings
+    def _default_friction_level(self) -> np.ndarray:
+        entry = self.robot.entry
+        nv = self.robot.nv
+        for params in entry.friction.values() if entry else ():
+            if "coulomb" in params:
+                return np.broadcast_to(np.asarray(params["coulomb"], dtype=float), (nv,)).copy()
+        from pidrobust.io.spec_text import parse_friction
+
+        level = np.broadcast_to(parse_friction("static", self.robot).level(), (nv,)).astype(float)
+        if np.all(level > 0):
+            return level.copy()
+        effort = np.asarray(self.robot.effort_limit, dtype=float)
+        return np.where(effort > 0, TYPICAL_COULOMB * effort, 1.0)
+
+    def _default_disturbance(self) -> np.ndarray:
+        from pidrobust.io.spec_text import parse_spec
+
+        entry = self.robot.entry
+        nv = self.robot.nv
+        text = entry.disturbance if entry is not None else None
+        if text:
+            name, positional, keywords = parse_spec(text)
+            if name == "constant" and not keywords and len(positional) in (1, nv):
+                return np.broadcast_to(np.asarray(positional, dtype=float), (nv,)).copy()
+        return np.zeros(nv)
+
+    @property
+    def values(self) -> dict:
+        """The current settings: the gains and the tuner's settings (arrays of shape (nv,) per joint)."""
+        return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in self._values.items()}
+
+    def spec(self, values: dict | None = None) -> dict:
+        """The scenario spec of ``values`` (default: the current settings), for
+        :func:`~pidrobust.io.scenario_spec.build_scenario`."""
+        v = self._values if values is None else values
+        spec = {k: x for k, x in self._base.items()}
+        for name in self.gain_names:
+            spec[name] = np.asarray(v[name], dtype=float).tolist()
+        period = float(v["control_dt"])
+        spec["control_dt"] = None if period == self.dt else period
+        model = v["friction"]
+        spec["friction"] = "none" if model == "none" else f"{model}:coulomb={_text_numbers(v['friction_level'])}"
+        td = np.asarray(v["disturbance"], dtype=float)
+        spec["disturbance"] = f"constant:{_text_numbers(td)}" if np.any(td != 0) else None
+        spec["payload_kg"] = float(v["payload_kg"]) or None
+        return spec
+
+    def _merged(self, values: dict) -> dict:
+        """The current settings with ``values`` applied (checked; nothing is changed here)."""
+        from pidrobust._checks import per_joint
+
+        nv = self.robot.nv
+        new = self.values
+        for key, value in values.items():
+            if key in self.gain_names or key in ("friction_level", "disturbance"):
+                what = f"{key} [N m]" if key in ("friction_level", "disturbance") else key
+                arr = per_joint(value, what, positive=key != "disturbance")
+                if arr.shape not in ((), (1,), (nv,)):
+                    raise DimensionError(f"{what} takes one value or one per joint ({nv}), got shape {arr.shape}")
+                new[key] = np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (nv,)).astype(float).copy()
+            elif key == "control_dt":
+                period = float(value)
+                ratio = round(period / self.dt)
+                if not (math.isfinite(period) and ratio >= 1 and abs(ratio * self.dt - period) <= 1e-9 * period):
+                    raise ParameterError(
+                        f"control_dt must be a multiple of dt = {self.dt:g} s, got {value!r} (e.g. {max(ratio, 1) * self.dt:g})"
+                    )
+                new[key] = ratio * self.dt
+            elif key == "friction":
+                if value not in self.friction_models:
+                    raise ParameterError(
+                        f"unknown friction {value!r} for {self.robot.name!r}; valid names: {', '.join(self.friction_models)}"
+                    )
+                new[key] = value
+            elif key == "payload_kg":
+                mass = float(value)
+                if not (math.isfinite(mass) and mass >= 0):
+                    raise ParameterError(f"payload_kg must be a mass >= 0 [kg], got {value!r}")
+                new[key] = mass
+            else:
+                raise ParameterError(
+                    f"the tuner sets {', '.join((*self.gain_names, *SETTINGS))}; got {key!r} "
+                    "(other scenario keys go to Tuner(...))"
+                )
+        return new
+
+    # ------------------------------------------------------------------ running
+    def set(self, **values):
+        """Apply ``values`` (see the module notes), re-run, redraw; returns the new Result.
+
+        A number sets every joint, a list one value per joint. Runs in the calling thread (slider
+        moves waiting for the worker are applied first).
+
+        Raises:
+            ParameterError: an invalid value (nothing is changed).
+            UnstableSettingsError / SimulationDiverged: the setting is kept (the sliders show it)
+                and its reason shown, while :attr:`result` stays the last good run.
+        """
+        with self._run_lock:
+            with self._pending_lock:
+                pending, self._pending = self._pending, {}
+            merged = self._merged({**pending, **values})
+            self._apply(merged)
+            if self.error is not None:
+                raise self.error
+            return self.result
+
+    def _apply(self, values: dict) -> None:
+        """Build, check stability, run and redraw ``values`` (caller holds the run lock)."""
+        from pidrobust.io.scenario_spec import build_scenario
+        from pidrobust.sim.simulate import simulate, stability_limit
+
+        start = time.perf_counter()
+        self._values = values
+        self._sync_sliders()
+        try:
+            scenario = build_scenario(self.spec(values))
+        except PidRobustError as exc:
+            self._fail(exc)
+            return
+        period = float(scenario.control_period or scenario.dt)
+        self.stable_period = stability_limit(
+            scenario.plant, scenario.controller, scenario.trajectory, scenario.duration, scenario.delay
+        )
+        try:
+            result = simulate(scenario)
+        except (UnstableSettingsError, SimulationDiverged) as exc:
+            self._fail(exc, period)
+            return
+        self.runs += 1
+        self.error = None
+        self.scenario, self.result = scenario, result
+        self.design = self._design(scenario, values, period)
+        self._seconds = time.perf_counter() - start
+        self._redraw(period)
+
+    def _design(self, scenario, values: dict, period: float):
+        if self.controller_name != "robust-pid":
+            return None
+        from pidrobust.control.design import design_robust_pid
+        from pidrobust.sim.simulate import parse_torque_limit
+
+        nv = self.robot.nv
+        limit = parse_torque_limit(
+            scenario.torque_limit, nv, scenario.plant.effort_limit, no_effort_limit_is_unlimited=True
+        )
+        try:
+            return design_robust_pid(
+                self.robot,
+                period,
+                kp=values["kp"],
+                kv=values["kv"],
+                gamma=values["gamma"],
+                m_hat=values["m_hat"],
+                delay=scenario.delay,
+                trajectory=scenario.trajectory,
+                duration=scenario.duration,
+                friction_level=np.broadcast_to(scenario.friction.level(), (nv,)),
+                disturbance_level=np.broadcast_to(np.asarray(scenario.disturbance.bound(), dtype=float), (nv,)),
+                torque_limit=None if limit is None or not np.all(np.isfinite(limit)) else limit,
+            )
+        except PidRobustError:
+            return None
+
+    def _fail(self, exc: Exception, period: float | None = None) -> None:
+        self.error = exc
+        kind = {UnstableSettingsError: "unstable", SimulationDiverged: "diverged"}.get(type(exc), "refused")
+        kept = " The last good run stays on screen." if self.result is not None else ""
+        self.status = f"{kind}: {exc}{kept}"
+        if self._status is not None:
+            self._status.value = (
+                f'<div style="color: #b00020"><b>{html.escape(kind)}</b>: {html.escape(str(exc))}{kept}</div>'
+                + self._stability_html(period)
+            )
+
+    # ------------------------------------------------------------------ drawing
+    def _stability_html(self, period: float | None) -> str:
+        if period is None or not math.isfinite(self.stable_period):
+            return ""
+        ok = period < self.stable_period
+        verdict = "stable" if ok else "UNSTABLE"
+        return (
+            f"<div>stability: control period {period * 1e3:.4g} ms, largest stable period "
+            f"{self.stable_period * 1e3:.4g} ms: <b>{verdict}</b> (x{self.stable_period / period:.3g})</div>"
+        )
+
+    def metrics_html(self) -> str:
+        """The metrics table of the last good run, with the design's predicted worst error (HTML)."""
+        if self.result is None:
+            return ""
+        m = self.result.metrics()
+        predicted = None if self.design is None else self.design.predicted_error
+        rows = []
+        head = (
+            "joint",
+            "max |e| [rad]",
+            "predicted max |e| [rad]",
+            "rms e [rad]",
+            "peak |tau| [N m]",
+            "rms tau [N m]",
+            "saturated",
+        )
+        for j, name in enumerate(self.result.joint_names):
+            cells = (
+                html.escape(name),
+                f"{m.max_abs_error[j]:.3g}",
+                "-" if predicted is None else f"{predicted[j]:.3g}",
+                f"{m.rms_error[j]:.3g}",
+                f"{m.peak_torque[j]:.4g}",
+                f"{m.rms_torque[j]:.4g}",
+                f"{m.saturated_fraction[j]:.1%}",
+            )
+            bold = ' style="font-weight: bold"' if self._joint() == j else ""
+            rows.append(f"<tr{bold}>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+        th = "".join(f"<th>{h}</th>" for h in head)
+        return (
+            '<table class="pidrobust-metrics" style="border-collapse: collapse; font-size: small">'
+            f"<thead><tr>{th}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+        )
+
+    def _status_html(self, period: float) -> str:
+        v = self._values
+        gains = ", ".join(f"{k} = {_short(v[k])}" for k in self.gain_names)
+        return (
+            f"<div><b>run {self.runs}</b> ({self._seconds:.2f} s): {html.escape(gains)}</div>"
+            + self._stability_html(period)
+        )
+
+    @property
+    def figure(self):
+        """The matplotlib Figure of the last good run: tracking error and torque per joint."""
+        if self._figure is None:
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+            from matplotlib.figure import Figure
+
+            fig = Figure(figsize=(7.0, 4.6))
+            FigureCanvasAgg(fig)
+            axes = fig.subplots(2, 1, sharex=True)
+            nv = self.robot.nv
+            empty = np.zeros(0)
+            self._lines = [[ax.plot(empty, empty, lw=1.2, label=n)[0] for n in self.joint_names] for ax in axes]
+            axes[0].set_ylabel("e = q_ref - q [rad]")
+            axes[1].set_ylabel("tau [N m]")
+            axes[1].set_xlabel("t [s]")
+            for ax in axes:
+                ax.grid(True, alpha=0.3)
+            axes[0].legend(loc="upper right", fontsize="x-small", ncol=min(nv, 4))
+            fig.subplots_adjust(left=0.12, right=0.98, top=0.93, bottom=0.1, hspace=0.12)
+            self._axes = axes
+            self._figure = fig
+        return self._figure
+
+    def _draw_figure(self) -> bytes:
+        fig, r = self.figure, self.result
+        selected = self._joint()
+        for j in range(r.nv):
+            width = 2.0 if selected == j else (1.2 if selected is None else 0.6)
+            for lines, data in ((self._lines[0], r.error), (self._lines[1], r.tau)):
+                lines[j].set_data(r.t, data[:, j])
+                lines[j].set_linewidth(width)
+        for ax in self._axes:
+            ax.relim()
+            ax.autoscale_view()
+        m = r.metrics()
+        self._axes[0].set_title(
+            f"{self.robot.name}, {self.controller_name}: max |e| = {m.max_abs_error.max():.3g} rad", fontsize="medium"
+        )
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="png", dpi=self._dpi)
+        return buffer.getvalue()
+
+    @property
+    def view(self):
+        """The recorded :class:`~pidrobust.viz.meshcat.MeshcatView` of the last good run (None without view)."""
+        if self._view is None and self._want_view:
+            from pidrobust.viz.meshcat import MeshcatView
+
+            self._view = MeshcatView(self.robot, height=360)
+        return self._view
+
+    def _view_html(self) -> str:
+        view = self.view
+        if view is None or self.result is None:
+            return ""
+        view.animate(self.result, fps=15.0)
+        return view.snapshot()._repr_html_()
+
+    def _redraw(self, period: float) -> None:
+        self.status = f"run {self.runs}: ok"
+        self._png = self._draw_figure()
+        self._image.value = self._png
+        self._metrics.value = self.metrics_html()
+        self._status.value = self._status_html(period)
+        if self._want_view:
+            self._meshcat.value = self._view_html()
+
+    # ------------------------------------------------------------------ widgets
+    def _joint(self) -> int | None:
+        choice = self._joint_choice.value if self._joint_choice is not None else ALL
+        return None if choice == ALL else self.joint_names.index(choice)
+
+    def _build_widget(self) -> None:
+        w = _widgets()
+        self._joint_choice = w.Dropdown(options=(ALL, *self.joint_names), value=ALL, description="joints")
+        self._sliders: dict = {}
+        style = {"description_width": "7em"}
+        layout = w.Layout(width="26em")
+        for name in self.gain_names:
+            value = float(self._values[name][0])
+            center = math.log10(value)
+            self._sliders[name] = w.FloatLogSlider(
+                value=value,
+                base=10,
+                min=center - GAIN_DECADES,
+                max=center + GAIN_DECADES,
+                step=0.01,
+                description=_LABELS.get(name, name),
+                readout_format=".4g",
+                continuous_update=False,
+                style=style,
+                layout=layout,
+            )
+        periods = [(f"{k * self.dt * 1e3:g} ms", k * self.dt) for k in PERIOD_MULTIPLES]
+        if not any(abs(p - self._values["control_dt"]) < 1e-15 for _, p in periods):
+            periods = sorted(
+                {*periods, (f"{self._values['control_dt'] * 1e3:g} ms", self._values["control_dt"])}, key=lambda x: x[1]
+            )
+        self._sliders["control_dt"] = w.SelectionSlider(
+            options=periods,
+            value=min(periods, key=lambda x: abs(x[1] - self._values["control_dt"]))[1],
+            description="control period",
+            continuous_update=False,
+            style=style,
+            layout=layout,
+        )
+        self._sliders["friction"] = w.Dropdown(
+            options=self.friction_models, value="none", description="friction", style=style, layout=layout
+        )
+        level = float(self._values["friction_level"][0])
+        self._sliders["friction_level"] = w.FloatLogSlider(
+            value=level,
+            base=10,
+            min=math.log10(level) - 2,
+            max=math.log10(level) + 1,
+            step=0.01,
+            description="Coulomb [N m]",
+            readout_format=".3g",
+            continuous_update=False,
+            style=style,
+            layout=layout,
+        )
+        mass = _total_mass(self.robot)
+        self._sliders["payload_kg"] = w.FloatSlider(
+            value=0.0,
+            min=0.0,
+            max=float(max(1.0, round(0.5 * mass, 1))),
+            step=0.01,
+            description="payload [kg]",
+            readout_format=".3g",
+            continuous_update=False,
+            style=style,
+            layout=layout,
+        )
+        td = self._values["disturbance"]
+        effort = np.asarray(self.robot.effort_limit, dtype=float)
+        reach = float(max(2 * np.abs(td).max(), 0.1 * (effort[effort > 0].max() if np.any(effort > 0) else 10.0), 1.0))
+        self._sliders["disturbance"] = w.FloatSlider(
+            value=float(td[0]),
+            min=-reach,
+            max=reach,
+            step=reach / 200,
+            description="Td [N m]",
+            readout_format=".3g",
+            continuous_update=False,
+            style=style,
+            layout=layout,
+        )
+        for name, slider in self._sliders.items():
+            slider.observe(lambda change, name=name: self._moved(name, change["new"]), names="value")
+        self._joint_choice.observe(lambda change: self._joint_changed(), names="value")
+        self._status = w.HTML()
+        self._metrics = w.HTML()
+        self._image = w.Image(format="png", layout=w.Layout(width="100%", max_width="640px"))
+        self._meshcat = w.HTML(layout=w.Layout(width="100%"))
+        controls = w.VBox([self._joint_choice, *self._sliders.values()])
+        panel = w.VBox([self._status, self._metrics])
+        self.widget = w.VBox(
+            [
+                w.HTML(f"<b>pidrobust tuner</b>: {html.escape(self.robot.name)}, {html.escape(self.controller_name)}"),
+                w.HBox([controls, panel]),
+                w.HBox([self._image, self._meshcat], layout=w.Layout(align_items="flex-start")),
+            ]
+        )
+
+    @property
+    def sliders(self) -> dict:
+        """The setting name -> its widget (moving one re-runs, as the user's hand does)."""
+        return dict(self._sliders)
+
+    def _shown(self, name: str):
+        """What the slider of ``name`` shows for the selected joint (or joint 1 for all joints)."""
+        value = self._values[name]
+        if isinstance(value, np.ndarray):
+            j = self._joint()
+            return float(value[0 if j is None else j])
+        return value
+
+    def _sync_sliders(self) -> None:
+        """Show the current settings on the sliders without triggering runs."""
+        self._syncing = True
+        try:
+            for name, slider in self._sliders.items():
+                value = self._shown(name)
+                if hasattr(slider, "base"):  # a log slider: widen its range to hold the value
+                    exponent = math.log10(value)
+                    slider.min, slider.max = min(slider.min, exponent), max(slider.max, exponent)
+                elif name in ("payload_kg", "disturbance"):
+                    slider.min, slider.max = min(slider.min, value), max(slider.max, value)
+                if name == "control_dt":
+                    value = min(slider.options, key=lambda x: abs(x[1] - value))[1]
+                if slider.value != value:
+                    slider.value = value
+            self._sliders["friction_level"].disabled = self._values["friction"] == "none"
+        finally:
+            self._syncing = False
+
+    def _joint_changed(self) -> None:
+        self._sync_sliders()
+        if self.result is not None:
+            with self._run_lock:
+                self._image.value = self._draw_figure()
+                self._metrics.value = self.metrics_html()
+
+    def _moved(self, name: str, value) -> None:
+        """A slider moved: queue the value for the worker (coalesced with other moves)."""
+        if self._syncing:
+            return
+        j = self._joint()
+        if isinstance(self._values.get(name), np.ndarray) and j is not None:
+            with self._pending_lock:
+                base = self._pending.get(name, self._values[name])
+            arr = np.array(base, dtype=float)
+            arr[j] = float(value)
+            value = arr
+        with self._pending_lock:
+            self._pending[name] = value
+            self._idle.clear()
+        self._wake.set()
+        if self._worker is None or not self._worker.is_alive():
+            self._worker = threading.Thread(target=self._work, name="pidrobust-tuner", daemon=True)
+            self._worker.start()
+
+    def _work(self) -> None:
+        while True:
+            self._wake.wait()
+            with self._run_lock:
+                with self._pending_lock:
+                    self._wake.clear()
+                    pending, self._pending = self._pending, {}
+                if pending:
+                    try:
+                        self._apply(self._merged(pending))
+                    except Exception as exc:  # noqa: BLE001 - shown in the widget, never lost in a thread
+                        self._fail(exc)
+                with self._pending_lock:
+                    if not self._pending:
+                        self._idle.set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Wait until the slider moves queued so far have run; False on timeout."""
+        return self._idle.wait(timeout)
+
+    # ------------------------------------------------------------------ display
+    def static_html(self) -> str:
+        """The tuner's current state as static HTML: status, metrics table, the figure (PNG) and
+        the Meshcat view (what a saved notebook or the documentation site shows)."""
+        parts = [self._status.value, self._metrics.value]
+        if self.result is not None:
+            png = base64.b64encode(self._png).decode("ascii")
+            parts.append(
+                f'<img src="data:image/png;base64,{png}" alt="tracking error and torque" style="max-width: 640px">'
+            )
+        parts.append(self._meshcat.value)
+        return '<div class="pidrobust-tuner">' + "".join(parts) + "</div>"
+
+    def _repr_mimebundle_(self, include=None, exclude=None):
+        bundle = self.widget._repr_mimebundle_(include=include, exclude=exclude) or {}
+        bundle = dict(bundle)
+        bundle["text/html"] = self.static_html()
+        if self.result is not None:
+            bundle["image/png"] = base64.b64encode(self._png).decode("ascii")
+        bundle["text/plain"] = repr(self)
+        return bundle
+
+    def __repr__(self) -> str:
+        return f"Tuner({self.robot.name!r}, {self.controller_name!r}, runs={self.runs}, {self.status or 'not run'})"
+
+
+_LABELS = {"gamma": "gamma", "m_hat": "m_hat [kg m^2]", "kp": "kp [1/s^2]", "kv": "kv [1/s]"}
+
+
+def _short(values) -> str:
+    arr = np.atleast_1d(np.asarray(values, dtype=float))
+    if np.all(arr == arr[0]):
+        return f"{arr[0]:.4g}"
+    return "(" + ", ".join(f"{x:.3g}" for x in arr) + ")"
+
+
+def _total_mass(robot) -> float:
+    return float(sum(inertia.mass for inertia in robot.model.inertias))

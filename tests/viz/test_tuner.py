@@ -1,0 +1,161 @@
+"""The interactive tuner (pidrobust.viz.tuner): runs equal simulate(), sliders, coalescing, failures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pidrobust.exceptions import DimensionError, ParameterError, SimulationDiverged, UnstableSettingsError
+from pidrobust.io.scenario_spec import build_scenario
+from pidrobust.sim.simulate import simulate
+
+pytest.importorskip("ipywidgets", reason="the tuner needs ipywidgets (pip install ipywidgets)")
+
+from pidrobust.viz.tuner import Tuner  # noqa: E402
+
+SHORT = {"duration": 2.0}
+
+
+def _same_metrics(a, b) -> bool:
+    ma, mb = a.metrics(), b.metrics()
+    return all(np.array_equal(getattr(ma, k), getattr(mb, k)) for k in vars(ma))
+
+
+@pytest.fixture(scope="module")
+def paper_tuner():
+    return Tuner("paper", **SHORT)
+
+
+def test_set_equals_simulate_of_the_same_scenario():
+    """Tuner("paper").set(gamma=0.02).metrics() equals simulate() of the paper's case 1 spec with that gamma."""
+    tuner = Tuner("paper", view=False)
+    result = tuner.set(gamma=0.02)
+    spec = {"robot": "paper", "gamma": 0.02, "disturbance": "constant:-10,20", "duration": 10.0}
+    assert _same_metrics(result, simulate(build_scenario(spec)))
+    assert tuner.result is result and np.all(tuner.scenario.controller.gamma == 0.02)
+    assert result.t[-1] == pytest.approx(10.0, abs=0.02)
+
+
+def test_every_setting_reaches_the_scenario(paper_tuner):
+    """Period, friction, its level, payload and disturbance land in the run, per joint where given."""
+    result = paper_tuner.set(
+        control_dt=2e-4, friction="dahl", friction_level=[4.0, 0.5], payload_kg=0.3, disturbance=[-5.0, 8.0]
+    )
+    s = paper_tuner.scenario
+    assert s.control_period == pytest.approx(2e-4)
+    assert type(s.friction).__name__ == "Dahl" and np.allclose(s.friction.coulomb, [4.0, 0.5])
+    assert np.allclose(s.disturbance.value, [-5.0, 8.0])
+    mass = lambda robot: sum(inertia.mass for inertia in robot.model.inertias)  # noqa: E731
+    assert mass(s.plant) == pytest.approx(mass(build_scenario({"robot": "paper"}).plant) + 0.3)
+    assert _same_metrics(result, simulate(build_scenario(paper_tuner.spec())))
+    paper_tuner.set(control_dt=1e-4, friction="none", payload_kg=0.0, disturbance=[-10.0, 20.0])
+
+
+def test_a_list_sets_one_joint_and_a_number_all(paper_tuner):
+    """gamma=[a, b] is per joint; gamma=x sets every joint."""
+    paper_tuner.set(gamma=[0.02, 0.05])
+    assert paper_tuner.scenario.controller.gamma.tolist() == [0.02, 0.05]
+    paper_tuner.set(gamma=0.03)
+    assert np.all(paper_tuner.values["gamma"] == 0.03)
+
+
+def test_unstable_setting_shows_the_reason_and_keeps_the_last_good_run(paper_tuner):
+    """A period above the stable one raises, is shown (stable period against the chosen one) and keeps the run."""
+    good = paper_tuner.set(gamma=0.0275, control_dt=1e-4)
+    with pytest.raises(UnstableSettingsError):
+        paper_tuner.set(control_dt=1e-3)
+    assert paper_tuner.result is good
+    status = paper_tuner.widget.children[1].children[1].children[0].value
+    assert "unstable" in status and "largest stable period 0.6" in status and "control period 1 ms" in status
+    assert paper_tuner.stable_period == pytest.approx(6.7e-4, rel=0.02)
+    assert paper_tuner.values["control_dt"] == pytest.approx(1e-3)  # the setting stays on the sliders
+    again = paper_tuner.set(control_dt=1e-4)
+    assert paper_tuner.error is None and again is not good
+
+
+def test_diverged_run_keeps_the_last_good_run():
+    """A run that diverges (stability check off) shows SimulationDiverged and keeps the last good run."""
+    tuner = Tuner("paper", duration=1.0, stability_check=False, view=False)
+    good = tuner.result
+    with pytest.raises(SimulationDiverged):
+        tuner.set(control_dt=2e-3)
+    assert tuner.result is good and "diverged" in tuner.status
+
+
+def test_invalid_values_are_refused_and_change_nothing(paper_tuner):
+    """Bad values raise ParameterError / DimensionError naming the setting; the settings stay."""
+    before = paper_tuner.values
+    for values, error in (
+        ({"gamma": -1.0}, ParameterError),
+        ({"gamma": [0.1, 0.2, 0.3]}, DimensionError),
+        ({"control_dt": 1.5e-4}, ParameterError),
+        ({"friction": "lugre"}, ParameterError),
+        ({"payload_kg": -1}, ParameterError),
+        ({"Kp": 1.0}, ParameterError),
+    ):
+        with pytest.raises(error):
+            paper_tuner.set(**values)
+    after = paper_tuner.values
+    assert all(np.array_equal(before[k], after[k]) for k in before)
+
+
+def test_slider_moves_during_a_run_coalesce_to_the_latest(paper_tuner):
+    """Moves made while a run holds the tuner give one run, with the last value."""
+    runs = paper_tuner.runs
+    slider = paper_tuner.sliders["gamma"]
+    with paper_tuner._run_lock:  # a run in progress
+        for value in (0.021, 0.022, 0.023, 0.024):
+            slider.value = value
+    assert paper_tuner.wait(60)
+    assert paper_tuner.runs == runs + 1
+    assert np.allclose(paper_tuner.scenario.controller.gamma, 0.024, rtol=1e-9)
+
+
+def test_per_joint_mode_moves_one_joint(paper_tuner):
+    """With a joint selected, its slider changes that joint's gain only."""
+    paper_tuner.set(kv=20.0)
+    paper_tuner._joint_choice.value = paper_tuner.joint_names[1]
+    try:
+        paper_tuner.sliders["kv"].value = 25.0
+        assert paper_tuner.wait(60)
+        assert paper_tuner.scenario.controller.kv.tolist() == pytest.approx([20.0, 25.0])
+    finally:
+        paper_tuner._joint_choice.value = "all joints"
+
+
+def test_redraw_changes_plot_metrics_and_view(paper_tuner):
+    """A new setting redraws the PNG, the metrics table (with the design's predicted error) and the view."""
+    paper_tuner.set(gamma=0.0275)
+    png, table, view = paper_tuner._image.value, paper_tuner._metrics.value, paper_tuner._meshcat.value
+    paper_tuner.set(gamma=0.1)
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and paper_tuner._image.value != png
+    assert paper_tuner._metrics.value != table and "predicted max |e|" in table
+    predicted = paper_tuner.design.predicted_error
+    assert predicted.shape == (2,) and np.all(predicted > 0)
+    assert f"{predicted[0]:.3g}" in paper_tuner._metrics.value
+    assert "MeshCat.Viewer" in view and paper_tuner._meshcat.value != view
+
+
+def test_static_html_and_mimebundle(paper_tuner):
+    """Shown in a notebook: the widget view, plus static HTML with the PNG figure and the Meshcat view."""
+    bundle = paper_tuner._repr_mimebundle_()
+    assert "application/vnd.jupyter.widget-view+json" in bundle
+    assert "data:image/png;base64," in bundle["text/html"] and "<iframe srcdoc=" in bundle["text/html"]
+    assert "pidrobust-metrics" in bundle["text/html"]
+
+
+def test_ur5_gains_are_designed_and_tuned():
+    """On UR5 the starting gains are designed for the period; the predicted error sits beside the run."""
+    tuner = Tuner("ur5", duration=1.0, dt=5e-4, view=False)
+    design = build_scenario({"robot": "ur5", "duration": 1.0, "dt": 5e-4}, with_design=True)[1]
+    assert np.allclose(tuner.values["gamma"], design.gamma)
+    result = tuner.set(gamma=1.2 * design.gamma)
+    assert result.nv == 6 and tuner.design.predicted_error.shape == (6,)
+    assert _same_metrics(result, simulate(build_scenario(tuner.spec())))
+
+
+def test_pid_law_has_its_gains_and_no_design():
+    """Another law: its own gains as sliders, no predicted error."""
+    tuner = Tuner("paper", "pid", duration=1.0, view=False)
+    assert set(tuner.sliders) >= {"Kp", "Ki", "Kd"} and tuner.design is None
+    assert "<td>-</td>" in tuner.metrics_html()
