@@ -16,6 +16,10 @@ is a median over ``--repeat`` repetitions:
 - ``reproduce_seconds``: wall time of the whole ``pidrobust reproduce`` command (a subprocess, the
   numba cache warm); ``reproduce_cold_seconds``: the same with an empty numba cache (a fresh
   ``NUMBA_CACHE_DIR``), i.e. the first run after ``pip install .``.
+- ``tuner_update_ratio``: one update of the interactive tuner (``Tuner("paper").set(gamma=...)``:
+  the paper's case 1 over 10 s at dt = 1e-4 s, building the scenario, the stability check, the
+  run, the design's predicted error, the figure's PNG and the Meshcat view) over ``simulate()`` of
+  the same scenario.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ TARGETS = {
     "batch_ct_panda_rate": (">=", 0.25e6),
     "reproduce_seconds": ("<=", 8.0),
     "reproduce_cold_seconds": ("<=", 20.0),
+    "tuner_update_ratio": ("<=", 2.0),
 }
 
 
@@ -124,6 +129,25 @@ def reproduce_command_seconds(cold: bool, quick: bool) -> float:
         return time.perf_counter() - start
 
 
+def tuner_update_ratio(repeat: int) -> tuple[float, float, float]:
+    """(ratio, update [s], simulate [s]): medians of interleaved tuner updates and simulate() runs
+    of the scenario each update built (the paper's case 1, 10 s, dt 1e-4 s)."""
+    from pidrobust.viz.tuner import Tuner
+
+    tuner = Tuner("paper", duration=10.0, dt=1e-4)  # the widget's view and figure included
+    updates, runs = [], []
+    for i in range(max(3, repeat)):
+        start = time.perf_counter()
+        tuner.set(gamma=paper.GAMMA * (1.0 + 0.01 * (i % 2)))
+        updates.append(time.perf_counter() - start)
+        scenario = tuner.scenario
+        start = time.perf_counter()
+        simulate(scenario)
+        runs.append(time.perf_counter() - start)
+    update, run = statistics.median(updates), statistics.median(runs)
+    return update / run, update, run
+
+
 def per_step(run, steps: int) -> float:
     start = time.perf_counter()
     run()
@@ -157,6 +181,7 @@ def measure(repeat: int, quick: bool) -> dict:
         rates["paper"].append(n * batch_steps / (per_step(lambda: simulate_batch(paper_batch), 1)))
         rates["panda"].append(n * batch_steps / (per_step(lambda: simulate_batch(panda_batch), 1)))
         rates["ct"].append(n * batch_steps / (per_step(lambda: simulate_batch(ct_batch), 1)))
+    tuner_ratio, tuner_update, tuner_simulate = tuner_update_ratio(repeat)
     reproduce_cold_seconds = reproduce_command_seconds(True, quick)
     reproduce_seconds = statistics.median(reproduce_command_seconds(False, quick) for _ in range(3))
     return {
@@ -167,6 +192,8 @@ def measure(repeat: int, quick: bool) -> dict:
         "batch_ct_panda_rate": statistics.median(rates["ct"]),
         "reproduce_seconds": reproduce_seconds,
         "reproduce_cold_seconds": reproduce_cold_seconds,
+        "tuner_update_ratio": tuner_ratio,
+        "tuner_seconds": {"update": tuner_update, "simulate": tuner_simulate},
         "baseline_us": {"aba_double_pendulum": med["aba2"] * 1e6, "aba_panda": med["aba7"] * 1e6},
         "step_us": {"paper": med["paper"] * 1e6, "panda": med["panda"] * 1e6},
         "scenarios_per_batch": n,
