@@ -478,8 +478,8 @@ class Tuner:
         w = _widgets()
         self._joint_choice = w.Dropdown(options=(ALL, *self.joint_names), value=ALL, description="joints")
         self._sliders: dict = {}
-        style = {"description_width": "7em"}
-        layout = w.Layout(width="26em")
+        style = {"description_width": "9.5em"}
+        layout = w.Layout(width="30em")
         for name in self.gain_names:
             value = float(self._values[name][0])
             center = math.log10(value)
