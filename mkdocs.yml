@@ -31,14 +31,21 @@ nav:
       - Meshcat view: notebooks/02_meshcat_view.ipynb
       - Other arms: notebooks/03_other_arms.ipynb
       - Tuning and robustness: notebooks/04_tuning_and_robustness.ipynb
+      - Tuning by hand (interactive): notebooks/05_interactive_tuning.ipynb
 
 hooks:
   - docs/hooks/cli_reference.py
+  - docs/hooks/notebook_outputs.py
 
 plugins:
   - search
+  # every notebook is executed when the site is built, so its pages show the figures, the tables
+  # and the recorded Meshcat views (self-contained iframes that play in the page)
   - mkdocs-jupyter:
-      execute: false
+      execute: true
+      allow_errors: false
+      kernel_name: python3
+      cache: false  # its cache key ignores the source code: a stale figure would be a wrong one
       include: ["*.ipynb"]
   - mkdocstrings:
       default_handler: python

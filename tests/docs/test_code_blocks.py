@@ -48,8 +48,8 @@ SKIP: list[tuple[str, str]] = [
     (r"^python -m pytest\b", "the test suite itself"),
     (r"^python benchmarks/bench\.py\b", "minutes of interleaved timing; its figures are in the README's Speed table"),
     (r"^pidrobust view\b(?!.*--html)", "serves the viewer until Ctrl-C (the --html lines run)"),
-    (r"^mkdocs serve\b", "serves the site until Ctrl-C (mkdocs build --strict runs in .ci/run)"),
-    (r"^mkdocs build\b", "CI (.ci/run) builds the site with mkdocs build --strict"),
+    (r"^mkdocs serve\b", "serves the site until Ctrl-C (tests/docs/test_site.py builds it with --strict)"),
+    (r"^mkdocs build\b", "tests/docs/test_site.py builds the site with mkdocs build --strict and checks its pages"),
     (r"^git clone\b", "needs the network"),
     (r"^cd\b", "the scratch directory stands for the clone"),
 ]

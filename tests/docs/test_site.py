@@ -55,3 +55,77 @@ def test_nav_lists_every_page_and_every_notebook():
     for page in DOCS.glob("*.md"):
         for image in re.findall(r"!\[[^\]]*\]\(([^)]+)\)", page.read_text()):
             assert (DOCS / image).is_file(), (page.name, image)
+
+
+# ---------------------------------------------------------------------- the built site
+#: Sphinx roles that mkdocstrings would print raw
+SPHINX_ROLES = re.compile(r":(meth|func|data|class|mod|attr|exc|obj):(`|<code>)")
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The site built as CI builds it (``mkdocs build --strict``, every notebook executed)."""
+    import subprocess
+    import sys
+
+    pytest.importorskip("mkdocs_jupyter", reason="the docs tools are not installed (pip install '.[test]')")
+    pytest.importorskip("mkdocstrings", reason="the docs tools are not installed (pip install '.[test]')")
+    out = tmp_path_factory.mktemp("site")
+    env = {**__import__("os").environ, "NO_MKDOCS_2_WARNING": "1"}
+    run = subprocess.run(
+        [sys.executable, "-m", "mkdocs", "build", "--strict", "--quiet", "--site-dir", str(out)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 0, run.stderr[-4000:]
+    return out
+
+
+def _notebook_pages(site):
+    return {p.stem: site / "notebooks" / p.stem / "index.html" for p in sorted((ROOT / "notebooks").glob("*.ipynb"))}
+
+
+def _recorded_commands(page: str) -> list[bytes]:
+    """The Meshcat commands of the first recorded view (an iframe srcdoc) of a page."""
+    import base64
+    import html
+
+    start = page.index('<iframe srcdoc="') + len('<iframe srcdoc="')
+    srcdoc = html.unescape(page[start : page.index('"', start)])
+    commands = re.search(r"var commands = (\[.*?\]);", srcdoc, re.S).group(1)
+    return [base64.b64decode(c) for c in re.findall(r'"([A-Za-z0-9+/=]+)"', commands)]
+
+
+def test_site_notebook_pages_show_their_outputs(site):
+    """Every notebook page carries its executed outputs: PNG figures, and no widget placeholder."""
+    for name, path in _notebook_pages(site).items():
+        page = path.read_text(encoding="utf-8")
+        assert page.count("data:image/png;base64,") >= 1, f"{name}: no figure"
+        assert "application/vnd.jupyter.widget-view+json" not in page, f"{name}: a widget view needing a CDN"
+        assert "Traceback (most recent call last)" not in page and 'class="ansi-red-fg"' not in page, name
+
+
+def test_site_meshcat_views_are_recorded_and_playable(site):
+    """The Meshcat notebooks' pages hold self-contained views whose scene includes an animation."""
+    pages = _notebook_pages(site)
+    for name, views in (("02_meshcat_view", 3), ("05_interactive_tuning", 3)):
+        page = pages[name].read_text(encoding="utf-8")
+        assert page.count("<iframe srcdoc=") >= views, name
+        assert "MeshCat.Viewer" in page, name
+        assert any(b"set_animation" in c for c in _recorded_commands(page)), f"{name}: the view does not animate"
+
+
+def test_site_tuner_page_shows_metrics_and_stability(site):
+    """The tuner's page shows its metrics table (simulated beside predicted) and the stability check."""
+    page = _notebook_pages(site)["05_interactive_tuning"].read_text(encoding="utf-8")
+    assert page.count("pidrobust-metrics") >= 3 and "predicted max |e|" in page
+    assert "largest stable period" in page
+
+
+def test_site_api_reference_has_no_raw_sphinx_roles(site):
+    """Docstrings render on the API page: no raw :meth:`...` / :func:`...` / :data:`...` roles."""
+    text = (site / "api" / "index.html").read_text(encoding="utf-8")
+    raw = sorted(set(m.group(0) for m in SPHINX_ROLES.finditer(text)))
+    assert not raw, f"raw Sphinx roles on the API page: {raw}"

@@ -1,12 +1,12 @@
 """Tune a controller by hand: sliders, and the run redrawn at each move (Jupyter, ipywidgets).
 
 ``Tuner(robot, controller="robust-pid", **scenario options)`` holds a scenario of the spec
-grammar (:func:`pidrobust.io.scenario_spec.build_scenario`: the keys of the CLI and of sweep
+grammar (`pidrobust.io.scenario_spec.build_scenario`: the keys of the CLI and of sweep
 files) and re-runs it whenever a slider moves: the law's gains, the control period, the
 friction model and its level, a payload at the flange and a constant disturbance torque, for
 all joints together or one joint at a time. Each run redraws the tracking error and the torque
 per joint, the metrics table with the design's predicted worst error beside the simulated one
-(:func:`pidrobust.control.design.design_robust_pid`, robust PID only), the stability check
+(`pidrobust.control.design.design_robust_pid`, robust PID only), the stability check
 (the largest stable control period against the chosen one) and a Meshcat view of the run.
 
 ```python
@@ -18,7 +18,7 @@ tuner.result.metrics().max_abs_error, tuner.scenario.controller.gamma
 ```
 
 What the tuner sets (``.set(**values)``, the sliders): the law's gains of
-:data:`pidrobust.control.gains.GAINS` (a number: every joint; a list: one per joint),
+`pidrobust.control.gains.GAINS` (a number: every joint; a list: one per joint),
 ``control_dt`` [s] (a multiple of ``dt``), ``friction`` (``"none"``, ``"static"`` or a model the
 arm's registry entry parameterizes, e.g. ``"dahl"`` on the paper arm), ``friction_level``
 (its Coulomb level per joint [N m]), ``payload_kg`` (a point mass at the flange [kg], plant
@@ -33,7 +33,7 @@ CHOICES:
 - slider moves are queued to one worker thread, which takes all the moves made while it ran
   and runs the latest values once (coalescing); ``.set`` runs in the caller's thread;
 - an unstable setting (the control period at or above the stable one) and a diverged run are
-  shown with their reason while the last good run stays on screen and in :attr:`Tuner.result`;
+  shown with their reason while the last good run stays on screen and in `Tuner.result`;
 - the default horizon is 10 s (the spec grammar's is 20 s); the default disturbance is the
   arm's registry entry's when it is a constant torque (the paper arm: Td = (-10, 20) N m, the
   paper's case 1), else none.
@@ -93,19 +93,19 @@ class Tuner:
     """An interactive tuner of one scenario (see the module notes).
 
     Args:
-        robot: an arm :func:`pidrobust.load_robot` takes (``"paper"``, ``"ur5"``, a URDF path) or
-            a :class:`~pidrobust.model.robot.Robot`.
-        controller: a name of :data:`pidrobust.control.laws.CONTROLLERS`.
+        robot: an arm `pidrobust.load_robot` takes (``"paper"``, ``"ur5"``, a URDF path) or
+            a `Robot`.
+        controller: a name of `pidrobust.control.laws.CONTROLLERS`.
         view: draw a Meshcat view of each run (recorded, shown inline; no server).
         dpi: resolution of the figure [dots per inch].
-        options: scenario spec keys (:mod:`pidrobust.io.scenario_spec`) and the tuner's settings
+        options: scenario spec keys (`pidrobust.io.scenario_spec`) and the tuner's settings
             (``control_dt``, ``friction``, ``friction_level``, ``payload_kg``, ``disturbance``) and
             gains as starting values. Gains not given are the arm's published ones (the paper
-            arm) or designed for the control period (:func:`pidrobust.control.design.design_robust_pid`).
+            arm) or designed for the control period (`pidrobust.control.design.design_robust_pid`).
 
     Attributes:
-        result: the last good :class:`~pidrobust.sim.result.Result`; scenario: its Scenario.
-        design: the :class:`~pidrobust.control.design.RobustPIDDesign` of the last good run's gains
+        result: the last good `Result`; scenario: its Scenario.
+        design: the `RobustPIDDesign` of the last good run's gains
             (None for other laws).
         stable_period: the largest stable control period [s] of the current setting.
         error: why the last setting did not give a run (an exception), or None.
@@ -206,7 +206,7 @@ class Tuner:
 
     def spec(self, values: dict | None = None) -> dict:
         """The scenario spec of ``values`` (default: the current settings), for
-        :func:`~pidrobust.io.scenario_spec.build_scenario`."""
+        `build_scenario`."""
         v = self._values if values is None else values
         spec = {k: x for k, x in self._base.items()}
         for name in self.gain_names:
@@ -269,7 +269,7 @@ class Tuner:
         Raises:
             ParameterError: an invalid value (nothing is changed).
             UnstableSettingsError / SimulationDiverged: the setting is kept (the sliders show it)
-                and its reason shown, while :attr:`result` stays the last good run.
+                and its reason shown, while `result` stays the last good run.
         """
         with self._run_lock:
             with self._pending_lock:
@@ -446,7 +446,7 @@ class Tuner:
 
     @property
     def view(self):
-        """The recorded :class:`~pidrobust.viz.meshcat.MeshcatView` of the last good run (None without view)."""
+        """The recorded `MeshcatView` of the last good run (None without view)."""
         if self._view is None and self._want_view:
             from pidrobust.viz.meshcat import MeshcatView
 
