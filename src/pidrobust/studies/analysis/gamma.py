@@ -26,10 +26,10 @@ import numpy as np
 
 from pidrobust._checks import run_steps
 from pidrobust.batch.runner import RunRecord, run_scenarios
+from pidrobust.dynamics.stability import stability_limit
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
 from pidrobust.plant.measurement import Measurement
-from pidrobust.sim.simulate import stability_limit
 from pidrobust.studies import paper
 from pidrobust.studies.analysis import _common
 
@@ -179,7 +179,7 @@ class _GammaRun:
 
 def _limit(robot: Robot, torque_limit) -> np.ndarray:
     """Per-joint limits [N m] (inf where none), as the simulator parses them."""
-    from pidrobust.sim.simulate import parse_torque_limit
+    from pidrobust.plant.limits import parse_torque_limit
 
     limit = parse_torque_limit(
         torque_limit, robot.nv, robot.effort_limit, robot_name=robot.name, no_effort_limit_is_unlimited=True
