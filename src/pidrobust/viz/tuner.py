@@ -294,9 +294,12 @@ class Tuner:
             self._fail(exc)
             return
         period = float(scenario.control_period or scenario.dt)
-        self.stable_period = stability_limit(
-            scenario.plant, scenario.controller, scenario.trajectory, scenario.duration, scenario.delay
-        )
+        try:
+            self.stable_period = stability_limit(
+                scenario.plant, scenario.controller, scenario.trajectory, scenario.duration, scenario.delay
+            )
+        except PidRobustError:  # no stability rule for this setting: the run says what it says
+            self.stable_period = math.nan
         try:
             result = simulate(scenario)
         except (UnstableSettingsError, SimulationDiverged) as exc:
