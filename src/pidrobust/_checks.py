@@ -30,10 +30,10 @@ def per_joint(value, name: str, *, nonnegative: bool = False, positive: bool = F
 
 
 def scalar(value, name: str, **checks) -> float:
-    """A single-number parameter as a float, with the checks of :func:`per_joint`.
+    """A single-number parameter as a float, with the checks of `per_joint`.
 
     Raises:
-        ParameterError: as :func:`per_joint`; DimensionError: more than one number.
+        ParameterError: as `per_joint`; DimensionError: more than one number.
     """
     arr = per_joint(value, name, **checks)
     if arr.size != 1:
@@ -135,7 +135,7 @@ def work_size(amount: float, limit: float, what: str, hint: str = "") -> None:
 
 def run_steps(duration, dt, what: str = "the run") -> int:
     """Physics steps of a run of ``duration`` [s] at step ``dt`` [s] (both checked finite and > 0),
-    refused beyond :data:`MAX_STEPS`."""
+    refused beyond `MAX_STEPS`."""
     duration = scalar(duration, "duration [s]", positive=True)
     dt = scalar(dt, "dt [s]", positive=True)
     steps = duration / dt

@@ -1,13 +1,13 @@
 """Files written safely: the one atomic writer every module uses, temporary folders, output locks.
 
-- :func:`atomic_write` writes a temporary file beside the target and renames it over the target:
+- `atomic_write` writes a temporary file beside the target and renames it over the target:
   a symlink is written through (its target is replaced, the link stays), a directory, device or
   other non-regular file is refused, the new file gets the target's mode (a new one: 0666 less the
   umask), and errors name the target, never the hidden temporary file.
-- :func:`temporary_dir` makes a hidden sibling folder named after this process, with the
-  umask's permissions; :func:`remove_stale` deletes those of processes that no longer run (a
+- `temporary_dir` makes a hidden sibling folder named after this process, with the
+  umask's permissions; `remove_stale` deletes those of processes that no longer run (a
   run killed by SIGKILL cannot clean up after itself; the next one does).
-- :func:`output_lock` keeps two runs from writing into one output folder at the same time.
+- `output_lock` keeps two runs from writing into one output folder at the same time.
 """
 
 from __future__ import annotations
@@ -102,7 +102,7 @@ def _running(pid: int) -> bool:
 
 def remove_stale(beside: str | os.PathLike) -> list[Path]:
     """Delete the temporary files and folders left beside ``beside`` by runs that were killed
-    (those of :func:`atomic_write` and :func:`temporary_dir` whose process no longer runs)."""
+    (those of `atomic_write` and `temporary_dir` whose process no longer runs)."""
     beside = Path(beside)
     # only our own names: .NAME.tmp-PID-xxxx / .NAME.old-PID-xxxx (folders), .NAME.PID-xxxx.tmp (files)
     pattern = re.compile(rf"^\.{re.escape(beside.name)}\.(?:(?:tmp|old)-(\d+)-[^/]+|(\d+)-[^/]+\.tmp)$")

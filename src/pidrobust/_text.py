@@ -1,11 +1,11 @@
 """Text output of every command: one table renderer and one progress reporter, both from rich.
 
-- :func:`format_table` renders rows of cells as plain-text columns two spaces apart (no colour, no
+- `format_table` renders rows of cells as plain-text columns two spaces apart (no colour, no
   markup: ``[rad]`` in a cell stays ``[rad]``). With a ``width`` (a terminal's,
-  :func:`terminal_width`) a wide table is split into blocks of columns led by the first one (per
+  `terminal_width`) a wide table is split into blocks of columns led by the first one (per
   joint rows stay rows) and long text wraps; without one nothing is split or wrapped, as files and
   pipes need.
-- :class:`Progress` draws a rich progress bar on stderr while a long command runs, and is silent
+- `Progress` draws a rich progress bar on stderr while a long command runs, and is silent
   when stderr is not a terminal or the ``CI`` environment variable is set.
 
 A leaf module: any layer may use it (a design's table, the paper's tables, the command line).
@@ -58,7 +58,7 @@ def format_table(
         rows: the cells, row by row (``str()`` of each is shown as is).
         align: one ``'l'`` or ``'r'`` per column; a shorter string repeats its last letter.
         rule_after_header: a line of ``-`` under each header cell.
-        width: the line length to fit in (a terminal's, :func:`terminal_width`); None never splits
+        width: the line length to fit in (a terminal's, `terminal_width`); None never splits
             nor wraps (files, pipes).
         strip: strip trailing spaces of each line; default when the last column is left-aligned.
         keys: the leading columns repeated in each block of a split table.
@@ -113,7 +113,7 @@ class Progress:
 
     Silent unless stderr is a terminal and the ``CI`` environment variable is unset. Call it as
     ``progress(done, total)`` or ``progress(done, total, label)`` (the signature every runner's
-    ``progress`` callback has); :meth:`close` (or leaving the ``with`` block) ends the bar.
+    ``progress`` callback has); `close` (or leaving the ``with`` block) ends the bar.
 
     Args:
         bar_width: the bar's width in characters (default rich's 40).

@@ -1,4 +1,4 @@
-"""Run many Python-built scenarios on the machinery of :mod:`pidrobust.batch.sweep`, keeping failures.
+"""Run many Python-built scenarios on the machinery of `pidrobust.batch.sweep`, keeping failures.
 
 ``sweep`` runs plain-data specs; this runs Scenarios, or factories building them, for studies
 whose scenarios are no specs (a paper case with a sensor model, ...), with an optional
@@ -35,7 +35,7 @@ class RunRecord:
 
     Attributes:
         index: position in the input list.
-        status: one of :data:`~pidrobust.batch.sweep.STATUSES` (ok, diverged, unstable, error).
+        status: one of `STATUSES` (ok, diverged, unstable, error).
         metrics: the run's TrackingMetrics (None unless ``status == "ok"``).
         value: what ``measure(result)`` returned (None unless ok or no ``measure``).
         message: the error message of a failed run ("" when ok).
@@ -55,7 +55,7 @@ class RunRecord:
 
     @classmethod
     def from_outcome(cls, index: int, outcome, measure: Callable | None = None) -> RunRecord:
-        """The record of an outcome of :func:`~pidrobust.batch.sweep.run_batched` (a Result or an error)."""
+        """The record of an outcome of `run_batched` (a Result or an error)."""
         status, message, failed_at = outcome_status(outcome)
         if status != "ok":
             return cls(index, status, message=message, failed_at_s=failed_at)
@@ -94,7 +94,7 @@ def run_scenarios(
     progress: Callable[[int, int], None] | None = None,
     chunk_size: int | None = None,
 ) -> list[RunRecord]:
-    """Simulate every item and return one :class:`RunRecord` per item, in input order.
+    """Simulate every item and return one `RunRecord` per item, in input order.
 
     Args:
         items: Scenarios, or zero-argument callables returning a Scenario (needed with a process
@@ -106,7 +106,7 @@ def run_scenarios(
             Results need not travel back); its value lands in ``RunRecord.value``.
         progress: called as ``progress(done, total)`` after each chunk.
         chunk_size: items per chunk, each chunk simulated batched (None:
-            :func:`~pidrobust.batch.sweep.auto_chunk_size`).
+            `auto_chunk_size`).
 
     Diverged and refused runs are recorded (status, message, time), never dropped.
     """
@@ -168,7 +168,7 @@ def stop_executor(executor, interrupted: bool = False) -> None:
 
 @contextlib.contextmanager
 def process_pool(jobs: int | None):
-    """``with process_pool(jobs) as executor``: :func:`make_executor`, stopped on leaving the block
+    """``with process_pool(jobs) as executor``: `make_executor`, stopped on leaving the block
     (workers terminated at once if the block raised or was interrupted)."""
     executor = make_executor(jobs)
     try:

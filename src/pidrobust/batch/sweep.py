@@ -1,17 +1,17 @@
 """Sweeps: many scenarios from a base spec, a grid and / or Monte-Carlo samples.
 
-Each point is a scenario spec (see :mod:`pidrobust.io.scenario_spec`). Points are cut into chunks;
-a chunk runs batched in one process (:func:`~pidrobust.sim.simulate.simulate_batch`), locally by
+Each point is a scenario spec (see `pidrobust.io.scenario_spec`). Points are cut into chunks;
+a chunk runs batched in one process (`simulate_batch`), locally by
 default or on any ``concurrent.futures.Executor`` (a ``dask.distributed`` client's
 ``get_executor()`` spreads chunks over a cluster). Every point gives one row: its parameters,
-its status (:data:`STATUSES`, with the message) and its metrics per joint; no point is dropped.
+its status (`STATUSES`, with the message) and its metrics per joint; no point is dropped.
 With ``out`` the rows are appended to ``out/rows.jsonl`` as chunks finish, so an interrupted
 sweep resumes without recomputing what is done.
 
 The execution pieces serve every batch of the toolkit, spec points here and Python-built
-scenarios in :func:`pidrobust.batch.runner.run_scenarios`: :func:`run_chunks` (here or on an
-executor), :func:`run_batched` (build, group, simulate batched, keep failures) and
-:func:`outcome_status` (the one classification of an outcome).
+scenarios in `pidrobust.batch.runner.run_scenarios`: `run_chunks` (here or on an
+executor), `run_batched` (build, group, simulate batched, keep failures) and
+`outcome_status` (the one classification of an outcome).
 """
 
 from __future__ import annotations
@@ -107,8 +107,8 @@ def outcome_status(outcome) -> tuple[str, str, float | None]:
 def run_batched(items: list, build: Callable) -> list:
     """Build every item (``build(item) -> Scenario``) and simulate them batched; one outcome per item, in order.
 
-    Scenarios that can share a batch (the same :func:`~pidrobust.sim.simulate.batch_key`) run in
-    one :func:`~pidrobust.sim.simulate.simulate_batch`. An outcome is the item's Result or the
+    Scenarios that can share a batch (the same `batch_key`) run in
+    one `simulate_batch`. An outcome is the item's Result or the
     pidrobust error that stopped it (while building, refused before running, or diverged); any
     other exception is a bug and propagates.
     """
@@ -233,11 +233,11 @@ def sweep(
     out: str | os.PathLike | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
-    """Run a sweep (see :func:`expand_points`); rows come back in point order.
+    """Run a sweep (see `expand_points`); rows come back in point order.
 
     Args:
         base, grid, samples, n_samples, seed: the points.
-        executor, chunk_size, out, progress: see :func:`run_sweep`.
+        executor, chunk_size, out, progress: see `run_sweep`.
     """
     check_sweep(base, grid, samples, n_samples, seed, chunk_size)
     points = expand_points(base, grid, samples, n_samples, seed)
@@ -318,7 +318,7 @@ def _structure(point: dict) -> str:
 
 def check_points(points: list[dict]) -> None:
     """Check every point before the first one runs: its keys and values
-    (:func:`~pidrobust.io.scenario_spec.check_spec`), the sweep's total size, and one build
+    (`check_spec`), the sweep's total size, and one build
     (robot, controller, friction, disturbance, payload, reference) per distinct structure.
 
     Raises:
@@ -350,16 +350,16 @@ def run_sweep(
     progress: Callable[[int, int], None] | None = None,
     check: bool = True,
 ) -> SweepResult:
-    """Run given point specs (a grid of :func:`sweep`, or points drawn by a study); rows in point order.
+    """Run given point specs (a grid of `sweep`, or points drawn by a study); rows in point order.
 
     Args:
-        points: scenario specs (:mod:`pidrobust.io.scenario_spec`), picklable for an executor.
+        points: scenario specs (`pidrobust.io.scenario_spec`), picklable for an executor.
         executor: ``None`` runs the chunks here, one after the other (each chunk batched); any
             ``concurrent.futures.Executor`` runs them on its workers.
-        chunk_size: points per chunk (per batch); None: :func:`auto_chunk_size`.
+        chunk_size: points per chunk (per batch); None: `auto_chunk_size`.
         out: a directory for ``rows.jsonl`` (resume), ``results.csv`` and ``results.json``.
         progress: called as progress(points done, points total).
-        check: check every point first (:func:`check_points`): a bad point stops the sweep
+        check: check every point first (`check_points`): a bad point stops the sweep
             before anything runs, rather than becoming an error row.
 
     Raises:

@@ -1,5 +1,5 @@
 """Helpers shared by the ``pidrobust`` commands: the parser, argument types, deprecated option
-aliases, and the table renderer and progress reporter of :mod:`pidrobust._text` (rich).
+aliases, and the table renderer and progress reporter of `pidrobust._text` (rich).
 
 Every command module builds its options from these, so that one option is spelled, parsed and
 reported the same way in every command.
@@ -56,9 +56,9 @@ class HelpFormatter(argparse.HelpFormatter):
 
 
 class Parser(argparse.ArgumentParser):
-    """An :class:`argparse.ArgumentParser` whose errors are one line on stderr and exit status 2
+    """An `argparse.ArgumentParser` whose errors are one line on stderr and exit status 2
     (``pidrobust simulate: error: argument --dt: ...``), without the usage dump; its ``--help``
-    shows every option's default (:class:`HelpFormatter`)."""
+    shows every option's default (`HelpFormatter`)."""
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", HelpFormatter)
@@ -211,7 +211,7 @@ def deprecation_notes(args: argparse.Namespace) -> list[str]:
 def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, action: argparse.Action) -> None:
     """Accept ``old`` as a hidden, deprecated spelling of the value-taking option ``action`` (what
     ``parser.add_argument`` returned): same destination, type and choices; using it records a
-    one-line note naming the new spelling (:func:`deprecation_notes`). Kept for one release."""
+    one-line note naming the new spelling (`deprecation_notes`). Kept for one release."""
     parser.add_argument(
         old,
         dest=action.dest,
@@ -227,7 +227,7 @@ def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, action: argp
 
 # ----------------------------------------------------------------------------- output
 def joint_metrics_table(joint_names: Sequence[str], metrics) -> str:
-    """A :class:`~pidrobust.sim.result.Metrics` as one row per joint: max |e| [rad], the sampled
+    """A `Metrics` as one row per joint: max |e| [rad], the sampled
     2-norm [rad], L2 [rad s^0.5], peak and RMS torque [N m] and the fraction of saturated samples."""
     rows = [("joint", "max|e| [rad]", "2-norm [rad]", "L2 [rad s^.5]", "peak tau [N m]", "rms tau [N m]", "saturated")]
     for j, name in enumerate(joint_names):

@@ -2,7 +2,7 @@
 
 ``--format ros2-control`` writes a parameter file for ros2_controllers' ``pid_controller``;
 ``json`` / ``yaml`` the whole design with units. The gains are those ``pidrobust simulate``
-would use with the same options (:func:`pidrobust.io.gain_files.export_from_spec`), at the
+would use with the same options (`pidrobust.io.gain_files.export_from_spec`), at the
 control period ``--control-period`` (default 1 ms, a 1 kHz controller manager).
 """
 

@@ -1,8 +1,8 @@
 """Command line: ``pidrobust <command> ...``.
 
-Each command lives in its own module of :mod:`pidrobust.cli` with a ``register(sub)`` that adds
+Each command lives in its own module of `pidrobust.cli` with a ``register(sub)`` that adds
 its parser and sets ``func``, a function ``(args) -> int`` returning the exit status. Bad
-arguments exit with status 2 and a one-line reason; a :class:`~pidrobust.exceptions.PidRobustError`
+arguments exit with status 2 and a one-line reason; a `PidRobustError`
 or an ``OSError`` raised by a command also gives status 2 and one line, Ctrl-C status 130.
 A deprecated option spelling works, and its one-line note goes to stderr after the command ran.
 """
@@ -36,7 +36,7 @@ COMMAND_MODULES: tuple[str, ...] = (
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``pidrobust`` parser with every command of :data:`COMMAND_MODULES`."""
+    """The ``pidrobust`` parser with every command of `COMMAND_MODULES`."""
     parser = Parser(prog="pidrobust", description="Robust PID tracking control of robot arms on Pinocchio.")
     parser.add_argument("--version", action="version", version=f"pidrobust {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
@@ -79,7 +79,7 @@ def _interrupt(signum, frame) -> None:
 @contextlib.contextmanager
 def _signal_handlers():
     """Ctrl-C raises KeyboardInterrupt even when the shell started us with SIGINT ignored (a
-    background job); SIGTERM raises :class:`Terminated`. The previous handlers come back after."""
+    background job); SIGTERM raises `Terminated`. The previous handlers come back after."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return

@@ -1,8 +1,8 @@
 """``pidrobust simulate``: one arm, controller, friction, disturbance and payload; prints the
 per-joint metrics (a table, or one JSON object with ``--json``), optionally saves the result.
 
-The options become a scenario spec (:func:`spec_from_args`) that
-:func:`pidrobust.io.scenario_spec.build_scenario` turns into a scenario.
+The options become a scenario spec (`spec_from_args`) that
+`pidrobust.io.scenario_spec.build_scenario` turns into a scenario.
 """
 
 from __future__ import annotations
@@ -50,7 +50,7 @@ GAIN_OPTIONS: dict[str, tuple[str, tuple[str, ...], str]] = {
 
 def spec_from_args(args: argparse.Namespace) -> dict:
     """The scenario spec (``build_scenario``'s dict) of parsed ``simulate`` options; raises
-    :class:`ParameterError` when a gain does not belong to the controller."""
+    `ParameterError` when a gain does not belong to the controller."""
     from pidrobust.control.gains import GAINS
     from pidrobust.io.spec_text import parse_locks
 

@@ -165,7 +165,7 @@ def _result_and_robot(args):
 
 
 def run_paper_case(name: str, duration: float, controller: str = "robust-pid"):
-    """The :class:`~pidrobust.sim.result.Result` of the paper's case ``name`` over ``duration`` [s]."""
+    """The `Result` of the paper's case ``name`` over ``duration`` [s]."""
     from pidrobust.studies import paper
 
     return paper.run_case(name, controller, duration=duration)

@@ -2,7 +2,7 @@
 
 The robust PID needs no model to *run*, but its gains need a scale: the paper's ``m_hat = 1`` and
 ``gamma = 0.0275`` suit its 2-link arm and nothing else (on a UR5 wrist they would need a step
-below 25 us). :func:`design_robust_pid` takes the scale from the arm's own mass matrix:
+below 25 us). `design_robust_pid` takes the scale from the arm's own mass matrix:
 
 - ``m_hat_j``: the middle of the range of ``M_jj(q)`` over the joint ranges (seeded sampling),
   which minimizes the worst ``|M_jj - m_hat_j|`` the H-infinity design treats as disturbance;
@@ -18,13 +18,13 @@ below 25 us). :func:`design_robust_pid` takes the scale from the arm's own mass 
 
 Then Eq. 8: ``k = 1/gamma^2``, ``Kd = kv m_hat + k``, ``Kp = kp m_hat + kv k``, ``Ki = kp k``.
 
-What the design then says per joint (:class:`RobustPIDDesign`'s ``limiting``, ``predicted_error``,
+What the design then says per joint (`RobustPIDDesign`'s ``limiting``, ``predicted_error``,
 ``flagged``, ``remedies``):
 
 - what limits the gain: ``"control period"`` (designed gamma: Kd at the budget
   ``2 / (margin h)`` against the joint's effective inertia), ``"given gamma"``, or
   ``"torque limit"`` (the reference's torque G + M a_ref exceeds it somewhere);
-- a predicted worst error [rad] of the run (:mod:`pidrobust.control.prediction`): along the
+- a predicted worst error [rad] of the run (`pidrobust.control.prediction`): along the
   reference, the model mismatch the decentralized law must reject (the simulated arm's RNEA minus
   ``m_hat a_ref``: gravity, the inertia the feed-forward misses, Coriolis), the friction model's
   torque at the reference velocity and the disturbance, from the initial integral (0, or bumpless),
@@ -39,7 +39,7 @@ What the design then says per joint (:class:`RobustPIDDesign`'s ``limiting``, ``
   term of the prediction scales as ``1 / k``, so stiffer gains lower it in proportion;
 - the conditioning of M(q) over the region (its largest condition number and smallest eigenvalue):
   the default reference keeps within 3x of home's condition number or warns
-  (:func:`pidrobust.model.trajectory.default_reference`); where it stays poor (xArm7's wrist,
+  (`pidrobust.model.trajectory.default_reference`); where it stays poor (xArm7's wrist,
   lambda_min ~1e-4 kg m^2) it is the link inertia, which only rotor inertia lifts: the design
   prints it rather than pretending.
 
@@ -82,7 +82,7 @@ def _need_vector_space(robot) -> None:
 def sample_configurations(robot: Robot, samples: int = DEFAULT_SAMPLES, seed: int = 0) -> np.ndarray:
     """Seeded configurations spread over the joint ranges, shape (samples + 1, nq).
 
-    Row 0 is the reference home (:func:`pidrobust.model.trajectory.reference_home`); the others are
+    Row 0 is the reference home (`pidrobust.model.trajectory.reference_home`); the others are
     uniform within each joint's limits, or within home +- pi [rad] (+- 0.5 m for a prismatic
     joint) where the joint has no limits. The same seed gives the same configurations.
     """
@@ -150,7 +150,7 @@ def inertia_bounds(robot: Robot, samples: int = DEFAULT_SAMPLES, seed: int = 0, 
 
     Args:
         robot: the arm (nq == nv).
-        samples, seed: for :func:`sample_configurations` when ``configurations`` is None.
+        samples, seed: for `sample_configurations` when ``configurations`` is None.
         configurations: explicit configurations [rad], shape (S, nq).
     """
     Q = sample_configurations(robot, samples, seed) if configurations is None else configurations
@@ -211,14 +211,14 @@ class RobustPIDDesign:
         max_stable_period: the largest stable control period of these gains over the design
             region [s] (``margin * control_period`` when gamma was designed).
         margin: requested max_stable_period / control_period.
-        inertia: the :class:`InertiaBounds` the design used.
+        inertia: the `InertiaBounds` the design used.
         limiting: per joint, what limits its gain: ``"control period"``, ``"given gamma"`` or
             ``"torque limit"`` (module notes).
         predicted_error: per joint, the predicted worst tracking error of the run [rad], shape
-            (nv,) (:func:`pidrobust.control.prediction.predict_error`).
+            (nv,) (`pidrobust.control.prediction.predict_error`).
         dominant: per joint, the term that dominates it (``start-up``, ``model``, ``friction``,
             ``disturbance``).
-        tolerance: the error [rad] above which a joint is flagged (:attr:`flagged`).
+        tolerance: the error [rad] above which a joint is flagged (`flagged`).
         remedies: per joint, what would bring a flagged joint within the tolerance ('' if none
             is needed).
         conditioning: ``(max cond M(q), min lambda_min M(q) [kg m^2])`` over the design region
@@ -262,11 +262,11 @@ class RobustPIDDesign:
         return (self.predicted_error > self.tolerance) | np.array([x == "torque limit" for x in self.limiting])
 
     def controller(self) -> RobustPID:
-        """A :class:`~pidrobust.control.laws.RobustPID` with these gains."""
+        """A `RobustPID` with these gains."""
         return RobustPID(kp=self.kp, kv=self.kv, gamma=self.gamma, m_hat=self.m_hat)
 
     def gains(self) -> dict:
-        """``kp, kv, gamma, m_hat`` for :func:`pidrobust.control.laws.make_controller`."""
+        """``kp, kv, gamma, m_hat`` for `pidrobust.control.laws.make_controller`."""
         return {"kp": self.kp, "kv": self.kv, "gamma": self.gamma, "m_hat": self.m_hat}
 
     def to_dict(self) -> dict:
@@ -358,7 +358,7 @@ def design_configurations(
     """The configurations a design holds on, shape (S, nq), and the region's name.
 
     With a ``trajectory``: ``samples + 1`` points along it for 0 <= t <= duration [s] (the simulator's
-    stability check looks there too); without: :func:`sample_configurations` over the joint ranges.
+    stability check looks there too); without: `sample_configurations` over the joint ranges.
     """
     if trajectory is None:
         return sample_configurations(robot, samples, seed), "joint ranges"
@@ -413,7 +413,7 @@ def design_robust_pid(
         delay: design for a one-period torque delay (stability needs ``h lambda < 1``).
         trajectory, duration: design for the configurations along this reference on
             0 <= t <= duration [s] instead of the whole joint ranges.
-        samples, seed: the configuration sampling (:func:`design_configurations`).
+        samples, seed: the configuration sampling (`design_configurations`).
         plant: the robot whose M(q) the stability is evaluated on (default ``robot``).
         friction_level: the scenario's friction level per joint (Coulomb, or the static peak)
             [N m], scalar or (nv,), for the predicted error.
@@ -568,7 +568,7 @@ def _predicted_error(
     simulated, ctrl, trajectory, duration, samples, friction_level, disturbance_level, **scenario
 ) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
     """(predicted worst error [rad], its dominant term per joint, peak reference torque |G + M a_ref|
-    [N m]) per joint. Along a reference: :func:`pidrobust.control.prediction.predict_error` on the
+    [N m]) per joint. Along a reference: `pidrobust.control.prediction.predict_error` on the
     simulated arm; without one, the friction and disturbance levels reversing through ``Kp``."""
     from pidrobust.control.prediction import predict_error
 
@@ -598,7 +598,7 @@ def _predicted_error(
 
 
 def _bumpless_integral(robot, ctrl, trajectory) -> np.ndarray:
-    """The bumpless initial integral G(q_ref(0)) / Ki [rad s] of ``robot`` (:func:`~pidrobust.control.laws.bumpless_integral`)."""
+    """The bumpless initial integral G(q_ref(0)) / Ki [rad s] of ``robot`` (`bumpless_integral`)."""
     from pidrobust.control.laws import bumpless_integral
 
     return bumpless_integral(ctrl, robot, trajectory.sample(np.zeros(1))[0][0])
@@ -628,11 +628,11 @@ class ComputedTorqueDesign:
     joint_names: tuple[str, ...]
 
     def controller(self, nominal) -> ComputedTorque:
-        """A :class:`~pidrobust.control.laws.ComputedTorque` on ``nominal`` with these gains."""
+        """A `ComputedTorque` on ``nominal`` with these gains."""
         return ComputedTorque(nominal, kp=self.kp, kv=self.kv)
 
     def gains(self) -> dict:
-        """``kp, kv`` for :func:`pidrobust.control.laws.make_controller`."""
+        """``kp, kv`` for `pidrobust.control.laws.make_controller`."""
         return {"kp": self.kp, "kv": self.kv}
 
     def to_dict(self) -> dict:

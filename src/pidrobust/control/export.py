@@ -4,7 +4,7 @@ A target such as ros2_controllers' ``pid_controller`` runs, per joint and at a f
 ``u = p e + i sum(e) dt + d de`` with ``e = q_ref - q`` [rad], ``de = v_ref - v`` [rad/s] (its
 ``reference_and_state_interfaces: [position, velocity]``), clamps ``u`` and freezes the integral
 while clamped (``antiwindup_strategy: conditional_integration``, the simulator's anti-windup).
-:func:`gain_export` gives a controller's gains in that form, with what the form cannot hold:
+`gain_export` gives a controller's gains in that form, with what the form cannot hold:
 
 - ``robust-pid`` (Eq. 8) and ``pid``: p = Kp, i = Ki, d = Kd exactly; the robust PID's
   acceleration feed-forward ``m_hat a_ref`` has no place in ``pid_controller`` (its
@@ -73,7 +73,7 @@ NOT_EXPRESSED: dict[str, tuple[str, ...]] = {
     "nonlinear-hinf": _MODEL_TERMS,
 }
 
-#: ROS 2 distributions whose pid_controller parameters :meth:`GainExport.ros2_control` knows:
+#: ROS 2 distributions whose pid_controller parameters `GainExport.ros2_control` knows:
 #: ``humble`` (boolean ``antiwindup`` and the integral clamps), ``jazzy`` and newer
 #: (``antiwindup_strategy``, output clamps ``u_clamp_*``).
 ROS_DISTROS: tuple[str, ...] = ("humble", "jazzy", "kilted", "rolling")
@@ -167,7 +167,7 @@ class GainExport:
 
         Args:
             controller_name: the controller's name in the controller manager.
-            distro: one of :data:`ROS_DISTROS` (the anti-windup parameters changed after Humble).
+            distro: one of `ROS_DISTROS` (the anti-windup parameters changed after Humble).
         """
         if distro not in ROS_DISTROS:
             raise ParameterError(f"unknown ROS 2 distribution {distro!r}; valid: {', '.join(ROS_DISTROS)}")
@@ -227,7 +227,7 @@ def gain_export(
         max_stable_period: their largest stable period [s] (from the design or the simulator's
             stability rule); the export is refused when ``control_period`` is not below it.
         torque_limit: the output clamp per joint [N m], shape (nv,), or None.
-        design: the :class:`~pidrobust.control.design.RobustPIDDesign` the gains came from, if any.
+        design: the `RobustPIDDesign` the gains came from, if any.
         delay: the gains were checked for a one-period delay.
         configuration: where model-based laws' linear feedback is taken [rad], shape (nq,)
             (default the robot's home).

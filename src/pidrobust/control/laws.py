@@ -54,14 +54,14 @@ class Controller:
         self._limit = None if torque_limit is None else np.asarray(torque_limit, dtype=float)
 
     def __call__(self, t, q, v, q_ref, v_ref, a_ref) -> np.ndarray:
-        """The torque [N m] at time t [s], advancing the integral this object keeps (:meth:`reset`)."""
+        """The torque [N m] at time t [s], advancing the integral this object keeps (`reset`)."""
         tau, self._integral = self.command(t, q, v, q_ref, v_ref, a_ref, self._integral)
         return tau
 
     def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
         """``(tau [N m], the new integral [rad s])`` from the integral so far: the law without state
         of its own (the simulator keeps the integral in the run's State, as for the built-in laws).
-        Saturated joints (the torque limit of :meth:`reset`) keep their previous integral."""
+        Saturated joints (the torque limit of `reset`) keep their previous integral."""
         e = q_ref - q
         de = v_ref - v
         previous = integral
@@ -93,7 +93,7 @@ class Controller:
         return self.linear_feedback(q)[2]
 
     def damping_matrices(self, q: np.ndarray, nominal_mass: np.ndarray | None = None) -> np.ndarray:
-        """D(q) [N m s/rad] at configurations q (S, nq), shape (S, nv, nv) (see :meth:`damping_matrix`).
+        """D(q) [N m s/rad] at configurations q (S, nq), shape (S, nv, nv) (see `damping_matrix`).
 
         Args:
             nominal_mass: a model-based law's nominal M(q) there (S, nv, nv) [kg m^2], when the
@@ -107,7 +107,7 @@ class Controller:
 
     def kernel_parameters(self) -> tuple[str, dict] | None:
         """``(kind, {name: value})`` for the compiled step, the names those of the kind's slots
-        (:data:`pidrobust.sim.kernel.LAW_SLOTS`; packing refuses a missing or extra name), or None:
+        (`pidrobust.sim.kernel.LAW_SLOTS`; packing refuses a missing or extra name), or None:
         a law the kernel does not know (a user's subclass) runs through the generic Python path."""
         return None
 
@@ -374,7 +374,7 @@ class PDGravity(_ModelBased):
         return ("pd-gravity", {"Kd": self.Kd, "Kp": self.Kp}) if type(self) is PDGravity else None
 
 
-#: Controller names accepted by :func:`make_controller` and ``--controller``.
+#: Controller names accepted by `make_controller` and ``--controller``.
 CONTROLLERS = tuple(GAINS)
 
 
@@ -382,7 +382,7 @@ def make_controller(name: str, nominal=None, **gains) -> Controller:
     """Build a controller by name.
 
     Args:
-        name: one of :data:`CONTROLLERS`.
+        name: one of `CONTROLLERS`.
         nominal: the controller's model (a ``Robot``), needed by the model-based laws.
         gains: keyword gains of that controller (``kp, kv, gamma, m_hat`` for robust-pid; ``kp, kv``
             for computed-torque and paper-eq5; plus ``gamma`` for nonlinear-hinf; ``Kp, Ki, Kd`` for

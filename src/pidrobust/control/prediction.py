@@ -40,7 +40,7 @@ from pidrobust.model.trajectory import Trajectory
 
 __all__ = ["TERMS", "ErrorPrediction", "predict_error"]
 
-#: The terms of the prediction, in the order of :attr:`ErrorPrediction.terms`.
+#: The terms of the prediction, in the order of `ErrorPrediction.terms`.
 TERMS = ("start-up", "model", "friction", "disturbance")
 
 #: CHOICE: the sample spacing of the prediction [s]: the control period, or coarser for long runs.
@@ -128,10 +128,10 @@ def predict_error(
         kp [1/s^2], kv [1/s], m_hat [kg m^2], k [N m s/rad]: the law's parameters, (nv,) or scalars.
         control_period: [s]; delay: the one-period torque delay.
         integral0: the initial integral [rad s], (nv,) (None: 0).
-        friction: a :class:`~pidrobust.plant.friction.Friction` evaluated along the reference velocity,
+        friction: a `Friction` evaluated along the reference velocity,
             or None; friction_level: a torque [N m] per joint acting as the worst-case constant
             (used where ``friction`` is None).
-        disturbance: a :class:`~pidrobust.plant.disturbance.Disturbance` sampled along the run, or
+        disturbance: a `Disturbance` sampled along the run, or
             None; disturbance_level: its bound [N m] per joint where ``disturbance`` is None.
     """
     nv = plant.nv

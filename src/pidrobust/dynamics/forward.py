@@ -29,7 +29,7 @@ __all__ = ["BatchDynamics", "NominalTerms", "PlantOutputs", "content_groups", "s
 
 def content_groups(robots, memo: dict | None = None) -> list[tuple[list[int], object]]:
     """Rows grouped by the robot's content: ``[(rows, robot), ...]`` in first-row order, where
-    rows holding equal models (equal :meth:`~pidrobust.model.robot.Robot.fingerprint`, e.g. copies)
+    rows holding equal models (equal `fingerprint`, e.g. copies)
     share a group and ``robot`` is the group's first. Each distinct object is fingerprinted once
     (``memo``: id -> fingerprint of the caller's objects, for one call only)."""
     by_object: dict[int, str] = {} if memo is None else memo  # the objects are alive and unchanged
@@ -93,15 +93,15 @@ class BatchDynamics:
         return a
 
 
-#: Layouts of :class:`PlantOutputs` (as :mod:`pidrobust.sim.kernel` reads them).
+#: Layouts of `PlantOutputs` (as `pidrobust.sim.kernel` reads them).
 OUT_ACC, OUT_MASS = range(2)
 
 
 class PlantOutputs:
     """The Pinocchio calls of one physics step of B plants, written where the compiled step reads them.
 
-    Rows are grouped by the plant's content (:func:`content_groups`). For state arrays ``q``,
-    ``v``, ``tau`` of shape (B, nv), :meth:`__call__` makes the calls; the compiled step reads
+    Rows are grouped by the plant's content (`content_groups`). For state arrays ``q``,
+    ``v``, ``tau`` of shape (B, nv), `__call__` makes the calls; the compiled step reads
     their outputs from ``(MS, HS)``, row by row, in the layout ``kind``:
 
     - ``OUT_ACC`` (models without mimic joints): ``HS[b]`` = row b's accelerations (nv,) by ABA
@@ -226,7 +226,7 @@ class NominalTerms:
     same nominal object share one ``rneaInParallel`` call; the Coriolis matrix (no parallel
     version) is one call per row.
 
-    :meth:`__call__` makes the calls; the compiled step reads ``MT[b]`` (nv,), the RNEA term [N m],
+    `__call__` makes the calls; the compiled step reads ``MT[b]`` (nv,), the RNEA term [N m],
     and ``MC[b]`` (nv, nv), the Coriolis matrix [N m s] (``"reference-error"`` only): for one row
     views of its ``Data`` (no copy), for several a (B, nv) buffer and a numba typed list of views.
 

@@ -7,7 +7,7 @@ integrated explicitly, is stable while ``h * lambda_max(M(q)^-1 D) < 2`` (``< 1`
 one-period delay: ``z^2 - z + h lambda`` has its roots inside the unit circle only then).
 
 Caches of model-derived values (the mass matrices along a reference, the limits) are keyed by
-the robot's content (:meth:`pidrobust.model.robot.Robot.fingerprint`) and the reference's value,
+the robot's content (`pidrobust.model.robot.Robot.fingerprint`) and the reference's value,
 never by object identity: a model changed in place is never answered from a stale entry.
 """
 
@@ -146,7 +146,7 @@ def _along(robot, trajectory, duration: float, samples: int, key) -> np.ndarray:
 def mass_matrices_along(robot, trajectory, duration: float, samples: int = 200, memo: dict | None = None) -> np.ndarray:
     """M(q_ref(t)) [kg m^2] at ``samples`` times evenly spaced over [0, duration] [s], shape
     (samples, nv, nv). Cached by the robot's fingerprint and the reference's value (a batch
-    re-uses them); a read-only array. ``memo``: see :func:`fingerprint`."""
+    re-uses them); a read-only array. ``memo``: see `fingerprint`."""
     return _along(robot, trajectory, duration, samples, _along_key(robot, trajectory, duration, samples, memo))
 
 
@@ -173,9 +173,9 @@ def stability_limit(
 
     Along ``samples`` points of the reference, ``lambda = max eig(M(q)^-1 D(q))`` with ``D`` the
     controller's velocity gain (``controller.damping_matrix`` / ``damping_matrices``; a
-    model-based law's D comes from its nominal model's M); the limit is :func:`stable_period`.
+    model-based law's D comes from its nominal model's M); the limit is `stable_period`.
     Cached by the plant's and the nominal model's fingerprints, the reference's value and D
-    (``memo``: see :func:`fingerprint`).
+    (``memo``: see `fingerprint`).
     """
     mass_key = _along_key(plant, trajectory, duration, samples, memo)
     D = _damping(plant, controller, trajectory, duration, samples, mass_key, memo)
@@ -187,7 +187,7 @@ def stability_limit(
     return limit if key is None else _bounded_put(_LIMIT_CACHE, key, limit, 1024)
 
 
-#: The relative margin of :func:`period_is_stable`'s certificate: a period it certifies is at least
+#: The relative margin of `period_is_stable`'s certificate: a period it certifies is at least
 #: this much below the limit, far beyond the eigenvalue solver's round-off.
 CERTIFICATE_MARGIN = 1e-9
 
@@ -195,7 +195,7 @@ CERTIFICATE_MARGIN = 1e-9
 def certified_stable(M: np.ndarray, D: np.ndarray, period: float, delay: bool = False) -> bool:
     """True when ``period < stable_period(M, D, delay)`` is certain without the eigenvalues: D
     symmetric and ``(rule / h) M - D`` positive definite at every sample (one Cholesky each; the
-    period raised by :data:`CERTIFICATE_MARGIN`). False means "not certified", not "unstable"."""
+    period raised by `CERTIFICATE_MARGIN`). False means "not certified", not "unstable"."""
     if not np.array_equal(D, np.swapaxes(D, -1, -2)):
         return False
     c = rule(delay) / (float(period) * (1.0 + CERTIFICATE_MARGIN))
@@ -220,9 +220,9 @@ def period_is_stable(
 
     For a symmetric D, ``h lambda_max(M^-1 D) < rule`` holds exactly when ``(rule / h) M - D`` is
     positive definite (congruence with ``M = L L^T``): one Cholesky factorization per sample (5x
-    cheaper than the eigenvalues), with the period raised by :data:`CERTIFICATE_MARGIN` so that a
+    cheaper than the eigenvalues), with the period raised by `CERTIFICATE_MARGIN` so that a
     certified period is below the limit beyond round-off. Uncertified periods (and non-symmetric
-    D) are compared with :func:`stability_limit` itself: the answer is always that comparison.
+    D) are compared with `stability_limit` itself: the answer is always that comparison.
     """
     mass_key = _along_key(plant, trajectory, duration, samples, memo)
     D = _damping(plant, controller, trajectory, duration, samples, mass_key, memo)
@@ -242,6 +242,6 @@ def period_is_stable(
 def max_stable_period(robot, controller, configurations, delay: bool = False) -> float:
     """Largest stable control period [s] of ``controller`` on ``robot`` over ``configurations``
     (S, nq): ``(1 or 2) / max_q lambda_max(M(q)^-1 D(q))`` with ``D`` the controller's velocity
-    gain (:func:`stable_period`; not cached)."""
+    gain (`stable_period`; not cached)."""
     Q = np.atleast_2d(np.asarray(configurations, dtype=float))
     return stable_period(mass_matrices(robot, Q), np.stack([controller.damping_matrix(q) for q in Q]), delay)

@@ -1,11 +1,11 @@
 """Gain files: a design exported for a robot controller (ros2_control) or as data (JSON, YAML).
 
-:func:`export_from_spec` builds the scenario of a spec exactly as ``pidrobust simulate`` would
+`export_from_spec` builds the scenario of a spec exactly as ``pidrobust simulate`` would
 (the same robot, locks, reference, preset or designed gains) and turns its controller into a
-:class:`~pidrobust.control.export.GainExport`; :func:`render` writes it as text and
-:func:`write_gains` to a file (atomic).
+`GainExport`; `render` writes it as text and
+`write_gains` to a file (atomic).
 
-Formats (:data:`FORMATS`):
+Formats (`FORMATS`):
 - ``ros2-control``: a parameter file for ros2_controllers' ``pid_controller``
   (``controller_manager.ros__parameters.update_rate`` and ``<name>.ros__parameters``: dof_names,
   command_interface ``effort``, ``reference_and_state_interfaces: [position, velocity]``, per
@@ -29,7 +29,7 @@ from pidrobust.exceptions import ParameterError
 
 __all__ = ["FORMATS", "export_from_spec", "render", "write_gains"]
 
-#: The formats of :func:`render`; the file suffix of each.
+#: The formats of `render`; the file suffix of each.
 FORMATS: dict[str, str] = {"ros2-control": ".yaml", "json": ".json", "yaml": ".yaml"}
 
 
@@ -42,7 +42,7 @@ def export_from_spec(spec: dict) -> GainExport:
 
     Raises:
         UnstableSettingsError: the gains are not stable at the control period.
-        ParameterError: a bad spec (as :func:`~pidrobust.io.scenario_spec.build_scenario`).
+        ParameterError: a bad spec (as `build_scenario`).
     """
     from pidrobust.dynamics.stability import stability_limit
     from pidrobust.io.scenario_spec import build_scenario
@@ -84,11 +84,11 @@ def _header(export: GainExport, fmt: str) -> str:
 
 
 def render(export: GainExport, fmt: str, *, controller_name: str = "pid_controller", distro: str = "jazzy") -> str:
-    """``export`` as the text of format ``fmt`` (one of :data:`FORMATS`).
+    """``export`` as the text of format ``fmt`` (one of `FORMATS`).
 
     Args:
         controller_name, distro: for ``ros2-control`` (see
-            :meth:`~pidrobust.control.export.GainExport.ros2_control`).
+            `ros2_control`).
     """
     if fmt not in FORMATS:
         raise ParameterError(f"unknown export format {fmt!r}; valid: {', '.join(FORMATS)}")
@@ -99,7 +99,7 @@ def render(export: GainExport, fmt: str, *, controller_name: str = "pid_controll
 
 
 def write_gains(export: GainExport, path: str | os.PathLike, fmt: str, **options) -> Path:
-    """Write :func:`render` of ``export`` to ``path`` atomically; returns the path."""
+    """Write `render` of ``export`` to ``path`` atomically; returns the path."""
     text = render(export, fmt, **options)
     path = Path(path)
     atomic_write(path, lambda f: f.write(text))

@@ -86,7 +86,7 @@ DEFAULTS = {
 def _robot(source, lock_fingers, thread: int):
     """The robot of a source string (loaded) or of a Robot object (copied). ``lock_fingers`` is a
     bool, or a tuple ``(lock_fingers, ((joint, value), ...)[, armature])`` with joints to lock and
-    the armature (:func:`_armature_key`) as well."""
+    the armature (`_armature_key`) as well."""
     from pidrobust.model.loader import load_robot
     from pidrobust.model.robot import Robot
 
@@ -135,7 +135,7 @@ def _plant(source, lock_fingers, payload, payload_kg, mass_scale, thread: int):
 
 
 def spec_robot(robot, lock_fingers: bool = False):
-    """The Robot a spec's ``robot`` key names, loaded as :func:`build_scenario` loads it (a copy)."""
+    """The Robot a spec's ``robot`` key names, loaded as `build_scenario` loads it (a copy)."""
     return _robot(_source(robot), bool(lock_fingers), threading.get_ident()).copy()
 
 
@@ -146,7 +146,7 @@ def _source(robot):
 
 
 def _number(value, key: str, **checks) -> float:
-    """A single finite number (``positive`` / ``nonnegative`` as in :func:`pidrobust._checks.scalar`)."""
+    """A single finite number (``positive`` / ``nonnegative`` as in `pidrobust._checks.scalar`)."""
     if isinstance(value, bool | np.bool_) or not isinstance(value, int | float | np.integer | np.floating):
         raise ParameterError(f"scenario key {key!r} must be a number, got {value!r}")
     return scalar(value, f"scenario key {key!r}", **checks)
@@ -190,8 +190,8 @@ def check_spec(spec: dict) -> dict:
     Checks the keys (unknown ones refused with the valid ones listed), the types and ranges of
     every value (numbers finite, periods > 0, integers whole, seeds in [0, 2**64), booleans real
     booleans, names among the valid ones) and the size of the run (at most
-    :data:`pidrobust._checks.MAX_STEPS` physics steps). Needs no robot: what depends on one (joint
-    counts, link names, friction parameters) is checked by :func:`build_scenario`.
+    `pidrobust._checks.MAX_STEPS` physics steps). Needs no robot: what depends on one (joint
+    counts, link names, friction parameters) is checked by `build_scenario`.
 
     Returns:
         The normalized spec: ``DEFAULTS`` overridden by ``spec``, with typed values.
@@ -285,10 +285,10 @@ def _reference(s: dict, robot):
 
 
 def build_scenario(spec: dict, *, with_design: bool = False):
-    """The :class:`~pidrobust.sim.simulate.Scenario` described by ``spec`` (see the module doc).
+    """The `Scenario` described by ``spec`` (see the module doc).
 
     With ``with_design``, returns ``(scenario, design)`` where ``design`` is the
-    :class:`~pidrobust.control.design.RobustPIDDesign` of designed gains (None when none were designed).
+    `RobustPIDDesign` of designed gains (None when none were designed).
     Robust-PID gains are designed with ``auto_gains``, or on any arm but the paper's unless both
     ``gamma`` and ``m_hat`` are given.
 

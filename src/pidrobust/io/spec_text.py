@@ -196,7 +196,7 @@ def parse_friction(text: str | None, robot):
 
 def apply_payload(robot, text: str | None):
     """The plant with a payload spec applied (``None``: the robot unchanged). The link name
-    ``flange`` (and no link at all) means the arm's flange (:func:`pidrobust.model.arms.flange_frame`)."""
+    ``flange`` (and no link at all) means the arm's flange (`pidrobust.model.arms.flange_frame`)."""
     from pidrobust.model.arms import flange_frame
 
     if text is None:
@@ -226,7 +226,7 @@ def apply_payload(robot, text: str | None):
 
 
 def parse_armature(value):
-    """Rotor inertia at the joints [kg m^2] as :meth:`Robot.with_armature` takes it, from a spec
+    """Rotor inertia at the joints [kg m^2] as `Robot.with_armature` takes it, from a spec
     value: a number (every joint), a list (one per joint), a mapping joint -> value, or text
     ``"0.02"``, ``"0.02,0.01,..."`` or ``"JOINT=VALUE,..."``; None stays None (the arm's own).
 

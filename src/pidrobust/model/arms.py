@@ -54,7 +54,7 @@ def flange_frame(robot: Robot) -> str:
 
 
 def with_flange_payload(robot: Robot, mass: float, com=(0.0, 0.0, 0.0), inertia=None) -> Robot:
-    """A copy with a payload [kg] at the flange (:func:`flange_frame`); com [m] in its frame."""
+    """A copy with a payload [kg] at the flange (`flange_frame`); com [m] in its frame."""
     return robot.with_payload(flange_frame(robot), mass, com=com, inertia=inertia)
 
 
@@ -66,7 +66,7 @@ class ArmInfo:
     Attributes:
         name: what ``--robot`` takes; source: ``"bundled"`` or ``"example-robot-data"``.
         nq, nv: as Pinocchio loads the URDF (continuous joints count 2 in nq).
-        dof: joints controlled after :func:`~pidrobust.model.loader.load_robot` (continuous joints unwrapped) and, with
+        dof: joints controlled after `load_robot` (continuous joints unwrapped) and, with
             ``dof_locked``, after ``--lock-fingers``.
         serial: a single chain (after locking the fingers when it has them).
         effort_limits: the URDF gives a positive effort limit for every joint.
@@ -113,7 +113,7 @@ def _info(name: str, source: str, robot: Robot, flange: str, note: str) -> ArmIn
 
 @lru_cache(maxsize=1)
 def list_arms() -> tuple[ArmInfo, ...]:
-    """Every arm of the registry (:data:`pidrobust.model.registry.REGISTRY`), with its sizes (no mesh loaded)."""
+    """Every arm of the registry (`pidrobust.model.registry.REGISTRY`), with its sizes (no mesh loaded)."""
     return tuple(
         _info(key, entry.origin, load_source(key, entry, None), entry.flange, entry.note)
         for key, entry in REGISTRY.items()

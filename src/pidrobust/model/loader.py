@@ -1,9 +1,9 @@
 """The one loader: ``load_robot(source)`` for a registry name, an example-robot-data name, a URDF
-file or URDF text, ready for joint-space tracking (see :func:`load_robot`).
+file or URDF text, ready for joint-space tracking (see `load_robot`).
 
-The URDF is read through yourdfpy (:mod:`pidrobust.model.urdf`) and its physics checked before
-Pinocchio sees the file (:mod:`pidrobust.model.urdf_check`);
-Pinocchio's own parse errors are captured from stderr into the :class:`RobotLoadError` message.
+The URDF is read through yourdfpy (`pidrobust.model.urdf`) and its physics checked before
+Pinocchio sees the file (`pidrobust.model.urdf_check`);
+Pinocchio's own parse errors are captured from stderr into the `RobotLoadError` message.
 """
 
 from __future__ import annotations
@@ -128,7 +128,7 @@ def _example_robot_files(name: str):
 def _load_example_robot(name: str, mimic: bool | None) -> Robot:
     """An example-robot-data robot built straight from its URDF text and SRDF reference posture:
     no mesh is loaded (about 20x faster than the loader). Loaders with their own post-processing
-    (panda_collision) go through :func:`_load_example_robot_with_loader`."""
+    (panda_collision) go through `_load_example_robot_with_loader`."""
     from example_robot_data.utils import RobotLoader
 
     urdf, srdf, cls = _example_robot_files(name)
@@ -236,7 +236,7 @@ def load_robot(
 
     What it does beyond Pinocchio's URDF parser:
 
-    - a name of the registry (:data:`pidrobust.model.registry.REGISTRY`: ``"paper"``, ``"ur5"``,
+    - a name of the registry (`pidrobust.model.registry.REGISTRY`: ``"paper"``, ``"ur5"``,
       ``"panda"``, ...) takes that entry's gravity and home posture, and the robot carries the entry
       (``robot.entry``: its flange, default friction, reference and preset gains);
     - continuous joints (stored by Pinocchio as cos/sin, nq > nv) become unbounded revolute joints,
@@ -255,7 +255,7 @@ def load_robot(
             whose constants are round with it), else Pinocchio's 9.81.
         home: a home configuration [rad] of the loaded (unwrapped, unlocked) model, shape (nq,).
         armature: rotor inertia reflected at the joints [kg m^2] of the loaded (locked) model, as
-            :meth:`Robot.with_armature` takes it: a number for every joint, one per joint, or
+            `Robot.with_armature` takes it: a number for every joint, one per joint, or
             joint name -> value; replaces the SRDF's values of the joints it names. None: the
             SRDF's (or none).
         mimic: honour URDF ``<mimic>`` joints (the paper arm's geared rotor is one). Default:
@@ -264,7 +264,7 @@ def load_robot(
             mimic joints such as Panda's fingers (checked by the test suite).
 
     Returns:
-        A :class:`~pidrobust.model.robot.Robot` with nq == nv.
+        A `Robot` with nq == nv.
 
     Raises:
         RobotLoadError: missing file, malformed XML, unknown name (the message lists the valid
@@ -357,7 +357,7 @@ def _revolute_text(urdf_xml: str, origin: str, names: tuple[str, ...]) -> str:
 
 
 def gripper_joints(robot: Robot) -> list[str]:
-    """Names of the joints that look like fingers or grippers (:data:`pidrobust.model.registry.GRIPPER_PATTERN`)."""
+    """Names of the joints that look like fingers or grippers (`pidrobust.model.registry.GRIPPER_PATTERN`)."""
     return [n for n in robot.joint_names if GRIPPER_PATTERN.search(n)]
 
 

@@ -23,11 +23,11 @@ class Description:
 
     Attributes:
         name: robot name (``"paper"``, an example-robot-data name, or the URDF's name).
-        source: the string passed to :func:`load_robot`.
+        source: the string passed to `load_robot`.
         urdf_xml: the URDF text.
         urdf_path: the URDF file, if there is one.
         package_dirs: directories that resolve ``package://`` mesh paths.
-        locked_joints: ``(joint name, value)`` pairs removed by :meth:`Robot.with_locked_joints`
+        locked_joints: ``(joint name, value)`` pairs removed by `Robot.with_locked_joints`
             (rebuild a geometry model from the URDF, then reduce it with the same locks).
         entry: the registry entry it was loaded by name from (None for a URDF file or text).
     """
@@ -45,12 +45,12 @@ class Robot:
     """A rigid-body model (Pinocchio ``Model``) that owns its own ``Data``.
 
     Two ``Robot`` objects never share a ``Data``: the simulated plant and a controller's nominal
-    model are separate objects (see :meth:`copy`, :meth:`with_payload`, :meth:`with_mass_scale`).
+    model are separate objects (see `copy`, `with_payload`, `with_mass_scale`).
 
     Attributes:
         model: the ``pinocchio.Model``.
         data: its ``pinocchio.Data``.
-        description: where it came from (:class:`Description`).
+        description: where it came from (`Description`).
         q_home: a home configuration, shape (nq,).
     """
 
@@ -186,7 +186,7 @@ class Robot:
         """Joint acceleration a = M(q)^-1 (tau - C(q, v) v - G(q)) [rad/s^2], shape (nv,).
 
         ABA where Pinocchio supports it; for models with mimic joints (the paper arm's geared
-        rotor) CRBA plus the simulator's solve (:func:`pidrobust.model.solve.solve_mass_row`:
+        rotor) CRBA plus the simulator's solve (`pidrobust.model.solve.solve_mass_row`:
         closed form for two joints, Cholesky otherwise).
         """
         q, v, tau = self._vec(q, self.nq, "q"), self._vec(v, self.nv, "v"), self._vec(tau, self.nv, "tau")

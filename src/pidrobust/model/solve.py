@@ -1,5 +1,5 @@
-"""The one solve of ``M(q) a = tau - h`` for one row (compiled; shared by :class:`Robot`'s forward
-dynamics of mimic models and the simulator's step, through :mod:`pidrobust.dynamics.forward`)."""
+"""The one solve of ``M(q) a = tau - h`` for one row (compiled; shared by `Robot`'s forward
+dynamics of mimic models and the simulator's step, through `pidrobust.dynamics.forward`)."""
 
 from __future__ import annotations
 

@@ -249,7 +249,7 @@ def default_reference(
 ) -> SumOfSines | QuinticSegments:
     """A smooth reference for any arm, inside its position, velocity and acceleration limits.
 
-    Starts at rest at the home configuration (:func:`reference_home`, or ``home``) and moves each
+    Starts at rest at the home configuration (`reference_home`, or ``home``) and moves each
     joint towards the side with more room:
 
     - ``shape="sines"``: like the paper's Eq. 9, per joint two sinusoids,
@@ -259,8 +259,8 @@ def default_reference(
       one segment time for all joints.
 
     Guarantees (checked by the test suite): ``q`` stays within the limits minus 10 % of the room
-    between home and the limit; peak |v| and |a| are at most :data:`LIMIT_FRACTION` of the
-    velocity limit and of :func:`acceleration_limits` (frequencies or segment times are
+    between home and the limit; peak |v| and |a| are at most `LIMIT_FRACTION` of the
+    velocity limit and of `acceleration_limits` (frequencies or segment times are
     stretched per joint, or for all joints with quintic segments).
 
     Args:
@@ -269,11 +269,11 @@ def default_reference(
         amplitude: largest excursion scale [rad or m] > 0 (shrunk to fit the limits).
         speed: frequency scale > 0 (1: the slowest joint at 0.5 rad/s).
         shape: ``"sines"`` or ``"quintic"``.
-        acceleration_limit: [rad/s^2], scalar or (nv,); default see :func:`acceleration_limits`.
-        home: start configuration [rad], shape (nq,); default :func:`reference_home`.
+        acceleration_limit: [rad/s^2], scalar or (nv,); default see `acceleration_limits`.
+        home: start configuration [rad], shape (nq,); default `reference_home`.
         margin: fraction of each joint's range kept between ``home`` and the limits.
         conditioning: keep away from badly conditioned postures: where the largest condition
-            number of M(q) along the reference exceeds :data:`CONDITION_FACTOR` times the one at
+            number of M(q) along the reference exceeds `CONDITION_FACTOR` times the one at
             home, joints move towards their other side (greedily, one joint at a time) when that
             lowers it; if none brings it within the factor, a ``UserWarning`` says so (the arm's
             links impose it: rotor inertia lifts it). Kinova's default reference: 9.2e3 -> 1.3e3.
@@ -332,7 +332,7 @@ def _well_conditioned(robot, reference, duration, amplitude, speed, shape, accel
 
 
 def _default_reference(robot, duration, amplitude, speed, shape, acceleration_limit, home, margin, flip):
-    """:func:`default_reference` with the joints of ``flip`` (bool, (nq,) or None) moving towards
+    """`default_reference` with the joints of ``flip`` (bool, (nq,) or None) moving towards
     their side with less room."""
     if not (amplitude > 0 and speed > 0 and math.isfinite(amplitude) and math.isfinite(speed)):
         raise ParameterError(f"amplitude and speed must be finite and > 0, got {amplitude!r} and {speed!r}")
@@ -396,7 +396,7 @@ class LimitReport:
     Attributes:
         position_excess: how far the reference goes beyond the position limits [rad or m] (0 inside).
         velocity_ratio: peak |v| / velocity limit (0 where there is no limit).
-        acceleration_ratio: peak |a| / acceleration limit (see :func:`acceleration_limits`).
+        acceleration_ratio: peak |a| / acceleration limit (see `acceleration_limits`).
         joint_names: the joints.
     """
 
@@ -428,7 +428,7 @@ class LimitReport:
 
 
 def check_limits(robot, trajectory: Trajectory, duration: float, samples: int = 4001, acceleration_limit=None):
-    """A :class:`LimitReport` of ``trajectory`` for 0 <= t <= duration [s] for ``robot``'s limits."""
+    """A `LimitReport` of ``trajectory`` for 0 <= t <= duration [s] for ``robot``'s limits."""
     t = np.linspace(0.0, float(duration), int(samples))
     q, v, a = trajectory.sample(t)
     lo, hi, bounded = _finite_limits(robot)
@@ -516,7 +516,7 @@ class CubicSpline:
 
 def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamped", check: bool = True) -> CubicSpline:
     """A user trajectory from a CSV file of ``t, q_1, ..., q_nq`` rows, interpolated by a
-    :class:`CubicSpline`.
+    `CubicSpline`.
 
     Format: comma-separated numbers, one sample per row, time [s] first, then one position
     [rad or m] per joint; lines starting with ``#`` are comments. An optional header row names
@@ -652,7 +652,7 @@ def registry_reference(entry) -> SumOfSines | None:
     """The reference motion a registry entry carries (the paper arm's Eq. 9), or None.
 
     Args:
-        entry: an :class:`~pidrobust.model.registry.ArmEntry` or None.
+        entry: an `ArmEntry` or None.
     """
     if entry is None or entry.reference is None:
         return None

@@ -2,7 +2,7 @@
 
 Links, joints, inertials, limits, mimic and dynamics are read with ``yourdfpy`` (its
 ``URDF.robot`` dataclasses); the physical checks on top of them live in
-:mod:`pidrobust.model.urdf_check`, Pinocchio builds the model from the same text.
+`pidrobust.model.urdf_check`, Pinocchio builds the model from the same text.
 
 What yourdfpy cannot do, and is done here with lxml (the XML library yourdfpy itself parses with):
 
@@ -11,7 +11,7 @@ What yourdfpy cannot do, and is done here with lxml (the XML library yourdfpy it
 - say where a non-numeric value is: yourdfpy raises a bare ``could not convert string to float``,
   so on that error the elements of each link and joint are searched for the attribute to name it.
 
-yourdfpy 0.0.60 does not write ``<mimic>`` (its ``_write_joint`` leaves it out); :func:`write_urdf`
+yourdfpy 0.0.60 does not write ``<mimic>`` (its ``_write_joint`` leaves it out); `write_urdf`
 adds it back with yourdfpy's own ``_write_mimic``, so a geared rotor survives a rewrite.
 """
 
@@ -119,7 +119,7 @@ def urdf_name(urdf: yourdfpy.URDF) -> str:
 
 
 def honours_mimic_by_default(urdf: yourdfpy.URDF) -> bool:
-    """True unless a ``<mimic>`` joint is prismatic (see :func:`pidrobust.model.loader.load_robot`'s ``mimic``)."""
+    """True unless a ``<mimic>`` joint is prismatic (see `pidrobust.model.loader.load_robot`'s ``mimic``)."""
     return all(j.type in ("revolute", "continuous") for j in urdf.robot.joints if j.mimic is not None)
 
 
@@ -172,7 +172,7 @@ def _joint_motion(joint, value: float):
 
 
 def robot_urdf(robot) -> str:
-    """URDF text of a :class:`~pidrobust.model.robot.Robot` as it is now, written through yourdfpy.
+    """URDF text of a `Robot` as it is now, written through yourdfpy.
 
     The robot's own URDF with every moving body replaced by the model's (so a payload, a mass scale
     or any other change of ``model.inertias`` is written) and its locked joints made fixed at their

@@ -3,8 +3,8 @@
 Pinocchio's URDF parser accepts negative masses, non-positive-definite inertias and zero
 joint axes, and reports its own failures with a generic ``ValueError`` (the reason goes to
 stderr); yourdfpy accepts them too. These checks turn each of those into a
-:class:`~pidrobust.exceptions.RobotLoadError` naming the link or joint and the problem. The URDF
-is read in one place, :func:`pidrobust.model.urdf.read_urdf` (which also names a value that is not
+`RobotLoadError` naming the link or joint and the problem. The URDF
+is read in one place, `pidrobust.model.urdf.read_urdf` (which also names a value that is not
 a number, e.g. ``mass="abc"``, and refuses a truncated file).
 """
 
@@ -96,7 +96,7 @@ def check_joint(joint: yourdfpy.Joint) -> None:
 
 
 def check_urdf_physics(urdf: yourdfpy.URDF) -> None:
-    """Run every link and joint check on a URDF read by :func:`pidrobust.model.urdf.read_urdf`.
+    """Run every link and joint check on a URDF read by `pidrobust.model.urdf.read_urdf`.
 
     Raises:
         RobotLoadError: the first problem found, naming the link or joint.

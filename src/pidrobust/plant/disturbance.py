@@ -16,7 +16,7 @@ from pidrobust.exceptions import DimensionError, ParameterError
 
 
 class Disturbance:
-    """Base class: zero disturbance. Subclasses implement :meth:`values` and :meth:`describe`."""
+    """Base class: zero disturbance. Subclasses implement `values` and `describe`."""
 
     name = "none"
 

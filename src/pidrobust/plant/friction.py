@@ -11,21 +11,21 @@ solution of the state equation for a velocity held over the step: both Dahl's an
 state equations are linear in the state at fixed velocity, ``dz/dt = rate (z_ss - z)``, so
 ``z <- z_ss + (z - z_ss) exp(-rate dt)`` is stable at any step and never overshoots ``z_ss``.
 
-Sticking (``sticking``, :meth:`Friction.stick`; ``"no-reversal"`` by default for viscous + Coulomb,
+Sticking (``sticking``, `Friction.stick`; ``"no-reversal"`` by default for viscous + Coulomb,
 Stribeck and LuGre, ``"none"`` switches it off; Dahl, the paper's dynamic model, has none): within a
 physics step friction may bring a joint to rest but never reverse it, the stick-slip treatment of
 MuJoCo's ``frictionloss``. Without it the explicit step makes the Coulomb term reverse a light
 joint's velocity every step once ``dt Fc / M_jj`` exceeds the velocity (Kinova's wrist, 1.2e-4 kg
 m^2 at 0.5 ms: 198 sign changes in 200 steps, a smaller step no cure). The rule asks who reversed
 the joint: the velocity the step would reach without the friction's sticking part
-(:meth:`Friction.sticking_torque`: the Coulomb / Stribeck term, LuGre's bristle force, never a
+(`Friction.sticking_torque`: the Coulomb / Stribeck term, LuGre's bristle force, never a
 viscous term) is ``v_new + dt (M^-1 Fs)_j``; if it keeps the sign while ``v_new`` reverses,
 friction did it and the step ends at rest, otherwise the drive did and the joint passes through
 zero. A damper alone therefore never stops a joint (a viscous-only run equals the run without
 the rule). ``M^-1`` is refreshed at each chunk of steps (at most 2048) from the current
 configuration. A joint at rest feels no Coulomb term (``sgn(0) = 0``); with an exact sign, it stays at
 rest while the step's other torques, ``|v_new| / (dt (M^-1)_jj)``, are within the static level
-(:meth:`Friction.static_level`: Fc, or Stribeck's Fs): Coulomb stiction, and then moves off
+(`Friction.static_level`: Fc, or Stribeck's Fs): Coulomb stiction, and then moves off
 without friction for that one step. The logged friction torque of a held step is 0 (the hold is a
 constraint, not a logged torque).
 """
@@ -49,7 +49,7 @@ class Friction:
 
     name = "none"
     state_size = 0
-    #: How friction stops a joint within a step: "none" or "no-reversal" (module notes, :meth:`stick`).
+    #: How friction stops a joint within a step: "none" or "no-reversal" (module notes, `stick`).
     sticking = "none"
 
     def initial_state(self, shape: tuple[int, ...]) -> np.ndarray:
@@ -71,7 +71,7 @@ class Friction:
     def sticking_torque(self, v: np.ndarray, z: np.ndarray) -> np.ndarray:
         """The part [N m] of the friction torque that can stop a joint (the Coulomb / Stribeck term,
         LuGre's bristle force; not a viscous term), shape of ``v``; the whole torque for a model
-        that does not say (:mod:`pidrobust.sim.kernel`'s ``_sticking_torque``)."""
+        that does not say (`pidrobust.sim.kernel`'s ``_sticking_torque``)."""
         return self.torque(v, z)
 
     def damping(self) -> np.ndarray:
@@ -90,13 +90,13 @@ class Friction:
 
         Args:
             v: the velocity during the step [rad/s], shape (..., nv); v_new: the velocity the step
-                reaches with every torque; sticking_torque: the step's :meth:`sticking_torque` [N m];
+                reaches with every torque; sticking_torque: the step's `sticking_torque` [N m];
                 inverse_inertia: ``M(q)^-1`` [1/(kg m^2)], shape (..., nv, nv); dt: the step [s].
 
         Returns:
             ``v_new`` where a joint stops: a moving joint whose reversal is the sticking torques'
             doing (without them, ``v_new + dt M^-1 Fs``, the velocity keeps its sign), a joint at rest
-            whose holding torque ``|v_new| / (dt (M^-1)_jj)`` is within :meth:`static_level`
+            whose holding torque ``|v_new| / (dt (M^-1)_jj)`` is within `static_level`
             (``sticking == "no-reversal"``). The impulses that stop them act on the other joints
             through M^-1 (the compiled step's ``_stick_row``, held equal by the tests).
         """
@@ -145,13 +145,13 @@ class Friction:
         return {"type": self.name}
 
     def kernel_parameters(self) -> tuple[str, tuple] | None:
-        """``(kind, (F0, ..., F5))`` for the compiled step (:mod:`pidrobust.sim.kernel`), or None: a
+        """``(kind, (F0, ..., F5))`` for the compiled step (`pidrobust.sim.kernel`), or None: a
         model the kernel does not know (a user's subclass) runs through the generic Python path."""
         return ("none", ()) if type(self) in (Friction, NoFriction) else None
 
 
 def _stop_joints(v_new, stops, Minv, v, level, dt) -> None:
-    """One row's stops (:meth:`Friction.stick`), in place: the friction impulses bring the stopped joints
+    """One row's stops (`Friction.stick`), in place: the friction impulses bring the stopped joints
     to rest through M^-1, and a joint those impulses reverse or leave within its static level stops
     too (the compiled step's ``_stick_row``)."""
     before = v_new.copy()
@@ -247,7 +247,7 @@ class Stribeck(Friction):
 
     Attributes:
         coulomb: Fc [N m] >= 0; static: Fs [N m] >= Fc; stribeck_velocity: vs [rad/s] > 0;
-        viscous: Fv [N m s/rad] >= 0; smoothing: as in :class:`ViscousCoulomb`.
+        viscous: Fv [N m s/rad] >= 0; smoothing: as in `ViscousCoulomb`.
     """
 
     coulomb: np.ndarray = 1.0
@@ -299,7 +299,7 @@ class Stribeck(Friction):
         }
 
 
-#: How a model may stop a joint within a step (:meth:`Friction.stick`).
+#: How a model may stop a joint within a step (`Friction.stick`).
 STICKING = ("none", "no-reversal")
 
 
@@ -457,7 +457,7 @@ def _sticking_entry(model) -> dict:
     return {} if model.sticking == "no-reversal" else {"sticking": model.sticking}
 
 
-#: Model names accepted by :func:`friction_from_name` and ``--friction``.
+#: Model names accepted by `friction_from_name` and ``--friction``.
 FRICTION_MODELS = {"none": NoFriction, "static": ViscousCoulomb, "stribeck": Stribeck, "dahl": Dahl, "lugre": LuGre}
 
 

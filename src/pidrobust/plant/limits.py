@@ -1,8 +1,8 @@
 """Torque limits: the one home of the setting's grammar and of what it resolves to.
 
 A torque-limit setting is None (no limit), ``"urdf"`` (the plant's URDF effort limits) or one /
-nv values > 0 [N m]. :func:`torque_limit_setting` checks a setting where it enters (a spec, a
-CLI option); :func:`parse_torque_limit` resolves it for a plant to per-joint limits (the
+nv values > 0 [N m]. `torque_limit_setting` checks a setting where it enters (a spec, a
+CLI option); `parse_torque_limit` resolves it for a plant to per-joint limits (the
 simulator, the design, the analyses and the gain files all ask here).
 """
 

@@ -1,6 +1,6 @@
 """The closed loop as a continuous-time ODE for scipy's adaptive solvers (``solve_ivp``).
 
-The fixed-step simulator (:mod:`pidrobust.sim.simulate`) samples the law every control period
+The fixed-step simulator (`pidrobust.sim.simulate`) samples the law every control period
 and holds its torque; here the law is evaluated inside the solver at every stage, as a
 continuous-time law would be, and the integral of the error is a state:
 

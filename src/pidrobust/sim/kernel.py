@@ -7,9 +7,9 @@ Everything a run reads and writes is one float array ``G`` of shape (rows, B, nv
 settings (``DT`` .. ``VRES``, the same value in every cell), then the chunk's references (q_ref,
 v_ref, a_ref at control rate), measurement noise (q, v), disturbances, and the log (5 channels);
 the integer settings, sizes, row offsets and the rows' alive / died flags are one int array ``KI``
-(:class:`Workspace`). A compiled call thus takes two arrays and the plant's outputs, and makes no
+(`Workspace`). A compiled call thus takes two arrays and the plant's outputs, and makes no
 view of them (numba's dispatcher costs about 0.05-0.1 us per array argument).
-Nothing here touches a Python object. Per physics step n the loop in :mod:`pidrobust.sim.simulate`
+Nothing here touches a Python object. Per physics step n the loop in `pidrobust.sim.simulate`
 calls
 
     start(...)    finish step n - 1 from the plant's Pinocchio outputs (accelerations, friction
@@ -19,7 +19,7 @@ calls
                   Python law), saturation, anti-windup and delay; then the friction
                   torque, the log and the torque the plant receives (G[TOTAL])
 
-or :func:`step` (both in one call) when the law needs no Pinocchio term between them (robust
+or `step` (both in one call) when the law needs no Pinocchio term between them (robust
 PID, PID). Between the calls Python makes the Pinocchio calls the plant and the model-based laws
 need. ``NUMBA_DISABLE_JIT=1`` runs the same code as plain Python; compiled functions are cached
 on disk (numba's ``cache=True``).
@@ -28,7 +28,7 @@ The plant's Pinocchio outputs arrive as ``MS, HS``, read by row (``MS[b]``, ``HS
 ``K[K_DYN]``: ``DYN_ACC``: ``HS[b]`` holds row b's accelerations (nv,) (ABA; MS unused);
 ``DYN_MASS`` (mimic models): ``MS[b]`` holds ``M(q_b)`` (nv, nv) and ``HS[b]`` ``h(q_b, v_b)`` (nv,)
 (CRBA and ``nonLinearEffects``). Each is a 3-D / 2-D array, or for several mimic rows a numba
-typed list of the rows' arrays (see :class:`pidrobust.dynamics.forward.PlantOutputs`).
+typed list of the rows' arrays (see `pidrobust.dynamics.forward.PlantOutputs`).
 """
 
 from __future__ import annotations
@@ -76,14 +76,14 @@ N_INT = 10
 #: L2 = k; model term M^ qdd_r + C^ qd_r + G^); a Python controller (its torque is the model term).
 LAW_ROBUST_PID, LAW_PID, LAW_PD_GRAVITY, LAW_COMPUTED_TORQUE, LAW_REFERENCE_ERROR, LAW_PYTHON = range(6)
 LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-error", "python")
-#: Friction kinds (parameters F0.. as in :func:`_friction_torque`).
+#: Friction kinds (parameters F0.. as in `_friction_torque`).
 #: A user's Friction subclass ("python") has its torque written into G[FRICTION] by the loop (and
 #: its state advanced there), the generic path.
 FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE, FR_PYTHON = range(6)
 FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
-#: How friction stops a joint within a step (:func:`_stick`; ``Friction.sticking`` of plant/friction.py):
+#: How friction stops a joint within a step (`_stick`; ``Friction.sticking`` of plant/friction.py):
 #: not at all (Dahl, none), or "no-reversal" (viscous + Coulomb, Stribeck, LuGre): a reversal that
-#: the friction's sticking part (G[FSTICK], :func:`_sticking_torque`) made ends the step at rest,
+#: the friction's sticking part (G[FSTICK], `_sticking_torque`) made ends the step at rest,
 #: judged with the row's M(q)^-1 (the workspace's MINV rows, refreshed by the loop once per chunk).
 STICK_NONE, STICK_NO_REVERSAL = range(2)
 STICKING_KINDS = ("none", "no-reversal")
@@ -96,7 +96,7 @@ LAW_SLOTS = {
     "computed-torque": ("kp", "kv", None, None),
     "reference-error": ("kp", "kv", "k", None),
 }
-#: The parameter slots of each friction kind by name, in slot order F0 .. F5 (as :func:`_friction_torque`
+#: The parameter slots of each friction kind by name, in slot order F0 .. F5 (as `_friction_torque`
 #: reads them): what ``Friction.kernel_parameters()`` names.
 FRICTION_SLOTS = {
     "none": (),
@@ -108,8 +108,8 @@ FRICTION_SLOTS = {
 
 
 def slot_values(table: dict, parameters, what: str = "parameters") -> tuple:
-    """The values of ``parameters = (kind, values)`` in the slot order of ``table`` (:data:`LAW_SLOTS`
-    or :data:`FRICTION_SLOTS`), 0.0 in the slots the kind does not read.
+    """The values of ``parameters = (kind, values)`` in the slot order of ``table`` (`LAW_SLOTS`
+    or `FRICTION_SLOTS`), 0.0 in the slots the kind does not read.
 
     ``values`` is a mapping name -> value (its names must be exactly the kind's) or a sequence
     with one value per slot. A missing, extra or unknown parameter, a wrong count or an unknown
@@ -135,7 +135,7 @@ def slot_values(table: dict, parameters, what: str = "parameters") -> tuple:
 
 def pack_parameters(controllers, frictions, P: np.ndarray) -> tuple[str, str]:
     """Write each row's law and friction parameters into their slots of P (rows L0 .. F5, shape
-    (B, nv) each), checked by :func:`slot_values`. Returns (law kind, friction kind); "python" for
+    (B, nv) each), checked by `slot_values`. Returns (law kind, friction kind); "python" for
     a law or friction model the kernel does not know (the generic path)."""
     nv = P.shape[2]
     laws = [c.kernel_parameters() for c in controllers]
@@ -232,13 +232,13 @@ def _stops(fkind, S, o_minv, b, j, v_new, dt):
     would start it.
 
     ``v = S[V]`` is the step's velocity, ``S[FSTICK]`` the friction's sticking parts of all joints
-    (:func:`_sticking_torque`; joint j's opposes the motion where ``Fs_j v > 0``), ``v_new`` the
+    (`_sticking_torque`; joint j's opposes the motion where ``Fs_j v > 0``), ``v_new`` the
     velocity the step reaches with all torques and ``v_free = v_new + dt (M^-1 Fs)_j`` the one it
     would reach without the sticking parts (``M^-1`` of the row at ``S[o_minv + i, b, j]``). A moving
     joint stops only where friction reversed it: ``v_new`` reverses while ``v_free`` keeps v's sign; a
     reversal the drive makes passes through zero, and a damper alone stops nothing. A joint at rest
     (sgn(0) = 0: no friction acts) stays at rest while the torque that would hold it,
-    ``|v_new| / (dt (M^-1)_jj)``, is within the static level (:func:`_static_level`): Coulomb stiction.
+    ``|v_new| / (dt (M^-1)_jj)``, is within the static level (`_static_level`): Coulomb stiction.
     """
     v = S[V, b, j]
     if v == 0.0:
@@ -252,13 +252,13 @@ def _stops(fkind, S, o_minv, b, j, v_new, dt):
     return False
 
 
-#: Gauss-Seidel sweeps of the stopped joints' impulses (:func:`_stick_row`; exact for one joint).
+#: Gauss-Seidel sweeps of the stopped joints' impulses (`_stick_row`; exact for one joint).
 STOP_SWEEPS = 8
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _stick_row(fkind, S, o_minv, b, v_new, dt):
-    """Row b's end velocities v_new (nv,) [rad/s], in place, with friction's stops (:func:`_stops`).
+    """Row b's end velocities v_new (nv,) [rad/s], in place, with friction's stops (`_stops`).
 
     The joints that stop get the friction impulses that bring them to rest, and those act on the
     other joints through M^-1 as any joint torque does: ``v_new -= M^-1[:, S] lambda`` with
@@ -347,7 +347,7 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
     computed torque's acceleration or Eq. 5's qdd_r into G[PRE] and its s into G[SREF].
 
     Args:
-        n: the physics step to start; n0: the first step of this chunk; KI, G: a :class:`Workspace`'s
+        n: the physics step to start; n0: the first step of this chunk; KI, G: a `Workspace`'s
             arrays; MS, HS: the plant's outputs (module notes); tick_allowed: False for the call
             that only finishes the last step.
     Returns:
@@ -430,7 +430,7 @@ def finish(n, n0, KI, G, MT, MC):
     Args:
         MT, MC: the model terms, read by row: ``MT[b]`` (nv,) the nominal RNEA term (or a Python
             law's torque) [N m], ``MC[b]`` (nv, nv) the nominal Coriolis matrix (Eq. 5's C^ s);
-            unused by the laws that need none (see :class:`pidrobust.dynamics.forward.NominalTerms`).
+            unused by the laws that need none (see `pidrobust.dynamics.forward.NominalTerms`).
     """
     B, nv = G.shape[1], G.shape[2]
     local = n - n0
@@ -507,7 +507,7 @@ def finish(n, n0, KI, G, MT, MC):
 
 @njit(cache=True, error_model="numpy")
 def step(n, n0, KI, G, MS, HS):
-    """:func:`start` then :func:`finish`: one compiled call per physics step for laws that need no
+    """`start` then `finish`: one compiled call per physics step for laws that need no
     Pinocchio term in between. Returns the number of rows that diverged at step n."""
     newly = start(n, n0, KI, G, MS, HS, True)
     finish(n, n0, KI, G, G[MODEL], MS)  # the laws of this fused call read no model term

@@ -1,17 +1,17 @@
 """The step loop of a batch, in parts a reader can hold.
 
-:func:`pidrobust.sim.simulate.simulate_batch` validates and times the scenarios, then:
+`pidrobust.sim.simulate.simulate_batch` validates and times the scenarios, then:
 
-1. :func:`pack` fills a :class:`~pidrobust.sim.kernel.Workspace`: the stacked parameters (the
+1. `pack` fills a `Workspace`: the stacked parameters (the
    kernel's named slots), the initial state, the integer and float settings;
-2. a :class:`Stepper` advances it chunk by chunk, with one method per loop variant (the fused
+2. a `Stepper` advances it chunk by chunk, with one method per loop variant (the fused
    compiled step, the same with a mimic plant's two Pinocchio calls, the kernel's halves around
    a Python law / friction or the nominal model terms);
-3. :func:`collect` makes each row's Result (or its error).
+3. `collect` makes each row's Result (or its error).
 
-Per physics step the loop makes one compiled call (:func:`pidrobust.sim.kernel.step`, or
+Per physics step the loop makes one compiled call (`pidrobust.sim.kernel.step`, or
 ``start`` and ``finish`` around the model terms) and the plant's Pinocchio calls
-(:class:`~pidrobust.dynamics.forward.PlantOutputs`).
+(`PlantOutputs`).
 """
 
 from __future__ import annotations
@@ -29,14 +29,14 @@ from pidrobust.sim.result import Result
 from pidrobust.sim.stacking import stack
 from pidrobust.sim.warnings import scenario_warnings
 
-#: The laws whose model terms come from the nominal model (:class:`NominalTerms`) each control tick.
+#: The laws whose model terms come from the nominal model (`NominalTerms`) each control tick.
 MODEL_BASED_KINDS = ("pd-gravity", "computed-torque", "reference-error")
 
 
 @dataclass
 class Batch:
     """A batch's validated inputs: the scenarios, their shared timing (``_Timing`` of
-    :mod:`pidrobust.sim.simulate`), each row's torque limit [N m] (or None) and ``on_error``."""
+    `pidrobust.sim.simulate`), each row's torque limit [N m] (or None) and ``on_error``."""
 
     scenarios: list
     timing: object
@@ -63,7 +63,7 @@ def workspace(batch: Batch, chunk: int) -> kernel.Workspace:
 
 
 def pack(batch: Batch, ws: kernel.Workspace, references: dict) -> tuple[str, str]:
-    """Fill ``ws``: parameters, initial state (``references``: :func:`rows_of` of the references),
+    """Fill ``ws``: parameters, initial state (``references``: `rows_of` of the references),
     integer and float settings. Returns (law kind, friction kind)."""
     law, friction_kind = kernel.pack_parameters(
         [s.controller for s in batch.scenarios], [s.friction for s in batch.scenarios], ws.P
@@ -109,14 +109,14 @@ def _initial_state(batch: Batch, S: np.ndarray, references: dict) -> None:
 
 
 class Stepper:
-    """Advances a packed workspace over the run, chunk by chunk (:meth:`run`).
+    """Advances a packed workspace over the run, chunk by chunk (`run`).
 
     Holds the plant's Pinocchio calls, the nominal model terms of a model-based law, the generic
     adapters of a user's controller or friction model (stacked over the rows; a controller that
-    keeps :class:`~pidrobust.control.laws.Controller`'s ``__call__`` runs through its stateless
-    ``command`` with the run's integral), the rows' errors and log lengths. The loop variant is chosen once: :meth:`fused` (one compiled call and the
-    plant's call per step), :meth:`fused_two_calls` (a mimic row's CRBA and nonLinearEffects, bound),
-    :meth:`split` (the kernel's halves around Python or nominal terms).
+    keeps `Controller`'s ``__call__`` runs through its stateless
+    ``command`` with the run's integral), the rows' errors and log lengths. The loop variant is chosen once: `fused` (one compiled call and the
+    plant's call per step), `fused_two_calls` (a mimic row's CRBA and nonLinearEffects, bound),
+    `split` (the kernel's halves around Python or nominal terms).
     """
 
     def __init__(self, batch: Batch, ws, law: str, friction_kind: str, references: dict, threads, memo=None):
@@ -208,7 +208,7 @@ class Stepper:
             plant_step()
 
     def fused_two_calls(self, n0: int, n1: int) -> None:
-        """As :meth:`fused`, a mimic row's two calls (CRBA, nonLinearEffects) made without a Python frame."""
+        """As `fused`, a mimic row's two calls (CRBA, nonLinearEffects) made without a Python frame."""
         step, KI, G, MS, HS = kernel.step, self.ws.KI, self.ws.G, self.plant.MS, self.plant.HS
         crba, nle = self.plant.calls
         ratio = self.batch.timing.ratio
@@ -311,7 +311,7 @@ def reference_key(trajectory) -> int | str:
 
 
 def sample_rows(groups: dict, t, out: np.ndarray, logged: dict | None = None, log_slice=None) -> np.ndarray:
-    """References at times t (T,) of the rows of ``groups`` (:func:`rows_of`): q_ref, v_ref, a_ref
+    """References at times t (T,) of the rows of ``groups`` (`rows_of`): q_ref, v_ref, a_ref
     written into ``out[:, :T]``, shape (3, >= T, B, nq).
 
     With ``logged`` (group key -> (3, samples, nq)) and ``log_slice = (first, step, i0)``, the

@@ -52,7 +52,7 @@ class TrackingMetrics:
 
     @classmethod
     def from_dict(cls, data: dict) -> TrackingMetrics:
-        """The inverse of :meth:`to_dict` (lists become float arrays)."""
+        """The inverse of `to_dict` (lists become float arrays)."""
         return cls(**{k: (np.array(v, dtype=float) if isinstance(v, list) else v) for k, v in data.items()})
 
     def to_json(self, **kwargs) -> str:
@@ -70,7 +70,7 @@ class Result:
         settings: the scenario's settings (JSON-friendly dict).
         log_interval: spacing of the samples [s].
         warnings: settings of the scenario that did nothing on some joints, one line each
-            (:func:`pidrobust.sim.warnings.scenario_warnings`).
+            (`pidrobust.sim.warnings.scenario_warnings`).
     """
 
     t: np.ndarray
@@ -98,7 +98,7 @@ class Result:
         return self.q.shape[1]
 
     def metrics(self, after: float = 0.0) -> TrackingMetrics:
-        """Per-joint metrics of the logged run (see :class:`TrackingMetrics`).
+        """Per-joint metrics of the logged run (see `TrackingMetrics`).
 
         Args:
             after: a start-up window [s] >= 0: only the samples at ``t >= after`` count (the robust
@@ -154,7 +154,7 @@ class Result:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Result:
-        """Read a file written by :meth:`save`."""
+        """Read a file written by `save`."""
         path = Path(path)
         if not path.is_file():
             raise ResultFileError(f"result file {str(path)!r} does not exist")

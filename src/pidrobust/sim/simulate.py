@@ -54,7 +54,7 @@ class Scenario:
 
     Attributes:
         plant: the simulated robot. The controller holds its own nominal model.
-        controller: a :class:`~pidrobust.control.laws.Controller`.
+        controller: a `Controller`.
         trajectory: the reference; ``q(0) = q_ref(0)``, ``v(0) = v_ref(0)`` unless q0 / v0 given.
         duration: simulated time [s] > 0.
         dt: physics step [s] > 0.
@@ -62,7 +62,7 @@ class Scenario:
         friction, disturbance: the plant's friction model and disturbance torque.
         q0, v0: initial state, shapes (nq,), (nv,).
         integral0: the controller's initial integral of the error [rad s], shape (nv,) (default
-            0); :func:`pidrobust.control.laws.bumpless_integral` gives the bumpless start.
+            0); `pidrobust.control.laws.bumpless_integral` gives the bumpless start.
         delay: apply each control torque one period late (the first period applies the first
             command: there is no earlier one).
         measurement: noise / quantization of what the controller sees (None: exact).
@@ -166,8 +166,8 @@ def _torque_limit(s: Scenario) -> np.ndarray | None:
 
 def check_stability(s: Scenario, period: float, memo: dict | None = None) -> None:
     """Raise UnstableSettingsError when the control period is too long for the gains, or the physics
-    step too long for the friction's damping (:meth:`~pidrobust.plant.friction.Friction.damping`).
-    ``memo``: fingerprints of this call's robots (:func:`pidrobust.dynamics.stability.fingerprint`)."""
+    step too long for the friction's damping (`damping`).
+    ``memo``: fingerprints of this call's robots (`pidrobust.dynamics.stability.fingerprint`)."""
     damping = np.broadcast_to(np.asarray(s.friction.damping(), dtype=float), (s.plant.nv,))
     if np.any(damping > 0):
         M = mass_matrices_along(s.plant, s.trajectory, s.duration, 200, memo)
@@ -197,10 +197,10 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
 
 
 def simulate(s: Scenario, *, progress=None) -> Result:
-    """Run one scenario and return its :class:`~pidrobust.sim.result.Result` (a batch of one).
+    """Run one scenario and return its `Result` (a batch of one).
 
     ``progress``: called as ``progress(done, total)`` [physics steps] after each chunk of steps
-    (e.g. a :class:`pidrobust._text.Progress` bar).
+    (e.g. a `pidrobust._text.Progress` bar).
 
     Raises:
         ParameterError / DimensionError: invalid settings (before any step is taken).
@@ -226,7 +226,7 @@ def simulate_batch(
     return_state: bool = False,
     progress=None,
 ):
-    """Advance many scenarios together; each gives the same Result as :func:`simulate` alone.
+    """Advance many scenarios together; each gives the same Result as `simulate` alone.
 
     The scenarios must share dt, duration, control period, delay and log_every, the plant's joint
     structure, the controller class and the friction class; everything else may differ per scenario
@@ -237,12 +237,12 @@ def simulate_batch(
         scenarios: the B scenarios.
         on_error: ``"raise"`` (the first invalid or diverged scenario raises) or ``"return"``: a
             scenario refused before running gives its error (``UnstableSettingsError``,
-            ``ParameterError``, ...) and a diverged one its :class:`SimulationDiverged` (with
+            ``ParameterError``, ...) and a diverged one its `SimulationDiverged` (with
             ``partial_result``) as its entry; the others go on. Errors of the batch as a whole
             (members that cannot share a batch) raise either way.
         threads: C++ threads of Pinocchio's parallel dynamics.
         chunk_steps: physics steps whose references and disturbances are sampled at once.
-        return_state: also return the final :class:`State` of the rows that ran.
+        return_state: also return the final `State` of the rows that ran.
         progress: called as ``progress(done, total)`` [physics steps] after each chunk of steps.
 
     Returns:
@@ -272,7 +272,7 @@ def simulate_batch(
     return (out, state) if return_state else out
 
 
-#: Names of the entries of :func:`batch_key`, for messages.
+#: Names of the entries of `batch_key`, for messages.
 BATCH_KEY_FIELDS = (
     "timing (duration, control period, log_every)",
     "dt",
@@ -287,7 +287,7 @@ BATCH_KEY_FIELDS = (
 
 
 def batch_key(s: Scenario) -> tuple:
-    """What scenarios must share to run in one batch (the one rule; :mod:`pidrobust.batch` groups by it).
+    """What scenarios must share to run in one batch (the one rule; `pidrobust.batch` groups by it).
 
     A scenario whose timing is invalid gets a key of its own (it runs, and fails, alone).
 
@@ -317,7 +317,7 @@ def batch_key(s: Scenario) -> tuple:
 
 def _validate_batch(scenarios: list[Scenario], prepared: list):
     """The batch's shared timing and each row's torque limit, after checking that the scenarios can
-    share one batch (:func:`batch_key`), integrate as vectors and fit the log budget."""
+    share one batch (`batch_key`), integrate as vectors and fit the log budget."""
     B = len(scenarios)
     first = scenarios[0]
     nq, nv = first.plant.nq, first.plant.nv
@@ -367,7 +367,7 @@ def _run_batch(
     memo: dict | None = None,
 ) -> list:
     """simulate_batch on validated scenarios (``prepared``: their (timing, torque limit) pairs):
-    check that they share a batch, then pack, step and collect (:mod:`pidrobust.sim.loop`)."""
+    check that they share a batch, then pack, step and collect (`pidrobust.sim.loop`)."""
     timing, limits = _validate_batch(scenarios, prepared)
     B, nv = len(scenarios), scenarios[0].plant.nv
     batch = loop.Batch(scenarios, timing, limits, on_error)

@@ -1,7 +1,7 @@
 """What a scenario says it does but will not: settings that resolve to nothing on some joints.
 
-Each warning is one line naming the joints and what to use instead; :func:`scenario_warnings` is
-what :class:`~pidrobust.sim.result.Result` carries (``Result.warnings``) and what the command line
+Each warning is one line naming the joints and what to use instead; `scenario_warnings` is
+what `Result` carries (``Result.warnings``) and what the command line
 prints on stderr (and ``--json`` lists under ``"warnings"``).
 """
 

@@ -1,4 +1,4 @@
-"""Visualization: the Meshcat view (:mod:`pidrobust.viz.meshcat`).
+"""Visualization: the Meshcat view (`pidrobust.viz.meshcat`).
 
 Nothing heavy is imported here: meshcat is imported when a view is created.
 """

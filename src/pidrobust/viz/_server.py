@@ -1,7 +1,7 @@
 """A Meshcat server that listens on 127.0.0.1 only and dies with the process that started it.
 
 meshcat 0.3.2's own server (``meshcat-server``, ``meshcat.Visualizer()``) serves HTTP and
-websockets on every interface and outlives its parent. :class:`MeshcatServer` starts meshcat's
+websockets on every interface and outlives its parent. `MeshcatServer` starts meshcat's
 own ``ZMQWebSocketBridge`` (same handlers, same viewer files) in a child process, with:
 
 - the HTTP / websocket socket bound to ``127.0.0.1`` by us before the bridge is built, trying the
@@ -51,7 +51,7 @@ class MeshcatServer:
     Attributes:
         port: the HTTP / websocket port it listens on (127.0.0.1).
         web_url: the viewer page, ``http://127.0.0.1:<port>/static/``.
-        zmq_url: where :class:`meshcat.Visualizer` sends commands (``tcp://127.0.0.1:<n>``).
+        zmq_url: where `meshcat.Visualizer` sends commands (``tcp://127.0.0.1:<n>``).
         pid: the server's process id.
         requested_port: the ``port`` argument.
 
@@ -267,7 +267,7 @@ def _bind_loopback(port: int, tries: int):
 
 
 def _child_arguments(argv: list[str]) -> dict[str, int]:
-    """``--port N --tries N --parent-pid N`` (written by :class:`MeshcatServer`, never by a user)."""
+    """``--port N --tries N --parent-pid N`` (written by `MeshcatServer`, never by a user)."""
     names = ("--port", "--tries", "--parent-pid")
     values = dict(zip(argv[::2], argv[1::2], strict=False))
     if len(argv) != 2 * len(names) or set(values) != set(names):

@@ -1,10 +1,10 @@
 """Meshcat "windows": where a ``meshcat.Visualizer`` sends its commands.
 
-- :class:`RecordingWindow` keeps the scene in this process (meshcat's own ``SceneTree``, updated
+- `RecordingWindow` keeps the scene in this process (meshcat's own ``SceneTree``, updated
   as meshcat's server updates it) and renders it as one self-contained HTML page: no server,
   no socket, no network.
-- :class:`LiveWindow` records the same way and also forwards every command to a
-  :class:`~pidrobust.viz._server.MeshcatServer`, with send / receive timeouts so nothing waits
+- `LiveWindow` records the same way and also forwards every command to a
+  `MeshcatServer`, with send / receive timeouts so nothing waits
   forever when the server is gone, and no call that needs a browser (``get_image``, ``wait``).
 
 Both produce the static HTML from the local record, so an export is the same page whatever the

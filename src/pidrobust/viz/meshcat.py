@@ -1,4 +1,4 @@
-"""Meshcat view of a robot: a configuration, or a :class:`~pidrobust.sim.result.Result` as an animation.
+"""Meshcat view of a robot: a configuration, or a `Result` as an animation.
 
 The animation is a Meshcat animation (play / pause / scrub / time scale in the viewer's
 "Animations" panel) of
@@ -9,12 +9,12 @@ The animation is a Meshcat animation (play / pause / scrub / time scale in the v
 
 Where it is shown:
 
-- ``MeshcatView(robot)`` records the scene in this process: :meth:`MeshcatView.save_html`
+- ``MeshcatView(robot)`` records the scene in this process: `MeshcatView.save_html`
   writes one self-contained HTML file that plays offline (no server, no network), and in a
   notebook the view appears inline (an ``<iframe srcdoc>`` of that page).
 - ``MeshcatView(robot, live=True)`` also serves it from a loopback-only Meshcat server
-  (:class:`~pidrobust.viz._server.MeshcatServer`, 127.0.0.1, dies with this process);
-  :attr:`MeshcatView.url` is the page, and a notebook shows an iframe of it.
+  (`MeshcatServer`, 127.0.0.1, dies with this process);
+  `MeshcatView.url` is the page, and a notebook shows an iframe of it.
 
 Mesh robots (example-robot-data) are sent as the triangles Pinocchio already loaded, not as
 ``.dae`` / ``.stl`` files: meshcat 0.3.2 mangles UR5's ``.dae`` and shows its ``.stl`` black.
@@ -168,7 +168,7 @@ class _Kinematics:
 
 
 def tip_frame_id(robot: Robot) -> int:
-    """Index of the frame at the tip of the chain (:attr:`pidrobust.model.robot.Robot.end_effector_frame`)."""
+    """Index of the frame at the tip of the chain (`pidrobust.model.robot.Robot.end_effector_frame`)."""
     return robot.frame_id(robot.end_effector_frame)
 
 
@@ -203,18 +203,18 @@ class MeshcatView:
     """A Meshcat scene of one robot.
 
     Args:
-        robot: a :class:`~pidrobust.model.robot.Robot` or a source for :func:`~pidrobust.load_robot`
+        robot: a `Robot` or a source for `load_robot`
             (``"paper"``, ``"ur5"``, a URDF path).
-        live: also serve the scene from a loopback-only Meshcat server (see :attr:`url`).
+        live: also serve the scene from a loopback-only Meshcat server (see `url`).
         port: first port the live server tries (the next ones while taken; 0: any free port).
-        server: a running :class:`~pidrobust.viz._server.MeshcatServer` to use (implies live;
+        server: a running `MeshcatServer` to use (implies live;
             the view does not close it).
         mesh_files: let meshcat load mesh files itself (default: send Pinocchio's triangles).
         package_dirs: extra directories to resolve ``package://`` mesh paths.
         height: height of the inline notebook view [px].
 
-    Use :meth:`show` for a configuration, :meth:`animate` for a result, :meth:`save_html` to
-    export; :meth:`close` (or ``with``) stops an owned server.
+    Use `show` for a configuration, `animate` for a result, `save_html` to
+    export; `close` (or ``with``) stops an owned server.
     """
 
     def __init__(
@@ -365,7 +365,7 @@ class MeshcatView:
         """Animate a simulation result.
 
         Args:
-            result: a :class:`~pidrobust.sim.result.Result` of this robot (``q`` of shape (T, nq)).
+            result: a `Result` of this robot (``q`` of shape (T, nq)).
             speed: playback speed, > 0 (1: real time, 0.5: half speed); the viewer's
                 ``timeScale`` scales it further.
             ghost: show the reference ``q_ref`` as a translucent arm.
@@ -374,7 +374,7 @@ class MeshcatView:
             repetitions: how many times it plays, >= 1.
             fps: keyframes per second of animation time, > 0 (the viewer interpolates between).
             max_frames: cap on keyframes; longer results are sampled more coarsely.
-            frame: the end-effector frame of the paths (default :func:`tip_frame_id`).
+            frame: the end-effector frame of the paths (default `tip_frame_id`).
 
         Returns:
             self. The animation lasts ``(t[-1] - t[0]) / speed`` seconds.
@@ -465,7 +465,7 @@ class MeshcatView:
         return self._window.get_scene()
 
     def save_html(self, path: str | os.PathLike) -> Path:
-        """Write :meth:`static_html` to ``path`` atomically (temporary file, then rename); returns it."""
+        """Write `static_html` to ``path`` atomically (temporary file, then rename); returns it."""
         path = Path(path)
         page = self.static_html()
         atomic_write(path, lambda f: f.write(page))
@@ -476,13 +476,13 @@ class MeshcatView:
         return InlineHTML(html=self.static_html(), height=height or self.height)
 
     def inline(self, height: int | None = None) -> InlineHTML:
-        """The inline notebook view: an iframe of :attr:`url` when live, else :meth:`snapshot`."""
+        """The inline notebook view: an iframe of `url` when live, else `snapshot`."""
         if self.url is not None:
             return InlineHTML(url=self.url, height=height or self.height)
         return self.snapshot(height)
 
     def open(self) -> MeshcatView:
-        """Open :attr:`url` in the default web browser (live views only)."""
+        """Open `url` in the default web browser (live views only)."""
         if self.url is None:
             raise ViewerError("this view is recorded only; use MeshcatView(robot, live=True) or save_html()")
         import webbrowser
@@ -531,14 +531,14 @@ def _keyframe_indices(t: np.ndarray, speed: float, fps: float, max_frames: int) 
 
 # ---------------------------------------------------------------------- functions
 def show(robot: Robot | str | os.PathLike, q=None, **view_options) -> MeshcatView:
-    """A :class:`MeshcatView` of ``robot`` at ``q`` (default its home), shape (nq,)."""
+    """A `MeshcatView` of ``robot`` at ``q`` (default its home), shape (nq,)."""
     return MeshcatView(robot, **view_options).show(q)
 
 
 def animate(result: Result, robot: Robot | str | os.PathLike, *, speed: float = 1.0, **options) -> MeshcatView:
-    """A :class:`MeshcatView` animating ``result`` on ``robot`` at ``speed`` (1: real time).
+    """A `MeshcatView` animating ``result`` on ``robot`` at ``speed`` (1: real time).
 
-    ``options`` go to :class:`MeshcatView` (``live``, ``port``, ...) or :meth:`MeshcatView.animate`
+    ``options`` go to `MeshcatView` (``live``, ``port``, ...) or `MeshcatView.animate`
     (``ghost``, ``paths``, ``play``, ...).
     """
     view_keys = {"live", "port", "server", "mesh_files", "package_dirs", "height"}

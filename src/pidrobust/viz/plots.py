@@ -72,7 +72,7 @@ def tracking_error(results: Mapping[str, object], joint: int, title: str, log: b
 
     Overlaid curves differ in line style and width (the first widest), so that identical results
     stay distinguishable; long titles wrap. With ``log`` the axis shows |e| from where the data
-    starts (:func:`log_floor`), not from the zero at t = 0.
+    starts (`log_floor`), not from the zero at t = 0.
 
     Args:
         results: label -> Result; joint: joint index; title: axis title; log: plot |e| on a log scale.
@@ -119,7 +119,7 @@ def error_and_torque(result, title: str = ""):
     return fig
 
 
-#: The figures a :func:`save_figures` call is writing (what its forked workers inherit).
+#: The figures a `save_figures` call is writing (what its forked workers inherit).
 _PENDING: tuple[Mapping[str, object], Path, int] | None = None
 
 

@@ -4,17 +4,17 @@ One module per study, each with a function returning a frozen result object that
 ``summary()`` (JSON-friendly), ``rows()`` (table), ``figure()`` (a matplotlib Figure) and
 ``write(out_dir)`` (CSV, JSON, PNG):
 
-- :mod:`.gamma`: :func:`gamma_sweep`; :mod:`.selection`: :func:`select_gamma`.
-- :mod:`.sampling`: :func:`sampling_limit`, :func:`sampling_curve`, :func:`sampling_study`.
-- :mod:`.attenuation`: :func:`attenuation_study` (signals in :mod:`.signals`, the linearized
-  worst case in :mod:`.linear`).
-- :mod:`.montecarlo`: :func:`monte_carlo`.
+- `.gamma`: `gamma_sweep`; `.selection`: `select_gamma`.
+- `.sampling`: `sampling_limit`, `sampling_curve`, `sampling_study`.
+- `.attenuation`: `attenuation_study` (signals in `.signals`, the linearized
+  worst case in `.linear`).
+- `.montecarlo`: `monte_carlo`.
 
-Figures are in :mod:`.figures`, shared helpers in :mod:`._common`.
+Figures are in `.figures`, shared helpers in `._common`.
 
-Batches run on :mod:`pidrobust.batch.sweep`'s machinery (batched, optional ``concurrent.futures.Executor``,
-failures recorded): the Monte Carlo study as scenario specs through :func:`pidrobust.batch.sweep.run_sweep`,
-the gamma sweep's Python-built scenarios through :func:`.runner.run_scenarios`. The command line is
+Batches run on `pidrobust.batch.sweep`'s machinery (batched, optional ``concurrent.futures.Executor``,
+failures recorded): the Monte Carlo study as scenario specs through `pidrobust.batch.sweep.run_sweep`,
+the gamma sweep's Python-built scenarios through `.runner.run_scenarios`. The command line is
 ``pidrobust analyze gamma|sampling|attenuation|montecarlo``.
 """
 

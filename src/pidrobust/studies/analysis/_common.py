@@ -77,7 +77,7 @@ def reference_for(robot: Robot):
 def study_gains(
     name: str, *, gamma: float | None = None, kp: float | None = None, kv: float | None = None, m_hat=None
 ) -> dict:
-    """Every gain of a study controller, the paper's unless given (see :func:`build_controller`).
+    """Every gain of a study controller, the paper's unless given (see `build_controller`).
 
     Raises:
         ParameterError: a gain the controller does not take, or a controller the studies do not use.
@@ -150,8 +150,8 @@ def base_scenario(
 
     On the paper arm with a ``case`` key: the paper's setting of that case (its friction, Td and,
     for Case 3, payload and random torque) with ``controller``; ``friction`` / ``disturbance``
-    replace the case's. Elsewhere: the robot tracking :func:`reference_for`, no friction and no
-    disturbance unless given. ``options`` are further :class:`~pidrobust.sim.simulate.Scenario` fields.
+    replace the case's. Elsewhere: the robot tracking `reference_for`, no friction and no
+    disturbance unless given. ``options`` are further `Scenario` fields.
     """
     from pidrobust.plant.disturbance import NoDisturbance
     from pidrobust.plant.friction import NoFriction

@@ -154,7 +154,7 @@ def mismatch_torque(plant: Robot, controller, result) -> np.ndarray:
     """delta = (M - M^) qdd_r + (C - C^) qd_r + (G - G^) [N m] along a result, shape (T, nv).
 
     Evaluated at the logged (q, v) with ``qd_r = v_ref + kv e + kp I`` and
-    ``qdd_r = a_ref + kv de + kp e`` (I as in :func:`_common.reference_error`).
+    ``qdd_r = a_ref + kv de + kp e`` (I as in `_common.reference_error`).
     """
     kp, kv, _ = _common.reference_gains(controller)
     s = _common.reference_error(result, kp, kv)  # qd_r - v
@@ -249,7 +249,7 @@ class AttenuationStudy:
 
     @property
     def holds(self) -> bool:
-        """No measured sample exceeded the bound in the quantity it covers (see :meth:`guaranteed`)."""
+        """No measured sample exceeded the bound in the quantity it covers (see `guaranteed`)."""
         return all(self.guaranteed(x) <= self.bound for x in self.samples if x.status == "ok")
 
     def claim(self) -> str:
@@ -367,7 +367,7 @@ def attenuation_study(
     Args:
         robot: a source string or Robot; controller: ``nonlinear-hinf`` (full model, the nominal is an
             exact copy of the plant) or ``robust-pid``; gamma, kp, kv, m_hat: gains (paper's by default).
-        signals: random signals (families cycle through :data:`FAMILIES`).
+        signals: random signals (families cycle through `FAMILIES`).
         search_starts, search_steps: random starts and (1+1)-ES steps of the multi-sine search.
         power_iterations: block power (Krylov) steps on the linearized loop (0: skip).
         duration [s], dt [s]: horizon and physics step (= control period); default 1e-4 s, or half

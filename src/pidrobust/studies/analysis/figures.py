@@ -1,4 +1,4 @@
-"""Figures of the four studies (matplotlib's object-oriented API, like :mod:`pidrobust.viz.plots`).
+"""Figures of the four studies (matplotlib's object-oriented API, like `pidrobust.viz.plots`).
 
 Every function returns a ``matplotlib.figure.Figure``: it displays inline in a notebook and
 ``fig.savefig(path)`` writes it; no pyplot state, no GUI backend.

@@ -1,4 +1,4 @@
-"""Tuning gamma: tracking error and torque need against gamma (the choice is in :mod:`.selection`).
+"""Tuning gamma: tracking error and torque need against gamma (the choice is in `.selection`).
 
 The sweep simulates one scenario per gamma (same plant, reference, friction, disturbance, sensor
 model, physics step and control period for every gamma) and records per joint the max |e|
@@ -8,7 +8,7 @@ against the arm's effort limits.
 Why a sensor model by default: with perfect measurements the torque a tracking controller needs
 is the inverse dynamics plus the disturbance whatever gamma is (measured: the peak torque on the
 paper arm changes by about 1 % from gamma = 0.005 to 0.5). What grows as gamma shrinks is the gain
-k = 1/gamma^2 applied to measurement noise. The default :data:`DEFAULT_SENSOR` is a 16-bit-per-
+k = 1/gamma^2 applied to measurement noise. The default `DEFAULT_SENSOR` is a 16-bit-per-
 turn encoder (quantization 2 pi / 2^16 rad) and velocity noise of standard deviation 0.01 rad/s;
 pass ``measurement=None`` for ideal sensors.
 
@@ -92,7 +92,7 @@ class GammaSweep:
         torque_limit: the limits the torques were compared with [N m], (nv,) (inf: none).
         effort_limit: the URDF effort limits [N m], (nv,) (inf where the URDF gives none).
         joint_names: the nv joint names; settings: what every run shared.
-        sweeper: the sweep's runner (lets :func:`select_gamma` simulate more gammas with the
+        sweeper: the sweep's runner (lets `select_gamma` simulate more gammas with the
             same settings); not part of the saved tables.
     """
 
@@ -339,7 +339,7 @@ def gamma_sweep(
         log_interval: sampling of the "2 norm" [s].
         control_period: None (the controller runs every dt) or a fixed period [s]; gammas whose
             predicted stable limit is below it are reported ``unstable`` without running.
-        measurement: the sensor model (:data:`DEFAULT_SENSOR`; None for ideal sensors).
+        measurement: the sensor model (`DEFAULT_SENSOR`; None for ideal sensors).
         friction, disturbance: replace the case's (or add them on other robots).
         torque_limit: the limits the torque is compared with: ``"urdf"`` (effort limits),
             values [N m], or None. The runs themselves are not saturated.

@@ -6,8 +6,8 @@ UR5's ``tool0``) with its centre of mass offset in that frame, a scale of every 
 inertia, a friction model with scaled parameters, a constant torque and a piecewise-constant
 random torque. The controllers' models stay nominal (the unperturbed robot). Every run is
 recorded, including those that diverge or that the stability check refuses; saturation is
-counted on runs that finish. Each run is a scenario spec (:func:`sample_spec`,
-:mod:`pidrobust.io.scenario_spec`) and the runs go through :func:`pidrobust.batch.sweep.run_sweep`
+counted on runs that finish. Each run is a scenario spec (`sample_spec`,
+`pidrobust.io.scenario_spec`) and the runs go through `pidrobust.batch.sweep.run_sweep`
 (batched, optional executor).
 
 Base values: on the paper arm its Td = [-10, 20] N m, random torque amplitude [1, 2] N m, and
@@ -47,7 +47,7 @@ class Distributions:
             centre-of-mass offset in the payload frame (each axis); payload_link: the frame (None:
             the last moving link's outermost frame).
         mass_scale: (lo, hi) factor on every body's mass and rotational inertia.
-        friction_models: names drawn with equal probability (:data:`FRICTION_CHOICES`);
+        friction_models: names drawn with equal probability (`FRICTION_CHOICES`);
             friction_scale: (lo, hi) factor on the base friction parameters.
         constant_scale: (lo, hi) factor, per joint, on the base constant torque.
         random_scale: (lo, hi) factor on the base random-torque amplitude;
@@ -107,7 +107,7 @@ class Sample:
 
 
 def payload_frame(robot: Robot) -> str:
-    """Where the sampled payload is mounted: the arm's flange (:func:`pidrobust.model.arms.flange_frame`)."""
+    """Where the sampled payload is mounted: the arm's flange (`pidrobust.model.arms.flange_frame`)."""
     from pidrobust.model.arms import flange_frame
 
     return flange_frame(robot)
@@ -168,7 +168,7 @@ def _values(x) -> str:
 
 
 def sample_friction(robot: Robot, sample: Sample) -> str:
-    """The friction spec of a sample (:func:`pidrobust.io.spec_text.parse_friction`): base parameters scaled."""
+    """The friction spec of a sample (`pidrobust.io.spec_text.parse_friction`): base parameters scaled."""
     base = _bases(robot)
     c = sample.friction_scale
     fc, fv = _values(base["coulomb"] * c), _values(base["viscous"] * c)
@@ -329,16 +329,16 @@ def monte_carlo(
     """Run every controller on the same ``samples`` drawn plants and disturbances.
 
     Args:
-        robot: a source string (loaded as the specs load it, :func:`pidrobust.load_robot`) or a
+        robot: a source string (loaded as the specs load it, `pidrobust.load_robot`) or a
             Robot (a string with an executor, for robots with mimic joints).
         samples: number of draws; controllers: names (gamma laws use ``gamma``, default the paper's).
-        distributions: what is drawn (:class:`Distributions`).
+        distributions: what is drawn (`Distributions`).
         duration [s]; dt [s]: physics step = control period (default: at most half the nominal
             stability limit of the stiffest controller, and 1e-4 s); log_interval [s].
         torque_limit: applied in the runs (saturation): ``"urdf"``, values [N m] or None.
         percentiles: reported percentiles (0-100).
         seed: the draws' seed; executor: optional ``concurrent.futures.Executor``.
-        chunk_size: runs per batch (None: :func:`pidrobust.batch.sweep.auto_chunk_size`).
+        chunk_size: runs per batch (None: `pidrobust.batch.sweep.auto_chunk_size`).
         progress: ``progress(done, total)`` after each batch of runs.
     """
     from pidrobust.batch.sweep import run_sweep

@@ -2,7 +2,7 @@
 
 Three numbers for one plant, controller and reference:
 
-- **predicted** (the lambda rule, :func:`pidrobust.dynamics.stability.stability_limit`):
+- **predicted** (the lambda rule, `pidrobust.dynamics.stability.stability_limit`):
   ``h < 2 / max_t lambda_max(M(q_ref(t))^-1 D)`` with D the controller's velocity gain
   (``< 1 / ...`` with a one-period delay). For the robust PID, D = Kd I and the rule reads
   ``h < 2 lambda_min(M) / Kd``: the lightest inertia direction along the reference sets the rate.
@@ -438,7 +438,7 @@ def _replace(obj, **changes):
 
 @dataclass(frozen=True)
 class SamplingCurve:
-    """Largest stable period against gamma: one :class:`SamplingLimit` per gamma (ascending)."""
+    """Largest stable period against gamma: one `SamplingLimit` per gamma (ascending)."""
 
     robot: str
     points: tuple[SamplingLimit, ...]
@@ -500,13 +500,13 @@ def sampling_curve(
     progress=None,
     **options,
 ) -> SamplingCurve:
-    """:func:`sampling_limit` for each gamma (a gamma law is required).
+    """`sampling_limit` for each gamma (a gamma law is required).
 
     Args:
         gammas: values > 0; executor: optional ``concurrent.futures.Executor`` (then ``robot``
             must be a source string for robots with mimic joints); known: limits already
             computed (reused for their gamma); progress: ``progress(done, total, label)`` after each
-            gamma; options: as :func:`sampling_limit`.
+            gamma; options: as `sampling_limit`.
     """
     if controller not in _common.GAMMA_LAWS:
         raise ParameterError(f"a curve against gamma needs one of {', '.join(_common.GAMMA_LAWS)}, got {controller!r}")
@@ -538,7 +538,7 @@ def sampling_study(
 ) -> SamplingStudy:
     """The limit for the given gains and, for gamma laws with ``gammas``, the curve (which includes ``gamma``).
 
-    Options are those of :func:`sampling_limit` (kp, kv, m_hat, case, duration, periods, substeps,
+    Options are those of `sampling_limit` (kp, kv, m_hat, case, duration, periods, substeps,
     rtol, delay, divergence_bound); ``progress(done, total, label)`` is called after each limit found.
     """
     point = sampling_limit(robot, controller, gamma=gamma, **options)

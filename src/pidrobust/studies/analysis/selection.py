@@ -1,7 +1,7 @@
 """Choosing gamma: the largest gamma of a sweep whose error meets a target within the torque limit.
 
 The error grows with gamma and the (noise-driven) torque need shrinks, so the feasible gammas form
-an interval; :func:`select_gamma` returns its upper end (the softest gains: the most sampling and
+an interval; `select_gamma` returns its upper end (the softest gains: the most sampling and
 noise margin), refined by bisection between grid points, or says that no gamma meets both.
 """
 
@@ -87,13 +87,13 @@ def select_gamma(
         target_error: the bound on the worst joint's ``metric`` (> 0) [rad for max_abs_error and
             norm2, rad s^0.5 for l2].
         torque_limit: ``"urdf"``, values [N m] or None (no torque limit).
-        sweep: a :func:`gamma_sweep` result to choose from (else one is run with ``sweep_options``).
-        metric: one of :data:`ERROR_METRICS`.
+        sweep: a `gamma_sweep` result to choose from (else one is run with ``sweep_options``).
+        metric: one of `ERROR_METRICS`.
         refine: bisection steps (in log gamma) between the largest feasible grid gamma and the
             next, infeasible one; each step is one more simulation with the sweep's settings.
 
     Returns:
-        A :class:`GammaSelection`; ``found`` is False with a message and the closest point when
+        A `GammaSelection`; ``found`` is False with a message and the closest point when
         no gamma of the sweep meets both.
     """
     if metric not in ERROR_METRICS:

@@ -73,7 +73,7 @@ def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
 def random_signal(
     rng: np.random.Generator, nv: int, duration: float, family: str, amplitude_range=(0.1, 50.0)
 ) -> Disturbance:
-    """One seeded random disturbance of a family (see :data:`FAMILIES`); amplitude [N m] log-uniform."""
+    """One seeded random disturbance of a family (see `FAMILIES`); amplitude [N m] log-uniform."""
     if family not in FAMILIES:
         raise ParameterError(f"unknown signal family {family!r}; valid: {', '.join(FAMILIES)}")
     amplitude = _log_uniform(rng, *amplitude_range)

@@ -1,8 +1,8 @@
 """The paper's study (section IV): its cases, their scenarios and runs.
 
 "Tracking control of robots using decentralized robust PID control for friction and
-uncertainty compensation". Numbers and choices: :mod:`pidrobust.studies.paper.constants`;
-closed-form dynamics: :mod:`pidrobust.studies.paper.closed_form`.
+uncertainty compensation". Numbers and choices: `pidrobust.studies.paper.constants`;
+closed-form dynamics: `pidrobust.studies.paper.closed_form`.
 """
 
 from __future__ import annotations
@@ -145,11 +145,11 @@ def scenario(
     """The Scenario of one case and controller, with the paper's settings.
 
     Args:
-        case_key: a key of :data:`CASES`; controller: a name of :data:`CONTROLLERS` (or any
-            controller name of :func:`pidrobust.control.laws.make_controller`).
+        case_key: a key of `CASES`; controller: a name of `CONTROLLERS` (or any
+            controller name of `pidrobust.control.laws.make_controller`).
         robot: the paper arm (loaded when None); duration, dt [s]; log_interval [s]: the "2 norm"
             sampling (a multiple of dt); seed: of Case 3's random torque; options: more
-            :class:`~pidrobust.sim.simulate.Scenario` fields.
+            `Scenario` fields.
     """
     c = case(case_key)
     robot = load_robot("paper") if robot is None else robot
@@ -177,5 +177,5 @@ def scenario(
 
 
 def run_case(case_key: str, controller: str = "robust-pid", **kwargs):
-    """Simulate one case with one controller; returns the Result (see :func:`scenario`)."""
+    """Simulate one case with one controller; returns the Result (see `scenario`)."""
     return simulate(scenario(case_key, controller, **kwargs))

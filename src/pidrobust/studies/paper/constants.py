@@ -1,7 +1,7 @@
 """Every number the paper gives, and every choice where it is silent (each a named parameter).
 
 The arm's own data (gravity, friction of section IV, the gains of Case 1, Eq. 9) is the paper
-arm's registry entry (:data:`pidrobust.model.registry.PAPER_ARM`); this module names it and adds
+arm's registry entry (`pidrobust.model.registry.PAPER_ARM`); this module names it and adds
 the study's settings.
 """
 

@@ -17,9 +17,9 @@ A *reading* fixes, for the rows of one law of Tables 1-3:
 - ``integrator``: ``euler`` (our semi-implicit Euler, compiled kernel, at a converged step:
   0.2 ms for Eq. 5, the H-infinity law and the robust PID at k = 1/gamma^2 (the default study's),
   0.5 ms for the robust PID at k = 1/gamma, 1 ms for the classical computed torque, see
-  :func:`EULER_DT`), ``rk45`` (scipy's solve_ivp at its default rtol 1e-3, atol 1e-6) or
+  `EULER_DT`), ``rk45`` (scipy's solve_ivp at its default rtol 1e-3, atol 1e-6) or
   ``rk45-tight`` (rtol 1e-6, atol 1e-9), the law evaluated inside the solver
-  (:mod:`pidrobust.sim.adaptive`);
+  (`pidrobust.sim.adaptive`);
 - ``sampling``: the "2 norm" (and max |e|) over samples every 1, 5, 10, 20, 50 or 100 ms, or at
   the adaptive solver's own ``steps``;
 - ``joints``: the tables' columns "joint angle 1 / 2" ``as printed`` or ``swapped`` (a reading we
@@ -151,7 +151,7 @@ DEFAULT_GRID = Grid()
 class Run:
     """One simulation: a case, a law variant and the readings that change the run.
 
-    ``law`` is a :data:`CT_LAWS` name or ``"robust-pid"``; ``k`` is None for the laws without
+    ``law`` is a `CT_LAWS` name or ``"robust-pid"``; ``k`` is None for the laws without
     Eq. 7; ``td`` is ``"every case"`` wherever the reading does not change the run (Cases 2, 3).
     """
 
@@ -255,7 +255,7 @@ class RunOutput:
     """What one run leaves: its errors on the 1 ms grid and at the solver's steps.
 
     Attributes:
-        error: e = q_ref - q [rad] every :data:`FINE` s from t = 0, shape (N, 2) (None if it failed).
+        error: e = q_ref - q [rad] every `FINE` s from t = 0, shape (N, 2) (None if it failed).
         step_t, step_error: the adaptive solver's step times [s] and errors [rad] (None for Euler).
         status: ``ok`` or the failure (``diverged``, ``unstable``, ``error``) with ``message``.
         seconds, cpu_seconds: wall and CPU time of the run [s]; steps: physics or solver steps.
@@ -823,7 +823,7 @@ def run_readings(
     """Run every simulation of ``grid`` and rank the readings (see the module notes).
 
     Args:
-        grid: the readings to combine (:class:`Grid`; the default is the full study, about 270
+        grid: the readings to combine (`Grid`; the default is the full study, about 270
             runs of 30 s).
         jobs: worker processes (default: one per core; 1 = in this process).
         progress: called as progress(done, total, label) after each run.

@@ -92,7 +92,7 @@ def run_study(
     """Simulate every selected case with every controller.
 
     Args:
-        cases: see :func:`select_cases`; controllers: names (default the paper's study).
+        cases: see `select_cases`; controllers: names (default the paper's study).
         duration, dt, log_interval: horizon, physics step and "2 norm" sampling [s].
         jobs: worker processes (default: one per core, at most the number of runs; 1 = in process).
         progress: called as progress(done, total, label) after each run.
@@ -462,7 +462,7 @@ def _choices(settings: dict | None = None) -> list[tuple[str, str]]:
 def _differences(study: Study, readings=None) -> list[str]:
     """The report's "Where and why our numbers differ": only what a run measured.
 
-    With ``readings`` (:class:`~pidrobust.studies.paper.readings.Readings`) each explanation
+    With ``readings`` (`Readings`) each explanation
     names the reading that supports it and its distance to the published tables; without,
     the measured growth of Eq. 5's error over the horizon and a pointer to the readings study.
     """
@@ -662,7 +662,7 @@ def prepare_output(out: str | os.PathLike) -> Path:
 def write_report(study: Study, out: str | os.PathLike, readings=None) -> Path:
     """Write the report into ``out`` atomically: built in a sibling temporary directory, then swapped in.
 
-    With ``readings`` (:func:`pidrobust.studies.paper.readings.run_readings`) the folder also holds
+    With ``readings`` (`pidrobust.studies.paper.readings.run_readings`) the folder also holds
     readings.csv / .json / .png / .md and the report's differences are explained from them.
 
     An interrupted run leaves ``out`` as it was (the temporary directory is removed).
