@@ -336,6 +336,10 @@ class Tuner:
                 friction_level=np.broadcast_to(scenario.friction.level(), (nv,)),
                 disturbance_level=np.broadcast_to(np.asarray(scenario.disturbance.bound(), dtype=float), (nv,)),
                 torque_limit=None if limit is None or not np.all(np.isfinite(limit)) else limit,
+                friction=scenario.friction,
+                disturbance=scenario.disturbance,
+                bumpless=bool(self._base.get("bumpless", False)),
+                simulated=scenario.plant,
             )
         except PidRobustError:
             return None
@@ -460,7 +464,7 @@ class Tuner:
         view = self.view
         if view is None or self.result is None:
             return ""
-        view.animate(self.result, fps=15.0)
+        view.animate(self.result, fps=10.0)  # 10 keyframes per second: the viewer interpolates
         return view.snapshot()._repr_html_()
 
     def _redraw(self, period: float) -> None:
