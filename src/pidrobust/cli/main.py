@@ -11,13 +11,16 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import errno
 import importlib
+import os
+import re
 import signal
 import sys
 import threading
 
 from pidrobust import __version__
-from pidrobust.cli.common import Parser, deprecation_notes
+from pidrobust.cli.common import Parser, check_outputs, deprecation_notes
 from pidrobust.exceptions import PidRobustError
 
 __all__ = ["COMMAND_MODULES", "build_parser", "main"]
@@ -64,16 +67,74 @@ class Terminated(BaseException):
 
 #: The stop signals received by this command (a library may swallow the exception they raise).
 _RECEIVED: set[int] = set()
+#: Seconds after which a stop signal is sent again while the command still runs: the exception
+#: it raised was swallowed (or a finally block hangs). Short inside code that swallows it.
+_AGAIN_S = 0.5
+_AGAIN_IN_COMPILER_S = 0.05
+#: Timers that send a stop signal again; cancelled when the command ends.
+_TIMERS: list[threading.Timer] = []
+#: Set while a command runs; a timer sends a signal only while it is set, under the lock.
+_ACTIVE = threading.Event()
+_LOCK = threading.Lock()
+
+
+#: Modules in whose frames a stop exception is not raised: numba's and llvmlite's compiler catch
+#: exceptions (a KeyboardInterrupt raised while numba typed a typed list was swallowed and the
+#: sweep ran on to exit 0), and so does an import inside a library's ``try: import x except
+#: BaseException`` (trimesh's optional shapely: a Ctrl-C lost while simulate started).
+_SWALLOWING = ("numba.", "llvmlite.", "importlib._bootstrap", "_frozen_importlib")
+
+
+def _in_compiler(frame) -> bool:
+    """True when the interrupted code runs inside `_SWALLOWING`: the signal waits until it is left."""
+    while frame is not None:
+        if frame.f_globals.get("__name__", "").startswith(_SWALLOWING) or frame.f_code.co_filename.startswith(
+            "<frozen importlib"
+        ):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _send_again(signum: int, after: float) -> None:
+    """Send ``signum`` to this process again after ``after`` seconds, unless the command ended."""
+
+    def fire() -> None:
+        with _LOCK:  # never after the command ended (its handlers may be gone)
+            if _ACTIVE.is_set():
+                os.kill(os.getpid(), signum)
+
+    timer = threading.Timer(after, fire)
+    timer.daemon = True
+    _TIMERS.append(timer)
+    timer.start()
+
+
+def _pending_signals() -> None:
+    """A Python call: a signal already delivered (its C handler ran) reaches the Python handler
+    here, while ours (which now ignores it) is still installed."""
+
+
+def _stop(signum, frame, exception: type[BaseException]) -> None:
+    """Raise ``exception`` for a stop signal, where it cannot be lost: inside numba's compiler it
+    is raised just after (the signal is sent again in a moment); anywhere else it is raised now,
+    and sent again every few seconds while the command has not ended (a library swallowed it)."""
+    if not _ACTIVE.is_set():  # a signal sent again just as the command ended: it has ended
+        return
+    _RECEIVED.add(signum)
+    if _in_compiler(frame):
+        _send_again(signum, _AGAIN_IN_COMPILER_S)
+        return
+    _send_again(signum, _AGAIN_S)
+    raise exception
 
 
 def _terminate(signum, frame) -> None:
-    _RECEIVED.add(signum)
-    raise Terminated
+    _stop(signum, frame, Terminated)
 
 
 def _interrupt(signum, frame) -> None:
-    _RECEIVED.add(signum)
-    raise KeyboardInterrupt
+    _stop(signum, frame, KeyboardInterrupt)
 
 
 @contextlib.contextmanager
@@ -84,11 +145,17 @@ def _signal_handlers():
         yield
         return
     previous = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    _ACTIVE.set()
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _terminate)
     try:
         yield
     finally:
+        with _LOCK:
+            _ACTIVE.clear()
+        while _TIMERS:
+            _TIMERS.pop().cancel()
+        _pending_signals()
         for s, handler in previous.items():
             signal.signal(s, handler)
 
@@ -101,17 +168,21 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    name = "pidrobust"
+    words = [w for w in (sys.argv[1:] if argv is None else argv) if not w.startswith("-")]
+    name = "pidrobust"  # the command (and study) of argv, before it is parsed: for an early Ctrl-C
+    if words and words[0] in {m.rsplit(".", 1)[1] for m in COMMAND_MODULES}:
+        name = " ".join(["pidrobust", *words[: 2 if words[0] == "analyze" else 1]])
+    args = None
     try:
         args = build_parser().parse_args(argv)
         name = " ".join(filter(None, ("pidrobust", args.command, getattr(args, "study", None))))
+        check_outputs(args)  # every output path before any work: no result is computed to be lost
         status = int(args.func(args) or 0)
     except PidRobustError as exc:
-        print(f"{name}: error: {_one_line(exc)}", file=sys.stderr)
+        print(f"{name}: error: {_for_command(_one_line(exc), args)}", file=sys.stderr)
         return 2
     except OSError as exc:  # e.g. an unwritable --out: say which file and why, no traceback
-        where = f" {exc.filename!r}" if getattr(exc, "filename", None) else ""
-        print(f"{name}: error: cannot access{where}: {_one_line(exc.strerror or exc)}", file=sys.stderr)
+        print(f"{name}: error: {_os_error(exc, args)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{name}: interrupted", file=sys.stderr)
@@ -132,6 +203,52 @@ def _main(argv: list[str] | None) -> int:
     for note in deprecation_notes(args):
         print(note, file=sys.stderr)
     return status
+
+
+def _os_error(exc: OSError, args) -> str:
+    """What an OSError means: the file and why; without a file (starting processes or threads
+    under a limit), the reason, and fewer --jobs when the command has that option."""
+    reason = _one_line(exc.strerror or exc)
+    if getattr(exc, "filename", None):
+        return f"cannot access {exc.filename!r}: {reason}"
+    if exc.errno in (errno.EAGAIN, errno.ENOMEM):
+        jobs = "; fewer --jobs may help" if args is not None and hasattr(args, "jobs") else ""
+        return f"cannot start a process or thread (a process or memory limit of this machine): {reason}{jobs}"
+    return reason
+
+
+#: A setting as library messages spell it (Python / spec) -> the option of the commands that have
+#: it: a message names an option only where the command has it, else the setting stays as spelled.
+_SETTING_OPTIONS = (
+    (re.compile(r"\bstability_check=False\b"), "--no-stability-check"),
+    (re.compile(r"\block_fingers\b"), "--lock-fingers"),
+    (re.compile(r"\block (?=[\w.-]+=)"), "--lock "),
+    (re.compile(r"\blog_every(?= >=)"), "--log-every"),
+)
+
+
+def _options(args) -> set[str]:
+    """The option strings of the command that ``args`` was parsed for (empty when unknown)."""
+    if args is None:
+        return set()
+    parser = build_parser()
+    for word in (getattr(args, "command", None), getattr(args, "study", None)):
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        if not word or not subs or word not in subs[0].choices:
+            break
+        parser = subs[0].choices[word]
+    return {s for a in parser._actions for s in a.option_strings}
+
+
+def _for_command(message: str, args) -> str:
+    """``message`` with each setting (`_SETTING_OPTIONS`) spelled as the command's option, where it has one."""
+    options = None
+    for pattern, option in _SETTING_OPTIONS:
+        if pattern.search(message):
+            options = _options(args) if options is None else options
+            if option.strip() in options:
+                message = pattern.sub(option, message)
+    return message
 
 
 def _one_line(message) -> str:

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 
 from pidrobust._files import output_lock
-from pidrobust.cli.common import Progress, count, positive_float
+from pidrobust.cli.common import Progress, add_output, count, positive_float
 from pidrobust.exceptions import ParameterError
 from pidrobust.studies import paper
-from pidrobust.studies.paper.readings import Grid, describe_reading, parse_horizons, run_readings
+from pidrobust.studies.paper.readings import Grid, check_readings, describe_reading, parse_horizons, run_readings
 from pidrobust.studies.paper.reproduce import (
     check_claims,
     format_tables,
@@ -28,6 +28,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     if args.horizons is not None and not args.readings:
         raise ParameterError("--horizons sets the horizons of --readings; add --readings")
     horizons = parse_horizons("10,20,30" if args.horizons is None else args.horizons) if args.readings else None
+    if horizons is not None:  # the readings' size, before the study runs
+        check_readings(Grid(horizons=horizons, cases=cases), args.jobs)
     with output_lock(out.parent / f".{out.name}.lock"):
         return _reproduce(args, out, cases, horizons)
 
@@ -59,7 +61,7 @@ def _reproduce(args: argparse.Namespace, out, cases, horizons) -> int:
 def register(sub) -> None:
     """Add ``pidrobust reproduce`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("reproduce", help="reproduce the paper's Tables 1-3 and Figs. 1-10, with a report")
-    p.add_argument("--out", default="pidrobust-report", help="report directory (replaced atomically)")
+    add_output(p, "--out", folder=True, default="pidrobust-report", help="report directory (replaced atomically)")
     p.add_argument(
         "--cases",
         default=None,

@@ -6,7 +6,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from pidrobust._jit import njit
 
 __all__ = ["solve_mass_row"]
 

@@ -28,6 +28,8 @@ def torque_limit_setting(value, what: str = "torque_limit"):
     if isinstance(value, bool | np.bool_):
         raise ParameterError(f"{what} must be 'urdf', 'none' or numbers [N m], got {value!r}")
     arr = per_joint(value, f"{what} [N m]", positive=True)
+    if arr.ndim > 1:
+        raise ParameterError(f"{what} must be a number or a flat list, one per joint, got {value!r}")
     return float(arr) if arr.ndim == 0 else arr
 
 

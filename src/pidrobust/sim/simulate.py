@@ -124,6 +124,8 @@ class Scenario:
 
 
 def _positive(value, name: str) -> float:
+    if isinstance(value, str | bytes | bool | np.bool_):  # float("0.2") would pass, float(True) too
+        raise ParameterError(f"{name} must be a number, got {value!r}")
     try:
         value = float(value)
     except (TypeError, ValueError):
@@ -166,8 +168,17 @@ def _torque_limit(s: Scenario) -> np.ndarray | None:
 
 def check_stability(s: Scenario, period: float, memo: dict | None = None) -> None:
     """Raise UnstableSettingsError when the control period is too long for the gains, or the physics
-    step too long for the friction's damping (`damping`).
+    step too long for the friction's damping (`damping`); a
+    ParameterError when the controller cannot say its velocity gain.
     ``memo``: fingerprints of this call's robots (`pidrobust.dynamics.stability.fingerprint`)."""
+    law = type(s.controller)
+    if all(
+        getattr(law, m) is getattr(Controller, m) for m in ("damping_matrix", "damping_matrices", "linear_feedback")
+    ):
+        raise ParameterError(
+            f"the stability check needs {law.__name__}'s velocity gain, and it defines neither damping_matrix(q) "
+            "(N m s/rad, shape (nv, nv)) nor linear_feedback(q): define one, or pass stability_check=False"
+        )
     damping = np.broadcast_to(np.asarray(s.friction.damping(), dtype=float), (s.plant.nv,))
     if np.any(damping > 0):
         M = mass_matrices_along(s.plant, s.trajectory, s.duration, 200, memo)
@@ -181,7 +192,7 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
                 f"along the reference (stiffest at {s.plant.joint_names[j]!r}: {damping[j]:.3g} N m s/rad on "
                 f"M_jj down to {np.diagonal(M, axis1=1, axis2=2)[:, j].min():.3g} kg m^2). Use dt below "
                 f"{friction_limit * 1e3:.4g} ms, less viscous friction, or rotor inertia (armature) at that joint; "
-                "stability_check=False (--no-stability-check) runs it anyway.",
+                "stability_check=False runs it anyway.",
                 friction_limit,
             )
     if not period_is_stable(s.plant, s.controller, s.trajectory, s.duration, period, s.delay, memo=memo):
@@ -191,7 +202,7 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
             f"control period {period * 1e3:.4g} ms is unstable for {s.controller.name} with these gains "
             f"({rule}; along the reference the largest stable period is {limit * 1e3:.4g} ms). "
             f"Use dt / control_period below {limit * 1e3:.4g} ms, or softer gains (a larger gamma); "
-            "stability_check=False (--no-stability-check) runs it anyway.",
+            "stability_check=False runs it anyway.",
             limit,
         )
 
@@ -251,6 +262,10 @@ def simulate_batch(
     """
     if on_error not in ("raise", "return"):
         raise ParameterError(f"on_error must be 'raise' or 'return', got {on_error!r}")
+    if isinstance(scenarios, Scenario) or not isinstance(scenarios, list | tuple):
+        raise ParameterError(
+            f"simulate_batch takes a list of Scenarios, got {type(scenarios).__name__}; simulate() takes one Scenario"
+        )
     if not scenarios:
         raise ParameterError("simulate_batch needs at least one scenario")
     prepared, refused, memo = [], {}, {}
@@ -405,8 +420,40 @@ class State:
         )
 
 
+def _check_types(s: Scenario) -> None:
+    """Refuse a Scenario field of the wrong type, naming the field and what it takes (before anything reads it)."""
+    from pidrobust._checks import flag
+
+    for name, cls, what in (
+        ("plant", Robot, "a Robot, e.g. pidrobust.load_robot('paper')"),
+        ("controller", Controller, "a Controller, e.g. pidrobust.make_controller('robust-pid')"),
+        ("friction", Friction, "a Friction model (pidrobust.plant.friction), e.g. NoFriction()"),
+        ("disturbance", Disturbance, "a Disturbance (pidrobust.plant.disturbance), e.g. NoDisturbance()"),
+    ):
+        value = getattr(s, name)
+        if not isinstance(value, cls):
+            raise ParameterError(f"Scenario {name} must be {what}, got {type(value).__name__} {value!r:.60}")
+    if not (hasattr(s.trajectory, "sample") and hasattr(s.trajectory, "nq")) or isinstance(s.trajectory, str):
+        raise ParameterError(
+            f"Scenario trajectory must be a reference with sample(t) and nq (pidrobust.model.trajectory), "
+            f"got {type(s.trajectory).__name__} {s.trajectory!r:.60}"
+        )
+    if s.measurement is not None and not isinstance(s.measurement, Measurement):
+        raise ParameterError(f"Scenario measurement must be None or a Measurement, got {type(s.measurement).__name__}")
+    for name in ("delay", "stability_check"):
+        flag(getattr(s, name), f"Scenario {name}")
+    for name in ("divergence_bound", "max_log_bytes"):
+        _positive(getattr(s, name), f"Scenario {name}")
+
+
 def _prepare(s: Scenario, memo: dict | None = None):
     """Validate one scenario (before any step); returns its timing and torque limit."""
+    if not isinstance(s, Scenario):
+        raise ParameterError(
+            f"simulate takes a Scenario, got {type(s).__name__} {s!r:.60}; build one with "
+            "Scenario(plant, controller, trajectory, ...) or pidrobust.io.scenario_spec.build_scenario(spec)"
+        )
+    _check_types(s)
     plant = s.plant
     timing = _timing(s)
     if s.trajectory.nq != plant.nq:
@@ -423,7 +470,7 @@ def _prepare(s: Scenario, memo: dict | None = None):
         fit = math.ceil(timing.steps / max(1, s.max_log_bytes // ((1 + _LOGGED_CHANNELS * plant.nv) * 8)))
         raise ParameterError(
             f"the log would need {bytes_needed / 1e9:.3g} GB ({timing.samples} samples), more than "
-            f"max_log_bytes = {s.max_log_bytes / 1e9:.3g} GB; use log_every >= {fit}"
+            f"max_log_bytes = {s.max_log_bytes / 1e9:.3g} GB; use log_every >= {fit} or a shorter run"
         )
     if s.stability_check:
         check_stability(s, timing.control_period, memo)
