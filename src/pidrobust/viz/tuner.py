@@ -316,7 +316,7 @@ class Tuner:
         if self.controller_name != "robust-pid":
             return None
         from pidrobust.control.design import design_robust_pid
-        from pidrobust.sim.simulate import parse_torque_limit
+        from pidrobust.plant.limits import parse_torque_limit
 
         nv = self.robot.nv
         limit = parse_torque_limit(
