@@ -30,10 +30,10 @@ def per_joint(value, name: str, *, nonnegative: bool = False, positive: bool = F
 
 
 def scalar(value, name: str, **checks) -> float:
-    """A single-number parameter as a float, with the checks of :func:`per_joint`.
+    """A single-number parameter as a float, with the checks of `per_joint`.
 
     Raises:
-        ParameterError: as :func:`per_joint`; DimensionError: more than one number.
+        ParameterError: as `per_joint`; DimensionError: more than one number.
     """
     arr = per_joint(value, name, **checks)
     if arr.size != 1:
@@ -135,7 +135,7 @@ def work_size(amount: float, limit: float, what: str, hint: str = "") -> None:
 
 def run_steps(duration, dt, what: str = "the run", hint: str = "use a larger dt or a shorter run") -> int:
     """Physics steps of a run of ``duration`` [s] at step ``dt`` [s] (both checked finite and > 0),
-    refused beyond :data:`MAX_STEPS` (the message ends with ``hint``)."""
+    refused beyond `MAX_STEPS` (the message ends with ``hint``)."""
     duration = scalar(duration, "duration [s]", positive=True)
     dt = scalar(dt, "dt [s]", positive=True)
     steps = duration / dt
@@ -170,7 +170,7 @@ def size_text(nbytes: float) -> str:
 
 
 def memory(nbytes: float, what: str, hint: str = "") -> None:
-    """Refuse, before allocating, what would not fit in this machine's memory (:func:`available_memory`).
+    """Refuse, before allocating, what would not fit in this machine's memory (`available_memory`).
 
     The message names ``what``, the size asked, the memory there is and ``hint`` (what to change).
 

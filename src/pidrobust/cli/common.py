@@ -1,5 +1,5 @@
 """Helpers shared by the ``pidrobust`` commands: the parser, argument types, deprecated option
-aliases, and the table renderer and progress reporter of :mod:`pidrobust._text` (rich).
+aliases, and the table renderer and progress reporter of `pidrobust._text` (rich).
 
 Every command module builds its options from these, so that one option is spelled, parsed and
 reported the same way in every command.
@@ -58,9 +58,9 @@ class HelpFormatter(argparse.HelpFormatter):
 
 
 class Parser(argparse.ArgumentParser):
-    """An :class:`argparse.ArgumentParser` whose errors are one line on stderr and exit status 2
+    """An `argparse.ArgumentParser` whose errors are one line on stderr and exit status 2
     (``pidrobust simulate: error: argument --dt: ...``), without the usage dump; its ``--help``
-    shows every option's default (:class:`HelpFormatter`)."""
+    shows every option's default (`HelpFormatter`)."""
 
     def __init__(self, *args, **kwargs):
         kwargs.setdefault("formatter_class", HelpFormatter)
@@ -194,7 +194,7 @@ def add_output(
     parser: argparse.ArgumentParser, *flags: str, folder: bool = False, example: str = "out", **kwargs
 ) -> argparse.Action:
     """``parser.add_argument(*flags, **kwargs)`` for an option naming a file (or, with ``folder``,
-    a folder) the command writes: ``main`` checks it (:func:`check_outputs`) before any work.
+    a folder) the command writes: ``main`` checks it (`check_outputs`) before any work.
     ``example``: the file name a message suggests when a directory is given for a file."""
     action = parser.add_argument(*flags, **kwargs)
     outputs = tuple(parser.get_default(_OUTPUTS) or ())
@@ -204,8 +204,8 @@ def add_output(
 
 
 def check_outputs(args: argparse.Namespace) -> None:
-    """Check every output path of the parsed ``args`` (:func:`add_output`, defaults included) with
-    :func:`pidrobust._files.check_output`, before the command does any work.
+    """Check every output path of the parsed ``args`` (`add_output`, defaults included) with
+    `pidrobust._files.check_output`, before the command does any work.
 
     Raises:
         ParameterError: a path that cannot be written, naming the option.
@@ -246,7 +246,7 @@ def deprecation_notes(args: argparse.Namespace) -> list[str]:
 def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, action: argparse.Action) -> None:
     """Accept ``old`` as a hidden, deprecated spelling of the value-taking option ``action`` (what
     ``parser.add_argument`` returned): same destination, type and choices; using it records a
-    one-line note naming the new spelling (:func:`deprecation_notes`). Kept for one release."""
+    one-line note naming the new spelling (`deprecation_notes`). Kept for one release."""
     parser.add_argument(
         old,
         dest=action.dest,
@@ -262,7 +262,7 @@ def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, action: argp
 
 # ----------------------------------------------------------------------------- output
 def joint_metrics_table(joint_names: Sequence[str], metrics) -> str:
-    """A :class:`~pidrobust.sim.result.Metrics` as one row per joint: max |e| [rad], the sampled
+    """A `Metrics` as one row per joint: max |e| [rad], the sampled
     2-norm [rad], L2 [rad s^0.5], peak and RMS torque [N m] and the fraction of saturated samples."""
     rows = [("joint", "max|e| [rad]", "2-norm [rad]", "L2 [rad s^.5]", "peak tau [N m]", "rms tau [N m]", "saturated")]
     for j, name in enumerate(joint_names):

@@ -3,7 +3,7 @@
 ``--format ros2-control`` writes a parameter file for ros2_controllers' ``pid_controller`` of
 one ROS 2 release (``--ros-distro``); ``json`` / ``yaml`` the whole design with units. The gains
 are those ``pidrobust simulate`` would use with the same options
-(:func:`pidrobust.io.gain_files.export_from_spec`), at the control period ``--control-period``
+(`pidrobust.io.gain_files.export_from_spec`), at the control period ``--control-period``
 (default 1 ms, a 1 kHz controller manager). Finger / gripper joints are left out unless
 ``--include-fingers``. The scenario runs with the exported controller (``simulate --controller
 ros2-pid``) and with the full law, and both max |e| per joint are printed and written.

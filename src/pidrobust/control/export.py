@@ -5,8 +5,8 @@
 ``e = q_ref - q`` [rad or m] and the derivative on the velocity error ``de = v_ref - v``; its
 ``feedforward_gain`` multiplies the *velocity* reference (``values_dot``), once feed-forward is
 switched on. How each ROS 2 release integrates, clamps and winds up is
-:class:`~pidrobust.control.laws.ROS2PID` (the ``ros2-pid`` law, which the simulator runs).
-:func:`gain_export` gives a controller's gains in that form, with what the form cannot hold:
+`ROS2PID` (the ``ros2-pid`` law, which the simulator runs).
+`gain_export` gives a controller's gains in that form, with what the form cannot hold:
 
 - ``robust-pid`` (Eq. 8) and ``pid``: p = Kp, i = Ki, d = Kd exactly; the robust PID's
   acceleration feed-forward ``m_hat a_ref`` has no place in ``pid_controller`` (it has no
@@ -46,7 +46,7 @@ __all__ = [
     "ros2_pid_law",
 ]
 
-#: The units of the export's quantities (revolute joints; :data:`PRISMATIC_UNITS` for prismatic ones).
+#: The units of the export's quantities (revolute joints; `PRISMATIC_UNITS` for prismatic ones).
 UNITS: dict[str, str] = {
     "p": "N m/rad",
     "i": "N m/(rad s)",
@@ -137,7 +137,7 @@ def joint_kinds(robot: Robot) -> tuple[str, ...]:
 def ros2_pid_law(p, i, d, effort_limit=None, distro: str = "jazzy", antiwindup_strategy: str | None = None) -> ROS2PID:
     """The ``ros2-pid`` law of an exported file: gains p [N m/rad], i [N m/(rad s)], d [N m s/rad]
     (N/m, ... for prismatic joints), shape (nv,) or scalars, clamped at ``effort_limit`` [N m]
-    (None or inf: unlimited) as :meth:`GainExport.ros2_control` writes it for ``distro``:
+    (None or inf: unlimited) as `GainExport.ros2_control` writes it for ``distro``:
     ``u_clamp`` = ``i_clamp`` = the limit (Humble: ``i_clamp`` with ``antiwindup: true`` and no
     output clamp), feed-forward gain 0, the anti-windup ``antiwindup_strategy`` (default
     ``conditional_integration``)."""
@@ -325,7 +325,7 @@ class GainExport:
 
         Args:
             controller_name: the controller's name in the controller manager.
-            distro: one of :data:`ROS_DISTROS` (default the export's; another one is refused when
+            distro: one of `ROS_DISTROS` (default the export's; another one is refused when
                 the export holds simulated errors, which are the release's).
         """
         distro = self.distro if distro is None else distro
@@ -407,11 +407,11 @@ def gain_export(
         max_stable_period: their largest stable period [s] (from the design or the simulator's
             stability rule); the export is refused when ``control_period`` is not below it.
         torque_limit: the output clamp per joint [N m], shape (nv,), or None.
-        design: the :class:`~pidrobust.control.design.RobustPIDDesign` the gains came from, if any.
+        design: the `RobustPIDDesign` the gains came from, if any.
         delay: the gains were checked for a one-period delay.
         configuration: where model-based laws' linear feedback is taken [rad], shape (nq,)
             (default the robot's home).
-        distro: the ROS 2 release (:data:`ROS_DISTROS`); antiwindup_strategy: its strategy
+        distro: the ROS 2 release (`ROS_DISTROS`); antiwindup_strategy: its strategy
             (Jazzy on; default ``conditional_integration``).
         left_out: joints of the full robot that are not exported (locked fingers).
 

@@ -18,7 +18,7 @@ Names (``CONTROLLERS``):
   paper-eq5 plus ``k s``, ``s = de + kv e + kp I``, ``k = 1/gamma^2``.
 - ``pid``: independent joint PID; ``pd-gravity``: PD plus the nominal gravity.
 - ``ros2-pid``: ros2_controllers' ``pid_controller`` as a ROS 2 release computes it
-  (:class:`ROS2PID`: its integral convention, anti-windup, clamps and feed-forward); what
+  (`ROS2PID`: its integral convention, anti-windup, clamps and feed-forward); what
   ``pidrobust export`` writes, as it will run. It runs through the generic (Python) path.
 """
 
@@ -57,14 +57,14 @@ class Controller:
         self._limit = None if torque_limit is None else np.asarray(torque_limit, dtype=float)
 
     def __call__(self, t, q, v, q_ref, v_ref, a_ref) -> np.ndarray:
-        """The torque [N m] at time t [s], advancing the integral this object keeps (:meth:`reset`)."""
+        """The torque [N m] at time t [s], advancing the integral this object keeps (`reset`)."""
         tau, self._integral = self.command(t, q, v, q_ref, v_ref, a_ref, self._integral)
         return tau
 
     def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
         """``(tau [N m], the new integral [rad s])`` from the integral so far: the law without state
         of its own (the simulator keeps the integral in the run's State, as for the built-in laws).
-        Saturated joints (the torque limit of :meth:`reset`) keep their previous integral."""
+        Saturated joints (the torque limit of `reset`) keep their previous integral."""
         e = q_ref - q
         de = v_ref - v
         previous = integral
@@ -97,7 +97,7 @@ class Controller:
         return self.linear_feedback(q)[2]
 
     def damping_matrices(self, q: np.ndarray, nominal_mass: np.ndarray | None = None) -> np.ndarray:
-        """D(q) [N m s/rad] at configurations q (S, nq), shape (S, nv, nv) (see :meth:`damping_matrix`).
+        """D(q) [N m s/rad] at configurations q (S, nq), shape (S, nv, nv) (see `damping_matrix`).
 
         Args:
             nominal_mass: a model-based law's nominal M(q) there (S, nv, nv) [kg m^2], when the
@@ -111,7 +111,7 @@ class Controller:
 
     def kernel_parameters(self) -> tuple[str, dict] | None:
         """``(kind, {name: value})`` for the compiled step, the names those of the kind's slots
-        (:data:`pidrobust.sim.kernel.LAW_SLOTS`; packing refuses a missing or extra name), or None:
+        (`pidrobust.sim.kernel.LAW_SLOTS`; packing refuses a missing or extra name), or None:
         a law the kernel does not know (a user's subclass) runs through the generic Python path."""
         return None
 
@@ -453,10 +453,10 @@ class ROS2PID(Controller):
 
     Args:
         Kp [N m/rad], Ki [N m/(rad s)], Kd [N m s/rad]: ``p``, ``i``, ``d``, >= 0.
-        distro: one of :data:`ROS_DISTROS`.
+        distro: one of `ROS_DISTROS`.
         u_clamp: the output clamp [N m] > 0 (inf: none); Humble has none.
         i_clamp: the integral clamp [N m] >= 0 (inf: none).
-        antiwindup_strategy: one of :data:`ANTIWINDUP_STRATEGIES` of the release (Jazzy on).
+        antiwindup_strategy: one of `ANTIWINDUP_STRATEGIES` of the release (Jazzy on).
         antiwindup: the boolean of Humble and of Jazzy's ``legacy`` strategy.
         feedforward_gain [N m s/rad]: multiplies v_ref; feedforward: switched on (Humble, Jazzy).
         tracking_time_constant [s] >= 0, error_deadband [rad] >= 0 (Jazzy on; default 1e-16,
@@ -626,7 +626,7 @@ def _inf_list(x) -> list | float | None:
     return [float(v) if np.isfinite(v) else None for v in arr.ravel()]
 
 
-#: Controller names accepted by :func:`make_controller` and ``--controller``.
+#: Controller names accepted by `make_controller` and ``--controller``.
 CONTROLLERS = tuple(GAINS)
 
 
@@ -634,11 +634,11 @@ def make_controller(name: str, nominal=None, **gains) -> Controller:
     """Build a controller by name.
 
     Args:
-        name: one of :data:`CONTROLLERS`.
+        name: one of `CONTROLLERS`.
         nominal: the controller's model (a ``Robot``), needed by the model-based laws.
         gains: keyword gains of that controller (``kp, kv, gamma, m_hat`` for robust-pid; ``kp, kv``
             for computed-torque and paper-eq5; plus ``gamma`` for nonlinear-hinf; ``Kp, Ki, Kd`` for
-            pid; ``Kp, Kd`` for pd-gravity; ``Kp, Ki, Kd`` and the settings of :class:`ROS2PID`
+            pid; ``Kp, Kd`` for pd-gravity; ``Kp, Ki, Kd`` and the settings of `ROS2PID`
             (``distro``, ``u_clamp``, ...) for ros2-pid). Unset gains take the paper's values.
     """
     gains = {k: v for k, v in gains.items() if v is not None}

@@ -29,7 +29,7 @@ __all__ = ["NOMINAL_TERMS", "BatchDynamics", "NominalTerms", "PlantOutputs", "co
 
 def content_groups(robots, memo: dict | None = None) -> list[tuple[list[int], object]]:
     """Rows grouped by the robot's content: ``[(rows, robot), ...]`` in first-row order, where
-    rows holding equal models (equal :meth:`~pidrobust.model.robot.Robot.fingerprint`, e.g. copies)
+    rows holding equal models (equal `fingerprint`, e.g. copies)
     share a group and ``robot`` is the group's first. Each distinct object is fingerprinted once
     (``memo``: id -> fingerprint of the caller's objects, for one call only)."""
     by_object: dict[int, str] = {} if memo is None else memo  # the objects are alive and unchanged
@@ -93,15 +93,15 @@ class BatchDynamics:
         return a
 
 
-#: Layouts of :class:`PlantOutputs` (as :mod:`pidrobust.sim.kernel` reads them).
+#: Layouts of `PlantOutputs` (as `pidrobust.sim.kernel` reads them).
 OUT_ACC, OUT_MASS = range(2)
 
 
 class PlantOutputs:
     """The Pinocchio calls of one physics step of B plants, written where the compiled step reads them.
 
-    Rows are grouped by the plant's content (:func:`content_groups`). For state arrays ``q``,
-    ``v``, ``tau`` of shape (B, nv), :meth:`__call__` makes the calls; the compiled step reads
+    Rows are grouped by the plant's content (`content_groups`). For state arrays ``q``,
+    ``v``, ``tau`` of shape (B, nv), `__call__` makes the calls; the compiled step reads
     their outputs from ``(MS, HS)``, row by row, in the layout ``kind``:
 
     - ``OUT_ACC`` (models without mimic joints): ``HS[b]`` = row b's accelerations (nv,) by ABA
@@ -217,7 +217,7 @@ class PlantOutputs:
         return List([d.M for d in datas]), List([d.nle for d in datas]), (mass_terms,)
 
 
-#: The terms :class:`NominalTerms` computes: ``"gravity"``: ``G^(q_m)`` (as ``RNEA(q_m, 0, 0)``);
+#: The terms `NominalTerms` computes: ``"gravity"``: ``G^(q_m)`` (as ``RNEA(q_m, 0, 0)``);
 #: ``"rnea"``: ``RNEA^(q_m, v_m, pre)``; ``"rnea+coriolis"``: that and the Coriolis matrix ``C^(q_m, v_m)``.
 NOMINAL_TERMS = ("gravity", "rnea", "rnea+coriolis")
 #: The law names NominalTerms took before it named its terms (deprecated, kept one release).
@@ -227,14 +227,14 @@ _LAW_TERMS = {"pd-gravity": "gravity", "computed-torque": "rnea", "reference-err
 class NominalTerms:
     """Model terms from each row's nominal model, on a control tick: what the model-based laws need.
 
-    ``terms`` (:data:`NOMINAL_TERMS`) names them: ``"gravity"`` (PD + gravity's ``G^``),
+    ``terms`` (`NOMINAL_TERMS`) names them: ``"gravity"`` (PD + gravity's ``G^``),
     ``"rnea"`` (computed torque's ``RNEA^(q_m, v_m, a)`` with a = pre), ``"rnea+coriolis"`` (Eq. 5's
     ``RNEA^(q_m, v_m, qdd_r)`` with pre = qdd_r, and ``C^(q_m, v_m)``, which the compiled step
     multiplies by its s). Rows on equal nominal models share one ``rneaInParallel`` call; the
     Coriolis matrix (no parallel version) is one call per row. The old law names
     (``"pd-gravity"``, ``"computed-torque"``, ``"reference-error"``) are accepted for one release.
 
-    :meth:`__call__` makes the calls; the compiled step reads ``MT[b]`` (nv,), the RNEA term [N m],
+    `__call__` makes the calls; the compiled step reads ``MT[b]`` (nv,), the RNEA term [N m],
     and ``MC[b]`` (nv, nv), the Coriolis matrix [N m s] (``"rnea+coriolis"`` only): for one row
     views of its ``Data`` (no copy), for several a (B, nv) buffer and a numba typed list of views.
 

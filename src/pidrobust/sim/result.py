@@ -53,7 +53,7 @@ class TrackingMetrics:
 
     @classmethod
     def from_dict(cls, data: dict) -> TrackingMetrics:
-        """The inverse of :meth:`to_dict` (lists become float arrays)."""
+        """The inverse of `to_dict` (lists become float arrays)."""
         return cls(**{k: (np.array(v, dtype=float) if isinstance(v, list) else v) for k, v in data.items()})
 
     def to_json(self, **kwargs) -> str:
@@ -71,7 +71,7 @@ class Result:
         settings: the scenario's settings (JSON-friendly dict).
         log_interval: spacing of the samples [s].
         warnings: settings of the scenario that did nothing on some joints, one line each
-            (:func:`pidrobust.sim.warnings.scenario_warnings`).
+            (`pidrobust.sim.warnings.scenario_warnings`).
     """
 
     t: np.ndarray
@@ -99,7 +99,7 @@ class Result:
         return self.q.shape[1]
 
     def metrics(self, after: float = 0.0) -> TrackingMetrics:
-        """Per-joint metrics of the logged run (see :class:`TrackingMetrics`).
+        """Per-joint metrics of the logged run (see `TrackingMetrics`).
 
         Args:
             after: a start-up window [s] >= 0: only the samples at ``t >= after`` count (the robust
@@ -155,7 +155,7 @@ class Result:
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Result:
-        """Read a file written by :meth:`save`."""
+        """Read a file written by `save`."""
         path = Path(path)
         if path.is_dir():
             raise ResultFileError(f"result file {str(path)!r} is a directory; give a .npz file written by Result.save")
