@@ -46,6 +46,8 @@ TERMS = ("start-up", "model", "friction", "disturbance")
 #: CHOICE: the sample spacing of the prediction [s]: the control period, or coarser for long runs.
 MAX_SAMPLES = 20000
 SPACING = 5e-4
+#: CHOICE: the model mismatch's RNEA is evaluated at most at this many times, interpolated between.
+RNEA_SAMPLES = 2000
 
 
 @dataclass(frozen=True)
@@ -88,6 +90,17 @@ def _filter(u: np.ndarray, kp: np.ndarray, kv: np.ndarray, h: float) -> np.ndarr
         num = np.array([0.0, Bd[1], Ad[1, 0] * Bd[0] - Ad[0, 0] * Bd[1]])
         out[..., j] = lfilter(num, den, u[..., j], axis=-1)
     return out
+
+
+def _mismatch(plant: Robot, trajectory: Trajectory, t: np.ndarray, m_hat: np.ndarray) -> np.ndarray:
+    """delta = RNEA(q_ref, v_ref, a_ref) - m_hat a_ref [N m] at times t (T,), shape (T, nv): computed at
+    most at RNEA_SAMPLES times and interpolated linearly between them (it is as smooth as the reference)."""
+    coarse = t if len(t) <= RNEA_SAMPLES else np.linspace(t[0], t[-1], RNEA_SAMPLES)
+    q, v, a = trajectory.sample(coarse)
+    delta = np.stack([plant.inverse_dynamics(qi, vi, ai) for qi, vi, ai in zip(q, v, a, strict=True)]) - m_hat * a
+    if coarse is t:
+        return delta
+    return np.stack([np.interp(t, coarse, delta[:, j]) for j in range(delta.shape[1])], axis=1)
 
 
 def _shift(u: np.ndarray, lag: np.ndarray, h: float) -> np.ndarray:
@@ -139,7 +152,7 @@ def predict_error(
     h = max(float(control_period), SPACING, float(duration) / MAX_SAMPLES)
     t = np.arange(0.0, float(duration) + 0.5 * h, h)
     q, v, a = trajectory.sample(t)
-    delta = np.stack([plant.inverse_dynamics(qi, vi, ai) for qi, vi, ai in zip(q, v, a, strict=True)]) - m_hat * a
+    delta = _mismatch(plant, trajectory, t, m_hat)
     Ki_I0 = np.zeros(nv) if integral0 is None else kp * k * np.asarray(integral0, dtype=float)
     if friction is not None:
         fric = np.broadcast_to(friction.steady_torque(v), (len(t), nv))
