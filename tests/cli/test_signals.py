@@ -25,9 +25,9 @@ import pidrobust
 
 SRC = str(Path(pidrobust.__file__).parents[1])
 
-#: A sweep of the paper arm (mimic joints: several rows make a numba typed list), 10 s or more:
+#: A sweep of the paper arm (mimic joints: several rows make a numba typed list), 15 s or more:
 #: the signal always comes before its end.
-SWEEP = "[base]\nduration = 6\n[grid]\ngamma = [0.02, 0.025, 0.03, 0.035]\nkv = [20.0, 25.0]\n"
+SWEEP = "[base]\nduration = 60\n[grid]\ngamma = [0.02, 0.025, 0.03, 0.035]\nkv = [20.0, 25.0]\n"
 
 #: (command, signal) of each try; the moment of each is drawn below.
 TRIES = [("sweep", signal.SIGINT)] * 6 + [("sweep", signal.SIGTERM)] * 3 + [("simulate", signal.SIGINT)] * 2

@@ -139,12 +139,11 @@ def test_no_more_workers_than_work():
 )
 def test_works_when_no_numba_cache_can_be_written(tmp_path):
     """A read-only package folder and HOME (numba has nowhere to cache): import and a run still work."""
-    root = Path(pidrobust.__file__).parents[2]
+    package = Path(pidrobust.__file__).parent  # a checkout's src/pidrobust or an installed one (urdf/ inside)
     copy = tmp_path / "pkg"
-    shutil.copytree(
-        root / "src" / "pidrobust", copy / "src" / "pidrobust", ignore=shutil.ignore_patterns("__pycache__")
-    )
-    shutil.copytree(root / "urdf", copy / "urdf")
+    shutil.copytree(package, copy / "src" / "pidrobust", ignore=shutil.ignore_patterns("__pycache__"))
+    if (package.parents[1] / "urdf").is_dir() and not (package / "urdf").is_dir():
+        shutil.copytree(package.parents[1] / "urdf", copy / "urdf")  # a checkout keeps the URDFs beside src/
     home = tmp_path / "home"
     home.mkdir()
     code = (
