@@ -159,7 +159,7 @@ def _stop_joints(v_new, stops, Minv, v, level, dt) -> None:
     level = np.broadcast_to(level, v_new.shape)
     while True:
         joints = np.flatnonzero(stops)
-        for _ in range(1 if len(joints) == 1 else 8):  # the kernel's STOP_SWEEPS
+        for _ in range(1 if len(joints) == 1 else STOP_SWEEPS):
             for j in joints:
                 v_new -= Minv[j] * (v_new[j] / Minv[j, j])
         v_new[joints] = 0.0
@@ -298,6 +298,10 @@ class Stribeck(Friction):
             **_sticking_entry(self),
         }
 
+
+#: Gauss-Seidel sweeps of the stopped joints' impulses (`Friction.stick` and the compiled step's
+#: `_stick_row`; exact for one joint).
+STOP_SWEEPS = 8
 
 #: How a model may stop a joint within a step (`Friction.stick`).
 STICKING = ("none", "no-reversal")

@@ -39,6 +39,7 @@ import numpy as np
 
 from pidrobust._jit import njit
 from pidrobust.dynamics.forward import OUT_ACC, OUT_MASS, solve_mass_row
+from pidrobust.plant.friction import STOP_SWEEPS  # the sweeps of the stopped joints' impulses, one home
 
 __all__ = [
     "FRICTION_KINDS",
@@ -250,10 +251,6 @@ def _stops(fkind, S, o_minv, b, j, v_new, dt):
             v_free += dt * S[o_minv + i, b, j] * S[FSTICK, b, i]
         return v_free * v > 0.0
     return False
-
-
-#: Gauss-Seidel sweeps of the stopped joints' impulses (`_stick_row`; exact for one joint).
-STOP_SWEEPS = 8
 
 
 @njit(cache=True, error_model="numpy", inline="always")
