@@ -616,3 +616,63 @@ def test_progress_climbs_by_chunks_to_the_whole_run():
     simulate(s, progress=lambda done, total: calls.append((done, total)))
     assert calls[0] == (0, 5000) and calls[-1] == (5000, 5000)
     assert [d for d, _ in calls] == sorted(d for d, _ in calls) and len(calls) > 2
+
+
+@pytest.mark.parametrize("chunk_steps", [100, 997])
+def test_a_sticking_run_is_the_same_in_any_chunking_and_batch(chunk_steps):
+    """The sticking rule's M(q)^-1 is refreshed on a fixed schedule of steps: a run with stops gives the
+    same numbers, bit for bit, alone and in a batch cut into chunks of any length (chunks only say how
+    much input is sampled at once; a large batch gets short chunks)."""
+    from pidrobust.model.loader import load_robot
+    from pidrobust.model.trajectory import default_reference
+    from pidrobust.plant.friction import ViscousCoulomb
+
+    ur5 = load_robot("ur5")
+    reference = default_reference(ur5)
+
+    def scenario(coulomb):
+        return Scenario(
+            ur5,
+            make_controller("robust-pid", kp=100.0, kv=20.0, gamma=1.0, m_hat=0.1),
+            reference,
+            duration=5.0,
+            dt=1e-3,
+            friction=ViscousCoulomb(viscous=0.2, coulomb=coulomb),
+        )
+
+    alone = simulate(scenario(3.0))
+    held = (alone.v == 0.0).sum(axis=0)
+    assert held[1:].sum() > 0, "the property needs stops: some joint must be held at rest at some step"
+    batch = simulate_batch([scenario(3.0), scenario(2.5)], chunk_steps=chunk_steps)
+    _assert_same_result(batch[0], alone)
+
+
+def test_the_stepping_loop_pauses_the_garbage_collector_and_restores_it(paper_robot, paper_reference):
+    """The cyclic collector is off while the loop steps (a user's law sees it off) and as it was after
+    the run: on stays on, off stays off, also when the run raises."""
+    import gc
+
+    seen = []
+
+    class Probe(Controller):
+        name = "probe"
+
+        def __call__(self, t, q, v, q_ref, v_ref, a_ref):
+            seen.append(gc.isenabled())
+            return np.zeros_like(q)
+
+    def run(**kw):
+        return simulate(Scenario(paper_robot, Probe(), paper_reference, duration=0.01, stability_check=False, **kw))
+
+    assert gc.isenabled()
+    run()
+    assert seen and not any(seen) and gc.isenabled()
+    gc.disable()
+    try:
+        run()
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+    with pytest.raises(SimulationDiverged):
+        run(divergence_bound=1e-9, q0=np.full(2, 1.0))
+    assert gc.isenabled()

@@ -116,6 +116,11 @@ class PlantOutputs:
     For one row MS, HS are (1, ·) array views; for several, numba typed lists of the rows' arrays.
     A row gives the same numbers alone and in a batch: the same algorithm serves both.
 
+    ``calls`` are the bound calls of all rows; ``segments`` the same cut as ``(b0, b1, calls)``: the
+    calls that advance rows b0 .. b1 - 1, one segment per group of contiguous rows (consecutive
+    lone rows merged), so that the simulator can step a group's rows and then make its calls while
+    both are in cache (one segment of all rows when a group's rows are scattered).
+
     Args:
         plants: one ``Robot`` per row; q, v, tau: the (B, nv) arrays the calls read (views into the
             run's state; they must stay the same objects); threads: C++ threads of the parallel calls.
@@ -138,7 +143,7 @@ class PlantOutputs:
 
             raise ParameterError("a batch cannot mix plants with and without mimic joints; split it")
         self.kind = OUT_MASS if mimic else OUT_ACC
-        self.MS, self.HS, self.calls = self._mass_layout() if mimic else self._acc_layout()
+        self.MS, self.HS, self.calls, self.segments = self._mass_layout() if mimic else self._acc_layout()
 
     def __call__(self):
         """Make this step's Pinocchio calls on the current q, v, tau; returns (MS, HS)."""
@@ -147,74 +152,83 @@ class PlantOutputs:
         return self.MS, self.HS
 
     def _acc_layout(self):
-        """(MS, HS, calls) of ABA plants: the cheapest callables, in order (the simulator calls them
-        every step): one Pinocchio function bound to its arguments per call where one row makes it
-        (no Python frame), else one function over the lone rows and the parallel groups."""
+        """(MS, HS, calls, segments) of ABA plants: the cheapest callables, each a Pinocchio function
+        bound to its arguments (no Python frame): ``aba`` on the group's Data for a row alone in its
+        group (its output read in place from data.ddq, no parallel call for one row), one in-place
+        ``abaInParallel`` on column-major views for a contiguous group, a gathering function for a
+        group whose rows are not contiguous."""
         base, q, v, tau = self.base, self.q, self.v, self.tau
-        nv, world, aba = base.nv, pin.Convention.WORLD, pin.aba
-        unused = np.zeros((1, 1, 1))
-        lone, parallel, rows_out = [], [], [None] * base.B
+        nv, world, aba, parallel_aba, threads = base.nv, pin.Convention.WORLD, pin.aba, pin.abaInParallel, base.threads
+        pieces, rows_out = [], [None] * base.B  # pieces: (first row, end row or None if scattered, call, lone)
         for (rows, robot, pool), data, index in zip(base.groups, base.data, base.members, strict=True):
-            if pool is None:  # one row: its own call, its output read in place from data.ddq
+            if pool is None:
                 (b,) = index
-                lone.append(functools.partial(aba, robot.model, data, q[b], v[b], tau[b], world))
+                pieces.append((b, b + 1, functools.partial(aba, robot.model, data, q[b], v[b], tau[b], world), True))
                 rows_out[b] = data.ddq
                 continue
             out = np.empty((len(index), nv))  # row r of the group: out[r], contiguous
-            if isinstance(rows, slice):
-                inputs = (q[rows].T, v[rows].T, tau[rows].T)  # column-major views: no copy
-                parallel.append((None, pool, inputs, out.T))
+            if isinstance(rows, slice):  # column-major views: no copy
+                call = functools.partial(parallel_aba, threads, pool, q[rows].T, v[rows].T, tau[rows].T, out.T)
+                pieces.append((rows.start, rows.stop, call, False))
             else:
-                gathered = tuple(np.empty((len(index), nv)) for _ in range(3))
-                parallel.append((rows, pool, gathered, out.T))
+                pieces.append((index[0], None, _gathering_aba(threads, pool, rows, (q, v, tau), out), False))
             for r, b in enumerate(index):
                 rows_out[b] = out[r]
-        if base.B == 1:
-            return unused, rows_out[0].reshape(1, nv), tuple(lone)
-        threads, parallel_aba = base.threads, pin.abaInParallel
-        state = (q, v, tau)
-
-        def aba_rows():
-            for call in lone:
-                call()
-            for index, pool, inputs, out in parallel:
-                if index is not None:  # gather the group's rows (row-major buffers, read column-major)
-                    for x, buffer in zip(state, inputs, strict=True):
-                        np.take(x, index, axis=0, out=buffer)
-                    parallel_aba(threads, pool, inputs[0].T, inputs[1].T, inputs[2].T, out)
-                else:
-                    parallel_aba(threads, pool, *inputs, out)
-
-        def lone_rows():  # every row alone (a Monte Carlo study's plants): the bound calls only
-            for call in lone:
-                call()
-
-        return unused, List(rows_out), (aba_rows if parallel else lone_rows,)
+        HS = rows_out[0].reshape(1, nv) if base.B == 1 else List(rows_out)
+        return np.zeros((1, 1, 1)), HS, *_segments(pieces, base.B)
 
     def _mass_layout(self):
-        """(MS, HS, calls) of mimic plants: CRBA and nonLinearEffects per row on the row's own Data
-        (rows on one plant share its model), read in place by the step."""
+        """(MS, HS, calls, segments) of mimic plants: CRBA and nonLinearEffects bound per row to the
+        row's own Data (rows on one plant share its model), read in place by the step."""
         base, q, v = self.base, self.q, self.v
         nv = base.nv
-        models = [None] * base.B
-        for (_, robot, _), index in zip(base.groups, base.members, strict=True):
-            for b in index:
-                models[b] = robot.model
-        self._rows = [(model, model.createData(), q[b], v[b]) for b, model in enumerate(models)]
-        datas = [data for _, data, _, _ in self._rows]
         crba, nle = pin.crba, pin.nonLinearEffects
+        datas, pieces = [None] * base.B, []
+        for (rows, robot, _), index in zip(base.groups, base.members, strict=True):
+            calls = []
+            for b in index:
+                datas[b] = robot.model.createData()
+                calls += [
+                    functools.partial(crba, robot.model, datas[b], q[b]),
+                    functools.partial(nle, robot.model, datas[b], q[b], v[b]),
+                ]
+            pieces.append((index[0], rows.stop if isinstance(rows, slice) else None, tuple(calls), False))
         if base.B == 1:
-            ((model, data, q0, v0),) = self._rows
-            calls = functools.partial(crba, model, data, q0), functools.partial(nle, model, data, q0, v0)
-            return datas[0].M.reshape(1, nv, nv), datas[0].nle.reshape(1, nv), calls
-        rows = self._rows
+            return datas[0].M.reshape(1, nv, nv), datas[0].nle.reshape(1, nv), *_segments(pieces, 1)
+        return List([d.M for d in datas]), List([d.nle for d in datas]), *_segments(pieces, base.B)
 
-        def mass_terms():
-            for model, data, qb, vb in rows:
-                crba(model, data, qb)
-                nle(model, data, qb, vb)
 
-        return List([d.M for d in datas]), List([d.nle for d in datas]), (mass_terms,)
+def _gathering_aba(threads, pool, index, state, out):
+    """``abaInParallel`` of a group whose rows (the index array) are not contiguous: its rows of the
+    state (q, v, tau) gathered into row-major buffers (read column-major), the output into out."""
+    gathered = tuple(np.empty((len(index), x.shape[1])) for x in state)
+    parallel_aba = pin.abaInParallel
+
+    def call():
+        for x, buffer in zip(state, gathered, strict=True):
+            np.take(x, index, axis=0, out=buffer)
+        parallel_aba(threads, pool, gathered[0].T, gathered[1].T, gathered[2].T, out.T)
+
+    return call
+
+
+def _segments(pieces, B: int) -> tuple[tuple, list]:
+    """(calls, segments) of a plant's pieces ``(first row, end row or None, call(s), lone)``: all
+    calls in row order, and the segments ``(b0, b1, calls)`` that advance rows b0 .. b1 - 1, one
+    per group (consecutive lone rows merged into one), or one segment of all rows when a group is
+    scattered (its rows not contiguous)."""
+    pieces = sorted(pieces, key=lambda p: p[0])
+    as_tuple = [(b0, b1, c if isinstance(c, tuple) else (c,), lone) for b0, b1, c, lone in pieces]
+    calls = tuple(call for *_, cs, _ in as_tuple for call in cs)
+    if any(b1 is None for _, b1, _, _ in as_tuple):
+        return calls, [(0, B, calls)]
+    segments: list = []
+    for b0, b1, cs, lone in as_tuple:
+        if lone and segments and segments[-1][3] and segments[-1][1] == b0:
+            segments[-1] = (segments[-1][0], b1, segments[-1][2] + cs, True)
+        else:
+            segments.append((b0, b1, cs, lone))
+    return calls, [(b0, b1, cs) for b0, b1, cs, _ in segments]
 
 
 #: The terms `NominalTerms` computes: ``"gravity"``: ``G^(q_m)`` (as ``RNEA(q_m, 0, 0)``);
@@ -333,10 +347,13 @@ class InverseInertia:
     def __init__(self, plants):
         datas: dict = {}
         self._rows = [(p.model, datas.setdefault(id(p.model), p.model.createData())) for p in plants]
+        self._M = np.empty((len(plants), plants[0].nv, plants[0].nv))
 
     def __call__(self, q: np.ndarray, out: np.ndarray) -> np.ndarray:
         """Write the rows' M(q)^-1 for configurations q (B, nq) into out (nv, B, nv); returns out."""
+        M, crba = self._M, pin.crba
         for b, (model, data) in enumerate(self._rows):
-            M = pin.crba(model, data, q[b])
-            out[:, b, :] = np.linalg.inv(np.triu(M) + np.triu(M, 1).T)
+            M[b] = crba(model, data, q[b])
+        upper = np.triu(M)  # CRBA's upper triangle, mirrored; one batched inverse (LAPACK per matrix)
+        out[:] = np.linalg.inv(upper + np.swapaxes(np.triu(M, 1), 1, 2)).transpose(1, 0, 2)
         return out

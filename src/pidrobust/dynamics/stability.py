@@ -19,6 +19,7 @@ import threading
 import numpy as np
 import pinocchio as pin
 
+from pidrobust._jit import njit
 from pidrobust.exceptions import DimensionError
 from pidrobust.model.trajectory import content_key
 
@@ -106,8 +107,9 @@ def _bounded_put(cache: dict, key, value, size: int):
 
 
 def fingerprint(robot, memo: dict | None = None) -> str:
-    """``robot.fingerprint()``, once per object with a ``memo`` (id -> fingerprint) that lives for one
-    call only (a batch's scenarios share plant objects; nothing changes them during the call)."""
+    """``robot.fingerprint()``, once per object with a ``memo`` (id -> fingerprint; also
+    ("reference", id) -> a reference's `content_key`) that lives for one call only (a batch's
+    scenarios share plant and reference objects; nothing changes them during the call)."""
     if memo is None:
         return robot.fingerprint()
     key = memo.get(id(robot))
@@ -119,7 +121,12 @@ def fingerprint(robot, memo: dict | None = None) -> str:
 def _along_key(robot, trajectory, duration: float, samples: int, memo: dict | None = None):
     """The cache key of M along a reference: the robot's content and the reference's value (None:
     a reference whose value is not known by content, a user's class, which is never cached)."""
-    value = content_key(trajectory)
+    if memo is None:
+        value = content_key(trajectory)
+    else:  # once per reference object in the call, as the fingerprints
+        value = memo.get(("reference", id(trajectory)), memo)
+        if value is memo:
+            value = memo[("reference", id(trajectory))] = content_key(trajectory)
     return None if value is None else (fingerprint(robot, memo), value, float(duration), int(samples))
 
 
@@ -199,10 +206,29 @@ def certified_stable(M: np.ndarray, D: np.ndarray, period: float, delay: bool = 
     if not np.array_equal(D, np.swapaxes(D, -1, -2)):
         return False
     c = rule(delay) / (float(period) * (1.0 + CERTIFICATE_MARGIN))
-    try:
-        np.linalg.cholesky(c * M - D)
-    except np.linalg.LinAlgError:
-        return False
+    M, D = np.ascontiguousarray(M, dtype=float), np.ascontiguousarray(D, dtype=float)
+    return _all_positive_definite(c, M, D)
+
+
+@njit(cache=True, error_model="numpy")
+def _all_positive_definite(c, M, D):
+    """True when ``c M[s] - D[s]`` (D (1, nv, nv) broadcast) has a Cholesky factor with positive
+    pivots at every sample s (M (S, nv, nv), D symmetric): one compiled pass over the stack."""
+    S, nv = M.shape[0], M.shape[1]
+    L = np.empty((nv, nv))
+    for s in range(S):
+        d = 0 if D.shape[0] == 1 else s
+        for i in range(nv):
+            for j in range(i + 1):
+                x = c * M[s, i, j] - D[d, i, j]
+                for k in range(j):
+                    x -= L[i, k] * L[j, k]
+                if i == j:
+                    if not x > 0.0:  # a pivot <= 0 or nan: not positive definite
+                        return False
+                    L[i, i] = math.sqrt(x)
+                else:
+                    L[i, j] = x / L[j, j]
     return True
 
 

@@ -40,6 +40,7 @@ import numpy as np
 from pidrobust._jit import njit
 from pidrobust.dynamics.forward import OUT_ACC, OUT_MASS, solve_mass_row
 from pidrobust.plant.friction import STOP_SWEEPS  # the sweeps of the stopped joints' impulses, one home
+from pidrobust.sim import memory
 
 __all__ = [
     "FRICTION_KINDS",
@@ -85,7 +86,7 @@ FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
 #: How friction stops a joint within a step (`_stick`; ``Friction.sticking`` of plant/friction.py):
 #: not at all (Dahl, none), or "no-reversal" (viscous + Coulomb, Stribeck, LuGre): a reversal that
 #: the friction's sticking part (G[FSTICK], `_sticking_torque`) made ends the step at rest,
-#: judged with the row's M(q)^-1 (the workspace's MINV rows, refreshed by the loop once per chunk).
+#: judged with the row's M(q)^-1 (the workspace's MINV rows, refreshed by the loop every 2048 steps).
 STICK_NONE, STICK_NO_REVERSAL = range(2)
 STICKING_KINDS = ("none", "no-reversal")
 #: The parameter slots of each law kind by name, in slot order L0 .. L3 (None: a slot the law does
@@ -334,7 +335,7 @@ def _accelerations(K, G, MS, HS, b, a):
 
 
 @njit(cache=True, error_model="numpy")
-def start(n, n0, KI, G, MS, HS, tick_allowed):
+def start(n, n0, b0, b1, KI, G, MS, HS, tick_allowed):
     """Finish physics step n - 1 (n >= 1), then, on a control tick, measure and form pre-terms.
 
     Finishing: the accelerations from the Pinocchio outputs MS, HS, the friction state, then
@@ -344,9 +345,10 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
     computed torque's acceleration or Eq. 5's qdd_r into G[PRE] and its s into G[SREF].
 
     Args:
-        n: the physics step to start; n0: the first step of this chunk; KI, G: a `Workspace`'s
-            arrays; MS, HS: the plant's outputs (module notes); tick_allowed: False for the call
-            that only finishes the last step.
+        n: the physics step to start; n0: the first step of this chunk; b0, b1: the rows to advance
+            (``b0 <= b < b1``; rows are independent, so a batch may advance its plant groups one
+            after the other); KI, G: a `Workspace`'s arrays; MS, HS: the plant's outputs (module
+            notes); tick_allowed: False for the call that only finishes the last step.
     Returns:
         the number of rows that diverged at this step.
     """
@@ -361,7 +363,7 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
         sticking = KI[K_STICKING]
         o_minv = KI[O_MINV]
         o_alive = KI[O_ALIVE]
-        for b in range(B):
+        for b in range(b0, b1):
             if KI[o_alive + b] == 0:
                 continue
             a = G[ACC, b]
@@ -394,7 +396,9 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
     tc, tcn = KI[H_TC], KI[H_TCN]
     r_q, r_v, r_a = KI[O_R] + k, KI[O_R] + tc + k, KI[O_R] + 2 * tc + k
     z_q, z_v = KI[O_NZ] + k, KI[O_NZ] + tcn + k
-    for b in range(B):
+    o_refcol = KI[O_REFCOL]
+    for b in range(b0, b1):
+        rc = KI[o_refcol + b]  # the column of the row's reference (rows on one reference share it)
         for j in range(nv):
             if measuring:
                 qm = _quantize(G[Q, b, j] + G[z_q, b, j], q_res)
@@ -405,17 +409,17 @@ def start(n, n0, KI, G, MS, HS, tick_allowed):
             G[QM, b, j] = qm
             G[VM, b, j] = vm
             if law == LAW_COMPUTED_TORQUE or law == LAW_REFERENCE_ERROR:
-                e = G[r_q, b, j] - qm
-                de = G[r_v, b, j] - vm
+                e = G[r_q, rc, j] - qm
+                de = G[r_v, rc, j] - vm
                 kp, kv = G[L0, b, j], G[L1, b, j]
-                G[PRE, b, j] = G[r_a, b, j] + kv * de + kp * e
+                G[PRE, b, j] = G[r_a, rc, j] + kv * de + kp * e
                 if law == LAW_REFERENCE_ERROR:
                     G[SREF, b, j] = de + kv * e + kp * (G[INTEGRAL, b, j] + e * period)
     return newly
 
 
 @njit(cache=True, error_model="numpy")
-def finish(n, n0, KI, G, MT, MC):
+def finish(n, n0, b0, b1, KI, G, MT, MC):
     """The law on a control tick (from G[QM], G[VM] and the model terms), then friction, logging, G[TOTAL].
 
     The integral is ``I + e period`` (rectangle rule, the current sample included) and is frozen
@@ -425,11 +429,12 @@ def finish(n, n0, KI, G, MT, MC):
     ``log_every`` steps: q, v, tau, friction, disturbance.
 
     Args:
+        n, n0, b0, b1, KI, G: as `start`.
         MT, MC: the model terms, read by row: ``MT[b]`` (nv,) the nominal RNEA term (or a Python
             law's torque) [N m], ``MC[b]`` (nv, nv) the nominal Coriolis matrix (Eq. 5's C^ s);
             unused by the laws that need none (see `pidrobust.dynamics.forward.NominalTerms`).
     """
-    B, nv = G.shape[1], G.shape[2]
+    nv = G.shape[2]
     local = n - n0
     ratio = KI[K_RATIO]
     if local % ratio == 0:
@@ -441,19 +446,21 @@ def finish(n, n0, KI, G, MT, MC):
         integrate = KI[K_USES_INTEGRAL] != 0
         limited = KI[K_LIMITED] != 0
         delay = KI[K_DELAY] != 0
-        for b in range(B):
+        o_refcol = KI[O_REFCOL]
+        for b in range(b0, b1):
+            rc = KI[o_refcol + b]
             for j in range(nv):
                 previous = G[INTEGRAL, b, j]
                 if law == LAW_PYTHON:
                     command = MT[b, j]
                     integral = previous
                 else:
-                    e = G[r_q, b, j] - G[QM, b, j]
-                    de = G[r_v, b, j] - G[VM, b, j]
+                    e = G[r_q, rc, j] - G[QM, b, j]
+                    de = G[r_v, rc, j] - G[VM, b, j]
                     integral = previous + e * period if integrate else previous
                     if law == LAW_ROBUST_PID:
                         command = (
-                            G[L0, b, j] * G[r_a, b, j] + G[L1, b, j] * de + G[L2, b, j] * e + G[L3, b, j] * integral
+                            G[L0, b, j] * G[r_a, rc, j] + G[L1, b, j] * de + G[L2, b, j] * e + G[L3, b, j] * integral
                         )
                     elif law == LAW_PID:
                         command = G[L2, b, j] * e + G[L3, b, j] * integral + G[L1, b, j] * de
@@ -486,10 +493,12 @@ def finish(n, n0, KI, G, MT, MC):
     samples = KI[H_SAMPLES]
     i_log = KI[O_LOG] + n // log_every
     d_row = KI[O_DIST] + local
-    for b in range(B):
+    o_distcol = KI[O_DISTCOL]
+    for b in range(b0, b1):
+        dc = KI[o_distcol + b]  # the column of the row's disturbance (rows on one disturbance share it)
         for j in range(nv):
             f = _friction_torque(fkind, G, G, b, j)
-            d = G[d_row, b, j]
+            d = G[d_row, dc, j]
             G[FRICTION, b, j] = f
             if sticking:
                 G[FSTICK, b, j] = _sticking_torque(fkind, G, G, b, j)
@@ -503,29 +512,33 @@ def finish(n, n0, KI, G, MT, MC):
 
 
 @njit(cache=True, error_model="numpy")
-def step(n, n0, KI, G, MS, HS):
-    """`start` then `finish`: one compiled call per physics step for laws that need no
-    Pinocchio term in between. Returns the number of rows that diverged at step n."""
-    newly = start(n, n0, KI, G, MS, HS, True)
-    finish(n, n0, KI, G, G[MODEL], MS)  # the laws of this fused call read no model term
+def step(n, n0, b0, b1, KI, G, MS, HS):
+    """`start` then `finish` of rows b0 .. b1 - 1: one compiled call per physics step (and plant
+    group) for laws that need no Pinocchio term in between. Returns the number of rows that
+    diverged at step n."""
+    newly = start(n, n0, b0, b1, KI, G, MS, HS, True)
+    finish(n, n0, b0, b1, KI, G, G[MODEL], MS)  # the laws of this fused call read no model term
     return newly
 
 
 # -- the workspace's int array KI: the settings K_*, then sizes and row offsets into G, then the rows'
-# alive flags and the steps they died at
-H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_MINV, O_ALIVE = range(N_INT, N_INT + 9)
-N_HEADER = N_INT + 9
+# alive flags, the steps they died at, and the columns of R and DIST that hold their reference and
+# disturbance (rows sharing one share its column: each shared signal is written and read once)
+H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_MINV, O_ALIVE, O_REFCOL, O_DISTCOL = range(N_INT, N_INT + 11)
+N_HEADER = N_INT + 11
 
 
 class Workspace:
     """A run's arrays: ``G`` (float64, (rows, B, nv): state, parameters, settings, then the chunk's
     references, noise and disturbances and the log) and ``KI`` (int64: settings, sizes, offsets,
-    then alive and died per row); see the module notes.
+    then alive, died, reference column and disturbance column per row); see the module notes.
 
     Views for the Python side: ``S`` = ``P`` = the state, parameter and settings rows (index them
-    with the slot constants: ``S[Q]``, ``P[LIMIT]``), ``R`` (3, tc, B, nv), ``NZ`` (2, tcn, B, nv),
-    ``DIST`` (t, B, nv), ``LOG`` (5, samples, B, nv), ``MINV`` (nv, B, nv: ``MINV[i, b, j]`` =
-    ``(M(q_b)^-1)_ij`` for the sticking rule), ``K`` (the integer settings), ``alive``, ``died`` (B,).
+    with the slot constants: ``S[Q]``, ``P[LIMIT]``), ``R`` (3, tc, B, nv: column ``ref_col[b]``
+    holds row b's reference), ``NZ`` (2, tcn, B, nv), ``DIST`` (t, B, nv: column ``dist_col[b]``
+    holds row b's disturbance), ``LOG`` (5, samples, B, nv), ``MINV`` (nv, B, nv: ``MINV[i, b, j]`` =
+    ``(M(q_b)^-1)_ij`` for the sticking rule), ``K`` (the integer settings), ``alive``, ``died``,
+    ``ref_col``, ``dist_col`` (B,) (the columns start at 0: every row on the first).
     Only the state, parameters, settings and noise start at zero; the chunk's references and
     disturbances are written before they are read, and the log as the run goes.
 
@@ -542,12 +555,12 @@ class Workspace:
         o_log = o_dist + t
         o_minv = o_log + 5 * samples
         rows = o_minv + nv
-        self.G = np.empty((rows, B, nv))
+        self.G = memory.POOL.empty((rows, B, nv))  # a finished run's memory when one fits
         self.G[:N_FIXED] = 0.0  # state, parameters, settings
         self.G[o_nz:o_dist] = 0.0  # noise
         self.G[o_minv:] = 0.0  # M^-1 of the sticking rule
-        self.KI = np.zeros(N_HEADER + 2 * B, dtype=np.int64)
-        self.KI[[H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_MINV, O_ALIVE]] = (
+        self.KI = np.zeros(N_HEADER + 4 * B, dtype=np.int64)
+        self.KI[[H_TC, H_TCN, H_SAMPLES, O_R, O_NZ, O_DIST, O_LOG, O_MINV, O_ALIVE, O_REFCOL, O_DISTCOL]] = (
             tc,
             tcn,
             samples,
@@ -557,6 +570,8 @@ class Workspace:
             o_log,
             o_minv,
             N_HEADER,
+            N_HEADER + 2 * B,
+            N_HEADER + 3 * B,
         )
         self.S = self.P = self.G[:N_FIXED]
         self.R = self.G[o_r:o_nz].reshape(3, tc, B, nv)
@@ -566,7 +581,9 @@ class Workspace:
         self.MINV = self.G[o_minv:]
         self.K = self.KI[:N_INT]
         self.alive = self.KI[N_HEADER : N_HEADER + B]
-        self.died = self.KI[N_HEADER + B :]
+        self.died = self.KI[N_HEADER + B : N_HEADER + 2 * B]
+        self.ref_col = self.KI[N_HEADER + 2 * B : N_HEADER + 3 * B]
+        self.dist_col = self.KI[N_HEADER + 3 * B :]
         self.alive[:] = 1
         self.died[:] = -1
 

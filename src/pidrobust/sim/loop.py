@@ -16,6 +16,8 @@ Per physics step the loop makes one compiled call (`pidrobust.sim.kernel.step`, 
 
 from __future__ import annotations
 
+import contextlib
+import gc
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,6 +26,7 @@ from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import InverseInertia, NominalTerms, PlantOutputs
 from pidrobust.exceptions import DimensionError, ParameterError, SimulationDiverged
 from pidrobust.model.trajectory import content_key
+from pidrobust.plant.disturbance import NoDisturbance
 from pidrobust.sim import kernel
 from pidrobust.sim.result import Result
 from pidrobust.sim.stacking import stack
@@ -37,12 +40,18 @@ MODEL_TERMS = {"pd-gravity": "gravity", "computed-torque": "rnea", "reference-er
 @dataclass
 class Batch:
     """A batch's validated inputs: the scenarios, their shared timing (``_Timing`` of
-    `pidrobust.sim.simulate`), each row's torque limit [N m] (or None) and ``on_error``."""
+    `pidrobust.sim.simulate`), each row's torque limit [N m] (or None), ``on_error`` and each
+    row's position in the caller's list (``index``; the rows are ordered by plant group)."""
 
     scenarios: list
     timing: object
     limits: list
     on_error: str
+    index: list | None = None
+
+    def __post_init__(self):
+        if self.index is None:
+            self.index = list(range(len(self.scenarios)))
 
     @property
     def B(self) -> int:
@@ -54,6 +63,17 @@ def chunk_length(timing, B: int, nv: int, chunk_steps: int) -> int:
     of references and disturbances, never longer than the run; a multiple of the control ratio."""
     chunk = min(int(chunk_steps), max(1, 2**20 // (B * nv)), timing.steps)
     return timing.ratio * max(1, -(-chunk // timing.ratio))
+
+
+#: Physics steps between two refreshes of the sticking rule's M(q)^-1 (rounded up to a multiple of
+#: the control ratio): a fixed schedule, so that a run gives the same numbers alone, in a batch of
+#: any size and with any ``chunk_steps`` (the chunks only say how much input is sampled at once).
+MINV_REFRESH_STEPS = 2048
+
+
+def refresh_period(timing) -> int:
+    """Steps between the M(q)^-1 refreshes of a run (`MINV_REFRESH_STEPS` as a multiple of the ratio)."""
+    return timing.ratio * -(-MINV_REFRESH_STEPS // timing.ratio)
 
 
 def workspace(batch: Batch, chunk: int) -> kernel.Workspace:
@@ -75,7 +95,9 @@ def pack(batch: Batch, ws: kernel.Workspace, references: dict) -> tuple[str, str
         ws.P[kernel.BOUND, b] = float(s.divergence_bound)
         if friction_kind == "python":  # a user's model: the sticking rule's static level
             ws.P[kernel.F0, b] = np.broadcast_to(np.asarray(s.friction.static_level(), dtype=float), (nv,))
-    _initial_state(batch, ws.S, references)
+    for column, (_, rows) in enumerate(references.values()):
+        ws.ref_col[rows] = column
+    _initial_state(batch, ws, references)
     first, timing = batch.scenarios[0], batch.timing
     K, m0 = ws.K, first.measurement
     K[kernel.K_LAW] = kernel.LAW_KINDS.index(law)
@@ -92,13 +114,15 @@ def pack(batch: Batch, ws: kernel.Workspace, references: dict) -> tuple[str, str
     return law, friction_kind
 
 
-def _initial_state(batch: Batch, S: np.ndarray, references: dict) -> None:
+def _initial_state(batch: Batch, ws: kernel.Workspace, references: dict) -> None:
     """q, v (the reference at t = 0 unless q0 / v0 given) and the integral's start, per row."""
+    S = ws.S
     nq = nv = S.shape[2]
-    q_start, v_start, _ = sample_rows(references, np.zeros(1), np.empty((3, 1, batch.B, nq)))[:, 0]
+    q_start, v_start, _ = sample_rows(references, np.zeros(1), np.empty((3, 1, len(references), nq)))[:, 0]
     for i, s in enumerate(batch.scenarios):
-        qi = q_start[i] if s.q0 is None else np.asarray(s.q0, dtype=float)
-        vi = v_start[i] if s.v0 is None else np.asarray(s.v0, dtype=float)
+        column = ws.ref_col[i]
+        qi = q_start[column] if s.q0 is None else np.asarray(s.q0, dtype=float)
+        vi = v_start[column] if s.v0 is None else np.asarray(s.v0, dtype=float)
         if qi.shape != (nq,) or vi.shape != (nv,):
             raise DimensionError(f"q0 must have shape ({nq},) and v0 ({nv},), got {qi.shape} and {vi.shape}")
         S[kernel.Q, i], S[kernel.V, i] = qi, vi
@@ -126,6 +150,10 @@ class Stepper:
         B, nv = batch.B, S.shape[2]
         self.dt = float(scenarios[0].dt)
         self.errors: list = [None] * B
+        self.reference_keys = [None] * B  # row -> its reference's key in ``references``
+        for key, (_, rows) in references.items():
+            for b in rows:
+                self.reference_keys[b] = key
         self.logged = np.full(B, timing.samples, dtype=np.int64)
         # when every logged step is a control step, the Results' references come from the chunks' samples
         self.logged_refs = None
@@ -135,9 +163,10 @@ class Stepper:
             [s.plant for s in scenarios], S[kernel.Q], S[kernel.V], S[kernel.TOTAL], threads, memo
         )
         ws.K[kernel.K_DYN] = self.plant.kind
-        # the sticking rule's M(q)^-1, refreshed at each chunk's start
+        # the sticking rule's M(q)^-1, refreshed every refresh_period(timing) steps
         self.sticking = ws.K[kernel.K_STICKING] != kernel.STICK_NONE
         self.inverse_inertia = InverseInertia([s.plant for s in scenarios]) if self.sticking else None
+        self.refresh = refresh_period(timing)
         self.nominal = None
         self.MT, self.MC = S[kernel.MODEL], np.zeros((1, 1, 1))  # a Python law's torque ...
         if law in MODEL_TERMS:
@@ -158,13 +187,24 @@ class Stepper:
             self.stateless_law = type(self.python_law).__call__ is Controller.__call__
         measuring = scenarios[0].measurement is not None
         self.noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
-        self.disturbances = [s.disturbance for s in scenarios]
+        self.disturbances = rows_of([s.disturbance for s in scenarios], disturbance_key)
+        for column, (_, rows) in enumerate(self.disturbances.values()):
+            ws.dist_col[rows] = column
         fused = self.nominal is None and self.python_law is None and self.python_friction is None
-        two = len(self.plant.calls) == 2
-        self.variant = (self.fused_two_calls if two else self.fused) if fused else self.split
+        segments = self.plant.segments
+        one = len(segments) == 1 and len(segments[0][2]) in (1, 2)  # one group of one or two calls
+        variant = {1: Stepper.fused, 2: Stepper.fused_two_calls}[len(segments[0][2])] if one else Stepper.grouped
+        # the function, not a bound method: a Stepper holds no reference to itself, so that its
+        # workspace is freed (or recycled, `pidrobust.sim.memory`) with the run's last Result
+        self.variant = variant if fused else Stepper.split
 
     def run(self, chunk: int, progress=None) -> None:
-        """All physics steps, then the last step's finish (its state, divergence)."""
+        """All physics steps, then the last step's finish (its state, divergence), with Python's
+        cyclic garbage collector paused (`collector_paused`)."""
+        with collector_paused():
+            self._run(chunk, progress)
+
+    def _run(self, chunk: int, progress=None) -> None:
         steps = self.batch.timing.steps
         n0 = last_k = 0
         for n0 in range(0, steps, chunk):
@@ -172,12 +212,18 @@ class Stepper:
                 progress(n0, steps)
             n1 = min(n0 + chunk, steps)
             last_k = self.chunk_inputs(n0, n1)
-            self.variant(n0, n1)
+            a = n0
+            while a < n1:  # segments that start at the chunk or at a refresh of M^-1
+                if self.inverse_inertia is not None and a % self.refresh == 0:  # M^-1 at q(t_a - dt)
+                    self.inverse_inertia(self.ws.S[kernel.Q], self.ws.MINV)
+                b = min(n1, (a // self.refresh + 1) * self.refresh)
+                self.variant(self, n0, a, b)
+                a = b
         if self.python_friction is not None and self.python_friction.state_size > 0:
             self.ws.S[kernel.Z][:] = self.python_friction.advance(self.ws.S[kernel.V], self.ws.S[kernel.Z], self.dt)
         if progress is not None:
             progress(steps, steps)
-        if kernel.start(steps, n0, self.ws.KI, self.ws.G, self.plant.MS, self.plant.HS, False):
+        if kernel.start(steps, n0, 0, self.batch.B, self.ws.KI, self.ws.G, self.plant.MS, self.plant.HS, False):
             self.diverged(steps, last_k)
 
     def chunk_inputs(self, n0: int, n1: int) -> int:
@@ -193,36 +239,50 @@ class Stepper:
             log_slice = ((first_logged - n0) // ratio, log_every // ratio, first_logged // log_every)
         sample_rows(self.references, t_ctrl, ws.R, self.logged_refs, log_slice)
         disturbance_rows(self.disturbances, t_chunk, ws.S.shape[2], ws.DIST)
-        if self.inverse_inertia is not None:
-            self.inverse_inertia(ws.S[kernel.Q], ws.MINV)
         if self.noise_rngs is not None:
             nv, T = ws.S.shape[2], len(t_ctrl)
             for i, (s, rng) in enumerate(zip(self.batch.scenarios, self.noise_rngs, strict=True)):
                 ws.NZ[0, :T, i], ws.NZ[1, :T, i] = s.measurement.draw(rng, T, nv, nv)
         return len(t_ctrl) - 1
 
-    def fused(self, n0: int, n1: int) -> None:
-        """One compiled call and the plant's Pinocchio call per step."""
+    def fused(self, n0: int, a: int, b: int) -> None:
+        """Steps a .. b - 1 of the chunk that starts at n0: one compiled call and the plant's one
+        Pinocchio call per step (one plant group)."""
         step, KI, G, MS, HS = kernel.step, self.ws.KI, self.ws.G, self.plant.MS, self.plant.HS
-        (plant_step,) = self.plant.calls
+        ((b0, b1, (plant_step,)),) = self.plant.segments
         ratio = self.batch.timing.ratio
-        for n in range(n0, n1):
-            if step(n, n0, KI, G, MS, HS):
+        for n in range(a, b):
+            if step(n, n0, b0, b1, KI, G, MS, HS):
                 self.diverged(n, (n - n0) // ratio)
             plant_step()
 
-    def fused_two_calls(self, n0: int, n1: int) -> None:
+    def fused_two_calls(self, n0: int, a: int, b: int) -> None:
         """As `fused`, a mimic row's two calls (CRBA, nonLinearEffects) made without a Python frame."""
         step, KI, G, MS, HS = kernel.step, self.ws.KI, self.ws.G, self.plant.MS, self.plant.HS
-        crba, nle = self.plant.calls
+        ((b0, b1, (crba, nle)),) = self.plant.segments
         ratio = self.batch.timing.ratio
-        for n in range(n0, n1):
-            if step(n, n0, KI, G, MS, HS):
+        for n in range(a, b):
+            if step(n, n0, b0, b1, KI, G, MS, HS):
                 self.diverged(n, (n - n0) // ratio)
             crba()
             nle()
 
-    def split(self, n0: int, n1: int) -> None:
+    def grouped(self, n0: int, a: int, b: int) -> None:
+        """As `fused`, segment by segment (`PlantOutputs.segments`): each plant group's rows stepped,
+        then its calls made, while both are in cache; a step's divergences are reported after all
+        its segments, the first scenario's first."""
+        step, KI, G, MS, HS = kernel.step, self.ws.KI, self.ws.G, self.plant.MS, self.plant.HS
+        segments, ratio = self.plant.segments, self.batch.timing.ratio
+        for n in range(a, b):
+            newly = 0
+            for b0, b1, calls in segments:
+                newly += step(n, n0, b0, b1, KI, G, MS, HS)
+                for call in calls:
+                    call()
+            if newly:
+                self.diverged(n, (n - n0) // ratio)
+
+    def split(self, n0: int, a: int, b: int) -> None:
         """The kernel's halves around the Python law / friction or the nominal model terms."""
         start, finish, KI, G, MS, HS = kernel.start, kernel.finish, self.ws.KI, self.ws.G, self.plant.MS, self.plant.HS
         S, R, MT, MC, dt = self.ws.S, self.ws.R, self.MT, self.MC, self.dt
@@ -235,35 +295,39 @@ class Stepper:
         S_INTEGRAL = S[kernel.INTEGRAL]
         friction_state = python_friction is not None and python_friction.state_size > 0
         nominal_call = self.nominal.call if self.nominal is not None else None
-        calls, ratio = self.plant.calls, self.batch.timing.ratio
-        for n in range(n0, n1):
+        calls, ratio, B = self.plant.calls, self.batch.timing.ratio, self.batch.B
+        ref_col = self.ws.ref_col  # a Python law reads each row's reference: R's columns by row
+        for n in range(a, b):
             if friction_state and n > 0:
                 S_Z[:] = python_friction.advance(S_V, S_Z, dt)  # with the v of step n - 1, as the kernel
-            newly = start(n, n0, KI, G, MS, HS, True)
+            newly = start(n, n0, 0, B, KI, G, MS, HS, True)
             local = n - n0
             if local % ratio == 0:
                 k = local // ratio
                 if command is not None:
-                    S_MODEL[:], S_INTEGRAL[:] = command(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k], S_INTEGRAL)
+                    q_r, v_r, a_r = R[:, k, ref_col]
+                    S_MODEL[:], S_INTEGRAL[:] = command(n * dt, S_QM, S_VM, q_r, v_r, a_r, S_INTEGRAL)
                 elif python_law is not None:
-                    S_MODEL[:] = python_law(n * dt, S_QM, S_VM, R[0, k], R[1, k], R[2, k])
+                    q_r, v_r, a_r = R[:, k, ref_col]
+                    S_MODEL[:] = python_law(n * dt, S_QM, S_VM, q_r, v_r, a_r)
                 elif nominal_call is not None:
                     nominal_call()
             if python_friction is not None:
                 S_FRICTION[:] = python_friction.torque(S_V, S_Z)
                 if sticking:
                     S_FSTICK[:] = python_friction.sticking_torque(S_V, S_Z)
-            finish(n, n0, KI, G, MT, MC)
+            finish(n, n0, 0, B, KI, G, MT, MC)
             if newly:
                 self.diverged(n, (n - n0) // ratio)
             for call in calls:
                 call()
 
     def diverged(self, n: int, k: int) -> None:
-        """Record the rows that diverged at step n; raise (on_error="raise") or park them at rest on
-        the reference (finite numbers; their log ends here)."""
+        """Record the rows that diverged at step n; raise the first scenario's error
+        (on_error="raise") or park them at rest on the reference (finite numbers; their log ends here)."""
         S, P, timing, batch = self.ws.S, self.ws.P, self.batch.timing, self.batch
-        for i in np.flatnonzero(self.ws.died == n):
+        rows = sorted(np.flatnonzero(self.ws.died == n), key=lambda row: batch.index[row])
+        for i in rows:
             q_i, v_i = S[kernel.Q, i].copy(), S[kernel.V, i].copy()
             finite = bool(np.all(np.isfinite(q_i)) and np.all(np.isfinite(v_i)))
             bound = P[kernel.BOUND, i, 0]
@@ -273,7 +337,7 @@ class Stepper:
             if batch.on_error == "raise":
                 self.errors[i].partial_result = self.result(i)
                 raise self.errors[i]
-            S[kernel.Q, i] = self.ws.R[0, k, i]
+            S[kernel.Q, i] = self.ws.R[0, k, self.ws.ref_col[i]]
             S[kernel.V, i] = 0.0
             S[kernel.Z, i] = 0.0
             S[kernel.TOTAL, i] = 0.0
@@ -282,7 +346,24 @@ class Stepper:
         """Row ``row``'s Result from its log so far."""
         batch = self.batch
         s = batch.scenarios[row]
-        return result(s, batch.timing, batch.limits[row], row, self.logged[row], self.ws.LOG, self.logged_refs)
+        key = self.reference_keys[row]
+        return result(s, batch.timing, batch.limits[row], row, self.logged[row], self.ws.LOG, self.logged_refs, key)
+
+
+@contextlib.contextmanager
+def collector_paused():
+    """Python's cyclic garbage collector off for the block, as it was after it. The stepping loop
+    allocates only short-lived objects that reference counting frees (the arguments of its calls),
+    yet they trigger collections that walk every live object (the batch's Scenarios, Robots,
+    bound calls): about 6 % of a 1000-row batch's time. A Python law or friction model that makes
+    reference cycles has them collected after the run."""
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def collect(stepper: Stepper) -> list:
@@ -298,13 +379,23 @@ def collect(stepper: Stepper) -> list:
     return out
 
 
-def rows_of(objects, by_value: bool = False) -> dict:
-    """key -> (an object, the rows holding it): shared objects are sampled once. ``by_value``: the
-    built-in references (whose ``describe()`` holds all their data) are shared when equal."""
+def rows_of(objects, key=id) -> dict:
+    """key -> (an object, the rows holding it), in first-row order: shared objects are sampled once.
+    ``key``: what makes two objects one (`reference_key`, `disturbance_key`; default identity)."""
     groups: dict = {}
+    keys: dict = {}  # id -> key: each distinct object's key computed once (they are alive meanwhile)
     for i, x in enumerate(objects):
-        groups.setdefault(reference_key(x) if by_value else id(x), (x, []))[1].append(i)
+        k = keys.get(id(x))
+        if k is None:
+            k = keys[id(x)] = key(x)
+        groups.setdefault(k, (x, []))[1].append(i)
     return groups
+
+
+def disturbance_key(disturbance) -> int | str:
+    """``NoDisturbance`` instances share a key (all are zero, and each Scenario has its own by
+    default); any other disturbance its identity (a key for the objects of one run only)."""
+    return "none" if type(disturbance) is NoDisturbance else id(disturbance)
 
 
 def reference_key(trajectory) -> int | str:
@@ -315,17 +406,18 @@ def reference_key(trajectory) -> int | str:
 
 
 def sample_rows(groups: dict, t, out: np.ndarray, logged: dict | None = None, log_slice=None) -> np.ndarray:
-    """References at times t (T,) of the rows of ``groups`` (`rows_of`): q_ref, v_ref, a_ref
-    written into ``out[:, :T]``, shape (3, >= T, B, nq).
+    """References at times t (T,) of the groups of ``groups`` (`rows_of`): q_ref, v_ref, a_ref of
+    group g (in the dict's order) written into ``out[:, :T, g]``, shape (3, >= T, >= groups, nq):
+    a shared reference once, whatever the number of its rows (`Workspace.ref_col` maps rows to it).
 
     With ``logged`` (group key -> (3, samples, nq)) and ``log_slice = (first, step, i0)``, the
     samples ``first::step`` (the logged steps, which are control steps) also go to the Results'
     references from log sample i0 on: each reference is sampled once per run.
     """
     T = t.shape[0]
-    for key, (traj, rows) in groups.items():
+    for g, (key, (traj, _)) in enumerate(groups.items()):
         for c, x in enumerate(traj.sample(t)):
-            out[c, :T][:, rows] = x[:, None, :]
+            out[c, :T, g] = x
             if logged is not None:
                 first, step, i0 = log_slice
                 part = x[first::step]
@@ -333,29 +425,31 @@ def sample_rows(groups: dict, t, out: np.ndarray, logged: dict | None = None, lo
     return out
 
 
-def disturbance_rows(disturbances, t, nv, out: np.ndarray) -> None:
-    """Disturbance torques of B scenarios at times t (T,) into ``out[:T]`` (>= T, B, nv)."""
+def disturbance_rows(groups: dict, t, nv, out: np.ndarray) -> None:
+    """Disturbance torques of the groups of ``groups`` (`rows_of` of the disturbances) at times t
+    (T,): group g's into ``out[:T, g]`` (>= T, >= groups, nv) (`Workspace.dist_col` maps rows to it)."""
     T = t.shape[0]
-    for d, rows in rows_of(disturbances).values():
+    for g, (d, _) in enumerate(groups.values()):
         values = d.values(t)
         if values.shape[-1] not in (1, nv):
             raise DimensionError(f"the disturbance has {values.shape[-1]} torques per step, the plant has nv = {nv}")
         values = np.broadcast_to(values, (T, nv))
         if not np.all(np.isfinite(values)):
             raise ParameterError("the disturbance is not finite on the simulated horizon")
-        out[:T][:, rows] = values[:, None, :]
+        out[:T, g] = values
 
 
-def result(s, timing, limit, row, n, LOG, references: dict | None = None) -> Result:
+def result(s, timing, limit, row, n, LOG, references: dict | None = None, key=None) -> Result:
     """The Result of row ``row`` from its first n log samples. ``references``: the references the
     run logged (reference key -> (3, samples, nq)); a reference not in it is sampled here.
+    ``key``: the row's reference key (`reference_key`, computed when None).
 
     The Result's logged arrays are read-only views of the run's log (and of the shared logged
     references), not copies: fresh memory is slow to touch, and a copy of every log doubled it.
     """
     nv = s.plant.nv
     t = np.arange(n) * timing.log_every * float(s.dt)
-    key = reference_key(s.trajectory)
+    key = reference_key(s.trajectory) if key is None else key
     if references is not None and key in references:
         q_ref, v_ref, a_ref = (_read_only(x[:n]) for x in references[key])
     else:

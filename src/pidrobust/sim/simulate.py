@@ -23,6 +23,7 @@ import numpy as np
 
 from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
+from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
     certified_stable,
     mass_matrices_along,
@@ -382,18 +383,26 @@ def _run_batch(
     memo: dict | None = None,
 ) -> list:
     """simulate_batch on validated scenarios (``prepared``: their (timing, torque limit) pairs):
-    check that they share a batch, then pack, step and collect (`pidrobust.sim.loop`)."""
+    check that they share a batch, then pack, step and collect (`pidrobust.sim.loop`).
+
+    The rows run grouped by plant (equal plants next to each other, `content_groups`), so that each
+    group is one contiguous block stepped and then advanced by Pinocchio while both are in cache;
+    results come back in the caller's order."""
     timing, limits = _validate_batch(scenarios, prepared)
     B, nv = len(scenarios), scenarios[0].plant.nv
-    batch = loop.Batch(scenarios, timing, limits, on_error)
+    order = [i for rows, _ in content_groups([s.plant for s in scenarios], memo) for i in rows]
+    scenarios, limits = [scenarios[i] for i in order], [limits[i] for i in order]
+    batch = loop.Batch(scenarios, timing, limits, on_error, order)
     chunk = loop.chunk_length(timing, B, nv, chunk_steps)
     ws = loop.workspace(batch, chunk)
-    references = loop.rows_of([s.trajectory for s in scenarios], by_value=True)
+    references = loop.rows_of([s.trajectory for s in scenarios], loop.reference_key)
     law, friction_kind = loop.pack(batch, ws, references)
     stepper = loop.Stepper(batch, ws, law, friction_kind, references, threads, memo)
     stepper.run(chunk, progress)
-    out = loop.collect(stepper)
-    return (out, State.from_array(ws.S)) if return_state else out
+    out = [None] * B
+    for row, result in zip(order, loop.collect(stepper), strict=True):
+        out[row] = result
+    return (out, State.from_array(ws.S[:, np.argsort(order)])) if return_state else out
 
 
 @dataclass(frozen=True)
