@@ -140,3 +140,71 @@ def test_stability_limit_follows_a_model_changed_in_place(factor):
     _scale_in_place(fresh, factor)
     expected = stability_limit(fresh, s.controller, s.trajectory, s.duration)
     assert stability_limit(plant, s.controller, s.trajectory, s.duration) == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.fixture(scope="module")
+def panda_arm():
+    from pidrobust.model.loader import load_robot
+
+    return load_robot("panda", lock_fingers=True)
+
+
+def test_a_payload_keeps_the_kinematics_and_adds_a_psd_inertia(panda_arm):
+    heavy = panda_arm.with_payload(panda_arm.end_effector_frame, 0.7, com=(0.0, 0.0, 0.05))
+    assert heavy.kinematic_fingerprint() == panda_arm.kinematic_fingerprint()
+    assert heavy.fingerprint() != panda_arm.fingerprint()
+    dY = heavy.spatial_inertias() - panda_arm.spatial_inertias()
+    assert np.linalg.eigvalsh(dY)[:, 0].min() > -1e-12 and np.abs(dY).max() > 0.1
+    moved = panda_arm.copy()
+    placement = moved.model.jointPlacements[3]
+    placement.translation = placement.translation + np.array([0.0, 0.0, 0.01])
+    moved.model.jointPlacements[3] = placement
+    assert moved.kinematic_fingerprint() != panda_arm.kinematic_fingerprint()
+
+
+@pytest.mark.parametrize("where", ["below the light limit", "between the limits", "above the heavy limit"])
+def test_a_heavier_plant_is_certified_by_a_lighter_ones_matrices_only_where_it_is_stable(panda_arm, where):
+    """certified_along reuses a lighter plant's M(q) along the reference (no CRBA for a heavier one)
+    only to certify; its answer always equals the exact comparison with the heavier plant's own limit."""
+    from pidrobust.dynamics import stability
+    from pidrobust.model.trajectory import default_reference
+
+    reference = default_reference(panda_arm)
+    law = RobustPID(kp=100, kv=20, gamma=0.05, m_hat=0.1)
+    D = law.damping_matrix(panda_arm.q_home)[None]
+    light = panda_arm.with_payload(panda_arm.end_effector_frame, 0.1 + 1e-6 * len(where))  # fresh caches
+    heavy = light.with_payload(light.end_effector_frame, 2.0)
+    memo: dict = {}
+    light_limit = stability.stable_period(stability.mass_matrices_along(light, reference, 2.0, memo=memo), D)
+    heavy_limit = stability.stable_period(
+        stability.mass_matrices(heavy, reference.sample(np.linspace(0, 2.0, 200))[0]), D
+    )
+    assert heavy_limit > 1.001 * light_limit  # the payload makes the arm slower
+    period = {
+        "below the light limit": 0.99 * light_limit,
+        "between the limits": 0.5 * (light_limit + heavy_limit),
+        "above the heavy limit": 1.01 * heavy_limit,
+    }[where]
+    heavy_key = stability._along_key(heavy, reference, 2.0, 200, memo)
+    certified = stability.certified_along(heavy, reference, 2.0, D, period, memo=memo)
+    assert certified == (period < heavy_limit)
+    computed_own = heavy_key in stability._MASS_CACHE
+    assert computed_own == (where != "below the light limit"), "the light plant's matrices certify only below its limit"
+
+
+def test_a_lighter_plant_is_never_certified_by_a_heavier_ones_matrices(panda_arm):
+    from pidrobust.dynamics import stability
+    from pidrobust.model.trajectory import default_reference
+
+    reference = default_reference(panda_arm)
+    D = RobustPID(kp=100, kv=20, gamma=0.05, m_hat=0.1).damping_matrix(panda_arm.q_home)[None]
+    heavy = panda_arm.with_payload(panda_arm.end_effector_frame, 3.0 + 1e-7)
+    light = heavy.with_payload(heavy.end_effector_frame, -2.9)
+    memo: dict = {}
+    heavy_limit = stability.stable_period(stability.mass_matrices_along(heavy, reference, 2.0, memo=memo), D)
+    light_limit = stability.stable_period(
+        stability.mass_matrices(light, reference.sample(np.linspace(0, 2.0, 200))[0]), D
+    )
+    assert light_limit < heavy_limit
+    period = 0.5 * (light_limit + heavy_limit)  # the heavy plant's matrices would certify it: wrong
+    assert not stability.certified_along(light, reference, 2.0, D, period, memo=memo)

@@ -24,6 +24,7 @@ from pidrobust.exceptions import DimensionError
 from pidrobust.model.trajectory import content_key
 
 __all__ = [
+    "certified_along",
     "certified_stable",
     "diagonal_lambda_max",
     "fingerprint",
@@ -141,20 +142,86 @@ def _reference_samples(trajectory, duration: float, samples: int, key) -> np.nda
     return q_ref if key is None else _bounded_put(_Q_CACHE, key, q_ref, 64)
 
 
-def _along(robot, trajectory, duration: float, samples: int, key) -> np.ndarray:
+def _along(robot, trajectory, duration: float, samples: int, key, memo: dict | None = None) -> np.ndarray:
     hit = None if key is None else _MASS_CACHE.get(key)
     if hit is not None:
         return hit
     M = mass_matrices(robot, _reference_samples(trajectory, duration, samples, key))
     M.flags.writeable = False
-    return M if key is None else _bounded_put(_MASS_CACHE, key, M, 64)
+    if key is None:
+        return M
+    family = _FAMILIES.setdefault(_family_key(robot, key, memo), [])
+    with _LOCK:  # the newest members (a Monte Carlo study's plants come one after another)
+        family.append((robot.spatial_inertias(), robot.armature, M))
+        del family[:-_FAMILY_MEMBERS]
+    return _bounded_put(_MASS_CACHE, key, M, 64)
+
+
+#: Mass matrices along a reference of the last few robots of each kinematic family (equal
+#: `Robot.kinematic_fingerprint`), with their body inertias and armature: what `_lighter_along` reads.
+_FAMILIES: dict = {}
+_FAMILY_MEMBERS = 4
+
+
+def _family_key(robot, key, memo: dict | None = None):
+    memo = {} if memo is None else memo
+    kinematic = memo.get(("kinematic", id(robot)))
+    if kinematic is None:
+        kinematic = memo[("kinematic", id(robot))] = robot.kinematic_fingerprint()
+    return (kinematic, *key[1:])
+
+
+def _lighter_along(robot, key, memo: dict | None = None) -> np.ndarray | None:
+    """M along the reference of a robot of the same kinematics that ``robot`` is at least as heavy
+    as, or None: every body inertia of ``robot`` minus that robot's is positive semidefinite (a payload
+    or heavier link only adds mass) and its armature no smaller. Then ``M_robot(q) - M_that(q) =
+    sum_i J_i^T dY_i J_i + diag(d armature)`` is positive semidefinite at every q (the body Jacobians
+    are the same), so ``lambda_max(M^-1 D)`` of ``robot`` is at most that robot's for every D >= 0,
+    and what certifies that robot's period certifies this one's (the certificate's margin covers
+    the inertias' round-off)."""
+    memo = {} if memo is None else memo
+    found = memo.get(("lighter", id(robot), *key[1:]), memo)
+    if found is not memo:  # asked before in this call (a batch's rows share plants)
+        return found
+    found = memo[("lighter", id(robot), *key[1:])] = _find_lighter(robot, key, memo)
+    return found
+
+
+def _find_lighter(robot, key, memo: dict) -> np.ndarray | None:
+    family = _FAMILIES.get(_family_key(robot, key, memo))
+    if not family:
+        return None
+    Y, armature = robot.spatial_inertias(), robot.armature
+    tolerance = 1e-12 * max(1.0, float(np.abs(Y).max()))
+    with _LOCK:
+        members = list(family)
+    for Y_other, armature_other, M in reversed(members):
+        if np.all(armature >= armature_other) and np.linalg.eigvalsh(Y - Y_other)[:, 0].min() >= -tolerance:
+            return M
+    return None
+
+
+def certified_along(
+    plant, trajectory, duration: float, D: np.ndarray, period: float, delay: bool = False, samples: int = 200, memo=None
+) -> bool:
+    """`certified_stable` along the reference (``samples`` points over ``duration`` [s]) for the
+    velocity gain D [N m s/rad], (1 or samples, nv, nv): with the plant's own mass matrices when
+    they are cached, else first with those of a lighter robot of the same kinematics
+    (`_lighter_along`: a Monte Carlo study's payloads need no CRBA of their own when the lightest
+    already certifies), else with the plant's own, computed and cached. ``memo``: see `fingerprint`."""
+    key = _along_key(plant, trajectory, duration, samples, memo)
+    if key is not None and key not in _MASS_CACHE:
+        lighter = _lighter_along(plant, key, memo)
+        if lighter is not None and certified_stable(lighter, D, period, delay):
+            return True
+    return certified_stable(_along(plant, trajectory, duration, samples, key, memo), D, period, delay)
 
 
 def mass_matrices_along(robot, trajectory, duration: float, samples: int = 200, memo: dict | None = None) -> np.ndarray:
     """M(q_ref(t)) [kg m^2] at ``samples`` times evenly spaced over [0, duration] [s], shape
     (samples, nv, nv). Cached by the robot's fingerprint and the reference's value (a batch
     re-uses them); a read-only array. ``memo``: see `fingerprint`."""
-    return _along(robot, trajectory, duration, samples, _along_key(robot, trajectory, duration, samples, memo))
+    return _along(robot, trajectory, duration, samples, _along_key(robot, trajectory, duration, samples, memo), memo)
 
 
 def _damping(plant, controller, trajectory, duration: float, samples: int, mass_key, memo=None) -> np.ndarray:
@@ -190,7 +257,7 @@ def stability_limit(
     hit = None if key is None else _LIMIT_CACHE.get(key)
     if hit is not None:
         return hit
-    limit = stable_period(_along(plant, trajectory, duration, samples, mass_key), D, delay)
+    limit = stable_period(_along(plant, trajectory, duration, samples, mass_key, memo), D, delay)
     return limit if key is None else _bounded_put(_LIMIT_CACHE, key, limit, 1024)
 
 
@@ -258,7 +325,7 @@ def period_is_stable(
         return period < hit
     if key is not None and period <= _CERTIFIED.get(key, 0.0):
         return True
-    if certified_stable(_along(plant, trajectory, duration, samples, mass_key), D, period, delay):
+    if certified_along(plant, trajectory, duration, D, period, delay, samples, memo):
         if key is not None:
             _bounded_put(_CERTIFIED, key, max(float(period), _CERTIFIED.get(key, 0.0)), 1024)
         return True

@@ -129,20 +129,38 @@ class Robot:
     def fingerprint(self) -> str:
         """A digest of what the dynamics depend on, read from the model now (hex text, 32 chars).
 
-        It covers the joint structure (types, parents, nq, nv), every body's inertia (mass, centre
-        of mass, rotational inertia), the joint placements, the armature and gravity: two robots
+        It covers the joint structure (types, axes, parents, nq, nv), every body's inertia (mass,
+        centre of mass, rotational inertia), the joint placements, the armature and gravity: two robots
         with equal fingerprints have the same M(q), C(q, v) and G(q). Caches of model-derived
         values key on it, so that a model changed in place (``robot.model.inertias[j] = ...``) is
         never answered from a stale entry. About 25 us for a 7-joint arm.
         """
         m = self.model
-        parts = [np.array([m.nq, m.nv, m.njoints, *m.parents], dtype=float)]
-        parts += [Y.toDynamicParameters() for Y in m.inertias]
-        parts += [X.homogeneous.ravel() for X in m.jointPlacements]
+        parts = [Y.toDynamicParameters() for Y in m.inertias]
         parts += [np.asarray(m.armature, dtype=float), np.asarray(m.gravity.vector, dtype=float)]
-        digest = hashlib.blake2b(np.concatenate(parts).tobytes(), digest_size=16)
+        return self._digest(parts)
+
+    def kinematic_fingerprint(self) -> str:
+        """A digest of the kinematics alone (joint structure, axes and placements; not the inertias,
+        armature or gravity), hex text. Robots with equal kinematic fingerprints have the same body
+        Jacobians J_i(q), so ``M(q) = sum_i J_i^T Y_i J_i + diag(armature)`` differs between them
+        only through the body inertias Y_i (`spatial_inertias`) and the armature."""
+        return self._digest([])
+
+    def _digest(self, parts: list) -> str:
+        """blake2b of the kinematics (structure, joint axes, placements) and ``parts`` (arrays)."""
+        m = self.model
+        kinematics = [np.array([m.nq, m.nv, m.njoints, *m.parents], dtype=float)]
+        kinematics += [X.homogeneous.ravel() for X in m.jointPlacements]
+        kinematics += [np.asarray(j.extract().axis, dtype=float) for j in m.joints if "Unaligned" in j.shortname()]
+        digest = hashlib.blake2b(np.concatenate(kinematics + parts).tobytes(), digest_size=16)
         digest.update(" ".join(j.shortname() for j in m.joints).encode())
         return digest.hexdigest()
+
+    def spatial_inertias(self) -> np.ndarray:
+        """Each body's spatial inertia Y_i [kg, kg m, kg m^2] in its joint frame, shape (njoints, 6, 6)
+        (body 0: the universe), as ``M(q) = sum_i J_i^T Y_i J_i + diag(armature)`` weighs it."""
+        return np.stack([Y.matrix() for Y in self.model.inertias])
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nq={self.nq}, nv={self.nv}, joints={self.joint_names})"

@@ -139,16 +139,15 @@ def pack_parameters(controllers, frictions, P: np.ndarray) -> tuple[str, str]:
     """Write each row's law and friction parameters into their slots of P (rows L0 .. F5, shape
     (B, nv) each), checked by `slot_values`. Returns (law kind, friction kind); "python" for
     a law or friction model the kernel does not know (the generic path)."""
-    nv = P.shape[2]
     laws = [c.kernel_parameters() for c in controllers]
     kinds = [f.kernel_parameters() for f in frictions]
     for b, (law, friction) in enumerate(zip(laws, kinds, strict=True)):
-        if law is not None:
+        if law is not None:  # a scalar or (nv,) value (checked by the models' check_joints), broadcast
             for slot, value in enumerate(slot_values(LAW_SLOTS, law, "controller parameters"), start=L0):
-                P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+                P[slot, b] = value
         if friction is not None:
             for slot, value in enumerate(slot_values(FRICTION_SLOTS, friction, "friction parameters"), start=F0):
-                P[slot, b] = np.broadcast_to(np.asarray(value, dtype=float), (nv,))
+                P[slot, b] = value
     law = "python" if laws[0] is None else laws[0][0]
     return law, "python" if kinds[0] is None else kinds[0][0]
 

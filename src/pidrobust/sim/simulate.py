@@ -25,7 +25,7 @@ from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
-    certified_stable,
+    certified_along,
     mass_matrices_along,
     period_is_stable,
     stability_limit,
@@ -181,11 +181,11 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
             "(N m s/rad, shape (nv, nv)) nor linear_feedback(q): define one, or pass stability_check=False"
         )
     damping = np.broadcast_to(np.asarray(s.friction.damping(), dtype=float), (s.plant.nv,))
-    if np.any(damping > 0):
+    D = np.diag(damping)[None]
+    if np.any(damping > 0) and not certified_along(s.plant, s.trajectory, s.duration, D, float(s.dt), memo=memo):
         M = mass_matrices_along(s.plant, s.trajectory, s.duration, 200, memo)
-        D = np.diag(damping)[None]
-        friction_limit = None if certified_stable(M, D, float(s.dt)) else stable_period(M, D, False)
-        if friction_limit is not None and float(s.dt) >= friction_limit:
+        friction_limit = stable_period(M, D, False)
+        if float(s.dt) >= friction_limit:
             j = int(np.argmax(damping / np.diagonal(M, axis1=1, axis2=2).min(axis=0)))
             raise UnstableSettingsError(
                 f"physics step dt = {float(s.dt) * 1e3:.4g} ms is too long for the friction's damping: an explicit "
@@ -302,17 +302,18 @@ BATCH_KEY_FIELDS = (
 )
 
 
-def batch_key(s: Scenario) -> tuple:
+def batch_key(s: Scenario, timing: _Timing | None = None) -> tuple:
     """What scenarios must share to run in one batch (the one rule; `pidrobust.batch` groups by it).
 
     A scenario whose timing is invalid gets a key of its own (it runs, and fails, alone).
 
     Timing (dt, steps, control period, log_every), the delay, the joint count, whether and at
     which resolution the state is measured, the law and friction kinds (their parameters may
-    differ), and whether the plant has mimic joints.
+    differ), and whether the plant has mimic joints. ``timing``: the scenario's timing when the
+    caller has it (`_prepare`), else computed.
     """
     try:
-        timing = _timing(s)
+        timing = _timing(s) if timing is None else timing
     except PidRobustError:
         return ("invalid", id(s))
     law = s.controller.kernel_parameters()
@@ -340,9 +341,9 @@ def _validate_batch(scenarios: list[Scenario], prepared: list):
     timings = [p[0] for p in prepared]
     limits = [p[1] for p in prepared]
     timing = timings[0]
-    key = batch_key(first)
+    key = batch_key(first, timing)
     for i, s in enumerate(scenarios[1:], start=1):
-        other = batch_key(s)
+        other = batch_key(s, timings[i])
         if other != key:
             fields = [name for name, a, b in zip(BATCH_KEY_FIELDS, key, other, strict=True) if a != b]
             hint = (
