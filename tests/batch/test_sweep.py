@@ -109,7 +109,7 @@ def test_sweep_records_failures_and_resumes(tmp_path):
     out = tmp_path / "sw"
     first = sweep(BASE, grid, out=out, chunk_size=1)
     assert [r["status"] for r in first.rows] == ["ok", "ok", "error"]
-    assert "gamma must be > 0" in first.rows[2]["error"]
+    assert "gamma must be > 0" in first.rows[2]["message"]
     lines = (out / "rows.jsonl").read_text().splitlines()
     (out / "rows.jsonl").write_text("\n".join(lines[:1]) + '\n{"index": 1, "trunc')  # interrupted mid-write
     calls = []
@@ -134,7 +134,7 @@ def test_sweep_statuses_unstable_and_diverged():
     grid = {"gamma": [0.0275, 0.01], "stability_check": [True, False]}
     rows = sweep(base, grid).rows
     assert [r["status"] for r in rows] == ["ok", "ok", "unstable", "diverged"]
-    assert "unstable" in rows[2]["error"] and rows[2]["metrics"] is None and rows[2]["failed_at_s"] is None
+    assert "unstable" in rows[2]["message"] and rows[2]["metrics"] is None and rows[2]["failed_at_s"] is None
     assert 0 < rows[3]["failed_at_s"] <= base["duration"]
     assert rows[0]["failed_at_s"] is None and rows[0]["metrics"]["max_abs_error"]
 

@@ -92,7 +92,7 @@ def test_resume_after_the_trajectory_csv_changed_is_refused(tmp_path):
         "{}",
         "[1, 2]",
         '"text"',
-        '{"index": 99, "params": {}, "status": "ok", "error": "", "metrics": null}',
+        '{"index": 99, "params": {}, "status": "ok", "message": "", "metrics": null}',
         "{not json",
     ],
     ids=["empty-object", "list", "string", "index-out-of-range", "not-json"],

@@ -4,7 +4,8 @@
 whose scenarios are no specs (a paper case with a sensor model, ...), with an optional
 ``measure(result)`` applied where the run happens. Both cut the items into chunks run here or on
 an executor (``run_chunks``), build and simulate each chunk batched (``run_batched``) and
-classify every outcome in one place (``outcome_status``).
+record every outcome the same way (`pidrobust.batch.outcome.RunOutcome`: a `RunRecord` holds the
+one a sweep row holds).
 
 Pinocchio 4.1 pickles a model with mimic joints (the paper arm's geared rotor) but the copy
 crashes the interpreter when used, so a Scenario of the paper arm cannot go to a worker process.
@@ -23,55 +24,69 @@ from dataclasses import dataclass
 
 from pidrobust._checks import integer
 from pidrobust._processes import die_with_parent
-from pidrobust.batch.sweep import STATUSES, auto_chunk_size, check_executor, outcome_status, run_batched, run_chunks
+from pidrobust.batch.outcome import STATUSES, RunOutcome
+from pidrobust.batch.sweep import auto_chunk_size, check_executor, run_batched, run_chunks
 from pidrobust.sim.result import TrackingMetrics
 
-__all__ = ["STATUSES", "RunRecord", "make_executor", "process_pool", "run_scenarios", "stop_executor"]
+__all__ = ["STATUSES", "RunOutcome", "RunRecord", "make_executor", "process_pool", "run_scenarios", "stop_executor"]
 
 
 @dataclass(frozen=True)
 class RunRecord:
-    """The outcome of one scenario.
+    """The outcome of one scenario of `run_scenarios`: its index, its `RunOutcome` and what
+    ``measure`` made of its Result.
 
     Attributes:
         index: position in the input list.
-        status: one of `STATUSES` (ok, diverged, unstable, error).
-        metrics: the run's TrackingMetrics (None unless ``status == "ok"``).
+        outcome: how the run ended (status, message, failed_at_s, metrics), as a sweep row records it.
         value: what ``measure(result)`` returned (None unless ok or no ``measure``).
-        message: the error message of a failed run ("" when ok).
-        failed_at_s: simulation time [s] of the divergence (None otherwise).
+
+    ``status``, ``message``, ``failed_at_s``, ``metrics`` and ``ok`` read the outcome's.
     """
 
     index: int
-    status: str
-    metrics: TrackingMetrics | None = None
+    outcome: RunOutcome
     value: object = None
-    message: str = ""
-    failed_at_s: float | None = None
+
+    @property
+    def status(self) -> str:
+        """One of `STATUSES` (ok, diverged, unstable, error)."""
+        return self.outcome.status
+
+    @property
+    def message(self) -> str:
+        """The error message of a failed run ("" when ok)."""
+        return self.outcome.message
+
+    @property
+    def failed_at_s(self) -> float | None:
+        """Simulation time [s] of the divergence (None otherwise)."""
+        return self.outcome.failed_at_s
+
+    @property
+    def metrics(self) -> TrackingMetrics | None:
+        """The run's TrackingMetrics (None unless ``status == "ok"``)."""
+        return self.outcome.metrics
 
     @property
     def ok(self) -> bool:
-        return self.status == "ok"
+        return self.outcome.ok
 
     @classmethod
     def from_outcome(cls, index: int, outcome, measure: Callable | None = None) -> RunRecord:
         """The record of an outcome of `run_batched` (a Result or an error)."""
-        status, message, failed_at = outcome_status(outcome)
-        if status != "ok":
-            return cls(index, status, message=message, failed_at_s=failed_at)
-        return cls(index, status, outcome.metrics(), None if measure is None else measure(outcome))
+        record = RunOutcome.classify(outcome)
+        return cls(index, record, None if measure is None or not record.ok else measure(outcome))
 
     @classmethod
     def from_row(cls, row: dict, index: int | None = None) -> RunRecord:
-        """The record of a sweep row (``index`` replaces the row's point index)."""
-        metrics = None if row["metrics"] is None else TrackingMetrics.from_dict(row["metrics"])
-        return cls(
-            row["index"] if index is None else index,
-            row["status"],
-            metrics,
-            message=row["error"],
-            failed_at_s=row.get("failed_at_s"),
-        )
+        """The record of a sweep row (``index`` replaces the row's point index); also a row
+        written with the old ``"error"`` key."""
+        return cls(row["index"] if index is None else index, RunOutcome.from_row(row))
+
+    def to_row(self, params) -> dict:
+        """The sweep row of this record with the point parameters ``params`` (`RunOutcome.to_row`)."""
+        return self.outcome.to_row(self.index, params)
 
 
 def _build(item):

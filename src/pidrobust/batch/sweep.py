@@ -3,15 +3,16 @@
 Each point is a scenario spec (see `pidrobust.io.scenario_spec`). Points are cut into chunks;
 a chunk runs batched in one process (`simulate_batch`), locally by
 default or on any ``concurrent.futures.Executor`` (a ``dask.distributed`` client's
-``get_executor()`` spreads chunks over a cluster). Every point gives one row: its parameters,
-its status (`STATUSES`, with the message) and its metrics per joint; no point is dropped.
+``get_executor()`` spreads chunks over a cluster). Every point gives one row: its index and parameters and
+its outcome (`pidrobust.batch.outcome.RunOutcome`: status, message, failed_at_s and the metrics per
+joint); no point is dropped.
 With ``out`` the rows are appended to ``out/rows.jsonl`` as chunks finish, so an interrupted
 sweep resumes without recomputing what is done.
 
 The execution pieces serve every batch of the toolkit, spec points here and Python-built
 scenarios in `pidrobust.batch.runner.run_scenarios`: `run_chunks` (here or on an
-executor), `run_batched` (build, group, simulate batched, keep failures) and
-`outcome_status` (the one classification of an outcome).
+executor) and `run_batched` (build, group, simulate batched, keep failures); each outcome is
+classified once, by `RunOutcome.classify`.
 """
 
 from __future__ import annotations
@@ -31,13 +32,11 @@ import numpy as np
 
 from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, known_keys, seed, work_size
 from pidrobust._files import atomic_write, check_output, output_lock
-from pidrobust.exceptions import ParameterError, PidRobustError, SimulationDiverged, UnstableSettingsError
+from pidrobust.batch.outcome import STATUSES, RunOutcome, upgrade_row
+from pidrobust.exceptions import ParameterError, PidRobustError
 from pidrobust.sim.simulate import batch_key, simulate_batch
 
 _DISTRIBUTIONS = ("uniform", "normal", "loguniform", "choice", "integers")
-#: Status of a point: finished; diverged (SimulationDiverged); refused by the pre-run stability
-#: check (UnstableSettingsError); refused for another pidrobust reason (invalid settings).
-STATUSES = ("ok", "diverged", "unstable", "error")
 
 
 def expand_points(
@@ -91,17 +90,17 @@ def _draw(rng, key, spec):
 
 
 def outcome_status(outcome) -> tuple[str, str, float | None]:
-    """(status, message, failed_at_s) of an outcome: a Result or the pidrobust error that stopped the run.
+    """(status, message, failed_at_s) of an outcome (a Result or the pidrobust error that stopped
+    the run). Deprecated (kept one release): use `RunOutcome.classify`, which also gives the metrics."""
+    import warnings
 
-    failed_at_s is the simulation time [s] of a divergence, else None.
-    """
-    if isinstance(outcome, SimulationDiverged):
-        return "diverged", str(outcome), outcome.time
-    if isinstance(outcome, UnstableSettingsError):
-        return "unstable", str(outcome), None
-    if isinstance(outcome, PidRobustError):
-        return "error", str(outcome), None
-    return "ok", "", None
+    warnings.warn(
+        "outcome_status is deprecated and will be removed: use pidrobust.batch.outcome.RunOutcome.classify",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    record = RunOutcome.classify(outcome)
+    return record.status, record.message, record.failed_at_s
 
 
 def run_batched(items: list, build: Callable) -> list:
@@ -167,37 +166,32 @@ def run_points(indexed_points: list[tuple[int, dict]]) -> list[dict]:
     from pidrobust.io.scenario_spec import build_scenario
 
     outcomes = run_batched([spec for _, spec in indexed_points], build_scenario)
-    return [_row(index, spec, outcome) for (index, spec), outcome in zip(indexed_points, outcomes, strict=True)]
+    return [
+        RunOutcome.classify(outcome).to_row(index, spec)
+        for (index, spec), outcome in zip(indexed_points, outcomes, strict=True)
+    ]
 
 
 def _flat(value):
     return value if isinstance(value, str | int | float) or value is None else json.dumps(value)
 
 
-def _row(index, spec, outcome) -> dict:
-    status, error, failed_at = outcome_status(outcome)
-    metrics = outcome.metrics().to_dict() if status == "ok" else None
-    return {
-        "index": index,
-        "params": spec,
-        "status": status,
-        "error": error,
-        "failed_at_s": failed_at,
-        "metrics": metrics,
-    }
-
-
 @dataclass
 class SweepResult:
-    """All rows of a sweep, in point order. ``rows[i]`` = {index, params, status, error, failed_at_s, metrics}."""
+    """All rows of a sweep, in point order. ``rows[i]`` = {index, params, status, message,
+    failed_at_s, metrics} (`RunOutcome.to_row`; `RunOutcome.from_row` reads one back)."""
 
     rows: list[dict]
 
     def ok(self) -> list[dict]:
         return [r for r in self.rows if r["status"] == "ok"]
 
+    def outcomes(self) -> list[RunOutcome]:
+        """Each row's `RunOutcome` (status, message, failed_at_s, metrics), in point order."""
+        return [RunOutcome.from_row(r) for r in self.rows]
+
     def table(self) -> tuple[list[str], list[list]]:
-        """Header and flat rows: index, status, error, failed_at_s, each varied parameter, each metric per joint."""
+        """Header and flat rows: index, status, message, failed_at_s, each varied parameter, each metric per joint."""
         keys = sorted({k for r in self.rows for k in r["params"]})
         varied = [k for k in keys if len({json.dumps(r["params"].get(k)) for r in self.rows}) > 1]
         metric_names = []
@@ -205,10 +199,10 @@ class SweepResult:
             if r["metrics"]:
                 metric_names = [(m, j) for m, v in r["metrics"].items() if isinstance(v, list) for j in range(len(v))]
                 break
-        header = ["index", "status", "error", "failed_at_s"] + varied + [f"{m}[{j}]" for m, j in metric_names]
+        header = ["index", "status", "message", "failed_at_s"] + varied + [f"{m}[{j}]" for m, j in metric_names]
         body = []
         for r in self.rows:
-            values = [r["index"], r["status"], r["error"], r.get("failed_at_s")]
+            values = [r["index"], r["status"], r["message"], r.get("failed_at_s")]
             values += [_flat(r["params"].get(k)) for k in varied]
             values += [(r["metrics"][m][j] if r["metrics"] else "") for m, j in metric_names]
             body.append(values)
@@ -486,14 +480,11 @@ def _check_same_sweep(meta: Path, out: Path, fingerprint: str, files: dict, resu
         )
 
 
-#: The keys of a sweep row (``rows.jsonl``), each required.
-_ROW_KEYS = ("index", "params", "status", "error", "metrics")
-
-
 def _read_journal(journal: Path, points: list[dict]) -> dict[int, dict]:
     """The rows of ``rows.jsonl`` that belong to ``points``: a line cut by an interruption is
     removed, and a line that is not a row of this sweep (corrupt, ``{}``, another point's
-    parameters, an index out of range) is dropped: its point runs again."""
+    parameters, an index out of range) is dropped: its point runs again. A row written before
+    the message was named ``message`` (its ``error``) is read as it is now (`upgrade_row`)."""
     try:
         text = journal.read_text(errors="replace")
     except OSError as exc:
@@ -509,7 +500,9 @@ def _read_journal(journal: Path, points: list[dict]) -> dict[int, dict]:
             row = json.loads(line)
         except json.JSONDecodeError:
             continue
-        if not isinstance(row, dict) or any(k not in row for k in _ROW_KEYS):
+        try:
+            row = upgrade_row(row)
+        except (KeyError, TypeError):  # not a row (``{}``, a list, a key missing)
             continue
         index = row["index"]
         if (

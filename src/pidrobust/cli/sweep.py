@@ -53,7 +53,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         first = failed[0]
         print(
             f"pidrobust sweep: {len(failed)} of {len(result.rows)} points failed; first: point {first['index']} "
-            f"{first['status']}: {first['error']}",
+            f"{first['status']}: {first['message']}",
             file=sys.stderr,
         )
         return 1

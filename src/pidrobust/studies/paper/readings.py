@@ -305,7 +305,7 @@ def _run_one(item: tuple[Run, float]) -> list[RunOutput]:
 
 
 def _simulate_one(item: tuple[Run, float]) -> list[RunOutput]:
-    from pidrobust.batch.sweep import outcome_status
+    from pidrobust.batch.outcome import RunOutcome
     from pidrobust.sim.adaptive import simulate_adaptive
 
     run, duration = item
@@ -314,9 +314,9 @@ def _simulate_one(item: tuple[Run, float]) -> list[RunOutput]:
         s = scenario(run, duration)
         if run.integrator == "euler":
             outcome = run_batched([s], lambda x: x)[0]
-            status, message, _ = outcome_status(outcome)
-            if status != "ok":
-                return [RunOutput(run, status, message, seconds=time.perf_counter() - start)]
+            if isinstance(outcome, PidRobustError):
+                failed = RunOutcome.classify(outcome)
+                return [RunOutput(run, failed.status, failed.message, seconds=time.perf_counter() - start)]
             return [
                 RunOutput(
                     run,
@@ -340,10 +340,8 @@ def _simulate_one(item: tuple[Run, float]) -> list[RunOutput]:
             )
         ]
     except PidRobustError as exc:
-        from pidrobust.batch.sweep import outcome_status
-
-        status, message, _ = outcome_status(exc)
-        return [RunOutput(run, status, message, seconds=time.perf_counter() - start)]
+        failed = RunOutcome.classify(exc)
+        return [RunOutput(run, failed.status, failed.message, seconds=time.perf_counter() - start)]
 
 
 def _metrics(out: RunOutput, horizon: float, sampling) -> tuple[np.ndarray, np.ndarray] | None:
