@@ -73,6 +73,23 @@ def test_deprecated_alias_gives_the_same_result_and_a_note(new, old, capsys):
         assert f"{alias} is deprecated" in line and f"use {replacement}" in line
 
 
+def test_a_renamed_friction_key_gives_the_same_result_and_a_note(capsys):
+    """--friction stribeck:static= (now breakaway=) runs as the new key, plus one stderr note naming it."""
+    friction = "stribeck:coulomb=1,{}=2"
+    code_new, out_new, err_new = run([*SHORT, "--friction", friction.format("breakaway"), "--json"], capsys)
+    code_old, out_old, err_old = run([*SHORT, "--friction", friction.format("static"), "--json"], capsys)
+    assert code_new == code_old == 0 and err_new == ""
+    old, new = json.loads(out_old), json.loads(out_new)
+    assert old.pop("settings")["label"] != new.pop("settings")["label"]  # the spec as written
+    assert old == new
+    assert err_old.splitlines() == [
+        "pidrobust simulate: warning: friction key stribeck:static= is deprecated and will be removed: "
+        "use stribeck:breakaway="
+    ]
+    code, out, err = run([*SHORT, "--friction", friction.format("static"), "--dt", "-1"], capsys)
+    assert code == 2 and err.count("\n") == 1 and "error" in err  # a failing command: its one line only
+
+
 def test_failing_command_with_deprecated_alias_prints_one_line(capsys):
     """A failing command prints only its one-line error, even when a deprecated spelling was used."""
     code, out, err = run(["simulate", "--duration", "0.01", "--Kp", "5"], capsys)

@@ -107,10 +107,10 @@ def test_parse_friction_paper_defaults_and_overrides(paper_robot):
     assert isinstance(dahl, Dahl)
     np.testing.assert_array_equal(dahl.sigma0, [2.0, 3.0])
     np.testing.assert_array_equal(dahl.coulomb, paper.FC)
-    lugre = parse_friction("lugre:coulomb=1,2,static=2,3,sigma2=0.5", paper_robot)
+    lugre = parse_friction("lugre:coulomb=1,2,breakaway=2,3,sigma2=0.5", paper_robot)
     assert isinstance(lugre, LuGre)
-    np.testing.assert_array_equal(lugre.static, [2.0, 3.0])
-    assert isinstance(parse_friction("stribeck:coulomb=1,static=1.5", paper_robot), Stribeck)
+    np.testing.assert_array_equal(lugre.breakaway, [2.0, 3.0])
+    assert isinstance(parse_friction("stribeck:coulomb=1,breakaway=1.5", paper_robot), Stribeck)
 
 
 def test_parse_static_friction_elsewhere_reads_urdf(cartesian_robot):
@@ -132,7 +132,7 @@ def test_parse_static_friction_elsewhere_reads_urdf(cartesian_robot):
         ("dahl:sigma9=1", ParameterError, "sigma9"),
         ("dahl:sigma0=-1", ParameterError, "sigma0 must be > 0"),
         ("static:viscous=1,2,3", DimensionError, "friction viscous has 3 entries"),
-        ("lugre:coulomb=2,static=1", ParameterError, "Fs .* must be >= Coulomb"),
+        ("lugre:coulomb=2,breakaway=1", ParameterError, "Fs .* must be >= Coulomb"),
         ("static:viscous=abc", ParameterError, "'abc' is not a number"),
     ],
 )

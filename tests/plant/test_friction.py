@@ -15,7 +15,7 @@ from pidrobust.plant.friction import (
 )
 from pidrobust.studies import paper
 
-LUGRE = dict(sigma0=1e4, sigma1=50.0, sigma2=0.4, coulomb=1.0, static=1.5, stribeck_velocity=0.1)
+LUGRE = dict(sigma0=1e4, sigma1=50.0, sigma2=0.4, coulomb=1.0, breakaway=1.5, stribeck_velocity=0.1)
 
 
 def _velocities(rng, shape):
@@ -32,8 +32,8 @@ def _velocities(rng, shape):
         ViscousCoulomb(viscous=[1, 0.5], coulomb=[5, 1]),
         ViscousCoulomb(viscous=0.0, coulomb=[5, 1], smoothing=0.01),
         ViscousCoulomb(viscous=[2, 0], coulomb=0.0),
-        Stribeck(coulomb=[1, 2], static=[1.5, 2], stribeck_velocity=[0.1, 1], viscous=[0.3, 0]),
-        Stribeck(coulomb=1, static=3, smoothing=0.05),
+        Stribeck(coulomb=[1, 2], breakaway=[1.5, 2], stribeck_velocity=[0.1, 1], viscous=[0.3, 0]),
+        Stribeck(coulomb=1, breakaway=3, smoothing=0.05),
     ],
     ids=["viscous-coulomb", "smooth-coulomb", "viscous-only", "stribeck", "smooth-stribeck"],
 )
@@ -129,7 +129,7 @@ def test_dahl_state_derivative_matches_paper_equation(rng):
 def test_lugre_at_constant_velocity_converges_to_stribeck_plus_viscous():
     """At constant v, LuGre's F tends to g(v) sgn(v) + sigma2 v, the Stribeck + viscous static model."""
     lugre = LuGre(**LUGRE)
-    stribeck = Stribeck(coulomb=1.0, static=1.5, stribeck_velocity=0.1, viscous=0.4)
+    stribeck = Stribeck(coulomb=1.0, breakaway=1.5, stribeck_velocity=0.1, viscous=0.4)
     v = np.array([-2.0, -0.3, -0.05, 0.02, 0.1, 0.25, 1.0, 3.0])
     z = lugre.initial_state(v.shape)
     for _ in range(2000):
@@ -170,7 +170,7 @@ def test_stateful_models_expose_their_state():
     for model in (Dahl(), LuGre()):
         assert model.state_size == 1
         np.testing.assert_array_equal(model.initial_state((3, 2)), np.zeros((3, 2)))
-    for model in (NoFriction(), ViscousCoulomb(1, 1), Stribeck(coulomb=1, static=1)):
+    for model in (NoFriction(), ViscousCoulomb(1, 1), Stribeck(coulomb=1, breakaway=1)):
         assert model.state_size == 0 and model.initial_state((3, 2)).shape == (3, 0)
         z = model.initial_state((2,))
         assert model.advance(np.ones(2), z, 1e-3) is z
@@ -179,9 +179,12 @@ def test_stateful_models_expose_their_state():
 # ---------------------------------------------------------------- names and bad input
 _PARAMETERS = {
     ViscousCoulomb: ({}, ["viscous", "coulomb", "smoothing"]),
-    Stribeck: ({"coulomb": 1.0, "static": 1.5}, ["coulomb", "static", "stribeck_velocity", "viscous", "smoothing"]),
+    Stribeck: (
+        {"coulomb": 1.0, "breakaway": 1.5},
+        ["coulomb", "breakaway", "stribeck_velocity", "viscous", "smoothing"],
+    ),
     Dahl: ({}, ["sigma0", "sigma1", "coulomb"]),
-    LuGre: ({}, ["sigma0", "sigma1", "sigma2", "coulomb", "static", "stribeck_velocity"]),
+    LuGre: ({}, ["sigma0", "sigma1", "sigma2", "coulomb", "breakaway", "stribeck_velocity"]),
 }
 _CASES = [(cls, p) for cls, (_, params) in _PARAMETERS.items() for p in params]
 
@@ -214,11 +217,11 @@ def test_badly_shaped_coefficient_is_dimension_error_naming_it(cls, param):
     model.check_joints(3)
 
 
-def test_static_below_coulomb_is_refused():
-    """Stribeck and LuGre refuse Fs < Fc."""
+def test_breakaway_below_coulomb_is_refused():
+    """Stribeck and LuGre refuse a breakaway level Fs < Fc."""
     for cls in (Stribeck, LuGre):
         with pytest.raises(ParameterError, match="Fs .* must be >= Coulomb"):
-            cls(coulomb=2.0, static=1.0)
+            cls(coulomb=2.0, breakaway=1.0)
 
 
 def test_friction_from_name():
@@ -235,7 +238,7 @@ def test_friction_from_name():
 def test_describe_rebuilds_the_model(rng):
     """describe() holds every parameter: the model rebuilt from it gives the same torque."""
     v, z = rng.normal(size=(50, 2)), rng.normal(size=(50, 2)) * 1e-4
-    for model in (paper.static_friction(), paper.dahl_friction(), LuGre(**LUGRE), Stribeck(coulomb=1, static=2)):
+    for model in (paper.static_friction(), paper.dahl_friction(), LuGre(**LUGRE), Stribeck(coulomb=1, breakaway=2)):
         params = model.describe()
         rebuilt = friction_from_name(params.pop("type"), **params)
         np.testing.assert_array_equal(rebuilt.torque(v, z), model.torque(v, z))

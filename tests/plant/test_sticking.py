@@ -13,8 +13,8 @@ from pidrobust.sim.simulate import Scenario, simulate
 
 MODELS = {
     "static": ViscousCoulomb(viscous=0.1, coulomb=2.0),
-    "stribeck": Stribeck(coulomb=1.0, static=2.0, viscous=0.1),
-    "lugre": LuGre(sigma0=1e4, sigma1=100.0, coulomb=1.0, static=1.5),
+    "stribeck": Stribeck(coulomb=1.0, breakaway=2.0, viscous=0.1),
+    "lugre": LuGre(sigma0=1e4, sigma1=100.0, coulomb=1.0, breakaway=1.5),
 }
 
 
@@ -99,7 +99,7 @@ def test_a_joint_at_rest_is_held_below_the_static_level_only():
     torque = np.array([-3.0, -1.9, 0.5, 1.9, 2.1, 3.0])[:, None]  # six rows of one joint
     v_new = dt * 4.0 * torque
     zero = np.zeros_like(torque)
-    for model, level in ((ViscousCoulomb(coulomb=2.0), 2.0), (Stribeck(coulomb=1.0, static=2.0), 2.0)):
+    for model, level in ((ViscousCoulomb(coulomb=2.0), 2.0), (Stribeck(coulomb=1.0, breakaway=2.0), 2.0)):
         out = model.stick(zero, v_new, zero, im, dt)
         np.testing.assert_array_equal(out, np.where(np.abs(torque) <= level, 0.0, v_new))
     for model in (ViscousCoulomb(coulomb=2.0, smoothing=0.01), LuGre()):

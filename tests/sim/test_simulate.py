@@ -543,9 +543,9 @@ def test_kernel_equals_the_numpy_methods_of_every_law_and_friction(paper_robot, 
     models = {
         "none": friction_from_name("none"),
         "static": paper.static_friction(),
-        "stribeck": friction_from_name("stribeck", coulomb=[2.0, 1.0], static=[3.0, 1.5], viscous=0.5),
+        "stribeck": friction_from_name("stribeck", coulomb=[2.0, 1.0], breakaway=[3.0, 1.5], viscous=0.5),
         "dahl": paper.dahl_friction(),
-        "lugre": friction_from_name("lugre", sigma0=1e3, sigma1=10.0, coulomb=[2.0, 1.0], static=[3.0, 1.5]),
+        "lugre": friction_from_name("lugre", sigma0=1e3, sigma1=10.0, coulomb=[2.0, 1.0], breakaway=[3.0, 1.5]),
     }
     controller = make_controller(law, nominal=paper_robot.copy())
     base = Scenario(

@@ -8,8 +8,11 @@ reported the same way in every command.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
+import warnings
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NoReturn
 
 import numpy as np
@@ -28,6 +31,7 @@ __all__ = [
     "armature",
     "count",
     "deprecation_notes",
+    "library_deprecations",
     "float_list",
     "format_table",
     "joint_metrics_table",
@@ -258,6 +262,34 @@ def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, action: argp
         action=_DeprecatedAlias,
         new=max(action.option_strings, key=len),
     )
+
+
+@contextlib.contextmanager
+def library_deprecations(prog: str):
+    """``with library_deprecations(prog) as notes``: a DeprecationWarning that pidrobust raises
+    within the block for a spelling the command was given (a renamed spec key such as
+    ``stribeck:static=``) becomes one line in ``notes``, ``<prog>: warning: <message>``, which
+    ``main`` prints on stderr after the command ran, as a deprecated option's note; other warnings
+    are shown as usual."""
+    show = warnings.showwarning
+    notes: list[str] = []
+
+    def note(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, DeprecationWarning) and str(Path(filename).resolve()).startswith(_PACKAGE_DIR):
+            text = f"{prog}: warning: {message}"
+            if text not in notes:
+                notes.append(text)
+        else:
+            show(message, category, filename, lineno, file, line)
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("default", category=DeprecationWarning, module=r"pidrobust(\.|$)")
+        warnings.showwarning = note
+        yield notes
+
+
+#: The folder of the pidrobust package: warnings attributed to a file under it are the toolkit's.
+_PACKAGE_DIR = str(Path(__file__).resolve().parents[1])
 
 
 # ----------------------------------------------------------------------------- output

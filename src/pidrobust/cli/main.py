@@ -20,7 +20,7 @@ import sys
 import threading
 
 from pidrobust import __version__
-from pidrobust.cli.common import Parser, check_outputs, deprecation_notes
+from pidrobust.cli.common import Parser, check_outputs, deprecation_notes, library_deprecations
 from pidrobust.exceptions import PidRobustError
 
 __all__ = ["COMMAND_MODULES", "build_parser", "main"]
@@ -177,7 +177,8 @@ def _main(argv: list[str] | None) -> int:
         args = build_parser().parse_args(argv)
         name = " ".join(filter(None, ("pidrobust", args.command, getattr(args, "study", None))))
         check_outputs(args)  # every output path before any work: no result is computed to be lost
-        status = int(args.func(args) or 0)
+        with library_deprecations(name) as library_notes:
+            status = int(args.func(args) or 0)
     except PidRobustError as exc:
         print(f"{name}: error: {_for_command(_one_line(exc), args)}", file=sys.stderr)
         return 2
@@ -200,7 +201,7 @@ def _main(argv: list[str] | None) -> int:
             print(f"{name}: interrupted", file=sys.stderr)
             return 130
         raise
-    for note in deprecation_notes(args):
+    for note in [*deprecation_notes(args), *library_notes]:
         print(note, file=sys.stderr)
     return status
 

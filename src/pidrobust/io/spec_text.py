@@ -155,20 +155,28 @@ def friction_keys() -> dict[str, tuple[str, ...]]:
 
 def friction_help() -> str:
     """One line listing every friction model with its keys, for ``--help``."""
-    return "; ".join(f"{name}[:{'=..,'.join(k)}=..]" if k else name for name, k in friction_keys().items())
+    from pidrobust.plant.friction import FRICTION_SYNONYMS
+
+    also = ", ".join(f"{other} = {name}" for other, name in FRICTION_SYNONYMS.items())
+    listed = "; ".join(f"{name}[:{'=..,'.join(k)}=..]" if k else name for name, k in friction_keys().items())
+    return f"{listed} (static: viscous + Coulomb, the paper's 'static friction', Eq. 2; {also})"
 
 
 def parse_friction(text: str | None, robot):
     """A Friction model from ``none|static|stribeck|dahl|lugre[:key=values,...]``.
 
-    Defaults: the paper's parameters on the paper arm; elsewhere ``static`` reads the URDF
-    ``<dynamics damping friction>`` and the other models need their parameters.
+    ``static`` is viscous + Coulomb, the paper's "static friction" (Eq. 2; ``viscous-coulomb`` is
+    a synonym). Defaults: the paper's parameters on the paper arm; elsewhere ``static`` reads the
+    URDF ``<dynamics damping friction>`` and the other models need their parameters. A renamed key
+    (``stribeck:static=`` for ``breakaway=``) is read as the new one with a DeprecationWarning, for
+    one release.
     """
-    from pidrobust.plant.friction import FRICTION_MODELS, ViscousCoulomb, friction_from_name
+    from pidrobust.plant.friction import FRICTION_MODELS, FRICTION_SYNONYMS, ViscousCoulomb, friction_from_name
 
     if text is None:
         text = "none"
     name, pos, kw = parse_spec(text)
+    name = FRICTION_SYNONYMS.get(name, name)
     if name == "typical":
         from pidrobust.plant.friction import typical_friction
 
@@ -181,7 +189,9 @@ def parse_friction(text: str | None, robot):
     if pos:
         raise ParameterError(f"friction {text!r}: give parameters as key=values, e.g. dahl:sigma0=1,1.2")
     if name not in FRICTION_MODELS:
-        raise ParameterError(f"unknown friction model {name!r}; valid names: {', '.join(friction_keys())}")
+        valid = ", ".join([*friction_keys(), *FRICTION_SYNONYMS])
+        raise ParameterError(f"unknown friction model {name!r}; valid names: {valid}")
+    kw = _renamed_friction_keys(kw, name)
     known_keys(kw, friction_keys()[name], f"{name} friction key")
     params = {k: _value(v) for k, v in kw.items()}
     defaults = robot.entry.friction.get(name) if robot.entry is not None else None
@@ -192,6 +202,27 @@ def parse_friction(text: str | None, robot):
     model = friction_from_name(name, **params)
     model.check_joints(robot.nv)
     return model
+
+
+def _renamed_friction_keys(kw: dict, name: str) -> dict:
+    """``kw`` with the old names of renamed parameters (`RENAMED_PARAMETERS`) replaced by the new
+    ones, each with a DeprecationWarning naming the new spelling; a key given under both names is refused."""
+    import warnings
+
+    from pidrobust.plant.friction import RENAMED_PARAMETERS
+
+    out = dict(kw)
+    for old, new in RENAMED_PARAMETERS.items():
+        if old in out and new in friction_keys()[name]:
+            if new in out:
+                raise ParameterError(f"{name} friction: give {new}= only ({old}= is its deprecated name)")
+            warnings.warn(
+                f"friction key {name}:{old}= is deprecated and will be removed: use {name}:{new}=",
+                DeprecationWarning,
+                stacklevel=3,
+            )
+            out[new] = out.pop(old)
+    return out
 
 
 def apply_payload(robot, text: str | None):

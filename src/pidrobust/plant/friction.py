@@ -25,13 +25,20 @@ zero. A damper alone therefore never stops a joint (a viscous-only run equals th
 the rule). ``M^-1`` is refreshed at each chunk of steps (at most 2048) from the current
 configuration. A joint at rest feels no Coulomb term (``sgn(0) = 0``); with an exact sign, it stays at
 rest while the step's other torques, ``|v_new| / (dt (M^-1)_jj)``, are within the static level
-(`Friction.static_level`: Fc, or Stribeck's Fs): Coulomb stiction, and then moves off
+(`Friction.static_level`: Fc, or Stribeck's breakaway level Fs): Coulomb stiction, and then moves off
 without friction for that one step. The logged friction torque of a held step is 0 (the hold is a
 constraint, not a logged torque).
+
+Names: ``static`` (`ViscousCoulomb`) is the paper's "static friction", viscous + Coulomb (Eq. 2;
+``viscous-coulomb`` is a synonym, and the compiled step's kind). The Stribeck level Fs of
+`Stribeck` and `LuGre` is ``breakaway``; its former name ``static`` is accepted, with a
+DeprecationWarning, for one release.
 """
 
 from __future__ import annotations
 
+import functools
+import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -125,9 +132,9 @@ class Friction:
         return self.torque(v, self.steady_state(v))
 
     def level(self) -> np.ndarray:
-        """The friction torque a joint meets at low speed [N m] (Coulomb, or the static peak of
-        Stribeck / LuGre), scalar or (nv,): what a gain design treats as a disturbance."""
-        for key in ("static", "coulomb"):
+        """The friction torque a joint meets at low speed [N m] (Coulomb, or the breakaway level
+        of Stribeck / LuGre), scalar or (nv,): what a gain design treats as a disturbance."""
+        for key in ("breakaway", "coulomb"):
             if hasattr(self, key):
                 return np.asarray(getattr(self, key), dtype=float)
         return np.zeros(1)
@@ -186,7 +193,10 @@ class NoFriction(Friction):
 
 @dataclass(frozen=True, eq=False)
 class ViscousCoulomb(Friction):
-    """The paper's static model, Eq. 2: ``F = Fv v + Fc sgn(v)``.
+    """Viscous + Coulomb, the paper's "static friction" (Eq. 2): ``F = Fv v + Fc sgn(v)``.
+
+    Its name in specs and on the command line is the paper's, ``static`` (``viscous-coulomb`` also
+    works); the compiled step's kind is ``viscous-coulomb``.
 
     At exactly zero velocity the Coulomb term is zero (``sgn(0) = 0``): the model has no stiction
     and a joint at rest feels no friction. With ``smoothing`` > 0 [rad/s] the sign is replaced by
@@ -229,7 +239,9 @@ class ViscousCoulomb(Friction):
         return self.viscous * v + self.coulomb * _sign(v, self.smoothing)
 
     def kernel_parameters(self):
-        return ("static", (self.viscous, self.coulomb, self.smoothing)) if type(self) is ViscousCoulomb else None
+        return (
+            ("viscous-coulomb", (self.viscous, self.coulomb, self.smoothing)) if type(self) is ViscousCoulomb else None
+        )
 
     def describe(self):
         return {
@@ -241,17 +253,57 @@ class ViscousCoulomb(Friction):
         }
 
 
+#: Friction parameters renamed: the old name -> the new one (``static`` was the Stribeck level Fs).
+#: The old names work for one release, with a DeprecationWarning (`_renamed`, the spec grammar).
+RENAMED_PARAMETERS = {"static": "breakaway"}
+
+
+def _renamed(cls):
+    """Class decorator of a friction dataclass: its constructor takes each old name of
+    `RENAMED_PARAMETERS` for the new one and ``model.<old>`` reads ``model.<new>``, each with a
+    DeprecationWarning naming the new spelling (kept for one release)."""
+    init = cls.__init__
+
+    @functools.wraps(init)  # the signature (and the spec keys read from it) name the new parameters only
+    def __init__(self, *args, **kwargs):
+        for old, new in RENAMED_PARAMETERS.items():
+            if old in kwargs:
+                if new in kwargs:
+                    raise ParameterError(f"{cls.__name__}: give {new} only ({old} is its deprecated name)")
+                _warn_renamed(f"{cls.__name__}({old}=...)", f"{cls.__name__}({new}=...)")
+                kwargs[new] = kwargs.pop(old)
+        init(self, *args, **kwargs)
+
+    cls.__init__ = __init__
+    for old, new in RENAMED_PARAMETERS.items():
+        setattr(cls, old, property(functools.partial(_read_renamed, old=old, new=new), doc=f"Deprecated: `{new}`."))
+    return cls
+
+
+def _read_renamed(model, old: str, new: str):
+    _warn_renamed(f"{type(model).__name__}.{old}", f"{type(model).__name__}.{new}")
+    return getattr(model, new)
+
+
+def _warn_renamed(old: str, new: str) -> None:
+    """The DeprecationWarning of a renamed friction parameter, pointing at the caller of its user."""
+    warnings.warn(f"{old} is deprecated and will be removed: use {new}", DeprecationWarning, stacklevel=3)
+
+
+@_renamed
 @dataclass(frozen=True, eq=False)
 class Stribeck(Friction):
-    """Static Stribeck + viscous: ``F = (Fc + (Fs - Fc) exp(-(v/vs)^2)) sgn(v) + Fv v``.
+    """Stribeck + viscous: ``F = (Fc + (Fs - Fc) exp(-(v/vs)^2)) sgn(v) + Fv v``.
 
     Attributes:
-        coulomb: Fc [N m] >= 0; static: Fs [N m] >= Fc; stribeck_velocity: vs [rad/s] > 0;
-        viscous: Fv [N m s/rad] >= 0; smoothing: as in `ViscousCoulomb`.
+        coulomb: Fc [N m] >= 0; breakaway: Fs [N m] >= Fc, the breakaway (static) level, the
+        torque that sets a joint at rest moving (``static`` until this release, still accepted
+        with a DeprecationWarning); stribeck_velocity: vs [rad/s] > 0; viscous: Fv [N m s/rad] >= 0;
+        smoothing: as in `ViscousCoulomb`.
     """
 
     coulomb: np.ndarray = 1.0
-    static: np.ndarray = 1.5
+    breakaway: np.ndarray = 1.5
     stribeck_velocity: np.ndarray = 0.1
     viscous: np.ndarray = 0.0
     smoothing: float = 0.0
@@ -268,7 +320,7 @@ class Stribeck(Friction):
         return self.curve(v) * _sign(v, self.smoothing)
 
     def static_level(self):
-        return self.static if self.smoothing == 0 else np.zeros(1)
+        return self.breakaway if self.smoothing == 0 else np.zeros(1)
 
     def damping(self):
         return self.viscous
@@ -282,7 +334,7 @@ class Stribeck(Friction):
 
     def kernel_parameters(self):
         return (
-            ("stribeck", (self.coulomb, self.static, self.stribeck_velocity, self.viscous, self.smoothing))
+            ("stribeck", (self.coulomb, self.breakaway, self.stribeck_velocity, self.viscous, self.smoothing))
             if type(self) is Stribeck
             else None
         )
@@ -291,7 +343,7 @@ class Stribeck(Friction):
         return {
             "type": self.name,
             "coulomb": as_list(self.coulomb),
-            "static": as_list(self.static),
+            "breakaway": as_list(self.breakaway),
             "stribeck_velocity": as_list(self.stribeck_velocity),
             "viscous": as_list(self.viscous),
             "smoothing": self.smoothing,
@@ -313,21 +365,21 @@ def _check_sticking(model) -> None:
 
 
 def _stribeck_curve(model, v):
-    """g(v) = Fc + (Fs - Fc) exp(-(v / vs)^2) [N m] of a model with coulomb, static, stribeck_velocity."""
-    return model.coulomb + (model.static - model.coulomb) * np.exp(-((v / model.stribeck_velocity) ** 2))
+    """g(v) = Fc + (Fs - Fc) exp(-(v / vs)^2) [N m] of a model with coulomb, breakaway, stribeck_velocity."""
+    return model.coulomb + (model.breakaway - model.coulomb) * np.exp(-((v / model.stribeck_velocity) ** 2))
 
 
 def _stribeck_params(model) -> None:
     from pidrobust.exceptions import ParameterError
 
     object.__setattr__(model, "coulomb", per_joint(model.coulomb, "coulomb (Fc)", positive=True))
-    object.__setattr__(model, "static", per_joint(model.static, "static (Fs)", positive=True))
+    object.__setattr__(model, "breakaway", per_joint(model.breakaway, "breakaway (Fs)", positive=True))
     object.__setattr__(
         model, "stribeck_velocity", per_joint(model.stribeck_velocity, "stribeck_velocity (vs)", positive=True)
     )
-    if np.any(model.static < model.coulomb):
+    if np.any(model.breakaway < model.coulomb):
         raise ParameterError(
-            f"static friction Fs {model.static.tolist()} must be >= Coulomb friction Fc {model.coulomb.tolist()}"
+            f"breakaway friction Fs {model.breakaway.tolist()} must be >= Coulomb friction Fc {model.coulomb.tolist()}"
         )
 
 
@@ -382,6 +434,7 @@ class Dahl(Friction):
         }
 
 
+@_renamed
 @dataclass(frozen=True, eq=False)
 class LuGre(Friction):
     """LuGre: bristle deflection z [rad], ``dz/dt = v - sigma0 |v| z / g(v)``,
@@ -391,15 +444,16 @@ class LuGre(Friction):
 
     Attributes:
         sigma0: bristle stiffness [N m/rad] > 0; sigma1: bristle damping [N m s/rad] >= 0;
-        sigma2: viscous [N m s/rad] >= 0; coulomb: Fc [N m] > 0; static: Fs >= Fc [N m];
-        stribeck_velocity: vs [rad/s] > 0.
+        sigma2: viscous [N m s/rad] >= 0; coulomb: Fc [N m] > 0; breakaway: Fs >= Fc [N m], the
+        Stribeck curve's level at rest (``static`` until this release, still accepted with a
+        DeprecationWarning); stribeck_velocity: vs [rad/s] > 0.
     """
 
     sigma0: np.ndarray = 1e4
     sigma1: np.ndarray = 100.0
     sigma2: np.ndarray = 0.0
     coulomb: np.ndarray = 1.0
-    static: np.ndarray = 1.5
+    breakaway: np.ndarray = 1.5
     stribeck_velocity: np.ndarray = 0.1
     sticking: str = "no-reversal"
     name = "lugre"
@@ -430,7 +484,7 @@ class LuGre(Friction):
 
     def kernel_parameters(self):
         return (
-            ("lugre", (self.sigma0, self.sigma1, self.sigma2, self.coulomb, self.static, self.stribeck_velocity))
+            ("lugre", (self.sigma0, self.sigma1, self.sigma2, self.coulomb, self.breakaway, self.stribeck_velocity))
             if type(self) is LuGre
             else None
         )
@@ -450,7 +504,7 @@ class LuGre(Friction):
             "sigma1": as_list(self.sigma1),
             "sigma2": as_list(self.sigma2),
             "coulomb": as_list(self.coulomb),
-            "static": as_list(self.static),
+            "breakaway": as_list(self.breakaway),
             "stribeck_velocity": as_list(self.stribeck_velocity),
             **_sticking_entry(self),
         }
@@ -461,14 +515,17 @@ def _sticking_entry(model) -> dict:
     return {} if model.sticking == "no-reversal" else {"sticking": model.sticking}
 
 
-#: Model names accepted by `friction_from_name` and ``--friction``.
+#: Model names accepted by `friction_from_name` and ``--friction``; ``static`` is viscous + Coulomb
+#: (the paper's "static friction", Eq. 2).
 FRICTION_MODELS = {"none": NoFriction, "static": ViscousCoulomb, "stribeck": Stribeck, "dahl": Dahl, "lugre": LuGre}
+#: Other names of the models: a synonym -> its name in `FRICTION_MODELS`.
+FRICTION_SYNONYMS = {"viscous-coulomb": "static"}
 
 
 def friction_from_name(name: str, **params) -> Friction:
-    """Build a friction model from its name (``none|static|stribeck|dahl|lugre``) and parameters."""
-    from pidrobust.exceptions import ParameterError
-
+    """Build a friction model from its name (``none|static|stribeck|dahl|lugre``, or a synonym of
+    `FRICTION_SYNONYMS`) and parameters."""
+    name = FRICTION_SYNONYMS.get(name, name)
     if name not in FRICTION_MODELS:
         raise ParameterError(f"unknown friction model {name!r}; valid names: {', '.join(FRICTION_MODELS)}")
     try:

@@ -43,7 +43,7 @@ __all__ = ["DIST_GRID", "AdaptiveRun", "arm_coefficients", "simulate_adaptive"]
 DIST_GRID = 1e-3
 _N_THETA = 9  # a, bc, bs, c, d, g1s, g1c, g2s, g2c
 _SUPPORTED_LAWS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-error")
-_SUPPORTED_FRICTION = ("none", "static", "dahl")
+_SUPPORTED_FRICTION = ("none", "viscous-coulomb", "dahl")
 
 
 def arm_coefficients(robot, tol: float = 1e-9, samples: int = 24, seed: int = 0) -> np.ndarray:
@@ -166,7 +166,7 @@ def _loop(t, y, law, L, fkind, FP, th, thn, amp, omega, phase, offset, dist, ddt
                 tau[1] = m12 * x1 + m22 * x2 + c2 + g2 + L[2, 1] * s2
     for j in range(2):
         v = y[2 + j]
-        if fkind == 1:  # static: viscous v + coulomb sgn(v)
+        if fkind == 1:  # viscous-coulomb: viscous v + coulomb sgn(v)
             fr[j] = FP[0, j] * v + FP[1, j] * _sign(v, FP[2, j])
             dy[6 + j] = 0.0
         elif fkind == 3:  # dahl: sigma1 v + z

@@ -81,7 +81,7 @@ LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-er
 #: A user's Friction subclass ("python") has its torque written into G[FRICTION] by the loop (and
 #: its state advanced there), the generic path.
 FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE, FR_PYTHON = range(6)
-FRICTION_KINDS = ("none", "static", "stribeck", "dahl", "lugre", "python")
+FRICTION_KINDS = ("none", "viscous-coulomb", "stribeck", "dahl", "lugre", "python")
 #: How friction stops a joint within a step (`_stick`; ``Friction.sticking`` of plant/friction.py):
 #: not at all (Dahl, none), or "no-reversal" (viscous + Coulomb, Stribeck, LuGre): a reversal that
 #: the friction's sticking part (G[FSTICK], `_sticking_torque`) made ends the step at rest,
@@ -101,10 +101,10 @@ LAW_SLOTS = {
 #: reads them): what ``Friction.kernel_parameters()`` names.
 FRICTION_SLOTS = {
     "none": (),
-    "static": ("viscous", "coulomb", "smoothing"),
-    "stribeck": ("coulomb", "static", "stribeck_velocity", "viscous", "smoothing"),
+    "viscous-coulomb": ("viscous", "coulomb", "smoothing"),
+    "stribeck": ("coulomb", "breakaway", "stribeck_velocity", "viscous", "smoothing"),
     "dahl": ("sigma0", "sigma1", "coulomb"),
-    "lugre": ("sigma0", "sigma1", "sigma2", "coulomb", "static", "stribeck_velocity"),
+    "lugre": ("sigma0", "sigma1", "sigma2", "coulomb", "breakaway", "stribeck_velocity"),
 }
 
 
