@@ -344,7 +344,7 @@ class ReferenceErrorLaw(_ModelBased):
     def kernel_parameters(self):
         if type(self) is not ReferenceErrorLaw:
             return None
-        return ("reference-error", {"kp": self.kp, "kv": self.kv, "k": self.k})
+        return ("paper-eq5", {"kp": self.kp, "kv": self.kv, "k": self.k})  # Eq. 5 (+ 7 when k > 0)
 
 
 class PID(Controller):

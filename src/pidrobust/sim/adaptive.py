@@ -42,7 +42,7 @@ __all__ = ["DIST_GRID", "AdaptiveRun", "arm_coefficients", "simulate_adaptive"]
 #: Grid [s] on which the disturbance is tabulated (it must be piecewise constant on it).
 DIST_GRID = 1e-3
 _N_THETA = 9  # a, bc, bs, c, d, g1s, g1c, g2s, g2c
-_SUPPORTED_LAWS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-error")
+_SUPPORTED_LAWS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "paper-eq5")
 _SUPPORTED_FRICTION = ("none", "viscous-coulomb", "dahl")
 
 

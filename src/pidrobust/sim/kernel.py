@@ -76,7 +76,7 @@ N_INT = 10
 #: (L0 = kp, L1 = kv; model term RNEA^(q, v, a_ref + kv de + kp e)); Eq. 5 (+ 7) (L0 = kp, L1 = kv,
 #: L2 = k; model term M^ qdd_r + C^ qd_r + G^); a Python controller (its torque is the model term).
 LAW_ROBUST_PID, LAW_PID, LAW_PD_GRAVITY, LAW_COMPUTED_TORQUE, LAW_REFERENCE_ERROR, LAW_PYTHON = range(6)
-LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "reference-error", "python")
+LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "paper-eq5", "python")
 #: Friction kinds (parameters F0.. as in `_friction_torque`).
 #: A user's Friction subclass ("python") has its torque written into G[FRICTION] by the loop (and
 #: its state advanced there), the generic path.
@@ -95,7 +95,7 @@ LAW_SLOTS = {
     "pid": (None, "Kd", "Kp", "Ki"),
     "pd-gravity": (None, "Kd", "Kp", None),
     "computed-torque": ("kp", "kv", None, None),
-    "reference-error": ("kp", "kv", "k", None),
+    "paper-eq5": ("kp", "kv", "k", None),
 }
 #: The parameter slots of each friction kind by name, in slot order F0 .. F5 (as `_friction_torque`
 #: reads them): what ``Friction.kernel_parameters()`` names.

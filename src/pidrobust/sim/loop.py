@@ -31,7 +31,7 @@ from pidrobust.sim.warnings import scenario_warnings
 
 #: The laws whose model terms come from the nominal model each control tick, and which terms
 #: (`pidrobust.dynamics.forward.NOMINAL_TERMS`).
-MODEL_TERMS = {"pd-gravity": "gravity", "computed-torque": "rnea", "reference-error": "rnea+coriolis"}
+MODEL_TERMS = {"pd-gravity": "gravity", "computed-torque": "rnea", "paper-eq5": "rnea+coriolis"}
 
 
 @dataclass
