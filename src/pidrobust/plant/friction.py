@@ -22,8 +22,8 @@ the joint: the velocity the step would reach without the friction's sticking par
 viscous term) is ``v_new + dt (M^-1 Fs)_j``; if it keeps the sign while ``v_new`` reverses,
 friction did it and the step ends at rest, otherwise the drive did and the joint passes through
 zero. A damper alone therefore never stops a joint (a viscous-only run equals the run without
-the rule). ``M^-1`` is refreshed at each chunk of steps (at most 2048) from the current
-configuration. A joint at rest feels no Coulomb term (``sgn(0) = 0``); with an exact sign, it stays at
+the rule). ``M^-1`` is refreshed from the current configuration every 2048 steps (rounded up to
+a multiple of the control ratio: the same schedule alone and in a batch of any size). A joint at rest feels no Coulomb term (``sgn(0) = 0``); with an exact sign, it stays at
 rest while the step's other torques, ``|v_new| / (dt (M^-1)_jj)``, are within the static level
 (`Friction.static_level`: Fc, or Stribeck's breakaway level Fs): Coulomb stiction, and then moves off
 without friction for that one step. The logged friction torque of a held step is 0 (the hold is a

@@ -76,7 +76,7 @@ N_INT = 10
 #: PID (L1 = Kd, L2 = Kp, L3 = Ki); PD + gravity (L1 = Kd, L2 = Kp, model term G^); computed torque
 #: (L0 = kp, L1 = kv; model term RNEA^(q, v, a_ref + kv de + kp e)); Eq. 5 (+ 7) (L0 = kp, L1 = kv,
 #: L2 = k; model term M^ qdd_r + C^ qd_r + G^); a Python controller (its torque is the model term).
-LAW_ROBUST_PID, LAW_PID, LAW_PD_GRAVITY, LAW_COMPUTED_TORQUE, LAW_REFERENCE_ERROR, LAW_PYTHON = range(6)
+LAW_ROBUST_PID, LAW_PID, LAW_PD_GRAVITY, LAW_COMPUTED_TORQUE, LAW_PAPER_EQ5, LAW_PYTHON = range(6)
 LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "paper-eq5", "python")
 #: Friction kinds (parameters F0.. as in `_friction_torque`).
 #: A user's Friction subclass ("python") has its torque written into G[FRICTION] by the loop (and
@@ -407,12 +407,12 @@ def start(n, n0, b0, b1, KI, G, MS, HS, tick_allowed):
                 vm = G[V, b, j]
             G[QM, b, j] = qm
             G[VM, b, j] = vm
-            if law == LAW_COMPUTED_TORQUE or law == LAW_REFERENCE_ERROR:
+            if law == LAW_COMPUTED_TORQUE or law == LAW_PAPER_EQ5:
                 e = G[r_q, rc, j] - qm
                 de = G[r_v, rc, j] - vm
                 kp, kv = G[L0, b, j], G[L1, b, j]
                 G[PRE, b, j] = G[r_a, rc, j] + kv * de + kp * e
-                if law == LAW_REFERENCE_ERROR:
+                if law == LAW_PAPER_EQ5:
                     G[SREF, b, j] = de + kv * e + kp * (G[INTEGRAL, b, j] + e * period)
     return newly
 
@@ -467,7 +467,7 @@ def finish(n, n0, b0, b1, KI, G, MT, MC):
                         command = G[L2, b, j] * e + G[L1, b, j] * de + MT[b, j]
                     elif law == LAW_COMPUTED_TORQUE:
                         command = MT[b, j]
-                    else:  # LAW_REFERENCE_ERROR: RNEA^(q, v, qdd_r) + C^ s + k s
+                    else:  # LAW_PAPER_EQ5: RNEA^(q, v, qdd_r) + C^ s + k s
                         C = MC[b]
                         cs = 0.0
                         for i in range(nv):
