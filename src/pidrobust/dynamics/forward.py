@@ -342,11 +342,15 @@ class InverseInertia:
 
     One ``Data`` per distinct plant model (never a Robot's own, which other threads may use); CRBA
     and an inverse per row (CRBA serves mimic models too). Rows on one plant share its Data.
+    ``datas``: model id -> a Data to use (the plant's ABA Data: CRBA writes M and the body
+    quantities, never ``ddq``, which the step reads).
     """
 
-    def __init__(self, plants):
-        datas: dict = {}
-        self._rows = [(p.model, datas.setdefault(id(p.model), p.model.createData())) for p in plants]
+    def __init__(self, plants, datas: dict | None = None):
+        datas = {} if datas is None else dict(datas)
+        self._rows = [
+            (p.model, datas.get(id(p.model)) or datas.setdefault(id(p.model), p.model.createData())) for p in plants
+        ]
         self._M = np.empty((len(plants), plants[0].nv, plants[0].nv))
 
     def __call__(self, q: np.ndarray, out: np.ndarray) -> np.ndarray:

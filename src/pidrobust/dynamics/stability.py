@@ -115,7 +115,8 @@ def fingerprint(robot, memo: dict | None = None) -> str:
         return robot.fingerprint()
     key = memo.get(id(robot))
     if key is None:
-        key = memo[id(robot)] = robot.fingerprint()
+        key, memo[("kinematic", id(robot))] = robot.fingerprints()
+        memo[id(robot)] = key
     return key
 
 
@@ -167,7 +168,8 @@ def _family_key(robot, key, memo: dict | None = None):
     memo = {} if memo is None else memo
     kinematic = memo.get(("kinematic", id(robot)))
     if kinematic is None:
-        kinematic = memo[("kinematic", id(robot))] = robot.kinematic_fingerprint()
+        memo[id(robot)], kinematic = robot.fingerprints()
+        memo[("kinematic", id(robot))] = kinematic
     return (kinematic, *key[1:])
 
 

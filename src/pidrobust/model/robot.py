@@ -135,27 +135,30 @@ class Robot:
         values key on it, so that a model changed in place (``robot.model.inertias[j] = ...``) is
         never answered from a stale entry. About 25 us for a 7-joint arm.
         """
-        m = self.model
-        parts = [Y.toDynamicParameters() for Y in m.inertias]
-        parts += [np.asarray(m.armature, dtype=float), np.asarray(m.gravity.vector, dtype=float)]
-        return self._digest(parts)
+        return self.fingerprints()[0]
 
     def kinematic_fingerprint(self) -> str:
         """A digest of the kinematics alone (joint structure, axes and placements; not the inertias,
         armature or gravity), hex text. Robots with equal kinematic fingerprints have the same body
         Jacobians J_i(q), so ``M(q) = sum_i J_i^T Y_i J_i + diag(armature)`` differs between them
         only through the body inertias Y_i (`spatial_inertias`) and the armature."""
-        return self._digest([])
+        return self.fingerprints()[1]
 
-    def _digest(self, parts: list) -> str:
-        """blake2b of the kinematics (structure, joint axes, placements) and ``parts`` (arrays)."""
+    def fingerprints(self) -> tuple[str, str]:
+        """(`fingerprint`, `kinematic_fingerprint`), read from the model in one pass."""
         m = self.model
+        names = " ".join(j.shortname() for j in m.joints).encode()
         kinematics = [np.array([m.nq, m.nv, m.njoints, *m.parents], dtype=float)]
         kinematics += [X.homogeneous.ravel() for X in m.jointPlacements]
         kinematics += [np.asarray(j.extract().axis, dtype=float) for j in m.joints if "Unaligned" in j.shortname()]
-        digest = hashlib.blake2b(np.concatenate(kinematics + parts).tobytes(), digest_size=16)
-        digest.update(" ".join(j.shortname() for j in m.joints).encode())
-        return digest.hexdigest()
+        inertial = [Y.toDynamicParameters() for Y in m.inertias]
+        inertial += [np.asarray(m.armature, dtype=float), np.asarray(m.gravity.vector, dtype=float)]
+        kinematic = np.concatenate(kinematics)
+        full = hashlib.blake2b(np.concatenate([kinematic, *inertial]).tobytes(), digest_size=16)
+        full.update(names)
+        kin = hashlib.blake2b(kinematic.tobytes(), digest_size=16)
+        kin.update(names)
+        return full.hexdigest(), kin.hexdigest()
 
     def spatial_inertias(self) -> np.ndarray:
         """Each body's spatial inertia Y_i [kg, kg m, kg m^2] in its joint frame, shape (njoints, 6, 6)

@@ -165,7 +165,11 @@ class Stepper:
         ws.K[kernel.K_DYN] = self.plant.kind
         # the sticking rule's M(q)^-1, refreshed every refresh_period(timing) steps
         self.sticking = ws.K[kernel.K_STICKING] != kernel.STICK_NONE
-        self.inverse_inertia = InverseInertia([s.plant for s in scenarios]) if self.sticking else None
+        self.inverse_inertia = None
+        if self.sticking:  # on the plant groups' Data (CRBA leaves the ABA output the step reads alone)
+            base = self.plant.base
+            datas = {id(robot.model): data for (_, robot, _), data in zip(base.groups, base.data, strict=True)}
+            self.inverse_inertia = InverseInertia([s.plant for s in scenarios], datas)
         self.refresh = refresh_period(timing)
         self.nominal = None
         self.MT, self.MC = S[kernel.MODEL], np.zeros((1, 1, 1))  # a Python law's torque ...
@@ -352,11 +356,11 @@ class Stepper:
 
 @contextlib.contextmanager
 def collector_paused():
-    """Python's cyclic garbage collector off for the block, as it was after it. The stepping loop
-    allocates only short-lived objects that reference counting frees (the arguments of its calls),
-    yet they trigger collections that walk every live object (the batch's Scenarios, Robots,
-    bound calls): about 6 % of a 1000-row batch's time. A Python law or friction model that makes
-    reference cycles has them collected after the run."""
+    """Python's cyclic garbage collector off for the block, as it was after it. A batch's setup and
+    stepping loop allocate short-lived objects that reference counting frees (the arguments of
+    the loop's calls, the setup's keys and views), yet they trigger collections that walk every
+    live object (the batch's Scenarios, Robots, bound calls): about 6 % of a 1000-row batch's
+    time. A Python law or friction model that makes reference cycles has them collected after."""
     enabled = gc.isenabled()
     gc.disable()
     try:

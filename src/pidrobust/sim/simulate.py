@@ -269,6 +269,11 @@ def simulate_batch(
         )
     if not scenarios:
         raise ParameterError("simulate_batch needs at least one scenario")
+    with loop.collector_paused():  # the setup's many small objects would trigger full collections too
+        return _simulate_batch(scenarios, on_error, threads, chunk_steps, return_state, progress)
+
+
+def _simulate_batch(scenarios, on_error, threads, chunk_steps, return_state, progress):
     prepared, refused, memo = [], {}, {}
     for i, s in enumerate(scenarios):
         try:
