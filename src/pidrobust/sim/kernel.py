@@ -60,8 +60,8 @@ __all__ = [
 ]
 
 # -- state slots G[slot, row, joint]
-Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL, ACC, FSTICK = range(15)
-N_STATE = 15
+Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL, ACC, FSTICK, UNSTOPPED = range(16)
+N_STATE = 16  # UNSTOPPED: the sticking rule's scratch row (the end velocities before any stop)
 # -- parameter slots G[slot, row, joint] (after the state's)
 L0, L1, L2, L3, F0, F1, F2, F3, F4, F5, LIMIT, BOUND = range(N_STATE, N_STATE + 12)
 N_PARAM = 12
@@ -273,7 +273,9 @@ def _stick_row(fkind, S, o_minv, b, v_new, dt):
             count += 1
     if count == 0:
         return
-    before = v_new.copy()
+    before = S[UNSTOPPED, b]  # the workspace's scratch row: no allocation in the step
+    for j in range(nv):
+        before[j] = v_new[j]
     while True:
         for _sweep in range(1 if count == 1 else STOP_SWEEPS):
             for j in range(nv):
