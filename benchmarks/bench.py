@@ -25,6 +25,10 @@ is a median over ``--repeat`` repetitions:
   (the same call with one step, per row), also in units of one row's ``pinocchio.aba`` call
   (``distinct_setup_aba_calls``: 1 ms is about 450 of them at 2.2 us). Each ratio's baseline is
   measured just before and just after its run (the mean), so that a load change cancels.
+  Every batch is measured after a warm-up batch of the same size, as a study runs batch after
+  batch: its workspace is the memory of the previous one (`pidrobust.sim.memory`); a process's
+  first large batch also pays the system's zeroing of fresh pages (about 0.8 us per Panda
+  row-step on this project's VMs).
 - ``reproduce_seconds``: wall time of the whole ``pidrobust reproduce`` command (a subprocess, the
   numba cache warm); ``reproduce_cold_seconds``: the same with an empty numba cache (a fresh
   ``NUMBA_CACHE_DIR``), i.e. the first run after ``pip install .``.
@@ -249,8 +253,8 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
     paper_batch = [paper_scenario(paper_plants[i % 10], i, batch_steps) for i in range(n)]
     panda_batch = [panda_scenario(panda_plants[i % 10], panda_ref, i, batch_steps) for i in range(n)]
     ct_batch = [panda_ct_scenario(panda, panda_plants[i % 10], panda_ref, i, batch_steps) for i in range(n)]
-    for batch in (paper_batch, panda_batch, ct_batch):  # compiled code loaded, caches warm
-        simulate_batch(batch[:2])
+    for batch in (paper_batch, panda_batch, ct_batch):  # compiled code loaded, caches and run memory warm
+        simulate_batch(batch)
     rates = {"paper": [], "panda": [], "ct": []}
     ratios = {"panda": [], "paper": [], "distinct": [], "setup": [], "setup_aba": []}
     threads = min(os.cpu_count() or 1, 4)  # BatchDynamics' default

@@ -9,7 +9,15 @@ import numpy as np
 
 from pidrobust._jit import njit
 
-__all__ = ["solve_mass_row"]
+__all__ = ["solve_2x2", "solve_mass_row"]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def solve_2x2(m00, m01, m11, b0, b1):
+    """(a0, a1) with [[m00, m01], [m01, m11]] a = b: the closed-form 2x2 symmetric solve (Cramer's
+    rule), the one both the simulator's 2-joint step and the adaptive solver's right-hand side use."""
+    det = m00 * m11 - m01 * m01
+    return (m11 * b0 - m01 * b1) / det, (m00 * b1 - m01 * b0) / det
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -22,11 +30,7 @@ def solve_mass_row(M, h, tau, a):
     """
     nv = a.shape[0]
     if nv == 2:
-        m00, m01, m11 = M[0, 0], M[1, 0], M[1, 1]
-        b0, b1 = tau[0] - h[0], tau[1] - h[1]
-        det = m00 * m11 - m01 * m01
-        a[0] = (m11 * b0 - m01 * b1) / det
-        a[1] = (m00 * b1 - m01 * b0) / det
+        a[0], a[1] = solve_2x2(M[0, 0], M[1, 0], M[1, 1], tau[0] - h[0], tau[1] - h[1])
         return
     L = np.empty((nv, nv))
     for i in range(nv):

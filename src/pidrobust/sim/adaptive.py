@@ -28,6 +28,7 @@ import numpy as np
 
 from pidrobust._jit import njit
 from pidrobust.exceptions import ParameterError
+from pidrobust.model.solve import solve_2x2
 from pidrobust.model.trajectory import SumOfSines
 from pidrobust.sim import kernel
 from pidrobust.sim.kernel import (
@@ -180,11 +181,9 @@ def _loop(t, y, law, L, fkind, FP, th, thn, amp, omega, phase, offset, dist, ddt
     g1, g2 = _gravity(th, q1, q2)
     r1 = tau[0] - c1 - g1 - fr[0] - dist[idx, 0]
     r2 = tau[1] - c2 - g2 - fr[1] - dist[idx, 1]
-    det = m11 * m22 - m12 * m12
     dy[0] = v1
     dy[1] = v2
-    dy[2] = (m22 * r1 - m12 * r2) / det
-    dy[3] = (m11 * r2 - m12 * r1) / det
+    dy[2], dy[3] = solve_2x2(m11, m12, m22, r1, r2)
     dy[4] = e[0]
     dy[5] = e[1]
     for j in range(2):
