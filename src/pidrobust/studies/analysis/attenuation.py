@@ -377,6 +377,41 @@ def attenuation_study(
         seed: the study's seed (same seed, same signals, same numbers).
         progress: ``progress(done, total, label)`` after each measured signal.
     """
+    lo, hi = _check_arguments(controller, signals, search_starts, search_steps, power_iterations, amplitude_range)
+    plant = _common.resolve_robot(robot)
+    gains = dict(gamma=gamma, kp=kp, kv=kv, m_hat=m_hat)
+    if dt is None:
+        dt = _default_dt(plant, controller, gains, duration)
+    bench = _Bench(plant, controller, gains, duration, dt, friction, "case1" if paper.is_paper_arm(plant) else None)
+    # the search's steps run when a start did not diverge; the worst signal is run once more at the end
+    total = int(signals) + (int(power_iterations) > 0) + int(search_starts) + int(search_steps) + 1
+    measure = _Recorder(bench, total, progress)
+    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(8,)))
+    for i in range(int(signals)):
+        family = FAMILIES[i % len(FAMILIES)]
+        measure(random_signal(rng, plant.nv, duration, family, (lo, hi)), f"random:{family}")
+    linear_gain = math.nan
+    if int(power_iterations) > 0:
+        linear_gain = _power_iteration(measure, power_iterations, seed, math.sqrt(lo * hi))
+    search_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(9,)))
+    _search(measure, MultiSine(plant.nv, amplitude_range=(lo, hi)), search_rng, search_starts, search_steps)
+    settings = {
+        "robot": plant.name,
+        "duration_s": float(duration),
+        "dt_s": float(dt),
+        "seed": int(seed),
+        "signals": int(signals),
+        "search_starts": int(search_starts),
+        "search_steps": int(search_steps),
+        "power_iterations": int(power_iterations),
+        "amplitude_range_N_m": [lo, hi],
+        "friction": None if friction is None else friction.describe(),
+    }
+    return _study(controller, measure, linear_gain, settings)
+
+
+def _check_arguments(controller, signals, search_starts, search_steps, power_iterations, amplitude_range):
+    """Refuse what `attenuation_study` cannot measure, before anything runs; returns the amplitude range (lo, hi) [N m]."""
     if controller not in _common.REFERENCE_ERROR_LAWS:
         raise ParameterError(
             f"the attenuation check needs a reference-error law ({', '.join(_common.REFERENCE_ERROR_LAWS)}), "
@@ -392,64 +427,73 @@ def attenuation_study(
     lo, hi = (float(a) for a in amplitude_range)
     if not (0 < lo <= hi):
         raise ParameterError(f"amplitude_range must be 0 < lo <= hi [N m], got {amplitude_range!r}")
-    plant = _common.resolve_robot(robot)
-    gains = dict(gamma=gamma, kp=kp, kv=kv, m_hat=m_hat)
-    if dt is None:
-        from pidrobust.dynamics.stability import stability_limit
+    return lo, hi
 
-        probe = _common.build_controller(controller, plant, **gains)
-        dt = min(1e-4, 0.5 * stability_limit(plant, probe, _common.reference_for(plant), duration))
-    bench = _Bench(plant, controller, gains, duration, dt, friction, "case1" if paper.is_paper_arm(plant) else None)
-    k = float(np.min(bench.k))
-    kv_min = float(np.min(bench.kv))
-    rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(8,)))
-    measured: list[tuple[AttenuationSample, Disturbance]] = []
-    # the search's steps run when a start did not diverge; the worst signal is run once more at the end
-    total = int(signals) + (int(power_iterations) > 0) + int(search_starts) + int(search_steps) + 1
 
-    def measure(signal: Disturbance, source: str) -> AttenuationSample:
-        sample = bench.measure(signal, source)
-        measured.append((sample, signal))
-        if progress:
-            progress(len(measured), total, source)
+def _default_dt(plant: Robot, controller: str, gains: dict, duration: float) -> float:
+    """1e-4 s, or half the predicted stable limit along the reference when that is smaller [s]."""
+    from pidrobust.dynamics.stability import stability_limit
+
+    probe = _common.build_controller(controller, plant, **gains)
+    return min(1e-4, 0.5 * stability_limit(plant, probe, _common.reference_for(plant), duration))
+
+
+class _Recorder:
+    """Measures signals on a bench (``recorder(signal, source)``), keeps every (sample, signal) in
+    order and reports progress after each."""
+
+    def __init__(self, bench: _Bench, total: int, progress):
+        self.bench, self.total, self.progress = bench, total, progress
+        self.measured: list[tuple[AttenuationSample, Disturbance]] = []
+
+    def __call__(self, signal: Disturbance, source: str) -> AttenuationSample:
+        sample = self.bench.measure(signal, source)
+        self.measured.append((sample, signal))
+        if self.progress:
+            self.progress(len(self.measured), self.total, source)
         return sample
 
-    for i in range(int(signals)):
-        family = FAMILIES[i % len(FAMILIES)]
-        measure(random_signal(rng, plant.nv, duration, family, (lo, hi)), f"random:{family}")
 
-    linear_gain = math.nan
-    if int(power_iterations) > 0:
-        A, B = linearized_loop(plant, bench.trajectory, duration, dt, bench.k)
-        w_unit, linear_gain = worst_input(A, B, power_iterations, seed)
-        rms = math.sqrt(lo * hi)
-        table = w_unit / math.sqrt(np.mean(np.sum(w_unit**2, axis=1))) * rms
-        measure(TabulatedDisturbance(table, dt), "power-iteration")
+def _power_iteration(measure: _Recorder, iterations: int, seed: int, rms: float) -> float:
+    """Measure the linearized loop's worst input, scaled to ``rms`` [N m]; returns the linear model's gain."""
+    bench = measure.bench
+    A, B = linearized_loop(bench.robot, bench.trajectory, bench.duration, bench.dt, bench.k)
+    w_unit, linear_gain = worst_input(A, B, iterations, seed)
+    table = w_unit / math.sqrt(np.mean(np.sum(w_unit**2, axis=1))) * rms
+    measure(TabulatedDisturbance(table, bench.dt), "power-iteration")
+    return linear_gain
 
-    shape = MultiSine(plant.nv, amplitude_range=(lo, hi))
-    search_rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(9,)))
+
+def _search(measure: _Recorder, shape: MultiSine, rng, starts: int, steps: int) -> None:
+    """Random multi-sine starts, then a (1+1) evolution strategy from the best one (no steps if every start diverged)."""
     x_best, g_best = None, -math.inf
-    for _ in range(int(search_starts)):
-        x = shape.random(search_rng)
+    for _ in range(int(starts)):
+        x = shape.random(rng)
         sample = measure(shape.signal(x), "search")
         if sample.status == "ok" and sample.gain > g_best:
             x_best, g_best = x, sample.gain
     sigma = 1.0
-    for _ in range(int(search_steps) if x_best is not None else 0):
-        x = shape.clip(x_best + sigma * shape.scale * search_rng.normal(size=shape.size))
+    for _ in range(int(steps) if x_best is not None else 0):
+        x = shape.clip(x_best + sigma * shape.scale * rng.normal(size=shape.size))
         sample = measure(shape.signal(x), "search")
         if sample.status == "ok" and sample.gain > g_best:
             x_best, g_best, sigma = x, sample.gain, sigma * 1.5
         else:
             sigma *= 0.7
-    ok = [(x, d) for x, d in measured if x.status == "ok"]
+
+
+def _study(controller: str, measure: _Recorder, linear_gain: float, settings: dict) -> AttenuationStudy:
+    """The study of the measured samples: the worst one re-run for its time series, the gains and bounds."""
+    bench = measure.bench
+    ok = [(x, d) for x, d in measure.measured if x.status == "ok"]
     if not ok:
         raise ParameterError("every disturbance signal made the loop diverge; lower amplitude_range or dt")
     worst, worst_signal = max(ok, key=lambda pair: pair[0].gain)
-    samples = [x for x, _ in measured]
     series = bench.signals(worst_signal)
-    if progress:
-        progress(total, total, "worst signal")
+    if measure.progress:
+        measure.progress(measure.total, measure.total, "worst signal")
+    k = float(np.min(bench.k))
+    kv_min = float(np.min(bench.kv))
     return AttenuationStudy(
         controller=controller,
         gamma=1.0 / math.sqrt(k),
@@ -458,22 +502,9 @@ def attenuation_study(
         kv=kv_min,
         bound=1.0 / k,
         e_bound=1.0 / (k * kv_min),
-        samples=tuple(samples),
+        samples=tuple(x for x, _ in measure.measured),
         worst=worst,
         worst_signals=series,
         linear_gain=linear_gain,
-        settings={
-            "robot": plant.name,
-            "duration_s": float(duration),
-            "dt_s": float(dt),
-            "seed": int(seed),
-            "signals": int(signals),
-            "search_starts": int(search_starts),
-            "search_steps": int(search_steps),
-            "power_iterations": int(power_iterations),
-            "amplitude_range_N_m": [lo, hi],
-            "friction": None if friction is None else friction.describe(),
-            "runs": bench.runs,
-            "baseline_s_norm": _common.l2(bench.s0, bench.dt),
-        },
+        settings={**settings, "runs": bench.runs, "baseline_s_norm": _common.l2(bench.s0, bench.dt)},
     )

@@ -29,6 +29,7 @@ from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, work_size
 from pidrobust.batch.runner import RunRecord
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
+from pidrobust.plant.limits import parse_torque_limit
 from pidrobust.studies import paper
 from pidrobust.studies.analysis import _common
 
@@ -342,7 +343,6 @@ def monte_carlo(
         progress: ``progress(done, total)`` after each batch of runs.
     """
     from pidrobust.batch.sweep import run_sweep
-    from pidrobust.dynamics.stability import stability_limit
     from pidrobust.io.scenario_spec import spec_robot
 
     controllers = tuple(controllers)
@@ -355,17 +355,7 @@ def monte_carlo(
     samples = integer(samples, "samples", minimum=1)
     work_size(samples * len(controllers), MAX_RUNS, "the Monte Carlo runs (samples x controllers)", "use fewer samples")
     drawn = draw_samples(plant, samples, distributions, seed)
-    gains_of = {}
-    limit = math.inf
-    trajectory = _common.reference_for(plant)
-    for c in controllers:
-        gains = {"kp": kp, "kv": kv}
-        if c in _common.GAMMA_LAWS:
-            gains["gamma"] = gamma
-        gains = {k: v for k, v in gains.items() if v is not None}
-        ctrl = _common.build_controller(c, plant, **gains)
-        limit = min(limit, stability_limit(plant, ctrl, trajectory, duration))
-        gains_of[c] = tuple(sorted(gains.items()))
+    gains_of, limit = _gains_and_limit(plant, controllers, duration, gamma=gamma, kp=kp, kv=kv)
     step = float(dt) if dt is not None else _common.stable_step(limit, log_interval)
     work_size(  # before any point is built or checked
         samples * len(controllers) * float(duration) / step,
@@ -375,10 +365,7 @@ def monte_carlo(
         "use fewer samples or a shorter duration",
     )
     log_every = max(1, round(log_interval / step))
-    if isinstance(torque_limit, str) and torque_limit == "urdf":
-        applied = "urdf" if np.all(plant.effort_limit > 0) else None
-    else:
-        applied = torque_limit
+    applied = _applied_torque_limit(plant, torque_limit)
     base = {
         "robot": _common.robot_source(robot) if executor is not None else robot,
         "duration": float(duration),
@@ -386,9 +373,62 @@ def monte_carlo(
         "log_every": log_every,
         "torque_limit": applied if applied is None or isinstance(applied, str) else np.asarray(applied).tolist(),
     }
+    runs, points = _points(base, plant, controllers, gains_of, drawn)
+    rows = run_sweep(points, executor=executor, chunk_size=chunk_size, progress=progress).rows
+    n = len(drawn)
+    by_controller: dict = {c: [None] * n for c in controllers}
+    for (k, sample), row in zip(runs, rows, strict=True):
+        by_controller[controllers[k]][sample.index] = RunRecord.from_row(row, sample.index)
+    shown_limit = None
+    if applied is not None:
+        shown_limit = tuple(float(x) for x in parse_torque_limit(applied, plant.nv, plant.effort_limit))
+    settings = {
+        "robot": plant.name,
+        "samples": n,
+        "duration_s": float(duration),
+        "dt_s": step,
+        "log_interval_s": step * log_every,
+        "seed": int(seed),
+        "distributions": _common.jsonable(distributions or Distributions()),
+        "gains": {c: dict(g) for c, g in gains_of.items()},
+    }
+    return MonteCarloStudy(tuple(drawn), controllers, by_controller, pct, shown_limit, settings)
+
+
+def _gains_and_limit(plant: Robot, controllers: tuple[str, ...], duration: float, **given) -> tuple[dict, float]:
+    """Each controller's given gains (``gamma`` for the gamma laws only, None left out) as sorted
+    (name, value) pairs, and the smallest nominal stable period of them all along the reference [s]."""
+    from pidrobust.dynamics.stability import stability_limit
+
+    gains_of = {}
+    limit = math.inf
+    trajectory = _common.reference_for(plant)
+    for c in controllers:
+        gains = {"kp": given["kp"], "kv": given["kv"]}
+        if c in _common.GAMMA_LAWS:
+            gains["gamma"] = given["gamma"]
+        gains = {k: v for k, v in gains.items() if v is not None}
+        ctrl = _common.build_controller(c, plant, **gains)
+        limit = min(limit, stability_limit(plant, ctrl, trajectory, duration))
+        gains_of[c] = tuple(sorted(gains.items()))
+    return gains_of, limit
+
+
+def _applied_torque_limit(plant: Robot, torque_limit):
+    """The runs' torque limit: ``"urdf"`` where every joint has a positive effort limit (else
+    none), other settings as given."""
+    if isinstance(torque_limit, str) and torque_limit == "urdf":
+        return "urdf" if np.all(plant.effort_limit > 0) else None
+    return torque_limit
+
+
+def _points(base: dict, plant: Robot, controllers: tuple[str, ...], gains_of: dict, drawn: list[Sample]):
+    """The sweep's runs ``(controller index, sample)`` and their scenario specs.
+
+    One point per (controller, sample), ordered by controller and friction model so that the runs
+    of a chunk share batches; the caller puts the records back in (controller, sample) order.
+    """
     plants = [sample_spec(plant, sample) for sample in drawn]
-    # one point per (controller, sample), ordered by controller and friction model so that the
-    # runs of a chunk share batches; the records come back in (controller, sample) order
     runs = sorted(
         ((k, sample) for k in range(len(controllers)) for sample in drawn),
         key=lambda run: (run[0], run[1].friction, run[1].index),
@@ -402,29 +442,4 @@ def monte_carlo(
         }
         for k, sample in runs
     ]
-    rows = run_sweep(points, executor=executor, chunk_size=chunk_size, progress=progress).rows
-    n = len(drawn)
-    by_controller: dict = {c: [None] * n for c in controllers}
-    for (k, sample), row in zip(runs, rows, strict=True):
-        by_controller[controllers[k]][sample.index] = RunRecord.from_row(row, sample.index)
-    shown_limit = None
-    if applied is not None:
-        shown_limit = tuple(
-            float(x)
-            for x in (
-                plant.effort_limit
-                if isinstance(applied, str) and applied == "urdf"
-                else np.broadcast_to(np.asarray(applied), (plant.nv,))
-            )
-        )
-    settings = {
-        "robot": plant.name,
-        "samples": n,
-        "duration_s": float(duration),
-        "dt_s": step,
-        "log_interval_s": step * log_every,
-        "seed": int(seed),
-        "distributions": _common.jsonable(distributions or Distributions()),
-        "gains": {c: dict(g) for c, g in gains_of.items()},
-    }
-    return MonteCarloStudy(tuple(drawn), controllers, by_controller, pct, shown_limit, settings)
+    return runs, points
