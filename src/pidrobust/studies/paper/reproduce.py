@@ -265,89 +265,100 @@ def check_claims(study: Study, far_below: float = 0.1, about_same: float = 1.5) 
        the published numbers on the same cases), once over every case run (ours only).
     3. Each computed-torque law's max |e| grows (exceeds its Case-1 value) with friction or payload.
     """
-    res = study.results
-    ours = {key: r.metrics().max_abs_error for key, r in res.items()}
+    ours = {key: r.metrics().max_abs_error for key, r in study.results.items()}
     published = {key: np.array(v[0]) for key, v in paper.PUBLISHED.items()}
-    claims = []
     ct_laws = [c for c in ("paper-eq5", "computed-torque") if c in study.controllers]
+    claims = []
     if "robust-pid" in study.controllers and ct_laws:
-        ratios, paper_ratios = [], []
-        for k in study.cases:
-            for c in ct_laws:
-                ratios.append((k, c, _worst(ours[(k, "robust-pid")]) / _worst(ours[(k, c)])))
-                if (k, "robust-pid") in published and (k, c) in published:
-                    paper_ratios.append(_worst(published[(k, "robust-pid")]) / _worst(published[(k, c)]))
-        worst = max(ratios, key=lambda x: x[2])
-        claims.append(
-            Claim(
-                f"The robust PID's max tracking error is far below (< {far_below:g} x) the computed torque's in every case.",
-                worst[2] < far_below,
-                f"largest ratio robust-PID / computed-torque max|e| = {worst[2]:.3g} ({worst[0]}, {worst[1]}); "
-                f"published numbers: largest ratio {max(paper_ratios):.3g}"
-                if paper_ratios
-                else f"largest ratio {worst[2]:.3g}",
-                (max(paper_ratios) < far_below) if paper_ratios else None,
-                "compare_<case>_q1.png, compare_<case>_q2.png",
-            )
-        )
+        claims.append(_far_below_claim(study.cases, ct_laws, ours, published, far_below))
     if "robust-pid" in study.controllers and len(study.cases) > 1:
-        # Like with like: the verdict on the published numbers and ours over the same cases (the
-        # paper publishes robust-PID numbers for four of the six); then ours over every case run.
-        common = [k for k in study.cases if (k, "robust-pid") in published]
-        text = (
-            f"The robust PID's error stays about the same (max/min over cases < {about_same:g}) with friction, "
-            "disturbance and payload"
-        )
-        if len(common) > 1:
-            ours_common = np.array([ours[(k, "robust-pid")] for k in common])
-            pub = np.array([published[(k, "robust-pid")] for k in common])
-            spread, pub_spread = ours_common.max(axis=0) / ours_common.min(axis=0), pub.max(axis=0) / pub.min(axis=0)
-            claims.append(
-                Claim(
-                    f"{text}: over the {len(common)} cases the paper publishes ({', '.join(common)}).",
-                    bool(np.all(spread < about_same)),
-                    f"max/min of robust-PID max|e| per joint over the same {len(common)} cases: ours "
-                    f"{np.round(spread, 3).tolist()}, published {np.round(pub_spread, 3).tolist()}",
-                    bool(np.all(pub_spread < about_same)),
-                    "fig05-06, fig09-10",
-                )
-            )
-        if len(common) < len(study.cases):
-            values = np.array([ours[(k, "robust-pid")] for k in study.cases])
-            spread = values.max(axis=0) / values.min(axis=0)
-            claims.append(
-                Claim(
-                    f"{text}: over all {len(study.cases)} cases run.",
-                    bool(np.all(spread < about_same)),
-                    f"max/min of robust-PID max|e| over {len(study.cases)} cases per joint = "
-                    f"{np.round(spread, 3).tolist()} (the paper publishes no robust-PID numbers for "
-                    f"{', '.join(k for k in study.cases if k not in common)})",
-                    None,
-                    "fig05-06, fig09-10",
-                )
-            )
+        claims += _about_same_claims(study.cases, ours, published, about_same)
     others = [k for k in study.cases if k != "case1"]
     if "case1" in study.cases and others:
-        for c in ct_laws:
-            grows = {k: _worst(ours[(k, c)]) > _worst(ours[("case1", c)]) for k in others}
-            pub_keys = [k for k in others if (k, c) in published]
-            paper_grows = (
-                [_worst(published[(k, c)]) > _worst(published[("case1", c)]) for k in pub_keys]
-                if ("case1", c) in published
-                else []
-            )
-            claims.append(
-                Claim(
-                    f"The {CONTROLLER_LABELS[c].lower()}'s max error grows with friction and payload (above its Case 1 value).",
-                    all(grows.values()),
-                    "; ".join(
-                        f"{k}: {_worst(ours[(k, c)]):.4g} vs case1 {_worst(ours[('case1', c)]):.4g}" for k in others
-                    ),
-                    all(paper_grows) if paper_grows else None,
-                    "fig03-04, fig07-08" if c == "paper-eq5" else "compare_<case>_q*.png",
-                )
-            )
+        claims += [_grows_claim(c, others, ours, published) for c in ct_laws]
     return claims
+
+
+def _far_below_claim(cases, ct_laws, ours: dict, published: dict, far_below: float) -> Claim:
+    """Claim 1: the robust PID's max |e| over each computed-torque law's, largest over the cases."""
+    ratios, paper_ratios = [], []
+    for k in cases:
+        for c in ct_laws:
+            ratios.append((k, c, _worst(ours[(k, "robust-pid")]) / _worst(ours[(k, c)])))
+            if (k, "robust-pid") in published and (k, c) in published:
+                paper_ratios.append(_worst(published[(k, "robust-pid")]) / _worst(published[(k, c)]))
+    worst = max(ratios, key=lambda x: x[2])
+    return Claim(
+        f"The robust PID's max tracking error is far below (< {far_below:g} x) the computed torque's in every case.",
+        worst[2] < far_below,
+        f"largest ratio robust-PID / computed-torque max|e| = {worst[2]:.3g} ({worst[0]}, {worst[1]}); "
+        f"published numbers: largest ratio {max(paper_ratios):.3g}"
+        if paper_ratios
+        else f"largest ratio {worst[2]:.3g}",
+        (max(paper_ratios) < far_below) if paper_ratios else None,
+        "compare_<case>_q1.png, compare_<case>_q2.png",
+    )
+
+
+def _about_same_claims(cases, ours: dict, published: dict, about_same: float) -> list[Claim]:
+    """Claim 2: the robust PID's max/min over the cases, per joint.
+
+    Like with like: the verdict on the published numbers and ours over the same cases (the paper
+    publishes robust-PID numbers for four of the six); then ours over every case run.
+    """
+    claims = []
+    common = [k for k in cases if (k, "robust-pid") in published]
+    text = (
+        f"The robust PID's error stays about the same (max/min over cases < {about_same:g}) with friction, "
+        "disturbance and payload"
+    )
+    if len(common) > 1:
+        ours_common = np.array([ours[(k, "robust-pid")] for k in common])
+        pub = np.array([published[(k, "robust-pid")] for k in common])
+        spread, pub_spread = ours_common.max(axis=0) / ours_common.min(axis=0), pub.max(axis=0) / pub.min(axis=0)
+        claims.append(
+            Claim(
+                f"{text}: over the {len(common)} cases the paper publishes ({', '.join(common)}).",
+                bool(np.all(spread < about_same)),
+                f"max/min of robust-PID max|e| per joint over the same {len(common)} cases: ours "
+                f"{np.round(spread, 3).tolist()}, published {np.round(pub_spread, 3).tolist()}",
+                bool(np.all(pub_spread < about_same)),
+                "fig05-06, fig09-10",
+            )
+        )
+    if len(common) < len(cases):
+        values = np.array([ours[(k, "robust-pid")] for k in cases])
+        spread = values.max(axis=0) / values.min(axis=0)
+        claims.append(
+            Claim(
+                f"{text}: over all {len(cases)} cases run.",
+                bool(np.all(spread < about_same)),
+                f"max/min of robust-PID max|e| over {len(cases)} cases per joint = "
+                f"{np.round(spread, 3).tolist()} (the paper publishes no robust-PID numbers for "
+                f"{', '.join(k for k in cases if k not in common)})",
+                None,
+                "fig05-06, fig09-10",
+            )
+        )
+    return claims
+
+
+def _grows_claim(c: str, others, ours: dict, published: dict) -> Claim:
+    """Claim 3 for the computed-torque law ``c``: its max |e| in each other case above its Case-1 value."""
+    grows = {k: _worst(ours[(k, c)]) > _worst(ours[("case1", c)]) for k in others}
+    pub_keys = [k for k in others if (k, c) in published]
+    paper_grows = (
+        [_worst(published[(k, c)]) > _worst(published[("case1", c)]) for k in pub_keys]
+        if ("case1", c) in published
+        else []
+    )
+    return Claim(
+        f"The {CONTROLLER_LABELS[c].lower()}'s max error grows with friction and payload (above its Case 1 value).",
+        all(grows.values()),
+        "; ".join(f"{k}: {_worst(ours[(k, c)]):.4g} vs case1 {_worst(ours[('case1', c)]):.4g}" for k in others),
+        all(paper_grows) if paper_grows else None,
+        "fig03-04, fig07-08" if c == "paper-eq5" else "compare_<case>_q*.png",
+    )
 
 
 # ----------------------------------------------------------------------------- figures
