@@ -176,7 +176,7 @@ def test_bad_lock_is_refused(lock, pattern):
 
 
 # ------------------------------------------------------------------- values of the wrong type
-@pytest.mark.parametrize("key", ["dt", "control_dt", "seed", "noise", "log_every"])
+@pytest.mark.parametrize("key", ["dt", "control_period", "seed", "noise", "log_every"])
 def test_non_numeric_value_is_refused_naming_its_key(key):
     """A number key given as non-numeric text raises ParameterError naming the key."""
     with pytest.raises(ParameterError, match=repr(key)):
@@ -219,3 +219,59 @@ def test_a_robot_object_changed_in_place_is_built_as_changed():
     assert not build_scenario(spec).plant.armature.any()
     robot.model.armature[:] = 0.25
     np.testing.assert_array_equal(build_scenario(spec).plant.armature, np.full(robot.nv, 0.25))
+
+
+def test_scenarios_built_on_several_threads_hold_robots_of_their_own():
+    """The same spec built on four threads at once: four distinct plants and nominal models, all of equal content."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    spec = {"robot": "ur5", "controller": "computed-torque", "duration": 0.1, "dt": 1e-3, "payload_kg": 0.5}
+    with ThreadPoolExecutor(4) as pool:
+        scenarios = list(pool.map(lambda _: build_scenario(spec), range(4)))
+    robots = [s.plant for s in scenarios] + [s.controller.nominal for s in scenarios]
+    assert len({id(r) for r in robots}) == len({id(r.data) for r in robots}) == 8
+    assert (
+        len({s.plant.fingerprint() for s in scenarios})
+        == len({s.controller.nominal.fingerprint() for s in scenarios})
+        == 1
+    )
+    assert scenarios[0].plant.fingerprint() != scenarios[0].controller.nominal.fingerprint()  # the payload: plant only
+
+
+# ------------------------------------------------------------------------- deprecated spellings
+def test_control_dt_is_the_deprecated_spelling_of_control_period():
+    """``control_dt`` still sets the control period, with a DeprecationWarning naming ``control_period`` that points
+    at the caller's line; ``control_period`` builds the same scenario without a warning."""
+    import warnings
+
+    with pytest.warns(DeprecationWarning, match="'control_dt' is deprecated.*use 'control_period'") as caught:
+        old = build_scenario({"robot": "paper", "duration": 0.05, "control_dt": 2e-4})
+    assert [w.filename for w in caught] == [__file__]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        new = build_scenario({"robot": "paper", "duration": 0.05, "control_period": 2e-4})
+    assert old.control_period == new.control_period == pytest.approx(2e-4)
+    assert _settings(old) == _settings(new)
+
+
+def test_control_dt_and_control_period_together_are_refused_naming_both():
+    """A spec giving both spellings of the control period raises ParameterError naming both."""
+    with pytest.raises(ParameterError, match="'control_dt' and 'control_period'"):
+        build_scenario({"robot": "paper", "duration": 0.05, "control_dt": 2e-4, "control_period": 2e-4})
+
+
+def test_spec_robot_names_locks_and_armature_and_takes_the_old_tuple_with_a_warning():
+    """spec_robot(lock=, armature=) loads as the spec's keys do; the tuple (lock_fingers, locks, armature) the loader
+    cache took still works for this release, with a DeprecationWarning, and gives the same robot."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        named = spec_robot("ur5", lock={"wrist_3_joint": 0.2}, armature=0.01)
+    built = build_scenario({**UR5, "lock": "wrist_3_joint=0.2", "armature": 0.01, "controller": "pid"}).plant
+    assert named.nv == 5 and named.fingerprint() == built.fingerprint()
+    with pytest.warns(DeprecationWarning, match="lock_fingers as a tuple.*lock_fingers=, lock= and armature="):
+        old = spec_robot("ur5", (False, (("wrist_3_joint", 0.2),), 0.01))
+    assert old.fingerprint() == named.fingerprint() and old is not named
+    with pytest.warns(DeprecationWarning), pytest.raises(ParameterError, match="either in the lock_fingers tuple"):
+        spec_robot("ur5", (False, ()), lock={"wrist_3_joint": 0.2})

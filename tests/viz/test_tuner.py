@@ -39,7 +39,7 @@ def test_set_equals_simulate_of_the_same_scenario():
 def test_every_setting_reaches_the_scenario(paper_tuner):
     """Period, friction, its level, payload and disturbance land in the run, per joint where given."""
     result = paper_tuner.set(
-        control_dt=2e-4, friction="dahl", friction_level=[4.0, 0.5], payload_kg=0.3, disturbance=[-5.0, 8.0]
+        control_period=2e-4, friction="dahl", friction_level=[4.0, 0.5], payload_kg=0.3, disturbance=[-5.0, 8.0]
     )
     s = paper_tuner.scenario
     assert s.control_period == pytest.approx(2e-4)
@@ -48,7 +48,7 @@ def test_every_setting_reaches_the_scenario(paper_tuner):
     mass = lambda robot: sum(inertia.mass for inertia in robot.model.inertias)  # noqa: E731
     assert mass(s.plant) == pytest.approx(mass(build_scenario({"robot": "paper"}).plant) + 0.3)
     assert _same_metrics(result, simulate(build_scenario(paper_tuner.spec())))
-    paper_tuner.set(control_dt=1e-4, friction="none", payload_kg=0.0, disturbance=[-10.0, 20.0])
+    paper_tuner.set(control_period=1e-4, friction="none", payload_kg=0.0, disturbance=[-10.0, 20.0])
 
 
 def test_a_list_sets_one_joint_and_a_number_all(paper_tuner):
@@ -61,15 +61,15 @@ def test_a_list_sets_one_joint_and_a_number_all(paper_tuner):
 
 def test_unstable_setting_shows_the_reason_and_keeps_the_last_good_run(paper_tuner):
     """A period above the stable one raises, is shown (stable period against the chosen one) and keeps the run."""
-    good = paper_tuner.set(gamma=0.0275, control_dt=1e-4)
+    good = paper_tuner.set(gamma=0.0275, control_period=1e-4)
     with pytest.raises(UnstableSettingsError):
-        paper_tuner.set(control_dt=1e-3)
+        paper_tuner.set(control_period=1e-3)
     assert paper_tuner.result is good
     status = paper_tuner.widget.children[1].children[1].children[0].value
     assert "unstable" in status and "largest stable period 0.6" in status and "control period 1 ms" in status
     assert paper_tuner.stable_period == pytest.approx(6.7e-4, rel=0.02)
-    assert paper_tuner.values["control_dt"] == pytest.approx(1e-3)  # the setting stays on the sliders
-    again = paper_tuner.set(control_dt=1e-4)
+    assert paper_tuner.values["control_period"] == pytest.approx(1e-3)  # the setting stays on the sliders
+    again = paper_tuner.set(control_period=1e-4)
     assert paper_tuner.error is None and again is not good
 
 
@@ -78,7 +78,7 @@ def test_diverged_run_keeps_the_last_good_run():
     tuner = Tuner("paper", duration=1.0, stability_check=False, view=False)
     good = tuner.result
     with pytest.raises(SimulationDiverged):
-        tuner.set(control_dt=2e-3)
+        tuner.set(control_period=2e-3)
     assert tuner.result is good and "diverged" in tuner.status
 
 
@@ -88,7 +88,7 @@ def test_invalid_values_are_refused_and_change_nothing(paper_tuner):
     for values, error in (
         ({"gamma": -1.0}, ParameterError),
         ({"gamma": [0.1, 0.2, 0.3]}, DimensionError),
-        ({"control_dt": 1.5e-4}, ParameterError),
+        ({"control_period": 1.5e-4}, ParameterError),
         ({"friction": "lugre"}, ParameterError),
         ({"payload_kg": -1}, ParameterError),
         ({"Kp": 1.0}, ParameterError),
@@ -159,3 +159,26 @@ def test_pid_law_has_its_gains_and_no_design():
     tuner = Tuner("paper", "pid", duration=1.0, view=False)
     assert set(tuner.sliders) >= {"Kp", "Ki", "Kd"} and tuner.design is None
     assert "<td>-</td>" in tuner.metrics_html()
+
+
+def test_control_dt_is_the_deprecated_spelling_of_control_period(paper_tuner):
+    """Tuner.set(control_dt=...) still sets the period, with a DeprecationWarning naming control_period; both at once
+    are refused naming both; control_period warns nothing."""
+    import warnings
+
+    with pytest.warns(DeprecationWarning, match="'control_dt' is deprecated.*use 'control_period'"):
+        paper_tuner.set(control_dt=2e-4)
+    assert paper_tuner.scenario.control_period == pytest.approx(2e-4)
+    with pytest.raises(ParameterError, match="'control_dt' and 'control_period'"):
+        paper_tuner.set(control_dt=2e-4, control_period=1e-4)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        paper_tuner.set(control_period=1e-4)
+    assert paper_tuner.scenario.control_period is None  # = dt: the spec leaves it out
+
+
+def test_a_tuner_of_an_arm_with_locked_joints_tunes_the_locked_arm():
+    """Tuner(robot, lock=...) holds the arm as the spec locks it: its joints are the scenario's."""
+    tuner = Tuner("ur5", view=False, duration=0.2, dt=5e-4, lock="wrist_3_joint=0.1", controller="pid")
+    assert tuner.robot.nv == tuner.scenario.plant.nv == 5
+    assert tuner.joint_names == tuple(tuner.scenario.plant.joint_names)

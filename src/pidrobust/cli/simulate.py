@@ -79,7 +79,7 @@ def spec_from_args(args: argparse.Namespace) -> dict:
         "payload": args.payload,
         "duration": args.duration,
         "dt": args.dt,
-        "control_dt": args.control_period,
+        "control_period": args.control_period,
         "log_every": args.log_every,
         "seed": args.seed,
         "noise": args.noise or 0.0,

@@ -22,7 +22,6 @@ import dataclasses
 import json
 import os
 import textwrap
-import threading
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +48,7 @@ def export_from_spec(
     """The gains of the controller a scenario spec describes (``build_scenario``'s keys), for
     ros2_controllers' ``pid_controller`` of the ROS 2 release ``distro``.
 
-    The control period is the spec's ``control_dt`` (else its ``dt``) [s]; ``torque_limit``
+    The control period is the spec's ``control_period`` (else its ``dt``) [s]; ``torque_limit``
     becomes the output clamp. The stable period is the design's (designed gains) or the
     simulator's rule along the spec's reference. Finger / gripper joints are locked at their home
     value and left out (they belong to a gripper controller) unless ``include_fingers``.
@@ -126,8 +125,7 @@ def _fingers(spec: dict, include: bool) -> tuple[dict, tuple[str, ...]]:
     s = scenario_spec.check_spec(spec)
     if include:
         return {**spec, "lock_fingers": False}, ()
-    locks = (False, s["lock"], s["armature"])
-    robot = scenario_spec._robot(scenario_spec._source(s["robot"]), locks, threading.get_ident())
+    robot = scenario_spec.spec_robot(s["robot"], lock=spec.get("lock"), armature=spec.get("armature"))
     fingers = tuple(name for name in gripper_joints(robot) if name not in dict(s["lock"]))
     if not fingers:
         return spec, ()

@@ -25,7 +25,10 @@ Keys (all optional; defaults in ``DEFAULTS``):
                  paper's unless gamma and m_hat are both given)
     mass_scale   a factor > 0 on every body's mass and rotational inertia (plant only, applied
                  before the payloads), or null
-    duration, dt, control_dt, log_every [s, s, s, steps]; duration defaults to 20 s
+    duration, dt, control_period, log_every [s, s, s, steps]; duration defaults to 20 s; the
+                 control period (`Scenario.control_period`, a multiple of dt) defaults to dt
+                 (``control_dt`` is its deprecated spelling, accepted for this release with a
+                 DeprecationWarning; both at once are refused)
     seed         seed of random disturbances and of the measurement noise
     noise, resolution   measurement noise std [rad] and encoder resolution [rad]
     torque_limit "urdf", a number or a list per joint, or null
@@ -40,14 +43,19 @@ Keys (all optional; defaults in ``DEFAULTS``):
                  release runs it); without Kp, Ki, Kd it takes the robust PID's gains (designed
                  as above) and clamps at torque_limit, as ``pidrobust export`` writes them
 
-Robots are loaded once per process and thread and kept as templates (a Robot object given as
-the source is keyed by its content); every Scenario gets copies of its own (plant, nominal model),
-and a batch still groups the dynamics calls of equal plants (the simulator groups rows by content).
+Robots are loaded once per process and kept as templates, keyed by what `load_robot` is given
+(the source, ``lock_fingers``, ``lock``, ``armature``; a Robot object given as the source is keyed
+by its content). No Scenario ever holds a template (they are only read: copied, perturbed, their
+names and limits looked up, never their ``Data`` used), so threads share them safely; every
+Scenario gets copies of its own (plant, nominal model), and a batch still groups the dynamics
+calls of equal plants (the simulator groups rows by content).
 """
 
 from __future__ import annotations
 
-import threading
+import sys
+import warnings
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
@@ -72,7 +80,7 @@ DEFAULTS = {
     "mass_scale": None,
     "duration": None,
     "dt": 1e-4,
-    "control_dt": None,
+    "control_period": None,
     "log_every": None,
     "seed": 0,
     "noise": 0.0,
@@ -87,25 +95,84 @@ DEFAULTS = {
 }
 
 
-# The caches take the calling thread's id: each thread of a thread pool gets its own robots.
+#: Spec keys renamed: the old spelling -> the new one. The old one is accepted for one release
+#: with a DeprecationWarning naming the new one; a spec giving both is refused.
+RENAMED_KEYS = {"control_dt": "control_period"}
+
+
+def renamed_keys(spec: dict, renamed: dict = RENAMED_KEYS, what: str = "scenario key") -> dict:
+    """``spec`` with each deprecated key of ``renamed`` (old -> new) spelled the new way.
+
+    Warns (DeprecationWarning, at the first caller outside pidrobust) for each old spelling used.
+
+    Raises:
+        ParameterError: a spec giving both spellings of one key (the message names both).
+    """
+    old = [key for key in renamed if key in spec]
+    if not old:
+        return spec
+    out = dict(spec)
+    for key in old:
+        new = renamed[key]
+        if new in spec:
+            raise ParameterError(
+                f"{what}s {key!r} and {new!r} are the same setting ({key!r} is its deprecated spelling): give {new!r} only"
+            )
+        warnings.warn(
+            f"{what} {key!r} is deprecated and will be removed; use {new!r}",
+            DeprecationWarning,
+            stacklevel=_outside_stacklevel(),
+        )
+        out = {(new if k == key else k): v for k, v in out.items()}
+    return out
+
+
+def _outside_stacklevel() -> int:
+    """The ``stacklevel`` of `warnings.warn` (called by the caller of this function) that points at
+    the first frame outside the pidrobust package: the user's line, which default filters show."""
+    frame, level = sys._getframe(2), 2
+    while frame is not None and frame.f_globals.get("__name__", "").partition(".")[0] == "pidrobust":
+        frame, level = frame.f_back, level + 1
+    return level
+
+
+@dataclass(frozen=True)
+class _Load:
+    """What `load_robot` is given for a spec, as a hashable cache key: the source (a string, or a
+    `_RobotSource`), ``lock_fingers``, ``lock`` (``((joint, value), ...)``) and ``armature`` (as
+    `_armature_key` makes it)."""
+
+    source: object
+    lock_fingers: bool = False
+    lock: tuple = ()
+    armature: object = None
+
+
+def _load(s: dict) -> _Load:
+    """The `_Load` of a checked spec (`check_spec`)."""
+    return _Load(_source(s["robot"]), s["lock_fingers"], s["lock"], s["armature"])
+
+
 @lru_cache(maxsize=16)
-def _robot(source, lock_fingers, thread: int):
-    """The robot of a source string (loaded) or of a Robot object (copied). ``lock_fingers`` is a
-    bool, or a tuple ``(lock_fingers, ((joint, value), ...)[, armature])`` with joints to lock and
-    the armature (`_armature_key`) as well."""
+def _robot(load: _Load):
+    """The template robot of ``load`` (a source string loaded, a Robot object copied); callers copy
+    or perturb it, never hand it out."""
     from pidrobust.model.loader import load_robot
 
-    fingers, locks, armature = (
-        (tuple(lock_fingers) + (None,))[:3] if isinstance(lock_fingers, tuple) else (lock_fingers, (), None)
-    )
-    if isinstance(armature, tuple):  # ("named", ((joint, value), ...)) or ("per-joint", (v1, v2, ...))
-        armature = dict(armature[1]) if armature[0] == "named" else np.array(armature[1])
-    if isinstance(source, _RobotSource):
-        source = source.robot
-        if fingers or locks:
+    armature = _armature_value(load.armature)
+    if isinstance(load.source, _RobotSource):
+        if load.lock_fingers or load.lock:
             raise ParameterError("lock / lock_fingers apply to a robot loaded from a source string, not a Robot object")
-        return source.copy() if armature is None else source.with_armature(armature)
-    return load_robot(source, lock=dict(locks) or None, lock_fingers=fingers, armature=armature)
+        robot = load.source.robot
+        return robot.copy() if armature is None else robot.with_armature(armature)
+    return load_robot(load.source, lock=dict(load.lock) or None, lock_fingers=load.lock_fingers, armature=armature)
+
+
+def _armature_value(key):
+    """The armature as `Robot.with_armature` takes it, from its `_armature_key` form."""
+    if isinstance(key, tuple):  # ("named", ((joint, value), ...)) or ("per-joint", (v1, v2, ...))
+        return dict(key[1]) if key[0] == "named" else np.array(key[1])
+    return key
 
 
 def _armature_key(value):
@@ -121,17 +188,12 @@ def _armature_key(value):
     return value
 
 
-@lru_cache(maxsize=16)
-def _nominal(source, lock_fingers, thread: int):
-    """The controllers' model: a copy with its own Data, never the plant object."""
-    return _robot(source, lock_fingers, thread).copy()
-
-
 @lru_cache(maxsize=256)
-def _plant(source, lock_fingers, payload, payload_kg, mass_scale, thread: int):
+def _plant(load: _Load, payload, payload_kg, mass_scale):
+    """The template plant: the robot perturbed by the mass scale, then the payloads."""
     from pidrobust.io.spec_text import apply_payload
 
-    plant = _robot(source, lock_fingers, thread)
+    plant = _robot(load)
     if mass_scale is not None:
         plant = plant.with_mass_scale(_number(mass_scale, "mass_scale"))
     plant = apply_payload(plant, payload)
@@ -140,9 +202,26 @@ def _plant(source, lock_fingers, payload, payload_kg, mass_scale, thread: int):
     return plant
 
 
-def spec_robot(robot, lock_fingers: bool = False):
-    """The Robot a spec's ``robot`` key names, loaded as `build_scenario` loads it (a copy)."""
-    return _robot(_source(robot), bool(lock_fingers), threading.get_ident()).copy()
+def spec_robot(robot, lock_fingers: bool = False, *, lock=None, armature=None):
+    """The Robot a spec's ``robot``, ``lock_fingers``, ``lock`` and ``armature`` keys name, loaded as
+    `build_scenario` loads it (a copy of its own).
+
+    ``lock_fingers`` as a tuple ``(lock_fingers, ((joint, value), ...)[, armature])`` is the
+    deprecated form of the three keys, accepted for this release with a DeprecationWarning.
+    """
+    if isinstance(lock_fingers, tuple):
+        warnings.warn(
+            "spec_robot's lock_fingers as a tuple (lock_fingers, locks, armature) is deprecated and will be "
+            "removed; pass lock_fingers=, lock= and armature=",
+            DeprecationWarning,
+            stacklevel=_outside_stacklevel(),
+        )
+        if lock is not None or armature is not None:
+            raise ParameterError("give lock and armature either in the lock_fingers tuple (deprecated) or by name")
+        lock_fingers, locks, armature = (lock_fingers + (None,))[:3]
+        lock, armature = (dict(locks) if locks else None), _armature_value(armature)
+    load = _Load(_source(robot), _flag(lock_fingers, "lock_fingers"), _locks(lock), _armature_key(armature))
+    return _robot(load).copy()
 
 
 def _source(robot):
@@ -219,13 +298,26 @@ def check_spec(spec: dict) -> dict:
     Raises:
         ParameterError: the first problem, naming the key.
     """
+    if not isinstance(spec, dict):
+        raise ParameterError(f"a scenario spec must be a table of keys (a dict), got {spec!r}")
+    spec = renamed_keys(spec)
+    known_keys(spec, set(DEFAULTS) | set(ALL_GAINS), "scenario key")
+    s = {**DEFAULTS, **spec}
+    _check_names(s)
+    _check_numbers(s)
+    _check_gains(spec, s["controller"])
+    if s["auto_gains"] and s["controller"] not in ("robust-pid", "ros2-pid"):
+        raise ParameterError(f"auto_gains designs robust-pid gains; controller {s['controller']!r} takes its own")
+    if s["duration"] is not None:
+        run_steps(s["duration"], s["dt"])
+    return s
+
+
+def _check_names(s: dict) -> None:
+    """Check (in place) the flags and the text keys: robot, controller, ROS release, friction, ..."""
     from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, CONTROLLERS, ROS_DISTROS
     from pidrobust.model.robot import Robot
 
-    if not isinstance(spec, dict):
-        raise ParameterError(f"a scenario spec must be a table of keys (a dict), got {spec!r}")
-    known_keys(spec, set(DEFAULTS) | set(ALL_GAINS), "scenario key")
-    s = {**DEFAULTS, **spec}
     if not isinstance(s["robot"], Robot):
         s["robot"] = _text(s["robot"], "robot", optional=False)
     for key in ("delay", "stability_check", "auto_gains", "lock_fingers", "bumpless"):
@@ -246,20 +338,31 @@ def check_spec(spec: dict) -> dict:
     if disturbance is not None:
         texts = disturbance if isinstance(disturbance, list | tuple) else [disturbance]
         s["disturbance"] = [_text(d, "disturbance", optional=False) for d in texts]
-    for key in ("payload_kg",):
-        s[key] = None if s[key] is None else _number(s[key], key)
-    s["mass_scale"] = None if s["mass_scale"] is None else _number(s["mass_scale"], "mass_scale")  # > 0: the Robot says
+
+
+def _check_numbers(s: dict) -> None:
+    """Check (in place) the numbers: periods, counts, seed, noise, limits, locks, armature, tolerance."""
+
+    def optional(key: str, check, **bounds):
+        s[key] = None if s[key] is None else check(s[key], key, **bounds)
+
+    optional("payload_kg", _number)
+    optional("mass_scale", _number)  # > 0: the Robot says
     s["dt"] = _number(s["dt"], "dt", positive=True)
-    s["duration"] = None if s["duration"] is None else _number(s["duration"], "duration", positive=True)
-    s["control_dt"] = None if s["control_dt"] is None else _number(s["control_dt"], "control_dt", positive=True)
-    s["log_every"] = None if s["log_every"] is None else _integer(s["log_every"], "log_every", minimum=1)
+    optional("duration", _number, positive=True)
+    optional("control_period", _number, positive=True)
+    optional("log_every", _integer, minimum=1)
     s["seed"] = seed(s["seed"], "scenario key 'seed'")
     s["noise"] = _number(s["noise"], "noise", nonnegative=True)
     s["resolution"] = _number(s["resolution"], "resolution", nonnegative=True)
     s["torque_limit"] = _torque_limit_value(s["torque_limit"])
     s["lock"] = _locks(s["lock"])
     s["armature"] = _armature_key(s["armature"])
-    s["tolerance"] = None if s["tolerance"] is None else _number(s["tolerance"], "tolerance", positive=True)
+    optional("tolerance", _number, positive=True)
+
+
+def _check_gains(spec: dict, controller: str) -> None:
+    """The given gains: numbers or flat lists, and only those of the controller's schema."""
     for key in ALL_GAINS:
         if spec.get(key) is not None:
             if isinstance(spec[key], bool | str):
@@ -268,21 +371,14 @@ def check_spec(spec: dict) -> dict:
                 raise ParameterError(
                     f"scenario key {key!r} must be a number or a flat list, one per joint, got {spec[key]!r}"
                 )
-    wrong = {k for k in ALL_GAINS if spec.get(k) is not None} - set(GAINS[s["controller"]])
+    wrong = {k for k in ALL_GAINS if spec.get(k) is not None} - set(GAINS[controller])
     if wrong:
-        raise ParameterError(
-            f"controller {s['controller']!r} takes gains {list(GAINS[s['controller']])}, got {sorted(wrong)}"
-        )
+        raise ParameterError(f"controller {controller!r} takes gains {list(GAINS[controller])}, got {sorted(wrong)}")
     pid_gains = {k for k in ("Kp", "Ki", "Kd") if spec.get(k) is not None}
-    if s["controller"] == "ros2-pid" and pid_gains and len(pid_gains) < 3:
+    if controller == "ros2-pid" and pid_gains and len(pid_gains) < 3:
         raise ParameterError(
             f"controller 'ros2-pid' takes Kp, Ki and Kd together (or none: the robust PID's), got {sorted(pid_gains)}"
         )
-    if s["auto_gains"] and s["controller"] not in ("robust-pid", "ros2-pid"):
-        raise ParameterError(f"auto_gains designs robust-pid gains; controller {s['controller']!r} takes its own")
-    if s["duration"] is not None:
-        run_steps(s["duration"], s["dt"])
-    return s
 
 
 def _gain(value):
@@ -330,95 +426,134 @@ def build_scenario(spec: dict, *, with_design: bool = False):
     Raises:
         ParameterError: an unknown key (the message lists the valid ones) or an invalid value.
     """
-    from pidrobust.control.laws import make_controller
     from pidrobust.io.spec_text import parse_disturbance
-    from pidrobust.plant.measurement import Measurement
     from pidrobust.sim.simulate import Scenario
 
     s = check_spec(spec)
-    source = _source(s["robot"])
-    locks, thread = (s["lock_fingers"], s["lock"], s["armature"]), threading.get_ident()
+    load = _load(s)
     # every Scenario gets robots of its own (copies of the cached, never handed-out templates)
-    robot = _robot(source, locks, thread).copy()
-    plant = _plant(source, locks, s["payload"], s["payload_kg"], s["mass_scale"], thread).copy()
-    name = s["controller"]
-    given = {k: _gain(spec[k]) for k in ALL_GAINS if spec.get(k) is not None}
-    exported = name == "ros2-pid"
-    if exported and not given:
-        name = "robust-pid"  # pid_controller with the robust PID's gains, as `pidrobust export` writes them
+    robot = _robot(load).copy()
+    plant = _plant(load, s["payload"], s["payload_kg"], s["mass_scale"]).copy()
     trajectory, duration = _reference(s, robot)
     dt = s["dt"]
-    period = dt if s["control_dt"] is None else s["control_dt"]
-    seed_ = s["seed"]
-    design = None
-    preset = (robot.entry.gains if robot.entry is not None else {}).get(name)
-    if preset is not None and not s["auto_gains"]:
-        given = {**preset, **given}  # the arm's published gains (the paper arm's Eq. 8), overridden by the spec's
-    friction = _friction(s["friction"], source, locks, thread)
-    disturbance = parse_disturbance(s["disturbance"], robot.nv, seed_)
+    friction = _friction(s["friction"], load)
+    disturbance = parse_disturbance(s["disturbance"], robot.nv, s["seed"])
     limit = s["torque_limit"]
     if isinstance(limit, list | tuple):
         limit = np.array(limit, dtype=float)
-    if name == "robust-pid" and (s["auto_gains"] or (preset is None and not {"gamma", "m_hat"} <= set(given))):
-        from pidrobust.control.design import DEFAULT_TOLERANCE, design_robust_pid
-
-        design_limit = _design_limit(robot, limit)
-        design = design_robust_pid(
-            robot,
-            period,
-            kp=given.get("kp", DEFAULT_KP),
-            kv=given.get("kv", DEFAULT_KV),
-            gamma=given.get("gamma"),
-            m_hat=given.get("m_hat"),
-            delay=s["delay"],
-            trajectory=trajectory,
-            duration=duration,
-            friction_level=np.broadcast_to(friction.level(), (robot.nv,)),
-            disturbance_level=np.broadcast_to(np.asarray(disturbance.bound(), dtype=float), (robot.nv,)),
-            torque_limit=design_limit,
-            tolerance=DEFAULT_TOLERANCE if s["tolerance"] is None else s["tolerance"],
-            friction=friction,
-            disturbance=disturbance,
-            bumpless=s["bumpless"],
-            simulated=plant,
-        )
-        given = design.gains()
-    controller = make_controller(name, nominal=_nominal(source, locks, thread).copy(), **given)
-    if exported:
-        controller = _as_exported(controller, plant, limit, s["ros_distro"], s["antiwindup_strategy"])
+    context = _Context(s, load, robot, plant, trajectory, duration, friction, disturbance, limit)
+    controller, design = _controller(spec, context)
     integral0 = None
     if s["bumpless"]:
         from pidrobust.control.laws import bumpless_integral
 
         integral0 = bumpless_integral(controller, robot, trajectory.sample(np.zeros(1))[0][0])
-    measurement = None
-    if s["noise"] or s["resolution"]:
-        measurement = Measurement(q_noise=s["noise"], q_resolution=s["resolution"], seed=seed_)
-    steps = run_steps(duration, dt)  # a trajectory's length is known only now
-    if s["log_every"] is not None and 1 < steps <= s["log_every"]:
-        raise ParameterError(
-            f"log_every {s['log_every']} >= the run's {steps} steps would log the initial state only; "
-            f"use log_every < {steps}"
-        )
-    log_every = s["log_every"] if s["log_every"] is not None else max(1, round(0.01 / dt))
     scenario = Scenario(
         plant,
         controller,
         trajectory,
         duration=duration,
         dt=dt,
-        control_period=None if s["control_dt"] is None else period,
+        control_period=s["control_period"],
         friction=friction,
         disturbance=disturbance,
         integral0=integral0,
         delay=s["delay"],
-        measurement=measurement,
+        measurement=_measurement(s),
         torque_limit=limit,
-        log_every=log_every,
+        log_every=_log_every(s, duration),
         stability_check=s["stability_check"],
         label=str(spec),
     )
     return (scenario, design) if with_design else scenario
+
+
+@dataclass(frozen=True)
+class _Context:
+    """What `build_scenario` has resolved before it makes the controller: the checked spec, the
+    robot's load key, the arm's model and the plant (copies of their own), the reference and its
+    duration [s], friction, disturbance and the torque limit."""
+
+    s: dict
+    load: _Load
+    robot: object
+    plant: object
+    trajectory: object
+    duration: float
+    friction: object
+    disturbance: object
+    limit: object
+
+
+def _controller(spec: dict, c: _Context):
+    """(controller, design): the law with the spec's gains over the arm's preset ones, or designed
+    robust-PID gains (design None when none were designed); ros2-pid as `pidrobust export` writes it."""
+    from pidrobust.control.laws import make_controller
+
+    s = c.s
+    name = s["controller"]
+    given = {k: _gain(spec[k]) for k in ALL_GAINS if spec.get(k) is not None}
+    exported = name == "ros2-pid"
+    if exported and not given:
+        name = "robust-pid"  # pid_controller with the robust PID's gains, as `pidrobust export` writes them
+    preset = (c.robot.entry.gains if c.robot.entry is not None else {}).get(name)
+    if preset is not None and not s["auto_gains"]:
+        given = {**preset, **given}  # the arm's published gains (the paper arm's Eq. 8), overridden by the spec's
+    design = None
+    if name == "robust-pid" and (s["auto_gains"] or (preset is None and not {"gamma", "m_hat"} <= set(given))):
+        design = _design(c, given)
+        given = design.gains()
+    controller = make_controller(name, nominal=_robot(c.load).copy(), **given)
+    if exported:
+        controller = _as_exported(controller, c.plant, c.limit, s["ros_distro"], s["antiwindup_strategy"])
+    return controller, design
+
+
+def _design(c: _Context, given: dict):
+    """The robust PID designed for the control period along the reference (`design_robust_pid`),
+    with the gains ``given`` held."""
+    from pidrobust.control.design import DEFAULT_TOLERANCE, design_robust_pid
+
+    s, robot = c.s, c.robot
+    return design_robust_pid(
+        robot,
+        s["dt"] if s["control_period"] is None else s["control_period"],
+        kp=given.get("kp", DEFAULT_KP),
+        kv=given.get("kv", DEFAULT_KV),
+        gamma=given.get("gamma"),
+        m_hat=given.get("m_hat"),
+        delay=s["delay"],
+        trajectory=c.trajectory,
+        duration=c.duration,
+        friction_level=np.broadcast_to(c.friction.level(), (robot.nv,)),
+        disturbance_level=np.broadcast_to(np.asarray(c.disturbance.bound(), dtype=float), (robot.nv,)),
+        torque_limit=_design_limit(robot, c.limit),
+        tolerance=DEFAULT_TOLERANCE if s["tolerance"] is None else s["tolerance"],
+        friction=c.friction,
+        disturbance=c.disturbance,
+        bumpless=s["bumpless"],
+        simulated=c.plant,
+    )
+
+
+def _measurement(s: dict):
+    """The measurement model of the spec's noise and resolution (None: exact measurements)."""
+    from pidrobust.plant.measurement import Measurement
+
+    if not (s["noise"] or s["resolution"]):
+        return None
+    return Measurement(q_noise=s["noise"], q_resolution=s["resolution"], seed=s["seed"])
+
+
+def _log_every(s: dict, duration: float) -> int:
+    """The spec's ``log_every`` (refused when it would log the initial state only), else every 10 ms."""
+    steps = run_steps(duration, s["dt"])  # a trajectory's length is known only now
+    if s["log_every"] is not None and 1 < steps <= s["log_every"]:
+        raise ParameterError(
+            f"log_every {s['log_every']} >= the run's {steps} steps would log the initial state only; "
+            f"use log_every < {steps}"
+        )
+    return s["log_every"] if s["log_every"] is not None else max(1, round(0.01 / s["dt"]))
 
 
 def _as_exported(controller, plant, limit, distro: str, strategy):
@@ -443,8 +578,8 @@ def _design_limit(robot, limit):
 
 
 @lru_cache(maxsize=256)
-def _friction(text, source, lock_fingers, thread: int):
+def _friction(text, load: _Load):
     """Friction models are immutable: scenarios with the same spec share one."""
     from pidrobust.io.spec_text import parse_friction
 
-    return parse_friction(str(text), _robot(source, lock_fingers, thread))
+    return parse_friction(str(text), _robot(load))

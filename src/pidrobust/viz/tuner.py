@@ -19,7 +19,7 @@ tuner.result.metrics().max_abs_error, tuner.scenario.controller.gamma
 
 What the tuner sets (``.set(**values)``, the sliders): the law's gains of
 `pidrobust.control.gains.GAINS` (a number: every joint; a list: one per joint),
-``control_dt`` [s] (a multiple of ``dt``), ``friction`` (``"none"``, ``"static"`` or a model the
+``control_period`` [s] (a multiple of ``dt``), ``friction`` (``"none"``, ``"static"`` or a model the
 arm's registry entry parameterizes, e.g. ``"dahl"`` on the paper arm), ``friction_level``
 (its Coulomb level per joint [N m]), ``payload_kg`` (a point mass at the flange [kg], plant
 only) and ``disturbance`` (a constant torque per joint [N m]). Any other spec key (``duration``,
@@ -61,7 +61,7 @@ from pidrobust.exceptions import (
 __all__ = ["Tuner"]
 
 #: The tuner's own settings (beyond the law's gains), in slider order.
-SETTINGS = ("control_dt", "friction", "friction_level", "payload_kg", "disturbance")
+SETTINGS = ("control_period", "friction", "friction_level", "payload_kg", "disturbance")
 #: Multiples of dt the control-period slider offers (roughly log-spaced).
 PERIOD_MULTIPLES = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60, 80, 100)
 #: Decades each side of a gain's starting value its log slider spans.
@@ -99,7 +99,7 @@ class Tuner:
         view: draw a Meshcat view of each run (recorded, shown inline; no server).
         dpi: resolution of the figure [dots per inch].
         options: scenario spec keys (`pidrobust.io.scenario_spec`) and the tuner's settings
-            (``control_dt``, ``friction``, ``friction_level``, ``payload_kg``, ``disturbance``) and
+            (``control_period``, ``friction``, ``friction_level``, ``payload_kg``, ``disturbance``) and
             gains as starting values. Gains not given are the arm's published ones (the paper
             arm) or designed for the control period (`pidrobust.control.design.design_robust_pid`).
 
@@ -119,8 +119,9 @@ class Tuner:
 
     def __init__(self, robot="paper", controller: str = "robust-pid", *, view: bool = True, dpi: int = 72, **options):
         from pidrobust.control.gains import GAINS
-        from pidrobust.io.scenario_spec import build_scenario, check_spec, spec_robot
+        from pidrobust.io.scenario_spec import build_scenario, check_spec, renamed_keys, spec_robot
 
+        options = renamed_keys(options, what="Tuner setting")
         if controller not in GAINS:
             raise ParameterError(f"unknown controller {controller!r}; valid names: {', '.join(GAINS)}")
         self.controller_name = controller
@@ -130,18 +131,20 @@ class Tuner:
         base = {"robot": robot, "controller": controller, "duration": DEFAULT_DURATION, **options}
         check_spec({k: v for k, v in base.items() if k not in SETTINGS})
         self._base = base
-        self.robot = spec_robot(robot, base.get("lock_fingers", False))
+        self.robot = spec_robot(
+            robot, base.get("lock_fingers", False), lock=base.get("lock"), armature=base.get("armature")
+        )
         nv = self.robot.nv
         self.joint_names = tuple(self.robot.joint_names)
         # the starting gains: the spec's (given, the arm's published ones, or designed for the period)
-        start = build_scenario({**base, "control_dt": tuned.get("control_dt")})
+        start = build_scenario({**base, "control_period": tuned.get("control_period")})
         self.dt = float(start.dt)
         self._values: dict = {}
         for name in self.gain_names:
             self._values[name] = np.broadcast_to(np.asarray(getattr(start.controller, name), dtype=float), (nv,)).copy()
         entry = self.robot.entry
         self.friction_models = ("none", "static", *sorted(set(entry.friction) - {"static"} if entry else ()))
-        self._values["control_dt"] = float(start.control_period or self.dt)
+        self._values["control_period"] = float(start.control_period or self.dt)
         self._values["friction"] = "none"
         self._values["friction_level"] = self._default_friction_level()
         self._values["payload_kg"] = 0.0
@@ -211,8 +214,8 @@ class Tuner:
         spec = {k: x for k, x in self._base.items()}
         for name in self.gain_names:
             spec[name] = np.asarray(v[name], dtype=float).tolist()
-        period = float(v["control_dt"])
-        spec["control_dt"] = None if period == self.dt else period
+        period = float(v["control_period"])
+        spec["control_period"] = None if period == self.dt else period
         model = v["friction"]
         spec["friction"] = "none" if model == "none" else f"{model}:coulomb={_text_numbers(v['friction_level'])}"
         td = np.asarray(v["disturbance"], dtype=float)
@@ -233,12 +236,12 @@ class Tuner:
                 if arr.shape not in ((), (1,), (nv,)):
                     raise DimensionError(f"{what} takes one value or one per joint ({nv}), got shape {arr.shape}")
                 new[key] = np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (nv,)).astype(float).copy()
-            elif key == "control_dt":
+            elif key == "control_period":
                 period = float(value)
                 ratio = round(period / self.dt)
                 if not (math.isfinite(period) and ratio >= 1 and abs(ratio * self.dt - period) <= 1e-9 * period):
                     raise ParameterError(
-                        f"control_dt must be a multiple of dt = {self.dt:g} s, got {value!r} (e.g. {max(ratio, 1) * self.dt:g})"
+                        f"control_period must be a multiple of dt = {self.dt:g} s, got {value!r} (e.g. {max(ratio, 1) * self.dt:g})"
                     )
                 new[key] = ratio * self.dt
             elif key == "friction":
@@ -264,13 +267,17 @@ class Tuner:
         """Apply ``values`` (see the module notes), re-run, redraw; returns the new Result.
 
         A number sets every joint, a list one value per joint. Runs in the calling thread (slider
-        moves waiting for the worker are applied first).
+        moves waiting for the worker are applied first). ``control_dt`` is the deprecated spelling of
+        ``control_period`` (accepted for this release with a DeprecationWarning).
 
         Raises:
             ParameterError: an invalid value (nothing is changed).
             UnstableSettingsError / SimulationDiverged: the setting is kept (the sliders show it)
                 and its reason shown, while `result` stays the last good run.
         """
+        from pidrobust.io.scenario_spec import renamed_keys
+
+        values = renamed_keys(values, what="Tuner setting")
         with self._run_lock:
             with self._pending_lock:
                 pending, self._pending = self._pending, {}
@@ -503,13 +510,14 @@ class Tuner:
                 layout=layout,
             )
         periods = [(f"{k * self.dt * 1e3:g} ms", k * self.dt) for k in PERIOD_MULTIPLES]
-        if not any(abs(p - self._values["control_dt"]) < 1e-15 for _, p in periods):
+        if not any(abs(p - self._values["control_period"]) < 1e-15 for _, p in periods):
             periods = sorted(
-                {*periods, (f"{self._values['control_dt'] * 1e3:g} ms", self._values["control_dt"])}, key=lambda x: x[1]
+                {*periods, (f"{self._values['control_period'] * 1e3:g} ms", self._values["control_period"])},
+                key=lambda x: x[1],
             )
-        self._sliders["control_dt"] = w.SelectionSlider(
+        self._sliders["control_period"] = w.SelectionSlider(
             options=periods,
-            value=min(periods, key=lambda x: abs(x[1] - self._values["control_dt"]))[1],
+            value=min(periods, key=lambda x: abs(x[1] - self._values["control_period"]))[1],
             description="control period",
             continuous_update=False,
             style=style,
@@ -598,7 +606,7 @@ class Tuner:
                     slider.min, slider.max = min(slider.min, exponent), max(slider.max, exponent)
                 elif name in ("payload_kg", "disturbance"):
                     slider.min, slider.max = min(slider.min, value), max(slider.max, value)
-                if name == "control_dt":
+                if name == "control_period":
                     value = min(slider.options, key=lambda x: abs(x[1] - value))[1]
                 if slider.value != value:
                     slider.value = value
