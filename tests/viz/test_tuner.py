@@ -162,8 +162,8 @@ def test_pid_law_has_its_gains_and_no_design():
 
 
 def test_control_dt_is_the_deprecated_spelling_of_control_period(paper_tuner):
-    """Tuner.set(control_dt=...) still sets the period, with a DeprecationWarning naming control_period; both at once
-    are refused naming both; control_period warns nothing."""
+    """Tuner.set(control_dt=...) and Tuner(control_dt=...) still set the period, with a DeprecationWarning naming
+    control_period; both at once are refused naming both; control_period warns nothing."""
     import warnings
 
     with pytest.warns(DeprecationWarning, match="'control_dt' is deprecated.*use 'control_period'"):
@@ -175,6 +175,9 @@ def test_control_dt_is_the_deprecated_spelling_of_control_period(paper_tuner):
         warnings.simplefilter("error")
         paper_tuner.set(control_period=1e-4)
     assert paper_tuner.scenario.control_period is None  # = dt: the spec leaves it out
+    with pytest.warns(DeprecationWarning, match="'control_dt' is deprecated"):
+        started = Tuner("paper", view=False, duration=0.2, control_dt=2e-4)
+    assert started.values["control_period"] == pytest.approx(2e-4) and "control_dt" not in started.values
 
 
 def test_a_tuner_of_an_arm_with_locked_joints_tunes_the_locked_arm():
