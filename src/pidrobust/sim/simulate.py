@@ -23,8 +23,9 @@ import numpy as np
 
 from pidrobust._checks import run_steps
 from pidrobust.control.laws import Controller
+from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
-    certified_stable,
+    certified_along,
     mass_matrices_along,
     period_is_stable,
     stability_limit,
@@ -180,11 +181,11 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
             "(N m s/rad, shape (nv, nv)) nor linear_feedback(q): define one, or pass stability_check=False"
         )
     damping = np.broadcast_to(np.asarray(s.friction.damping(), dtype=float), (s.plant.nv,))
-    if np.any(damping > 0):
+    D = np.diag(damping)[None]
+    if np.any(damping > 0) and not certified_along(s.plant, s.trajectory, s.duration, D, float(s.dt), memo=memo):
         M = mass_matrices_along(s.plant, s.trajectory, s.duration, 200, memo)
-        D = np.diag(damping)[None]
-        friction_limit = None if certified_stable(M, D, float(s.dt)) else stable_period(M, D, False)
-        if friction_limit is not None and float(s.dt) >= friction_limit:
+        friction_limit = stable_period(M, D, False)
+        if float(s.dt) >= friction_limit:
             j = int(np.argmax(damping / np.diagonal(M, axis1=1, axis2=2).min(axis=0)))
             raise UnstableSettingsError(
                 f"physics step dt = {float(s.dt) * 1e3:.4g} ms is too long for the friction's damping: an explicit "
@@ -301,17 +302,18 @@ BATCH_KEY_FIELDS = (
 )
 
 
-def batch_key(s: Scenario) -> tuple:
+def batch_key(s: Scenario, timing: _Timing | None = None) -> tuple:
     """What scenarios must share to run in one batch (the one rule; `pidrobust.batch` groups by it).
 
     A scenario whose timing is invalid gets a key of its own (it runs, and fails, alone).
 
     Timing (dt, steps, control period, log_every), the delay, the joint count, whether and at
     which resolution the state is measured, the law and friction kinds (their parameters may
-    differ), and whether the plant has mimic joints.
+    differ), and whether the plant has mimic joints. ``timing``: the scenario's timing when the
+    caller has it (`_prepare`), else computed.
     """
     try:
-        timing = _timing(s)
+        timing = _timing(s) if timing is None else timing
     except PidRobustError:
         return ("invalid", id(s))
     law = s.controller.kernel_parameters()
@@ -339,9 +341,9 @@ def _validate_batch(scenarios: list[Scenario], prepared: list):
     timings = [p[0] for p in prepared]
     limits = [p[1] for p in prepared]
     timing = timings[0]
-    key = batch_key(first)
+    key = batch_key(first, timing)
     for i, s in enumerate(scenarios[1:], start=1):
-        other = batch_key(s)
+        other = batch_key(s, timings[i])
         if other != key:
             fields = [name for name, a, b in zip(BATCH_KEY_FIELDS, key, other, strict=True) if a != b]
             hint = (
@@ -382,18 +384,26 @@ def _run_batch(
     memo: dict | None = None,
 ) -> list:
     """simulate_batch on validated scenarios (``prepared``: their (timing, torque limit) pairs):
-    check that they share a batch, then pack, step and collect (`pidrobust.sim.loop`)."""
+    check that they share a batch, then pack, step and collect (`pidrobust.sim.loop`).
+
+    The rows run grouped by plant (equal plants next to each other, `content_groups`), so that each
+    group is one contiguous block stepped and then advanced by Pinocchio while both are in cache;
+    results come back in the caller's order."""
     timing, limits = _validate_batch(scenarios, prepared)
     B, nv = len(scenarios), scenarios[0].plant.nv
-    batch = loop.Batch(scenarios, timing, limits, on_error)
+    order = [i for rows, _ in content_groups([s.plant for s in scenarios], memo) for i in rows]
+    scenarios, limits = [scenarios[i] for i in order], [limits[i] for i in order]
+    batch = loop.Batch(scenarios, timing, limits, on_error, order)
     chunk = loop.chunk_length(timing, B, nv, chunk_steps)
     ws = loop.workspace(batch, chunk)
-    references = loop.rows_of([s.trajectory for s in scenarios], by_value=True)
+    references = loop.rows_of([s.trajectory for s in scenarios], loop.reference_key)
     law, friction_kind = loop.pack(batch, ws, references)
     stepper = loop.Stepper(batch, ws, law, friction_kind, references, threads, memo)
     stepper.run(chunk, progress)
-    out = loop.collect(stepper)
-    return (out, State.from_array(ws.S)) if return_state else out
+    out = [None] * B
+    for row, result in zip(order, loop.collect(stepper), strict=True):
+        out[row] = result
+    return (out, State.from_array(ws.S[:, np.argsort(order)])) if return_state else out
 
 
 @dataclass(frozen=True)
