@@ -255,3 +255,13 @@ def test_sweep_grid_over_armature():
     assert [r["status"] for r in result.rows] == ["ok"] * 3
     errors = [max(r["metrics"]["max_abs_error"]) for r in result.rows]
     assert errors[1] < errors[0]
+
+
+def test_a_sweep_with_the_old_control_dt_key_runs_and_warns():
+    """`control_dt` (renamed `control_period`) is still a valid sweep key for one release: the point
+    is built with a DeprecationWarning and gives the same row as the new key."""
+    new = sweep({**BASE, "control_period": 2e-4}, {"gamma": [0.03]}).rows
+    with pytest.warns(DeprecationWarning, match="control_period"):
+        old = sweep({**BASE, "control_dt": 2e-4}, {"gamma": [0.03]}).rows
+    assert [r["status"] for r in old] == ["ok"]
+    assert old[0]["metrics"] == new[0]["metrics"]

@@ -261,9 +261,9 @@ def check_sweep(base, grid=None, samples=None, n_samples=0, seed_=0, chunk_size=
         ParameterError: the first problem, naming the section and key.
     """
     from pidrobust.control.gains import ALL_GAINS
-    from pidrobust.io.scenario_spec import DEFAULTS
+    from pidrobust.io.scenario_spec import DEFAULTS, RENAMED_KEYS
 
-    valid = set(DEFAULTS) | set(ALL_GAINS)
+    valid = set(DEFAULTS) | set(ALL_GAINS) | set(RENAMED_KEYS)  # an old spelling warns when the point is built
     for name, table in (("base", base), ("grid", grid), ("samples", samples)):
         if table is None and name != "base":
             continue

@@ -888,7 +888,7 @@ def check_readings(grid: Grid, jobs: int | None = None) -> tuple[list[Run], int]
     jobs = min(os.cpu_count() or 1, len(runs)) if jobs is None else max(1, min(int(jobs), len(runs)))
     duration = max(grid.horizons)
     hint = "give shorter --horizons"
-    total = sum(run_steps(duration, EULER_DT(run), f"a readings run ({run.label})", hint) for run in runs)
+    total = sum(run_steps(duration, euler_dt(run), f"a readings run ({run.label})", hint) for run in runs)
     work_size(total, MAX_TOTAL_STEPS, "the readings' physics steps in all", hint)
     samples = duration / FINE + 1  # the log and the error, every 1 ms, of each joint (2) and channel (8)
     memory(samples * 2 * (1 + 8 * 2) * 8 * jobs, f"{jobs} readings run(s) of {duration:g} s at once", hint)
