@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -415,23 +416,12 @@ def design_robust_pid(
     names = tuple(robot.joint_names)
     kp_arr = np.broadcast_to(per_joint(kp, "kp", positive=True), (nv,)).copy()
     kv_arr = np.broadcast_to(per_joint(kv, "kv", positive=True), (nv,)).copy()
-    Q_ranges = sample_configurations(robot, samples, seed)
-    bounds = inertia_bounds(robot, configurations=Q_ranges)
-    Q, region_name = design_configurations(robot, trajectory, duration, samples, seed)
-    region = bounds if trajectory is None else inertia_bounds(robot, configurations=Q)
-    stability_robot = robot if plant is None else plant
-    M = mass_matrices(stability_robot, Q)
-    rule = stability_rule(delay)
-    budget = rule / (margin * h)  # allowed lambda_max(M^-1 Kd)
-    shape = region.effective
-    Kd_budget = shape * (budget / diagonal_lambda_max(M, shape))
-    m, capped, gamma_arr = _nominal_and_gamma(bounds.middle, Kd_budget, kv_arr, m_hat, gamma, names, h, margin)
-    ctrl = RobustPID(kp=kp_arr, kv=kv_arr, gamma=gamma_arr, m_hat=m)
+    stable = _stable_gains(
+        robot, robot if plant is None else plant, h, kp_arr, kv_arr, m_hat, gamma, margin, delay,
+        trajectory, duration, samples, seed,
+    )  # fmt: skip
+    ctrl, M, bounds, region, m, capped, gamma_arr, limit, limit_ranges, region_name = stable  # _StableGains
     Kd = np.broadcast_to(ctrl.Kd, (nv,))
-    limit = rule / diagonal_lambda_max(M, Kd)
-    limit_ranges = (
-        limit if trajectory is None else rule / diagonal_lambda_max(mass_matrices(stability_robot, Q_ranges), Kd)
-    )
     tolerance = scalar(tolerance, "tolerance [rad]", positive=True)
     levels = [
         np.broadcast_to(per_joint(x, name, nonnegative=True), (nv,))
@@ -478,6 +468,44 @@ def design_robust_pid(
         remedies=tuple(remedies),
         conditioning=_conditioning(M),
     )
+
+
+class _StableGains(NamedTuple):
+    """The design's stability part (`_stable_gains`)."""
+
+    controller: RobustPID
+    M: np.ndarray  # mass matrices over the design region [kg m^2], (S, nv, nv)
+    bounds: object  # inertia bounds over the joint ranges
+    region: object  # inertia bounds over the design region
+    m_hat: np.ndarray  # [kg m^2], (nv,)
+    capped: np.ndarray  # m_hat capped by the budget, (nv,) bool
+    gamma: np.ndarray  # (nv,)
+    limit: float  # largest stable period over the region [s]
+    limit_ranges: float  # ... over the joint ranges [s]
+    region_name: str
+
+
+def _stable_gains(robot, stability_robot, h, kp, kv, m_hat, gamma, margin, delay, trajectory, duration, samples, seed):
+    """The gains the stability budget ``rule / (margin h)`` on ``lambda_max(M^-1 Kd)`` over the
+    design region allows (`_nominal_and_gamma`), and the stable periods they give (`_StableGains`)."""
+    Q_ranges = sample_configurations(robot, samples, seed)
+    bounds = inertia_bounds(robot, configurations=Q_ranges)
+    Q, region_name = design_configurations(robot, trajectory, duration, samples, seed)
+    region = bounds if trajectory is None else inertia_bounds(robot, configurations=Q)
+    M = mass_matrices(stability_robot, Q)
+    rule = stability_rule(delay)
+    budget = rule / (margin * h)  # allowed lambda_max(M^-1 Kd)
+    shape = region.effective
+    Kd_budget = shape * (budget / diagonal_lambda_max(M, shape))
+    names = tuple(robot.joint_names)
+    m, capped, gamma_arr = _nominal_and_gamma(bounds.middle, Kd_budget, kv, m_hat, gamma, names, h, margin)
+    ctrl = RobustPID(kp=kp, kv=kv, gamma=gamma_arr, m_hat=m)
+    Kd = np.broadcast_to(ctrl.Kd, (robot.nv,))
+    limit = rule / diagonal_lambda_max(M, Kd)
+    limit_ranges = (
+        limit if trajectory is None else rule / diagonal_lambda_max(mass_matrices(stability_robot, Q_ranges), Kd)
+    )
+    return _StableGains(ctrl, M, bounds, region, m, capped, gamma_arr, limit, limit_ranges, region_name)
 
 
 def _nominal_and_gamma(middle, Kd_budget, kv, m_hat, gamma, names, h, margin):
