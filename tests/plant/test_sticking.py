@@ -34,8 +34,8 @@ def _kernel_rows(model, v, z, inverse_inertia):
         G[slot] = value
     G[kernel.V], G[kernel.Z] = v, z
     fkind = kernel.FRICTION_KINDS.index(model.kernel_parameters()[0])
-    G[kernel.FRICTION] = [[kernel._friction_torque(fkind, G, G, b, j) for j in range(nv)] for b in range(B)]
-    G[kernel.FSTICK] = [[kernel._sticking_torque(fkind, G, G, b, j) for j in range(nv)] for b in range(B)]
+    G[kernel.FRICTION] = [[kernel._friction_torque(fkind, G, b, j) for j in range(nv)] for b in range(B)]
+    G[kernel.FSTICK] = [[kernel._sticking_torque(fkind, G, b, j) for j in range(nv)] for b in range(B)]
     return G, fkind
 
 

@@ -177,53 +177,54 @@ def _stribeck(v, fc, fs, vs):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _friction_torque(kind, P, S, b, j):
-    """Friction torque [N m] of row b, joint j at the plant's v and z (Eq. 1's sign convention)."""
-    v = S[V, b, j]
+def _friction_torque(kind, G, b, j):
+    """Friction torque [N m] of row b, joint j at the plant's v and z (Eq. 1's sign convention),
+    from the workspace G (its state and parameter slots)."""
+    v = G[V, b, j]
     if kind == FR_VISCOUS_COULOMB:  # F0 viscous, F1 coulomb, F2 smoothing
-        return P[F0, b, j] * v + P[F1, b, j] * _sign(v, P[F2, b, j])
-    if kind == FR_STRIBECK:  # F0 coulomb, F1 static, F2 stribeck velocity, F3 viscous, F4 smoothing
-        return _stribeck(v, P[F0, b, j], P[F1, b, j], P[F2, b, j]) * _sign(v, P[F4, b, j]) + P[F3, b, j] * v
+        return G[F0, b, j] * v + G[F1, b, j] * _sign(v, G[F2, b, j])
+    if kind == FR_STRIBECK:  # F0 coulomb, F1 breakaway, F2 stribeck velocity, F3 viscous, F4 smoothing
+        return _stribeck(v, G[F0, b, j], G[F1, b, j], G[F2, b, j]) * _sign(v, G[F4, b, j]) + G[F3, b, j] * v
     if kind == FR_DAHL:  # F0 sigma0, F1 sigma1, F2 coulomb
-        return P[F1, b, j] * v + S[Z, b, j]
+        return G[F1, b, j] * v + G[Z, b, j]
     if kind == FR_PYTHON:  # computed by the loop
-        return S[FRICTION, b, j]
-    if kind == FR_LUGRE:  # F0 sigma0, F1 sigma1, F2 sigma2, F3 coulomb, F4 static, F5 stribeck velocity
-        g = _stribeck(v, P[F3, b, j], P[F4, b, j], P[F5, b, j])
-        z = S[Z, b, j]
-        dz = v - P[F0, b, j] * abs(v) * z / g
-        return P[F0, b, j] * z + P[F1, b, j] * dz + P[F2, b, j] * v
+        return G[FRICTION, b, j]
+    if kind == FR_LUGRE:  # F0 sigma0, F1 sigma1, F2 sigma2, F3 coulomb, F4 breakaway, F5 stribeck velocity
+        g = _stribeck(v, G[F3, b, j], G[F4, b, j], G[F5, b, j])
+        z = G[Z, b, j]
+        dz = v - G[F0, b, j] * abs(v) * z / g
+        return G[F0, b, j] * z + G[F1, b, j] * dz + G[F2, b, j] * v
     return 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _sticking_torque(kind, P, S, b, j):
+def _sticking_torque(kind, G, b, j):
     """The part [N m] of row b, joint j's friction torque that can stop the joint: the Coulomb /
     Stribeck term (of sgn(v)) or LuGre's bristle force, not the viscous term (a damper, linear in v,
     slows a joint but never stops it); a user's model's own (its ``sticking_torque``, by the loop)."""
-    v = S[V, b, j]
+    v = G[V, b, j]
     if kind == FR_VISCOUS_COULOMB:
-        return P[F1, b, j] * _sign(v, P[F2, b, j])
+        return G[F1, b, j] * _sign(v, G[F2, b, j])
     if kind == FR_STRIBECK:
-        return _stribeck(v, P[F0, b, j], P[F1, b, j], P[F2, b, j]) * _sign(v, P[F4, b, j])
+        return _stribeck(v, G[F0, b, j], G[F1, b, j], G[F2, b, j]) * _sign(v, G[F4, b, j])
     if kind == FR_LUGRE:
-        return _friction_torque(kind, P, S, b, j) - P[F2, b, j] * v
+        return _friction_torque(kind, G, b, j) - G[F2, b, j] * v
     if kind == FR_PYTHON:  # written by the loop from the model's sticking_torque()
-        return S[FSTICK, b, j]
+        return G[FSTICK, b, j]
     return 0.0
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _static_level(kind, P, b, j):
+def _static_level(kind, G, b, j):
     """The torque [N m] below which a joint at rest stays at rest (stiction): Fc of viscous + Coulomb,
     Fs of Stribeck (exact sign only; the tanh variants and the other models hold nothing); a user's
     model's ``static_level()``, packed in F0."""
-    if kind == FR_VISCOUS_COULOMB and P[F2, b, j] == 0.0:
-        return P[F1, b, j]
-    if kind == FR_STRIBECK and P[F4, b, j] == 0.0:
-        return P[F1, b, j]
+    if kind == FR_VISCOUS_COULOMB and G[F2, b, j] == 0.0:
+        return G[F1, b, j]
+    if kind == FR_STRIBECK and G[F4, b, j] == 0.0:
+        return G[F1, b, j]
     if kind == FR_PYTHON:  # packed from the model's static_level()
-        return P[F0, b, j]
+        return G[F0, b, j]
     return 0.0
 
 
@@ -305,16 +306,16 @@ def _stick_row(fkind, S, o_minv, b, v_new, dt):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _advance_friction_state(kind, P, S, b, j, dt):
+def _advance_friction_state(kind, G, b, j, dt):
     """The exact solution of Dahl's / LuGre's state equation for v held over dt (stable at any dt)."""
-    v = S[V, b, j]
+    v = G[V, b, j]
     if kind == FR_DAHL:
-        z_ss = P[F2, b, j] * _sign(v, 0.0)
-        S[Z, b, j] = z_ss + (S[Z, b, j] - z_ss) * math.exp((-(P[F0, b, j] / P[F2, b, j]) * dt) * abs(v))
+        z_ss = G[F2, b, j] * _sign(v, 0.0)
+        G[Z, b, j] = z_ss + (G[Z, b, j] - z_ss) * math.exp((-(G[F0, b, j] / G[F2, b, j]) * dt) * abs(v))
     elif kind == FR_LUGRE:
-        g = _stribeck(v, P[F3, b, j], P[F4, b, j], P[F5, b, j])
-        z_ss = _sign(v, 0.0) * g / P[F0, b, j]
-        S[Z, b, j] = z_ss + (S[Z, b, j] - z_ss) * math.exp(-(P[F0, b, j] / g) * abs(v) * dt)
+        g = _stribeck(v, G[F3, b, j], G[F4, b, j], G[F5, b, j])
+        z_ss = _sign(v, 0.0) * g / G[F0, b, j]
+        G[Z, b, j] = z_ss + (G[Z, b, j] - z_ss) * math.exp(-(G[F0, b, j] / g) * abs(v) * dt)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -377,7 +378,7 @@ def start(n, n0, b0, b1, KI, G, MS, HS, tick_allowed):
                 _stick_row(fkind, G, o_minv, b, a, dt)
             for j in range(nv):
                 if fkind == FR_DAHL or fkind == FR_LUGRE:
-                    _advance_friction_state(fkind, G, G, b, j, dt)
+                    _advance_friction_state(fkind, G, b, j, dt)
                 vj = a[j] if sticking != STICK_NONE else G[V, b, j] + dt * a[j]
                 qj = G[Q, b, j] + dt * vj
                 G[V, b, j] = vj
@@ -498,11 +499,11 @@ def finish(n, n0, b0, b1, KI, G, MT, MC):
     for b in range(b0, b1):
         dc = KI[o_distcol + b]  # the column of the row's disturbance (rows on one disturbance share it)
         for j in range(nv):
-            f = _friction_torque(fkind, G, G, b, j)
+            f = _friction_torque(fkind, G, b, j)
             d = G[d_row, dc, j]
             G[FRICTION, b, j] = f
             if sticking:
-                G[FSTICK, b, j] = _sticking_torque(fkind, G, G, b, j)
+                G[FSTICK, b, j] = _sticking_torque(fkind, G, b, j)
             G[TOTAL, b, j] = G[TAU, b, j] - f - d
             if logging:
                 G[i_log + LOG_Q * samples, b, j] = G[Q, b, j]
