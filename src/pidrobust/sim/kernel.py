@@ -254,7 +254,7 @@ def _stops(fkind, S, o_minv, b, j, v_new, dt):
     return False
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _stick_row(fkind, S, o_minv, b, v_new, dt):
     """Row b's end velocities v_new (nv,) [rad/s], in place, with friction's stops (`_stops`).
 
@@ -373,9 +373,14 @@ def start(n, n0, b0, b1, KI, G, MS, HS, tick_allowed):
             bound = G[BOUND, b, 0]
             ok = True
             if sticking != STICK_NONE:  # a becomes the end velocities, friction's stops applied
+                may_stop = False  # only a joint at rest or reversing can stop (`_stops`)
                 for j in range(nv):
-                    a[j] = G[V, b, j] + dt * a[j]
-                _stick_row(fkind, G, o_minv, b, a, dt)
+                    v = G[V, b, j]
+                    a[j] = v + dt * a[j]
+                    if v == 0.0 or a[j] * v < 0.0:
+                        may_stop = True
+                if may_stop:  # a call, not inlined: the common step stays small
+                    _stick_row(fkind, G, o_minv, b, a, dt)
             for j in range(nv):
                 if fkind == FR_DAHL or fkind == FR_LUGRE:
                     _advance_friction_state(fkind, G, b, j, dt)
