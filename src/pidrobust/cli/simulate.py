@@ -52,16 +52,16 @@ GAIN_OPTIONS: dict[str, tuple[str, tuple[str, ...], str]] = {
 def spec_from_args(args: argparse.Namespace) -> dict:
     """The scenario spec (``build_scenario``'s dict) of parsed ``simulate`` options; raises
     `ParameterError` when a gain does not belong to the controller."""
-    from pidrobust.control.gains import GAINS
+    from pidrobust.control.gains import GAINS, foreign_gains
     from pidrobust.io.spec_text import parse_locks
 
     gains = {key: getattr(args, key) for key in GAIN_OPTIONS}
-    accepted = GAINS.get(args.controller, ())
     given = {k for k, v in gains.items() if v is not None}
-    if given - set(accepted):
+    foreign = foreign_gains(args.controller, given)
+    if foreign:
         raise ParameterError(
-            f"controller {args.controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in accepted)}; "
-            f"got {', '.join(GAIN_OPTIONS[k][0] for k in sorted(given - set(accepted)))}"
+            f"controller {args.controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS.get(args.controller, ()))}; "
+            f"got {', '.join(GAIN_OPTIONS[k][0] for k in foreign)}"
         )
     if args.auto_gains and args.controller not in ("robust-pid", "ros2-pid"):
         raise ParameterError(f"--auto-gains designs robust-pid gains; controller {args.controller!r} takes its own")

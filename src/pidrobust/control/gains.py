@@ -10,7 +10,7 @@ checks that they equal the paper's values.
 
 from __future__ import annotations
 
-__all__ = ["ALL_GAINS", "DEFAULT_GAMMA", "DEFAULT_KP", "DEFAULT_KV", "GAINS", "MODEL_FREE"]
+__all__ = ["ALL_GAINS", "DEFAULT_GAMMA", "DEFAULT_KP", "DEFAULT_KV", "GAINS", "MODEL_FREE", "foreign_gains"]
 
 #: Reference-error gains kp [1/s^2], kv [1/s] and the L2-gain parameter gamma (> 0).
 DEFAULT_KP, DEFAULT_KV, DEFAULT_GAMMA = 100.0, 20.0, 0.0275
@@ -29,3 +29,9 @@ GAINS: dict[str, tuple[str, ...]] = {
 ALL_GAINS: list[str] = sorted({g for names in GAINS.values() for g in names})
 #: Laws that use no robot model (no ``nominal`` needed).
 MODEL_FREE: tuple[str, ...] = ("robust-pid", "pid", "ros2-pid")
+
+
+def foreign_gains(controller: str, given) -> list[str]:
+    """The names in ``given`` that ``controller`` does not take (sorted): the one rule behind the
+    spec's and the CLI's refusal of a gain that belongs to another law (each names it its own way)."""
+    return sorted(set(given) - set(GAINS.get(controller, ())))

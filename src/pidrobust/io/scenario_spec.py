@@ -61,7 +61,7 @@ from functools import lru_cache
 import numpy as np
 
 from pidrobust._checks import flag, integer, known_keys, per_joint, run_steps, scalar, seed
-from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS
+from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS, foreign_gains
 from pidrobust.exceptions import ParameterError
 
 DEFAULTS = {
@@ -371,9 +371,9 @@ def _check_gains(spec: dict, controller: str) -> None:
                 raise ParameterError(
                     f"scenario key {key!r} must be a number or a flat list, one per joint, got {spec[key]!r}"
                 )
-    wrong = {k for k in ALL_GAINS if spec.get(k) is not None} - set(GAINS[controller])
+    wrong = foreign_gains(controller, [k for k in ALL_GAINS if spec.get(k) is not None])
     if wrong:
-        raise ParameterError(f"controller {controller!r} takes gains {list(GAINS[controller])}, got {sorted(wrong)}")
+        raise ParameterError(f"controller {controller!r} takes gains {list(GAINS[controller])}, got {wrong}")
     pid_gains = {k for k in ("Kp", "Ki", "Kd") if spec.get(k) is not None}
     if controller == "ros2-pid" and pid_gains and len(pid_gains) < 3:
         raise ParameterError(
