@@ -82,3 +82,14 @@ def test_runs_on_recycled_memory_equal_runs_on_fresh_memory_and_keep_earlier_res
     for r, q, k in zip(again, first_q, kept, strict=True):
         np.testing.assert_array_equal(r.q, q)
         np.testing.assert_array_equal(k.q, q)  # the kept run is untouched
+
+
+def test_bad_sizes_are_refused_with_what_they_are():
+    import pytest
+
+    from pidrobust.exceptions import ParameterError
+
+    with pytest.raises(ParameterError, match="max_bytes"):
+        WorkspacePool(max_bytes="lots")
+    with pytest.raises(ParameterError, match="min_bytes"):
+        WorkspacePool(max_bytes=MB, min_bytes=-1)

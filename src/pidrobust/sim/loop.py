@@ -261,15 +261,16 @@ class Stepper:
             plant_step()
 
     def fused_two_calls(self, n0: int, a: int, b: int) -> None:
-        """As `fused`, a mimic row's two calls (CRBA, nonLinearEffects) made without a Python frame."""
+        """As `fused`, with the segment's two calls made without a loop: a mimic row's CRBA and
+        nonLinearEffects, or the ABA of two rows on plants of their own."""
         step, KI, G, MS, HS = kernel.step, self.ws.KI, self.ws.G, self.plant.MS, self.plant.HS
-        ((b0, b1, (crba, nle)),) = self.plant.segments
+        ((b0, b1, (first, second)),) = self.plant.segments
         ratio = self.batch.timing.ratio
         for n in range(a, b):
             if step(n, n0, b0, b1, KI, G, MS, HS):
                 self.diverged(n, (n - n0) // ratio)
-            crba()
-            nle()
+            first()
+            second()
 
     def grouped(self, n0: int, a: int, b: int) -> None:
         """As `fused`, segment by segment (`PlantOutputs.segments`): each plant group's rows stepped,

@@ -26,6 +26,8 @@ import weakref
 
 import numpy as np
 
+from pidrobust._checks import integer
+
 __all__ = ["POOL", "WorkspacePool"]
 
 #: Requests below this size [bytes] use numpy.empty by default (small runs: nothing to gain).
@@ -41,8 +43,8 @@ class WorkspacePool:
     """
 
     def __init__(self, max_bytes: int, min_bytes: int = MIN_POOLED_BYTES):
-        self.max_bytes = int(max_bytes)
-        self.min_bytes = int(min_bytes)
+        self.max_bytes = integer(max_bytes, "max_bytes (the most memory the pool keeps) [bytes]", minimum=0)
+        self.min_bytes = integer(min_bytes, "min_bytes (the smallest request it serves) [bytes]", minimum=0)
         self._free: list[mmap.mmap] = []  # oldest first
         self._lock = threading.Lock()
 
