@@ -676,3 +676,17 @@ def test_the_stepping_loop_pauses_the_garbage_collector_and_restores_it(paper_ro
     with pytest.raises(SimulationDiverged):
         run(divergence_bound=1e-9, q0=np.full(2, 1.0))
     assert gc.isenabled()
+
+
+@pytest.mark.parametrize("bad", [0, -5, 2.5, "100", True])
+def test_chunk_steps_must_be_a_whole_number_of_steps(paper_robot, paper_reference, bad):
+    scenario = Scenario(paper_robot, make_controller("robust-pid"), paper_reference, duration=0.01)
+    with pytest.raises(ParameterError, match="chunk_steps"):
+        simulate_batch([scenario], chunk_steps=bad)
+
+
+@pytest.mark.parametrize("bad", [0, 1.5, "2"])
+def test_threads_must_be_none_or_a_whole_number(paper_robot, paper_reference, bad):
+    scenario = Scenario(paper_robot, make_controller("robust-pid"), paper_reference, duration=0.01)
+    with pytest.raises(ParameterError, match="threads"):
+        simulate_batch([scenario], threads=bad)

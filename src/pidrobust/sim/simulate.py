@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import run_steps
+from pidrobust._checks import integer, run_steps
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
@@ -269,6 +269,8 @@ def simulate_batch(
         )
     if not scenarios:
         raise ParameterError("simulate_batch needs at least one scenario")
+    chunk_steps = integer(chunk_steps, "chunk_steps (physics steps whose inputs are sampled at once)", minimum=1)
+    threads = None if threads is None else integer(threads, "threads (of Pinocchio's parallel calls)", minimum=1)
     with loop.collector_paused():  # the setup's many small objects would trigger full collections too
         return _simulate_batch(scenarios, on_error, threads, chunk_steps, return_state, progress)
 
