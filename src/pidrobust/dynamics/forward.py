@@ -18,7 +18,8 @@ import numpy as np
 import pinocchio as pin
 from numba.typed import List
 
-from pidrobust.model.solve import solve_mass_row
+from pidrobust.dynamics.stability import fingerprint
+from pidrobust.model.solve import mirror_upper, solve_mass_row
 
 __all__ = ["NOMINAL_TERMS", "BatchDynamics", "NominalTerms", "PlantOutputs", "content_groups", "solve_mass_row"]
 
@@ -31,14 +32,11 @@ def content_groups(robots, memo: dict | None = None) -> list[tuple[list[int], ob
     """Rows grouped by the robot's content: ``[(rows, robot), ...]`` in first-row order, where
     rows holding equal models (equal `fingerprint`, e.g. copies)
     share a group and ``robot`` is the group's first. Each distinct object is fingerprinted once
-    (``memo``: id -> fingerprint of the caller's objects, for one call only)."""
-    by_object: dict[int, str] = {} if memo is None else memo  # the objects are alive and unchanged
+    (``memo``: the caller's memo for one call, `pidrobust.dynamics.stability.once`)."""
+    memo = {} if memo is None else memo  # the objects are alive and unchanged during the call
     groups: dict[str, tuple[list[int], object]] = {}
     for i, robot in enumerate(robots):
-        key = by_object.get(id(robot))
-        if key is None:
-            key = by_object[id(robot)] = robot.fingerprint()
-        groups.setdefault(key, ([], robot))[0].append(i)
+        groups.setdefault(fingerprint(robot, memo), ([], robot))[0].append(i)
     return list(groups.values())
 
 
@@ -159,19 +157,19 @@ class PlantOutputs:
         group whose rows are not contiguous."""
         base, q, v, tau = self.base, self.q, self.v, self.tau
         nv, world, aba, parallel_aba, threads = base.nv, pin.Convention.WORLD, pin.aba, pin.abaInParallel, base.threads
-        pieces, rows_out = [], [None] * base.B  # pieces: (first row, end row or None if scattered, call, lone)
+        pieces, rows_out = [], [None] * base.B  # pieces: (first row, end row or None if scattered, calls, lone)
         for (rows, robot, pool), data, index in zip(base.groups, base.data, base.members, strict=True):
             if pool is None:
                 (b,) = index
-                pieces.append((b, b + 1, functools.partial(aba, robot.model, data, q[b], v[b], tau[b], world), True))
+                pieces.append((b, b + 1, (functools.partial(aba, robot.model, data, q[b], v[b], tau[b], world),), True))
                 rows_out[b] = data.ddq
                 continue
             out = np.empty((len(index), nv))  # row r of the group: out[r], contiguous
             if isinstance(rows, slice):  # column-major views: no copy
                 call = functools.partial(parallel_aba, threads, pool, q[rows].T, v[rows].T, tau[rows].T, out.T)
-                pieces.append((rows.start, rows.stop, call, False))
+                pieces.append((rows.start, rows.stop, (call,), False))
             else:
-                pieces.append((index[0], None, _gathering_aba(threads, pool, rows, (q, v, tau), out), False))
+                pieces.append((index[0], None, (_gathering_aba(threads, pool, rows, (q, v, tau), out),), False))
             for r, b in enumerate(index):
                 rows_out[b] = out[r]
         HS = rows_out[0].reshape(1, nv) if base.B == 1 else List(rows_out)
@@ -213,17 +211,16 @@ def _gathering_aba(threads, pool, index, state, out):
 
 
 def _segments(pieces, B: int) -> tuple[tuple, list]:
-    """(calls, segments) of a plant's pieces ``(first row, end row or None, call(s), lone)``: all
+    """(calls, segments) of a plant's pieces ``(first row, end row or None, calls, lone)``: all
     calls in row order, and the segments ``(b0, b1, calls)`` that advance rows b0 .. b1 - 1, one
     per group (consecutive lone rows merged into one), or one segment of all rows when a group is
     scattered (its rows not contiguous)."""
     pieces = sorted(pieces, key=lambda p: p[0])
-    as_tuple = [(b0, b1, c if isinstance(c, tuple) else (c,), lone) for b0, b1, c, lone in pieces]
-    calls = tuple(call for *_, cs, _ in as_tuple for call in cs)
-    if any(b1 is None for _, b1, _, _ in as_tuple):
+    calls = tuple(call for *_, cs, _ in pieces for call in cs)
+    if any(b1 is None for _, b1, _, _ in pieces):
         return calls, [(0, B, calls)]
     segments: list = []
-    for b0, b1, cs, lone in as_tuple:
+    for b0, b1, cs, lone in pieces:
         if lone and segments and segments[-1][3] and segments[-1][1] == b0:
             segments[-1] = (segments[-1][0], b1, segments[-1][2] + cs, True)
         else:
@@ -348,9 +345,10 @@ class InverseInertia:
 
     def __init__(self, plants, datas: dict | None = None):
         datas = {} if datas is None else dict(datas)
-        self._rows = [
-            (p.model, datas.get(id(p.model)) or datas.setdefault(id(p.model), p.model.createData())) for p in plants
-        ]
+        for p in plants:
+            if id(p.model) not in datas:
+                datas[id(p.model)] = p.model.createData()
+        self._rows = [(p.model, datas[id(p.model)]) for p in plants]
         self._M = np.empty((len(plants), plants[0].nv, plants[0].nv))
 
     def __call__(self, q: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -358,6 +356,5 @@ class InverseInertia:
         M, crba = self._M, pin.crba
         for b, (model, data) in enumerate(self._rows):
             M[b] = crba(model, data, q[b])
-        upper = np.triu(M)  # CRBA's upper triangle, mirrored; one batched inverse (LAPACK per matrix)
-        out[:] = np.linalg.inv(upper + np.swapaxes(np.triu(M, 1), 1, 2)).transpose(1, 0, 2)
+        out[:] = np.linalg.inv(mirror_upper(M)).transpose(1, 0, 2)  # one batched inverse (LAPACK per matrix)
         return out

@@ -21,6 +21,7 @@ import pinocchio as pin
 
 from pidrobust._jit import njit
 from pidrobust.exceptions import DimensionError
+from pidrobust.model.solve import mirror_upper
 from pidrobust.model.trajectory import content_key
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "mass_matrices",
     "mass_matrices_along",
     "max_stable_period",
+    "once",
     "period_is_stable",
     "rule",
     "stability_limit",
@@ -89,7 +91,7 @@ def mass_matrices(robot, configurations) -> np.ndarray:
     M = np.empty((len(Q), robot.nv, robot.nv))
     for i, q in enumerate(Q):
         M[i] = crba(model, data, q)
-    return np.triu(M) + np.swapaxes(np.triu(M, 1), -1, -2)  # the upper triangle mirrored, as Robot.mass_matrix
+    return mirror_upper(M)
 
 
 _MASS_CACHE: dict = {}
@@ -107,28 +109,34 @@ def _bounded_put(cache: dict, key, value, size: int):
     return value
 
 
-def fingerprint(robot, memo: dict | None = None) -> str:
-    """``robot.fingerprint()``, once per object with a ``memo`` (id -> fingerprint; also
-    ("reference", id) -> a reference's `content_key`) that lives for one call only (a batch's
-    scenarios share plant and reference objects; nothing changes them during the call)."""
+_MISSING = object()
+
+
+def once(memo: dict | None, key, compute):
+    """``compute()``, at most once per ``key`` in ``memo``: a dict that lives for one call only
+    (a batch's scenarios share plant and reference objects, keyed by their ids; nothing changes
+    them during the call). ``memo`` None: computed every time."""
     if memo is None:
-        return robot.fingerprint()
-    key = memo.get(id(robot))
-    if key is None:
-        key, memo[("kinematic", id(robot))] = robot.fingerprints()
-        memo[id(robot)] = key
-    return key
+        return compute()
+    value = memo.get(key, _MISSING)
+    if value is _MISSING:
+        value = memo[key] = compute()
+    return value
+
+
+def fingerprint(robot, memo: dict | None = None) -> str:
+    """``robot.fingerprint()``, once per object in a call's ``memo`` (`once`)."""
+    return once(memo, ("fingerprints", id(robot)), robot.fingerprints)[0]
+
+
+def _kinematic_fingerprint(robot, memo: dict | None = None) -> str:
+    return once(memo, ("fingerprints", id(robot)), robot.fingerprints)[1]
 
 
 def _along_key(robot, trajectory, duration: float, samples: int, memo: dict | None = None):
     """The cache key of M along a reference: the robot's content and the reference's value (None:
     a reference whose value is not known by content, a user's class, which is never cached)."""
-    if memo is None:
-        value = content_key(trajectory)
-    else:  # once per reference object in the call, as the fingerprints
-        value = memo.get(("reference", id(trajectory)), memo)
-        if value is memo:
-            value = memo[("reference", id(trajectory))] = content_key(trajectory)
+    value = once(memo, ("reference", id(trajectory)), lambda: content_key(trajectory))
     return None if value is None else (fingerprint(robot, memo), value, float(duration), int(samples))
 
 
@@ -165,12 +173,7 @@ _FAMILY_MEMBERS = 4
 
 
 def _family_key(robot, key, memo: dict | None = None):
-    memo = {} if memo is None else memo
-    kinematic = memo.get(("kinematic", id(robot)))
-    if kinematic is None:
-        memo[id(robot)], kinematic = robot.fingerprints()
-        memo[("kinematic", id(robot))] = kinematic
-    return (kinematic, *key[1:])
+    return (_kinematic_fingerprint(robot, memo), *key[1:])
 
 
 def _lighter_along(robot, key, memo: dict | None = None) -> np.ndarray | None:
@@ -181,15 +184,10 @@ def _lighter_along(robot, key, memo: dict | None = None) -> np.ndarray | None:
     are the same), so ``lambda_max(M^-1 D)`` of ``robot`` is at most that robot's for every D >= 0,
     and what certifies that robot's period certifies this one's (the certificate's margin covers
     the inertias' round-off)."""
-    memo = {} if memo is None else memo
-    found = memo.get(("lighter", id(robot), *key[1:]), memo)
-    if found is not memo:  # asked before in this call (a batch's rows share plants)
-        return found
-    found = memo[("lighter", id(robot), *key[1:])] = _find_lighter(robot, key, memo)
-    return found
+    return once(memo, ("lighter", id(robot), *key[1:]), lambda: _find_lighter(robot, key, memo))
 
 
-def _find_lighter(robot, key, memo: dict) -> np.ndarray | None:
+def _find_lighter(robot, key, memo: dict | None) -> np.ndarray | None:
     family = _FAMILIES.get(_family_key(robot, key, memo))
     if not family:
         return None
@@ -210,7 +208,7 @@ def certified_along(
     velocity gain D [N m s/rad], (1 or samples, nv, nv): with the plant's own mass matrices when
     they are cached, else first with those of a lighter robot of the same kinematics
     (`_lighter_along`: a Monte Carlo study's payloads need no CRBA of their own when the lightest
-    already certifies), else with the plant's own, computed and cached. ``memo``: see `fingerprint`."""
+    already certifies), else with the plant's own, computed and cached. ``memo``: see `once`."""
     key = _along_key(plant, trajectory, duration, samples, memo)
     if key is not None and key not in _MASS_CACHE:
         lighter = _lighter_along(plant, key, memo)
@@ -222,7 +220,7 @@ def certified_along(
 def mass_matrices_along(robot, trajectory, duration: float, samples: int = 200, memo: dict | None = None) -> np.ndarray:
     """M(q_ref(t)) [kg m^2] at ``samples`` times evenly spaced over [0, duration] [s], shape
     (samples, nv, nv). Cached by the robot's fingerprint and the reference's value (a batch
-    re-uses them); a read-only array. ``memo``: see `fingerprint`."""
+    re-uses them); a read-only array. ``memo``: see `once`."""
     return _along(robot, trajectory, duration, samples, _along_key(robot, trajectory, duration, samples, memo), memo)
 
 
@@ -251,7 +249,7 @@ def stability_limit(
     controller's velocity gain (``controller.damping_matrix`` / ``damping_matrices``; a
     model-based law's D comes from its nominal model's M); the limit is `stable_period`.
     Cached by the plant's and the nominal model's fingerprints, the reference's value and D
-    (``memo``: see `fingerprint`).
+    (``memo``: see `once`).
     """
     mass_key = _along_key(plant, trajectory, duration, samples, memo)
     D = _damping(plant, controller, trajectory, duration, samples, mass_key, memo)

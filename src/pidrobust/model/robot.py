@@ -14,7 +14,7 @@ import pinocchio as pin
 
 from pidrobust.exceptions import DimensionError, ParameterError
 from pidrobust.model.registry import ArmEntry
-from pidrobust.model.solve import solve_mass_row
+from pidrobust.model.solve import mirror_upper, solve_mass_row
 
 
 @dataclass(frozen=True)
@@ -179,8 +179,7 @@ class Robot:
     def mass_matrix(self, q) -> np.ndarray:
         """Joint-space inertia matrix M(q) [kg m^2] by CRBA, symmetric, shape (nv, nv)."""
         q = self._vec(q, self.nq, "q")
-        M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        return mirror_upper(pin.crba(self.model, self.data, q))
 
     def coriolis_matrix(self, q, v) -> np.ndarray:
         """Coriolis and centripetal matrix C(q, v) [kg m^2/s], shape (nv, nv); C(q, v) v is the

@@ -9,7 +9,13 @@ import numpy as np
 
 from pidrobust._jit import njit
 
-__all__ = ["solve_2x2", "solve_mass_row"]
+__all__ = ["mirror_upper", "solve_2x2", "solve_mass_row"]
+
+
+def mirror_upper(M: np.ndarray) -> np.ndarray:
+    """The symmetric matrices whose upper triangles are those of M (..., nv, nv): what CRBA fills
+    (its lower triangle is not to be read); a new array."""
+    return np.triu(M) + np.swapaxes(np.triu(M, 1), -1, -2)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -171,7 +171,7 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
     """Raise UnstableSettingsError when the control period is too long for the gains, or the physics
     step too long for the friction's damping (`damping`); a
     ParameterError when the controller cannot say its velocity gain.
-    ``memo``: fingerprints of this call's robots (`pidrobust.dynamics.stability.fingerprint`)."""
+    ``memo``: the call's memo of fingerprints and reference keys (`pidrobust.dynamics.stability.once`)."""
     law = type(s.controller)
     if all(
         getattr(law, m) is getattr(Controller, m) for m in ("damping_matrix", "damping_matrices", "linear_feedback")
