@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from pidrobust.exceptions import DimensionError, ParameterError
@@ -35,10 +37,26 @@ def scalar(value, name: str, **checks) -> float:
     Raises:
         ParameterError: as `per_joint`; DimensionError: more than one number.
     """
+    if type(value) is float or type(value) is int:  # the common case, without numpy (errors: below)
+        x = float(value)
+        if math.isfinite(x) and not (checks.get("positive") and x <= 0) and not (checks.get("nonnegative") and x < 0):
+            return x
     arr = per_joint(value, name, **checks)
     if arr.size != 1:
         raise DimensionError(f"{name} must be a single number, got shape {arr.shape}")
     return float(arr.reshape(-1)[0])
+
+
+def joint_vector(value, nv: int) -> np.ndarray:
+    """``value`` (a number or shape (nv,)) as floats of shape (nv,), to read only (it may be
+    ``value`` itself): ``np.broadcast_to(np.asarray(value, dtype=float), (nv,))`` without its few
+    microseconds, paid several times per scenario of a batch. Other shapes: broadcast_to's error."""
+    arr = np.asarray(value, dtype=float)
+    if arr.shape == (nv,):
+        return arr
+    if arr.ndim == 0:
+        return np.full(nv, arr)
+    return np.broadcast_to(arr, (nv,))
 
 
 def check_joint_count(arr: np.ndarray, nv: int, name: str) -> None:

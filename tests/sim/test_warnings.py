@@ -69,3 +69,21 @@ def test_result_carries_its_warnings_through_save_and_load(paper, tmp_path):
     loaded = Result.load(result.save(tmp_path / "run.npz"))
     assert loaded.warnings == result.warnings
     np.testing.assert_array_equal(loaded.q, result.q)
+
+
+def test_each_result_of_a_batch_names_its_own_plants_joints(paper):
+    """The joint names are read once per plant of a batch: two plants whose joints are named
+    differently each give their own names, in their Results and in their warnings."""
+    from pidrobust.sim.simulate import simulate_batch
+
+    renamed = paper.with_mass_scale(1.1, ["link2"])
+    for j in range(1, renamed.model.njoints):
+        renamed.model.names[j] = f"renamed_{j}"
+    idle = ViscousCoulomb(viscous=[1.0, 0.0], coulomb=[0.5, 0.0])  # zero on the second joint
+    rows = [paper, renamed, paper, renamed]
+    results = simulate_batch([_scenario(p, friction=idle) for p in rows])
+    for plant, result in zip(rows, results, strict=True):
+        assert result.joint_names == tuple(plant.joint_names)
+        (line,) = result.warnings
+        assert plant.joint_names[1] in line and plant.joint_names[0] not in line
+    assert results[1].joint_names != results[0].joint_names

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from pidrobust._checks import as_list, check_joint_count, per_joint
+from pidrobust._checks import as_list, check_joint_count, joint_vector, per_joint
 from pidrobust.control.gains import DEFAULT_GAMMA as GAMMA
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
@@ -152,7 +152,7 @@ def _checked_torque(law: Controller, tau, shape: tuple) -> np.ndarray:
 
 
 def _diag(x, nv: int) -> np.ndarray:
-    return np.diag(np.broadcast_to(np.asarray(x, dtype=float), (nv,)))
+    return np.diag(joint_vector(x, nv))
 
 
 class RobustPID(Controller):

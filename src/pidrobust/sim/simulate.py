@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import integer, run_steps
+from pidrobust._checks import integer, joint_vector, run_steps
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
@@ -180,7 +180,7 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
             f"the stability check needs {law.__name__}'s velocity gain, and it defines neither damping_matrix(q) "
             "(N m s/rad, shape (nv, nv)) nor linear_feedback(q): define one, or pass stability_check=False"
         )
-    damping = np.broadcast_to(np.asarray(s.friction.damping(), dtype=float), (s.plant.nv,))
+    damping = joint_vector(s.friction.damping(), s.plant.nv)
     D = np.diag(damping)[None]
     if np.any(damping > 0) and not certified_along(s.plant, s.trajectory, s.duration, D, float(s.dt), memo=memo):
         M = mass_matrices_along(s.plant, s.trajectory, s.duration, 200, memo)
@@ -363,7 +363,7 @@ def _validate_batch(scenarios: list[Scenario], prepared: list):
                 f"period, log_every, delay, joint count, mimic joints, measurement resolution and the controller and "
                 f"friction classes ({hint})"
             )
-    if nq != nv or not all(_is_vector_space(s.plant) for s in scenarios):
+    if nq != nv or not all(_is_vector_space(p) for p in {id(s.plant): s.plant for s in scenarios}.values()):
         raise ParameterError(
             f"plant {first.plant.name!r} has joints whose configuration is not a vector of angles / positions "
             f"(nq = {nq}, nv = {nv}); the step integrates q += v dt: load it with pidrobust.load_robot, which "

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pidrobust._checks import joint_vector
 from pidrobust.plant.disturbance import NoDisturbance
 from pidrobust.plant.friction import NoFriction
 
@@ -19,20 +20,21 @@ def _joints(names, mask) -> str:
     return ", ".join(n for n, m in zip(names, mask, strict=True) if m)
 
 
-def scenario_warnings(s) -> tuple[str, ...]:
-    """One line per setting of the scenario ``s`` that silently does nothing on some joints:
+def scenario_warnings(s, names: tuple[str, ...] | None = None) -> tuple[str, ...]:
+    """One line per setting of the scenario ``s`` that silently does nothing on some joints
+    (``names``: the plant's joint names, read from it when None):
 
     - a friction model (not "none") with neither a friction level nor damping on a joint (e.g.
       ``static`` read from a URDF without ``<dynamics friction damping>``);
     - a disturbance (not "none") whose bound is zero on a joint.
     """
-    names = tuple(s.plant.joint_names)
+    names = tuple(s.plant.joint_names) if names is None else names
     nv = len(names)
     out = []
     friction = s.friction
     if not isinstance(friction, NoFriction) and type(friction).__name__ != "Friction":
-        level = np.broadcast_to(np.asarray(friction.level(), dtype=float), (nv,))
-        damping = np.broadcast_to(np.asarray(friction.damping(), dtype=float), (nv,))
+        level = joint_vector(friction.level(), nv)
+        damping = joint_vector(friction.damping(), nv)
         idle = (level == 0) & (damping == 0)
         if idle.any():
             every = "every joint" if idle.all() else f"joints {_joints(names, idle)}"
@@ -44,7 +46,7 @@ def scenario_warnings(s) -> tuple[str, ...]:
             )
     disturbance = s.disturbance
     if not isinstance(disturbance, NoDisturbance) and type(disturbance).__name__ != "Disturbance":
-        bound = np.broadcast_to(np.asarray(disturbance.bound(), dtype=float), (nv,))
+        bound = joint_vector(disturbance.bound(), nv)
         if np.any(bound == 0):
             every = "every joint" if np.all(bound == 0) else f"joints {_joints(names, bound == 0)}"
             out.append(

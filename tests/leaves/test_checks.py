@@ -1,0 +1,57 @@
+"""The shared input checks' fast paths give what their numpy paths give (pidrobust._checks)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pidrobust._checks import joint_vector, per_joint, scalar
+from pidrobust.exceptions import DimensionError, ParameterError
+
+CHECKS = [{}, {"positive": True}, {"nonnegative": True}]
+NUMBERS = [0, 1, -1, 2.5, -0.0, 0.0, 1e-300, float("nan"), float("inf"), -float("inf"), True, np.float64(3.0), "2"]
+
+
+def _outcome(call):
+    """(value, None) or (None, (error class, message))."""
+    try:
+        return call(), None
+    except (ParameterError, DimensionError) as exc:
+        return None, (type(exc), str(exc))
+
+
+@pytest.mark.parametrize("checks", CHECKS)
+@pytest.mark.parametrize("value", NUMBERS)
+def test_scalar_gives_the_numpy_paths_value_or_error(value, checks):
+    """A Python float or int takes a path without numpy; its value, type and every error equal
+    those of the general path (a one-number per_joint)."""
+
+    def general():
+        arr = per_joint(value, "x", **checks)
+        if arr.size != 1:
+            raise DimensionError("x must be a single number")
+        return float(arr.reshape(-1)[0])
+
+    got, got_error = _outcome(lambda: scalar(value, "x", **checks))
+    want, want_error = _outcome(general)
+    assert got_error == want_error
+    if want_error is None:
+        assert type(got) is float
+        assert got == want or (np.isnan(got) and np.isnan(want))
+        assert np.signbit(got) == np.signbit(want)
+
+
+@pytest.mark.parametrize("value", [0.5, 2, [1.0, 2.0, 3.0], np.arange(3.0), [4.0], np.float64(-1.0)])
+def test_joint_vector_equals_broadcast_to(value):
+    """joint_vector is np.broadcast_to(np.asarray(value, float), (nv,)) in values, shape and dtype."""
+    got = joint_vector(value, 3)
+    want = np.broadcast_to(np.asarray(value, dtype=float), (3,))
+    assert got.shape == (3,) and got.dtype == np.float64
+    np.testing.assert_array_equal(got, want)
+
+
+def test_joint_vector_refuses_a_wrong_count_as_broadcast_to_does():
+    with pytest.raises(ValueError):
+        joint_vector([1.0, 2.0], 3)
+    with pytest.raises(ValueError):
+        np.broadcast_to(np.asarray([1.0, 2.0]), (3,))
