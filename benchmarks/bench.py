@@ -15,13 +15,19 @@ is a median over ``--repeat`` repetitions:
   RNEA terms from one ``rneaInParallel`` call per nominal model per control tick).
 - ``batch_panda_ratio``: the Panda batch above (10 plants x 100 rows) per row-step, divided by
   Pinocchio's own ``abaInParallel`` on the same groups (one call per plant per step, preallocated
-  column-major arrays, the same threads).
+  column-major arrays of each group's own, the same threads).
 - ``batch_paper_ratio``: the paper batch above per row-step, divided by its mimic route in a plain
   loop (``crba`` + ``nonLinearEffects`` per row, each row on its plant's own Data).
+- The floors run on the states a batch passes through (``reference_states``: its reference at
+  1000 times spread over the run), each group on arrays of its own, as the batch's rows do. The
+  former floors put every row at the neutral configuration, at rest, on one set of arrays, where
+  libm's sin / cos take a shortcut at 0 (Panda's ``abaInParallel`` read 1-13 % cheaper there in
+  runs here); ``batch_ratios_at_neutral_floor`` gives both ratios against them too.
 - ``batch_distinct_panda_ratio``: 1000 Panda scenarios each with its own payload (a Monte Carlo
   study's shape: every row its own plant, fresh plants each repetition so no cache helps), the
   whole ``simulate_batch`` call (setup included) per row-step, divided by a plain loop of
-  ``pinocchio.aba`` per row on the same 1000 models; ``distinct_setup_ms``: the setup per plant
+  ``pinocchio.aba`` per row on the same 1000 models (on the reference's states);
+  ``distinct_setup_ms``: the setup per plant
   (the same call with one step, per row), also in units of one row's ``pinocchio.aba`` call
   (``distinct_setup_aba_calls``: 1 ms is about 450 of them at 2.2 us). Each ratio's baseline is
   measured just before and just after its run (the mean), so that a load change cancels.
@@ -132,49 +138,80 @@ def panda_ct_scenario(robot, plant, reference, i: int, steps: int, dt: float = 1
     )
 
 
-def parallel_aba_step(plants, rows: int, steps: int, threads: int) -> float:
+def reference_states(reference, rows: int, duration: float) -> tuple:
+    """(q, v, tau), each (rows, nv): the reference at ``rows`` times spread over a run of ``duration``
+    [s], the states a batch's rows pass through (its acceleration stands in for a torque: no
+    Pinocchio call takes a path that depends on the values, except sin / cos, whose libm takes a
+    shortcut at q = 0)."""
+    q, v, a = reference.sample(np.linspace(0.0, duration, rows))
+    return tuple(np.ascontiguousarray(x) for x in (q, v, a))
+
+
+def parallel_aba_step(plants, rows: int, steps: int, threads: int, states=None) -> float:
     """Seconds per row-step of ``abaInParallel``, one call per plant per step on preallocated
-    column-major (nv, rows) arrays: Pinocchio's own batch route, the floor of a same-plant batch."""
+    column-major (nv, rows) arrays: with ``states`` ((q, v, tau) of ``len(plants) * rows`` rows,
+    `reference_states`), each plant's rows on arrays of their own, as a batch's groups; None (the
+    former floor): all plants on one set of arrays, every row at the neutral configuration, at rest,
+    no torque. Pinocchio's own batch route, the floor of a same-plant batch."""
     model = plants[0].model
     pools = [pin.ModelPool(p.model, threads) for p in plants]
-    q = np.asfortranarray(np.repeat(pin.neutral(model)[:, None], rows, axis=1))
-    v, tau, a = (np.zeros((model.nv, rows), order="F") for _ in range(3))
+    if states is None:
+        shared = (np.asfortranarray(np.repeat(pin.neutral(model)[:, None], rows, axis=1)),) + tuple(
+            np.zeros((model.nv, rows), order="F") for _ in range(3)
+        )
+        groups = [shared] * len(plants)
+    else:
+        groups = [
+            tuple(np.asfortranarray(x[g * rows : (g + 1) * rows].T) for x in states)
+            + (np.zeros((model.nv, rows), order="F"),)
+            for g in range(len(plants))
+        ]
     start = time.perf_counter()
     for _ in range(steps):
-        for pool in pools:
+        for pool, (q, v, tau, a) in zip(pools, groups, strict=True):
             pin.abaInParallel(threads, pool, q, v, tau, a)
     return (time.perf_counter() - start) / (steps * rows * len(plants))
 
 
-def mimic_route_step(plants, rows: int, steps: int) -> float:
+def mimic_route_step(plants, rows: int, steps: int, states=None) -> float:
     """Seconds per row-step of ``crba`` + ``nonLinearEffects`` per row in a plain loop (each row on its
-    plant's own Data): the mimic plant's Pinocchio calls, the floor of a paper-arm batch."""
+    plant's own Data and its own q, v: ``states`` as `parallel_aba_step`'s): the mimic plant's
+    Pinocchio calls, the floor of a paper-arm batch."""
     work = [(p.model, p.model.createData()) for p in plants for _ in range(rows)]
-    q, v = pin.neutral(plants[0].model), np.zeros(plants[0].nv)
+    nv = plants[0].nv
+    if states is None:
+        states = (np.repeat(pin.neutral(plants[0].model)[None], len(work), axis=0), np.zeros((len(work), nv)))
+    args = [(model, data, states[0][b], states[1][b]) for b, (model, data) in enumerate(work)]
     crba, nle = pin.crba, pin.nonLinearEffects
     start = time.perf_counter()
     for _ in range(steps):
-        for model, data in work:
+        for model, data, q, v in args:
             crba(model, data, q)
             nle(model, data, q, v)
     return (time.perf_counter() - start) / (steps * len(work))
 
 
-def aba_rows_step(plants, steps: int) -> float:
-    """Seconds per row-step of a plain loop of ``pinocchio.aba`` over rows each on its own model."""
+def aba_rows_step(plants, steps: int, states=None) -> float:
+    """Seconds per row-step of a plain loop of ``pinocchio.aba`` over rows each on its own model
+    (and its own q, v, tau: ``states`` as `parallel_aba_step`'s)."""
     work = [(p.model, p.model.createData()) for p in plants]
-    q, v, tau = pin.neutral(plants[0].model), np.zeros(plants[0].nv), np.zeros(plants[0].nv)
+    nv = plants[0].nv
+    if states is None:
+        states = (np.repeat(pin.neutral(plants[0].model)[None], len(work), axis=0),) + (np.zeros((len(work), nv)),) * 2
+    args = [(model, data, *(x[b] for x in states)) for b, (model, data) in enumerate(work)]
     aba = pin.aba
     start = time.perf_counter()
     for _ in range(steps):
-        for model, data in work:
+        for model, data, q, v, tau in args:
             aba(model, data, q, v, tau)
     return (time.perf_counter() - start) / (steps * len(work))
 
 
 def distinct_panda(panda, reference, n: int, steps: int, rep: int) -> tuple[float, float, float]:
     """(batch s / row-step, plain aba loop s / row-step, setup s / plant) for n Panda scenarios each
-    on its own plant (payload 0.2 kg + a per-row, per-repetition offset: the caches never help)."""
+    on its own plant (payload 0.2 kg + a per-row, per-repetition offset: the caches never help); the
+    loop on the reference's states (`reference_states`)."""
+    states = reference_states(reference, n, steps * 1e-3)
 
     def plants(offset):
         return [panda.with_payload(panda.end_effector_frame, 0.2 + 1e-4 * i + offset) for i in range(n)]
@@ -182,10 +219,10 @@ def distinct_panda(panda, reference, n: int, steps: int, rep: int) -> tuple[floa
     base = plants(0.3 + 0.01 * rep)
     setup = [panda_scenario(p, reference, i, 1) for i, p in enumerate(plants(0.6 + 0.01 * rep))]
     run = [panda_scenario(p, reference, i, steps) for i, p in enumerate(base)]
-    loop_before = aba_rows_step(base, steps)
+    loop_before = aba_rows_step(base, steps, states)
     setup_s = per_step(lambda: simulate_batch(setup), n)
     batch = per_step(lambda: simulate_batch(run), n * steps)
-    return batch, 0.5 * (loop_before + aba_rows_step(base, steps)), setup_s
+    return batch, 0.5 * (loop_before + aba_rows_step(base, steps, states)), setup_s
 
 
 def reproduce_command_seconds(cold: bool, quick: bool) -> float:
@@ -256,26 +293,39 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
     for batch in (paper_batch, panda_batch, ct_batch):  # compiled code loaded, caches and run memory warm
         simulate_batch(batch)
     rates = {"paper": [], "panda": [], "ct": []}
-    ratios = {"panda": [], "paper": [], "distinct": [], "setup": [], "setup_aba": []}
+    ratios = {k: [] for k in ("panda", "paper", "panda_neutral", "paper_neutral", "distinct", "setup", "setup_aba")}
     threads = min(os.cpu_count() or 1, 4)  # BatchDynamics' default
+    paper_states = reference_states(paper.trajectory(), n, batch_steps * 1e-4)
+    panda_states = reference_states(panda_ref, n, batch_steps * 1e-3)
 
-    def bracketed(floor, run):
-        """(run's seconds, the floor's mean per row-step measured just before and just after it)."""
-        before = floor()
+    def bracketed(floors, run):
+        """(run's seconds, each floor's mean per row-step measured just before and just after it)."""
+        before = [floor() for floor in floors]
         seconds = per_step(run, 1)
-        return seconds, 0.5 * (before + floor())
+        after = [floor() for floor in reversed(floors)][::-1]
+        return seconds, [0.5 * (x + y) for x, y in zip(before, after, strict=True)]
 
     for rep in range(max(1, repeat // 2)):  # each ratio's floor brackets its run: load drifts cancel
-        seconds, floor = bracketed(
-            lambda: mimic_route_step(paper_plants, n // 10, batch_steps), lambda: simulate_batch(paper_batch)
+        seconds, (floor, neutral) = bracketed(
+            (
+                lambda: mimic_route_step(paper_plants, n // 10, batch_steps, paper_states),
+                lambda: mimic_route_step(paper_plants, n // 10, batch_steps),
+            ),
+            lambda: simulate_batch(paper_batch),
         )
         rates["paper"].append(n * batch_steps / seconds)
         ratios["paper"].append(seconds / (n * batch_steps) / floor)
-        seconds, floor = bracketed(
-            lambda: parallel_aba_step(panda_plants, n // 10, batch_steps, threads), lambda: simulate_batch(panda_batch)
+        ratios["paper_neutral"].append(seconds / (n * batch_steps) / neutral)
+        seconds, (floor, neutral) = bracketed(
+            (
+                lambda: parallel_aba_step(panda_plants, n // 10, batch_steps, threads, panda_states),
+                lambda: parallel_aba_step(panda_plants, n // 10, batch_steps, threads),
+            ),
+            lambda: simulate_batch(panda_batch),
         )
         rates["panda"].append(n * batch_steps / seconds)
         ratios["panda"].append(seconds / (n * batch_steps) / floor)
+        ratios["panda_neutral"].append(seconds / (n * batch_steps) / neutral)
         rates["ct"].append(n * batch_steps / (per_step(lambda: simulate_batch(ct_batch), 1)))
         batch, loop, setup = distinct_panda(panda, panda_ref, n, batch_steps, rep)
         ratios["distinct"].append(batch / loop)
@@ -294,6 +344,10 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
         "batch_ct_panda_rate": statistics.median(rates["ct"]),
         "batch_panda_ratio": statistics.median(ratios["panda"]),
         "batch_paper_ratio": statistics.median(ratios["paper"]),
+        "batch_ratios_at_neutral_floor": {  # the former floors: every row at q = 0, at rest
+            "panda": statistics.median(ratios["panda_neutral"]),
+            "paper": statistics.median(ratios["paper_neutral"]),
+        },
         "batch_distinct_panda_ratio": statistics.median(ratios["distinct"]),
         "distinct_setup_ms": statistics.median(ratios["setup"]) * 1e3,
         "distinct_setup_aba_calls": statistics.median(ratios["setup_aba"]),
