@@ -124,16 +124,20 @@ def test_mimic_model_with_more_than_two_joints_uses_the_cholesky_solve():
     np.testing.assert_array_equal(a, _one_by_one([arm] * 3, q, v, tau))
 
 
-@pytest.mark.parametrize("layout", ["lone rows", "contiguous group and lone rows", "interleaved groups", "one row"])
+@pytest.mark.parametrize(
+    "layout", ["lone rows", "contiguous group and lone rows", "contiguous groups", "interleaved groups", "one row"]
+)
 def test_plant_outputs_layouts_give_the_one_by_one_accelerations(arm, layout):
     """PlantOutputs' rows (lone rows by direct calls, contiguous groups on views, interleaved groups gathered; mimic rows
-    by CRBA + nonLinearEffects) give the single-row accelerations bit for bit, and follow the state they read."""
+    by CRBA + nonLinearEffects) give the single-row accelerations bit for bit, and follow the state they read; ABA
+    groups that are all contiguous write one (B, nv) array, which the step reads without a list."""
     from pidrobust.dynamics.forward import PlantOutputs, solve_mass_row
 
     heavy, light = arm.with_mass_scale(1.5), arm.with_mass_scale(0.7)
     plants = {
         "lone rows": [arm, heavy, light],
         "contiguous group and lone rows": [arm, arm.copy(), arm, heavy, light],
+        "contiguous groups": [arm, arm, heavy, heavy, heavy],
         "interleaved groups": [arm, heavy, arm, heavy, light, arm],
         "one row": [heavy],
     }[layout]
@@ -146,6 +150,8 @@ def test_plant_outputs_layouts_give_the_one_by_one_accelerations(arm, layout):
         else:
             Q[:], V[:], T[:] = q, v, tau
         MS, HS = outputs()
+        one_array = outputs.kind == 0 and layout == "contiguous groups"
+        assert isinstance(HS, np.ndarray) == (one_array or layout == "one row")
         a = np.empty((n, arm.nv))
         for b in range(n):
             if outputs.kind == 0:

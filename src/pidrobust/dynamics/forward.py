@@ -111,7 +111,8 @@ class PlantOutputs:
       ``HS[b]`` = ``h(q_b, v_b)`` (nv,) by ``nonLinearEffects``, each read in place from row b's own
       ``Data``.
 
-    For one row MS, HS are (1, ·) array views; for several, numba typed lists of the rows' arrays.
+    For one row MS, HS are (1, ·) array views; for several, numba typed lists of the rows' arrays,
+    except HS of ABA plants whose groups are all contiguous and parallel: one (B, nv) array.
     A row gives the same numbers alone and in a batch: the same algorithm serves both.
 
     ``calls`` are the bound calls of all rows; ``segments`` the same cut as ``(b0, b1, calls)``: the
@@ -154,17 +155,19 @@ class PlantOutputs:
         bound to its arguments (no Python frame): ``aba`` on the group's Data for a row alone in its
         group (its output read in place from data.ddq, no parallel call for one row), one in-place
         ``abaInParallel`` on column-major views for a contiguous group, a gathering function for a
-        group whose rows are not contiguous."""
+        group whose rows are not contiguous. When every group is contiguous and parallel, HS is one
+        (B, nv) array that the groups' calls write (read without a typed list's per-row lookup)."""
         base, q, v, tau = self.base, self.q, self.v, self.tau
         nv, world, aba, parallel_aba, threads = base.nv, pin.Convention.WORLD, pin.aba, pin.abaInParallel, base.threads
         pieces, rows_out = [], [None] * base.B  # pieces: (first row, end row or None if scattered, calls, lone)
+        acc = np.empty((base.B, nv))  # the contiguous groups' outputs, row b in acc[b]
         for (rows, robot, pool), data, index in zip(base.groups, base.data, base.members, strict=True):
             if pool is None:
                 (b,) = index
                 pieces.append((b, b + 1, (functools.partial(aba, robot.model, data, q[b], v[b], tau[b], world),), True))
                 rows_out[b] = data.ddq
                 continue
-            out = np.empty((len(index), nv))  # row r of the group: out[r], contiguous
+            out = acc[rows] if isinstance(rows, slice) else np.empty((len(index), nv))  # row r: out[r]
             if isinstance(rows, slice):  # column-major views: no copy
                 call = functools.partial(parallel_aba, threads, pool, q[rows].T, v[rows].T, tau[rows].T, out.T)
                 pieces.append((rows.start, rows.stop, (call,), False))
@@ -172,7 +175,10 @@ class PlantOutputs:
                 pieces.append((index[0], None, (_gathering_aba(threads, pool, rows, (q, v, tau), out),), False))
             for r, b in enumerate(index):
                 rows_out[b] = out[r]
-        HS = rows_out[0].reshape(1, nv) if base.B == 1 else List(rows_out)
+        if all(pool is not None and isinstance(rows, slice) for rows, _, pool in base.groups):
+            HS = acc
+        else:
+            HS = rows_out[0].reshape(1, nv) if base.B == 1 else List(rows_out)
         return np.zeros((1, 1, 1)), HS, *_segments(pieces, base.B)
 
     def _mass_layout(self):

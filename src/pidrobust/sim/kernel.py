@@ -27,8 +27,9 @@ on disk (numba's ``cache=True``).
 The plant's Pinocchio outputs arrive as ``MS, HS``, read by row (``MS[b]``, ``HS[b]``), by
 ``K[K_DYN]``: ``DYN_ACC``: ``HS[b]`` holds row b's accelerations (nv,) (ABA; MS unused);
 ``DYN_MASS`` (mimic models): ``MS[b]`` holds ``M(q_b)`` (nv, nv) and ``HS[b]`` ``h(q_b, v_b)`` (nv,)
-(CRBA and ``nonLinearEffects``). Each is a 3-D / 2-D array, or for several mimic rows a numba
-typed list of the rows' arrays (see `pidrobust.dynamics.forward.PlantOutputs`).
+(CRBA and ``nonLinearEffects``). Each is a 3-D / 2-D array (one row; HS of ABA groups that are
+all contiguous and parallel), or a numba typed list of the rows' arrays (see
+`pidrobust.dynamics.forward.PlantOutputs`): a 2-D array is read without the list's per-row lookup.
 """
 
 from __future__ import annotations
