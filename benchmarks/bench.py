@@ -21,8 +21,8 @@ is a median over ``--repeat`` repetitions:
 - The floors run on the states a batch passes through (``reference_states``: its reference at
   1000 times spread over the run), each group on arrays of its own, as the batch's rows do. The
   former floors put every row at the neutral configuration, at rest, on one set of arrays, where
-  libm's sin / cos take a shortcut at 0 (Panda's ``abaInParallel`` read 1-13 % cheaper there in
-  runs here); ``batch_ratios_at_neutral_floor`` gives both ratios against them too.
+  Pinocchio's calls cost less (sin / cos of 0); ``batch_ratios_at_neutral_floor`` gives both
+  ratios against them too.
 - ``batch_distinct_panda_ratio``: 1000 Panda scenarios each with its own payload (a Monte Carlo
   study's shape: every row its own plant, fresh plants each repetition so no cache helps), the
   whole ``simulate_batch`` call (setup included) per row-step, divided by a plain loop of
@@ -140,9 +140,9 @@ def panda_ct_scenario(robot, plant, reference, i: int, steps: int, dt: float = 1
 
 def reference_states(reference, rows: int, duration: float) -> tuple:
     """(q, v, tau), each (rows, nv): the reference at ``rows`` times spread over a run of ``duration``
-    [s], the states a batch's rows pass through (its acceleration stands in for a torque: no
-    Pinocchio call takes a path that depends on the values, except sin / cos, whose libm takes a
-    shortcut at q = 0)."""
+    [s], the states a batch's rows pass through (its acceleration stands in for a torque). A
+    floor at q = 0 costs less: sin / cos of 0 (one paper-arm ``crba`` + ``nonLinearEffects`` read
+    1.48 us there against 1.59 us at q = (0.7, -0.4))."""
     q, v, a = reference.sample(np.linspace(0.0, duration, rows))
     return tuple(np.ascontiguousarray(x) for x in (q, v, a))
 
