@@ -147,6 +147,12 @@ def reference_states(reference, rows: int, duration: float) -> tuple:
     return tuple(np.ascontiguousarray(x) for x in (q, v, a))
 
 
+def neutral_states(model, rows: int) -> tuple:
+    """(q, v, tau), each (rows, nv): every row at the neutral configuration, at rest, no torque
+    (the former floors' states)."""
+    return np.repeat(pin.neutral(model)[None], rows, axis=0), np.zeros((rows, model.nv)), np.zeros((rows, model.nv))
+
+
 def parallel_aba_step(plants, rows: int, steps: int, threads: int, states=None) -> float:
     """Seconds per row-step of ``abaInParallel``, one call per plant per step on preallocated
     column-major (nv, rows) arrays: with ``states`` ((q, v, tau) of ``len(plants) * rows`` rows,
@@ -178,9 +184,7 @@ def mimic_route_step(plants, rows: int, steps: int, states=None) -> float:
     plant's own Data and its own q, v: ``states`` as `parallel_aba_step`'s): the mimic plant's
     Pinocchio calls, the floor of a paper-arm batch."""
     work = [(p.model, p.model.createData()) for p in plants for _ in range(rows)]
-    nv = plants[0].nv
-    if states is None:
-        states = (np.repeat(pin.neutral(plants[0].model)[None], len(work), axis=0), np.zeros((len(work), nv)))
+    states = neutral_states(plants[0].model, len(work)) if states is None else states
     args = [(model, data, states[0][b], states[1][b]) for b, (model, data) in enumerate(work)]
     crba, nle = pin.crba, pin.nonLinearEffects
     start = time.perf_counter()
@@ -195,10 +199,8 @@ def aba_rows_step(plants, steps: int, states=None) -> float:
     """Seconds per row-step of a plain loop of ``pinocchio.aba`` over rows each on its own model
     (and its own q, v, tau: ``states`` as `parallel_aba_step`'s)."""
     work = [(p.model, p.model.createData()) for p in plants]
-    nv = plants[0].nv
-    if states is None:
-        states = (np.repeat(pin.neutral(plants[0].model)[None], len(work), axis=0),) + (np.zeros((len(work), nv)),) * 2
-    args = [(model, data, *(x[b] for x in states)) for b, (model, data) in enumerate(work)]
+    states = neutral_states(plants[0].model, len(work)) if states is None else states
+    args = [(model, data, *(x[b] for x in states[:3])) for b, (model, data) in enumerate(work)]
     aba = pin.aba
     start = time.perf_counter()
     for _ in range(steps):

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pidrobust._checks import joint_vector
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import InverseInertia, NominalTerms, PlantOutputs
 from pidrobust.exceptions import DimensionError, ParameterError, SimulationDiverged
@@ -94,7 +95,7 @@ def pack(batch: Batch, ws: kernel.Workspace, references: dict) -> tuple[str, str
         ws.P[kernel.LIMIT, b] = np.inf if batch.limits[b] is None else batch.limits[b]
         ws.P[kernel.BOUND, b] = float(s.divergence_bound)
         if friction_kind == "python":  # a user's model: the sticking rule's static level
-            ws.P[kernel.F0, b] = np.broadcast_to(np.asarray(s.friction.static_level(), dtype=float), (nv,))
+            ws.P[kernel.F0, b] = joint_vector(s.friction.static_level(), nv)
     for column, (_, rows) in enumerate(references.values()):
         ws.ref_col[rows] = column
     _initial_state(batch, ws, references)
