@@ -67,7 +67,10 @@ def check_joint_count(arr: np.ndarray, nv: int, name: str) -> None:
 
 def as_list(arr) -> float | list:
     """A JSON-friendly version of a parameter (float or nested list)."""
-    arr = np.asarray(arr)
+    if type(arr) is float:  # the common cases without np.asarray (a batch describes every scenario)
+        return arr
+    if type(arr) is not np.ndarray:
+        arr = np.asarray(arr)
     return float(arr) if arr.ndim == 0 else arr.tolist()
 
 

@@ -208,3 +208,27 @@ def test_a_lighter_plant_is_never_certified_by_a_heavier_ones_matrices(panda_arm
     assert light_limit < heavy_limit
     period = 0.5 * (light_limit + heavy_limit)  # the heavy plant's matrices would certify it: wrong
     assert not stability.certified_along(light, reference, 2.0, D, period, memo=memo)
+
+
+@pytest.mark.parametrize("factor", [0.99, 1.01])
+def test_damping_is_stable_answers_the_exact_comparison_and_decides_a_repeated_damper_once(
+    panda_arm, factor, monkeypatch
+):
+    """damping_is_stable(plant, reference, duration, D, period) == (period < stable_period of M along
+    the reference), on both sides of the limit; asked again for the same plant, reference, D and
+    period (a batch's rows sharing a friction model), no new certificate is computed."""
+    from pidrobust.dynamics import stability
+    from pidrobust.model.trajectory import default_reference
+
+    reference = default_reference(panda_arm)
+    plant = panda_arm.with_payload(panda_arm.end_effector_frame, 0.3 + 1e-6 * factor)  # fresh caches
+    D = np.diag(np.full(plant.nv, 3.0))[None]
+    memo: dict = {}
+    limit = stability.stable_period(stability.mass_matrices_along(plant, reference, 2.0, memo=memo), D)
+    period = factor * limit
+    assert stability.damping_is_stable(plant, reference, 2.0, D, period, memo=memo) == (period < limit)
+    calls = []
+    monkeypatch.setattr(stability, "certified_along", lambda *a, **k: calls.append(a) or True)
+    for _ in range(3):
+        assert stability.damping_is_stable(plant, reference, 2.0, D, period, memo=memo) == (period < limit)
+    assert calls == [], "a decided (plant, reference, D, period) is not certified again"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pidrobust._checks import joint_vector, per_joint, scalar
+from pidrobust._checks import as_list, joint_vector, per_joint, scalar
 from pidrobust.exceptions import DimensionError, ParameterError
 
 CHECKS = [{}, {"positive": True}, {"nonnegative": True}]
@@ -55,3 +55,18 @@ def test_joint_vector_refuses_a_wrong_count_as_broadcast_to_does():
         joint_vector([1.0, 2.0], 3)
     with pytest.raises(ValueError):
         np.broadcast_to(np.asarray([1.0, 2.0]), (3,))
+
+
+@pytest.mark.parametrize(
+    "value",
+    [0.5, -0.0, float("inf"), 3, True, np.float64(2.5), np.array(1.5), np.arange(3.0), [1.0, 2.0], [[1, 2], [3, 4]]],
+)
+def test_as_list_gives_the_numpy_paths_value_and_type(value):
+    """as_list's fast paths (a Python float, an ndarray) return what np.asarray(x).tolist() or
+    float(np.asarray(x)) does, of the same type (JSON-friendly: float or nested lists)."""
+    arr = np.asarray(value)
+    expected = float(arr) if arr.ndim == 0 else arr.tolist()
+    got = as_list(value)
+    assert type(got) is type(expected) and got == expected
+    if arr.ndim == 0:
+        assert np.signbit(got) == np.signbit(expected)

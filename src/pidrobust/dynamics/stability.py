@@ -319,6 +319,23 @@ def period_is_stable(
     """
     mass_key = _along_key(plant, trajectory, duration, samples, memo)
     D = _damping(plant, controller, trajectory, duration, samples, mass_key, memo)
+    return _below_limit(plant, trajectory, duration, D, period, delay, samples, mass_key, memo)
+
+
+def damping_is_stable(
+    plant, trajectory, duration: float, D: np.ndarray, period: float, delay: bool = False, samples: int = 200, memo=None
+) -> bool:
+    """``period < stable_period(M along the reference, D, delay)`` [s] for a given velocity gain D
+    [N m s/rad], (1 or samples, nv, nv): `period_is_stable` for a damper that is no controller's (the
+    friction's viscous term), with the same certificate and the same caches (a batch's rows that
+    share plant, reference, D and period are decided once)."""
+    mass_key = _along_key(plant, trajectory, duration, samples, memo)
+    return _below_limit(plant, trajectory, duration, D, period, delay, samples, mass_key, memo)
+
+
+def _below_limit(plant, trajectory, duration, D, period, delay, samples, mass_key, memo) -> bool:
+    """``period`` below the limit of D along the reference: a cached limit, a period certified before,
+    a new certificate (remembered), else the limit itself (computed and cached)."""
     key = None if mass_key is None else (mass_key, D.shape, D.tobytes(), bool(delay))
     hit = None if key is None else _LIMIT_CACHE.get(key)
     if hit is not None:
@@ -329,7 +346,8 @@ def period_is_stable(
         if key is not None:
             _bounded_put(_CERTIFIED, key, max(float(period), _CERTIFIED.get(key, 0.0)), 1024)
         return True
-    return period < stability_limit(plant, controller, trajectory, duration, delay, samples, memo)
+    limit = stable_period(_along(plant, trajectory, duration, samples, mass_key, memo), D, delay)
+    return period < (limit if key is None else _bounded_put(_LIMIT_CACHE, key, limit, 1024))
 
 
 def max_stable_period(robot, controller, configurations, delay: bool = False) -> float:

@@ -25,7 +25,7 @@ from pidrobust._checks import integer, joint_vector, run_steps
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
-    certified_along,
+    damping_is_stable,
     mass_matrices_along,
     period_is_stable,
     stability_limit,
@@ -182,7 +182,7 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
         )
     damping = joint_vector(s.friction.damping(), s.plant.nv)
     D = np.diag(damping)[None]
-    if np.any(damping > 0) and not certified_along(s.plant, s.trajectory, s.duration, D, float(s.dt), memo=memo):
+    if np.any(damping > 0) and not damping_is_stable(s.plant, s.trajectory, s.duration, D, float(s.dt), memo=memo):
         M = mass_matrices_along(s.plant, s.trajectory, s.duration, 200, memo)
         friction_limit = stable_period(M, D, False)
         if float(s.dt) >= friction_limit:
