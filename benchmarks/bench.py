@@ -22,7 +22,12 @@ is a median over ``--repeat`` repetitions:
   1000 times spread over the run), each group on arrays of its own, as the batch's rows do. The
   former floors put every row at the neutral configuration, at rest, on one set of arrays, where
   Pinocchio's calls cost less (sin / cos of 0); ``batch_ratios_at_neutral_floor`` gives both
-  ratios against them too.
+  ratios against them too. The floors make their calls step by step, every plant's at each step;
+  the batch advances one plant group over a segment of steps (2048 by default: the whole run
+  here) before the next (`pidrobust.sim.loop.Stepper.blocked`), which keeps a group's Data in
+  cache. ``batch_ratios_at_blocked_floor`` divides by the same calls made in the batch's order:
+  the cost of everything but Pinocchio's calls (for the paper arm, with a Data per row, the
+  plain loop is about 2x slower than the blocked one, so its ratio can be below 1).
 - ``batch_distinct_panda_ratio``: 1000 Panda scenarios each with its own payload (a Monte Carlo
   study's shape: every row its own plant, fresh plants each repetition so no cache helps), the
   whole ``simulate_batch`` call (setup included) per row-step, divided by a plain loop of
@@ -31,6 +36,8 @@ is a median over ``--repeat`` repetitions:
   (the same call with one step, per row), also in units of one row's ``pinocchio.aba`` call
   (``distinct_setup_aba_calls``: 1 ms is about 450 of them at 2.2 us). Each ratio's baseline is
   measured just before and just after its run (the mean), so that a load change cancels.
+  The batch figures take ``--repeat // 2`` repetitions (each run with its floors around it);
+  ``batch_ratio_samples`` lists every repetition's ratio, the spread behind each median.
   Every batch is measured after a warm-up batch of the same size, as a study runs batch after
   batch: its workspace is the memory of the previous one (`pidrobust.sim.memory`); a process's
   first large batch also pays the system's zeroing of fresh pages (about 0.8 us per Panda
@@ -153,12 +160,14 @@ def neutral_states(model, rows: int) -> tuple:
     return np.repeat(pin.neutral(model)[None], rows, axis=0), np.zeros((rows, model.nv)), np.zeros((rows, model.nv))
 
 
-def parallel_aba_step(plants, rows: int, steps: int, threads: int, states=None) -> float:
+def parallel_aba_step(plants, rows: int, steps: int, threads: int, states=None, blocked: bool = False) -> float:
     """Seconds per row-step of ``abaInParallel``, one call per plant per step on preallocated
     column-major (nv, rows) arrays: with ``states`` ((q, v, tau) of ``len(plants) * rows`` rows,
     `reference_states`), each plant's rows on arrays of their own, as a batch's groups; None (the
     former floor): all plants on one set of arrays, every row at the neutral configuration, at rest,
-    no torque. Pinocchio's own batch route, the floor of a same-plant batch."""
+    no torque. Pinocchio's own batch route, the floor of a same-plant batch. ``blocked``: each
+    plant's calls over all steps before the next plant's (the batch's order, `Stepper.blocked`),
+    else every plant's call at each step."""
     model = plants[0].model
     pools = [pin.ModelPool(p.model, threads) for p in plants]
     if states is None:
@@ -173,25 +182,34 @@ def parallel_aba_step(plants, rows: int, steps: int, threads: int, states=None) 
             for g in range(len(plants))
         ]
     start = time.perf_counter()
-    for _ in range(steps):
+    if blocked:
         for pool, (q, v, tau, a) in zip(pools, groups, strict=True):
-            pin.abaInParallel(threads, pool, q, v, tau, a)
+            for _ in range(steps):
+                pin.abaInParallel(threads, pool, q, v, tau, a)
+    else:
+        for _ in range(steps):
+            for pool, (q, v, tau, a) in zip(pools, groups, strict=True):
+                pin.abaInParallel(threads, pool, q, v, tau, a)
     return (time.perf_counter() - start) / (steps * rows * len(plants))
 
 
-def mimic_route_step(plants, rows: int, steps: int, states=None) -> float:
+def mimic_route_step(plants, rows: int, steps: int, states=None, blocked: bool = False) -> float:
     """Seconds per row-step of ``crba`` + ``nonLinearEffects`` per row in a plain loop (each row on its
     plant's own Data and its own q, v: ``states`` as `parallel_aba_step`'s): the mimic plant's
-    Pinocchio calls, the floor of a paper-arm batch."""
+    Pinocchio calls, the floor of a paper-arm batch. ``blocked``: one plant's rows over all steps
+    before the next plant's (the batch's order, `Stepper.blocked`: 100 rows' Data stay in cache),
+    else every row at each step (1000 Data pass through the cache per step)."""
     work = [(p.model, p.model.createData()) for p in plants for _ in range(rows)]
     states = neutral_states(plants[0].model, len(work)) if states is None else states
     args = [(model, data, states[0][b], states[1][b]) for b, (model, data) in enumerate(work)]
     crba, nle = pin.crba, pin.nonLinearEffects
+    blocks = [args[g * rows : (g + 1) * rows] for g in range(len(plants))] if blocked else [args]
     start = time.perf_counter()
-    for _ in range(steps):
-        for model, data, q, v in args:
-            crba(model, data, q)
-            nle(model, data, q, v)
+    for block in blocks:
+        for _ in range(steps):
+            for model, data, q, v in block:
+                crba(model, data, q)
+                nle(model, data, q, v)
     return (time.perf_counter() - start) / (steps * len(work))
 
 
@@ -295,7 +313,11 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
     for batch in (paper_batch, panda_batch, ct_batch):  # compiled code loaded, caches and run memory warm
         simulate_batch(batch)
     rates = {"paper": [], "panda": [], "ct": []}
-    ratios = {k: [] for k in ("panda", "paper", "panda_neutral", "paper_neutral", "distinct", "setup", "setup_aba")}
+    ratios = {
+        k: []
+        for k in ("panda", "paper", "panda_neutral", "paper_neutral", "panda_blocked", "paper_blocked")
+        + ("distinct", "setup", "setup_aba")
+    }
     threads = min(os.cpu_count() or 1, 4)  # BatchDynamics' default
     paper_states = reference_states(paper.trajectory(), n, batch_steps * 1e-4)
     panda_states = reference_states(panda_ref, n, batch_steps * 1e-3)
@@ -308,26 +330,28 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
         return seconds, [0.5 * (x + y) for x, y in zip(before, after, strict=True)]
 
     for rep in range(max(1, repeat // 2)):  # each ratio's floor brackets its run: load drifts cancel
-        seconds, (floor, neutral) = bracketed(
+        seconds, (floor, neutral, blocked) = bracketed(
             (
                 lambda: mimic_route_step(paper_plants, n // 10, batch_steps, paper_states),
                 lambda: mimic_route_step(paper_plants, n // 10, batch_steps),
+                lambda: mimic_route_step(paper_plants, n // 10, batch_steps, paper_states, blocked=True),
             ),
             lambda: simulate_batch(paper_batch),
         )
         rates["paper"].append(n * batch_steps / seconds)
-        ratios["paper"].append(seconds / (n * batch_steps) / floor)
-        ratios["paper_neutral"].append(seconds / (n * batch_steps) / neutral)
-        seconds, (floor, neutral) = bracketed(
+        for key, base in (("paper", floor), ("paper_neutral", neutral), ("paper_blocked", blocked)):
+            ratios[key].append(seconds / (n * batch_steps) / base)
+        seconds, (floor, neutral, blocked) = bracketed(
             (
                 lambda: parallel_aba_step(panda_plants, n // 10, batch_steps, threads, panda_states),
                 lambda: parallel_aba_step(panda_plants, n // 10, batch_steps, threads),
+                lambda: parallel_aba_step(panda_plants, n // 10, batch_steps, threads, panda_states, blocked=True),
             ),
             lambda: simulate_batch(panda_batch),
         )
         rates["panda"].append(n * batch_steps / seconds)
-        ratios["panda"].append(seconds / (n * batch_steps) / floor)
-        ratios["panda_neutral"].append(seconds / (n * batch_steps) / neutral)
+        for key, base in (("panda", floor), ("panda_neutral", neutral), ("panda_blocked", blocked)):
+            ratios[key].append(seconds / (n * batch_steps) / base)
         rates["ct"].append(n * batch_steps / (per_step(lambda: simulate_batch(ct_batch), 1)))
         batch, loop, setup = distinct_panda(panda, panda_ref, n, batch_steps, rep)
         ratios["distinct"].append(batch / loop)
@@ -349,6 +373,18 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
         "batch_ratios_at_neutral_floor": {  # the former floors: every row at q = 0, at rest
             "panda": statistics.median(ratios["panda_neutral"]),
             "paper": statistics.median(ratios["paper_neutral"]),
+        },
+        "batch_ratios_at_blocked_floor": {  # the floors' calls in the batch's order: plant by plant
+            "panda": statistics.median(ratios["panda_blocked"]),
+            "paper": statistics.median(ratios["paper_blocked"]),
+        },
+        "batch_ratio_samples": {  # each repetition's ratio, in run order: the spread behind each median
+            key: [round(x, 3) for x in ratios[name]]
+            for key, name in (
+                ("batch_panda_ratio", "panda"),
+                ("batch_paper_ratio", "paper"),
+                ("batch_distinct_panda_ratio", "distinct"),
+            )
         },
         "batch_distinct_panda_ratio": statistics.median(ratios["distinct"]),
         "distinct_setup_ms": statistics.median(ratios["setup"]) * 1e3,
@@ -385,7 +421,9 @@ def main() -> None:
         if math.isnan(value):
             continue
         fmt = (lambda x: f"{x:,.0f}") if "rate" in key else (lambda x: f"{x:.2f}")
-        print(f"{key:<22}{fmt(value):>14}{op + ' ' + fmt(goal):>14}  {'yes' if met else 'NO'}")
+        samples = figures["batch_ratio_samples"].get(key)
+        spread = f"  (runs {min(samples):.2f}-{max(samples):.2f}, {len(samples)} of them)" if samples else ""
+        print(f"{key:<22}{fmt(value):>14}{op + ' ' + fmt(goal):>14}  {'yes' if met else 'NO'}{spread}")
     print(f"baselines [us/step]: {figures['baseline_us']}; pidrobust steps [us]: {figures['step_us']}")
     print(f"machine: {figures['machine']}")
 

@@ -149,6 +149,50 @@ def test_divergence_reports_the_bad_state_at_the_first_bad_step(paper_robot, pap
     assert np.all(np.abs(last.q[-1]) < bound) and np.all(np.abs(last.v[-1]) < bound)
 
 
+def _bounded_runs(paper_robot, paper_reference):
+    """Three scenarios on three plants (three plant groups, stepped one after the other): the first
+    leaves |q|, |v| < 0.15 late, the second < 0.12 early, the third never leaves 1e4."""
+    plants = [paper_robot.with_mass_scale(scale, ["link2"]) for scale in (1.0, 1.2, 1.4)]
+    return [
+        Scenario(p, make_controller("robust-pid"), paper_reference, duration=0.5, dt=1e-4, divergence_bound=bound)
+        for p, bound in zip(plants, (0.15, 0.12, 1e4), strict=True)
+    ]
+
+
+def _solo_error(scenario):
+    with pytest.raises(SimulationDiverged) as info:
+        simulate(scenario)
+    return info.value
+
+
+def test_a_batch_raises_the_divergence_a_step_by_step_run_meets_first(paper_robot, paper_reference):
+    """Groups run one after the other over a segment of steps; on_error="raise" still raises the
+    earliest divergence in time (here in the second group, met after the first group's later one),
+    with the state, step and partial Result that scenario gives alone."""
+    scenarios = _bounded_runs(paper_robot, paper_reference)
+    late, early = _solo_error(scenarios[0]), _solo_error(scenarios[1])
+    assert early.step < late.step  # both within one segment (chunk_steps below)
+    with pytest.raises(SimulationDiverged) as info:
+        simulate_batch(scenarios, chunk_steps=10_000)
+    got = info.value
+    assert (got.step, got.reason) == (early.step, early.reason)
+    assert np.array_equal(got.q, early.q) and np.array_equal(got.v, early.v)
+    assert np.array_equal(got.partial_result.q, early.partial_result.q)
+
+
+def test_a_batch_returns_each_divergence_and_the_other_runs_as_alone(paper_robot, paper_reference):
+    """on_error="return": each diverged row's error (step, state, partial Result) is the one it gives
+    alone, and the row that does not diverge equals its own run bit for bit."""
+    scenarios = _bounded_runs(paper_robot, paper_reference)
+    out = simulate_batch(scenarios, on_error="return", chunk_steps=10_000)
+    for got, scenario in zip(out[:2], scenarios[:2], strict=True):
+        alone = _solo_error(scenario)
+        assert isinstance(got, SimulationDiverged) and got.step == alone.step
+        assert np.array_equal(got.q, alone.q) and np.array_equal(got.partial_result.q, alone.partial_result.q)
+    alone = simulate(scenarios[2])
+    assert np.array_equal(out[2].q, alone.q) and np.array_equal(out[2].tau, alone.tau)
+
+
 def test_unchecked_1ms_run_diverges_with_details(paper_robot, paper_reference):
     """With stability_check=False the 1 ms run diverges: SimulationDiverged with time, step, reason and a partial result."""
     dt = 1e-3

@@ -140,9 +140,10 @@ class Stepper:
     Holds the plant's Pinocchio calls, the nominal model terms of a model-based law, the generic
     adapters of a user's controller or friction model (stacked over the rows; a controller that
     keeps `Controller`'s ``__call__`` runs through its stateless
-    ``command`` with the run's integral), the rows' errors and log lengths. The loop variant is chosen once: `fused` (one compiled call and the
-    plant's call per step), `fused_two_calls` (a mimic row's CRBA and nonLinearEffects, bound),
-    `split` (the kernel's halves around Python or nominal terms).
+    ``command`` with the run's integral), the rows' errors and log lengths. The loop variant is
+    chosen once: `fused` (one compiled call and the plant's call per step), `fused_two_calls` (a
+    mimic row's CRBA and nonLinearEffects, bound), `blocked` (several plant groups, one after the
+    other over a segment of steps), `split` (the kernel's halves around Python or nominal terms).
     """
 
     def __init__(self, batch: Batch, ws, law: str, friction_kind: str, references: dict, threads, memo=None):
@@ -199,7 +200,7 @@ class Stepper:
         fused = self.nominal is None and self.python_law is None and self.python_friction is None
         segments = self.plant.segments
         one = len(segments) == 1 and len(segments[0][2]) in (1, 2)  # one group of one or two calls
-        variant = {1: Stepper.fused, 2: Stepper.fused_two_calls}[len(segments[0][2])] if one else Stepper.grouped
+        variant = {1: Stepper.fused, 2: Stepper.fused_two_calls}[len(segments[0][2])] if one else Stepper.blocked
         # the function, not a bound method: a Stepper holds no reference to itself, so that its
         # workspace is freed (or recycled, `pidrobust.sim.memory`) with the run's last Result
         self.variant = variant if fused else Stepper.split
@@ -274,20 +275,27 @@ class Stepper:
             first()
             second()
 
-    def grouped(self, n0: int, a: int, b: int) -> None:
-        """As `fused`, segment by segment (`PlantOutputs.segments`): each plant group's rows stepped,
-        then its calls made, while both are in cache; a step's divergences are reported after all
-        its segments, the first scenario's first."""
+    def blocked(self, n0: int, a: int, b: int) -> None:
+        """As `fused`, one plant group (`PlantOutputs.segments`) at a time: a group's rows advanced over
+        all steps a .. b - 1 (stepped, then its calls made, step after step) before the next group's,
+        so that its rows of the workspace and its Pinocchio Data stay in cache across the steps; step
+        by step, every group's would pass through the cache at each step (a 1000-row paper-arm
+        batch, a Data per row, ran 2x slower so). Rows are independent: the numbers are the same bit
+        for bit. A divergence is recorded when its group meets it; on_error="raise" raises, after the
+        groups, the error a step-by-step run meets first (the earliest step, then the first scenario)."""
         step, KI, G, MS, HS = kernel.step, self.ws.KI, self.ws.G, self.plant.MS, self.plant.HS
         segments, ratio = self.plant.segments, self.batch.timing.ratio
-        for n in range(a, b):
-            newly = 0
-            for b0, b1, calls in segments:
-                newly += step(n, n0, b0, b1, KI, G, MS, HS)
+        first = None  # (step, scenario index, row) of the earliest divergence
+        for b0, b1, calls in segments:
+            for n in range(a, b):
+                if step(n, n0, b0, b1, KI, G, MS, HS):
+                    for row in self.record_divergences(n, (n - n0) // ratio, b0, b1):
+                        candidate = (n, self.batch.index[row], row)
+                        first = candidate if first is None or candidate < first else first
                 for call in calls:
                     call()
-            if newly:
-                self.diverged(n, (n - n0) // ratio)
+        if first is not None and self.batch.on_error == "raise":
+            self.raise_divergence(first[2])
 
     def split(self, n0: int, a: int, b: int) -> None:
         """The kernel's halves around the Python law / friction or the nominal model terms."""
@@ -330,10 +338,18 @@ class Stepper:
                 call()
 
     def diverged(self, n: int, k: int) -> None:
-        """Record the rows that diverged at step n; raise the first scenario's error
-        (on_error="raise") or park them at rest on the reference (finite numbers; their log ends here)."""
+        """Record the rows that diverged at step n (`record_divergences`); on_error="raise": raise the
+        first scenario's error."""
+        rows = self.record_divergences(n, k)
+        if rows and self.batch.on_error == "raise":
+            self.raise_divergence(rows[0])
+
+    def record_divergences(self, n: int, k: int, b0: int = 0, b1: int | None = None) -> list:
+        """The rows of b0 .. b1 - 1 that diverged at step n (control sample k of the chunk), in scenario
+        order: each one's error (its state as it diverged) and log length recorded, then parked at rest
+        on the reference (finite numbers; its log ends here)."""
         S, P, timing, batch = self.ws.S, self.ws.P, self.batch.timing, self.batch
-        rows = sorted(np.flatnonzero(self.ws.died == n), key=lambda row: batch.index[row])
+        rows = sorted(b0 + np.flatnonzero(self.ws.died[b0:b1] == n), key=lambda row: batch.index[row])
         for i in rows:
             q_i, v_i = S[kernel.Q, i].copy(), S[kernel.V, i].copy()
             finite = bool(np.all(np.isfinite(q_i)) and np.all(np.isfinite(v_i)))
@@ -341,13 +357,16 @@ class Stepper:
             reason = "non-finite state" if not finite else f"|q| or |v| exceeded divergence_bound = {bound:g}"
             self.errors[i] = SimulationDiverged(n * self.dt, n, reason, q_i, v_i)
             self.logged[i] = (n - 1) // timing.log_every + 1
-            if batch.on_error == "raise":
-                self.errors[i].partial_result = self.result(i)
-                raise self.errors[i]
             S[kernel.Q, i] = self.ws.R[0, k, self.ws.ref_col[i]]
             S[kernel.V, i] = 0.0
             S[kernel.Z, i] = 0.0
             S[kernel.TOTAL, i] = 0.0
+        return [int(i) for i in rows]
+
+    def raise_divergence(self, row: int) -> None:
+        """Raise row ``row``'s recorded divergence, with its Result so far."""
+        self.errors[row].partial_result = self.result(row)
+        raise self.errors[row]
 
     def result(self, row: int) -> Result:
         """Row ``row``'s Result from its log so far."""

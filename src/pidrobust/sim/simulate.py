@@ -394,8 +394,9 @@ def _run_batch(
     check that they share a batch, then pack, step and collect (`pidrobust.sim.loop`).
 
     The rows run grouped by plant (equal plants next to each other, `content_groups`), so that each
-    group is one contiguous block stepped and then advanced by Pinocchio while both are in cache;
-    results come back in the caller's order."""
+    group is one contiguous block, advanced over a segment of steps before the next one while its
+    rows and Pinocchio Data are in cache (`loop.Stepper.blocked`); results come back in the
+    caller's order."""
     timing, limits = _validate_batch(scenarios, prepared)
     B, nv = len(scenarios), scenarios[0].plant.nv
     order = [i for rows, _ in content_groups([s.plant for s in scenarios], memo) for i in rows]
