@@ -159,3 +159,22 @@ def test_plant_outputs_layouts_give_the_one_by_one_accelerations(arm, layout):
             else:
                 solve_mass_row(MS[b], HS[b], T[b], a[b])
         np.testing.assert_array_equal(a, _one_by_one(plants, q, v, tau))
+
+
+def test_segments_cover_every_row_once_and_cut_lone_rows_into_cache_sized_pieces(arm):
+    """PlantOutputs' segments advance rows b0 .. b1 - 1 in order, together every row once and every
+    call once (in ``calls``' order); a group of equal plants is one segment, and consecutive rows on
+    plants of their own are merged into segments of at most LONE_ROWS_PER_SEGMENT rows."""
+    from pidrobust.dynamics.forward import LONE_ROWS_PER_SEGMENT, PlantOutputs
+
+    lone = 2 * LONE_ROWS_PER_SEGMENT + 5
+    plants = [arm.with_mass_scale(1.01 + 0.01 * i) for i in range(lone)] + [arm] * 3
+    n = len(plants)
+    q, v, tau = _states(arm, n, seed=10)
+    outputs = PlantOutputs(plants, q, v, tau)
+    bounds = [(b0, b1) for b0, b1, _ in outputs.segments]
+    assert bounds[0][0] == 0 and bounds[-1][1] == n
+    assert all(x[1] == y[0] for x, y in zip(bounds, bounds[1:], strict=False))
+    assert tuple(c for *_, calls in outputs.segments for c in calls) == outputs.calls
+    assert bounds[-1] == (lone, n)  # the group
+    assert [b1 - b0 for b0, b1 in bounds[:-1]] == [LONE_ROWS_PER_SEGMENT] * 2 + [5]

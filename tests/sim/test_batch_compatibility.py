@@ -193,3 +193,29 @@ def test_model_based_rows_with_different_nominal_models_run_together(paper_robot
     ]
     batch = _assert_each_equals_its_single_run(scenarios)
     assert not np.array_equal(batch[0].tau, batch[1].tau)
+
+
+@pytest.mark.parametrize("arm", ["paper", "ur5"])
+def test_rows_each_on_a_plant_of_its_own_run_together(paper_robot, ur5, arm):
+    """A Monte Carlo study's shape, every row its own payload (more rows than one segment holds, so the
+    rows are advanced in several segments one after the other): each row equals its single run."""
+    from pidrobust.dynamics.forward import LONE_ROWS_PER_SEGMENT
+
+    rows = LONE_ROWS_PER_SEGMENT + 3
+    if arm == "paper":
+        scenarios = [_paper(paper_robot.with_payload("link2", 0.01 * (i + 1)), duration=0.005) for i in range(rows)]
+    else:
+        reference = default_reference(ur5, 0.02)
+        scenarios = [
+            Scenario(
+                ur5.with_payload("tool0", 0.05 * (i + 1)),
+                RobustPID(kp=100, kv=20, gamma=1.0, m_hat=0.1),
+                reference,
+                duration=0.02,
+                dt=1e-3,
+                friction=ViscousCoulomb(0.1, 0.5),
+            )
+            for i in range(rows)
+        ]
+    batch = _assert_each_equals_its_single_run(scenarios)
+    assert not np.array_equal(batch[0].q, batch[-1].q)

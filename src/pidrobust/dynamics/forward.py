@@ -196,7 +196,8 @@ class PlantOutputs:
                     functools.partial(crba, robot.model, datas[b], q[b]),
                     functools.partial(nle, robot.model, datas[b], q[b], v[b]),
                 ]
-            pieces.append((index[0], rows.stop if isinstance(rows, slice) else None, tuple(calls), False))
+            end = index[0] + 1 if len(index) == 1 else rows.stop if isinstance(rows, slice) else None
+            pieces.append((index[0], end, tuple(calls), len(index) == 1))  # a row alone: merged with its neighbours
         if base.B == 1:
             return datas[0].M.reshape(1, nv, nv), datas[0].nle.reshape(1, nv), *_segments(pieces, 1)
         return List([d.M for d in datas]), List([d.nle for d in datas]), *_segments(pieces, base.B)
@@ -216,18 +217,27 @@ def _gathering_aba(threads, pool, index, state, out):
     return call
 
 
+#: Consecutive lone rows (each on a plant of its own) merged into one segment, at most: the simulator
+#: advances a segment's rows over a stretch of steps before the next segment's
+#: (`pidrobust.sim.loop.Stepper.blocked`), so a segment's models and Data stay in cache. A
+#: 1000-row Panda batch of distinct payloads ran 2.3x faster in segments of 16 to 50 rows than in
+#: one (5.1 against 11.9 us per row-step), 1.5x in segments of 128.
+LONE_ROWS_PER_SEGMENT = 32
+
+
 def _segments(pieces, B: int) -> tuple[tuple, list]:
     """(calls, segments) of a plant's pieces ``(first row, end row or None, calls, lone)``: all
     calls in row order, and the segments ``(b0, b1, calls)`` that advance rows b0 .. b1 - 1, one
-    per group (consecutive lone rows merged into one), or one segment of all rows when a group is
-    scattered (its rows not contiguous)."""
+    per group (consecutive lone rows merged, `LONE_ROWS_PER_SEGMENT` at most), or one segment of
+    all rows when a group is scattered (its rows not contiguous)."""
     pieces = sorted(pieces, key=lambda p: p[0])
     calls = tuple(call for *_, cs, _ in pieces for call in cs)
     if any(b1 is None for _, b1, _, _ in pieces):
         return calls, [(0, B, calls)]
     segments: list = []
     for b0, b1, cs, lone in pieces:
-        if lone and segments and segments[-1][3] and segments[-1][1] == b0:
+        previous = segments[-1] if segments else None
+        if lone and previous and previous[3] and previous[1] == b0 and b0 - previous[0] < LONE_ROWS_PER_SEGMENT:
             segments[-1] = (segments[-1][0], b1, segments[-1][2] + cs, True)
         else:
             segments.append((b0, b1, cs, lone))
