@@ -232,3 +232,24 @@ def test_damping_is_stable_answers_the_exact_comparison_and_decides_a_repeated_d
     for _ in range(3):
         assert stability.damping_is_stable(plant, reference, 2.0, D, period, memo=memo) == (period < limit)
     assert calls == [], "a decided (plant, reference, D, period) is not certified again"
+
+
+@pytest.mark.parametrize(
+    "D, period, error",
+    [
+        (np.eye(3)[None], 1e-3, "DimensionError"),  # three joints for a seven-joint arm
+        (np.eye(7), 1e-3, "DimensionError"),  # no sample axis
+        (np.ones((5, 7, 7)), 1e-3, "DimensionError"),  # neither one nor one per sample
+        (np.eye(7)[None], 0.0, "ParameterError"),
+        (np.eye(7)[None], float("nan"), "ParameterError"),
+    ],
+)
+def test_damping_is_stable_refuses_a_gain_of_another_shape_and_a_bad_period(panda_arm, D, period, error):
+    """A D whose shape does not fit the arm and the samples, or a period that is no positive number,
+    is refused with an error that names it (the compiled check reads D by the arm's shape)."""
+    from pidrobust import exceptions
+    from pidrobust.dynamics import stability
+    from pidrobust.model.trajectory import default_reference
+
+    with pytest.raises(getattr(exceptions, error), match="D|period"):
+        stability.damping_is_stable(panda_arm, default_reference(panda_arm), 2.0, D, period)

@@ -19,6 +19,7 @@ import threading
 import numpy as np
 import pinocchio as pin
 
+from pidrobust._checks import scalar
 from pidrobust._jit import njit
 from pidrobust.exceptions import DimensionError
 from pidrobust.model.solve import mirror_upper
@@ -270,10 +271,16 @@ def certified_stable(M: np.ndarray, D: np.ndarray, period: float, delay: bool = 
     """True when ``period < stable_period(M, D, delay)`` is certain without the eigenvalues: D
     symmetric and ``(rule / h) M - D`` positive definite at every sample (one Cholesky each; the
     period raised by `CERTIFICATE_MARGIN`). False means "not certified", not "unstable"."""
+    M, D = np.ascontiguousarray(M, dtype=float), np.ascontiguousarray(D, dtype=float)
+    S, nv = M.shape[0], M.shape[-1]
+    if D.ndim != 3 or D.shape[1:] != (nv, nv) or D.shape[0] not in (1, S):  # the compiled pass reads D by M's shape
+        raise DimensionError(
+            f"the velocity gain D [N m s/rad] must have shape (1, {nv}, {nv}) (one for the whole reference) or "
+            f"({S}, {nv}, {nv}) (one per sample), got {D.shape}"
+        )
     if not np.array_equal(D, np.swapaxes(D, -1, -2)):
         return False
     c = rule(delay) / (float(period) * (1.0 + CERTIFICATE_MARGIN))
-    M, D = np.ascontiguousarray(M, dtype=float), np.ascontiguousarray(D, dtype=float)
     return _all_positive_definite(c, M, D)
 
 
@@ -328,7 +335,12 @@ def damping_is_stable(
     """``period < stable_period(M along the reference, D, delay)`` [s] for a given velocity gain D
     [N m s/rad], (1 or samples, nv, nv): `period_is_stable` for a damper that is no controller's (the
     friction's viscous term), with the same certificate and the same caches (a batch's rows that
-    share plant, reference, D and period are decided once)."""
+    share plant, reference, D and period are decided once).
+
+    Raises:
+        ParameterError: period not a positive number; DimensionError: D of another shape.
+    """
+    period = scalar(period, "period [s]", positive=True)
     mass_key = _along_key(plant, trajectory, duration, samples, memo)
     return _below_limit(plant, trajectory, duration, D, period, delay, samples, mass_key, memo)
 
