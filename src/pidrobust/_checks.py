@@ -74,6 +74,20 @@ def as_list(arr) -> float | list:
     return float(arr) if arr.ndim == 0 else arr.tolist()
 
 
+def json_copy(value):
+    """A copy of a JSON-friendly value (dicts and lists of numbers, text, None) that shares no dict
+    or list with it: what a description cached once per object hands to each of its readers."""
+    kind = type(value)
+    if kind is dict:
+        return {key: json_copy(item) for key, item in value.items()}
+    if kind is list:
+        return [json_copy(item) if type(item) in _CONTAINERS else item for item in value]
+    return value
+
+
+_CONTAINERS = (dict, list)
+
+
 # ----------------------------------------------------------------------------- integers, seeds, flags
 #: Largest seed accepted [0, 2**64): numpy's generators take any non-negative integer, 64 bits is enough.
 MAX_SEED = 2**64 - 1

@@ -70,3 +70,28 @@ def test_as_list_gives_the_numpy_paths_value_and_type(value):
     assert type(got) is type(expected) and got == expected
     if arr.ndim == 0:
         assert np.signbit(got) == np.signbit(expected)
+
+
+def test_json_copy_equals_its_value_and_shares_no_container():
+    """json_copy gives an equal value (numbers, text, None, nested lists and dicts) in which no dict or
+    list is the original's: editing the copy leaves the original as it was."""
+    from pidrobust._checks import json_copy
+
+    value = {"type": "x", "a": [[0.5, -0.0], [1.0, 2.0]], "b": {"c": [1, None, "t", {"d": [3.0]}]}, "e": 2.5}
+    before = repr(value)
+    copy = json_copy(value)
+    assert copy == value and repr(copy) == before
+
+    def containers(x):
+        if isinstance(x, dict):
+            yield x
+            for item in x.values():
+                yield from containers(item)
+        elif isinstance(x, list):
+            yield x
+            for item in x:
+                yield from containers(item)
+
+    assert not {id(c) for c in containers(copy)} & {id(c) for c in containers(value)}
+    copy["a"][0][0], copy["b"]["c"][3]["d"][0] = 9.0, 9.0
+    assert repr(value) == before

@@ -7,7 +7,7 @@ import pytest
 
 from pidrobust.control.laws import make_controller
 from pidrobust.model.trajectory import default_reference
-from pidrobust.plant.friction import Dahl, LuGre, Stribeck, ViscousCoulomb
+from pidrobust.plant.friction import Dahl, LuGre, NoFriction, Stribeck, ViscousCoulomb
 from pidrobust.sim import kernel
 from pidrobust.sim.simulate import Scenario, simulate
 
@@ -164,3 +164,21 @@ def test_kinova_wrist_has_no_step_rate_chatter():
     result = simulate(scenario)
     assert _step_rate_flips(result.v) == 0
     assert design.flagged[3] and design.flagged[5]
+
+
+@pytest.mark.parametrize(
+    "model",
+    [*MODELS.values(), ViscousCoulomb(viscous=0.1, coulomb=2.0, smoothing=0.01), Dahl(), NoFriction()],
+    ids=[*MODELS, "static-smooth", "dahl", "none"],
+)
+def test_friction_and_its_sticking_part_at_once_equal_each_alone(model, rng):
+    """The compiled finish works out a joint's friction torque and its sticking part at once (the sign
+    once): bit for bit what _friction_torque and _sticking_torque give, at v = +-0 too."""
+    v = rng.choice([-1, 0, 1], (200, 3)) * rng.uniform(0, 2, (200, 3))
+    v[0] = -0.0
+    G, fkind = _kernel_rows(model, v, rng.uniform(-1e-4, 1e-4, (200, 3)), np.tile(np.eye(3), (200, 1, 1)))
+    for b in range(200):
+        for j in range(3):
+            both = kernel._friction_and_sticking(fkind, G, b, j)
+            alone = (kernel._friction_torque(fkind, G, b, j), kernel._sticking_torque(fkind, G, b, j))
+            assert np.array(both).tobytes() == np.array(alone).tobytes(), (b, j, both, alone)

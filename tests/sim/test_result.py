@@ -210,3 +210,35 @@ def test_a_truncated_result_file_is_refused_at_every_length(tmp_path):
         (tmp_path / "cut.npz").write_bytes(data[:n])
         with pytest.raises(ResultFileError, match="not a pidrobust result file"):
             Result.load(tmp_path / "cut.npz")
+
+
+def test_batch_results_share_their_time_axis_read_only_and_no_settings(paper_robot):
+    """A batch's Results of one log length share one time axis, read-only and equal to n dt log_every;
+    a row that diverged early has its own, shorter one. Each Result's settings equal its scenario's
+    describe() and share no dict or list with another's (the batch describes a shared plant and
+    reference once): editing one Result's settings changes no other."""
+    from pidrobust.sim.simulate import simulate_batch
+
+    base = Scenario(paper_robot, make_controller("robust-pid"), paper.trajectory(), duration=0.05, log_every=2)
+    blown = Scenario(
+        paper_robot,
+        make_controller("robust-pid"),
+        paper.trajectory(),
+        duration=0.05,
+        log_every=2,
+        disturbance=ConstantDisturbance([1e9, 0.0]),
+        stability_check=False,
+    )
+    rows = [base, Scenario(**{**vars(base), "label": "second"}), blown]
+    first, second, diverged = simulate_batch(rows, on_error="return")
+    diverged = diverged.partial_result
+    np.testing.assert_array_equal(first.t, np.arange(len(first.t)) * 2 * base.dt)
+    assert first.t is second.t and not first.t.flags.writeable
+    assert len(diverged.t) < len(first.t) and diverged.t is not first.t
+    np.testing.assert_array_equal(diverged.t, first.t[: len(diverged.t)])
+    for res, s in ((first, rows[0]), (second, rows[1])):
+        assert res.settings == json.loads(json.dumps(s.describe()))
+    first.settings["trajectory"]["type"] = "edited"
+    first.settings["armature"].append(1.0)
+    assert second.settings["trajectory"] == rows[1].trajectory.describe()
+    assert second.settings["armature"] == rows[1].describe()["armature"]

@@ -734,3 +734,28 @@ def test_threads_must_be_none_or_a_whole_number(paper_robot, paper_reference, ba
     scenario = Scenario(paper_robot, make_controller("robust-pid"), paper_reference, duration=0.01)
     with pytest.raises(ParameterError, match="threads"):
         simulate_batch([scenario], threads=bad)
+
+
+@pytest.mark.parametrize("law", ["robust-pid", "pid"])
+def test_a_measurement_that_adds_nothing_changes_nothing(ur5, law):
+    """Without a measurement the robust PID and PID read the plant's state in place; with one that adds
+    no noise and no rounding they read the measured copy. Both runs are the same bit for bit (a
+    sticking friction, a torque limit and a slower control period included)."""
+    from pidrobust.model.trajectory import default_reference
+
+    base = Scenario(
+        ur5,
+        make_controller(law),
+        default_reference(ur5),
+        duration=0.3,
+        dt=1e-3,
+        control_period=2e-3,
+        friction=ViscousCoulomb(viscous=0.5, coulomb=2.0),
+        torque_limit=20.0,
+        stability_check=False,
+    )
+    plain = simulate(base)
+    measured = simulate(dataclasses.replace(base, measurement=Measurement(seed=1)))
+    for name in ("q", "v", "tau", "tau_friction"):
+        np.testing.assert_array_equal(getattr(measured, name), getattr(plain, name))
+    assert np.any(plain.tau == 20.0) or np.any(plain.tau == -20.0)  # the limit acted

@@ -216,6 +216,21 @@ def _sticking_torque(kind, G, b, j):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _friction_and_sticking(kind, G, b, j):
+    """(`_friction_torque`, `_sticking_torque`) of row b, joint j [N m], the sign worked out once:
+    the same operations, so the same numbers."""
+    if kind == FR_VISCOUS_COULOMB:
+        v = G[V, b, j]
+        stick = G[F1, b, j] * _sign(v, G[F2, b, j])
+        return G[F0, b, j] * v + stick, stick
+    if kind == FR_STRIBECK:
+        v = G[V, b, j]
+        stick = _stribeck(v, G[F0, b, j], G[F1, b, j], G[F2, b, j]) * _sign(v, G[F4, b, j])
+        return stick + G[F3, b, j] * v, stick
+    return _friction_torque(kind, G, b, j), _sticking_torque(kind, G, b, j)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _static_level(kind, G, b, j):
     """The torque [N m] below which a joint at rest stays at rest (stiction): Fc of viscous + Coulomb,
     Fs of Stribeck (exact sign only; the tanh variants and the other models hold nothing); a user's
@@ -337,6 +352,22 @@ def _accelerations(K, G, MS, HS, b, a):
         solve_mass_row(MS[b], HS[b], G[TOTAL, b], a)
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _reads_state(KI):
+    """True when the law sees the plant's state as it is (no measurement) and no Python code or
+    model term reads the measured slots: the robust PID and PID read G[Q], G[V] in place."""
+    law = KI[K_LAW]
+    return KI[K_MEASURING] == 0 and (law == LAW_ROBUST_PID or law == LAW_PID)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _measured_slots(KI):
+    """The slots (q, v) that hold what the law sees: G[Q], G[V] (`_reads_state`), else G[QM], G[VM]."""
+    if _reads_state(KI):
+        return Q, V
+    return QM, VM
+
+
 @njit(cache=True, error_model="numpy")
 def start(n, n0, b0, b1, KI, G, MS, HS, tick_allowed):
     """Finish physics step n - 1 (n >= 1), then, on a control tick, measure and form pre-terms.
@@ -344,8 +375,9 @@ def start(n, n0, b0, b1, KI, G, MS, HS, tick_allowed):
     Finishing: the accelerations from the Pinocchio outputs MS, HS, the friction state, then
     ``v += dt a`` and ``q += dt v``; a live row whose state is non-finite or beyond G[BOUND] is
     marked alive = 0, died = n in KI (the caller reports its state and parks it).
-    On a tick (``(n - n0) % ratio == 0``): G[QM], G[VM] = the state + the chunk's noise, quantized;
-    computed torque's acceleration or Eq. 5's qdd_r into G[PRE] and its s into G[SREF].
+    On a tick (``(n - n0) % ratio == 0``): G[QM], G[VM] = the state + the chunk's noise, quantized
+    (nothing when the law reads the state in place, `_reads_state`); computed torque's acceleration
+    or Eq. 5's qdd_r into G[PRE] and its s into G[SREF].
 
     Args:
         n: the physics step to start; n0: the first step of this chunk; b0, b1: the rows to advance
@@ -399,6 +431,8 @@ def start(n, n0, b0, b1, KI, G, MS, HS, tick_allowed):
         return newly
     law = KI[K_LAW]
     measuring = KI[K_MEASURING] != 0
+    if _reads_state(KI):  # the law reads G[Q], G[V] themselves (`_measured_slots`): nothing to form
+        return newly
     period = G[PERIOD, 0, 0]
     q_res, v_res = G[QRES, 0, 0], G[VRES, 0, 0]
     tc, tcn = KI[H_TC], KI[H_TCN]
@@ -428,7 +462,8 @@ def start(n, n0, b0, b1, KI, G, MS, HS, tick_allowed):
 
 @njit(cache=True, error_model="numpy")
 def finish(n, n0, b0, b1, KI, G, MT, MC):
-    """The law on a control tick (from G[QM], G[VM] and the model terms), then friction, logging, G[TOTAL].
+    """The law on a control tick (from what it sees, `_measured_slots`, and the model terms), then
+    friction, logging, G[TOTAL].
 
     The integral is ``I + e period`` (rectangle rule, the current sample included) and is frozen
     on joints whose torque is clipped to G[LIMIT] (conditional-integration anti-windup); with the
@@ -455,6 +490,7 @@ def finish(n, n0, b0, b1, KI, G, MT, MC):
         limited = KI[K_LIMITED] != 0
         delay = KI[K_DELAY] != 0
         o_refcol = KI[O_REFCOL]
+        sq, sv = _measured_slots(KI)
         for b in range(b0, b1):
             rc = KI[o_refcol + b]
             for j in range(nv):
@@ -463,8 +499,8 @@ def finish(n, n0, b0, b1, KI, G, MT, MC):
                     command = MT[b, j]
                     integral = previous
                 else:
-                    e = G[r_q, rc, j] - G[QM, b, j]
-                    de = G[r_v, rc, j] - G[VM, b, j]
+                    e = G[r_q, rc, j] - G[sq, b, j]
+                    de = G[r_v, rc, j] - G[sv, b, j]
                     integral = previous + e * period if integrate else previous
                     if law == LAW_ROBUST_PID:
                         command = (
@@ -505,11 +541,11 @@ def finish(n, n0, b0, b1, KI, G, MT, MC):
     for b in range(b0, b1):
         dc = KI[o_distcol + b]  # the column of the row's disturbance (rows on one disturbance share it)
         for j in range(nv):
-            f = _friction_torque(fkind, G, b, j)
-            d = G[d_row, dc, j]
-            G[FRICTION, b, j] = f
             if sticking:
-                G[FSTICK, b, j] = _sticking_torque(fkind, G, b, j)
+                f, G[FSTICK, b, j] = _friction_and_sticking(fkind, G, b, j)
+            else:
+                f = _friction_torque(fkind, G, b, j)
+            d = G[d_row, dc, j]  # (G[FRICTION] is the loop's, for a user's model: the log keeps f)
             G[TOTAL, b, j] = G[TAU, b, j] - f - d
             if logging:
                 G[i_log + LOG_Q * samples, b, j] = G[Q, b, j]

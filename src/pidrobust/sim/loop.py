@@ -149,6 +149,7 @@ class Stepper:
     def __init__(self, batch: Batch, ws, law: str, friction_kind: str, references: dict, threads, memo=None):
         self.batch, self.ws, self.references = batch, ws, references
         self.joint_names: dict = {}  # id(plant) -> its joint names, for the Results (one list per plant)
+        self.shared: dict = {}  # what the Results share: time axes, descriptions (`result`)
         scenarios, S, timing = batch.scenarios, ws.S, batch.timing
         B, nv = batch.B, S.shape[2]
         self.dt = float(scenarios[0].dt)
@@ -377,7 +378,16 @@ class Stepper:
         if names is None:  # the batch's scenarios hold their plants meanwhile: the ids stay theirs
             names = self.joint_names[id(s.plant)] = tuple(s.plant.joint_names)
         return result(
-            s, batch.timing, batch.limits[row], row, self.logged[row], self.ws.LOG, self.logged_refs, key, names
+            s,
+            batch.timing,
+            batch.limits[row],
+            row,
+            self.logged[row],
+            self.ws.LOG,
+            self.logged_refs,
+            key,
+            names,
+            self.shared,
         )
 
 
@@ -470,18 +480,26 @@ def disturbance_rows(groups: dict, t, nv, out: np.ndarray) -> None:
         out[:T, g] = values
 
 
-def result(s, timing, limit, row, n, LOG, references: dict | None = None, key=None, names=None) -> Result:
+def result(
+    s, timing, limit, row, n, LOG, references: dict | None = None, key=None, names=None, shared: dict | None = None
+) -> Result:
     """The Result of row ``row`` from its first n log samples. ``references``: the references the
     run logged (reference key -> (3, samples, nq)); a reference not in it is sampled here.
     ``key``: the row's reference key (`reference_key`, computed when None); ``names``: the plant's
-    joint names (read from it when None).
+    joint names (read from it when None); ``shared``: the batch's memo of what its Results share
+    (the time axis of each log length, the plants' and references' descriptions; None: none).
 
     The Result's logged arrays are read-only views of the run's log (and of the shared logged
-    references), not copies: fresh memory is slow to touch, and a copy of every log doubled it.
+    references and time axis), not copies: fresh memory is slow to touch, and a copy of every
+    log doubled it.
     """
     nv = s.plant.nv
     names = tuple(s.plant.joint_names) if names is None else names
-    t = np.arange(n) * timing.log_every * float(s.dt)
+    t = None if shared is None else shared.get(("t", n))
+    if t is None:  # the rows of a batch share dt and log_every, so a log length has one time axis
+        t = _read_only(np.arange(n) * timing.log_every * float(s.dt))
+        if shared is not None:
+            shared["t", n] = t
     key = reference_key(s.trajectory) if key is None else key
     if references is not None and key in references:
         q_ref, v_ref, a_ref = (_read_only(x[:n]) for x in references[key])
@@ -503,7 +521,7 @@ def result(s, timing, limit, row, n, LOG, references: dict | None = None, key=No
         tau_disturbance=tau_disturbance,
         torque_limit=np.full(nv, np.inf) if limit is None else limit.copy(),
         joint_names=names,
-        settings=s.describe(),
+        settings=s.describe(shared),
         log_interval=timing.log_every * float(s.dt),
         warnings=scenario_warnings(s, names),
     )

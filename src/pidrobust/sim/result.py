@@ -2,7 +2,9 @@
 
 Arrays are time-first: ``t`` is (T,) [s]; ``q``, ``v``, ``q_ref``, ``v_ref``, ``a_ref``, ``tau``,
 ``tau_friction``, ``tau_disturbance`` are (T, nv). Sample i holds the state at ``t[i]`` and the
-torques applied from ``t[i]`` for one physics step.
+torques applied from ``t[i]`` for one physics step. A simulated Result's arrays are read-only
+views of the run's log (the rows of a batch share one time axis per log length); ``np.array(x)``
+gives a copy to edit.
 """
 
 from __future__ import annotations

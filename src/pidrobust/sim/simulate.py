@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import integer, joint_vector, run_steps
+from pidrobust._checks import integer, joint_vector, json_copy, run_steps
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
@@ -95,16 +95,19 @@ class Scenario:
     divergence_bound: float = 1e4
     label: str = ""
 
-    def describe(self) -> dict:
-        """JSON-friendly settings of the scenario (kept in the Result)."""
+    def describe(self, shared: dict | None = None) -> dict:
+        """JSON-friendly settings of the scenario (kept in the Result).
+
+        ``shared``: a memo of the descriptions of the plant and the reference by object, for the
+        scenarios of one batch that share them (each description is worked out once, and every
+        scenario gets a copy of its own: no two descriptions share a dict or a list); only for
+        objects that nothing changes while the memo lives."""
+        plant = _shared_description(shared, self.plant, _plant_description)
         return {
             "label": self.label,
-            "plant": self.plant.name,
-            "plant_source": self.plant.description.source,
-            "locked_joints": [list(x) for x in self.plant.description.locked_joints],
-            "armature": np.asarray(self.plant.armature, dtype=float).tolist(),
+            **plant,
             "controller": self.controller.describe(),
-            "trajectory": self.trajectory.describe(),
+            "trajectory": _shared_description(shared, self.trajectory, lambda trajectory: trajectory.describe()),
             "friction": self.friction.describe(),
             "disturbance": self.disturbance.describe(),
             "duration": self.duration,
@@ -122,6 +125,25 @@ class Scenario:
             "stability_check": self.stability_check,
             "divergence_bound": self.divergence_bound,
         }
+
+
+def _plant_description(plant) -> dict:
+    return {
+        "plant": plant.name,
+        "plant_source": plant.description.source,
+        "locked_joints": [list(x) for x in plant.description.locked_joints],
+        "armature": np.asarray(plant.armature, dtype=float).tolist(),
+    }
+
+
+def _shared_description(shared: dict | None, obj, describe) -> dict:
+    """``describe(obj)``, worked out once per object in ``shared`` (None: every time), as a copy."""
+    if shared is None:
+        return describe(obj)
+    key = ("description", id(obj))
+    if key not in shared:
+        shared[key] = (obj, describe(obj))  # obj held: its id stays its own while the memo lives
+    return json_copy(shared[key][1])
 
 
 def _positive(value, name: str) -> float:
