@@ -34,10 +34,17 @@ is a median over ``--repeat`` repetitions:
   ``pinocchio.aba`` per row on the same 1000 models (on the reference's states);
   ``distinct_setup_ms``: the setup per plant
   (the same call with one step, per row), also in units of one row's ``pinocchio.aba`` call
-  (``distinct_setup_aba_calls``: 1 ms is about 450 of them at 2.2 us). Each ratio's baseline is
-  measured just before and just after its run (the mean), so that a load change cancels.
-  The batch figures take ``--repeat // 2`` repetitions (each run with its floors around it);
-  ``batch_ratio_samples`` lists every repetition's ratio, the spread behind each median.
+  (``distinct_setup_aba_calls``: 1 ms is about 450 of them at 2.2 us).
+- How the three batch ratios are measured (`interleaved_ratio`): the batch runs with its default
+  settings, and after each of its chunks (149 steps for 1000 Panda rows, 524 for the paper arm's)
+  the floor runs as many steps; each chunk and the floor slice after it are a pair, the ratio the
+  median of the pairs' ratios, times one plus the setup and Results over the chunks' time. This
+  VM slows down by 2-3x for fractions of a second: a whole run against a floor measured just
+  before and after it (the mean; ``batch_ratios_bracketed``, the figures before 2026-12-21) read
+  0.87-1.83 for one Panda batch, where the pairs' median reads within a few percent run to run.
+  The batch figures take ``--repeat // 2`` repetitions; ``batch_ratio_samples`` lists every
+  repetition's ratio (``bracketed``: the whole-run ratios), the spread behind each median. The
+  neutral and blocked floors are bracketed.
   Every batch is measured after a warm-up batch of the same size, as a study runs batch after
   batch: its workspace is the memory of the previous one (`pidrobust.sim.memory`); a process's
   first large batch also pays the system's zeroing of fresh pages (about 0.8 us per Panda
@@ -160,14 +167,14 @@ def neutral_states(model, rows: int) -> tuple:
     return np.repeat(pin.neutral(model)[None], rows, axis=0), np.zeros((rows, model.nv)), np.zeros((rows, model.nv))
 
 
-def parallel_aba_step(plants, rows: int, steps: int, threads: int, states=None, blocked: bool = False) -> float:
-    """Seconds per row-step of ``abaInParallel``, one call per plant per step on preallocated
-    column-major (nv, rows) arrays: with ``states`` ((q, v, tau) of ``len(plants) * rows`` rows,
-    `reference_states`), each plant's rows on arrays of their own, as a batch's groups; None (the
-    former floor): all plants on one set of arrays, every row at the neutral configuration, at rest,
-    no torque. Pinocchio's own batch route, the floor of a same-plant batch. ``blocked``: each
-    plant's calls over all steps before the next plant's (the batch's order, `Stepper.blocked`),
-    else every plant's call at each step."""
+def parallel_aba_floor(plants, rows: int, threads: int, states=None, blocked: bool = False):
+    """A function ``run(steps) -> seconds`` of ``abaInParallel``, one call per plant per step on
+    preallocated column-major (nv, rows) arrays: with ``states`` ((q, v, tau) of ``len(plants) *
+    rows`` rows, `reference_states`), each plant's rows on arrays of their own, as a batch's groups;
+    None (the former floor): all plants on one set of arrays, every row at the neutral configuration,
+    at rest, no torque. Pinocchio's own batch route, the floor of a same-plant batch. ``blocked``:
+    each plant's calls over all steps before the next plant's (the batch's order,
+    `Stepper.blocked`), else every plant's call at each step."""
     model = plants[0].model
     pools = [pin.ModelPool(p.model, threads) for p in plants]
     if states is None:
@@ -181,68 +188,127 @@ def parallel_aba_step(plants, rows: int, steps: int, threads: int, states=None, 
             + (np.zeros((model.nv, rows), order="F"),)
             for g in range(len(plants))
         ]
-    start = time.perf_counter()
-    if blocked:
-        for pool, (q, v, tau, a) in zip(pools, groups, strict=True):
-            for _ in range(steps):
-                pin.abaInParallel(threads, pool, q, v, tau, a)
-    else:
-        for _ in range(steps):
+
+    def run(steps: int) -> float:
+        start = time.perf_counter()
+        if blocked:
             for pool, (q, v, tau, a) in zip(pools, groups, strict=True):
-                pin.abaInParallel(threads, pool, q, v, tau, a)
-    return (time.perf_counter() - start) / (steps * rows * len(plants))
+                for _ in range(steps):
+                    pin.abaInParallel(threads, pool, q, v, tau, a)
+        else:
+            for _ in range(steps):
+                for pool, (q, v, tau, a) in zip(pools, groups, strict=True):
+                    pin.abaInParallel(threads, pool, q, v, tau, a)
+        return time.perf_counter() - start
+
+    return run
 
 
-def mimic_route_step(plants, rows: int, steps: int, states=None, blocked: bool = False) -> float:
-    """Seconds per row-step of ``crba`` + ``nonLinearEffects`` per row in a plain loop (each row on its
-    plant's own Data and its own q, v: ``states`` as `parallel_aba_step`'s): the mimic plant's
-    Pinocchio calls, the floor of a paper-arm batch. ``blocked``: one plant's rows over all steps
-    before the next plant's (the batch's order, `Stepper.blocked`: 100 rows' Data stay in cache),
-    else every row at each step (1000 Data pass through the cache per step)."""
+def parallel_aba_step(plants, rows: int, steps: int, threads: int, states=None, blocked: bool = False) -> float:
+    """Seconds per row-step of `parallel_aba_floor` over ``steps`` steps."""
+    return parallel_aba_floor(plants, rows, threads, states, blocked)(steps) / (steps * rows * len(plants))
+
+
+def mimic_route_floor(plants, rows: int, states=None, blocked: bool = False):
+    """A function ``run(steps) -> seconds`` of ``crba`` + ``nonLinearEffects`` per row in a plain
+    loop (each row on its plant's own Data and its own q, v: ``states`` as `parallel_aba_floor`'s):
+    the mimic plant's Pinocchio calls, the floor of a paper-arm batch. ``blocked``: one plant's rows
+    over all steps before the next plant's (the batch's order, `Stepper.blocked`: 100 rows' Data
+    stay in cache), else every row at each step (1000 Data pass through the cache per step)."""
     work = [(p.model, p.model.createData()) for p in plants for _ in range(rows)]
     states = neutral_states(plants[0].model, len(work)) if states is None else states
     args = [(model, data, states[0][b], states[1][b]) for b, (model, data) in enumerate(work)]
     crba, nle = pin.crba, pin.nonLinearEffects
     blocks = [args[g * rows : (g + 1) * rows] for g in range(len(plants))] if blocked else [args]
-    start = time.perf_counter()
-    for block in blocks:
-        for _ in range(steps):
-            for model, data, q, v in block:
-                crba(model, data, q)
-                nle(model, data, q, v)
-    return (time.perf_counter() - start) / (steps * len(work))
+
+    def run(steps: int) -> float:
+        start = time.perf_counter()
+        for block in blocks:
+            for _ in range(steps):
+                for model, data, q, v in block:
+                    crba(model, data, q)
+                    nle(model, data, q, v)
+        return time.perf_counter() - start
+
+    return run
 
 
-def aba_rows_step(plants, steps: int, states=None) -> float:
-    """Seconds per row-step of a plain loop of ``pinocchio.aba`` over rows each on its own model
-    (and its own q, v, tau: ``states`` as `parallel_aba_step`'s)."""
+def mimic_route_step(plants, rows: int, steps: int, states=None, blocked: bool = False) -> float:
+    """Seconds per row-step of `mimic_route_floor` over ``steps`` steps."""
+    return mimic_route_floor(plants, rows, states, blocked)(steps) / (steps * rows * len(plants))
+
+
+def aba_rows_floor(plants, states=None):
+    """A function ``run(steps) -> seconds`` of a plain loop of ``pinocchio.aba`` over rows each on
+    its own model (and its own q, v, tau: ``states`` as `parallel_aba_floor`'s)."""
     work = [(p.model, p.model.createData()) for p in plants]
     states = neutral_states(plants[0].model, len(work)) if states is None else states
     args = [(model, data, *(x[b] for x in states[:3])) for b, (model, data) in enumerate(work)]
     aba = pin.aba
+
+    def run(steps: int) -> float:
+        start = time.perf_counter()
+        for _ in range(steps):
+            for model, data, q, v, tau in args:
+                aba(model, data, q, v, tau)
+        return time.perf_counter() - start
+
+    return run
+
+
+def aba_rows_step(plants, steps: int, states=None) -> float:
+    """Seconds per row-step of `aba_rows_floor` over ``steps`` steps."""
+    return aba_rows_floor(plants, states)(steps) / (steps * len(plants))
+
+
+def interleaved_ratio(batch, floor) -> tuple[float, int]:
+    """(ratio, pairs): one ``simulate_batch(batch)`` against its floor (``floor(steps) -> seconds``,
+    on as many rows as the batch), the floor's calls made between the batch's chunks: after each
+    chunk (the batch's own, at its ``progress`` calls; its settings are the default ones), as many
+    floor steps as the chunk had. Each chunk and the floor slice after it form a pair; the ratio is
+    the median over the pairs of chunk / slice, times ``1 + (setup + results) / (all chunks)``, so
+    the setup and the Results count as in the whole call. A slowdown of the machine that lasts
+    less than a second (on this VM one batch read 0.8-1.8 of a floor measured before and after it)
+    hits a few pairs, and the median sets them aside."""
+    done_before, after_slice, chunks, slices = [0], [], [], []
+
+    def progress(done: int, total: int) -> None:
+        now = time.perf_counter()
+        if after_slice:  # a chunk just ended: its time, then the floor for as many steps
+            chunks.append(now - after_slice[-1])
+            slices.append(floor(done - done_before[-1]))
+            done_before.append(done)
+        after_slice.append(time.perf_counter())
+
     start = time.perf_counter()
-    for _ in range(steps):
-        for model, data, q, v, tau in args:
-            aba(model, data, q, v, tau)
-    return (time.perf_counter() - start) / (steps * len(work))
+    simulate_batch(batch, progress=progress)
+    end = time.perf_counter()
+    outside = (after_slice[0] - start) + (end - after_slice[-1])  # setup (before the first step), the Results
+    pairs = [c / f for c, f in zip(chunks, slices, strict=True)]
+    return statistics.median(pairs) * (1.0 + outside / sum(chunks)), len(pairs)
 
 
-def distinct_panda(panda, reference, n: int, steps: int, rep: int) -> tuple[float, float, float]:
-    """(batch s / row-step, plain aba loop s / row-step, setup s / plant) for n Panda scenarios each
-    on its own plant (payload 0.2 kg + a per-row, per-repetition offset: the caches never help); the
-    loop on the reference's states (`reference_states`)."""
+def distinct_panda(panda, reference, n: int, steps: int, rep: int) -> tuple[float, float, float, float]:
+    """(batch s / row-step, plain aba loop s / row-step, setup s / plant, `interleaved_ratio`) for n
+    Panda scenarios each on its own plant (payload 0.2 kg + a per-row, per-repetition offset: no
+    cache of another call's plants helps); the loop on the reference's states (`reference_states`).
+    The interleaved ratio runs plants of their own too."""
     states = reference_states(reference, n, steps * 1e-3)
 
     def plants(offset):
         return [panda.with_payload(panda.end_effector_frame, 0.2 + 1e-4 * i + offset) for i in range(n)]
 
-    base = plants(0.3 + 0.01 * rep)
+    base, fresh = plants(0.3 + 0.01 * rep), plants(0.9 + 0.01 * rep)
     setup = [panda_scenario(p, reference, i, 1) for i, p in enumerate(plants(0.6 + 0.01 * rep))]
     run = [panda_scenario(p, reference, i, steps) for i, p in enumerate(base)]
     loop_before = aba_rows_step(base, steps, states)
     setup_s = per_step(lambda: simulate_batch(setup), n)
     batch = per_step(lambda: simulate_batch(run), n * steps)
-    return batch, 0.5 * (loop_before + aba_rows_step(base, steps, states)), setup_s
+    loop_after = aba_rows_step(base, steps, states)
+    interleaved, _ = interleaved_ratio(
+        [panda_scenario(p, reference, i, steps) for i, p in enumerate(fresh)], aba_rows_floor(fresh, states)
+    )
+    return batch, 0.5 * (loop_before + loop_after), setup_s, interleaved
 
 
 def reproduce_command_seconds(cold: bool, quick: bool) -> float:
@@ -315,8 +381,8 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
     rates = {"paper": [], "panda": [], "ct": []}
     ratios = {
         k: []
-        for k in ("panda", "paper", "panda_neutral", "paper_neutral", "panda_blocked", "paper_blocked")
-        + ("distinct", "setup", "setup_aba")
+        for k in ("panda", "paper", "distinct", "panda_neutral", "paper_neutral", "panda_blocked", "paper_blocked")
+        + ("panda_bracketed", "paper_bracketed", "distinct_bracketed", "setup", "setup_aba")
     }
     threads = min(os.cpu_count() or 1, 4)  # BatchDynamics' default
     paper_states = reference_states(paper.trajectory(), n, batch_steps * 1e-4)
@@ -339,7 +405,7 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
             lambda: simulate_batch(paper_batch),
         )
         rates["paper"].append(n * batch_steps / seconds)
-        for key, base in (("paper", floor), ("paper_neutral", neutral), ("paper_blocked", blocked)):
+        for key, base in (("paper_bracketed", floor), ("paper_neutral", neutral), ("paper_blocked", blocked)):
             ratios[key].append(seconds / (n * batch_steps) / base)
         seconds, (floor, neutral, blocked) = bracketed(
             (
@@ -350,13 +416,20 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
             lambda: simulate_batch(panda_batch),
         )
         rates["panda"].append(n * batch_steps / seconds)
-        for key, base in (("panda", floor), ("panda_neutral", neutral), ("panda_blocked", blocked)):
+        for key, base in (("panda_bracketed", floor), ("panda_neutral", neutral), ("panda_blocked", blocked)):
             ratios[key].append(seconds / (n * batch_steps) / base)
         rates["ct"].append(n * batch_steps / (per_step(lambda: simulate_batch(ct_batch), 1)))
-        batch, loop, setup = distinct_panda(panda, panda_ref, n, batch_steps, rep)
-        ratios["distinct"].append(batch / loop)
+        batch, loop, setup, interleaved = distinct_panda(panda, panda_ref, n, batch_steps, rep)
+        ratios["distinct_bracketed"].append(batch / loop)
+        ratios["distinct"].append(interleaved)
         ratios["setup"].append(setup)
         ratios["setup_aba"].append(setup / loop)
+        ratios["paper"].append(
+            interleaved_ratio(paper_batch, mimic_route_floor(paper_plants, n // 10, paper_states))[0]
+        )
+        ratios["panda"].append(
+            interleaved_ratio(panda_batch, parallel_aba_floor(panda_plants, n // 10, threads, panda_states))[0]
+        )
     reproduce_cold_seconds = math.nan if batches_only else reproduce_command_seconds(True, quick)
     reproduce_seconds = (
         math.nan if batches_only else statistics.median(reproduce_command_seconds(False, quick) for _ in range(3))
@@ -378,6 +451,9 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
             "panda": statistics.median(ratios["panda_blocked"]),
             "paper": statistics.median(ratios["paper_blocked"]),
         },
+        "batch_ratios_bracketed": {  # the whole run over its floor measured just before and after it
+            key: statistics.median(ratios[f"{key}_bracketed"]) for key in ("panda", "paper", "distinct")
+        },
         "batch_ratio_samples": {  # each repetition's ratio, in run order: the spread behind each median
             key: [round(x, 3) for x in ratios[name]]
             for key, name in (
@@ -385,6 +461,11 @@ def measure(repeat: int, quick: bool, batches_only: bool = False) -> dict:
                 ("batch_paper_ratio", "paper"),
                 ("batch_distinct_panda_ratio", "distinct"),
             )
+        }
+        | {
+            "bracketed": {
+                key: [round(x, 3) for x in ratios[f"{key}_bracketed"]] for key in ("panda", "paper", "distinct")
+            }
         },
         "batch_distinct_panda_ratio": statistics.median(ratios["distinct"]),
         "distinct_setup_ms": statistics.median(ratios["setup"]) * 1e3,
@@ -424,6 +505,7 @@ def main() -> None:
         samples = figures["batch_ratio_samples"].get(key)
         spread = f"  (runs {min(samples):.2f}-{max(samples):.2f}, {len(samples)} of them)" if samples else ""
         print(f"{key:<22}{fmt(value):>14}{op + ' ' + fmt(goal):>14}  {'yes' if met else 'NO'}{spread}")
+    print(f"whole runs against floors before and after them: {figures['batch_ratios_bracketed']}")
     print(f"baselines [us/step]: {figures['baseline_us']}; pidrobust steps [us]: {figures['step_us']}")
     print(f"machine: {figures['machine']}")
 
