@@ -27,6 +27,7 @@ from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
     damping_is_stable,
     mass_matrices_along,
+    once,
     period_is_stable,
     stability_limit,
     stable_period,
@@ -137,13 +138,11 @@ def _plant_description(plant) -> dict:
 
 
 def _shared_description(shared: dict | None, obj, describe) -> dict:
-    """``describe(obj)``, worked out once per object in ``shared`` (None: every time), as a copy."""
+    """``describe(obj)``, worked out once per object in ``shared`` (`once`; None: every time), as a copy."""
     if shared is None:
         return describe(obj)
-    key = ("description", id(obj))
-    if key not in shared:
-        shared[key] = (obj, describe(obj))  # obj held: its id stays its own while the memo lives
-    return json_copy(shared[key][1])
+    # obj held with its description: its id stays its own while the memo lives
+    return json_copy(once(shared, ("description", id(obj)), lambda: (obj, describe(obj)))[1])
 
 
 def _positive(value, name: str) -> float:
