@@ -242,3 +242,13 @@ def test_batch_results_share_their_time_axis_read_only_and_no_settings(paper_rob
     first.settings["armature"].append(1.0)
     assert second.settings["trajectory"] == rows[1].trajectory.describe()
     assert second.settings["armature"] == rows[1].describe()["armature"]
+
+
+def test_describe_refuses_a_shared_memo_that_is_no_dict(paper_robot):
+    """Scenario.describe(shared) takes None or a dict; anything else is a ParameterError naming the type."""
+    from pidrobust import ParameterError
+
+    s = Scenario(paper_robot, make_controller("robust-pid"), paper.trajectory(), duration=0.01)
+    assert s.describe({}) == s.describe(None) == s.describe()
+    with pytest.raises(ParameterError, match="shared must be None or a dict.*got list"):
+        s.describe([])

@@ -103,6 +103,11 @@ class Scenario:
         scenarios of one batch that share them (each description is worked out once, and every
         scenario gets a copy of its own: no two descriptions share a dict or a list); only for
         objects that nothing changes while the memo lives."""
+        if shared is not None and not isinstance(shared, dict):
+            raise ParameterError(
+                f"Scenario.describe(shared): shared must be None or a dict the caller keeps for one batch, "
+                f"got {type(shared).__name__}"
+            )
         plant = _shared_description(shared, self.plant, _plant_description)
         return {
             "label": self.label,
