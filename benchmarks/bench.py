@@ -268,7 +268,7 @@ def interleaved_ratio(batch, floor) -> tuple[float, int]:
     floor steps as the chunk had. Each chunk and the floor slice after it form a pair; the ratio is
     the median over the pairs of chunk / slice, times ``1 + (setup + results) / (all chunks)``, so
     the setup and the Results count as in the whole call. A slowdown of the machine that lasts
-    less than a second (on this VM one batch read 0.8-1.8 of a floor measured before and after it)
+    less than a second (on this VM one Panda batch read 0.87-2.23 of a floor measured around it)
     hits a few pairs, and the median sets them aside."""
     done_before, after_slice, chunks, slices = [0], [], [], []
 

@@ -25,6 +25,7 @@ import numpy as np
 from pidrobust._checks import joint_vector
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import InverseInertia, NominalTerms, PlantOutputs
+from pidrobust.dynamics.stability import once
 from pidrobust.exceptions import DimensionError, ParameterError, SimulationDiverged
 from pidrobust.model.trajectory import content_key
 from pidrobust.plant.disturbance import NoDisturbance
@@ -495,11 +496,8 @@ def result(
     """
     nv = s.plant.nv
     names = tuple(s.plant.joint_names) if names is None else names
-    t = None if shared is None else shared.get(("t", n))
-    if t is None:  # the rows of a batch share dt and log_every, so a log length has one time axis
-        t = _read_only(np.arange(n) * timing.log_every * float(s.dt))
-        if shared is not None:
-            shared["t", n] = t
+    # the rows of a batch share dt and log_every, so a log length has one time axis
+    t = once(shared, ("t", n), lambda: _read_only(np.arange(n) * timing.log_every * float(s.dt)))
     key = reference_key(s.trajectory) if key is None else key
     if references is not None and key in references:
         q_ref, v_ref, a_ref = (_read_only(x[:n]) for x in references[key])
