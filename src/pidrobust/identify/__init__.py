@@ -1,5 +1,114 @@
 """Identification of a real arm from its logs: inertial parameters, armature, friction, payload.
 
-`pidrobust.identify.regressor` builds the model ``tau = W(q, v, a) theta`` (Pinocchio's joint-torque
-regressor with armature and friction columns) and its base parameters.
+``identify(logs, robot, ...)`` reads and prepares the logs, fits ``tau = Y(q, v, a) theta +
+armature a + friction(v) + offset`` (physically consistent by default) and returns an
+`Identification` (parameters, standard errors, residuals on the fitted and the validation data).
+
+- `pidrobust.identify.regressor`: the regressor and its base parameters (`base_regressor`);
+- `pidrobust.identify.fit`: the fits; `pidrobust.identify.solve`: the least-squares solves;
+- `pidrobust.identify.friction_fit`: the friction curves; `pidrobust.identify.model_file`: model.toml
+  and the URDF; `pidrobust.identify.report`: report.html.
 """
+
+from __future__ import annotations
+
+import os
+
+from pidrobust.exceptions import ParameterError
+from pidrobust.identify.fit import IdentificationError, Settings, fit
+from pidrobust.identify.result import Identification, residuals
+
+__all__ = ["Identification", "IdentificationError", "Settings", "identify"]
+
+
+def _samples(item, robot, cutoff, rate, decimate, role):
+    """(Samples, (source, sha256, role), notes) of a path, a JointLog or Samples."""
+    from pidrobust.identify.preprocess import Samples, prepare
+    from pidrobust.io.logs import JointLog, read_log
+
+    if isinstance(item, Samples):
+        return item, ("samples", "", role), tuple(item.notes)
+    log = (
+        item
+        if isinstance(item, JointLog)
+        else read_log(item, robot=robot)
+        if isinstance(item, str | os.PathLike)
+        else None
+    )
+    if log is None:
+        raise ParameterError(f"a log must be a file path, a JointLog or Samples, got {type(item).__name__}")
+    samples = prepare(log, cutoff=cutoff, rate=rate, decimate=decimate)
+    return samples, (log.source, log.sha256, role), tuple(log.notes) + tuple(samples.notes)
+
+
+def identify(
+    logs,
+    robot,
+    *,
+    friction: str = "viscous-coulomb",
+    armature: bool = True,
+    payload: str | None = None,
+    validate=(),
+    constrained: bool = True,
+    regularization: float = 1e-6,
+    dead_band: float = 0.01,
+    cutoff: float = 10.0,
+    rate: float | None = None,
+    decimate: int = 1,
+    progress=None,
+) -> Identification:
+    """Identify ``robot`` from its logs.
+
+    Args:
+        logs: log files (any format `pidrobust.io.logs.read_log` reads), `JointLog` or prepared
+            `Samples`, one or a list; fitted together.
+        robot: a `pidrobust.model.robot.Robot` (the prior: its URDF / CAD inertias) or a source
+            string for `pidrobust.load_robot`.
+        friction: ``"viscous-coulomb"``, ``"stribeck"`` or ``"sigmoid"``.
+        armature: fit one rotor inertia per joint [kg m^2].
+        payload: a link: fit a payload there with the arm's inertial parameters frozen at the robot's
+            (load it with ``model=`` to freeze an identified arm).
+        validate: logs to check on (not fitted).
+        constrained: physically consistent (default) or plain least squares.
+        regularization: the pull towards the robot's inertial parameters (`Settings`).
+        dead_band: |v| [rad/s] at or below which a joint's rows are left out of the fit.
+        cutoff, rate, decimate: the preparation (`pidrobust.identify.preprocess.prepare`) [Hz, Hz, -].
+        progress: called as ``progress(done, total)`` [samples] while the regressor is built.
+
+    Returns:
+        An `Identification`.
+
+    Raises:
+        IdentificationError: the motion does not excite some parameter (named, with what would).
+        ParameterError: bad settings, unreadable logs (the readers' errors).
+    """
+    if isinstance(robot, str | os.PathLike):
+        from pidrobust.model.loader import load_robot
+
+        robot = load_robot(robot)
+    logs = list(logs) if isinstance(logs, list | tuple) else [logs]
+    validate = list(validate) if isinstance(validate, list | tuple) else [validate]
+    if not logs:
+        raise ParameterError("identify needs at least one log to fit")
+    settings = Settings(friction, armature, payload, constrained, regularization, dead_band)
+    fitted_in = [_samples(x, robot, cutoff, rate, decimate, "fit") for x in logs]
+    checked_in = [_samples(x, robot, cutoff, rate, decimate, "validation") for x in validate]
+    fitted = fit(robot, [s for s, _, _ in fitted_in], settings, progress=progress)
+    res = {"fit": residuals(fitted, robot, [s for s, _, _ in fitted_in], dead_band)}
+    if checked_in:
+        res["validation"] = residuals(fitted, robot, [s for s, _, _ in checked_in], dead_band)
+    everything = fitted_in + checked_in
+    notes = tuple(dict.fromkeys(n for _, _, ns in everything for n in ns))
+    return Identification(robot, fitted, res, tuple(src for _, src, _ in everything), notes)
+
+
+class _CallableModule(type(os)):
+    """This package, callable: ``pidrobust.identify(logs, robot, ...)`` is `identify`."""
+
+    def __call__(self, *args, **kwargs) -> Identification:
+        return identify(*args, **kwargs)
+
+
+import sys as _sys  # noqa: E402
+
+_sys.modules[__name__].__class__ = _CallableModule

@@ -6,8 +6,9 @@
   (``Inertia.toDynamicParameters``: ``m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz``, the
   rotational inertia about the joint frame's origin, in that frame) [kg, kg m, kg m^2];
 - with ``armature``, one rotor inertia per joint [kg m^2] (Pinocchio's regressor has none);
-- with ``friction``, per joint the viscous Fv [N m s/rad], Coulomb Fc [N m] and offset [N m]
-  columns: ``v_j``, ``sgn(v_j)`` (0 inside the dead band, see `sign_columns`) and 1.
+- with ``friction``, per joint the viscous Fv [N m s/rad] and Coulomb Fc [N m] columns: ``v_j``
+  and ``sgn(v_j)`` (0 inside the dead band, see `sign_columns`);
+- with ``offset``, per joint an offset [N m] column of ones.
 
 Rows are sample-major: row ``i * nv + j`` is joint ``j`` at sample ``i``, so
 ``(W @ theta).reshape(N, nv)`` is the torque per sample.
@@ -66,17 +67,22 @@ class Layout:
         bodies: link names, one per moving body (10 parameters each).
         joints: joint names (nv).
         armature: one armature column per joint.
-        friction: the linear viscous, Coulomb and offset columns per joint.
+        friction: the viscous and Coulomb columns per joint.
+        offset: the offset column per joint (a torque sensor's bias).
     """
 
     bodies: tuple[str, ...]
     joints: tuple[str, ...]
     armature: bool = True
     friction: bool = True
+    offset: bool = True
 
     @classmethod
-    def of(cls, robot, *, armature: bool = True, friction: bool = True) -> Layout:
-        return cls(tuple(body_names(robot)), tuple(robot.joint_names), bool(armature), bool(friction))
+    def of(cls, robot, *, armature: bool = True, friction: bool = True, offset: bool = True) -> Layout:
+        return cls(tuple(body_names(robot)), tuple(robot.joint_names), bool(armature), bool(friction), bool(offset))
+
+    def _blocks(self) -> list[str]:
+        return ["armature"] * self.armature + ["viscous", "coulomb"] * self.friction + ["offset"] * self.offset
 
     @property
     def n_inertial(self) -> int:
@@ -84,30 +90,23 @@ class Layout:
 
     @property
     def size(self) -> int:
-        nv = len(self.joints)
-        return self.n_inertial + nv * (int(self.armature) + 3 * int(self.friction))
+        return self.n_inertial + len(self.joints) * len(self._blocks())
 
     def names(self) -> list[str]:
         """Every column's name: ``link3.Ixx``, ``joint2.armature``, ``joint2.viscous``, ..."""
         out = [f"{b}.{p}" for b in self.bodies for p in INERTIAL_NAMES]
-        if self.armature:
-            out += [f"{j}.armature" for j in self.joints]
-        if self.friction:
-            out += [f"{j}.{p}" for p in FRICTION_NAMES for j in self.joints]
-        return out
+        return out + [f"{j}.{p}" for p in self._blocks() for j in self.joints]
 
     def block(self, what: str) -> slice:
         """The columns of ``"inertial"``, ``"armature"``, ``"viscous"``, ``"coulomb"`` or ``"offset"``."""
         nv, start = len(self.joints), self.n_inertial
         if what == "inertial":
             return slice(0, start)
-        if what == "armature":
-            return slice(start, start + nv * self.armature)
-        start += nv * self.armature
-        if what in FRICTION_NAMES and self.friction:
-            k = FRICTION_NAMES.index(what)
-            return slice(start + k * nv, start + (k + 1) * nv)
-        return slice(start, start)
+        blocks = self._blocks()
+        if what not in blocks:
+            return slice(start, start)
+        k = blocks.index(what)
+        return slice(start + k * nv, start + (k + 1) * nv)
 
 
 def _samples(robot, q, v, a) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -162,6 +161,7 @@ def regressor(robot, q, v, a, layout: Layout, *, dead_band: float | np.ndarray =
     if layout.friction:
         W[rows, layout.block("viscous").start + joint] = v.ravel()
         W[rows, layout.block("coulomb").start + joint] = sign_columns(v, dead_band).ravel()
+    if layout.offset:
         W[rows, layout.block("offset").start + joint] = 1.0
     return W
 
@@ -224,6 +224,7 @@ def base_regressor(
     *,
     armature: bool = True,
     friction: bool = True,
+    offset: bool = True,
     samples: int = 200,
     seed: int = 0,
     tolerance: float = 1e-8,
@@ -244,7 +245,8 @@ def base_regressor(
 
     Args:
         robot: a `pidrobust.model.robot.Robot` (nq == nv).
-        armature, friction: whether ``theta`` holds the armature and the linear friction columns.
+        armature, friction, offset: whether ``theta`` holds the armature, the viscous and Coulomb,
+            and the offset columns.
         samples: random states drawn (each gives nv rows).
         seed: the random generator's seed (the same seed, the same result).
         tolerance: relative rank tolerance.
@@ -254,7 +256,7 @@ def base_regressor(
     """
     if robot.nq != robot.nv:
         raise ParameterError(f"robot {robot.name!r} has nq != nv; load it with pidrobust.load_robot")
-    layout = Layout.of(robot, armature=armature, friction=friction)
+    layout = Layout.of(robot, armature=armature, friction=friction, offset=offset)
     rng = np.random.default_rng(seed)
     lo, hi = robot.lower_position_limit, robot.upper_position_limit
     bounded = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
@@ -280,6 +282,7 @@ def base_regressor(
     keep = diag > tolerance * diag.max()
     ind, dep = order_seen[keep], order_seen[~keep]
     K = np.linalg.lstsq(W[:, ind], W[:, dep], rcond=None)[0] if len(dep) else np.zeros((len(ind), 0))
+    K[np.abs(K) < 1e-8 * max(1.0, float(np.abs(K).max(initial=0.0)))] = 0.0
     order = np.argsort(ind)  # base parameters in the layout's column order
     ind, K = ind[order], K[order]
     names = layout.names()

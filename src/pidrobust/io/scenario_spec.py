@@ -16,6 +16,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
     payload      "LINK:+10%", "LINK:KG" or "LINK:KG@x,y,z" (plant only), or null
     payload_kg   a point mass [kg] at the arm's flange (plant only), convenient for sampling
     lock         joints to lock, {"joint": value} or "joint=value,..." (Pinocchio's reduced model)
+    model        an identified model file (DIR/model.toml of ``pidrobust identify``): its inertias,
+                 armature and payload for the plant and the controllers' model, and its friction
+                 (the default friction becomes "identified" when the spec gives none)
     armature     rotor inertia reflected at the joints [kg m^2], plant and controllers' model: a
                  number, a list per joint, {"joint": value} or "joint=value,..."; null keeps
                  the arm's own (SRDF rotor data, or none)
@@ -69,6 +72,7 @@ DEFAULTS = {
     "lock": None,
     "lock_fingers": False,
     "armature": None,
+    "model": None,
     "trajectory": None,
     "reference": None,
     "auto_gains": False,
@@ -139,18 +143,36 @@ def _outside_stacklevel() -> int:
 @dataclass(frozen=True)
 class _Load:
     """What `load_robot` is given for a spec, as a hashable cache key: the source (a string, or a
-    `_RobotSource`), ``lock_fingers``, ``lock`` (``((joint, value), ...)``) and ``armature`` (as
-    `_armature_key` makes it)."""
+    `_RobotSource`), ``lock_fingers``, ``lock`` (``((joint, value), ...)``), ``armature`` (as
+    `_armature_key` makes it) and the identified ``model`` file with its content's digest (so that a
+    file rewritten in place is read again)."""
 
     source: object
     lock_fingers: bool = False
     lock: tuple = ()
     armature: object = None
+    model: tuple | None = None
 
 
 def _load(s: dict) -> _Load:
     """The `_Load` of a checked spec (`check_spec`)."""
-    return _Load(_source(s["robot"]), s["lock_fingers"], s["lock"], s["armature"])
+    return _Load(_source(s["robot"]), s["lock_fingers"], s["lock"], s["armature"], _model_key(s["model"]))
+
+
+def _model_key(path):
+    """(absolute path, SHA-256 of its bytes) of a model file, or None."""
+    if path is None:
+        return None
+    import hashlib
+    from pathlib import Path
+
+    try:
+        digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise ParameterError(
+            f"scenario key 'model': cannot read {str(path)!r} ({exc.strerror}); give a model.toml"
+        ) from None
+    return (str(Path(path).resolve()), digest)
 
 
 @lru_cache(maxsize=16)
@@ -160,12 +182,17 @@ def _robot(load: _Load):
     from pidrobust.model.loader import load_robot
 
     armature = _armature_value(load.armature)
+    model = None if load.model is None else load.model[0]
     if isinstance(load.source, _RobotSource):
-        if load.lock_fingers or load.lock:
-            raise ParameterError("lock / lock_fingers apply to a robot loaded from a source string, not a Robot object")
+        if load.lock_fingers or load.lock or model is not None:
+            raise ParameterError(
+                "lock / lock_fingers / model apply to a robot loaded from a source string, not a Robot object"
+            )
         robot = load.source.robot
         return robot.copy() if armature is None else robot.with_armature(armature)
-    return load_robot(load.source, lock=dict(load.lock) or None, lock_fingers=load.lock_fingers, armature=armature)
+    return load_robot(
+        load.source, lock=dict(load.lock) or None, lock_fingers=load.lock_fingers, armature=armature, model=model
+    )
 
 
 def _armature_value(key):
@@ -202,7 +229,7 @@ def _plant(load: _Load, payload, payload_kg, mass_scale):
     return plant
 
 
-def spec_robot(robot, lock_fingers: bool = False, *, lock=None, armature=None):
+def spec_robot(robot, lock_fingers: bool = False, *, lock=None, armature=None, model=None):
     """The Robot a spec's ``robot``, ``lock_fingers``, ``lock`` and ``armature`` keys name, loaded as
     `build_scenario` loads it (a copy of its own).
 
@@ -220,7 +247,9 @@ def spec_robot(robot, lock_fingers: bool = False, *, lock=None, armature=None):
             raise ParameterError("give lock and armature either in the lock_fingers tuple (deprecated) or by name")
         lock_fingers, locks, armature = (lock_fingers + (None,))[:3]
         lock, armature = (dict(locks) if locks else None), _armature_value(armature)
-    load = _Load(_source(robot), _flag(lock_fingers, "lock_fingers"), _locks(lock), _armature_key(armature))
+    load = _Load(
+        _source(robot), _flag(lock_fingers, "lock_fingers"), _locks(lock), _armature_key(armature), _model_key(model)
+    )
     return _robot(load).copy()
 
 
@@ -303,6 +332,8 @@ def check_spec(spec: dict) -> dict:
     spec = renamed_keys(spec)
     known_keys(spec, set(DEFAULTS) | set(ALL_GAINS), "scenario key")
     s = {**DEFAULTS, **spec}
+    if s["model"] is not None and spec.get("friction") is None:
+        s["friction"] = "identified"  # the identified model's friction, unless the spec names one
     _check_names(s)
     _check_numbers(s)
     _check_gains(spec, s["controller"])
@@ -331,6 +362,7 @@ def _check_names(s: dict) -> None:
         )
     s["antiwindup_strategy"] = _text(s["antiwindup_strategy"], "antiwindup_strategy", choices=strategies or None)
     s["trajectory"] = _text(s["trajectory"], "trajectory")
+    s["model"] = _text(s["model"], "model")
     s["reference"] = _text(s["reference"], "reference", choices=("sines", "quintic"))
     s["friction"] = _text(s["friction"], "friction") or "none"
     s["payload"] = _text(s["payload"], "payload")

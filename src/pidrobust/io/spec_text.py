@@ -159,7 +159,10 @@ def friction_help() -> str:
 
     also = ", ".join(f"{other} = {name}" for other, name in FRICTION_SYNONYMS.items())
     listed = "; ".join(f"{name}[:{'=..,'.join(k)}=..]" if k else name for name, k in friction_keys().items())
-    return f"{listed} (static: viscous + Coulomb, the paper's 'static friction', Eq. 2; {also})"
+    return (
+        f"{listed}; identified (the friction of --model DIR/model.toml, its default there) "
+        f"(static: viscous + Coulomb, the paper's 'static friction', Eq. 2; {also})"
+    )
 
 
 def parse_friction(text: str | None, robot):
@@ -177,6 +180,9 @@ def parse_friction(text: str | None, robot):
         text = "none"
     name, pos, kw = parse_spec(text)
     name = FRICTION_SYNONYMS.get(name, name)
+    identified = getattr(robot.description, "identified", None)
+    if name == "identified" or (identified is not None and name in ("static", "stribeck", "sigmoid")):
+        return _identified_friction(text, name, pos, kw, robot, identified)
     if name == "typical":
         from pidrobust.plant.friction import typical_friction
 
@@ -200,6 +206,23 @@ def parse_friction(text: str | None, robot):
     elif name == "static" and not params:
         return ViscousCoulomb.from_urdf(robot)
     model = friction_from_name(name, **params)
+    model.check_joints(robot.nv)
+    return model
+
+
+def _identified_friction(text, name, pos, kw, robot, identified):
+    """The friction an identified model carries (``identified``: its fitted form; ``static``,
+    ``stribeck``, ``sigmoid``: that form, where the file holds it), keys given overriding its values."""
+    from pidrobust.plant.friction import identified_friction
+
+    if identified is None:
+        raise ParameterError(
+            f"friction {text!r}: robot {robot.name!r} has no identified model; load it with "
+            "--model DIR/model.toml (load_robot(..., model=...))"
+        )
+    if pos:
+        raise ParameterError(f"friction {text!r}: give parameters as key=values")
+    model = identified_friction(identified, name, **{k: _value(v) for k, v in kw.items()})
     model.check_joints(robot.nv)
     return model
 

@@ -235,6 +235,7 @@ def load_robot(
     home=None,
     mimic: bool | None = None,
     armature=None,
+    model: str | os.PathLike | None = None,
 ) -> Robot:
     """Load a robot, ready for joint-space tracking: the one loader every command uses.
 
@@ -262,6 +263,9 @@ def load_robot(
             `Robot.with_armature` takes it: a number for every joint, one per joint, or
             joint name -> value; replaces the SRDF's values of the joints it names. None: the
             SRDF's (or none).
+        model: an identified model file (``DIR/model.toml`` of ``pidrobust identify``): its inertias,
+            armature and payload replace the URDF's (before ``armature``, which still overrides), and
+            the robot carries its friction (``--friction identified``, `pidrobust.model.identified`).
         mimic: honour URDF ``<mimic>`` joints (the paper arm's geared rotor is one). Default:
             honour them unless one is prismatic, where they become independent joints as in
             example-robot-data's loaders: Pinocchio 4.1's Coriolis matrix is wrong for prismatic
@@ -302,6 +306,10 @@ def load_robot(
     locks.update(lock or {})
     if locks:
         robot = robot.with_locked_joints(locks)
+    if model is not None:
+        from pidrobust.model.identified import apply_identified, read_identified
+
+        robot = apply_identified(robot, read_identified(model))
     if armature is not None:
         robot = robot.with_armature(armature)
     check_moving_mass(robot)

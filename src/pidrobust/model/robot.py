@@ -30,6 +30,8 @@ class Description:
         locked_joints: ``(joint name, value)`` pairs removed by `Robot.with_locked_joints`
             (rebuild a geometry model from the URDF, then reduce it with the same locks).
         entry: the registry entry it was loaded by name from (None for a URDF file or text).
+        identified: the identified model applied to it (`pidrobust.model.identified.IdentifiedModel`,
+            ``load_robot(..., model=)``), or None.
     """
 
     name: str
@@ -39,6 +41,7 @@ class Description:
     package_dirs: tuple[str, ...] = ()
     locked_joints: tuple[tuple[str, float], ...] = ()
     entry: ArmEntry | None = None
+    identified: object = None
 
 
 class Robot:

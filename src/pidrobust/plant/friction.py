@@ -510,6 +510,67 @@ class LuGre(Friction):
         }
 
 
+@dataclass(frozen=True, eq=False)
+class Sigmoid(Friction):
+    """The sigmoid friction of Gaz et al. (2019, RA-L 4(4), Eq. 9), as ``pidrobust identify`` fits it:
+    ``F = phi1 / (1 + exp(-phi2 (v + phi3))) - phi1 / (1 + exp(-phi2 phi3))`` (zero at rest).
+
+    Not a kind of the compiled step: it runs through the generic (Python) friction path
+    (`Friction.kernel_parameters` is None), about two Python calls per step; it has no sticking rule.
+
+    Attributes:
+        phi1: the step's height [N m] >= 0; phi2: its steepness [s/rad] > 0; phi3: its shift [rad/s].
+    """
+
+    phi1: np.ndarray = 1.0
+    phi2: np.ndarray = 10.0
+    phi3: np.ndarray = 0.0
+    name = "sigmoid"
+
+    def __post_init__(self):
+        object.__setattr__(self, "phi1", per_joint(self.phi1, "phi1", nonnegative=True))
+        object.__setattr__(self, "phi2", per_joint(self.phi2, "phi2", positive=True))
+        object.__setattr__(self, "phi3", per_joint(self.phi3, "phi3"))
+
+    def torque(self, v, z):
+        def logistic(x):
+            return 0.5 * (1.0 + np.tanh(0.5 * x))
+
+        return self.phi1 * (logistic(self.phi2 * (v + self.phi3)) - logistic(self.phi2 * self.phi3))
+
+    def damping(self):
+        return self.phi1 * self.phi2 / 4.0  # the steepest slope (at v = -phi3), for the explicit-step check
+
+    def level(self):
+        return self.phi1 / 2.0
+
+    def describe(self):
+        return {"type": self.name, "phi1": as_list(self.phi1), "phi2": as_list(self.phi2), "phi3": as_list(self.phi3)}
+
+
+def identified_friction(model, form: str | None = None, **overrides) -> Friction:
+    """The friction of an identified model (`pidrobust.model.identified.IdentifiedModel`): its fitted
+    form (or ``form``: ``static``/``viscous-coulomb``, ``stribeck``, ``sigmoid``, where the file holds
+    it), with ``overrides`` (parameter -> values) over the file's values. The offset is a sensor bias,
+    not friction: it is not simulated.
+
+    Raises:
+        ParameterError: a form the file does not hold (the ones it holds are listed).
+    """
+    form = model.friction_form if form in (None, "identified") else FRICTION_SYNONYMS.get(form, form)
+    key = "viscous-coulomb" if form == "static" else form
+    if key not in model.friction:
+        raise ParameterError(
+            f"model file {model.path!r} holds no {form!r} friction; it holds {', '.join(model.friction)}"
+        )
+    params = {**{k: np.asarray(v) for k, v in model.friction[key].items()}, **overrides}
+    cls = {"viscous-coulomb": ViscousCoulomb, "stribeck": Stribeck, "sigmoid": Sigmoid}[key]
+    try:
+        return cls(**params)
+    except TypeError as exc:
+        raise ParameterError(f"friction {form!r} of model file {model.path!r}: {exc}") from None
+
+
 def _sticking_entry(model) -> dict:
     """``{"sticking": ...}`` where a model's sticking is not the default, else {}."""
     return {} if model.sticking == "no-reversal" else {"sticking": model.sticking}
