@@ -138,9 +138,11 @@ class Fitted:
         )
 
     def predict(self, robot, samples) -> np.ndarray:
-        """The model's joint torques [N m] on ``samples`` (q, v, a), shape (N, nv)."""
+        """The model's joint torques [N m] on ``samples`` (q, v, a), shape (N, nv); ``robot``: the
+        robot it was fitted on (its armature where none was fitted)."""
         layout = Layout(self.layout.bodies, self.layout.joints, True, False, True)
-        theta = np.concatenate([self.block("inertial"), self.armature, self.offset])
+        armature = self.armature if self.layout.armature else robot.armature
+        theta = np.concatenate([self.block("inertial"), armature, self.offset])
         tau = (regressor(robot, samples.q, samples.v, samples.a, layout) @ theta).reshape(samples.v.shape)
         return tau + self.friction_torque(samples.v)
 

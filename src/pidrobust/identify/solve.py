@@ -6,6 +6,8 @@ the solves are on a (p, p) problem whatever the number of samples.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from pidrobust.exceptions import ParameterError
