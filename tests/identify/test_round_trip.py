@@ -32,7 +32,14 @@ def trip(request):
     loaded = truth.with_payload(flange, 1.0, com=(0.01, 0.0, 0.05))
     payload_log, _ = simulated_log(loaded, friction, duration=8.0, dt=1e-4, seed=4)
     payload = pidrobust.identify(payload_log, truth, payload=flange, armature=False, dead_band=DEAD_BAND, cutoff=CUTOFF)
-    return {"prior": prior, "armature": armature, "friction": friction, "sigma": sigma, "ident": ident, "payload": payload}
+    return {
+        "prior": prior,
+        "armature": armature,
+        "friction": friction,
+        "sigma": sigma,
+        "ident": ident,
+        "payload": payload,
+    }
 
 
 def test_viscous_and_coulomb_within_5_percent(trip):

@@ -123,8 +123,9 @@ def consistent_solve(
     bounds = [x[nonnegative] >= 0] if len(nonnegative) else []
     problem = cp.Problem(cp.Minimize(objective), constraints + lmis + bounds)
     try:
-        problem.solve(solver=cp.CLARABEL, **_CLARABEL)
-
+        with warnings.catch_warnings():  # "optimal_inaccurate" at these tight tolerances is a solution
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=cp.CLARABEL, **_CLARABEL)
     except cp.error.SolverError as exc:
         raise ParameterError(f"the consistent fit failed in CLARABEL ({exc}); try --unconstrained") from None
     if x.value is None:
