@@ -7,6 +7,7 @@
 - `temporary_dir` makes a hidden sibling folder named after this process, with the
   umask's permissions; `remove_stale` deletes those of processes that no longer run (a
   run killed by SIGKILL cannot clean up after itself; the next one does).
+- `write_folder` fills a whole output folder the same way: built beside it, then swapped in.
 - `output_lock` keeps two runs from writing into one output folder at the same time.
 - `check_output` checks an output path before any work, creating nothing: a result is
   never computed only to be thrown away by a path that cannot be written.
@@ -26,7 +27,7 @@ from pathlib import Path
 
 from pidrobust.exceptions import ParameterError
 
-__all__ = ["atomic_write", "check_output", "output_lock", "remove_stale", "temporary_dir", "umask"]
+__all__ = ["atomic_write", "check_output", "output_lock", "remove_stale", "temporary_dir", "umask", "write_folder"]
 
 
 def umask() -> int:
@@ -202,3 +203,30 @@ def output_lock(lock_path: str | os.PathLike):
         yield lock_path
     finally:
         os.close(fd)
+
+
+def write_folder(out: str | os.PathLike, write) -> Path:
+    """Fill the folder ``out`` atomically: ``write(tmp)`` fills a sibling temporary folder, which then
+    replaces ``out`` (an earlier ``out`` is swapped out and removed). An interrupted or failing
+    ``write`` leaves ``out`` as it was and nothing else behind; what a killed run left is removed
+    first (`remove_stale`). Returns ``out``'s absolute path."""
+    out = Path(out).absolute()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale(out)
+    tmp = temporary_dir(out, "tmp")
+    old = None
+    try:
+        write(tmp)
+        if out.exists():
+            old = temporary_dir(out, "old")
+            os.rmdir(old)
+            os.replace(out, old)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if old is not None and old.exists() and not out.exists():
+            os.replace(old, out)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return out

@@ -27,7 +27,7 @@ def trip(request):
     friction = known_friction(truth)
     log, sigma = simulated_log(truth, friction, duration=18.0, dt=1e-4)
     fit_log, check_log = split_by_time(log, 2 / 3)
-    ident = pidrobust.identify(fit_log, prior, validate=check_log, dead_band=DEAD_BAND, cutoff=CUTOFF)
+    ident = pidrobust.identify(fit_log, prior, validate=check_log, armature=True, dead_band=DEAD_BAND, cutoff=CUTOFF)
     flange = truth.entry.flange
     loaded = truth.with_payload(flange, 1.0, com=(0.01, 0.0, 0.05))
     payload_log, _ = simulated_log(loaded, friction, duration=8.0, dt=1e-4, seed=4)

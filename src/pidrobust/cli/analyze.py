@@ -79,12 +79,19 @@ def _v(x, fmt=".3g") -> str:
 
 
 def _robot_arg(args: argparse.Namespace):
-    """The ``--robot`` source, or with ``--armature`` the loaded Robot carrying that rotor inertia."""
-    if getattr(args, "armature", None) is None:
+    """The ``--robot`` source, or with ``--armature`` / ``--model`` the loaded Robot carrying that
+    rotor inertia / identified model (its friction with ``--friction identified``)."""
+    model = getattr(args, "model", None)
+    if getattr(args, "armature", None) is None and model is None:
         return args.robot
     from pidrobust.studies.analysis._common import resolve_robot
 
-    return resolve_robot(args.robot).with_armature(args.armature)
+    robot = resolve_robot(args.robot)
+    if model is not None:
+        from pidrobust.model.identified import apply_identified, read_identified
+
+        robot = apply_identified(robot, read_identified(model))
+    return robot if args.armature is None else robot.with_armature(args.armature)
 
 
 # ----------------------------------------------------------------------------- commands

@@ -178,7 +178,15 @@ def armature(text: str) -> float | np.ndarray | dict[str, float]:
 
 
 def add_armature_option(parser: argparse.ArgumentParser) -> None:
-    """The shared robot option ``--armature`` (``args.armature``, None: the arm's own rotor data)."""
+    """The shared robot options ``--armature`` (``args.armature``, None: the arm's own rotor data)
+    and ``--model`` (``args.model``: an identified model file, None: the URDF's values)."""
+    parser.add_argument(
+        "--model",
+        default=None,
+        metavar="DIR/model.toml",
+        help="an identified model (pidrobust identify --out DIR): its inertias, armature and payload for the "
+        "plant and the model, its friction unless --friction is given",
+    )
     parser.add_argument(
         "--armature",
         type=armature,

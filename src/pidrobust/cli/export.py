@@ -92,6 +92,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         "controller": args.controller,
         "lock": parse_locks(args.lock) or None,
         "lock_fingers": args.lock_fingers and not args.include_fingers,
+        "model": args.model,
         "trajectory": args.trajectory,
         "reference": args.reference,
         "auto_gains": args.auto_gains,

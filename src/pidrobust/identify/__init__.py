@@ -46,7 +46,7 @@ def identify(
     robot,
     *,
     friction: str = "viscous-coulomb",
-    armature: bool = True,
+    armature: bool = False,
     payload: str | None = None,
     validate=(),
     constrained: bool = True,
@@ -99,7 +99,8 @@ def identify(
         res["validation"] = residuals(fitted, robot, [s for s, _, _ in checked_in], dead_band)
     everything = fitted_in + checked_in
     notes = tuple(dict.fromkeys(n for _, _, ns in everything for n in ns))
-    return Identification(robot, fitted, res, tuple(src for _, src, _ in everything), notes)
+    samples = {"fit": [s for s, _, _ in fitted_in], "validation": [s for s, _, _ in checked_in]}
+    return Identification(robot, fitted, res, tuple(src for _, src, _ in everything), notes, samples)
 
 
 class _CallableModule(type(os)):

@@ -196,7 +196,7 @@ def _rank_check(A: np.ndarray, names: list[str], columns: np.ndarray, what: str)
     sub = A[:, columns]
     norms = np.linalg.norm(sub, axis=0)
     if np.any(norms <= 1e-12 * max(norms.max(), 1e-300)):
-        dead = [names[c] for c, n in zip(columns, norms, strict=True) if n <= 1e-12 * max(norms.max(), 1e-300)]
+        dead = [names[c] for c, n in zip(columns, norms, strict=True) if n <= 1e-12 * max(norms.max(), 1e-300)][:6]
         raise IdentificationError(_not_excited(dead, what))
     _, sv, vt = np.linalg.svd(sub / norms, full_matrices=False)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else np.inf
@@ -324,8 +324,10 @@ def _check(A, layout: Layout, cols, robot, settings: Settings, payload_body):
     if payload_body is None:
         base = base_regressor(robot, armature=settings.armature)
         position = {c: i for i, c in enumerate(cols)}
-        labels = list(base.names)
-        cond = _rank_check(A, labels, np.array([position[c] for c in base.independent]), "they are base parameters")
+        labels = [""] * len(cols)
+        for c, name in zip(base.independent, base.names, strict=True):
+            labels[position[c]] = name
+        cond = _rank_check(A, labels, np.array([position[c] for c in base.independent]), "the fit needs them")
         return cond, base
     mass = 10 * payload_body
     check = np.array([i for i, c in enumerate(cols) if c == mass or c >= layout.n_inertial])

@@ -3,7 +3,7 @@ residuals on the fitted and the validation data, and the data files it came from
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -48,6 +48,7 @@ class Identification:
         residuals: ``{"fit": ..., "validation": ...}`` (`residuals`; validation only with data).
         sources: (path or description, SHA-256, "fit" | "validation") per log.
         notes: how the data were read and prepared, one line each.
+        samples: ``{"fit": [Samples, ...], "validation": [...]}``, the prepared data (for the report).
     """
 
     robot: object
@@ -55,6 +56,7 @@ class Identification:
     residuals: dict
     sources: tuple
     notes: tuple = ()
+    samples: dict = field(default_factory=dict, repr=False)
 
     @property
     def parameters(self) -> dict:

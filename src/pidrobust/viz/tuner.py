@@ -132,7 +132,11 @@ class Tuner:
         check_spec({k: v for k, v in base.items() if k not in SETTINGS})
         self._base = base
         self.robot = spec_robot(
-            robot, base.get("lock_fingers", False), lock=base.get("lock"), armature=base.get("armature")
+            robot,
+            base.get("lock_fingers", False),
+            lock=base.get("lock"),
+            armature=base.get("armature"),
+            model=base.get("model"),
         )
         nv = self.robot.nv
         self.joint_names = tuple(self.robot.joint_names)

@@ -9,7 +9,6 @@ import functools
 import html
 import json
 import os
-import shutil
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -19,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from pidrobust._checks import integer, run_steps, scalar
-from pidrobust._files import remove_stale, temporary_dir
+from pidrobust._files import write_folder
 from pidrobust._text import format_table
 from pidrobust.batch.runner import process_pool, run_scenarios
 from pidrobust.exceptions import ParameterError
@@ -679,24 +678,6 @@ def write_report(study: Study, out: str | os.PathLike, readings=None) -> Path:
     An interrupted run leaves ``out`` as it was (the temporary directory is removed).
     """
     out = prepare_output(out)
-    remove_stale(out)  # what a killed run left behind
-    tmp = temporary_dir(out, "tmp")
-    old = None
-    try:
-        if readings is None:
-            _write_report_files(study, tmp)
-        else:
-            _write_report_files(study, tmp, readings)
-        if out.exists():
-            old = temporary_dir(out, "old")
-            os.rmdir(old)
-            os.replace(out, old)
-        os.replace(tmp, out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        if old is not None and old.exists() and not out.exists():
-            os.replace(old, out)
-        raise
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
-    return out
+    if readings is None:
+        return write_folder(out, lambda tmp: _write_report_files(study, tmp))
+    return write_folder(out, lambda tmp: _write_report_files(study, tmp, readings))

@@ -1,0 +1,128 @@
+"""``pidrobust identify LOG... --robot SRC``: identify a real arm's friction, armature, payload and
+inertial parameters from its logs (`pidrobust.identify`); ``--out DIR`` writes model.toml (load it
+with ``--model DIR/model.toml`` on every command), robot.urdf and report.html."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+
+from pidrobust.cli.common import Progress, add_output, format_table, nonnegative_float, positive_float, terminal_width
+
+__all__ = ["register"]
+
+
+def cmd_identify(args: argparse.Namespace) -> int:
+    """Fit, print the per-joint table (or one JSON object), write the folder."""
+    from pidrobust.identify import identify
+    from pidrobust.model.loader import load_robot
+
+    robot = load_robot(args.robot, lock=_locks(args.lock), lock_fingers=args.lock_fingers, model=args.model)
+    with Progress() as progress:
+        ident = identify(
+            args.logs,
+            robot,
+            friction=args.friction,
+            armature=args.armature,
+            payload=args.payload,
+            validate=args.validate or (),
+            constrained=not args.unconstrained,
+            regularization=args.regularization,
+            dead_band=args.dead_band,
+            cutoff=args.cutoff,
+            rate=args.rate,
+            decimate=args.decimate,
+            progress=lambda done, total: progress(done, total, "regressor"),
+        )
+    if args.out is not None:
+        _write(ident, args.out)
+    if args.json:
+        print(json.dumps({**ident.to_dict(), "out": args.out}))
+    else:
+        print(_table(ident))
+        if args.out is not None:
+            print(f"model: {args.out}/model.toml (--model), report: {args.out}/report.html")
+    return 0
+
+
+def _locks(texts):
+    if not texts:
+        return None
+    from pidrobust.io.spec_text import parse_locks
+
+    return parse_locks(texts)
+
+
+def _write(ident, out: str) -> None:
+    """model.toml, robot.urdf, report.html + PNGs and identification.json into ``out``, atomically."""
+    from pathlib import Path
+
+    from pidrobust._files import output_lock, write_folder
+    from pidrobust.identify.model_file import identified_urdf, model_toml
+    from pidrobust.identify.report import write_report
+
+    def fill(tmp):
+        (tmp / "model.toml").write_text(model_toml(ident))
+        (tmp / "robot.urdf").write_text(identified_urdf(ident))
+        (tmp / "identification.json").write_text(json.dumps(ident.to_dict(), indent=1))
+        write_report(ident, tmp)
+
+    target = Path(out).absolute()
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with output_lock(target.parent / f".{target.name}.lock"):
+        write_folder(target, fill)
+
+
+def _table(ident) -> str:
+    f = ident.fitted
+    names = {"viscous-coulomb": ("Fv", "Fc"), "stribeck": ("Fc", "Fs", "vs", "Fv"), "sigmoid": ("phi1", "phi2", "phi3")}
+    head = ["joint", *names[f.settings.friction], "offset", "armature"] + [f"rms {k} [N m]" for k in ident.residuals]
+    rows = [tuple(head)]
+    for j, joint in enumerate(f.layout.joints):
+        arm = f"{f.armature[j]:.4g}" if f.layout.armature else "-"
+        res = [f"{r['rms'][j]:.4g} ({r['relative'][j]:.1%})" for r in ident.residuals.values()]
+        rows.append((joint, *[f"{x:.4g}" for x in f.friction[j]], f"{f.offset[j]:.3g}", arm, *res))
+    text = format_table(rows, align="l" + "r" * (len(head) - 1), width=terminal_width())
+    extra = f"condition number {f.condition_number:.4g}; active constraints: {', '.join(f.active) or 'none'}"
+    if f.payload is not None:
+        p = f.payload
+        extra += (
+            f"\npayload on {p['link']}: {p['mass']:.4g} kg (se {p['se'][0]:.2g}) at {np.round(p['com'], 4).tolist()} m"
+        )
+    return f"{text}\n{extra}"
+
+
+def register(sub) -> None:
+    """Add ``pidrobust identify`` to the sub-command parsers ``sub``."""
+    from pidrobust.identify.friction_fit import FORMS
+
+    p = sub.add_parser("identify", help="identify friction, armature, payload and inertias from an arm's logs")
+    p.add_argument("logs", nargs="+", metavar="LOG", help="logs to fit (joint positions, velocities, torques)")
+    p.add_argument("--robot", required=True, help="the arm: a registry name, an example-robot-data name or a URDF")
+    p.add_argument("--lock-fingers", action="store_true", help="lock finger / gripper joints (Panda's fingers)")
+    p.add_argument("--lock", action="append", default=None, metavar="JOINT=VALUE,...", help="lock joints at values")
+    p.add_argument(
+        "--model",
+        default=None,
+        metavar="DIR/model.toml",
+        help="start from an identified model (with --payload: the arm frozen at it)",
+    )
+    p.add_argument("--friction", choices=FORMS, default="viscous-coulomb", help="the friction form fitted per joint")
+    p.add_argument("--armature", action="store_true", help="fit one rotor inertia per joint [kg m^2]")
+    p.add_argument("--payload", default=None, metavar="LINK", help="fit a payload on LINK, the arm's inertias frozen")
+    p.add_argument("--validate", nargs="+", default=None, metavar="LOG", help="logs to check the model on (not fitted)")
+    p.add_argument("--unconstrained", action="store_true", help="plain least squares (not physically consistent)")
+    p.add_argument(
+        "--regularization", type=nonnegative_float, default=1e-6, help="pull towards the URDF inertias, relative"
+    )
+    p.add_argument(
+        "--dead-band", type=nonnegative_float, default=0.01, help="[rad/s] rows slower than this are left out"
+    )
+    p.add_argument("--cutoff", type=positive_float, default=10.0, help="low-pass cut-off [Hz] of velocity and torque")
+    p.add_argument("--rate", type=positive_float, default=None, help="resampling rate [Hz] (default: the log's median)")
+    p.add_argument("--decimate", type=int, default=1, help="keep every N-th resampled sample")
+    add_output(p, "--out", folder=True, default=None, help="write model.toml, robot.urdf and report.html here")
+    p.add_argument("--json", action="store_true", help="print one JSON object (per-joint residuals, parameters)")
+    p.set_defaults(func=cmd_identify)
