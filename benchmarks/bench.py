@@ -1,6 +1,7 @@
 """pidrobust speed benchmark: each target of the speed issue, measured in one process.
 
     python benchmarks/bench.py [--repeat 5] [--json] [--quick]
+    python benchmarks/bench.py --identify [--json]   # the identification figures only (identify_bench)
 
 Baselines are measured in the same process, interleaved with the measured runs, and every figure
 is a median over ``--repeat`` repetitions:
@@ -97,6 +98,8 @@ TARGETS = {
     "reproduce_cold_seconds": ("<=", 20.0),
     "tuner_update_ratio": ("<=", 2.0),
 }
+#: The identification targets (``--identify``, `identify_bench`).
+IDENTIFY_TARGETS = {"identify_linear_seconds": ("<=", 5.0), "identify_consistent_seconds": ("<=", 30.0)}
 
 
 def bare_aba_step(robot, steps: int) -> float:
@@ -490,7 +493,10 @@ def main() -> None:
     parser.add_argument(
         "--batches-only", action="store_true", help="only the batch figures (no single runs, no reproduce)"
     )
+    parser.add_argument("--identify", action="store_true", help="only the identification figures (identify_bench)")
     args = parser.parse_args()
+    if args.identify:
+        return print_identify(args)
     figures = measure(args.repeat, args.quick, args.batches_only)
     if args.json:
         print(json.dumps(figures))
@@ -508,6 +514,30 @@ def main() -> None:
     print(f"whole runs against floors before and after them: {figures['batch_ratios_bracketed']}")
     print(f"baselines [us/step]: {figures['baseline_us']}; pidrobust steps [us]: {figures['step_us']}")
     print(f"machine: {figures['machine']}")
+
+
+def print_identify(args) -> None:
+    """``--identify``: the identification timings against their targets and the real-Panda table."""
+    import sys
+
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from identify_bench import measure_identify
+
+    figures = measure_identify(max(1, min(args.repeat, 3)))
+    if args.json:
+        print(json.dumps(figures))
+        return
+    for key, (op, goal) in IDENTIFY_TARGETS.items():
+        met = figures[key] <= goal
+        print(f"{key:<30}{figures[key]:>10.2f}{op + ' ' + format(goal, '.0f'):>10}  {'yes' if met else 'NO'}")
+    print(f"CPU seconds: {figures['identify_cpu_seconds']}")
+    real = figures["real_panda"]
+    if real is None:
+        print("real Panda: data not found (../shared/data/panda-gaz-2019 or PIDROBUST_DATA)")
+        return
+    print("real Panda (Gaz et al. 2019, RA-L 4(4)), RMS residual per joint on the last 40 % [N m]:")
+    for name, values in real.items():
+        print(f"  {name:<14}" + " ".join(f"{x:6.3f}" for x in values))
 
 
 if __name__ == "__main__":

@@ -93,10 +93,16 @@ def identify(
     settings = Settings(friction, armature, payload, constrained, regularization, dead_band)
     fitted_in = [_samples(x, robot, cutoff, rate, decimate, "fit") for x in logs]
     checked_in = [_samples(x, robot, cutoff, rate, decimate, "validation") for x in validate]
-    fitted = fit(robot, [s for s, _, _ in fitted_in], settings, progress=progress)
-    res = {"fit": residuals(fitted, robot, [s for s, _, _ in fitted_in], dead_band)}
-    if checked_in:
-        res["validation"] = residuals(fitted, robot, [s for s, _, _ in checked_in], dead_band)
+    from threadpoolctl import threadpool_limits
+
+    # one BLAS thread: the products here are small (p ~ 100 columns); OpenBLAS's threads spin and cost
+    # 6x the CPU (20 000 Panda samples: 4.4 s CPU, 20 s wall with threads, 0.7 s and 4.3 s without,
+    # on a loaded two-core VM)
+    with threadpool_limits(1, user_api="blas"):
+        fitted = fit(robot, [s for s, _, _ in fitted_in], settings, progress=progress)
+        res = {"fit": residuals(fitted, robot, [s for s, _, _ in fitted_in], dead_band)}
+        if checked_in:
+            res["validation"] = residuals(fitted, robot, [s for s, _, _ in checked_in], dead_band)
     everything = fitted_in + checked_in
     notes = tuple(dict.fromkeys(n for _, _, ns in everything for n in ns))
     samples = {"fit": [s for s, _, _ in fitted_in], "validation": [s for s, _, _ in checked_in]}

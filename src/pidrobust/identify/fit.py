@@ -161,23 +161,23 @@ class _Data:
 
 
 def _data(robot, samples, layout: Layout, settings: Settings, progress) -> _Data:
-    Ws, ys, vs = [], [], []
+    nv = len(layout.joints)
     total = sum(s.q.shape[0] for s in samples)
-    done = 0
+    W = np.empty((total * nv, layout.size))
+    row = done = 0
     for s in samples:
         for start in range(0, s.q.shape[0], 2000):
             sl = slice(start, start + 2000)
-            Ws.append(regressor(robot, s.q[sl], s.v[sl], s.a[sl], layout, dead_band=settings.dead_band))
-            ys.append(s.tau[sl].ravel())
-            vs.append(s.v[sl].ravel())
+            block = regressor(robot, s.q[sl], s.v[sl], s.a[sl], layout, dead_band=settings.dead_band)
+            W[row : row + block.shape[0]] = block
+            row += block.shape[0]
             done += s.q[sl].shape[0]
             if progress is not None:
                 progress(done, total)
-    W, y, v = np.vstack(Ws), np.concatenate(ys), np.concatenate(vs)
-    nv = len(layout.joints)
+    y = np.concatenate([s.tau.ravel() for s in samples])
+    v = np.concatenate([s.v.ravel() for s in samples])
     joint = np.arange(W.shape[0]) % nv
-    keep = np.abs(v) > settings.dead_band
-    return _Data(W, y, joint, v, keep)
+    return _Data(W, y, joint, v, np.abs(v) > settings.dead_band)
 
 
 # ------------------------------------------------------------------------------ solves

@@ -122,14 +122,19 @@ def consistent_solve(
     lmis = [_pseudo_inertia_expr(cp, theta[idx]) >> margin * np.eye(4) for idx in bodies]
     bounds = [x[nonnegative] >= 0] if len(nonnegative) else []
     problem = cp.Problem(cp.Minimize(objective), constraints + lmis + bounds)
-    try:
-        with warnings.catch_warnings():  # "optimal_inaccurate" at these tight tolerances is a solution
-            warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=cp.CLARABEL, **_CLARABEL)
-    except cp.error.SolverError as exc:
-        raise ParameterError(f"the consistent fit failed in CLARABEL ({exc}); try --unconstrained") from None
-    if x.value is None:
-        raise ParameterError(f"the consistent fit found no solution (CLARABEL: {problem.status}); try --unconstrained")
+    for settings in (_CLARABEL, {}):  # CLARABEL's own tolerances where the tight ones fail
+        try:
+            with warnings.catch_warnings():  # "optimal_inaccurate" at the tight tolerances is a solution
+                warnings.simplefilter("ignore", UserWarning)
+                problem.solve(solver=cp.CLARABEL, **settings)
+        except cp.error.SolverError as exc:
+            failure = str(exc)
+            continue
+        if x.value is not None:
+            break
+        failure = problem.status
+    else:
+        raise ParameterError(f"the consistent fit found no solution (CLARABEL: {failure}); try --unconstrained")
     # a constraint is active where its multiplier is not negligible against the objective's scale
     tol = 1e-6 * max(float(problem.value), 1e-9)
     active = [f"body {b}" for b, c in enumerate(lmis) if np.linalg.norm(c.dual_value) > tol]
