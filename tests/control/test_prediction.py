@@ -7,28 +7,40 @@ from pidrobust.control.prediction import TERMS, predict_error
 from pidrobust.io.scenario_spec import build_scenario
 from pidrobust.sim.simulate import simulate
 
-CASES = [
+ARMS = [
     ("ur5", {}),
-    ("ur5", {"friction": "typical"}),
     ("panda", {"lock_fingers": True}),
-    ("panda", {"lock_fingers": True, "friction": "typical", "bumpless": True}),
     ("kinova", {}),
-    ("kinova", {"friction": "typical"}),
-    ("xarm7", {"friction": "typical", "bumpless": True}),
+    ("xarm7", {}),
     ("z1", {}),
+    ("so100", {"lock_fingers": True}),
     ("so100", {}),
 ]
+SETTINGS = [{}, {"friction": "typical"}, {"friction": "typical", "bumpless": True}]
+CASES = [(arm, {**base, **extra}) for arm, base in ARMS for extra in SETTINGS]
 
 
-@pytest.mark.parametrize(("arm", "extra"), CASES, ids=[f"{a}-{'-'.join(e) or 'default'}" for a, e in CASES])
+def _case_id(arm, extra):
+    return "-".join([arm, *(k for k in extra if k != "friction"), extra.get("friction", "default")])
+
+
+@pytest.mark.parametrize(("arm", "extra"), CASES, ids=[_case_id(a, e) for a, e in CASES])
 def test_predicted_error_holds_against_the_run(arm, extra):
     """Designed robust PID, default reference, 3 s: every joint above 1e-5 rad has actual / predicted in
-    [1/1.5, 3] (predicted / actual in [1/3, 1.5]), and the flag agrees with the run away from the tolerance."""
+    [1/3, 1.5] (never more than 1.5x too small, at most 3x too large), and the flag agrees with the run
+    away from the tolerance. A setting the stability check refuses (SO-100's gripper under typical
+    friction at the default dt) is refused before it runs, naming the step that would hold it."""
+    from pidrobust.exceptions import UnstableSettingsError
+
     scenario, design = build_scenario({"robot": arm, "duration": 3.0, **extra}, with_design=True)
+    if arm == "so100" and "lock_fingers" not in extra and "friction" in extra:
+        with pytest.raises(UnstableSettingsError, match="Use dt below"):
+            simulate(scenario)
+        return
     actual = simulate(scenario).metrics().max_abs_error
     predicted = design.predicted_error
     big = actual > 1e-5
-    ratio = predicted[big] / actual[big]
+    ratio = actual[big] / predicted[big]
     assert np.all((ratio >= 1 / 3) & (ratio <= 1.5)), dict(
         zip(np.array(design.joint_names)[big], ratio.round(2), strict=True)
     )

@@ -106,6 +106,39 @@ def test_a_joint_at_rest_is_held_below_the_static_level_only():
         np.testing.assert_array_equal(model.stick(zero, v_new, zero, im, dt), v_new)
 
 
+@pytest.mark.parametrize("compiled", [False, True])
+def test_joints_held_together_each_hold_no_more_than_their_static_level(rng, compiled):
+    """Statics: an arm at rest held by friction alone has each joint's friction equal to its own net torque,
+    so every joint that stays at rest has |tau_j| within its static level, however strongly M couples the
+    joints (a joint whose own torque exceeds its level slips even where, with the others free, it would
+    not); joints that all start and end at rest are held exactly (their impulses are dt tau)."""
+    model = ViscousCoulomb(coulomb=np.array([1.0, 0.6, 0.8]))
+    B, nv, dt = 2000, 3, 0.01
+    A = rng.normal(size=(B, nv, nv))
+    im = A @ np.transpose(A, (0, 2, 1)) + 0.5 * np.eye(nv)  # M^-1 per row, coupled (condition up to ~40)
+    tau = rng.uniform(-3.0, 3.0, (B, nv))
+    v = np.zeros((B, nv))
+    v_new = dt * np.einsum("bij,bj->bi", im, tau)
+    if compiled:
+        G, fkind = _kernel_rows(model, v, np.zeros((B, nv)), im)
+        out = v_new.copy()
+        for b in range(B):
+            kernel._stick_row(fkind, G, kernel.N_FIXED, b, out[b], dt)
+    else:
+        out = model.stick(v, v_new, np.zeros_like(v), im, dt)
+    rest = out == 0.0
+    # each joint at rest whose row is all at rest held its own torque: within its level
+    all_rest = rest.all(axis=1)
+    assert 20 < all_rest.sum() < B
+    assert np.all(np.abs(tau[all_rest]) <= model.coulomb * (1 + 1e-6))
+    # a joint whose own torque exceeds its level never stays at rest with the rest of its row at rest
+    over = np.abs(tau) > model.coulomb
+    assert not np.any(over & rest & all_rest[:, None])
+    # and the old rule's case exists in the sample: held alone (others free) but not in the set
+    alone = np.abs(v_new) <= dt * np.diagonal(im, axis1=1, axis2=2) * model.coulomb
+    assert np.any(alone.all(axis=1) & over.any(axis=1))
+
+
 @pytest.mark.parametrize("robot_name", ["paper", "ur5"])
 def test_a_viscous_only_run_equals_the_run_without_the_rule(robot_name):
     """A pure damper: the run with the sticking rule equals the run with sticking="none" to 1e-9 rad."""

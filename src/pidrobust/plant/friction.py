@@ -159,17 +159,33 @@ class Friction:
 
 def _stop_joints(v_new, stops, Minv, v, level, dt) -> None:
     """One row's stops (`Friction.stick`), in place: the friction impulses bring the stopped joints
-    to rest through M^-1, and a joint those impulses reverse or leave within its static level stops
-    too (the compiled step's ``_stick_row``)."""
+    to rest through M^-1, a joint at rest's within ``dt`` times its static level (one whose share of
+    the load needs more slips with that impulse), and a joint those impulses reverse or leave within
+    its static level stops too (the compiled step's ``_stick_row``, held equal by the tests)."""
     before = v_new.copy()
     stops = stops.copy()
     level = np.broadcast_to(level, v_new.shape)
+    bound = np.where(v == 0, dt * level, np.inf)
+    held = np.zeros_like(v_new)
+    slipping = np.zeros(v_new.shape, dtype=bool)
     while True:
         joints = np.flatnonzero(stops)
         for _ in range(1 if len(joints) == 1 else STOP_SWEEPS):
+            change = 0.0
             for j in joints:
-                v_new -= Minv[j] * (v_new[j] / Minv[j, j])
-        v_new[joints] = 0.0
+                lam = v_new[j] / Minv[j, j]
+                total = held[j] + lam
+                slipping[j] = abs(total) > bound[j]
+                if slipping[j]:
+                    total = bound[j] if total > 0 else -bound[j]
+                    lam = total - held[j]
+                held[j] = total
+                change = max(change, abs(lam) - STOP_TOLERANCE * abs(total))
+                v_new -= Minv[j] * lam
+            if change <= 0.0:
+                break
+        slipping |= stops & (np.abs(held + v_new / np.diag(Minv)) > bound)  # residuals the friction cannot close
+        v_new[stops & ~slipping] = 0.0
         moving = v != 0
         hit = ~stops & np.where(
             moving, (v_new * v < 0) & (before * v >= 0), (level > 0) & (np.abs(v_new) <= dt * np.diag(Minv) * level)
@@ -352,8 +368,10 @@ class Stribeck(Friction):
 
 
 #: Gauss-Seidel sweeps of the stopped joints' impulses (`Friction.stick` and the compiled step's
-#: `_stick_row`; exact for one joint).
-STOP_SWEEPS = 8
+#: `_stick_row`; exact for one joint): at most STOP_SWEEPS, ending at the first sweep that changes no
+#: joint's impulse by more than STOP_TOLERANCE of it.
+STOP_SWEEPS = 200
+STOP_TOLERANCE = 1e-12
 
 #: How a model may stop a joint within a step (`Friction.stick`).
 STICKING = ("none", "no-reversal")

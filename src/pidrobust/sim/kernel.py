@@ -40,7 +40,7 @@ import numpy as np
 
 from pidrobust._jit import njit
 from pidrobust.dynamics.forward import OUT_ACC, OUT_MASS, solve_mass_row
-from pidrobust.plant.friction import STOP_SWEEPS  # the sweeps of the stopped joints' impulses, one home
+from pidrobust.plant.friction import STOP_SWEEPS, STOP_TOLERANCE  # the stopped joints' sweeps, one home
 from pidrobust.sim import memory
 
 __all__ = [
@@ -61,8 +61,10 @@ __all__ = [
 ]
 
 # -- state slots G[slot, row, joint]
-Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL, ACC, FSTICK, UNSTOPPED = range(16)
-N_STATE = 16  # UNSTOPPED: the sticking rule's scratch row (the end velocities before any stop)
+Q, V, Z, INTEGRAL, TAU, HELD, TOTAL, FRICTION, QM, VM, PRE, SREF, MODEL, ACC, FSTICK, UNSTOPPED, HOLD = range(17)
+N_STATE = (
+    17  # UNSTOPPED, HOLD: the sticking rule's scratch rows (the end velocities before any stop; the stops' impulses)
+)
 # -- parameter slots G[slot, row, joint] (after the state's)
 L0, L1, L2, L3, F0, F1, F2, F3, F4, F5, LIMIT, BOUND = range(N_STATE, N_STATE + 12)
 N_PARAM = 12
@@ -270,6 +272,17 @@ def _stops(fkind, S, o_minv, b, j, v_new, dt):
     return False
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _hold_bound(fkind, S, b, j, dt):
+    """The largest stop impulse [N m s] that friction can give joint j of row b: ``dt`` times its static
+    level for a joint at rest (joints held together share their loads through M^-1, and one whose share
+    exceeds its level slips); unbounded for a moving joint, which stops only where its own friction
+    reversed it (`_stops`)."""
+    if S[V, b, j] != 0.0:
+        return math.inf
+    return dt * _static_level(fkind, S, b, j)
+
+
 @njit(cache=True, error_model="numpy")
 def _stick_row(fkind, S, o_minv, b, v_new, dt):
     """Row b's end velocities v_new (nv,) [rad/s], in place, with friction's stops (`_stops`).
@@ -277,9 +290,10 @@ def _stick_row(fkind, S, o_minv, b, v_new, dt):
     The joints that stop get the friction impulses that bring them to rest, and those act on the
     other joints through M^-1 as any joint torque does: ``v_new -= M^-1[:, S] lambda`` with
     ``M^-1[S, S] lambda = v_new[S]`` (Gauss-Seidel sweeps: M-orthogonal projections, exact for one
-    joint), the velocity-level constraint of joints held by their friction. A joint that these
-    impulses reverse (moving) or leave within its static level (at rest) stops too, and the set is
-    solved again.
+    joint), the velocity-level constraint of joints held by their friction. Each joint's impulse is
+    bounded by what its friction can give (`_hold_bound`; projected Gauss-Seidel): a joint whose
+    share exceeds it slips with its bound's impulse, not at rest. A joint that these impulses
+    reverse (moving) or leave within its static level (at rest) stops too, and the set is solved again.
     """
     nv = S.shape[2]
     stopped = 0
@@ -290,19 +304,37 @@ def _stick_row(fkind, S, o_minv, b, v_new, dt):
             count += 1
     if count == 0:
         return
-    before = S[UNSTOPPED, b]  # the workspace's scratch row: no allocation in the step
+    before = S[UNSTOPPED, b]  # the workspace's scratch rows: no allocation in the step
+    held = S[HOLD, b]
     for j in range(nv):
         before[j] = v_new[j]
+        held[j] = 0.0
+    slipping = 0
     while True:
         for _sweep in range(1 if count == 1 else STOP_SWEEPS):
+            change = 0.0
             for j in range(nv):
                 if stopped & (1 << j):
                     lam = v_new[j] / S[o_minv + j, b, j]
+                    bound = _hold_bound(fkind, S, b, j, dt)
+                    total = held[j] + lam
+                    slipping &= ~(1 << j)
+                    if abs(total) > bound:  # more than its friction gives: the joint slips
+                        total = bound if total > 0.0 else -bound
+                        lam = total - held[j]
+                        slipping |= 1 << j
+                    held[j] = total
+                    change = max(change, abs(lam) - STOP_TOLERANCE * abs(total))
                     for i in range(nv):
                         v_new[i] -= S[o_minv + j, b, i] * lam
-        for j in range(nv):
-            if stopped & (1 << j):
-                v_new[j] = 0.0
+            if change <= 0.0:  # converged: the sweep moved no impulse by more than its round-off
+                break
+        for j in range(nv):  # the sweeps' residuals close at rest where the friction still holds them
+            if stopped & (1 << j) and not slipping & (1 << j):
+                if abs(held[j] + v_new[j] / S[o_minv + j, b, j]) > _hold_bound(fkind, S, b, j, dt):
+                    slipping |= 1 << j
+                else:
+                    v_new[j] = 0.0
         added = 0
         for j in range(nv):
             if stopped & (1 << j):
