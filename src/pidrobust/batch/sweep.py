@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, known_keys, seed, work_size
-from pidrobust._files import atomic_write, check_output, output_lock
+from pidrobust._files import atomic_write, check_output, file_digest, output_lock
 from pidrobust.batch.outcome import STATUSES, RunOutcome, upgrade_row
 from pidrobust.exceptions import ParameterError, PidRobustError
 from pidrobust.sim.simulate import batch_key, simulate_batch
@@ -451,7 +451,7 @@ def named_files(points: list[dict]) -> dict[str, str]:
     for point in points:
         for value in point.values():
             if isinstance(value, str | os.PathLike) and str(value) not in digests and os.path.isfile(value):
-                digests[str(value)] = hashlib.sha256(Path(value).read_bytes()).hexdigest()
+                digests[str(value)] = file_digest(value)
     return digests
 
 

@@ -44,8 +44,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
                  as above) and clamps at torque_limit, as ``pidrobust export`` writes them
 
 Robots are loaded once per process and kept as templates, keyed by what `load_robot` is given
-(the source, ``lock_fingers``, ``lock``, ``armature``; a Robot object given as the source is keyed
-by its content). No Scenario ever holds a template (they are only read: copied, perturbed, their
+(the source, ``lock_fingers``, ``lock``, ``armature``) and by what it reads: a URDF file by its
+content now (`pidrobust._files.content_key`: a file edited, truncated or deleted since is read
+again), a Robot object given as the source by its content. No Scenario ever holds a template (they are only read: copied, perturbed, their
 names and limits looked up, never their ``Data`` used), so threads share them safely; every
 Scenario gets copies of its own (plant, nominal model), and a batch still groups the dynamics
 calls of equal plants (the simulator groups rows by content).
@@ -61,6 +62,7 @@ from functools import lru_cache
 import numpy as np
 
 from pidrobust._checks import flag, integer, known_keys, per_joint, run_steps, scalar, seed
+from pidrobust._files import content_key
 from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS, foreign_gains
 from pidrobust.exceptions import ParameterError
 
@@ -139,18 +141,26 @@ def _outside_stacklevel() -> int:
 @dataclass(frozen=True)
 class _Load:
     """What `load_robot` is given for a spec, as a hashable cache key: the source (a string, or a
-    `_RobotSource`), ``lock_fingers``, ``lock`` (``((joint, value), ...)``) and ``armature`` (as
-    `_armature_key` makes it)."""
+    `_RobotSource`), ``lock_fingers``, ``lock`` (``((joint, value), ...)``), ``armature`` (as
+    `_armature_key` makes it) and ``content``: what a URDF file named by the source holds now
+    (`pidrobust._files.content_key`), so that a file changed since is loaded again."""
 
     source: object
     lock_fingers: bool = False
     lock: tuple = ()
     armature: object = None
+    content: tuple = ()
+
+
+def _new_load(robot, lock_fingers: bool, lock: tuple, armature) -> _Load:
+    """The `_Load` of a robot source (a string or a Robot) and its checked lock keys, read now."""
+    source = _source(robot)
+    return _Load(source, lock_fingers, lock, armature, content_key(source) if isinstance(source, str) else ())
 
 
 def _load(s: dict) -> _Load:
     """The `_Load` of a checked spec (`check_spec`)."""
-    return _Load(_source(s["robot"]), s["lock_fingers"], s["lock"], s["armature"])
+    return _new_load(s["robot"], s["lock_fingers"], s["lock"], s["armature"])
 
 
 @lru_cache(maxsize=16)
@@ -220,7 +230,7 @@ def spec_robot(robot, lock_fingers: bool = False, *, lock=None, armature=None):
             raise ParameterError("give lock and armature either in the lock_fingers tuple (deprecated) or by name")
         lock_fingers, locks, armature = (lock_fingers + (None,))[:3]
         lock, armature = (dict(locks) if locks else None), _armature_value(armature)
-    load = _Load(_source(robot), _flag(lock_fingers, "lock_fingers"), _locks(lock), _armature_key(armature))
+    load = _new_load(robot, _flag(lock_fingers, "lock_fingers"), _locks(lock), _armature_key(armature))
     return _robot(load).copy()
 
 

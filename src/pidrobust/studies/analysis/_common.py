@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from pidrobust._checks import work_size
+from pidrobust._files import content_key
 from pidrobust.control.laws import Controller, ReferenceErrorLaw, RobustPID, make_controller
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
@@ -31,22 +32,24 @@ GAMMA_LAWS = REFERENCE_ERROR_LAWS
 
 
 @functools.lru_cache(maxsize=8)
-def _cached_robot(source: str) -> Robot:
+def _cached_robot(key: tuple) -> Robot:
+    """The robot of ``key``, a `pidrobust._files.content_key` (its first item the source string)."""
     from pidrobust.model.loader import load_robot
 
-    return load_robot(source)  # as sweeps and `pidrobust simulate` load arms (UR home, continuous joints)
+    return load_robot(key[0])  # as sweeps and `pidrobust simulate` load arms (UR home, continuous joints)
 
 
 def resolve_robot(robot: str | Robot) -> Robot:
     """An independent Robot (own Model and Data, safe in a thread) from a source string or a Robot.
 
-    Source strings are parsed once per process (cached) and copied on each call.
+    Source strings are parsed once per process (cached by what they read: a URDF file by its
+    content now, `pidrobust._files.content_key`) and copied on each call.
     """
     if isinstance(robot, Robot):
         return robot.copy()
     if not isinstance(robot, str):
         raise ParameterError(f"robot must be a source string or a pidrobust Robot, got {type(robot).__name__}")
-    return _cached_robot(robot).copy()
+    return _cached_robot(content_key(robot)).copy()
 
 
 def robot_source(robot: str | Robot) -> str | Robot:
