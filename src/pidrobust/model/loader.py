@@ -30,6 +30,7 @@ from pidrobust.model.urdf_check import check_urdf_physics
 __all__ = [
     "bundled_urdf_path",
     "check_moving_mass",
+    "check_position_limits",
     "example_robot_names",
     "finger_locks",
     "gripper_joints",
@@ -290,6 +291,8 @@ def load_robot(
         robot.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
         robot.data = robot.model.createData()
     robot = unwrap_continuous(robot)
+    if entry is not None and entry.placeholder_limits:
+        robot = _without_placeholder_limits(robot)
     chosen = home if home is not None else (entry.home if entry is not None else None)
     if chosen is not None:
         chosen = np.array(chosen, dtype=float)
@@ -304,8 +307,53 @@ def load_robot(
         robot = robot.with_locked_joints(locks)
     if armature is not None:
         robot = robot.with_armature(armature)
+    check_position_limits(robot)
     check_moving_mass(robot)
     return robot
+
+
+def _equal_limits(robot: Robot) -> list[tuple[str, float]]:
+    """(joint name, value) of the 1-DoF joints whose position limits are equal and finite."""
+    model, out = robot.model, []
+    for j in range(1, model.njoints):
+        if model.joints[j].nq == 1:
+            i = model.joints[j].idx_q
+            lo, hi = float(model.lowerPositionLimit[i]), float(model.upperPositionLimit[i])
+            if lo == hi and np.isfinite(lo):
+                out.append((model.names[j], lo))
+    return out
+
+
+def _without_placeholder_limits(robot: Robot) -> Robot:
+    """The robot with its equal position limits (a registry arm's placeholders) made unbounded."""
+    for name, _ in _equal_limits(robot):
+        i = robot.model.joints[robot.model.getJointId(name)].idx_q
+        robot.model.lowerPositionLimit[i], robot.model.upperPositionLimit[i] = -np.inf, np.inf
+    return robot
+
+
+def check_position_limits(robot: Robot) -> None:
+    """Refuse a controlled joint whose URDF position limits are equal: read literally, ``lower =
+    upper`` holds the joint in place (a ``<limit>`` without ``lower`` and ``upper`` gives 0 for
+    both, as the URDF specification says), which no tracking reference can move; it is never
+    reinterpreted as unlimited. (``lower > upper`` is refused when the URDF is read; an effort or
+    velocity limit of 0 is read as none given: ``torque_limit="urdf"`` refuses such a joint, and the
+    default reference's speed is not bounded by it.)
+
+    Raises:
+        RobotLoadError: naming the joints and what to do (lock them, make them fixed, give
+            limits lower < upper, or a continuous joint for a revolute one without limits).
+    """
+    equal = _equal_limits(robot)
+    if equal:
+        name, value = equal[0]
+        listed = ", ".join(f"{n!r} (lower = upper = {v:g})" for n, v in equal)
+        raise RobotLoadError(
+            f"robot {robot.name!r}: joints {listed} have equal position limits, which hold a joint in place "
+            "(a <limit> without lower and upper gives 0 for both); lock them there "
+            f'(lock {name}={value:g}), make them type="fixed" in the URDF, or give limits lower < upper '
+            '(type="continuous" for a revolute joint without limits)'
+        )
 
 
 def _angles(model: pin.Model, q: np.ndarray) -> list[float]:
@@ -371,7 +419,7 @@ def home_value(robot: Robot, name: str) -> float:
     i = joint.idx_q
     lo, hi = robot.model.lowerPositionLimit[i], robot.model.upperPositionLimit[i]
     value = float(robot.q_home[i])
-    return float(np.clip(value, lo, hi)) if hi > lo else value
+    return float(np.clip(value, lo, hi)) if hi >= lo else value
 
 
 def finger_locks(robot: Robot, value: float | None = None) -> dict[str, float]:

@@ -49,6 +49,10 @@ class ArmEntry:
         gains: law name -> preset gains used instead of a designed set (the paper's Eq. 8 gains
             on the paper arm); laws not listed get designed gains.
         disturbance: a typical disturbance spec on this arm (studies' base value), or None.
+        placeholder_limits: the arm's URDF writes ``lower = upper = 0`` for position limits it
+            does not give (example-robot-data's double pendulums, whose effort and velocity are 0
+            too): the loader reads them as none (unbounded). Without it equal limits hold a joint
+            in place and `load_robot` refuses them (`pidrobust.model.loader.check_position_limits`).
     """
 
     key: str
@@ -62,6 +66,7 @@ class ArmEntry:
     reference: dict | None = None
     gains: dict = field(default_factory=dict)
     disturbance: str | None = None
+    placeholder_limits: bool = False
 
 
 _UR_HOME = (0.0, -math.pi / 2, math.pi / 2, -math.pi / 2, -math.pi / 2, 0.0)
@@ -93,8 +98,11 @@ PAPER_ARM = ArmEntry(
 )
 
 
-def _erd(key: str, flange: str, home=None, note: str = "") -> ArmEntry:
-    return ArmEntry(key=key, origin="example-robot-data", flange=flange, home=home, note=note)
+def _erd(key: str, flange: str, home=None, note: str = "", **fields) -> ArmEntry:
+    return ArmEntry(key=key, origin="example-robot-data", flange=flange, home=home, note=note, **fields)
+
+
+_PENDULUM_NOTE = "its URDF writes 0 for every limit (lower = upper = effort = velocity = 0): read as no limits"
 
 
 #: Every named arm: the bundled paper arm, then the example-robot-data arms.
@@ -138,8 +146,8 @@ REGISTRY: dict[str, ArmEntry] = {
             "massless fingers: needs --lock-fingers; continuous joints as bravo7_no_ee",
         ),
         _erd("asr_twodof", "Tip", None, "planar 2-joint arm"),
-        _erd("double_pendulum", "link2", None, "no effort or velocity limits in its URDF"),
-        _erd("double_pendulum_simple", "link2", None, "no effort or velocity limits in its URDF"),
+        _erd("double_pendulum", "link2", None, _PENDULUM_NOTE, placeholder_limits=True),
+        _erd("double_pendulum_simple", "link2", None, _PENDULUM_NOTE, placeholder_limits=True),
         _erd("double_pendulum_continuous", "link2", None, "continuous joints (unbounded revolute); no limits"),
     )
 }

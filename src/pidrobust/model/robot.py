@@ -417,7 +417,7 @@ class Robot:
             i = joint.idx_q
             if joint.nq == 1:
                 lo, hi = self.model.lowerPositionLimit[i], self.model.upperPositionLimit[i]
-                if hi > lo and not (lo - 1e-9 <= value <= hi + 1e-9):
+                if hi >= lo and not (lo - 1e-9 <= value <= hi + 1e-9):
                     raise ParameterError(
                         f"lock value {value:g} of joint {name!r} is outside its limits [{lo:g}, {hi:g}]; "
                         "give a value within them"

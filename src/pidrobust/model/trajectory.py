@@ -186,9 +186,11 @@ def content_key(trajectory) -> str | None:
 
 
 def _finite_limits(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(lower, upper, bounded) per coordinate; a joint with upper <= lower (URDF without limits) is unbounded."""
+    """(lower, upper, bounded) per coordinate. Limits are read as written: infinite or placeholder
+    (a range of 1e6 or more) ones are none; equal ones are a range of zero (the reference holds the
+    joint there; `pidrobust.load_robot` refuses them in a URDF); ``lower > upper`` is none."""
     lo, hi = robot.lower_position_limit, robot.upper_position_limit
-    bounded = np.isfinite(lo) & np.isfinite(hi) & (hi > lo) & (np.abs(hi - lo) < 1e6)
+    bounded = np.isfinite(lo) & np.isfinite(hi) & (hi >= lo) & (np.abs(hi - lo) < 1e6)
     return lo, hi, bounded
 
 
