@@ -12,14 +12,20 @@ from pidrobust.exceptions import DimensionError, ParameterError
 def per_joint(value, name: str, *, nonnegative: bool = False, positive: bool = False) -> np.ndarray:
     """A per-joint parameter as a float array: a scalar or shape (nv,) (or (batch, nv)).
 
+    A bool, text or None is never a number (``True`` is not 1, ``"2"`` is not 2), alone or inside a
+    list or array: refused, never converted.
+
     Raises:
-        ParameterError: a non-finite, negative (``nonnegative``) or non-positive (``positive``) entry.
+        ParameterError: a non-number, a non-finite, negative (``nonnegative``) or non-positive
+            (``positive``) entry.
         DimensionError: more than two dimensions.
     """
+    if not_numbers(value):
+        raise ParameterError(f"{name} must be a number or an array of numbers, got {value!r:.80}")
     try:
         arr = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number or an array of numbers, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ParameterError(f"{name} must be a number or an array of numbers, got {value!r:.80}") from None
     if arr.ndim > 2:
         raise DimensionError(f"{name} must be a scalar, shape (nv,) or (batch, nv), got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -29,6 +35,22 @@ def per_joint(value, name: str, *, nonnegative: bool = False, positive: bool = F
     if nonnegative and np.any(arr < 0):
         raise ParameterError(f"{name} must be >= 0, got {arr.tolist()}")
     return arr
+
+
+#: Types that are never a number, whatever numpy would make of them (``float(True)`` is 1.0,
+#: ``np.array("2", dtype=float)`` is 2.0, ``np.array(None, dtype=float)`` is nan).
+_NOT_NUMBERS = (bool, np.bool_, str, bytes, type(None))
+
+
+def not_numbers(value) -> bool:
+    """True when ``value`` is, or holds in a list, tuple or array, a bool, text or None: what
+    `per_joint` refuses before numpy converts it (an array's dtype tells at once)."""
+    if isinstance(value, np.ndarray):
+        kind = value.dtype.kind
+        return kind in "bUSV" or (kind == "O" and any(not_numbers(x) for x in value.ravel()))
+    if isinstance(value, list | tuple):
+        return any(not_numbers(x) for x in value)
+    return isinstance(value, _NOT_NUMBERS)
 
 
 def scalar(value, name: str, **checks) -> float:

@@ -169,7 +169,7 @@ def test_parse_payload_forms(paper_robot):
         ("link2:1@0,0", "payload 'link2:1@0,0'"),
         ("gripper:1", "no link or frame 'gripper'; valid names"),
         ("link2:0", "payload mass must be finite and non-zero"),
-        ("link2:-300%", "mass scale must be a finite number > 0"),
+        ("link2:-300%", "mass scale must be > 0"),
         ("link2:-5", "leaves a body with mass"),
     ],
 )

@@ -30,7 +30,7 @@ def scenario():
 @pytest.mark.parametrize(
     "field, value, message",
     [
-        ("duration", "0.2", "duration \\[s\\] must be a number, got '0.2'"),
+        ("duration", "0.2", "duration \\[s\\] must be a number.*, got '0.2'"),
         ("dt", "1e-4", "dt \\[s\\] must be a number"),
         ("control_period", True, "control_period \\[s\\] must be a number"),
         ("plant", "paper", "Scenario plant must be a Robot, e.g. pidrobust.load_robot\\('paper'\\), got str"),

@@ -21,7 +21,7 @@ from pidrobust.cli.common import (
     count,
     float_list,
     format_table,
-    joint_numbers,
+    gain_type,
     nonnegative_float,
     number_range,
     positive_float,
@@ -45,7 +45,7 @@ def _gammas(text: str):
             lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
         except (ValueError, IndexError):
             raise argparse.ArgumentTypeError(f"{text!r}: write LO:HI:N, e.g. 0.01:0.3:8") from None
-        if len(parts) != 3 or not (0 < lo < hi and n >= 2):
+        if len(parts) != 3 or not (0 < lo < hi < math.inf and n >= 2):
             raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO < HI and N >= 2")
         from pidrobust.studies.analysis._common import MAX_GAMMAS
 
@@ -55,6 +55,12 @@ def _gammas(text: str):
     values = float_list(text)
     if any(v <= 0 for v in values):
         raise argparse.ArgumentTypeError(f"{text!r}: gammas must be > 0")
+    from pidrobust.studies.analysis._common import MAX_GAMMAS
+
+    if len(values) > MAX_GAMMAS:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: {len(values)} gammas, more than {MAX_GAMMAS}; each is a simulation"
+        )
     return values
 
 
@@ -338,7 +344,7 @@ def _common_options(p, controllers, default_controller, seed=True) -> None:
     p.add_argument("--kp", type=positive_float, default=None, help="reference-error gain kp [1/s^2] (paper: 100)")
     p.add_argument("--kv", type=positive_float, default=None, help="reference-error gain kv [1/s] (paper: 20)")
     p.add_argument(
-        "--m-hat", type=joint_numbers, default=None, help="robust PID nominal inertias [kg m^2], one or per joint"
+        "--m-hat", type=gain_type("m_hat"), default=None, help="robust PID nominal inertias [kg m^2], one or per joint"
     )
     if seed:
         p.add_argument("--seed", type=seed_int, default=0, help="seed of the random parts, in [0, 2**64)")

@@ -32,13 +32,17 @@ __all__ = [
     "count",
     "deprecation_notes",
     "library_deprecations",
+    "finite_float",
     "float_list",
     "format_table",
+    "gain_type",
     "joint_metrics_table",
     "joint_numbers",
     "nonnegative_float",
+    "nonnegative_joint_numbers",
     "number_range",
     "positive_float",
+    "positive_joint_numbers",
     "terminal_width",
     "seed",
     "torque_limit",
@@ -75,24 +79,29 @@ class Parser(argparse.ArgumentParser):
 
 
 # ----------------------------------------------------------------------------- argument types
-def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
+def finite_float(text: str) -> float:
+    """argparse type: a finite number (``nan``, ``inf`` and ``1e400`` are refused)."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value > 0 and math.isfinite(value)):
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    value = finite_float(text)
+    if not value > 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
     return value
 
 
 def nonnegative_float(text: str) -> float:
     """argparse type: a finite number >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value >= 0 and math.isfinite(value)):
+    value = finite_float(text)
+    if not value >= 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
     return value
 
@@ -122,6 +131,7 @@ def count(maximum: int, minimum: int = 1):
         return value
 
     parse.__name__ = "count"
+    parse.minimum, parse.maximum = minimum, maximum  # its range, for what reads the parser (tests, help)
     return parse
 
 
@@ -141,6 +151,33 @@ def joint_numbers(text: str) -> float | np.ndarray:
     per joint (``'1,2'`` -> ``array([1., 2.])``, shape (nv,)); the unit is the option's."""
     values = float_list(text)
     return values[0] if len(values) == 1 else np.array(values)
+
+
+def positive_joint_numbers(text: str) -> float | np.ndarray:
+    """`joint_numbers`, each > 0 (a gain such as kp, gamma, m_hat)."""
+    values = joint_numbers(text)
+    if np.any(np.asarray(values) <= 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: every value must be > 0")
+    return values
+
+
+def nonnegative_joint_numbers(text: str) -> float | np.ndarray:
+    """`joint_numbers`, each >= 0 (a gain such as a PID's Kp, Ki, Kd)."""
+    values = joint_numbers(text)
+    if np.any(np.asarray(values) < 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: every value must be >= 0")
+    return values
+
+
+#: A gain's range (`pidrobust.control.gains.GAIN_RANGES`) -> the argparse type of its option.
+GAIN_TYPES = {"positive": positive_joint_numbers, "nonnegative": nonnegative_joint_numbers}
+
+
+def gain_type(key: str):
+    """The argparse type of the option of gain ``key`` (its range, as the laws check it)."""
+    from pidrobust.control.gains import GAIN_RANGES
+
+    return GAIN_TYPES[GAIN_RANGES[key]]
 
 
 def number_range(text: str) -> tuple[float, float]:

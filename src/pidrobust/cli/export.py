@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pidrobust.cli.common import format_table, joint_numbers, positive_float, torque_limit
+from pidrobust.cli.common import format_table, gain_type, positive_float, torque_limit
 from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options
 from pidrobust.exceptions import ParameterError
 
@@ -188,6 +188,6 @@ def register(sub) -> None:
     )
     p.add_argument("--controller-name", default="pid_controller", help="the controller's name in the file")
     for key, (option, _old, text) in GAIN_OPTIONS.items():
-        p.add_argument(option, dest=key, type=joint_numbers, default=None, help=f"{text}; one value or one per joint")
+        p.add_argument(option, dest=key, type=gain_type(key), default=None, help=f"{text}; one value or one per joint")
     add_arm_options(p)
     p.set_defaults(func=cmd_export)

@@ -225,6 +225,8 @@ _SETTING_OPTIONS = (
     (re.compile(r"\block_fingers\b"), "--lock-fingers"),
     (re.compile(r"\block (?=[\w.-]+=)"), "--lock "),
     (re.compile(r"\blog_every(?= >=)"), "--log-every"),
+    (re.compile(r"\bauto_gains\b"), "--auto-gains"),
+    (re.compile(r"(?<!')\btorque_limit\b(?!')"), "--torque-limit"),
 )
 
 

@@ -14,13 +14,15 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from pidrobust._checks import MAX_STEPS
 from pidrobust.cli.common import (
     Progress,
     add_armature_option,
     add_deprecated_alias,
     add_output,
+    count,
+    gain_type,
     joint_metrics_table,
-    joint_numbers,
     nonnegative_float,
     positive_float,
     seed,
@@ -200,7 +202,7 @@ def register(sub) -> None:
         action = p.add_argument(
             option,
             dest=key,
-            type=joint_numbers,
+            type=gain_type(key),
             default=None,
             help=f"{text}; one value or one per joint, comma-separated",
         )
@@ -226,7 +228,9 @@ def register(sub) -> None:
     p.add_argument("--noise", type=nonnegative_float, default=None, help="position measurement noise std [rad]")
     p.add_argument("--resolution", type=nonnegative_float, default=None, help="encoder resolution [rad]")
     p.add_argument("--seed", type=seed, default=0, help="seed of random disturbances and noise, in [0, 2**64)")
-    p.add_argument("--log-every", type=int, default=None, help="log every N-th step (default: every 10 ms)")
+    p.add_argument(
+        "--log-every", type=count(MAX_STEPS), default=None, help="log every N-th step (default: every 10 ms)"
+    )
     p.add_argument("--no-stability-check", action="store_true", help="run even if the gains are too stiff for the step")
     add_output(p, "--out", example="run.npz", default=None, help="save the result (.npz, lossless)")
     add_output(p, "--csv", example="run.csv", default=None, help="export the logged signals as CSV")
@@ -256,7 +260,7 @@ def add_arm_options(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--metrics-after",
-        type=float,
+        type=nonnegative_float,
         default=0.0,
         metavar="SECONDS",
         help="report the metrics of t >= SECONDS only (a start-up window)",

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from pidrobust._files import check_output
 from pidrobust.batch.sweep import STATUSES, dask_executor, load_spec, sweep
-from pidrobust.cli.common import Progress, add_output
+from pidrobust.cli.common import Progress, add_output, count
 
 __all__ = ["register"]
 
@@ -70,7 +70,7 @@ def register(sub) -> None:
     where = p.add_mutually_exclusive_group()
     where.add_argument("--dask", default=None, metavar="ADDRESS", help="a dask.distributed scheduler address")
     where.add_argument(
-        "--local-cluster", type=int, default=None, metavar="N", help="start a local dask cluster of N workers"
+        "--local-cluster", type=count(1024), default=None, metavar="N", help="start a local dask cluster of N workers"
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_sweep)

@@ -15,7 +15,7 @@ import argparse
 import signal
 import time
 
-from pidrobust.cli.common import add_output, count, positive_float
+from pidrobust.cli.common import add_output, count, finite_float, positive_float
 
 __all__ = ["DEFAULT_CASE_DURATION", "register", "run_paper_case"]
 
@@ -42,7 +42,9 @@ def register(subparsers) -> None:
     what.add_argument(
         "--case", metavar="NAME", help="run one of the paper's cases (e.g. case1, case2-dahl) and animate it"
     )
-    what.add_argument("--q", type=float, nargs="+", metavar="Q", help="configuration to show [rad or m], nq values")
+    what.add_argument(
+        "--q", type=finite_float, nargs="+", metavar="Q", help="configuration to show [rad or m], nq values"
+    )
     add_output(
         p,
         "--html",

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pidrobust._checks import as_list, scalar
+from pidrobust.control.gains import softer_gains
 from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, ROS2PID, ROS_DISTROS, Controller
 from pidrobust.exceptions import ParameterError, UnstableSettingsError
 from pidrobust.model.robot import Robot
@@ -432,7 +433,7 @@ def gain_export(
     if h >= limit:
         raise UnstableSettingsError(
             f"{controller.name} with these gains is stable only below {limit * 1e3:.4g} ms, not at a control "
-            f"period of {h * 1e3:.4g} ms; export for a shorter period, or design softer gains (--auto-gains)",
+            f"period of {h * 1e3:.4g} ms; export for a shorter period, or softer gains ({softer_gains(controller.name)})",
             limit,
         )
     nv = robot.nv

@@ -64,7 +64,10 @@ class Controller:
     def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
         """``(tau [N m], the new integral [rad s])`` from the integral so far: the law without state
         of its own (the simulator keeps the integral in the run's State, as for the built-in laws).
-        Saturated joints (the torque limit of `reset`) keep their previous integral."""
+        Saturated joints (the torque limit of `reset`) keep their previous integral. A non-finite
+        torque (inf, nan) is the law's error, not a saturation: it is returned as it is, never
+        clipped to the limit, for the caller to refuse (the simulator ends the run there, naming the
+        law, the time and the step)."""
         e = q_ref - q
         de = v_ref - v
         previous = integral
@@ -75,8 +78,9 @@ class Controller:
             clipped = np.clip(tau, -self._limit, self._limit)
             saturated = clipped != tau
             if np.any(saturated):
+                saturated &= np.isfinite(tau)  # inf would clip to the limit, nan compares unequal
                 integral = np.where(saturated, previous, integral)
-                tau = clipped
+                tau = np.where(saturated, clipped, tau)
         return tau, integral
 
     # -- to implement ------------------------------------------------------------
@@ -177,10 +181,12 @@ class RobustPID(Controller):
         self.gamma = per_joint(gamma, "gamma", positive=True)
         self.m_hat = per_joint(m_hat, "m_hat", positive=True)
         _check_reference_error_gains(self.kp, self.kv)
-        self.k = 1.0 / self.gamma**2
-        self.Kd = self.kv * self.m_hat + self.k
-        self.Kp = self.kp * self.m_hat + self.kv * self.k
-        self.Ki = self.kp * self.k
+        with np.errstate(over="ignore"):  # a gain too large for a float: refused below, by name
+            self.k = 1.0 / self.gamma**2
+            self.Kd = self.kv * self.m_hat + self.k
+            self.Kp = self.kp * self.m_hat + self.kv * self.k
+            self.Ki = self.kp * self.k
+        _finite_gains(self, "kp, kv, gamma, m_hat", Kd=self.Kd, Kp=self.Kp, Ki=self.Ki)
 
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
         return self.m_hat * a_ref + self.Kd * de + self.Kp * e + self.Ki * integral
@@ -206,8 +212,20 @@ class RobustPID(Controller):
         }
 
 
+def _finite_gains(law: Controller, given: str, **derived) -> None:
+    """Refuse gains worked out from the given ones (``given``: their names) that no float holds."""
+    bad = [f"{name} = {as_list(value)}" for name, value in derived.items() if not np.all(np.isfinite(value))]
+    if bad:
+        raise ParameterError(
+            f"{law.name}: the gains {given} give {', '.join(bad)}, beyond what a float holds; "
+            "use gains within a few orders of magnitude of the paper's (kp 100, kv 20, gamma 0.0275, m_hat 1)"
+        )
+
+
 def _check_reference_error_gains(kp, kv) -> None:
-    if np.any(kv**2 <= 2 * kp):
+    with np.errstate(over="ignore"):  # kv^2 beyond a float is inf, still > 2 kp
+        failed = np.any(kv**2 <= 2 * kp)
+    if failed:
         raise ParameterError(
             f"the paper's condition kv^2 > 2 kp fails: kv = {as_list(kv)}, kp = {as_list(kp)} "
             f"(kv^2 = {as_list(kv**2)}, 2 kp = {as_list(2 * kp)}); raise kv or lower kp"

@@ -22,7 +22,7 @@ import re
 
 import numpy as np
 
-from pidrobust._checks import integer, known_keys
+from pidrobust._checks import integer, known_keys, scalar
 from pidrobust._checks import seed as check_seed
 from pidrobust.exceptions import ParameterError
 
@@ -275,9 +275,10 @@ def parse_armature(value):
                 f"armature {value!r}: write VALUE (every joint), V1,V2,... (one per joint) or JOINT=VALUE,... [kg m^2]"
             )
         if all(named):
-            value = {t.partition("=")[0].strip(): t.partition("=")[2] for t in tokens}
+            value = {t.partition("=")[0].strip(): _number(t.partition("=")[2], f"armature {t}") for t in tokens}
         else:
-            value = tokens if len(tokens) > 1 else tokens[0]
+            numbers = [_number(t, f"armature {value}") for t in tokens]
+            value = numbers if len(numbers) > 1 else numbers[0]
     if isinstance(value, dict):
         return {str(k): _armature_number(v, f"armature {k}") for k, v in value.items()}
     if isinstance(value, list | tuple | np.ndarray):
@@ -286,13 +287,8 @@ def parse_armature(value):
 
 
 def _armature_number(value, what: str) -> float:
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{what}: {value!r} is not a number [kg m^2]") from None
-    if not (np.isfinite(number) and number >= 0.0):
-        raise ParameterError(f"{what} must be finite and >= 0 [kg m^2], got {value!r}")
-    return number
+    """A rotor inertia [kg m^2]: a finite number >= 0 (text only as the text forms above, read there)."""
+    return scalar(value, f"{what} [kg m^2]", nonnegative=True)
 
 
 def parse_locks(texts: list[str] | None) -> dict[str, float]:
@@ -303,8 +299,5 @@ def parse_locks(texts: list[str] | None) -> dict[str, float]:
             name, sep, value = token.partition("=")
             if not sep or not name.strip():
                 raise ParameterError(f"--lock {text!r}: write JOINT=VALUE[,JOINT=VALUE...], e.g. panda_finger_joint1=0")
-            try:
-                out[name.strip()] = float(value)
-            except ValueError:
-                raise ParameterError(f"--lock {token!r}: {value!r} is not a number") from None
+            out[name.strip()] = scalar(_number(value, f"--lock {token}"), f"--lock {token!r} [rad or m]")
     return out

@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from pidrobust.exceptions import ParameterError, RobotLoadError
 from pidrobust.model.registry import GRIPPER_PATTERN, REGISTRY, ArmEntry, entry_for
-from pidrobust.model.robot import Description, Robot
+from pidrobust.model.robot import Description, Robot, mass_problem
 from pidrobust.model.trajectory import reference_home
 from pidrobust.model.urdf import honours_mimic_by_default, read_urdf, urdf_name, with_revolute_joints, write_urdf
 from pidrobust.model.urdf_check import check_urdf_physics
@@ -394,22 +394,18 @@ def finger_locks(robot: Robot, value: float | None = None) -> dict[str, float]:
 
 
 def check_moving_mass(robot: Robot) -> None:
-    """Raise when a controlled joint moves no mass (M(q) singular): a massless finger, say.
+    """Raise when M(q) is unusable at the reference's start: a controlled joint that moves no mass
+    (M singular: a massless finger, say), a body so heavy that M is ill-conditioned, or non-finite
+    entries (`pidrobust.model.robot.mass_problem` says which, as its cause).
 
     Raises:
-        RobotLoadError: naming the joints and suggesting to lock them.
+        RobotLoadError: naming the joints and what to do (lock massless ones; check a heavy body's mass).
     """
     q = reference_home(robot, 0.0)
+    problem = mass_problem(robot, q)
+    if problem is not None:
+        raise RobotLoadError(problem)
     M = robot.mass_matrix(q)
-    diag = np.diag(M)
-    scale = max(float(diag.max()), 1e-300)
-    dead = [robot.joint_names[j] for j in np.flatnonzero(diag <= 1e-12 * scale)]
-    if dead:
-        raise RobotLoadError(
-            f"robot {robot.name!r}: joints {dead} move no mass (their links have zero mass and inertia), so "
-            f"M(q) is singular and the arm cannot be simulated; lock them (lock {dead[0]}=0 or lock_fingers; "
-            "Robot.with_locked_joints) or give their links an <inertial>"
-        )
     try:
         np.linalg.cholesky(M)
     except np.linalg.LinAlgError:

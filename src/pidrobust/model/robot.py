@@ -12,6 +12,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pinocchio as pin
 
+from pidrobust._checks import not_numbers, per_joint, scalar
 from pidrobust.exceptions import DimensionError, ParameterError
 from pidrobust.model.registry import ArmEntry
 from pidrobust.model.solve import mirror_upper, solve_mass_row
@@ -288,20 +289,24 @@ class Robot:
         Returns:
             A new ``Robot`` whose joint inertia is Pinocchio's sum of the body and the payload.
         """
-        mass = float(mass)
-        if not np.isfinite(mass) or mass == 0.0:
+        mass = scalar(mass, "payload mass [kg]")
+        if mass == 0.0:
             raise ParameterError(f"payload mass must be finite and non-zero [kg], got {mass!r}")
-        com = np.asarray(com, dtype=float)
-        if com.shape != (3,) or not np.all(np.isfinite(com)):
+        com = per_joint(com, "payload com [m]")
+        if com.shape != (3,):
             raise DimensionError(f"payload com must be three finite numbers [m], got {com!r}")
-        inertia = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
-        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+        inertia = np.zeros((3, 3)) if inertia is None else per_joint(inertia, "payload inertia [kg m^2]")
+        if inertia.shape != (3, 3):
             raise DimensionError(f"payload inertia must be a finite (3, 3) matrix [kg m^2], got shape {inertia.shape}")
         frame = self.model.frames[self.frame_id(link)]
         added = frame.placement.act(pin.Inertia(mass, com, inertia))
         out = self.copy()
         joint = frame.parentJoint
         total = out.model.inertias[joint] + added
+        if not (np.isfinite(total.mass) and np.all(np.isfinite(total.inertia))):
+            raise ParameterError(
+                f"payload of {mass:g} kg at {com.tolist()} m on {link!r}: the body's inertia is too large for a float"
+            )
         if total.mass <= 0.0 or np.linalg.eigvalsh(total.inertia)[0] < -1e-12:
             raise ParameterError(
                 f"payload of {mass:g} kg on {link!r} leaves a body with mass {total.mass:g} kg or a "
@@ -309,7 +314,15 @@ class Robot:
             )
         out.model.inertias[joint] = total
         out.data = out.model.createData()
-        return out
+        return out._checked_mass(f"payload of {mass:g} kg on {link!r}")
+
+    def _checked_mass(self, what: str) -> Robot:
+        """``self``, or a ParameterError saying how ``what`` (a payload, a mass scale) made M(q)
+        unusable at the home configuration (`mass_problem`)."""
+        problem = mass_problem(self, self.q_home)
+        if problem is not None:
+            raise ParameterError(f"{what}: {problem}")
+        return self
 
     def with_armature(self, values) -> Robot:
         """A copy whose joints carry rotor inertia (armature) reflected at the joint [kg m^2].
@@ -338,7 +351,7 @@ class Robot:
                 raise ParameterError(f"armature: robot {self.name!r} has no joint {unknown[0]!r}; valid: {names}")
             items = [(names.index(k), v) for k, v in values.items()]
         else:
-            arr = np.asarray(values, dtype=float) if not isinstance(values, str) else None
+            arr = None if not_numbers(values) else np.asarray(values, dtype=float)
             if arr is None or arr.ndim > 1:
                 raise ParameterError(
                     f"armature must be a number, one per joint or a mapping joint -> value, got {values!r}"
@@ -350,13 +363,7 @@ class Robot:
                 )
             items = list(enumerate(np.broadcast_to(arr, (self.nv,))))
         for j, v in items:
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise ParameterError(f"armature of joint {names[j]!r} must be a number [kg m^2], got {v!r}") from None
-            if not (np.isfinite(v) and v >= 0.0):
-                raise ParameterError(f"armature of joint {names[j]!r} must be finite and >= 0 [kg m^2], got {v!r}")
-            armature[j] = v
+            armature[j] = scalar(v, f"armature of joint {names[j]!r} [kg m^2]", nonnegative=True)
         out = self.copy()
         out.model.armature[: self.nv] = armature
         out.data = out.model.createData()
@@ -369,9 +376,7 @@ class Robot:
             scale: the factor, > 0 (1.1 is a 10 % heavier robot).
             links: names of the links to scale (their parent joints' bodies); default all.
         """
-        scale = float(scale)
-        if not np.isfinite(scale) or scale <= 0.0:
-            raise ParameterError(f"mass scale must be a finite number > 0, got {scale!r}")
+        scale = scalar(scale, "mass scale", positive=True)
         out = self.copy()
         if links is None:
             joints = range(1, out.model.njoints)
@@ -381,7 +386,7 @@ class Robot:
             Y = out.model.inertias[j]
             out.model.inertias[j] = pin.Inertia(Y.mass * scale, Y.lever, Y.inertia * scale)
         out.data = out.model.createData()
-        return out
+        return out._checked_mass(f"mass scale {scale:g}")
 
     def with_locked_joints(self, locks: dict[str, float]) -> Robot:
         """A copy with some joints locked (removed) at fixed values: Pinocchio's reduced model.
@@ -461,3 +466,49 @@ class Robot:
         )
         locked = self.description.locked_joints + tuple((n, float(v)) for n, v in locks.items())
         return Robot(model, replace(self.description, locked_joints=locked), q_home)
+
+
+#: Below this fraction of M(q)'s largest diagonal entry a joint's entry is lost to round-off (double
+#: precision keeps about 16 digits; the step solves M a = tau with it).
+CONDITION_FLOOR = 1e-12
+#: A joint whose M(q) diagonal entry is at most this [kg m^2 or kg] moves no mass at all (a massless
+#: finger: exactly 0, or round-off), whatever the rest of the arm weighs.
+MASSLESS = 1e-12
+
+
+def mass_problem(robot: Robot, q) -> str | None:
+    """What makes ``robot``'s M(q) unusable at ``q`` [rad], shape (nq,), said as its cause, or None.
+
+    Non-finite entries (a mass or inertia too large for a float); joints that move no mass (their
+    links massless: M singular); or joints whose entry is a round-off of the largest (below
+    `CONDITION_FLOOR` of it) while they do move mass: then the cause is the heaviest body, a mass
+    absurdly large against the rest of the arm (M ill-conditioned), named with its joint and mass [kg].
+    """
+    M = robot.mass_matrix(q)
+    names = robot.joint_names
+    bodies = [(robot.model.inertias[j].mass, robot.model.names[j]) for j in range(1, robot.model.njoints)]
+    mass, joint = max(bodies) if bodies else (0.0, "")
+    if not np.all(np.isfinite(M)):
+        return (
+            f"robot {robot.name!r}: M(q) is not finite: the body on joint {joint!r} ({mass:.3g} kg) or its inertia "
+            "is too large for a float; check its <mass> and <inertia> (and any payload or mass scale)"
+        )
+    diag = np.diag(M)
+    scale = max(float(diag.max()), 1e-300)
+    lost = diag <= CONDITION_FLOOR * scale
+    dead = [names[j] for j in np.flatnonzero(lost & (diag <= MASSLESS))]
+    if dead:
+        return (
+            f"robot {robot.name!r}: joints {dead} move no mass (their links have zero mass and inertia), so "
+            f"M(q) is singular and the arm cannot be simulated; lock them (lock {dead[0]}=0 or lock_fingers; "
+            "Robot.with_locked_joints) or give their links an <inertial>"
+        )
+    if np.any(lost):
+        light, heavy = names[int(np.argmin(diag))], names[int(np.argmax(diag))]
+        return (
+            f"robot {robot.name!r}: M(q) is ill-conditioned: its diagonal spans {scale / diag.min():.3g} "
+            f"({diag.min():.3g} at {light!r} to {scale:.3g} at {heavy!r}), beyond what double precision resolves; "
+            f"the heaviest body, {mass:.3g} kg on joint {joint!r}, is absurdly large against the rest of the arm: "
+            "check its <mass> and <inertia> (and any payload or mass scale)"
+        )
+    return None

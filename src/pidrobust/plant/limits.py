@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pidrobust._checks import per_joint
+from pidrobust._checks import not_numbers, per_joint
 from pidrobust.exceptions import DimensionError, ParameterError
 
 __all__ = ["design_torque_limit", "parse_torque_limit", "torque_limit_setting"]
@@ -25,8 +25,6 @@ def torque_limit_setting(value, what: str = "torque_limit"):
         if value.strip().lower() != "urdf":
             raise ParameterError(f"{what} must be 'urdf', 'none' or numbers [N m], got {value!r}")
         return "urdf"
-    if isinstance(value, bool | np.bool_):
-        raise ParameterError(f"{what} must be 'urdf', 'none' or numbers [N m], got {value!r}")
     arr = per_joint(value, f"{what} [N m]", positive=True)
     if arr.ndim > 1:
         raise ParameterError(f"{what} must be a number or a flat list, one per joint, got {value!r}")
@@ -52,19 +50,24 @@ def parse_torque_limit(
         if not np.all(limit > 0):
             if no_effort_limit_is_unlimited:
                 return np.where(limit > 0, limit, np.inf)
+            missing = np.flatnonzero(~(limit > 0)).tolist()
             raise ParameterError(
-                f"the URDF of {robot_name!r} gives no positive effort limit for every joint: {limit.tolist()}"
+                f"torque_limit 'urdf': the URDF of {robot_name!r} gives no positive effort limit for joints "
+                f"{missing} (0-based; effort limits {limit.tolist()} N m): give torque_limit values [N m] (one, or "
+                "one per joint) or none"
             )
         return limit.copy()
-    try:
-        limit = np.asarray(value, dtype=float)
+    try:  # numbers > 0, never bools or text; inf: that joint unlimited (what "urdf" gives a joint without a limit)
+        limit = None if not_numbers(value) else np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ParameterError(f"torque_limit must be numbers [N m], got {value!r}") from None
+        limit = None
+    if limit is None:
+        raise ParameterError(f"torque_limit must be None, 'urdf' or per-joint values [N m], got {value!r:.80}")
     if limit.ndim > 1 or limit.size not in (1, nv):
         raise DimensionError(f"torque_limit must be one value or nv = {nv} values [N m], got shape {limit.shape}")
     limit = np.broadcast_to(limit, (nv,)).copy()
     if not np.all(limit > 0):
-        raise ParameterError(f"torque_limit must be > 0 [N m], got {limit.tolist()}")
+        raise ParameterError(f"torque_limit must be > 0 [N m] (inf: that joint unlimited), got {limit.tolist()}")
     return limit
 
 

@@ -155,6 +155,7 @@ class Stepper:
         B, nv = batch.B, S.shape[2]
         self.dt = float(scenarios[0].dt)
         self.errors: list = [None] * B
+        self.reasons: dict = {}  # row -> why it diverged, when not its state (`non_finite_torque`)
         self.reference_keys = [None] * B  # row -> its reference's key in ``references``
         for key, (_, rows) in references.items():
             for b in rows:
@@ -329,6 +330,8 @@ class Stepper:
                     S_MODEL[:] = python_law(n * dt, S_QM, S_VM, q_r, v_r, a_r)
                 elif nominal_call is not None:
                     nominal_call()
+                if python_law is not None and not np.isfinite(S_MODEL).all():  # before finish() saturates it
+                    newly += self.non_finite_torque(n)
             if python_friction is not None:
                 S_FRICTION[:] = python_friction.torque(S_V, S_Z)
                 if sticking:
@@ -338,6 +341,23 @@ class Stepper:
                 self.diverged(n, (n - n0) // ratio)
             for call in calls:
                 call()
+
+    def non_finite_torque(self, n: int) -> int:
+        """Mark the live rows whose Python law returned a non-finite torque at step n as diverged there
+        (their error names the law, the joints and the torque: `record_divergences`); returns their count."""
+        S, ws = self.ws.S, self.ws
+        bad = np.flatnonzero((ws.alive != 0) & ~np.isfinite(S[kernel.MODEL]).all(axis=-1))
+        law = type(self.batch.scenarios[0].controller).__name__
+        for i in bad:
+            tau = S[kernel.MODEL, i]
+            joints = [self.batch.scenarios[i].plant.joint_names[j] for j in np.flatnonzero(~np.isfinite(tau))]
+            self.reasons[i] = (
+                f"the controller {law} returned a non-finite torque {tau.tolist()} N m (joints {', '.join(joints)}): "
+                "a law must return finite torques, which the torque limit then clips"
+            )
+        ws.alive[bad] = 0
+        ws.died[bad] = n
+        return len(bad)
 
     def diverged(self, n: int, k: int) -> None:
         """Record the rows that diverged at step n (`record_divergences`); on_error="raise": raise the
@@ -357,6 +377,7 @@ class Stepper:
             finite = bool(np.all(np.isfinite(q_i)) and np.all(np.isfinite(v_i)))
             bound = P[kernel.BOUND, i, 0]
             reason = "non-finite state" if not finite else f"|q| or |v| exceeded divergence_bound = {bound:g}"
+            reason = self.reasons.pop(i, reason)
             self.errors[i] = SimulationDiverged(n * self.dt, n, reason, q_i, v_i)
             self.logged[i] = (n - 1) // timing.log_every + 1
             S[kernel.Q, i] = self.ws.R[0, k, self.ws.ref_col[i]]

@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import integer, joint_vector, json_copy, run_steps
+from pidrobust._checks import integer, joint_vector, json_copy, per_joint, run_steps, scalar
+from pidrobust.control.gains import softer_gains
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
@@ -151,15 +152,8 @@ def _shared_description(shared: dict | None, obj, describe) -> dict:
 
 
 def _positive(value, name: str) -> float:
-    if isinstance(value, str | bytes | bool | np.bool_):  # float("0.2") would pass, float(True) too
-        raise ParameterError(f"{name} must be a number, got {value!r}")
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(value) or value <= 0:
-        raise ParameterError(f"{name} must be a finite number > 0, got {value!r}")
-    return value
+    """A finite number > 0 (`pidrobust._checks.scalar`: bools and text are never numbers)."""
+    return scalar(value, name, positive=True)
 
 
 @dataclass(frozen=True)
@@ -183,10 +177,9 @@ def _timing(s: Scenario) -> _Timing:
     steps = run_steps(duration, dt)  # refuses a run that cannot finish (more than MAX_STEPS steps)
     if steps < 1:
         raise ParameterError(f"duration {duration:g} s is shorter than one step dt = {dt:g} s")
-    if not isinstance(s.log_every, int | np.integer) or s.log_every < 1:
-        raise ParameterError(f"log_every must be an integer >= 1, got {s.log_every!r}")
-    samples = -(-steps // int(s.log_every))
-    return _Timing(steps, ratio, ratio * dt, int(s.log_every), samples)
+    log_every = integer(s.log_every, "Scenario log_every (physics steps per logged sample)", minimum=1)
+    samples = -(-steps // log_every)
+    return _Timing(steps, ratio, ratio * dt, log_every, samples)
 
 
 def _torque_limit(s: Scenario) -> np.ndarray | None:
@@ -228,7 +221,7 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
         raise UnstableSettingsError(
             f"control period {period * 1e3:.4g} ms is unstable for {s.controller.name} with these gains "
             f"({rule}; along the reference the largest stable period is {limit * 1e3:.4g} ms). "
-            f"Use dt / control_period below {limit * 1e3:.4g} ms, or softer gains (a larger gamma); "
+            f"Use dt / control_period below {limit * 1e3:.4g} ms, or softer gains ({softer_gains(s.controller.name)}); "
             "stability_check=False runs it anyway.",
             limit,
         )
@@ -488,6 +481,9 @@ def _check_types(s: Scenario) -> None:
         flag(getattr(s, name), f"Scenario {name}")
     for name in ("divergence_bound", "max_log_bytes"):
         _positive(getattr(s, name), f"Scenario {name}")
+    for name, unit in (("q0", "rad or m"), ("v0", "rad/s or m/s"), ("integral0", "rad s")):
+        if getattr(s, name) is not None:
+            per_joint(getattr(s, name), f"Scenario {name} [{unit}]")  # finite numbers (shapes: when packed)
 
 
 def _prepare(s: Scenario, memo: dict | None = None):

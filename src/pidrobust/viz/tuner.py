@@ -225,7 +225,7 @@ class Tuner:
 
     def _merged(self, values: dict) -> dict:
         """The current settings with ``values`` applied (checked; nothing is changed here)."""
-        from pidrobust._checks import per_joint
+        from pidrobust._checks import per_joint, scalar
 
         nv = self.robot.nv
         new = self.values
@@ -237,9 +237,9 @@ class Tuner:
                     raise DimensionError(f"{what} takes one value or one per joint ({nv}), got shape {arr.shape}")
                 new[key] = np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (nv,)).astype(float).copy()
             elif key == "control_period":
-                period = float(value)
-                ratio = round(period / self.dt)
-                if not (math.isfinite(period) and ratio >= 1 and abs(ratio * self.dt - period) <= 1e-9 * period):
+                period = scalar(value, "control_period [s]", positive=True)
+                ratio = round(min(period / self.dt, 2.0**62))
+                if not (ratio >= 1 and abs(ratio * self.dt - period) <= 1e-9 * period):
                     raise ParameterError(
                         f"control_period must be a multiple of dt = {self.dt:g} s, got {value!r} (e.g. {max(ratio, 1) * self.dt:g})"
                     )
@@ -251,10 +251,7 @@ class Tuner:
                     )
                 new[key] = value
             elif key == "payload_kg":
-                mass = float(value)
-                if not (math.isfinite(mass) and mass >= 0):
-                    raise ParameterError(f"payload_kg must be a mass >= 0 [kg], got {value!r}")
-                new[key] = mass
+                new[key] = scalar(value, "payload_kg (a mass [kg])", nonnegative=True)
             else:
                 raise ParameterError(
                     f"the tuner sets {', '.join((*self.gain_names, *SETTINGS))}; got {key!r} "
