@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 import pidrobust
+import pidrobust.studies.paper.cases
 
 
 @pytest.fixture(scope="session")

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import pidrobust
+import pidrobust.sim.result
 from pidrobust.batch.sweep import expand_points, load_spec, sweep
 from pidrobust.control.laws import RobustPID
 from pidrobust.plant.disturbance import ConstantDisturbance, RandomDisturbance

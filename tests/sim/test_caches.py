@@ -4,6 +4,8 @@ import numpy as np
 import pytest
 
 import pidrobust
+import pidrobust.model.robot
+import pidrobust.model.trajectory
 from pidrobust import UnstableSettingsError
 from pidrobust.control.laws import ComputedTorque, make_controller
 from pidrobust.dynamics.stability import mass_matrices_along, stability_limit

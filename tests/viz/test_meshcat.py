@@ -10,6 +10,7 @@ import pytest
 import umsgpack
 
 import pidrobust
+import pidrobust.studies.paper.cases
 from pidrobust.control.laws import make_controller
 from pidrobust.exceptions import DimensionError, ParameterError, ViewerError
 from pidrobust.sim.simulate import Scenario, simulate

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import pidrobust
+import pidrobust.studies.paper.cases
 from pidrobust.control.laws import make_controller
 from pidrobust.sim.simulate import Scenario, simulate
 from pidrobust.viz import meshcat as mv
