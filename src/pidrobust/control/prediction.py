@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pidrobust._jit import njit
 from pidrobust.model.robot import Robot
 from pidrobust.model.trajectory import Trajectory
 
@@ -59,6 +60,9 @@ class ErrorPrediction:
         terms: max over time of |e| of each term alone [rad], shape (len(TERMS), nv).
         dominant: per joint, the name of the largest term (one of TERMS).
         t: the sample times [s], shape (T,); e: the predicted error [rad], shape (T, nv).
+        stick_slip: per joint, True where the friction holds the joint at rest for more than
+            STICK_FRACTION of the time its reference moves (`friction_along`): a friction-dominated
+            joint, whose figure comes from the stick-slip model, bool (nv,).
     """
 
     worst: np.ndarray
@@ -66,6 +70,7 @@ class ErrorPrediction:
     dominant: tuple[str, ...]
     t: np.ndarray
     e: np.ndarray
+    stick_slip: np.ndarray | None = None
 
 
 def _error_filter(kp: float, kv: float, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -116,6 +121,95 @@ def _shift(u: np.ndarray, lag: np.ndarray, h: float) -> np.ndarray:
     return out
 
 
+#: CHOICE: a joint is friction-dominated (`ErrorPrediction.stick_slip`) when the friction holds it at
+#: rest for more than this fraction of the time its reference moves.
+STICK_FRACTION = 0.01
+#: Points of the velocity grid on which the friction's steady torque is inverted (`friction_along`).
+GRID_POINTS = 512
+
+
+def _velocity_table(friction, level, k, vmax):
+    """(grid (P, nv), phi (P, nv)): ``phi = k v + F(v)`` for v >= 0 on a grid to ``vmax`` [rad/s] per joint
+    (its first point just above rest, so ``phi[0]`` is the friction's level there), made non-decreasing
+    so that it inverts."""
+    grid = np.linspace(0.0, 1.0, GRID_POINTS)[:, None] * vmax
+    grid[0] = 1e-12 * vmax
+    F = (
+        np.broadcast_to(level, grid.shape)
+        if friction is None
+        else np.asarray(friction.steady_torque(grid), dtype=float)
+    )
+    return grid, np.maximum.accumulate(k * grid + F, axis=0)
+
+
+def friction_along(friction, level, v_ref, load, kp, kv, k, h):
+    """The friction torque [N m] the run meets, (T, nv), and the friction-dominated joints, bool (nv,).
+
+    The law holds ``k s = load + F(v)`` per joint (module notes; ``s`` settles within ``M / k``), with
+    ``v = qd_r - s`` and ``qd_r = v_ref + kv e + kp J``: so ``k v + F(v) = k qd_r - load =: U``. Where
+    ``|U|`` is within the friction's level just above rest, the joint is held (``v = 0``, the friction
+    takes ``F = U``); elsewhere ``v`` solves it with the sign of U (the friction's steady torque, odd
+    in v, inverted on a grid). ``e`` and ``J`` follow ``de/dt = v_ref - v`` (semi-implicit steps of
+    ``h``). Where nothing sticks this is the friction at the joint's own velocity, close to the
+    reference's; where the friction is large against ``k`` times the reference's speed it is the
+    stick-slip that the friction at the reference velocity misses: the integral winding up while the
+    joint is held, then the slip.
+
+    Args: friction (a `Friction`, or None with ``level`` [N m] (nv,): Coulomb friction at that level),
+        v_ref [rad/s] (T, nv), load [N m] (T, nv): every other torque the law rejects (model mismatch,
+        disturbance, minus the initial integral's), kp [1/s^2], kv [1/s], k [N m s/rad] (nv,), h [s].
+    """
+    T, nv = v_ref.shape
+    if friction is None and not np.any(level):
+        return np.zeros((T, nv)), np.zeros(nv, dtype=bool)
+    vmax = 4.0 * (np.abs(v_ref).max(axis=0) + np.abs(load).max(axis=0) / k) + 1e-9
+    grid, phi = _velocity_table(friction, level, k, vmax)
+    F = np.empty((T, nv))
+    arrays = (v_ref, load, kp, kv, k, grid.T, phi.T)
+    held = _stick_slip(*(np.ascontiguousarray(x, dtype=float) for x in arrays), float(h), F)
+    moving = (v_ref != 0.0).sum(axis=0)
+    return F, held > STICK_FRACTION * np.maximum(moving, 1)
+
+
+@njit(cache=True)
+def _stick_slip(v_ref, load, kp, kv, k, grid, phi, h, F):
+    """`friction_along`'s steps, compiled: F (T, nv) [N m] written in place; returns the number of
+    samples each joint is held at rest while its reference moves, (nv,). ``grid``, ``phi``: (nv, P)."""
+    T, nv = v_ref.shape
+    P = grid.shape[1]
+    held = np.zeros(nv)
+    e = np.zeros(nv)
+    J = np.zeros(nv)
+    for n in range(T):
+        for j in range(nv):
+            U = k[j] * (v_ref[n, j] + kv[j] * e[j] + kp[j] * J[j]) - load[n, j]
+            a = abs(U)
+            if a <= phi[j, 0]:  # held at rest: the friction takes the whole load
+                v = 0.0
+                F[n, j] = U
+                if v_ref[n, j] != 0.0:
+                    held[j] += 1.0
+            else:
+                if a >= phi[j, P - 1]:  # beyond the table: the slope k
+                    speed = grid[j, P - 1] + (a - phi[j, P - 1]) / k[j]
+                else:
+                    lo, hi = 0, P - 1
+                    while hi - lo > 1:
+                        mid = (lo + hi) // 2
+                        if phi[j, mid] <= a:
+                            lo = mid
+                        else:
+                            hi = mid
+                    span = phi[j, hi] - phi[j, lo]
+                    f = 0.0 if span <= 0.0 else (a - phi[j, lo]) / span
+                    speed = grid[j, lo] + f * (grid[j, hi] - grid[j, lo])
+                v = speed if U > 0.0 else -speed
+                F[n, j] = U - k[j] * v
+            e[j] += h * (v_ref[n, j] - v)
+            J[j] += h * e[j]
+    return held
+
+
 def predict_error(
     plant: Robot,
     trajectory: Trajectory,
@@ -154,14 +248,12 @@ def predict_error(
     q, v, a = trajectory.sample(t)
     delta = _mismatch(plant, trajectory, t, m_hat)
     Ki_I0 = np.zeros(nv) if integral0 is None else kp * k * np.asarray(integral0, dtype=float)
-    if friction is not None:
-        fric = np.broadcast_to(friction.steady_torque(v), (len(t), nv))
-    else:
-        fric = np.broadcast_to(np.asarray(friction_level, dtype=float), (nv,)) * np.sign(v)
     if disturbance is not None:
         dist = np.broadcast_to(disturbance.values(t), (len(t), nv))
     else:
         dist = np.broadcast_to(np.asarray(disturbance_level, dtype=float), (len(t), nv))
+    level = None if friction is not None else np.broadcast_to(np.asarray(friction_level, dtype=float), (nv,))
+    fric, stick_slip = friction_along(friction, level, v, delta + dist - Ki_I0, kp, kv, k, h)
     u = np.stack([np.broadcast_to(delta[0] - Ki_I0, delta.shape), delta - delta[0], fric, dist]) / k
     M_jj = np.stack([np.diag(plant.mass_matrix(qi)) for qi in q[:: max(1, len(q) // 64)]]).mean(axis=0)
     lag = M_jj / k + float(control_period) * (0.5 + float(bool(delay)))
@@ -169,4 +261,4 @@ def predict_error(
     e = terms.sum(axis=0)
     term_max = np.abs(terms).max(axis=1)
     dominant = tuple(TERMS[i] for i in np.argmax(term_max, axis=0))
-    return ErrorPrediction(np.abs(e).max(axis=0), term_max, dominant, t, e)
+    return ErrorPrediction(np.abs(e).max(axis=0), term_max, dominant, t, e, stick_slip)
