@@ -60,5 +60,10 @@ class ResultFileError(PidRobustError, ValueError):
     """A saved result file is missing, unreadable or not a pidrobust result."""
 
 
+class LogFileError(ParameterError):
+    """A robot's log (CSV, npz, result file, ROS 2 bag) cannot be read, or its data cannot be
+    identified from: the message names the file, the column or joint, and what to do."""
+
+
 class ViewerError(PidRobustError, RuntimeError):
     """The Meshcat viewer cannot work: meshcat is missing, or its server did not start or answer."""
