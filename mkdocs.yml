@@ -23,6 +23,7 @@ nav:
   - Any URDF arm: any-arm.md
   - To a robot (gain export): export.md
   - Analyses beyond the paper: analyses.md
+  - Identify a real arm: identify.md
   - Meshcat view: meshcat.md
   - CLI reference: cli.md
   - API reference: api.md

@@ -358,5 +358,5 @@ def test_real_panda_log_notes_stale_rows_and_jitter(panda7):
     assert log.q.shape == (20544, 7) and log.v is not None and log.joint_names == tuple(panda7.joint_names)
     notes = "\n".join(log.notes)
     assert "1255 rows (6.1 %) repeat the previous row's q exactly" in notes
-    assert "time step median 1.000 ms (1000 Hz), from 0.700 to 8.810 ms" in notes
+    assert "time steps: median 1.000 ms (1000 Hz), smallest 0.700 ms, largest 8.810 ms" in notes
     assert log.rate == pytest.approx(1000.0)

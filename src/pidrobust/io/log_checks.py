@@ -100,8 +100,8 @@ def time_steps(t: np.ndarray, source: str, max_gap: float = MAX_GAP) -> list[str
     step = np.diff(t)
     median = float(np.median(step))
     notes = [
-        f"time step median {1e3 * median:.3f} ms ({1 / median:.5g} Hz), from {1e3 * step.min():.3f} to "
-        f"{1e3 * step.max():.3f} ms (jitter)"
+        f"time steps: median {1e3 * median:.3f} ms ({1 / median:.5g} Hz), smallest {1e3 * step.min():.3f} ms, "
+        f"largest {1e3 * step.max():.3f} ms"
     ]
     long = np.flatnonzero(step > GAP_NOTE * median)
     if long.size:

@@ -84,7 +84,9 @@ def read_csv(path: Path, *, names=None, columns=None) -> RawLog:
     else:
         tcol, scale, cols, joints, found = match_header(header, source, names, spec[1] if spec else None)
         labels = {role: [header[c] for c in cs] for role, cs in cols.items()}
-        notes += found
+        notes += found or [
+            "columns by header: " + "; ".join(f"{role} {', '.join(labels[role][:2])}, ..." for role in labels)
+        ]
         used = {tcol, *(c for cs in cols.values() for c in cs)}
         unused = [h for c, h in enumerate(header) if c not in used]
         if unused:

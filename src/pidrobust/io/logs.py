@@ -200,6 +200,8 @@ def _finish(raw: RawLog, source: str, robot, drive_gains, max_gap: float) -> dic
         (robot.lower_position_limit[: len(names)], robot.upper_position_limit[: len(names)]) if robot else (None, None)
     )
     raw.notes += log_checks.check_units(raw.t, q, v, names, source, *limits)
+    if v is None:
+        raw.notes.append("no velocity column: v = None (prepare differentiates q)")
     stale = int(log_checks.stale_rows(q).sum())
     if stale:
         raw.notes.append(
