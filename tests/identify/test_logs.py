@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import pidrobust
-from pidrobust.exceptions import LogFileError, ParameterError
+from pidrobust.exceptions import DimensionError, LogFileError, ParameterError
 from pidrobust.io.logs import JointLog, read_log
 from tests.identify.panda_data import panda_log
 
@@ -125,6 +125,18 @@ def test_npz_with_and_without_joint_names(ur5, tmp_path):
     assert_log(read_log(tmp_path / "c.npz", robot=ur5, columns="t=stamp,q=positions"), ur5, t, q, None, tau)
 
 
+def test_whitespace_table_and_joint_log_shapes(ur5, tmp_path):
+    """A white-space separated table (the Panda's own .txt logs) reads by layout; a JointLog of
+    mismatched shapes is refused."""
+    t, q, v, tau = motion(ur5)
+    np.savetxt(tmp_path / "log.txt", np.column_stack([t, q, v, tau]))
+    assert_log(read_log(tmp_path / "log.txt", robot=ur5, columns="t,q:6,v:6,tau:6"), ur5, t, q, v, tau)
+    with pytest.raises(DimensionError, match="JointLog"):
+        JointLog(t, q, v[:, :5], tau, tuple(ur5.joint_names), "x", "")
+    with pytest.raises(DimensionError, match="5 joint names"):
+        JointLog(t, q, v, tau, tuple(ur5.joint_names[:5]), "x", "")
+
+
 def test_result_file_is_a_log(ur5, tmp_path):
     """A simulated run saved by Result.save reads as its t, q, v and applied tau; so does its to_csv."""
     from pidrobust.model.trajectory import default_reference
@@ -200,6 +212,31 @@ def test_ros2_bag_joint_states_matched_by_name(panda7, tmp_path, storage):
     np.testing.assert_array_equal(again.q, q)
 
 
+def test_ros1_bag(ur5, tmp_path):
+    """A ROS 1 .bag of JointState messages (written with rosbags' rosbag1 writer) reads the same way."""
+    from rosbags.rosbag1 import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    t, q, v, tau = motion(ur5, n=100)
+    store = get_typestore(Stores.ROS1_NOETIC)
+    types = store.types
+    JointState, Header, Time = (
+        types[k] for k in ("sensor_msgs/msg/JointState", "std_msgs/msg/Header", "builtin_interfaces/msg/Time")
+    )
+    with Writer(tmp_path / "arm.bag") as writer:
+        conn = writer.add_connection("/joint_states", JointState.__msgtype__, typestore=store)
+        for i in range(len(t)):
+            ns = 1_600_000_000_000_000_000 + round(t[i] * 1e9)
+            header = Header(seq=i, stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="")
+            msg = JointState(header=header, name=list(ur5.joint_names), position=q[i].copy(), velocity=v[i].copy(),
+                             effort=tau[i].copy())  # fmt: skip
+            writer.write(conn, ns, store.serialize_ros1(msg, JointState.__msgtype__))
+    log = read_log(tmp_path / "arm.bag", robot=ur5)
+    np.testing.assert_allclose(log.t, t, atol=1e-9)
+    np.testing.assert_array_equal(log.q, q)
+    np.testing.assert_array_equal(log.tau, tau)
+
+
 def test_ros2_bag_without_stamps_or_velocity(ur5, tmp_path):
     """Zero header stamps: the bag's receive time; empty velocity arrays: v is None."""
     t, q, v, tau = motion(ur5, n=200)
@@ -228,6 +265,10 @@ def test_current_times_drive_gains_is_torque(ur5, tmp_path):
     path = write_csv(tmp_path / "i.csv", header, np.column_stack([t, q, tau / gains]))
     log = read_log(path, robot=ur5, drive_gains=gains)
     np.testing.assert_allclose(log.tau, tau, rtol=1e-14)
+    text = read_log(path, robot=ur5, drive_gains=",".join(map(str, gains)))  # as --drive-gains gives it
+    np.testing.assert_array_equal(text.tau, log.tau)
+    with pytest.raises(LogFileError, match="--drive-gains '1,x'"):
+        read_log(path, robot=ur5, drive_gains="1,x")
     assert any("drive gain x current" in n for n in log.notes)
     with pytest.raises(LogFileError, match="motor current.*drive gains.*--drive-gains"):
         read_log(path, robot=ur5)

@@ -1,5 +1,6 @@
-"""ROS 2 bags as logs: rosbag2 folders (sqlite3 ``.db3`` or MCAP, with ``metadata.yaml``) and
-bare ``.mcap`` files, read with the `rosbags` package (no ROS installation needed).
+"""ROS bags as logs: rosbag2 folders (sqlite3 ``.db3`` or MCAP, with ``metadata.yaml``), bare
+``.mcap`` files and ROS 1 ``.bag`` files, read with the `rosbags` package (no ROS installation
+needed).
 
 The log is the ``sensor_msgs/msg/JointState`` topic (``topic=...`` in ``columns`` picks one when a
 bag has several): ``position`` [rad], ``velocity`` [rad/s] (absent when every message leaves it
@@ -100,7 +101,7 @@ def _column(values: list, nv: int) -> np.ndarray | None:
 
 
 def read_bag(path: Path, *, names=None, columns=None) -> RawLog:
-    """The JointState topic of a rosbag2 folder (sqlite3 or MCAP) or a bare ``.mcap`` file.
+    """The JointState topic of a rosbag2 folder (sqlite3 or MCAP), a bare ``.mcap`` or a ROS 1 ``.bag``.
 
     Args:
         path: the bag folder (or a file in it, or a bare ``.mcap``); names: the robot's joint

@@ -155,7 +155,7 @@ def _velocity(t, q, v, names, source) -> str | None:
         a, b = v[:, j], dqdt[:, j]
         if np.std(a) == 0 or np.std(b) == 0 or abs(np.corrcoef(a, b)[0, 1]) < 0.9:
             continue
-        r = float(a @ b / (b @ b))
+        r = float(np.sum(a * b) / np.sum(b * b))  # not a @ b: BLAS on strided columns took 60 ms here
         ratios.append(r)
         if abs(r / DEGREE - 1) < 0.25 or abs(r * DEGREE - 1) < 0.25:
             which = "v in deg/s while q is in rad" if r > 1 else "q in degrees while v is in rad/s"

@@ -20,30 +20,36 @@ __all__ = ["read_csv", "read_npz", "read_result"]
 _NUMBER = re.compile(r"^\s*[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*$|^\s*[-+]?(nan|inf|infinity)\s*$", re.I)
 
 
-def _split(text: str, source: str) -> tuple[list[tuple[int, list[str]]], str | None]:
-    """The file's non-empty, non-comment lines, split at the delimiter: comma, tab, semicolon or
-    white space (the first data line decides)."""
+def _split(text: str, source: str) -> tuple[list[tuple[int, str]], str | None]:
+    """The file's non-empty, non-comment lines (number, text) and their delimiter: comma, tab,
+    semicolon or white space (None), as the first data line has it."""
     lines = [(n, s) for n, s in enumerate(text.splitlines(), start=1) if s.strip() and not s.lstrip().startswith("#")]
     if not lines:
         raise LogFileError(f"{source}: no rows; write one sample per line (t, then the joints' columns)")
     sample = lines[min(1, len(lines) - 1)][1]
-    delimiter = next((d for d in (",", "\t", ";") if d in sample), None)
-    rows = [(n, (s.split(delimiter) if delimiter else s.split())) for n, s in lines]
-    return rows, delimiter
+    return lines, next((d for d in (",", "\t", ";") if d in sample), None)
 
 
-def _numbers(rows, source: str) -> tuple[np.ndarray, np.ndarray]:
+def _numbers(lines: list[tuple[int, str]], delimiter: str | None, source: str) -> tuple[np.ndarray, np.ndarray]:
+    """The rows as numbers, shape (N, width); an empty cell is a missing value (NaN)."""
+    numbers = np.array([n for n, _ in lines])
+    try:  # numpy's C parser; on any problem the loop below finds it and names its line
+        table = np.loadtxt([s for _, s in lines], delimiter=delimiter, ndmin=2, comments=None)
+        return table, numbers
+    except ValueError:
+        pass
+    rows = [(n, s.split(delimiter)) for n, s in lines]
     width = len(rows[0][1])
     table = np.empty((len(rows), width))
     for i, (line, cells) in enumerate(rows):
         if len(cells) != width:
             raise LogFileError(f"{source}, line {line}: {len(cells)} columns, expected {width} as on line {rows[0][0]}")
         try:
-            table[i] = [float(c) if c.strip() else np.nan for c in cells]  # an empty cell is a missing value
+            table[i] = [float(c) if c.strip() else np.nan for c in cells]
         except ValueError:
             bad = next(c for c in cells if c.strip() and not _NUMBER.match(c))
             raise LogFileError(f"{source}, line {line}: {bad.strip()!r} is not a number") from None
-    return table, np.array([line for line, _ in rows])
+    return table, numbers
 
 
 def read_csv(path: Path, *, names=None, columns=None) -> RawLog:
@@ -63,12 +69,13 @@ def read_csv(path: Path, *, names=None, columns=None) -> RawLog:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
         raise LogFileError(f"cannot read log file {source!r}: {exc}") from None
-    rows, _ = _split(text, source)
-    header = None if all(_NUMBER.match(c) or not c.strip() for c in rows[0][1]) else [c.strip() for c in rows[0][1]]
+    rows, delimiter = _split(text, source)
+    first = rows[0][1].split(delimiter)
+    header = None if all(_NUMBER.match(c) or not c.strip() for c in first) else [c.strip() for c in first]
     body = rows[1:] if header is not None else rows
     if not body:
         raise LogFileError(f"{source}: a header and no samples")
-    table, lines = _numbers(body, source)
+    table, lines = _numbers(body, delimiter, source)
     spec = parse_columns(columns, source, None if names is None else len(names))
     notes = []
     if spec is not None and spec[0] == "layout":

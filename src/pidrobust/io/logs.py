@@ -8,7 +8,7 @@ Formats, chosen by the path (then by the content):
   ``joint_names`` (`pidrobust.io.log_readers.read_npz`);
 - a **result file** of the toolkit (``Result.save``): a simulated run is a log;
 - a **ROS 2 bag**: a rosbag2 folder (sqlite3 or MCAP, with ``metadata.yaml``), a file in one, or
-  a bare ``.mcap`` (`pidrobust.io.log_bags`).
+  a bare ``.mcap``; or a ROS 1 ``.bag`` file (`pidrobust.io.log_bags`).
 
 Then, whatever the format: motor current becomes torque with the drive gains; the joints are
 matched to the robot's by name (any order; joints the robot does not have are left out) or, for
@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from pidrobust._checks import per_joint
-from pidrobust.exceptions import LogFileError, ParameterError
+from pidrobust.exceptions import DimensionError, LogFileError, ParameterError
 from pidrobust.io import log_checks
 from pidrobust.io.log_bags import bag_files, read_bag
 from pidrobust.io.log_columns import RawLog
@@ -66,6 +66,17 @@ class JointLog:
     notes: tuple[str, ...] = ()
     rate: float = 0.0
 
+    def __post_init__(self):
+        n = np.shape(self.t)
+        shapes = {"q": np.shape(self.q), "tau": np.shape(self.tau), "v": None if self.v is None else np.shape(self.v)}
+        if len(n) != 1 or len(shapes["q"]) != 2 or shapes["q"][0] != n[0]:
+            raise DimensionError(f"JointLog: t must be (N,) and q (N, nv), got {n} and {shapes['q']}")
+        bad = {k: x for k, x in shapes.items() if x is not None and x != shapes["q"]}
+        if bad or len(self.joint_names) != shapes["q"][1]:
+            raise DimensionError(
+                f"JointLog: q is {shapes['q']}, {bad or ''} {len(self.joint_names)} joint names: all must match (N, nv)"
+            )
+
     @property
     def nv(self) -> int:
         return self.q.shape[1]
@@ -88,7 +99,7 @@ def _sha256(files: list[Path]) -> str:
 def _is_bag(path: Path) -> bool:
     if path.is_dir():
         return (path / "metadata.yaml").is_file()
-    return path.suffix in (".mcap", ".db3")
+    return path.suffix in (".mcap", ".db3", ".bag")
 
 
 def _read_raw(path: Path, names, columns) -> tuple[RawLog, list[Path]]:
@@ -131,6 +142,11 @@ def _torque(raw: RawLog, source: str, drive_gains) -> tuple[np.ndarray, list[str
     if role is None:
         raise LogFileError(f"{source}: drive gains given but no current (or effort) column; roles found: {sorted(sig)}")
     k = sig[role].shape[1]
+    if isinstance(drive_gains, str):  # the command line's --drive-gains 1,2,...
+        try:
+            drive_gains = [float(x) for x in drive_gains.split(",")]
+        except ValueError:
+            raise LogFileError(f"--drive-gains {drive_gains!r}: give numbers [N m/A] separated by commas") from None
     gains = per_joint(drive_gains, "drive_gains [N m/A]", positive=True).reshape(-1)
     if gains.size not in (1, k):
         raise LogFileError(f"{source}: {gains.size} drive gains for {k} joints; give one gain [N m/A] per joint")
@@ -224,7 +240,7 @@ def read_log(
     """Read a log of an arm's motion (see the module doc for the formats and checks).
 
     Args:
-        path: a CSV / npz / result file, or a ROS 2 bag (folder or ``.mcap``).
+        path: a CSV / npz / result file, a ROS 2 bag (folder or ``.mcap``) or a ROS 1 ``.bag``.
         robot: the `Robot` the log is of: its joint names order the columns and its position
             limits catch degrees; None: the log's own names and order, no range check.
         columns: a layout (``"t,q:6,dq:6,tau:6"``) or a map (``"t=stamp,q=pos_{joint}"`` or a
