@@ -3,14 +3,12 @@
 A log's table (a CSV file, the arrays of an ``.npz``) becomes a `RawLog`: the time column and,
 per *role*, one column per joint. The roles (`ROLES`) and the words that name them:
 
-=========== ========================================== ====================================
-role        meaning, unit                              words
-=========== ========================================== ====================================
-``q``       joint position [rad] (or [m])              q, pos, position
-``v``       joint velocity [rad/s]                     v, dq, qd, qdot, vel, velocity
-``tau``     joint torque [N m]                         tau, effort, torque, eff
-``current`` motor current [A] (needs drive gains)      current, cur, motor_current
-=========== ========================================== ====================================
+| role | meaning, unit | words |
+|---|---|---|
+| ``q`` | joint position [rad] (or [m]) | q, pos, position |
+| ``v`` | joint velocity [rad/s] | v, dq, qd, qdot, vel, velocity |
+| ``tau`` | joint torque [N m] | tau, effort, torque, eff |
+| ``current`` | motor current [A] (needs drive gains) | current, cur, motor_current |
 
 A header cell names a joint's column by one of these spellings (`SPELLINGS`; the word is
 case-insensitive, the joint name exact): ``<word>_<joint>``, ``<joint>_<word>``,

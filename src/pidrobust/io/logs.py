@@ -83,7 +83,7 @@ class JointLog:
 
     @property
     def duration(self) -> float:
-        """t[-1] - t[0] [s]."""
+        """The time the log spans [s]: the last time stamp minus the first."""
         return float(self.t[-1] - self.t[0])
 
 
@@ -225,7 +225,7 @@ def _finish(raw: RawLog, source: str, robot, drive_gains, max_gap: float) -> dic
         )
     if raw.t[0] != 0.0:
         raw.notes.append(f"time shifted by {-raw.t[0]:.9g} s to start at 0")
-    rate = 1.0 / float(np.median(np.diff(raw.t)))
+    rate = float(f"{1.0 / float(np.median(np.diff(raw.t))):.12g}")  # 1000.0, not 1000.0000000005542
     return {"t": raw.t - raw.t[0], "q": q, "v": v, "tau": raw.signals["tau"], "joint_names": names, "rate": rate}
 
 
