@@ -156,7 +156,7 @@ def test_result_file_is_a_log(ur5, tmp_path):
 
 
 # ----------------------------------------------------------------------------- ROS 2 bags
-def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, topic="/joint_states"):
+def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, topic="/joint_states", received=None):
     """A rosbag2 folder of sensor_msgs/msg/JointState, written with rosbags' own writer."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
@@ -169,6 +169,7 @@ def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, 
         conn = writer.add_connection(topic, JointState.__msgtype__, typestore=store)
         for i in range(len(t)):
             ns = 1_700_000_000_000_000_000 + round(t[i] * 1e9)
+            recorded = ns if received is None else 1_700_000_000_000_000_000 + round(received[i] * 1e9)
             stamp = Time(sec=ns // 10**9, nanosec=ns % 10**9) if stamps else Time(sec=0, nanosec=0)
             msg = JointState(
                 header=Header(stamp=stamp, frame_id=""),
@@ -177,7 +178,7 @@ def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, 
                 velocity=np.array([]) if v is None else np.ascontiguousarray(v[i]),
                 effort=np.ascontiguousarray(tau[i]),
             )
-            writer.write(conn, ns, store.serialize_cdr(msg, JointState.__msgtype__))
+            writer.write(conn, recorded, store.serialize_cdr(msg, JointState.__msgtype__))
             if extra is not None:  # a gripper's own message between the arm's
                 gripper = JointState(
                     header=Header(stamp=stamp, frame_id=""), name=[extra], position=np.zeros(1),
@@ -243,6 +244,16 @@ def test_ros2_bag_without_stamps_or_velocity(ur5, tmp_path):
     log = read_log(write_bag(tmp_path / "b", "mcap", ur5.joint_names, t, q, None, tau, stamps=False), robot=ur5)
     assert log.v is None and any("receive time" in n for n in log.notes)
     np.testing.assert_allclose(log.t, t, atol=1e-9)
+    swapped = np.arange(len(t))
+    swapped[[50, 51]] = [51, 50]  # two messages recorded in the other order than their stamps say
+    bag = write_bag(
+        tmp_path / "s", "mcap", ur5.joint_names, t[swapped], q[swapped], v[swapped], tau[swapped], received=t
+    )
+    log = read_log(bag, robot=ur5)
+    np.testing.assert_array_equal(log.q, q)
+    assert any("2 messages recorded out of the order of their stamps: sorted" in n for n in log.notes)
+    with pytest.raises(LogFileError, match="a bag names its fields.*'topic=<name>'"):
+        read_log(bag, robot=ur5, columns="t,q:6,tau:6")
 
 
 def test_ros2_bag_topics(ur5, tmp_path):

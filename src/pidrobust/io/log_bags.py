@@ -6,8 +6,9 @@ The log is the ``sensor_msgs/msg/JointState`` topic (``topic=...`` in ``columns`
 bag has several): ``position`` [rad], ``velocity`` [rad/s] (absent when every message leaves it
 empty), ``effort`` [N m] (or the motor current [A] with drive gains). Each message names its joints:
 they are matched to the robot's by name, in any order; messages that lack one of the robot's
-joints (a gripper's own messages) are skipped and counted. Time is the messages' header stamp, or
-the time the bag recorded them when the stamps are zero.
+joints (a gripper's own messages) are skipped and counted. Time is the messages' header stamp
+(messages recorded out of the order of their stamps are sorted by stamp, and counted), or the time
+the bag recorded them when the stamps are zero.
 """
 
 from __future__ import annotations
@@ -113,7 +114,12 @@ def read_bag(path: Path, *, names=None, columns=None) -> RawLog:
     """
     source = str(path)
     spec = parse_columns(columns, source, None)
-    wanted = spec[1].get("topic") if spec and spec[0] == "map" else None
+    if spec is not None and (spec[0] == "layout" or set(spec[1]) - {"topic"}):
+        raise LogFileError(
+            f"{source}: a bag names its fields (position, velocity, effort); columns can only pick the topic: "
+            "'topic=<name>'"
+        )
+    wanted = spec[1].get("topic") if spec else None
     try:
         with _reader(path) as reader:
             connections = _topic(reader, source, wanted)
@@ -130,6 +136,12 @@ def read_bag(path: Path, *, names=None, columns=None) -> RawLog:
         f"topic {topic}: {len(ns)} JointState messages, time from the "
         + ("header stamps" if use_header else "bag's receive time (header stamps are zero)")
     ]
+    if np.any(np.diff(ns) < 0):  # recorded in the order they arrived: put them in the order they were stamped
+        order = np.argsort(ns, kind="stable")
+        moved = int(np.count_nonzero(order != np.arange(len(ns))))
+        notes.append(f"{moved} messages recorded out of the order of their stamps: sorted by stamp")
+        ns, index = ns[order], index[order]
+        rows = {role: [rows[role][i] for i in order] for role in _FIELDS}
     if skipped:
         notes.append(f"{skipped} messages on {topic} skipped: they do not name all of the joints {list(names)}")
     if extra:
