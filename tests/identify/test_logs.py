@@ -411,4 +411,8 @@ def test_real_panda_log_notes_stale_rows_and_jitter(panda7):
     notes = "\n".join(log.notes)
     assert "1255 rows (6.1 %) repeat the previous row's q exactly" in notes
     assert "time steps: median 1.000 ms (1000 Hz), smallest 0.700 ms, largest 8.810 ms" in notes
-    assert log.rate == pytest.approx(1000.0)
+    assert log.rate == 1000.0
+    # its logged dq is the rate of its q: integrated over 50 ms windows, within 0.1 % on every joint
+    ratio = next(n for n in log.notes if n.startswith("logged v / (dq/dt of q)")).split()
+    low, high = float(ratio[6]), float(ratio[8])
+    assert 0.999 <= low <= high <= 1.001 and ratio[10] == "7"

@@ -15,9 +15,11 @@ Rules (the thresholds are module constants):
   by `pidrobust.identify.preprocess.prepare`.
 - **Units**: with a robot, a joint whose q leaves its position limits by more than
   `RANGE_MARGIN` of the range is refused (degrees when |q| exceeds twice the largest limit and
-  q / 57.3 fits the limits, else columns in another order or of another joint); a logged v against dq/dt (least squares, on the joints
-  where they correlate by at least 0.9) near 57.3 or 1/57.3 is refused as degrees, another ratio
-  outside [0.8, 1.25] (or a negative one) as a velocity column that is not the position's.
+  q / 57.3 fits the limits, else columns in another order or of another joint). Without a robot
+  too: the logged v, integrated over windows of `VELOCITY_WINDOW` (50 ms), against the change of
+  q (least squares, on the joints where they correlate by at least 0.9): a ratio near 57.3 or
+  1/57.3 is refused as degrees, another outside [0.8, 1.25] (or a negative one) as a velocity
+  column that is not the position's.
 """
 
 from __future__ import annotations
@@ -144,16 +146,27 @@ def _range(q, names, lower, upper, source) -> None:
         )
 
 
+#: The span [s] over which the logged v is integrated and compared with the change of q.
+VELOCITY_WINDOW = 0.05
+
+
 def _velocity(t, q, v, names, source) -> str | None:
+    """The logged v against the logged q: over windows of `VELOCITY_WINDOW`, the integral of v
+    (trapezoids) against the change of q, by least squares with the change of q as the regressor.
+    Both are equal for a true velocity whatever the window; a plain dq/dt by differences would be
+    noisy, and least squares on a noisy regressor is biased low (0.95 on the real Panda log)."""
     fresh = ~stale_rows(q)
     t, q, v = t[fresh], q[fresh], v[fresh]
-    if len(t) < 3:
+    if len(t) < 4:
         return None
-    dqdt = np.gradient(q, t, axis=0)
+    moved = np.concatenate([np.zeros((1, q.shape[1])), np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t)[:, None], axis=0)])
+    width = max(1, round(VELOCITY_WINDOW / float(np.median(np.diff(t)))))
+    edges = np.arange(0, len(t), width)
+    integral, change = np.diff(moved[edges], axis=0), np.diff(q[edges], axis=0)
     ratios = []
     for j, name in enumerate(names):
-        a, b = v[:, j], dqdt[:, j]
-        if np.std(a) == 0 or np.std(b) == 0 or abs(np.corrcoef(a, b)[0, 1]) < 0.9:
+        a, b = integral[:, j], change[:, j]
+        if len(a) < 3 or np.std(a) == 0 or np.std(b) == 0 or abs(np.corrcoef(a, b)[0, 1]) < 0.9:
             continue
         r = float(np.sum(a * b) / np.sum(b * b))  # not a @ b: BLAS on strided columns took 60 ms here
         ratios.append(r)
@@ -170,7 +183,10 @@ def _velocity(t, q, v, names, source) -> str | None:
             )
     if not ratios:
         return "the logged v could not be checked against dq/dt (no joint moves enough)"
-    return f"logged v / (dq/dt of q): {min(ratios):.3f} to {max(ratios):.3f} over {len(ratios)} joints (least squares)"
+    return (
+        f"logged v / (dq/dt of q): {min(ratios):.4f} to {max(ratios):.4f} over {len(ratios)} joints "
+        f"(v integrated over {1e3 * VELOCITY_WINDOW:g} ms windows against the change of q)"
+    )
 
 
 def check_units(t, q, v, names, source, lower=None, upper=None) -> list[str]:
