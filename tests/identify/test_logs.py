@@ -109,6 +109,12 @@ def test_csv_without_robot_takes_the_header_names(ur5, tmp_path):
     log = read_log(write_csv(tmp_path / "x.csv", header, np.column_stack([t, q, tau])))
     assert log.joint_names == tuple(f"j{j}" for j in range(6))
     np.testing.assert_array_equal(log.q, q)
+    # a map without a robot: the joints of the first {joint} pattern, the others matched to them
+    header = ["stamp"] + [f"pos-j{j}" for j in range(6)] + [f"eff_j{j}" for j in (5, 4, 3, 2, 1, 0)]
+    path = write_csv(tmp_path / "y.csv", header, np.column_stack([t, q, tau[:, ::-1]]))
+    log = read_log(path, columns="t=stamp,q=pos-{joint},tau=eff_{joint}")
+    assert log.joint_names == tuple(f"j{j}" for j in range(6))
+    np.testing.assert_array_equal(log.tau, tau)
 
 
 # ----------------------------------------------------------------------------- npz and result files

@@ -258,24 +258,30 @@ def match_header(header: list[str], source: str, names=None, spec=None) -> tuple
     return tcol, scale, cols, None, notes
 
 
+def _fill(pattern: str, joint: str, index: int) -> str:
+    return pattern.replace("{joint}", joint).replace("{index}", str(index))
+
+
+def _pattern(pattern: str, joint: str = r".+") -> re.Pattern:
+    return re.compile(
+        "^" + re.escape(pattern).replace(r"\{joint\}", f"(?P<j>{joint})").replace(r"\{index\}", r"\d+") + "$"
+    )
+
+
 def _mapped(header, source, names, spec) -> tuple[dict, tuple | None, list]:
+    """A ``columns`` map's columns: role -> indices, and the joints its ``{joint}`` patterns name."""
     cols: dict[str, list[int]] = {}
-    joints = None
+    joints = tuple(names) if names is not None and any("{joint}" in str(v) for v in spec.values()) else None
     for role, value in spec.items():
         if isinstance(value, list | tuple):
             labels = [str(x) for x in value]
         elif isinstance(value, str) and ("{joint}" in value or "{index}" in value):
-            if "{joint}" in value and names is None:
-                regex = re.compile("^" + re.escape(value).replace(r"\{joint\}", "(?P<j>.+)") + "$")
-                hits = [(m["j"], c) for c in header if (m := regex.match(c))]
-                joints = joints or tuple(j for j, _ in hits)
-                labels = [c for _, c in hits]
-            else:
-                count = len(names) if names is not None else None
-                if count is None:
-                    regex = re.compile("^" + re.escape(value).replace(r"\{index\}", r"\d+") + "$")
-                    count = sum(bool(regex.match(c)) for c in header)
-                labels = [value.format(joint=(names[i] if names else ""), index=i + 1) for i in range(count)]
+            if "{joint}" in value and joints is None:  # no robot: the joints are those the header has
+                joints = tuple(m["j"] for c in header if (m := _pattern(value).match(c)))
+            known = joints or (tuple(names) if names is not None else None)
+            if known is None:  # {index} alone and no robot: as many as the header has
+                known = ("",) * sum(bool(_pattern(value).match(c)) for c in header)
+            labels = [_fill(value, j, i + 1) for i, j in enumerate(known)]
         else:
             raise LogFileError(
                 f"{source}: columns {role}={value!r} must be a pattern with {{joint}} or {{index}}, or a list of columns"
@@ -286,8 +292,6 @@ def _mapped(header, source, names, spec) -> tuple[dict, tuple | None, list]:
                 f"{source}: columns {role}={value!r}: no column {missing or value!r} in the header {header}"
             )
         cols[role] = [header.index(x) for x in labels]
-    if joints is None and names is not None and any("{joint}" in str(v) for v in spec.values()):
-        joints = tuple(names)
     return cols, joints, [f"columns as given: {', '.join(f'{k}={v}' for k, v in spec.items())}"]
 
 
