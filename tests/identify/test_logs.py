@@ -162,8 +162,11 @@ def test_result_file_is_a_log(ur5, tmp_path):
 
 
 # ----------------------------------------------------------------------------- ROS 2 bags
-def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, topic="/joint_states", received=None):
-    """A rosbag2 folder of sensor_msgs/msg/JointState, written with rosbags' own writer."""
+def write_bag(
+    folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, topics=("/joint_states",), received=None
+):
+    """A rosbag2 folder of sensor_msgs/msg/JointState (each message on every topic of ``topics``),
+    written with rosbags' own writer."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -172,7 +175,8 @@ def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, 
     Time = store.types["builtin_interfaces/msg/Time"]
     plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
     with Writer(folder, version=9, storage_plugin=plugin) as writer:
-        conn = writer.add_connection(topic, JointState.__msgtype__, typestore=store)
+        conns = [writer.add_connection(topic, JointState.__msgtype__, typestore=store) for topic in topics]
+        conn = conns[0]
         for i in range(len(t)):
             ns = 1_700_000_000_000_000_000 + round(t[i] * 1e9)
             recorded = ns if received is None else 1_700_000_000_000_000_000 + round(received[i] * 1e9)
@@ -184,7 +188,8 @@ def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, 
                 velocity=np.array([]) if v is None else np.ascontiguousarray(v[i]),
                 effort=np.ascontiguousarray(tau[i]),
             )
-            writer.write(conn, recorded, store.serialize_cdr(msg, JointState.__msgtype__))
+            for each in conns:
+                writer.write(each, recorded, store.serialize_cdr(msg, JointState.__msgtype__))
             if extra is not None:  # a gripper's own message between the arm's
                 gripper = JointState(
                     header=Header(stamp=stamp, frame_id=""), name=[extra], position=np.zeros(1),
@@ -271,6 +276,16 @@ def test_ros2_bag_topics(ur5, tmp_path):
     with pytest.raises(LogFileError, match="no sensor_msgs/msg/JointState topic '/other'.*/joint_states"):
         read_log(bag, robot=ur5, columns="topic=/other")
     assert read_log(bag, columns="topic=/joint_states").joint_names == tuple(f"j{i}" for i in range(6))
+    two = write_bag(
+        tmp_path / "two", "mcap", ur5.joint_names, t, q, v, tau, topics=("/a/joint_states", "/b/joint_states")
+    )
+    with pytest.raises(LogFileError, match=r"2 JointState topics \['/a/joint_states', '/b/joint_states'\]; pick one"):
+        read_log(two, robot=ur5)
+    np.testing.assert_array_equal(read_log(two, robot=ur5, columns="topic=/b/joint_states").q, q)
+    alone = tmp_path / "alone.db3"
+    alone.write_bytes(next(bag.glob("*.db3")).read_bytes())
+    with pytest.raises(LogFileError, match="alone.db3: a .db3 file without the bag's metadata.yaml"):
+        read_log(alone, robot=ur5)
 
 
 # ----------------------------------------------------------------------------- motor current
