@@ -61,8 +61,8 @@ class JointLog:
     v: np.ndarray | None
     tau: np.ndarray
     joint_names: tuple[str, ...]
-    source: str
-    sha256: str
+    source: str = ""
+    sha256: str = ""
     notes: tuple[str, ...] = ()
     rate: float = 0.0
 
