@@ -71,3 +71,53 @@ def test_the_prediction_is_linear_in_its_terms():
     d = TERMS.index("disturbance")
     np.testing.assert_allclose(two.terms[d], 2 * one.terms[d], rtol=1e-12)
     np.testing.assert_allclose(np.delete(two.terms, d, 0), np.delete(one.terms, d, 0), rtol=1e-12)
+
+
+FAMILY = [
+    (arm, {**base, "friction": friction})
+    for arm, base in (ARMS[0], ARMS[1], ARMS[2], ARMS[4], ARMS[5])
+    for friction in ("typical:coulomb=0.1,viscous=0", "stribeck:coulomb=1,breakaway=2,viscous=0.1")
+] + [("xarm7", {"friction": "typical:coulomb=0.1,viscous=0"})]
+
+
+@pytest.mark.parametrize(("arm", "extra"), FAMILY, ids=[f"{a}-{e['friction'].split(':')[0]}" for a, e in FAMILY])
+def test_friction_dominated_joints_are_not_predicted_too_small(arm, extra):
+    """Five times the typical Coulomb level, or a Stribeck breakaway twice its Coulomb level: joints that
+    friction holds at rest while the reference moves (stick-slip) still have actual / predicted in [1/3, 1.5]."""
+    scenario, design = build_scenario({"robot": arm, "duration": 3.0, **extra}, with_design=True)
+    actual = simulate(scenario).metrics().max_abs_error
+    big = actual > 1e-5
+    ratio = actual[big] / design.predicted_error[big]
+    assert np.all((ratio >= 1 / 3) & (ratio <= 1.5)), dict(
+        zip(np.array(design.joint_names)[big], ratio.round(2), strict=True)
+    )
+
+
+def test_friction_dominated_joints_are_named_and_others_are_not():
+    """xArm7 under typical friction: its light, Coulomb-heavy joints are marked stick-slip in the table and
+    the dict; without friction no joint is, and the table says nothing of it."""
+    _, sticky = build_scenario({"robot": "xarm7", "duration": 2.0, "friction": "typical"}, with_design=True)
+    _, clean = build_scenario({"robot": "xarm7", "duration": 2.0}, with_design=True)
+    names = dict(zip(sticky.joint_names, sticky.stick_slip, strict=True))
+    assert names["joint1"] and names["joint3"] and not names["joint2"]
+    assert "friction-dominated (stick-slip): joint1, joint3" in sticky.table()
+    assert "friction (stick-slip)" in sticky.table()
+    assert sticky.to_dict()["stick_slip"] == sticky.stick_slip.tolist()
+    assert not clean.stick_slip.any() and "stick-slip" not in clean.table()
+
+
+def test_friction_along_is_the_steady_friction_where_nothing_sticks():
+    """Light friction on a fast reference: the stick-slip model's torque is the friction at the joint's own
+    velocity, within 1 % of the torque at the reference velocity, and no joint is held; no friction: zeros."""
+    from pidrobust.control.prediction import friction_along
+    from pidrobust.plant.friction import ViscousCoulomb
+
+    t = np.arange(0.0, 2.0, 5e-4)
+    v_ref = np.stack([1.0 + 0.5 * np.sin(3 * t), -2.0 + np.cos(2 * t)], axis=1)
+    gains = dict(kp=np.full(2, 100.0), kv=np.full(2, 20.0), k=np.full(2, 500.0), h=5e-4)
+    model = ViscousCoulomb(viscous=np.array([0.1, 0.2]), coulomb=np.array([0.5, 0.3]))
+    F, held = friction_along(model, None, v_ref, np.zeros_like(v_ref), **gains)
+    np.testing.assert_allclose(F, model.steady_torque(v_ref), rtol=1e-2)
+    assert not held.any()
+    zero, none_held = friction_along(None, np.zeros(2), v_ref, np.zeros_like(v_ref), **gains)
+    assert not zero.any() and not none_held.any()

@@ -193,6 +193,9 @@ class RobustPIDDesign:
             ``"torque limit"`` (module notes).
         predicted_error: per joint, the predicted worst tracking error of the run [rad], shape
             (nv,) (`pidrobust.control.prediction.predict_error`).
+        stick_slip: per joint, True where friction dominates: the friction holds the joint at rest
+            while its reference moves, and its figure comes from the stick-slip model
+            (`pidrobust.control.prediction.friction_along`), bool (nv,).
         dominant: per joint, the term that dominates it (``start-up``, ``model``, ``friction``,
             ``disturbance``).
         tolerance: the error [rad] above which a joint is flagged (`flagged`).
@@ -229,6 +232,7 @@ class RobustPIDDesign:
     remedies: tuple[str, ...] = ()
     conditioning: tuple[float, float] | None = None
     dominant: tuple[str, ...] = ()
+    stick_slip: np.ndarray | None = None
 
     @property
     def flagged(self) -> np.ndarray:
@@ -260,6 +264,7 @@ class RobustPIDDesign:
             limiting=list(self.limiting),
             predicted_error=None if self.predicted_error is None else as_list(self.predicted_error),
             dominant=list(self.dominant),
+            stick_slip=None if self.stick_slip is None else self.stick_slip.tolist(),
             tolerance=self.tolerance,
             flagged=self.flagged.tolist(),
             remedies=list(self.remedies),
@@ -281,7 +286,7 @@ class RobustPIDDesign:
                 "Ki [N m/(rad s)]": self.Ki,
                 "Kd [N m s/rad]": self.Kd,
                 **({} if self.predicted_error is None else {"pred. max|e| [rad]": self.predicted_error}),
-                **({"mostly from": list(self.dominant)} if self.dominant else {}),
+                **({"mostly from": self._sources()} if self.dominant else {}),
                 **({"limited by": list(self.limiting)} if self.limiting else {}),
             },
             width,
@@ -299,6 +304,21 @@ class RobustPIDDesign:
             f"{self.region}{anywhere}\n{body}{_wrap(note + self._flag_lines(), width)}"
         )
 
+    def _sources(self) -> list[str]:
+        """Per joint, the dominant term, marked where the joint is friction-dominated (stick-slip)."""
+        marks = np.zeros(len(self.dominant), dtype=bool) if self.stick_slip is None else self.stick_slip
+        return [f"{d} (stick-slip)" if m else d for d, m in zip(self.dominant, marks, strict=True)]
+
+    def _stick_slip_line(self) -> str:
+        if self.stick_slip is None or not np.any(self.stick_slip):
+            return ""
+        names = [n for n, m in zip(self.joint_names, self.stick_slip, strict=True) if m]
+        return (
+            f"\nfriction-dominated (stick-slip): {', '.join(names)}: friction holds them at rest while the "
+            "reference moves; their figures come from a stick-slip model of each joint alone, and where such "
+            "joints are strongly coupled (xArm7's aligned joints 1 and 3) runs have measured up to 2.1x the figure"
+        )
+
     def _flag_lines(self) -> str:
         if self.predicted_error is None:
             return ""
@@ -310,14 +330,14 @@ class RobustPIDDesign:
             )
         flagged = [j for j in range(len(self.joint_names)) if self.flagged[j]]
         if not flagged:
-            return f"{cond}\nevery joint is predicted within the tolerance of {self.tolerance:.3g} rad"
+            return f"{cond}{self._stick_slip_line()}\nevery joint is predicted within the tolerance of {self.tolerance:.3g} rad"
         lines = [
             f"\nFLAG {self.joint_names[j]}: predicted {self.predicted_error[j]:.3g} rad "
             f"{'>' if self.predicted_error[j] > self.tolerance else '<='} tolerance {self.tolerance:.3g} rad "
             f"({self.limiting[j]}); {self.remedies[j]}"
             for j in flagged
         ]
-        return cond + "".join(lines)
+        return cond + self._stick_slip_line() + "".join(lines)
 
 
 def _short(x: np.ndarray) -> str:
@@ -428,7 +448,7 @@ def design_robust_pid(
         for x, name in ((friction_level, "friction_level [N m]"), (disturbance_level, "disturbance_level [N m]"))
     ]
     limit_arr = None if torque_limit is None else np.broadcast_to(per_joint(torque_limit, "torque_limit [N m]"), (nv,))
-    predicted, dominant, needed = _predicted_error(
+    predicted, dominant, stick_slip, needed = _predicted_error(
         robot if simulated is None else simulated,
         ctrl,
         trajectory,
@@ -464,6 +484,7 @@ def design_robust_pid(
         limiting=tuple(limiting),
         predicted_error=predicted,
         dominant=dominant,
+        stick_slip=stick_slip,
         tolerance=tolerance,
         remedies=tuple(remedies),
         conditioning=_conditioning(M),
@@ -571,7 +592,8 @@ def _conditioning(M: np.ndarray) -> tuple[float, float]:
 def _predicted_error(
     simulated, ctrl, trajectory, duration, samples, friction_level, disturbance_level, **scenario
 ) -> tuple[np.ndarray, tuple[str, ...], np.ndarray]:
-    """(predicted worst error [rad], its dominant term per joint, peak reference torque |G + M a_ref|
+    """(predicted worst error [rad], its dominant term per joint, the friction-dominated joints (bool),
+    peak reference torque |G + M a_ref|
     [N m]) per joint. Along a reference: `pidrobust.control.prediction.predict_error` on the
     simulated arm; without one, the friction and disturbance levels reversing through ``Kp``."""
     from pidrobust.control.prediction import predict_error
@@ -582,7 +604,7 @@ def _predicted_error(
         dominant = tuple(
             "friction" if f >= d else "disturbance" for f, d in zip(friction_level, disturbance_level, strict=True)
         )
-        return w / np.broadcast_to(ctrl.Kp, (nv,)), dominant, np.zeros(nv)
+        return w / np.broadcast_to(ctrl.Kp, (nv,)), dominant, np.zeros(nv, dtype=bool), np.zeros(nv)
     duration = 10.0 if duration is None else float(duration)
     prediction = predict_error(
         simulated,
@@ -598,7 +620,7 @@ def _predicted_error(
     )
     q, _, a = trajectory.sample(np.linspace(0.0, duration, int(samples) + 1))
     needed = np.abs(np.stack([simulated.inverse_dynamics(qi, np.zeros(nv), ai) for qi, ai in zip(q, a, strict=True)]))
-    return prediction.worst, prediction.dominant, needed.max(axis=0)
+    return prediction.worst, prediction.dominant, prediction.stick_slip, needed.max(axis=0)
 
 
 def _bumpless_integral(robot, ctrl, trajectory) -> np.ndarray:
