@@ -3,11 +3,13 @@
 - `atomic_write` writes a temporary file beside the target and renames it over the target:
   a symlink is written through (its target is replaced, the link stays), a directory, device or
   other non-regular file is refused, the new file gets the target's mode (a new one: 0666 less the
-  umask), and errors name the target, never the hidden temporary file.
+  umask), and errors name the target, never the hidden temporary file. Text is UTF-8 whatever
+  the locale (``LC_ALL=C`` without UTF-8 mode would otherwise refuse a "—" in a report).
 - `temporary_dir` makes a hidden sibling folder named after this process, with the
   umask's permissions; `remove_stale` deletes those of processes that no longer run (a
   run killed by SIGKILL cannot clean up after itself; the next one does).
-- `output_lock` keeps two runs from writing into one output folder at the same time.
+- `output_lock` keeps two runs from writing into one output at the same time; `lock_path` is
+  where the lock of an output lives (every command's ``--out`` takes it).
 - `check_output` checks an output path before any work, creating nothing: a result is
   never computed only to be thrown away by a path that cannot be written.
 - `content_key` is the one rule by which a cache of something read from a file is keyed: the
@@ -35,6 +37,7 @@ __all__ = [
     "check_output",
     "content_key",
     "file_digest",
+    "lock_path",
     "output_lock",
     "remove_stale",
     "temporary_dir",
@@ -175,7 +178,8 @@ def atomic_write(path: str | os.PathLike, write, binary: bool = False) -> None:
         raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from None
     try:
         os.fchmod(fd, mode)
-        with os.fdopen(fd, "wb" if binary else "w", newline=None if binary else "") as f:
+        text = {} if binary else {"encoding": "utf-8", "newline": ""}  # UTF-8 whatever the locale
+        with os.fdopen(fd, "wb" if binary else "w", **text) as f:
             write(f)
         os.replace(tmp, path)
     except BaseException as exc:
@@ -226,30 +230,50 @@ def remove_stale(beside: str | os.PathLike) -> list[Path]:
     return removed
 
 
+def lock_path(output: str | os.PathLike) -> Path:
+    """The lock file of an output file or folder: ``.NAME.lock`` beside it (outside a folder that
+    is replaced whole). Every command's ``--out`` is locked through it (`output_lock`)."""
+    output = Path(os.path.abspath(output))
+    return output.parent / f".{output.name}.lock"
+
+
 @contextlib.contextmanager
 def output_lock(lock_path: str | os.PathLike):
-    """Hold an exclusive lock on ``lock_path`` (created if needed) for the ``with`` block.
+    """Hold an exclusive lock on ``lock_path`` (created if needed) for the ``with`` block; the
+    file is removed when the block ends.
 
     The lock is the kernel's (``flock``): it goes away with the process, even one killed by
-    SIGKILL, so a stale lock file never blocks the next run.
+    SIGKILL, so a stale lock file never blocks the next run. A file removed by the holder before
+    it let go is not trusted: the lock is taken again on the file now at ``lock_path``.
 
     Raises:
         ParameterError: another process holds the lock (it names that process).
     """
     lock_path = Path(lock_path)
-    fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o666)
-    try:
+    while True:
+        fd = os.open(lock_path, os.O_RDWR | os.O_CREAT, 0o666)
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
+            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
+            os.close(fd)
             if exc.errno not in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
                 raise
-            holder = os.pread(fd, 32, 0).decode(errors="replace").strip() or "?"
             raise ParameterError(
                 f"another run (pid {holder}) is writing to {str(lock_path.parent)!r}; wait for it or choose another --out"
             ) from None
+        try:
+            current = os.stat(lock_path)
+        except FileNotFoundError:
+            current = None
+        if current is not None and os.path.samestat(current, os.fstat(fd)):
+            break
+        os.close(fd)  # the previous holder removed this file as it let go: lock the one there now
+    try:
         os.ftruncate(fd, 0)
         os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
         yield lock_path
     finally:
+        with contextlib.suppress(OSError):
+            os.unlink(lock_path)  # while still held: a waiting run then locks a new file
         os.close(fd)

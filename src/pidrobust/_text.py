@@ -7,16 +7,23 @@
   pipes need.
 - `Progress` draws a rich progress bar on stderr while a long command runs, and is silent
   when stderr is not a terminal or the ``CI`` environment variable is set.
+- `plain_streams` makes stdout and stderr print in any encoding: a character the stream cannot
+  encode is written in a plain spelling (`plain`: "—" as "-", "γ" as "gamma", "≤" as "<=", "²"
+  as "^2", an accented letter without its accent, else "?"), never an error that loses what was
+  computed (``PYTHONIOENCODING=ascii``, ``LC_ALL=C`` without UTF-8 mode).
 
 A leaf module: any layer may use it (a design's table, the paper's tables, the command line).
 """
 
 from __future__ import annotations
 
+import codecs
+import contextlib
 import io
 import os
 import shutil
 import sys
+import unicodedata
 from collections.abc import Sequence
 from typing import Any
 
@@ -24,7 +31,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-__all__ = ["Progress", "format_table", "terminal_width"]
+__all__ = ["PLAIN", "Progress", "format_table", "plain", "plain_streams", "terminal_width"]
 
 _UNLIMITED = 1_000_000
 
@@ -155,3 +162,97 @@ class Progress:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+#: Plain spellings of characters that output may hold, for a stream that cannot encode them.
+PLAIN = {
+    "\u2014": "-",  # em dash
+    "\u2013": "-",  # en dash
+    "\u2212": "-",  # minus
+    "\u2026": "...",
+    "\u2018": "'",
+    "\u2019": "'",
+    "\u201c": '"',
+    "\u201d": '"',
+    "\u2264": "<=",
+    "\u2265": ">=",
+    "\u2260": "!=",
+    "\u2248": "~",
+    "\u00b1": "+/-",
+    "\u00d7": "x",
+    "\u00b7": "*",
+    "\u2192": "->",
+    "\u2190": "<-",
+    "\u221e": "inf",
+    "\u221a": "sqrt",
+    "\u222b": "integral",
+    "\u2016": "||",
+    "\u00b0": " deg",
+    "\u00b2": "^2",
+    "\u00b3": "^3",
+    "\u00b9": "^1",
+    "\u207b": "^-",
+    "\u00b5": "u",  # micro sign
+    "\u03bc": "u",  # mu (as in us)
+    "\u2501": "-",  # rich's progress bar
+    "\u257a": "-",
+    "\u2578": "-",
+    "\u2022": "*",
+    "\u2713": "ok",
+    "\u2717": "x",
+}
+_GREEK = "alpha beta gamma delta epsilon zeta eta theta iota kappa lambda mu nu xi omicron pi rho sigma sigma tau upsilon phi chi psi omega"
+for _i, _name in enumerate(_GREEK.split()):
+    if _name != "mu":
+        PLAIN.setdefault(chr(0x3B1 + _i), _name)  # α ... ω
+        PLAIN.setdefault(chr(0x391 + _i), _name.capitalize())  # Α ... Ω
+del _i, _name
+
+
+def plain(text: str) -> str:
+    """``text`` in ASCII: each character of `PLAIN` in its plain spelling, an accented letter
+    without its accent (NFKD), anything else as ``?``."""
+    out = []
+    for ch in text:
+        if ord(ch) < 128:
+            out.append(ch)
+        elif ch in PLAIN:
+            out.append(PLAIN[ch])
+        else:
+            base = unicodedata.normalize("NFKD", ch).encode("ascii", "ignore").decode()
+            out.append(base or "?")
+    return "".join(out)
+
+
+def _plain_errors(exc: UnicodeError):
+    """The codec error handler ``pidrobust.plain``: what a stream cannot encode, spelled plainly."""
+    if not isinstance(exc, UnicodeEncodeError):
+        raise exc
+    return plain(exc.object[exc.start : exc.end]), exc.end
+
+
+codecs.register_error("pidrobust.plain", _plain_errors)
+
+#: Error handlers `plain_streams` replaces: Python's defaults for stdout (strict) and stderr.
+_DEFAULT_ERRORS = ("strict", "backslashreplace", "surrogateescape")
+
+
+@contextlib.contextmanager
+def plain_streams(*streams):
+    """Within the block, ``streams`` (default stdout and stderr) write what their encoding cannot
+    encode in a plain spelling (`plain`) instead of raising UnicodeEncodeError; the streams' own
+    settings come back after. A handler the user chose (``PYTHONIOENCODING=ascii:replace``) stays."""
+    streams = streams or (sys.stdout, sys.stderr)
+    changed = []
+    for stream in streams:
+        errors = getattr(stream, "errors", None)
+        if errors in _DEFAULT_ERRORS and hasattr(stream, "reconfigure"):
+            with contextlib.suppress(ValueError, OSError, io.UnsupportedOperation):  # closed, or not reconfigurable
+                stream.reconfigure(errors="pidrobust.plain")
+                changed.append((stream, errors))
+    try:
+        yield
+    finally:
+        for stream, errors in changed:
+            with contextlib.suppress(ValueError, OSError):
+                stream.reconfigure(errors=errors)

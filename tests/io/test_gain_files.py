@@ -107,10 +107,12 @@ def test_json_holds_both_errors_per_joint():
 
 
 def test_the_header_holds_both_errors_and_a_warning_beyond_the_tolerance():
-    """With a tolerance below the cost of the missing feed-forward, warnings name the joints; the header has them."""
+    """With a tolerance below the cost of the missing feed-forward, warnings name the joints (after
+    the design's FLAG lines); the header has them."""
     ex = export_from_spec({"robot": "ur5", "dt": 1e-3, "torque_limit": "urdf", "duration": 1.0, "tolerance": 1e-6})
     costly = [n for j, n in enumerate(ex.joint_names) if ex.as_exported[j] - ex.full_law[j] > 1e-6]
-    assert costly and [w.split(":")[0] for w in ex.warnings()] == costly
+    tracking = [w for w in ex.warnings() if w not in (*ex.flags, *ex.run_warnings)]
+    assert costly and ex.flags and [w.split(":")[0] for w in tracking] == costly
     header = render(ex, "ros2-control").split("controller_manager:")[0]
     assert "as exported (pid_controller as jazzy runs it)" in header and ex.warnings()[0][:40] in header
     assert not export_from_spec({"robot": "ur5", "dt": 1e-3, "duration": 1.0, "tolerance": 1.0}).warnings()

@@ -427,7 +427,7 @@ def _run_sweep(points, executor, chunk_size, out, progress) -> SweepResult:
         for row in rows:
             done[row["index"]] = row
         if journal is not None:
-            with open(journal, "a") as f:
+            with open(journal, "a", encoding="utf-8") as f:
                 f.write("".join(json.dumps(r) + "\n" for r in rows))
                 f.flush()
                 os.fsync(f.fileno())
@@ -458,7 +458,7 @@ def named_files(points: list[dict]) -> dict[str, str]:
 def _check_same_sweep(meta: Path, out: Path, fingerprint: str, files: dict, resumed: bool) -> None:
     """Refuse to resume into ``out`` another sweep, or this one after a file it names changed."""
     try:
-        record = json.loads(meta.read_text())
+        record = json.loads(meta.read_text(encoding="utf-8"))
         if not isinstance(record, dict) or not isinstance(record.get("fingerprint"), str):
             raise ValueError("no fingerprint")
     except (ValueError, OSError, UnicodeDecodeError) as exc:
@@ -486,12 +486,12 @@ def _read_journal(journal: Path, points: list[dict]) -> dict[int, dict]:
     parameters, an index out of range) is dropped: its point runs again. A row written before
     the message was named ``message`` (its ``error``) is read as it is now (`upgrade_row`)."""
     try:
-        text = journal.read_text(errors="replace")
+        text = journal.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise OSError(exc.errno, exc.strerror or str(exc), str(journal)) from None
     if text and not text.endswith("\n"):  # a line cut by an interruption: dropped, its points recomputed
         text = text[: text.rfind("\n") + 1]
-        with open(journal, "r+") as f:
+        with open(journal, "r+", encoding="utf-8") as f:
             f.truncate(len(text.encode()))
     expected = [json.loads(json.dumps(p, default=str)) for p in points]
     done: dict[int, dict] = {}
@@ -529,7 +529,7 @@ def load_spec(path: str | os.PathLike) -> dict:
     if not path.is_file():
         raise ParameterError(f"sweep file {str(path)!r} does not exist")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{str(path)!r} is not valid TOML: {exc}") from None
     unknown = set(data) - {"base", "grid", "samples", *_TOP_LEVEL}

@@ -15,6 +15,7 @@ import math
 import numpy as np
 
 from pidrobust.cli.common import (
+    Outputs,
     Progress,
     add_armature_option,
     add_output,
@@ -60,16 +61,19 @@ def _gammas(text: str):
 
 # ----------------------------------------------------------------------------- output
 def _emit(args, summary: dict, study, text: str) -> None:
-    """Write the study's files into ``--out`` (if given), then print ``summary`` as JSON or ``text``."""
-    paths = study.write(args.out) if args.out else []
+    """Write the study's files into ``--out`` (if given), then print ``summary`` as JSON or ``text``
+    (printed even when the files cannot be written; then the write's error is raised)."""
+    outputs = Outputs()
+    paths = (outputs.write(study.write, args.out) or []) if args.out else []
     if args.json:
         from pidrobust.studies.analysis._common import jsonable
 
         print(json.dumps(jsonable(summary)))
-        return
-    print(text)
-    for path in paths:
-        print(f"wrote {path}")
+    else:
+        print(text)
+        for path in paths:
+            print(f"wrote {path}")
+    outputs.done()
 
 
 def _v(x, fmt=".3g") -> str:

@@ -22,11 +22,13 @@ from pidrobust._text import Progress, format_table, terminal_width
 
 __all__ = [
     "HelpFormatter",
+    "Outputs",
     "Parser",
     "Progress",
     "add_armature_option",
     "add_output",
     "check_outputs",
+    "output_locks",
     "add_deprecated_alias",
     "armature",
     "count",
@@ -192,6 +194,8 @@ def add_armature_option(parser: argparse.ArgumentParser) -> None:
 # ----------------------------------------------------------------------------- output paths
 #: Attribute of the parsed arguments listing the output options: (dest, option, folder) triples.
 _OUTPUTS = "output_paths"
+#: An output value meaning standard output (``export --out -``): neither checked nor locked.
+STDOUT = "-"
 
 
 def add_output(
@@ -218,8 +222,60 @@ def check_outputs(args: argparse.Namespace) -> None:
 
     for dest, option, folder, example in getattr(args, _OUTPUTS, None) or ():
         value = getattr(args, dest, None)
-        if value is not None:
+        if value is not None and value != STDOUT:
             check_output(value, folder=folder, option=option, example=example)
+
+
+@contextlib.contextmanager
+def output_locks(args: argparse.Namespace):
+    """Hold the lock of every output path of the parsed ``args`` (`add_output`) while the command
+    runs (`pidrobust._files.output_lock` on `pidrobust._files.lock_path`): a second run writing to
+    the same ``--out`` at the same time is refused (exit 2 naming the other run's pid), never
+    allowed to replace the first one's files. The lock file, ``.NAME.lock`` beside the output,
+    is removed when the command ends; the output's parent folder is made first if needed."""
+    from pidrobust._files import lock_path, output_lock
+
+    with contextlib.ExitStack() as stack:
+        locked = set()
+        for dest, _option, _folder, _example in getattr(args, _OUTPUTS, None) or ():
+            value = getattr(args, dest, None)
+            path = None if value is None or value == STDOUT else lock_path(value)
+            if path is not None and path not in locked:
+                locked.add(path)
+                path.parent.mkdir(parents=True, exist_ok=True)  # the output's folder, made as writing would
+                stack.enter_context(output_lock(path))
+        yield
+
+
+class Outputs:
+    """The files a command writes, written before it prints, and what it computed printed
+    whatever happens to them: `write` tries each file and keeps an ``OSError`` (a full disk, a
+    folder gone read-only) instead of raising it; `done`, called after the command has printed,
+    raises the first one, so that ``main`` exits 2 with one line naming the file that failed.
+
+    Usage::
+
+        outputs = Outputs()
+        path = outputs.write(result.save, args.out)   # None when it failed
+        print(table)
+        outputs.done()
+    """
+
+    def __init__(self):
+        self.failed: list[OSError] = []
+
+    def write(self, save, *args, **kwargs):
+        """``save(*args, **kwargs)``'s value, or None when it raised an OSError (kept for `done`)."""
+        try:
+            return save(*args, **kwargs)
+        except OSError as exc:
+            self.failed.append(exc)
+            return None
+
+    def done(self) -> None:
+        """Raise the first write that failed (an OSError naming the file), if any."""
+        if self.failed:
+            raise self.failed[0]
 
 
 # ----------------------------------------------------------------------------- renamed options
@@ -295,7 +351,8 @@ _PACKAGE_DIR = str(Path(__file__).resolve().parents[1])
 # ----------------------------------------------------------------------------- output
 def joint_metrics_table(joint_names: Sequence[str], metrics) -> str:
     """A `Metrics` as one row per joint: max |e| [rad], the sampled
-    2-norm [rad], L2 [rad s^0.5], peak and RMS torque [N m] and the fraction of saturated samples."""
+    2-norm [rad], L2 [rad s^0.5], peak and RMS torque [N m] and the fraction of saturated samples;
+    led by a ``DIVERGED at t = ...`` line when the metrics are those of a run that diverged."""
     rows = [("joint", "max|e| [rad]", "2-norm [rad]", "L2 [rad s^.5]", "peak tau [N m]", "rms tau [N m]", "saturated")]
     for j, name in enumerate(joint_names):
         rows.append(
@@ -309,4 +366,9 @@ def joint_metrics_table(joint_names: Sequence[str], metrics) -> str:
                 f"{metrics.saturated_fraction[j]:.1%}",
             )
         )
-    return format_table(rows, align="lr", width=terminal_width())
+    table = format_table(rows, align="lr", width=terminal_width())
+    if getattr(metrics, "diverged", None) is not None:
+        from pidrobust.sim.result import divergence_note
+
+        table = f"{divergence_note(metrics.diverged)}\n{table}"
+    return table

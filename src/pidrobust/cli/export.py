@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pidrobust.cli.common import format_table, joint_numbers, positive_float, torque_limit
+from pidrobust.cli.common import STDOUT, Outputs, add_output, format_table, joint_numbers, positive_float, torque_limit
 from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options
 from pidrobust.exceptions import ParameterError
 
@@ -77,7 +77,6 @@ def gain_table(export) -> str:
 def cmd_export(args: argparse.Namespace) -> int:
     """Design (or take) the gains, write them in the requested format, say what was left out."""
     from pidrobust.control.gains import GAINS
-    from pidrobust.io.gain_files import export_from_spec, render, write_gains
     from pidrobust.io.spec_text import parse_locks
 
     gains = {key: getattr(args, key) for key in GAIN_OPTIONS if getattr(args, key) is not None}
@@ -102,6 +101,20 @@ def cmd_export(args: argparse.Namespace) -> int:
         "tolerance": args.tolerance,
         **gains,
     }
+    if args.out is not None:  # checked and locked by `main`
+        return _export(args, spec, args.out)
+    from pidrobust._files import check_output, lock_path, output_lock
+
+    out = default_out(args.robot, args.format)  # checked and locked as --out is, before the design and the runs
+    check_output(out, option="the export's file (default of --out)", example=str(out))
+    with output_lock(lock_path(out)):
+        return _export(args, spec, out)
+
+
+def _export(args: argparse.Namespace, spec: dict, out) -> int:
+    """Design (or take) the gains of ``spec``, write them to ``out`` (or stdout for ``-``), print what was left out."""
+    from pidrobust.io.gain_files import export_from_spec, render, write_gains
+
     export = export_from_spec(
         spec,
         distro=args.ros_distro,
@@ -110,24 +123,33 @@ def cmd_export(args: argparse.Namespace) -> int:
         simulate=not args.no_simulate,
     )
     options = {"controller_name": args.controller_name}
-    if args.out == "-":
-        for line in export.warnings():
-            print(f"pidrobust export: WARNING {line}", file=sys.stderr)
+    if args.out == STDOUT:
+        for line in _warning_lines(export):
+            print(f"pidrobust export: {line}", file=sys.stderr)
         sys.stdout.write(render(export, args.format, **options))
         for line in export.notes():
             print(f"pidrobust export: {line}", file=sys.stderr)
         return 0
-    for line in export.warnings():  # before the file is written
-        print(f"WARNING {line}")
-    path = write_gains(export, args.out or default_out(args.robot, args.format), args.format, **options)
-    print(
-        f"wrote {path}: {export.controller} gains for {export.robot} ({', '.join(export.joint_names)}), "
-        f"pid_controller of ROS 2 {export.distro}"
-    )
+    outputs = Outputs()  # the file first; the table is printed even when it cannot be written
+    path = outputs.write(write_gains, export, out, args.format, **options)
+    for line in _warning_lines(export):
+        print(line)
+    if path is not None:
+        print(
+            f"wrote {path}: {export.controller} gains for {export.robot} ({', '.join(export.joint_names)}), "
+            f"pid_controller of ROS 2 {export.distro}"
+        )
     print(gain_table(export))
     for line in export.notes():
         print(line)
+    outputs.done()
     return 0
+
+
+def _warning_lines(export) -> list[str]:
+    """The export's warnings as ``pidrobust simulate`` prints them: the design's ``FLAG`` lines as
+    they are, the others after ``WARNING``."""
+    return [line if line in export.flags else f"WARNING {line}" for line in export.warnings()]
 
 
 def register(sub) -> None:
@@ -145,7 +167,13 @@ def register(sub) -> None:
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
     p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS, help="control law whose gains to export")
     p.add_argument("--format", default="ros2-control", choices=tuple(FORMATS), help="the file format")
-    p.add_argument("--out", default=None, help="the file to write ('-': standard output; default ROBOT-FORMAT.yaml)")
+    add_output(
+        p,
+        "--out",
+        example="arm-ros2-control.yaml",
+        default=None,
+        help="the file to write ('-': standard output; default ROBOT-FORMAT.yaml)",
+    )
     p.add_argument(
         "--control-period",
         type=positive_float,

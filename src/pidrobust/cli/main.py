@@ -5,6 +5,13 @@ its parser and sets ``func``, a function ``(args) -> int`` returning the exit st
 arguments exit with status 2 and a one-line reason; a `PidRobustError`
 or an ``OSError`` raised by a command also gives status 2 and one line, Ctrl-C status 130.
 A deprecated option spelling works, and its one-line note goes to stderr after the command ran.
+
+Output never loses what was computed: every command prints in any encoding (a character the
+stream cannot encode is spelled plainly, `pidrobust._text.plain_streams`), writes its files before
+it prints, and prints what it computed even when a file cannot be written (then exit 2 naming the
+file, `pidrobust.cli.common.Outputs`). A stdout closed by its reader (``| head``) ends the command
+quietly as Unix tools do: no traceback, nothing more written, exit status 141 (128 + SIGPIPE, what
+a shell reports for a tool a closed pipe stops), after the files were written.
 """
 
 from __future__ import annotations
@@ -15,12 +22,14 @@ import errno
 import importlib
 import os
 import re
+import select
 import signal
 import sys
 import threading
 
 from pidrobust import __version__
-from pidrobust.cli.common import Parser, check_outputs, deprecation_notes, library_deprecations
+from pidrobust._text import plain_streams
+from pidrobust.cli.common import Parser, check_outputs, deprecation_notes, library_deprecations, output_locks
 from pidrobust.exceptions import PidRobustError
 
 __all__ = ["COMMAND_MODULES", "build_parser", "main"]
@@ -163,8 +172,41 @@ def _signal_handlers():
 def main(argv: list[str] | None = None) -> int:
     """Run ``pidrobust`` with ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
     _RECEIVED.clear()
-    with _signal_handlers():  # from the start: Ctrl-C works even while the commands are imported
-        return _main(argv)
+    with _signal_handlers(), plain_streams():  # from the start: Ctrl-C works even while the commands are imported
+        try:
+            return _main(argv)
+        except BrokenPipeError:  # stdout closed by its reader (`| head`): end quietly
+            return _closed_pipe()
+
+
+#: The exit status of a command whose stdout was closed by its reader: 128 + SIGPIPE, as a shell
+#: reports a Unix tool that a closed pipe stopped (``yes | head`` gives 141 in PIPESTATUS).
+CLOSED_PIPE_STATUS = 141
+
+
+def _stdout_closed() -> bool:
+    """Whether stdout is a pipe its reader closed (poll reports an error on it); True when stdout
+    is no file descriptor (a replaced stream that raised BrokenPipeError itself)."""
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, ValueError, OSError):
+        return True
+    poll = select.poll()
+    poll.register(fd, select.POLLOUT)
+    return any(event & select.POLLERR for _, event in poll.poll(0))
+
+
+def _closed_pipe() -> int:
+    """Point stdout at /dev/null (what is still buffered for the closed pipe is dropped, and the
+    interpreter's last flush finds nothing to complain about); returns `CLOSED_PIPE_STATUS`."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    except (AttributeError, ValueError, OSError):  # stdout is no file (replaced, e.g. under a test)
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - lives as long as the process
+    finally:
+        os.close(devnull)
+    return CLOSED_PIPE_STATUS
 
 
 def _main(argv: list[str] | None) -> int:
@@ -177,8 +219,14 @@ def _main(argv: list[str] | None) -> int:
         args = build_parser().parse_args(argv)
         name = " ".join(filter(None, ("pidrobust", args.command, getattr(args, "study", None))))
         check_outputs(args)  # every output path before any work: no result is computed to be lost
-        with library_deprecations(name) as library_notes:
+        with output_locks(args), library_deprecations(name) as library_notes:  # one run per --out at a time
             status = int(args.func(args) or 0)
+        sys.stdout.flush()  # a closed pipe is found here, not by the interpreter's last flush
+    except BrokenPipeError as exc:
+        if _stdout_closed():
+            raise  # `main` ends quietly
+        print(f"{name}: error: {_os_error(exc, args)}", file=sys.stderr)  # another pipe (a worker's)
+        return 2
     except PidRobustError as exc:
         print(f"{name}: error: {_for_command(_one_line(exc), args)}", file=sys.stderr)
         return 2

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from pidrobust._files import output_lock
-from pidrobust.cli.common import Progress, add_output, count, positive_float
+from pidrobust.cli.common import Outputs, Progress, add_output, count, positive_float
 from pidrobust.exceptions import ParameterError
 from pidrobust.studies import paper
 from pidrobust.studies.paper.readings import Grid, check_readings, describe_reading, parse_horizons, run_readings
@@ -30,8 +29,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     horizons = parse_horizons("10,20,30" if args.horizons is None else args.horizons) if args.readings else None
     if horizons is not None:  # the readings' size, before the study runs
         check_readings(Grid(horizons=horizons, cases=cases), args.jobs)
-    with output_lock(out.parent / f".{out.name}.lock"):
-        return _reproduce(args, out, cases, horizons)
+    return _reproduce(args, out, cases, horizons)  # --out is locked by `main` (`output_locks`)
 
 
 def _reproduce(args: argparse.Namespace, out, cases, horizons) -> int:
@@ -41,6 +39,8 @@ def _reproduce(args: argparse.Namespace, out, cases, horizons) -> int:
     if args.readings:
         with Progress() as progress:
             readings = run_readings(Grid(horizons=horizons, cases=cases), jobs=args.jobs, progress=progress)
+    outputs = Outputs()  # the report first; the tables are printed even when it cannot be written
+    folder = outputs.write(write_report, study, out, readings)
     print(format_tables(study))
     for claim in check_claims(study):
         paper_verdict = (
@@ -51,10 +51,11 @@ def _reproduce(args: argparse.Namespace, out, cases, horizons) -> int:
         for law in ("computed torque law", "robust PID", "overall"):
             for r in readings.best(law, 1):
                 print(f"closest reading, {law}: distance {r['distance']:.3g} {describe_reading(r)}")
-    folder = write_report(study, out, readings)
-    print(f"\n{len(study.results)} runs in {study.seconds:.1f} s; report: {folder / 'report.html'}")
-    if readings is not None:
+    report = "not written" if folder is None else folder / "report.html"
+    print(f"\n{len(study.results)} runs in {study.seconds:.1f} s; report: {report}")
+    if readings is not None and folder is not None:
         print(f"readings: {len(readings.outputs)} runs in {readings.seconds:.1f} s; {folder / 'readings.md'}")
+    outputs.done()
     return 0
 
 

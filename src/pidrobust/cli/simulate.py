@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pidrobust.cli.common import (
+    Outputs,
     Progress,
     add_armature_option,
     add_deprecated_alias,
@@ -120,12 +121,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     with Progress() as progress:  # a bar on a terminal, silent otherwise
         result = simulate(scenario, progress=lambda done, total: progress(done, total, "physics steps"))
     metrics = result.metrics(after=args.metrics_after)
-    if args.out:
-        path = result.save(args.out)
-        if not args.json:
-            print(f"saved {path}")
+    outputs = Outputs()  # the files first; the metrics are printed even when one fails
+    path = outputs.write(result.save, args.out) if args.out else None
     if args.csv:
-        result.to_csv(args.csv)
+        outputs.write(result.to_csv, args.csv)
+    if path is not None and not args.json:
+        print(f"saved {path}")
     if args.json:
         print(
             json.dumps(
@@ -147,6 +148,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(joint_metrics_table(result.joint_names, metrics))
         for line in report_lines(result, design):
             print(line)
+    outputs.done()
     return 0
 
 

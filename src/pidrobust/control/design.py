@@ -308,16 +308,23 @@ class RobustPIDDesign:
                 f"\nM(q) over the {self.region}: condition number up to {self.conditioning[0]:.3g}, "
                 f"lambda_min down to {self.conditioning[1]:.3g} kg m^2 (the stiffest mode a control period must resolve)"
             )
-        flagged = [j for j in range(len(self.joint_names)) if self.flagged[j]]
-        if not flagged:
+        lines = self.flag_lines()
+        if not lines:
             return f"{cond}\nevery joint is predicted within the tolerance of {self.tolerance:.3g} rad"
-        lines = [
-            f"\nFLAG {self.joint_names[j]}: predicted {self.predicted_error[j]:.3g} rad "
+        return cond + "".join("\n" + line for line in lines)
+
+    def flag_lines(self) -> list[str]:
+        """One ``FLAG <joint>: ...`` line per flagged joint (`flagged`), with what would help: the
+        lines `table` ends with, and what ``pidrobust export`` warns with."""
+        if self.predicted_error is None:
+            return []
+        return [
+            f"FLAG {self.joint_names[j]}: predicted {self.predicted_error[j]:.3g} rad "
             f"{'>' if self.predicted_error[j] > self.tolerance else '<='} tolerance {self.tolerance:.3g} rad "
             f"({self.limiting[j]}); {self.remedies[j]}"
-            for j in flagged
+            for j in range(len(self.joint_names))
+            if self.flagged[j]
         ]
-        return cond + "".join(lines)
 
 
 def _short(x: np.ndarray) -> str:

@@ -187,6 +187,10 @@ class GainExport:
             (not simulated; inf: the run diverged).
         simulation: how those runs were made (duration, dt, reference, ...), or None.
         tolerance: [rad] the cost of what is not expressed beyond which the export warns.
+        flags: the design's ``FLAG <joint>: ...`` lines (`RobustPIDDesign.flag_lines`, what
+            ``pidrobust simulate`` prints under its design table).
+        run_warnings: settings of the scenario that do nothing on some joints
+            (`pidrobust.sim.warnings.scenario_warnings`, what ``pidrobust simulate`` warns with).
     """
 
     robot: str
@@ -211,6 +215,8 @@ class GainExport:
     full_law: np.ndarray | None = None
     simulation: dict | None = None
     tolerance: float | None = None
+    flags: tuple[str, ...] = ()
+    run_warnings: tuple[str, ...] = ()
 
     @property
     def exact(self) -> bool:
@@ -239,10 +245,12 @@ class GainExport:
         return list(RELEASE_LIMITS[self.distro])
 
     def warnings(self) -> list[str]:
-        """Joints whose exported controller tracks worse than the full law by more than the tolerance."""
+        """What ``pidrobust simulate`` warns with for these settings (`run_warnings`, then the
+        design's `flags`), then the joints whose exported controller tracks worse than the full law
+        by more than the tolerance."""
+        out = [*self.run_warnings, *self.flags]
         if self.as_exported is None or self.full_law is None or self.tolerance is None:
-            return []
-        out = []
+            return out
         for j, name in enumerate(self.joint_names):
             a, f = float(self.as_exported[j]), float(self.full_law[j])
             if not a - f > self.tolerance:
@@ -459,6 +467,7 @@ def gain_export(
         not_expressed=NOT_EXPRESSED[controller.name],
         parameters=controller.gains(),
         design=None if design is None else design.to_dict(),
+        flags=() if design is None else tuple(design.flag_lines()),
         delay=bool(delay),
         joint_kinds=joint_kinds(robot),
         distro=distro,

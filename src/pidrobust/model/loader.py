@@ -135,7 +135,7 @@ def _load_example_robot(name: str, mimic: bool | None) -> Robot:
     urdf, srdf, cls = _example_robot_files(name)
     if cls.__init__ is not RobotLoader.__init__:
         return _load_example_robot_with_loader(name, mimic)
-    text = urdf.read_text()
+    text = urdf.read_text(encoding="utf-8")
     model = _build_model(text, f"example-robot-data {name!r} ({urdf.name})", mimic)
     q_home = None
     if srdf is not None and not cls.free_flyer:  # the loader drops free-flyer postures (wrong size)
@@ -157,7 +157,7 @@ def load_rotor_parameters(model: pin.Model, srdf: str | os.PathLike) -> bool:
     A file without rotor data (most example-robot-data SRDFs; TALOS's has it) leaves the model as it is."""
     path = Path(srdf)
     try:
-        if "rotor_params" not in path.read_text():
+        if "rotor_params" not in path.read_text(encoding="utf-8"):
             return False
     except OSError:
         return False
@@ -175,7 +175,7 @@ def _load_example_robot_with_loader(name: str, mimic: bool | None) -> Robot:
     loader_cls = example_robot_data.robots_loader.ROBOTS[name]
     loader = loader_cls()  # pidrobust always builds a fixed-base model from the loader's URDF
     path = Path(loader.df_path)
-    text = path.read_text()
+    text = path.read_text(encoding="utf-8")
     model = _build_model(text, f"example-robot-data {name!r} ({path.name})", mimic)
     package_dirs = (str(Path(loader.model_path)), str(Path(loader.model_path).parent))
     q_home = None
@@ -195,7 +195,7 @@ def load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool |
         return Robot(model, Description(name, "URDF text", source))
     if entry is not None and entry.origin == "bundled":
         path = bundled_urdf_path(entry.urdf)
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
         return Robot(
             _build_model(text, path.name, mimic), Description(entry.key, entry.key, text, str(path), entry=entry)
         )
@@ -203,7 +203,7 @@ def load_source(source: str | os.PathLike, entry: ArmEntry | None, mimic: bool |
     looks_like_path = path.suffix.lower() in (".urdf", ".xml") or os.sep in str(source)
     if entry is None and path.is_file():
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as exc:
             raise RobotLoadError(f"cannot read URDF file {str(path)!r}: {exc}") from None
         model, name = _read_and_build(text, str(path), mimic)

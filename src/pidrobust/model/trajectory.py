@@ -538,7 +538,7 @@ def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamp
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ParameterError(f"cannot read trajectory file {str(path)!r}: {exc}") from None
     rows = [

@@ -367,8 +367,13 @@ class Stepper:
 
     def raise_divergence(self, row: int) -> None:
         """Raise row ``row``'s recorded divergence, with its Result so far."""
-        self.errors[row].partial_result = self.result(row)
+        self.errors[row].partial_result = self.partial_result(row)
         raise self.errors[row]
+
+    def partial_result(self, row: int) -> Result:
+        """Row ``row``'s Result so far, marked with its divergence (`Result.diverged`)."""
+        error = self.errors[row]
+        return self.result(row).with_divergence(error.time, error.step, error.reason)
 
     def result(self, row: int) -> Result:
         """Row ``row``'s Result from its log so far."""
@@ -412,12 +417,11 @@ def collect(stepper: Stepper) -> list:
     """One entry per row: its Result, or the error that stopped it (carrying the Result so far)."""
     out = []
     for i in range(stepper.batch.B):
-        res = stepper.result(i)
         if stepper.errors[i] is not None:
-            stepper.errors[i].partial_result = res
+            stepper.errors[i].partial_result = stepper.partial_result(i)
             out.append(stepper.errors[i])
         else:
-            out.append(res)
+            out.append(stepper.result(i))
     return out
 
 

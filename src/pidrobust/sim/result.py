@@ -14,7 +14,7 @@ import json
 import math
 import os
 import zipfile
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +39,9 @@ class TrackingMetrics:
         peak_torque: max |tau| [N m]; rms_torque: sqrt(mean tau^2) [N m].
         saturated_fraction: fraction of samples at the torque limit (0 without a limit).
         log_interval: spacing of the samples [s].
+        diverged: None for a run that ran to its end; for the partial run of one that diverged
+            (`Result.diverged`) ``{"time": [s], "step": int, "reason": str}``: the metrics cover
+            the log up to there only.
     """
 
     max_abs_error: np.ndarray
@@ -49,9 +52,19 @@ class TrackingMetrics:
     rms_torque: np.ndarray
     saturated_fraction: np.ndarray
     log_interval: float
+    diverged: dict | None = None
 
     def to_dict(self) -> dict:
-        return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(self).items()}
+        """Plain data (lists of floats); ``diverged`` only when the run diverged."""
+        out = {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(self).items()}
+        if out["diverged"] is None:
+            del out["diverged"]
+        return out
+
+    def __str__(self) -> str:
+        """Per joint max |e| [rad] and peak torque [N m], and the divergence when the run diverged."""
+        line = f"max|e| {np.round(self.max_abs_error, 6).tolist()} rad, peak tau {np.round(self.peak_torque, 4).tolist()} N m"
+        return line if self.diverged is None else f"{divergence_note(self.diverged)}; {line}"
 
     @classmethod
     def from_dict(cls, data: dict) -> TrackingMetrics:
@@ -74,6 +87,9 @@ class Result:
         log_interval: spacing of the samples [s].
         warnings: settings of the scenario that did nothing on some joints, one line each
             (`pidrobust.sim.warnings.scenario_warnings`).
+        diverged: None for a run that reached its end; the partial Result a `SimulationDiverged`
+            carries (``partial_result``) holds ``{"time": [s], "step": int, "reason": str}``:
+            saved in its file, read back by `load`, passed to its `metrics`.
     """
 
     t: np.ndarray
@@ -90,6 +106,17 @@ class Result:
     settings: dict = field(default_factory=dict)
     log_interval: float = 0.0
     warnings: tuple[str, ...] = ()
+    diverged: dict | None = None
+
+    @property
+    def status(self) -> str:
+        """``"diverged"`` for the partial log of a run that diverged (`diverged`), else ``"ok"``."""
+        return "ok" if self.diverged is None else "diverged"
+
+    def with_divergence(self, time: float, step: int, reason: str) -> Result:
+        """This Result marked as the partial log of a run that diverged at ``time`` [s], physics step
+        ``step``, for ``reason`` (what `SimulationDiverged` says)."""
+        return replace(self, diverged={"time": float(time), "step": int(step), "reason": str(reason)})
 
     @property
     def error(self) -> np.ndarray:
@@ -130,6 +157,7 @@ class Result:
             rms_torque=np.sqrt((tau**2).sum(axis=0) / n),
             saturated_fraction=at_limit.sum(axis=0) / n,
             log_interval=float(self.log_interval),
+            diverged=None if self.diverged is None else dict(self.diverged),
         )
 
     # ------------------------------------------------------------------ files
@@ -146,6 +174,7 @@ class Result:
             "settings": self.settings,
             "log_interval": self.log_interval,
             "warnings": list(self.warnings),
+            "diverged": self.diverged,
         }
         arrays = {name: getattr(self, name) for name in ARRAYS}
 
@@ -179,6 +208,7 @@ class Result:
             settings=meta["settings"],
             log_interval=float(meta["log_interval"]),
             warnings=tuple(meta.get("warnings", ())),
+            diverged=meta.get("diverged"),
         )
 
     def to_csv(self, path: str | os.PathLike) -> Path:
@@ -195,6 +225,14 @@ class Result:
 
         atomic_write(path, write)
         return path
+
+
+def divergence_note(diverged: dict) -> str:
+    """``DIVERGED at t = ... s (step ...): reason; the log ends there`` of a `Result.diverged`."""
+    return (
+        f"DIVERGED at t = {diverged['time']:.6g} s (step {diverged['step']}): {diverged['reason']}; "
+        "the log and its metrics end there"
+    )
 
 
 def _json_numpy(obj):

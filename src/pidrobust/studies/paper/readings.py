@@ -473,7 +473,7 @@ class Readings:
         w.writerow(self.COLUMNS)
         for r in self.rows:
             w.writerow([f"{r[c]:.12g}" if isinstance(r[c], float) else r[c] for c in self.COLUMNS])
-        Path(path).write_text(buf.getvalue())
+        Path(path).write_text(buf.getvalue(), encoding="utf-8")
         return Path(path)
 
     def to_json(self, path: str | os.PathLike) -> Path:
@@ -494,7 +494,7 @@ class Readings:
                 for o in self.outputs.values()
             ],
         }
-        Path(path).write_text(json.dumps(data, indent=1))
+        Path(path).write_text(json.dumps(data, indent=1), encoding="utf-8")
         return Path(path)
 
     def settings(self) -> dict:
@@ -689,7 +689,8 @@ class Readings:
         }
         paths["md"].write_text(
             self.section_markdown()
-            + "\n![distance per reading](readings.png)\n\n![best distance per value of each reading](readings_by_setting.png)\n"
+            + "\n![distance per reading](readings.png)\n\n![best distance per value of each reading](readings_by_setting.png)\n",
+            encoding="utf-8",
         )
         self.figure().savefig(paths["png"], dpi=110)
         self.figure_by_setting().savefig(paths["png_by_setting"], dpi=110)

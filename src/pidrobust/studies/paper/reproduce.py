@@ -526,9 +526,10 @@ def _write_report_files(study: Study, folder: Path, readings=None) -> None:
     rows = table_rows(study)
     claims = check_claims(study)
     (folder / "tables.json").write_text(
-        json.dumps({"settings": study.settings, "rows": rows, "claims": [vars(c) for c in claims]}, indent=2)
+        json.dumps({"settings": study.settings, "rows": rows, "claims": [vars(c) for c in claims]}, indent=2),
+        encoding="utf-8",
     )
-    with open(folder / "tables.csv", "w") as f:
+    with open(folder / "tables.csv", "w", encoding="utf-8") as f:
         f.write(
             "table,case,controller,max_e1,max_e2,norm2_e1,norm2_e2,l2_e1,l2_e2,paper_max_e1,paper_max_e2,"
             "paper_norm2_e1,paper_norm2_e2\n"
@@ -541,7 +542,7 @@ def _write_report_files(study: Study, folder: Path, readings=None) -> None:
     plots.save_figures(figures, folder, PRINT_DPI)
     images = {name: base64.b64encode((folder / name).read_bytes()).decode() for name in figures}
     text_tables = format_tables(study)
-    (folder / "tables.txt").write_text(text_tables)
+    (folder / "tables.txt").write_text(text_tables, encoding="utf-8")
     choices = _choices(study.settings)
     differences = _differences(study, readings)
     readings_html = "" if readings is None else _readings_html(readings, folder)
@@ -561,7 +562,7 @@ def _write_report_files(study: Study, folder: Path, readings=None) -> None:
     md += [f"- **{k}**: {v}" for k, v in choices]
     md += ["", "## Where and why our numbers differ", ""] + [f"- {d}" for d in differences]
     md += ["", "## Figures", ""] + [f"![{n}]({n})" for n in figures]
-    (folder / "report.md").write_text("\n".join(md) + "\n")
+    (folder / "report.md").write_text("\n".join(md) + "\n", encoding="utf-8")
     claim_rows = "".join(
         f"<tr><td>{html.escape(c.text)}</td><td class='{'pass' if c.passed else 'fail'}'>{'PASS' if c.passed else 'FAIL'}</td>"
         f"<td>{_published_verdict(c)}</td>"
@@ -586,7 +587,7 @@ figure{{display:inline-block;margin:4px}}img{{max-width:520px}}</style></head><b
 {readings_html}
 <h2>Figures</h2>{figs_html}
 </body></html>"""
-    (folder / "report.html").write_text(page)
+    (folder / "report.html").write_text(page, encoding="utf-8")
 
 
 def _published_verdict(c: Claim) -> str:
