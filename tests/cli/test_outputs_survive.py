@@ -311,3 +311,34 @@ def test_a_diverged_runs_partial_result_says_so_in_file_result_and_metrics(paper
     assert ok.status == "ok" and Result.load(ok.save(tmp_path / "ok.npz")).diverged is None
     assert "diverged" not in ok.metrics().to_dict() and "DIVERGED" not in str(ok.metrics())
     assert np.all(np.isfinite(metrics.max_abs_error))
+
+
+def test_a_sweep_whose_tables_cannot_be_written_still_prints_its_counts(tmp_path, monkeypatch, capsys):
+    """sweep: results.csv on a full disk; the counts are printed, then exit 2 naming the file; the
+    rows are in rows.jsonl."""
+    from pidrobust.batch.sweep import SweepResult
+
+    def full(self, path):
+        raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+    monkeypatch.setattr(SweepResult, "to_csv", full)
+    (tmp_path / "s.toml").write_text(SWEEP)
+    assert main(["sweep", str(tmp_path / "s.toml"), "--out", str(tmp_path / "s")]) == 2
+    out, err = capsys.readouterr()
+    assert "2 points: 2 ok" in out, out
+    assert len(err.strip().splitlines()) == 1 and "No space left on device" in err and "results.csv" in err, err
+    assert len((tmp_path / "s" / "rows.jsonl").read_text().splitlines()) == 2
+
+
+def test_export_warns_where_its_reference_file_leaves_the_limits_as_simulate_does(tmp_path, capsys):
+    """A --trajectory beyond a joint's velocity limit (the paper arm's 10 rad/s): export and
+    simulate print the same warning."""
+    path = tmp_path / "fast.csv"
+    path.write_text("t,q1,q2\n0,0.7,1.1\n0.1,0.7,3.0\n0.2,0.7,1.1\n0.3,0.7,1.1\n")
+    common = ["--trajectory", str(path), "--duration", "0.2"]
+    main(["simulate", *common])
+    simulate_err = capsys.readouterr().err
+    main(["export", *common, "--control-period", "5e-4", "--no-simulate", "--out", str(tmp_path / "e.yaml")])
+    export_out = capsys.readouterr().out
+    said = [line.split("warning: ", 1)[1] for line in simulate_err.splitlines() if str(path) in line]
+    assert said and all(f"WARNING {line}" in export_out for line in said)

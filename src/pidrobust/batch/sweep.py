@@ -385,6 +385,9 @@ def run_sweep(
     Raises:
         ParameterError: a bad point (with ``check``), another sweep in ``out``, or another run
             writing to it at the same time (a lock file, ``out/.lock``).
+        OSError: ``results.csv`` / ``results.json`` could not be written (a full disk); the
+            computed `SweepResult` is the exception's ``sweep_result`` (the rows are also in
+            ``rows.jsonl``, from which a rerun resumes).
     """
     check_executor(executor)
     if check:
@@ -439,8 +442,12 @@ def _run_sweep(points, executor, chunk_size, out, progress) -> SweepResult:
     run_chunks(run_points, chunks, executor, record)
     result = SweepResult([done[i] for i in range(total)])
     if out is not None:
-        result.to_csv(out / "results.csv")
-        result.to_json(out / "results.json")
+        try:
+            result.to_csv(out / "results.csv")
+            result.to_json(out / "results.json")
+        except OSError as exc:  # a full disk: the rows are computed (and journaled); the caller may show them
+            exc.sweep_result = result
+            raise
     return result
 
 

@@ -102,16 +102,12 @@ def spec_from_args(args: argparse.Namespace) -> dict:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Simulate one scenario; print metrics (text or JSON), optionally save the result."""
     from pidrobust.io.scenario_spec import build_scenario
-    from pidrobust.model.trajectory import check_limits
     from pidrobust.sim.simulate import simulate
-    from pidrobust.sim.warnings import scenario_warnings
+    from pidrobust.sim.warnings import run_warnings
 
     scenario, design = build_scenario(spec_from_args(args), with_design=True)
-    for warning in scenario_warnings(scenario):  # before the run: what the settings will not do
+    for warning in run_warnings(scenario, args.trajectory):  # before the run: what the settings will not do
         print(f"pidrobust simulate: warning: {warning}", file=sys.stderr)
-    if args.trajectory is not None:
-        for problem in check_limits(scenario.plant, scenario.trajectory, scenario.duration).problems():
-            print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
     robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
     if args.metrics_after and args.metrics_after >= duration:  # refused before the run, not after it
         raise ParameterError(

@@ -23,6 +23,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if not args.out:  # the default folder, checked as --out is
         check_output(out, folder=True, option="the sweep's folder (default of --out)")
     spec = load_spec(args.spec)
+    failed_write = None
     with Progress(bar_width=BAR_WIDTH) as progress:
         executor, close = dask_executor(args.dask, args.local_cluster)
         try:
@@ -37,6 +38,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 out=out,
                 progress=progress,
             )
+        except OSError as exc:  # the tables could not be written: the counts are shown all the same
+            if getattr(exc, "sweep_result", None) is None:
+                raise
+            failed_write, result = exc, exc.sweep_result
         finally:
             close()
     counts = {s: sum(r["status"] == s for r in result.rows) for s in STATUSES}
@@ -48,6 +53,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             f"{counts['error']} errors; "
             f"table: {out / 'results.csv'}"
         )
+    if failed_write is not None:
+        raise failed_write
     failed = [r for r in result.rows if r["status"] != "ok"]
     if failed:
         first = failed[0]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import signal
+import sys
 import time
 
 from pidrobust.cli.common import add_output, count, positive_float
@@ -154,6 +155,10 @@ def _result_and_robot(args):
 
     if args.result:
         result = Result.load(args.result)
+        if result.diverged is not None:
+            from pidrobust.sim.result import divergence_note
+
+            print(f"pidrobust view: warning: {args.result}: {divergence_note(result.diverged)}", file=sys.stderr)
         source = args.robot or result.settings.get("plant_source") or result.settings.get("plant")
         if source == "URDF text":
             raise ParameterError(f"{args.result!r} was simulated from URDF text; pass --robot FILE.urdf")

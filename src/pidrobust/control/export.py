@@ -189,8 +189,9 @@ class GainExport:
         tolerance: [rad] the cost of what is not expressed beyond which the export warns.
         flags: the design's ``FLAG <joint>: ...`` lines (`RobustPIDDesign.flag_lines`, what
             ``pidrobust simulate`` prints under its design table).
-        run_warnings: settings of the scenario that do nothing on some joints
-            (`pidrobust.sim.warnings.scenario_warnings`, what ``pidrobust simulate`` warns with).
+        run_warnings: settings of the scenario that do nothing on some joints, and where a
+            reference file leaves the joint limits (`pidrobust.sim.warnings.run_warnings`, what
+            ``pidrobust simulate`` warns with).
     """
 
     robot: str

@@ -67,7 +67,7 @@ def export_from_spec(
     from pidrobust.dynamics.stability import stability_limit
     from pidrobust.io.scenario_spec import build_scenario
     from pidrobust.plant.limits import parse_torque_limit
-    from pidrobust.sim.warnings import scenario_warnings
+    from pidrobust.sim.warnings import run_warnings
 
     spec, left_out = _fingers(spec, include_fingers)
     run_spec = {**spec, "stability_check": False}
@@ -95,7 +95,7 @@ def export_from_spec(
         antiwindup_strategy=antiwindup_strategy,
         left_out=left_out,
     )
-    export = dataclasses.replace(export, run_warnings=tuple(scenario_warnings(scenario)))
+    export = dataclasses.replace(export, run_warnings=run_warnings(scenario, spec.get("trajectory")))
     if not simulate:
         return export
     tolerance = spec.get("tolerance")

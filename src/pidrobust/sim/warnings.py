@@ -2,7 +2,9 @@
 
 Each warning is one line naming the joints and what to use instead; `scenario_warnings` is
 what `Result` carries (``Result.warnings``) and what the command line
-prints on stderr (and ``--json`` lists under ``"warnings"``).
+prints on stderr (and ``--json`` lists under ``"warnings"``). `run_warnings` adds what a reference
+read from a file does beyond the joint limits: what ``pidrobust simulate`` warns with before a run,
+and ``pidrobust export`` with its gains.
 """
 
 from __future__ import annotations
@@ -13,7 +15,20 @@ from pidrobust._checks import joint_vector
 from pidrobust.plant.disturbance import NoDisturbance
 from pidrobust.plant.friction import NoFriction
 
-__all__ = ["scenario_warnings"]
+__all__ = ["run_warnings", "scenario_warnings"]
+
+
+def run_warnings(s, trajectory_file: str | None = None) -> tuple[str, ...]:
+    """`scenario_warnings` of ``s``, then, when its reference was read from ``trajectory_file``,
+    each place it leaves the plant's joint limits (`pidrobust.model.trajectory.check_limits`),
+    as ``"<file>: <problem>"``."""
+    from pidrobust.model.trajectory import check_limits
+
+    out = scenario_warnings(s)
+    if trajectory_file is not None:
+        problems = check_limits(s.plant, s.trajectory, s.duration).problems()
+        out += tuple(f"{trajectory_file}: {problem}" for problem in problems)
+    return out
 
 
 def _joints(names, mask) -> str:
