@@ -16,6 +16,7 @@ import numpy as np
 
 from pidrobust._checks import MAX_STEPS
 from pidrobust.cli.common import (
+    Outputs,
     Progress,
     add_armature_option,
     add_deprecated_alias,
@@ -103,16 +104,12 @@ def spec_from_args(args: argparse.Namespace) -> dict:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Simulate one scenario; print metrics (text or JSON), optionally save the result."""
     from pidrobust.io.scenario_spec import build_scenario
-    from pidrobust.model.trajectory import check_limits
     from pidrobust.sim.simulate import simulate
-    from pidrobust.sim.warnings import scenario_warnings
+    from pidrobust.sim.warnings import run_warnings
 
     scenario, design = build_scenario(spec_from_args(args), with_design=True)
-    for warning in scenario_warnings(scenario):  # before the run: what the settings will not do
+    for warning in run_warnings(scenario, args.trajectory):  # before the run: what the settings will not do
         print(f"pidrobust simulate: warning: {warning}", file=sys.stderr)
-    if args.trajectory is not None:
-        for problem in check_limits(scenario.plant, scenario.trajectory, scenario.duration).problems():
-            print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
     robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
     if args.metrics_after and args.metrics_after >= duration:  # refused before the run, not after it
         raise ParameterError(
@@ -122,12 +119,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     with Progress() as progress:  # a bar on a terminal, silent otherwise
         result = simulate(scenario, progress=lambda done, total: progress(done, total, "physics steps"))
     metrics = result.metrics(after=args.metrics_after)
-    if args.out:
-        path = result.save(args.out)
-        if not args.json:
-            print(f"saved {path}")
+    outputs = Outputs()  # the files first; the metrics are printed even when one fails
+    path = outputs.write(result.save, args.out) if args.out else None
     if args.csv:
-        result.to_csv(args.csv)
+        outputs.write(result.to_csv, args.csv)
+    if path is not None and not args.json:
+        print(f"saved {path}")
     if args.json:
         print(
             json.dumps(
@@ -149,6 +146,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(joint_metrics_table(result.joint_names, metrics))
         for line in report_lines(result, design):
             print(line)
+    outputs.done()
     return 0
 
 
