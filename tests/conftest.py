@@ -1,7 +1,26 @@
+import os
+
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, settings
 
 import pidrobust
+
+#: The property-based tests' profile: reproducible (derandomized: the same examples on every run,
+#: no example database), small enough that the whole hypothesis suite runs in CI well under two
+#: minutes, no per-example deadline (a shared CI machine is noisy). HYPOTHESIS_PROFILE=thorough
+#: draws more examples for a local hunt.
+settings.register_profile(
+    "ci",
+    max_examples=25,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    print_blob=True,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+settings.register_profile("thorough", parent=settings.get_profile("ci"), max_examples=500, derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture(scope="session")

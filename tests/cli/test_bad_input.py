@@ -42,6 +42,17 @@ MASSLESS = """<robot name="massless"><link name="b"/>
 <link name="l2"><inertial><mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link>
 </robot>"""
 
+#: MASSLESS with a link of 1e30 kg: the problem is that mass, not a joint that moves none (issue 33).
+HEAVY = MASSLESS.replace('<mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>',
+                         '<mass value="1e30"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>')  # fmt: skip
+#: MASSLESS with a 1e5 kg link before a 1e-9 kg one: neither absurd alone, but M(q)'s diagonal spans 1e14.
+ILL = MASSLESS.replace('<mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1"',
+                       '<mass value="1e5"/><inertia ixx="1e5" ixy="0" ixz="0" iyy="1e5"').replace(
+    '<mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>',
+    '<mass value="1e-9"/><inertia ixx="1e-9" ixy="0" ixz="0" iyy="1e-9" iyz="0" izz="1e-9"/>')  # fmt: skip
+#: CYCLIC's first two joints without effort limits (effort="0").
+NO_EFFORT = BAD_LIMITS.replace('lower="3" upper="-3"', 'lower="-3" upper="3"').replace('effort="50"', 'effort="0"')
+
 #: argv -> a piece of the expected message. ``{tmp}`` is replaced by the test's folder.
 CASES = {
     # numbers out of range, NaN, zero periods
@@ -110,6 +121,33 @@ CASES = {
     ),
     "simulate massless joint: --lock": ([*S, "--robot", "{tmp}/massless.urdf"], "(--lock j2=0 or --lock-fingers;"),
     "analyze massless joint: no --lock": ([*G, "--robot", "{tmp}/massless.urdf"], "(lock j2=0 or lock_fingers;"),
+    # messages name the real cause and only options valid for the law (issue 33)
+    "simulate 1e30 kg link": ([*S, "--robot", "{tmp}/heavy.urdf"], "weighs 1e+30 kg, absurdly large"),
+    "export 1e30 kg link": (["export", "--robot", "{tmp}/heavy.urdf", "--out", "{tmp}/x.yaml"], "absurdly large"),
+    "simulate ill-conditioned M": ([*S, "--robot", "{tmp}/ill.urdf"], "M(q) is ill-conditioned"),
+    "simulate --payload flange:1e30": ([*S, "--payload", "flange:1e30"], "absurdly large"),
+    "simulate --torque-limit urdf without limits": (
+        [*S, "--robot", "{tmp}/no_effort.urdf", "--torque-limit", "urdf"],
+        "give --torque-limit values [N m] (one, or one per joint) or none",
+    ),
+    "export pd-gravity unstable: its own gain": (
+        ["export", "--controller", "pd-gravity", "--pid-kd", "5000", "--control-period", "0.01", "--out", "{tmp}/x"],
+        "softer gains (a lower Kd)",
+    ),
+    "export pid unstable: its own gain": (
+        ["export", "--controller", "pid", "--pid-kd", "5000", "--control-period", "0.01", "--out", "{tmp}/x"],
+        "softer gains (a lower Kd)",
+    ),
+    "export computed-torque unstable: kv": (
+        ["export", "--controller", "computed-torque", "--kv", "2000", "--control-period", "0.01", "--out", "{tmp}/x"],
+        "softer gains (a lower kv)",
+    ),
+    "export robust-pid unstable: gamma, --auto-gains": (
+        ["export", "--gamma", "0.001", "--control-period", "0.01", "--out", "{tmp}/x"],
+        "a larger gamma, or --auto-gains",
+    ),
+    "simulate pid unstable: its own gain": ([*S, "--controller", "pid", "--dt", "0.05"], "softer gains (a lower Kd)"),
+    "simulate robust-pid unstable: gamma": ([*S, "--dt", "1e-3"], "softer gains (a larger gamma, or --auto-gains"),
     # a directory or a truncated file is named as such
     "sweep DIR": (["sweep", "{tmp}"], "is a directory; give the sweep's TOML file"),
     "view --result DIR": (["view", "--result", "{tmp}", "--html", "{tmp}/v.html"], "is a directory; give a .npz"),
@@ -171,6 +209,9 @@ def files(tmp_path: Path) -> Path:
     (tmp_path / "cyclic.urdf").write_text(CYCLIC)
     (tmp_path / "limits.urdf").write_text(BAD_LIMITS)
     (tmp_path / "massless.urdf").write_text(MASSLESS)
+    (tmp_path / "heavy.urdf").write_text(HEAVY)
+    (tmp_path / "ill.urdf").write_text(ILL)
+    (tmp_path / "no_effort.urdf").write_text(NO_EFFORT)
     (tmp_path / "cut.npz").write_bytes(b"PK\x03\x04" + bytes(300))  # the start of a zip, cut
     (tmp_path / "late.csv").write_text("t,q1,q2\n" + "".join(f"{2 + 0.1 * i},0,0\n" for i in range(11)))
     for name, text in TOML.items():

@@ -112,3 +112,23 @@ def test_simulate_runs_the_exported_controller():
     got = json.loads(sim.stdout)["metrics"]["max_abs_error"]
     ex = _run("--robot", "ur5", "--ros-distro", "kilted", "--duration", "1", "--format", "json", "--out", "-")
     np.testing.assert_allclose(got, json.loads(ex.stdout)["as_exported"]["max_abs_error"], rtol=0, atol=1e-9)
+
+
+def test_an_arm_without_effort_limits_exports_unlimited_as_the_help_says(tmp_path, capsys):
+    """--torque-limit urdf (the default) on a URDF with effort="0": exported and simulated unlimited
+    ('unlimited where none', as --help says), the clamp 'none', no refusal (issue 33)."""
+    from pidrobust.cli.main import build_parser, main
+    from tests.cli.test_bad_input import NO_EFFORT
+
+    urdf = tmp_path / "no_effort.urdf"
+    urdf.write_text(NO_EFFORT)
+    out = tmp_path / "g.json"
+    code = main(["export", "--robot", str(urdf), "--format", "json", "--duration", "0.2", "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == 0, captured.err
+    data = json.loads(out.read_text())
+    assert data["simulation"]["torque_limit"] == [None, None] and data["effort_limit"] == [None, None]
+    for key in ("as_exported", "full_law"):  # both runs ran, unlimited
+        assert np.all(np.isfinite(data[key]["max_abs_error"]))
+    export_help = build_parser()._subparsers._group_actions[0].choices["export"].format_help()
+    assert "unlimited where none" in " ".join(export_help.split())

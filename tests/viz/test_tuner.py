@@ -185,3 +185,33 @@ def test_a_tuner_of_an_arm_with_locked_joints_tunes_the_locked_arm():
     tuner = Tuner("ur5", view=False, duration=0.2, dt=5e-4, lock="wrist_3_joint=0.1", controller="pid")
     assert tuner.robot.nv == tuner.scenario.plant.nv == 5
     assert tuner.joint_names == tuple(tuner.scenario.plant.joint_names)
+
+
+@pytest.mark.parametrize(
+    "setting",
+    [
+        {"gamma": True},
+        {"gamma": [0.02, True]},
+        {"kp": "100"},
+        {"m_hat": None},
+        {"control_period": True},
+        {"control_period": float("nan")},
+        {"control_period": float("inf")},
+        {"payload_kg": True},
+        {"payload_kg": "1"},
+        {"payload_kg": float("nan")},
+        {"friction_level": False},
+        {"disturbance": [True, 0.0]},
+    ],
+    ids=repr,
+)
+def test_set_refuses_a_bool_or_text_for_a_number_and_changes_nothing(paper_tuner, setting):
+    """Tuner.set(gamma=True) used to run with gamma = 1: a bool (or text, None, nan) is never a
+    number; the ParameterError names the setting and the tuner keeps its values (issue 33)."""
+    before = paper_tuner.values
+    (key,) = setting
+    with pytest.raises(ParameterError, match=key):
+        paper_tuner.set(**setting)
+    after = paper_tuner.values
+    assert after.keys() == before.keys()
+    assert all(np.array_equal(np.asarray(after[k]), np.asarray(before[k])) for k in before if k != "friction")

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from pidrobust._checks import as_list, check_joint_count, joint_vector, per_joint
+from pidrobust._checks import as_list, check_joint_count, flag, joint_vector, not_numbers, per_joint
 from pidrobust.control.gains import DEFAULT_GAMMA as GAMMA
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
@@ -181,7 +181,7 @@ class RobustPID(Controller):
         self.gamma = per_joint(gamma, "gamma", positive=True)
         self.m_hat = per_joint(m_hat, "m_hat", positive=True)
         _check_reference_error_gains(self.kp, self.kv)
-        with np.errstate(over="ignore"):  # a gain too large for a float: refused below, by name
+        with np.errstate(over="ignore", divide="ignore"):  # a gain beyond a float: refused below, by name
             self.k = 1.0 / self.gamma**2
             self.Kd = self.kv * self.m_hat + self.k
             self.Kp = self.kp * self.m_hat + self.kv * self.k
@@ -223,12 +223,12 @@ def _finite_gains(law: Controller, given: str, **derived) -> None:
 
 
 def _check_reference_error_gains(kp, kv) -> None:
-    with np.errstate(over="ignore"):  # kv^2 beyond a float is inf, still > 2 kp
-        failed = np.any(kv**2 <= 2 * kp)
-    if failed:
+    with np.errstate(over="ignore"):  # kv^2 or 2 kp beyond a float is inf (kv^2 = inf still > 2 kp)
+        kv2, kp2 = kv**2, 2 * kp
+    if np.any(kv2 <= kp2):
         raise ParameterError(
             f"the paper's condition kv^2 > 2 kp fails: kv = {as_list(kv)}, kp = {as_list(kp)} "
-            f"(kv^2 = {as_list(kv**2)}, 2 kp = {as_list(2 * kp)}); raise kv or lower kp"
+            f"(kv^2 = {as_list(kv2)}, 2 kp = {as_list(kp2)}); raise kv or lower kp"
         )
 
 
@@ -521,7 +521,7 @@ class ROS2PID(Controller):
                     "Humble's control_toolbox (3.7) has no output clamp (u_clamp_max / u_clamp_min): leave u_clamp "
                     "inf and limit the effort in the hardware (the scenario's torque_limit)"
                 )
-            self.antiwindup = True if antiwindup is None else bool(antiwindup)
+            self.antiwindup = True if antiwindup is None else flag(antiwindup, "antiwindup")
             self.antiwindup_strategy = None
         else:
             strategy = "conditional_integration" if antiwindup_strategy is None else antiwindup_strategy
@@ -530,22 +530,23 @@ class ROS2PID(Controller):
                     f"antiwindup_strategy {strategy!r} is not one of {distro}'s: {', '.join(strategies)}"
                 )
             self.antiwindup_strategy = strategy
-            self.antiwindup = bool(antiwindup) if antiwindup is not None else False
+            self.antiwindup = flag(antiwindup, "antiwindup") if antiwindup is not None else False
             if antiwindup is not None and strategy != "legacy":
                 raise ParameterError(
                     f"antiwindup (a boolean) belongs to Humble and Jazzy's 'legacy' strategy, not {strategy!r}"
                 )
         self.feedforward_gain = per_joint(feedforward_gain, "feedforward_gain")
-        self.feedforward = bool(feedforward) or distro in ("kilted", "rolling")
+        self.feedforward = flag(feedforward, "feedforward") or distro in ("kilted", "rolling")
         T = per_joint(tracking_time_constant, "tracking_time_constant [s]", nonnegative=True)
-        default_T = np.where(
-            np.abs(self.Kd) > _EPS,
-            np.sqrt(np.divide(self.Kd, self.Ki, out=np.ones_like(self.Kd * self.Ki), where=self.Ki != 0)),
-            np.divide(self.Kp, self.Ki, out=np.ones_like(self.Kp * self.Ki), where=self.Ki != 0),
-        )
+        with np.errstate(over="ignore"):  # a ratio beyond a float: inf, no back-calculation at that joint
+            default_T = np.where(
+                np.abs(self.Kd) > _EPS,
+                np.sqrt(np.divide(self.Kd, self.Ki, out=np.ones_like(self.Kd * self.Ki), where=self.Ki != 0)),
+                np.divide(self.Kp, self.Ki, out=np.ones_like(self.Kp * self.Ki), where=self.Ki != 0),
+            )
         self.tracking_time_constant = np.where((np.abs(T) <= _EPS) & (np.abs(self.Ki) > _EPS), default_T, T)
         self.error_deadband = per_joint(error_deadband, "error_deadband [rad]", nonnegative=True)
-        self.angle_wraparound = bool(angle_wraparound)
+        self.angle_wraparound = flag(angle_wraparound, "angle_wraparound")
 
     def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
         """``(tau [N m], the new integral [rad s])``: one update of pid_controller (see the class notes).
@@ -628,9 +629,11 @@ class ROS2PID(Controller):
 def _clamp(value, name: str, *, positive: bool) -> np.ndarray:
     """A clamp [N m] per joint: > 0 (``positive``) or >= 0, inf allowed (no clamp)."""
     try:
-        arr = np.array(value, dtype=float)
+        arr = None if not_numbers(value) else np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number or an array of numbers [N m], got {value!r}") from None
+        arr = None
+    if arr is None:
+        raise ParameterError(f"{name} must be a number or an array of numbers [N m], got {value!r:.80}")
     if arr.ndim > 2 or np.any(np.isnan(arr)) or np.any(arr <= 0 if positive else arr < 0):
         raise ParameterError(f"{name} must be {'> 0' if positive else '>= 0'} [N m] (inf: none), got {arr.tolist()}")
     return arr

@@ -82,7 +82,7 @@ def export_from_spec(
     limit = parse_torque_limit(
         scenario.torque_limit, robot.nv, robot.effort_limit, robot_name=robot.name, no_effort_limit_is_unlimited=True
     )
-    if scenario.torque_limit == "urdf":  # the runs as exported: unlimited where the URDF gives no limit
+    if isinstance(scenario.torque_limit, str):  # "urdf": the runs as exported: unlimited where the URDF gives no limit
         unlimited = limit is None or not np.any(np.isfinite(limit))
         scenario = dataclasses.replace(scenario, torque_limit=None if unlimited else limit)
     export = gain_export(

@@ -60,8 +60,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from pidrobust._checks import flag, integer, known_keys, per_joint, run_steps, scalar, seed
-from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS, foreign_gains
+from pidrobust._checks import MAX_SEED, flag, integer, known_keys, per_joint, run_steps, scalar
+from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAIN_RANGES, GAINS, foreign_gains
 from pidrobust.exceptions import ParameterError
 
 DEFAULTS = {
@@ -320,7 +320,7 @@ def _check_names(s: dict) -> None:
 
     if not isinstance(s["robot"], Robot):
         s["robot"] = _text(s["robot"], "robot", optional=False)
-    for key in ("delay", "stability_check", "auto_gains", "lock_fingers", "bumpless"):
+    for key in FLAG_KEYS:
         s[key] = _flag(s[key], key)
     s["controller"] = _text(s["controller"], "controller", optional=False, choices=CONTROLLERS)
     s["ros_distro"] = _text(s["ros_distro"], "ros_distro", optional=False, choices=ROS_DISTROS)
@@ -340,25 +340,33 @@ def _check_names(s: dict) -> None:
         s["disturbance"] = [_text(d, "disturbance", optional=False) for d in texts]
 
 
+#: The spec's single-number keys -> their range (`pidrobust._checks.scalar`'s checks): finite, and
+#: ``positive`` (> 0) or ``nonnegative`` (>= 0) where so marked; None only where the default is None.
+NUMBER_KEYS: dict[str, dict] = {
+    "payload_kg": {},  # [kg]; a negative one removes mass, while the body stays physical (the Robot says)
+    "mass_scale": {"positive": True},
+    "dt": {"positive": True},
+    "duration": {"positive": True},
+    "control_period": {"positive": True},
+    "noise": {"nonnegative": True},
+    "resolution": {"nonnegative": True},
+    "tolerance": {"positive": True},
+}
+#: The spec's integer keys -> their bounds (`pidrobust._checks.integer`).
+INTEGER_KEYS: dict[str, dict] = {"log_every": {"minimum": 1}, "seed": {"minimum": 0, "maximum": MAX_SEED}}
+#: The spec's boolean keys (`pidrobust._checks.flag`).
+FLAG_KEYS = ("delay", "stability_check", "auto_gains", "lock_fingers", "bumpless")
+
+
 def _check_numbers(s: dict) -> None:
-    """Check (in place) the numbers: periods, counts, seed, noise, limits, locks, armature, tolerance."""
-
-    def optional(key: str, check, **bounds):
-        s[key] = None if s[key] is None else check(s[key], key, **bounds)
-
-    optional("payload_kg", _number)
-    optional("mass_scale", _number)  # > 0: the Robot says
-    s["dt"] = _number(s["dt"], "dt", positive=True)
-    optional("duration", _number, positive=True)
-    optional("control_period", _number, positive=True)
-    optional("log_every", _integer, minimum=1)
-    s["seed"] = seed(s["seed"], "scenario key 'seed'")
-    s["noise"] = _number(s["noise"], "noise", nonnegative=True)
-    s["resolution"] = _number(s["resolution"], "resolution", nonnegative=True)
+    """Check (in place) the numbers: `NUMBER_KEYS`, `INTEGER_KEYS`, limits, locks, armature."""
+    for key, checks in NUMBER_KEYS.items():  # None only where it is the default (not given)
+        s[key] = None if s[key] is None and DEFAULTS[key] is None else _number(s[key], key, **checks)
+    for key, bounds in INTEGER_KEYS.items():
+        s[key] = None if s[key] is None and DEFAULTS[key] is None else _integer(s[key], key, **bounds)
     s["torque_limit"] = _torque_limit_value(s["torque_limit"])
     s["lock"] = _locks(s["lock"])
     s["armature"] = _armature_key(s["armature"])
-    optional("tolerance", _number, positive=True)
 
 
 def _check_gains(spec: dict, controller: str) -> None:
@@ -367,7 +375,7 @@ def _check_gains(spec: dict, controller: str) -> None:
         if spec.get(key) is not None:
             if isinstance(spec[key], bool | str):
                 raise ParameterError(f"scenario key {key!r} must be a number or a list of numbers, got {spec[key]!r}")
-            if per_joint(spec[key], f"scenario key {key!r}").ndim > 1:
+            if per_joint(spec[key], f"scenario key {key!r}", **{GAIN_RANGES[key]: True}).ndim > 1:
                 raise ParameterError(
                     f"scenario key {key!r} must be a number or a flat list, one per joint, got {spec[key]!r}"
                 )

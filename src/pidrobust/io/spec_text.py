@@ -63,6 +63,19 @@ def _value(values: list[float]):
 
 
 DISTURBANCE_NAMES = ("none", "constant", "step", "sinusoid", "random")
+#: Each disturbance's keywords in a spec -> the parameter of its class they set.
+DISTURBANCE_KEYWORDS: dict[str, dict[str, str]] = {
+    "constant": {},
+    "step": {"start": "start"},
+    "sinusoid": {"amp": "amplitude", "freq": "frequency", "phase": "phase"},
+    "random": {
+        "amp": "amplitude",
+        "hold": "hold",
+        "bandwidth": "bandwidth",
+        "seed": "seed",
+        "components": "components",
+    },
+}
 
 
 def parse_disturbance(texts: list[str] | str | None, nv: int, seed: int = 0):
@@ -90,23 +103,26 @@ def parse_disturbance(texts: list[str] | str | None, nv: int, seed: int = 0):
         try:
             if name == "none":
                 continue
-            if name == "constant":
-                terms.append(ConstantDisturbance(_need(pos, part, "one value per joint")))
-            elif name == "step":
-                terms.append(StepDisturbance(_need(pos, part, "one value per joint"), **_kw(kw, part, start="start")))
-            elif name == "sinusoid":
-                terms.append(SinusoidDisturbance(**_kw(kw, part, amp="amplitude", freq="frequency", phase="phase")))
-            elif name == "random":
-                args = _kw(
-                    kw, part, amp="amplitude", hold="hold", bandwidth="bandwidth", seed="seed", components="components"
+            if name not in DISTURBANCE_KEYWORDS:
+                raise ParameterError(f"unknown disturbance {name!r} in {part!r}; valid: {', '.join(DISTURBANCE_NAMES)}")
+            args = _kw(kw, part, **DISTURBANCE_KEYWORDS[name])
+            if pos and name in ("sinusoid", "random"):  # values without a key would be silently dropped
+                raise ParameterError(
+                    f"{part!r}: {name} takes key=values only ({', '.join(DISTURBANCE_KEYWORDS[name])}), "
+                    f"e.g. {name}:amp=1,2"
                 )
+            if name == "constant":
+                terms.append(ConstantDisturbance(_need(pos, part, "one value per joint"), **args))
+            elif name == "step":
+                terms.append(StepDisturbance(_need(pos, part, "one value per joint"), **args))
+            elif name == "sinusoid":
+                terms.append(SinusoidDisturbance(**args))
+            else:  # random
                 args.setdefault("seed", seed + i)
                 args["seed"] = check_seed(args["seed"], f"disturbance {part!r}: seed")
                 if "components" in args:
                     args["components"] = integer(args["components"], f"disturbance {part!r}: components", minimum=1)
                 terms.append(RandomDisturbance(nv=nv, **args))
-            else:
-                raise ParameterError(f"unknown disturbance {name!r} in {part!r}; valid: {', '.join(DISTURBANCE_NAMES)}")
         except TypeError as exc:
             raise ParameterError(f"disturbance {part!r}: {exc}") from None
     for term in terms:
@@ -270,7 +286,11 @@ def parse_armature(value):
     if isinstance(value, str):
         tokens = [t.strip() for t in value.split(",") if t.strip()]
         named = ["=" in t for t in tokens]
-        if not tokens or (any(named) and not all(named)):
+        if (
+            not tokens
+            or (any(named) and not all(named))
+            or any(t.partition("=")[0].strip() == "" for t in tokens if "=" in t)
+        ):
             raise ParameterError(
                 f"armature {value!r}: write VALUE (every joint), V1,V2,... (one per joint) or JOINT=VALUE,... [kg m^2]"
             )
@@ -298,6 +318,10 @@ def parse_locks(texts: list[str] | None) -> dict[str, float]:
         for token in filter(None, (t.strip() for t in text.split(","))):
             name, sep, value = token.partition("=")
             if not sep or not name.strip():
-                raise ParameterError(f"--lock {text!r}: write JOINT=VALUE[,JOINT=VALUE...], e.g. panda_finger_joint1=0")
-            out[name.strip()] = scalar(_number(value, f"--lock {token}"), f"--lock {token!r} [rad or m]")
+                raise ParameterError(f"lock {text!r}: write JOINT=VALUE[,JOINT=VALUE...], e.g. panda_finger_joint1=0")
+            try:
+                number = float(value)
+            except ValueError:
+                raise ParameterError(f"lock {token}: {value.strip()!r} is not a number [rad or m]") from None
+            out[name.strip()] = scalar(number, f"lock {token} [rad or m]")
     return out

@@ -474,15 +474,19 @@ CONDITION_FLOOR = 1e-12
 #: A joint whose M(q) diagonal entry is at most this [kg m^2 or kg] moves no mass at all (a massless
 #: finger: exactly 0, or round-off), whatever the rest of the arm weighs.
 MASSLESS = 1e-12
+#: CHOICE: the heaviest body [kg] an arm can mean (1000 t: the largest industrial arms and their
+#: payloads weigh a few t); above it a mass is a typo or a unit slip (g for kg twice over).
+MAX_BODY_MASS = 1e6
 
 
 def mass_problem(robot: Robot, q) -> str | None:
     """What makes ``robot``'s M(q) unusable at ``q`` [rad], shape (nq,), said as its cause, or None.
 
-    Non-finite entries (a mass or inertia too large for a float); joints that move no mass (their
-    links massless: M singular); or joints whose entry is a round-off of the largest (below
-    `CONDITION_FLOOR` of it) while they do move mass: then the cause is the heaviest body, a mass
-    absurdly large against the rest of the arm (M ill-conditioned), named with its joint and mass [kg].
+    Non-finite entries (a mass or inertia too large for a float); a body heavier than
+    `MAX_BODY_MASS`; joints that move no mass (their links massless: M singular); or joints whose
+    entry is a round-off of the largest (below `CONDITION_FLOOR` of it) while they do move mass:
+    M ill-conditioned, a mass or inertia absurdly large or small against the rest of the arm (the
+    extreme joints and the heaviest body [kg] named).
     """
     M = robot.mass_matrix(q)
     names = robot.joint_names
@@ -492,6 +496,11 @@ def mass_problem(robot: Robot, q) -> str | None:
         return (
             f"robot {robot.name!r}: M(q) is not finite: the body on joint {joint!r} ({mass:.3g} kg) or its inertia "
             "is too large for a float; check its <mass> and <inertia> (and any payload or mass scale)"
+        )
+    if mass > MAX_BODY_MASS:
+        return (
+            f"robot {robot.name!r}: the body on joint {joint!r} weighs {mass:.3g} kg, absurdly large for an arm "
+            f"(more than {MAX_BODY_MASS:g} kg); check its <mass> (and any payload or mass scale)"
         )
     diag = np.diag(M)
     scale = max(float(diag.max()), 1e-300)
@@ -507,8 +516,9 @@ def mass_problem(robot: Robot, q) -> str | None:
         light, heavy = names[int(np.argmin(diag))], names[int(np.argmax(diag))]
         return (
             f"robot {robot.name!r}: M(q) is ill-conditioned: its diagonal spans {scale / diag.min():.3g} "
-            f"({diag.min():.3g} at {light!r} to {scale:.3g} at {heavy!r}), beyond what double precision resolves; "
-            f"the heaviest body, {mass:.3g} kg on joint {joint!r}, is absurdly large against the rest of the arm: "
-            "check its <mass> and <inertia> (and any payload or mass scale)"
+            f"({diag.min():.3g} at {light!r} to {scale:.3g} at {heavy!r}), beyond what double precision resolves: "
+            f"a mass or inertia is absurdly large or small against the rest of the arm (the heaviest body: "
+            f"{mass:.3g} kg on joint {joint!r}); check the <mass> and <inertia> of the links these joints move "
+            "(and any payload or mass scale)"
         )
     return None

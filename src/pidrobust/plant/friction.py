@@ -551,9 +551,9 @@ def typical_friction(
     missing = [robot.joint_names[j] for j in np.flatnonzero(~(np.isfinite(effort) & (effort > 0)))]
     if missing:
         raise ParameterError(
-            f"robot {robot.name!r}: joints {missing} have no effort limit to scale friction from; "
-            "build ViscousCoulomb(viscous=..., coulomb=...) with your own values"
+            f"robot {robot.name!r}: joints {missing} have no effort limit to scale friction from; give the "
+            "friction's values yourself (static:viscous=..,coulomb=.. [N m s/rad, N m]; in Python ViscousCoulomb)"
         )
-    if coulomb < 0 or viscous < 0:
-        raise ParameterError(f"coulomb and viscous fractions must be >= 0, got {coulomb!r} and {viscous!r}")
+    coulomb = scalar(coulomb, "typical friction's coulomb fraction", nonnegative=True)
+    viscous = scalar(viscous, "typical friction's viscous fraction [s/rad]", nonnegative=True)
     return ViscousCoulomb(viscous=viscous * effort, coulomb=coulomb * effort, smoothing=smoothing)

@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from pidrobust.exceptions import ParameterError
+from pidrobust._checks import scalar
+from pidrobust._checks import seed as check_seed
 
 __all__ = ["Measurement"]
 
@@ -31,9 +31,8 @@ class Measurement:
 
     def __post_init__(self):
         for name in ("q_noise", "v_noise", "q_resolution", "v_resolution"):
-            value = float(getattr(self, name))
-            if not math.isfinite(value) or value < 0:
-                raise ParameterError(f"measurement {name} must be a finite number >= 0, got {value!r}")
+            object.__setattr__(self, name, scalar(getattr(self, name), f"measurement {name}", nonnegative=True))
+        object.__setattr__(self, "seed", check_seed(self.seed, "measurement seed"))
 
     def draw(self, rng: np.random.Generator, n: int, nq: int, nv: int) -> tuple[np.ndarray, np.ndarray]:
         """Noise of ``n`` consecutive control samples: (n, nq) and (n, nv) arrays."""

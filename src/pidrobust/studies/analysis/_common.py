@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pidrobust._checks import work_size
+from pidrobust._checks import per_joint, work_size
 from pidrobust.control.laws import Controller, ReferenceErrorLaw, RobustPID, make_controller
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
@@ -210,9 +210,13 @@ MAX_GAMMAS = 10**4
 
 def check_gammas(gammas: Sequence[float]) -> np.ndarray:
     """Sorted unique gammas, all finite and > 0."""
-    arr = np.asarray(gammas, dtype=float).reshape(-1)
-    if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ParameterError(f"gammas must be one or more finite numbers > 0, got {np.asarray(gammas).tolist()}")
+    message = f"gammas must be one or more finite numbers > 0, got {gammas!r:.80}"
+    try:
+        arr = per_joint(gammas, "gammas", positive=True).reshape(-1)
+    except ParameterError:
+        raise ParameterError(message) from None
+    if arr.size == 0:
+        raise ParameterError(message)
     work_size(arr.size, MAX_GAMMAS, "the number of gammas", "each gamma is a simulation")
     return np.unique(arr)
 

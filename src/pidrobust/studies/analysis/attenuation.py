@@ -38,7 +38,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import work_size
+from pidrobust._checks import integer, per_joint, scalar, work_size
+from pidrobust._checks import seed as check_seed
 from pidrobust.control.laws import ReferenceErrorLaw, RobustPID, reference_torque
 from pidrobust.exceptions import ParameterError, SimulationDiverged
 from pidrobust.model.robot import Robot
@@ -377,7 +378,13 @@ def attenuation_study(
         seed: the study's seed (same seed, same signals, same numbers).
         progress: ``progress(done, total, label)`` after each measured signal.
     """
-    lo, hi = _check_arguments(controller, signals, search_starts, search_steps, power_iterations, amplitude_range)
+    counts, (lo, hi) = _check_arguments(
+        controller, signals, search_starts, search_steps, power_iterations, amplitude_range
+    )
+    signals, search_starts, search_steps, power_iterations = counts
+    duration = scalar(duration, "duration [s]", positive=True)
+    dt = None if dt is None else scalar(dt, "dt [s]", positive=True)
+    seed = check_seed(seed)
     plant = _common.resolve_robot(robot)
     gains = dict(gamma=gamma, kp=kp, kv=kv, m_hat=m_hat)
     if dt is None:
@@ -411,23 +418,29 @@ def attenuation_study(
 
 
 def _check_arguments(controller, signals, search_starts, search_steps, power_iterations, amplitude_range):
-    """Refuse what `attenuation_study` cannot measure, before anything runs; returns the amplitude range (lo, hi) [N m]."""
+    """Refuse what `attenuation_study` cannot measure, before anything runs; returns the four counts
+    (whole numbers >= 0) and the amplitude range (lo, hi) [N m]."""
     if controller not in _common.REFERENCE_ERROR_LAWS:
         raise ParameterError(
             f"the attenuation check needs a reference-error law ({', '.join(_common.REFERENCE_ERROR_LAWS)}), "
             f"got {controller!r}"
         )
-    for name, value in (("signals", signals), ("search_starts", search_starts), ("search_steps", search_steps)):
-        if int(value) < 0:
-            raise ParameterError(f"{name} must be >= 0, got {value!r}")
-    runs = int(signals) + int(search_starts) * (1 + int(search_steps))
+    counts = (signals, search_starts, search_steps, power_iterations)
+    signals, search_starts, search_steps, power_iterations = (
+        integer(value, name, minimum=0) for value, name in zip(counts, _COUNT_NAMES, strict=True)
+    )
+    runs = signals + search_starts * (1 + search_steps)
     work_size(runs, MAX_SIGNALS, "the simulated signals (signals + starts x (1 + steps))", "use fewer signals or steps")
-    if int(signals) + int(search_starts) + int(power_iterations) == 0:
+    if signals + search_starts + power_iterations == 0:
         raise ParameterError("nothing to measure: give signals, search_starts or power_iterations > 0")
-    lo, hi = (float(a) for a in amplitude_range)
-    if not (0 < lo <= hi):
+    amplitude = per_joint(amplitude_range, "amplitude_range [N m]", positive=True)
+    if amplitude.shape != (2,) or not amplitude[0] <= amplitude[1]:
         raise ParameterError(f"amplitude_range must be 0 < lo <= hi [N m], got {amplitude_range!r}")
-    return lo, hi
+    return (signals, search_starts, search_steps, power_iterations), (float(amplitude[0]), float(amplitude[1]))
+
+
+#: `attenuation_study`'s counts, as its messages name them.
+_COUNT_NAMES = ("signals", "search_starts", "search_steps", "power_iterations")
 
 
 def _default_dt(plant: Robot, controller: str, gains: dict, duration: float) -> float:

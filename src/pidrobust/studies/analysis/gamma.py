@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import run_steps
+from pidrobust._checks import run_steps, scalar
 from pidrobust.batch.runner import RunRecord, run_scenarios
 from pidrobust.dynamics.stability import stability_limit
 from pidrobust.exceptions import ParameterError
@@ -216,18 +216,18 @@ class _Sweeper:
         self.executor = executor
         self.controller = controller
         self.trajectory = _common.reference_for(self.robot)
-        self.duration = float(duration)
-        if not (self.duration > 0):
-            raise ParameterError(f"duration must be > 0 [s], got {duration!r}")
+        self.duration = scalar(duration, "duration [s]", positive=True)
+        log_interval = scalar(log_interval, "log_interval [s]", positive=True)
+        dt = None if dt is None else scalar(dt, "dt [s]", positive=True)
+        control_period = None if control_period is None else scalar(control_period, "control_period [s]", positive=True)
         self.gains = dict(kp=kp, kv=kv, m_hat=m_hat)
         stiffest = _common.build_controller(controller, self.robot, gamma=gamma_min, **self.gains)
         limit = stability_limit(self.robot, stiffest, self.trajectory, self.duration)
         if dt is not None:
-            self.dt = float(dt)
+            self.dt = dt
         elif control_period is None:
             self.dt = _common.stable_step(limit, log_interval)
         else:  # gammas too stiff for this period are reported unstable, not run: dt need not suit them
-            control_period = float(control_period)
             self.dt = control_period / math.ceil(control_period / 1e-4 * (1 - 1e-12))
         run_steps(self.duration, self.dt, "each gamma's run")  # dt finite and > 0, a run that can finish
         if control_period is not None:

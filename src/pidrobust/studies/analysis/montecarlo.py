@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, work_size
+from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, per_joint, scalar, work_size
+from pidrobust._checks import seed as check_seed
 from pidrobust.batch.runner import RunRecord
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
@@ -67,9 +68,10 @@ class Distributions:
 
     def __post_init__(self):
         for name in ("payload_mass", "mass_scale", "friction_scale", "constant_scale", "random_scale", "random_hold"):
-            lo, hi = getattr(self, name)
-            if not (math.isfinite(lo) and math.isfinite(hi) and lo <= hi):
-                raise ParameterError(f"distribution {name} must be (lo, hi) with lo <= hi, got {(lo, hi)!r}")
+            pair = per_joint(getattr(self, name), f"distribution {name}")
+            if pair.shape != (2,) or not pair[0] <= pair[1]:
+                raise ParameterError(f"distribution {name} must be (lo, hi) with lo <= hi, got {getattr(self, name)!r}")
+        scalar(self.payload_offset, "distribution payload_offset [m]", nonnegative=True)
         if self.payload_mass[0] < 0 or self.mass_scale[0] <= 0 or self.friction_scale[0] < 0:
             raise ParameterError("payload_mass must be >= 0, mass_scale > 0 and friction_scale >= 0")
         if self.random_scale[0] < 0 or self.random_hold[0] <= 0:
@@ -136,8 +138,8 @@ def _bases(robot: Robot) -> dict:
 def draw_samples(robot: Robot, n: int, distributions: Distributions | None = None, seed: int = 0) -> list[Sample]:
     """n seeded samples (the same seed gives the same samples)."""
     d = Distributions() if distributions is None else distributions
-    if int(n) < 1:
-        raise ParameterError(f"samples must be >= 1, got {n!r}")
+    n = integer(n, "samples", minimum=1)
+    seed = check_seed(seed)
     link = d.payload_link or payload_frame(robot)
     robot.frame_id(link)  # unknown names raise with the list of valid ones
     base = _bases(robot)
@@ -349,10 +351,14 @@ def monte_carlo(
     if not controllers:
         raise ParameterError("give at least one controller")
     plant = spec_robot(robot)
-    pct = tuple(float(p) for p in percentiles)
-    if not all(0 <= p <= 100 for p in pct):
+    pct = tuple(float(p) for p in per_joint(percentiles, "percentiles", nonnegative=True).reshape(-1))
+    if not all(p <= 100 for p in pct):
         raise ParameterError(f"percentiles must lie in [0, 100], got {list(percentiles)}")
     samples = integer(samples, "samples", minimum=1)
+    duration = scalar(duration, "duration [s]", positive=True)
+    dt = None if dt is None else scalar(dt, "dt [s]", positive=True)
+    log_interval = scalar(log_interval, "log_interval [s]", positive=True)
+    seed = check_seed(seed)
     work_size(samples * len(controllers), MAX_RUNS, "the Monte Carlo runs (samples x controllers)", "use fewer samples")
     drawn = draw_samples(plant, samples, distributions, seed)
     gains_of, limit = _gains_and_limit(plant, controllers, duration, gamma=gamma, kp=kp, kv=kv)

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import run_steps
+from pidrobust._checks import flag, integer, run_steps, scalar
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.stability import stability_limit
 from pidrobust.exceptions import ParameterError, SimulationDiverged
@@ -380,11 +380,12 @@ def sampling_limit(
         delay: apply each torque one period late.
         divergence_bound: |q| [rad] or |v| [rad/s] above which a run has diverged.
     """
-    if int(substeps) < 1:
-        raise ParameterError(f"substeps must be an integer >= 1, got {substeps!r}")
-    duration = float(duration)
-    if not (duration > 0):
-        raise ParameterError(f"duration must be > 0 [s], got {duration!r}")
+    substeps = integer(substeps, "substeps (physics steps per control period)", minimum=1)
+    periods = integer(periods, "periods (the horizon in predicted periods)", minimum=1)
+    duration = scalar(duration, "duration [s]", positive=True)
+    rtol = scalar(rtol, "rtol (relative bracket width)", positive=True)
+    delay = flag(delay, "delay")
+    divergence_bound = scalar(divergence_bound, "divergence_bound [rad, rad/s]", positive=True)
     plant = _common.resolve_robot(robot)
     make = _PeriodScenario(
         robot,

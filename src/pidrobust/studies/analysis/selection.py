@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pidrobust._checks import integer, scalar
 from pidrobust.exceptions import ParameterError
 from pidrobust.studies.analysis import _common
 from pidrobust.studies.analysis.gamma import ERROR_METRICS, GammaPoint, GammaSweep, gamma_sweep
@@ -98,12 +99,8 @@ def select_gamma(
     """
     if metric not in ERROR_METRICS:
         raise ParameterError(f"unknown error metric {metric!r}; valid: {', '.join(ERROR_METRICS)}")
-    try:
-        target = float(target_error)
-    except (TypeError, ValueError):
-        raise ParameterError(f"target_error must be a number > 0, got {target_error!r}") from None
-    if not (target > 0 and math.isfinite(target)):
-        raise ParameterError(f"target_error must be a finite number > 0, got {target_error!r}")
+    target = scalar(target_error, "target_error", positive=True)
+    refine = integer(refine, "refine (bisection steps)", minimum=0)
     if sweep is None:
         sweep = gamma_sweep(torque_limit=torque_limit, **sweep_options)
     elif sweep_options:
@@ -111,7 +108,7 @@ def select_gamma(
     limit = _as_limit(torque_limit, sweep)
     points = list(sweep.points)
     sweeper = sweep.sweeper
-    steps = int(refine) if sweeper is not None else 0
+    steps = refine if sweeper is not None else 0
     feasible = [p for p in points if _meets(p, target, metric, limit)]
     unit = "rad s^0.5" if metric == "l2" else "rad"
     best = max(feasible, key=lambda p: p.gamma) if feasible else None
