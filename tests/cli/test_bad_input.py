@@ -263,3 +263,31 @@ def test_a_process_limit_is_named_with_jobs_only_where_the_command_has_it(comman
     assert "cannot start a process or thread (a process or memory limit" in err and "cannot access" not in err
     assert ("fewer --jobs" in err) is hint
     assert not foreign_options(command, err)
+
+
+def _gain_words(message: str) -> set[str]:
+    """The gain names (spec spelling) a message's "softer gains (...)" hint suggests."""
+    import re
+
+    from pidrobust.control.gains import ALL_GAINS
+
+    hint = re.search(r"softer gains \((.*?)\)(?:[;.]|$)", message.strip())
+    assert hint, message
+    return {word for word in re.findall(r"[A-Za-z_]+", hint.group(1)) if word in ALL_GAINS}
+
+
+@pytest.mark.parametrize("command", ["simulate", "export"])
+@pytest.mark.parametrize("law", ["robust-pid", "computed-torque", "paper-eq5", "nonlinear-hinf", "pid", "pd-gravity"])
+def test_an_unstable_laws_hint_suggests_only_what_that_law_takes(command, law, tmp_path, capsys):
+    """Too long a period for the gains: the hint names gains of that law only, and --auto-gains only
+    for the law it designs (issue 33: pd-gravity was told to use --auto-gains, which it refuses)."""
+    from pidrobust.control.gains import GAINS
+
+    period = ["--dt", "0.25", "--duration", "1"] if command == "simulate" else ["--control-period", "0.25"]
+    argv = [command, "--controller", law, *period, *(["--out", str(tmp_path / "x")] if command == "export" else [])]
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1, err
+    assert _gain_words(err) <= set(GAINS[law]), err
+    assert ("--auto-gains" in err) == (law == "robust-pid"), err
+    assert not foreign_options(argv, err), err
