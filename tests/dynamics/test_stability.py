@@ -188,7 +188,7 @@ def test_a_heavier_plant_is_certified_by_a_lighter_ones_matrices_only_where_it_i
     heavy_key = stability._along_key(heavy, reference, 2.0, 200, memo)
     certified = stability.certified_along(heavy, reference, 2.0, D, period, memo=memo)
     assert certified == (period < heavy_limit)
-    computed_own = heavy_key in stability._MASS_CACHE
+    computed_own = ("mass", heavy_key) in stability.CACHE
     assert computed_own == (where != "below the light limit"), "the light plant's matrices certify only below its limit"
 
 

@@ -40,7 +40,7 @@ def test_breakaway_is_the_new_name_and_does_not_warn(cls, no_warning):
     np.testing.assert_array_equal(model.breakaway, [2.0, 3.0])
     np.testing.assert_array_equal(model.level(), [2.0, 3.0])
     assert model.describe()["breakaway"] == [2.0, 3.0] and "static" not in model.describe()
-    assert model.kernel_parameters()[1][kernel.FRICTION_SLOTS[model.name].index("breakaway")] is model.breakaway
+    assert model.kernel_parameters()[1]["breakaway"] is model.breakaway
 
 
 @pytest.mark.parametrize("cls", [Stribeck, LuGre])

@@ -70,7 +70,7 @@ def test_figures_saved_by_worker_processes_equal_those_saved_here(run, tmp_path)
     plots.save_figures(figures, tmp_path / "many", dpi=60, jobs=2)
     for name in figures:
         assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "many" / name).read_bytes()
-    assert plots._PENDING is None
+    assert plots._WORKER is None  # set in the workers only: this process keeps no state of the call
 
 
 def test_figure_workers_end_quietly_under_a_command_signal_handler(run, tmp_path, capfd):

@@ -102,8 +102,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     """Simulate one scenario; print metrics (text or JSON), optionally save the result."""
     from pidrobust.io.scenario_spec import build_scenario
     from pidrobust.model.trajectory import check_limits
+    from pidrobust.sim.no_effect import scenario_warnings
     from pidrobust.sim.simulate import simulate
-    from pidrobust.sim.warnings import scenario_warnings
 
     scenario, design = build_scenario(spec_from_args(args), with_design=True)
     for warning in scenario_warnings(scenario):  # before the run: what the settings will not do

@@ -32,6 +32,7 @@ import numpy as np
 
 from pidrobust._checks import as_list, scalar
 from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, ROS2PID, ROS_DISTROS, Controller
+from pidrobust.control.records import DROPPED, NOT_EXPRESSED
 from pidrobust.exceptions import ParameterError, UnstableSettingsError
 from pidrobust.model.robot import Robot
 
@@ -74,38 +75,6 @@ PRISMATIC_UNITS: dict[str, str] = {
     "effort_limit": "N",
     "max_abs_error": "m",
     "m_hat": "kg",
-}
-
-_MODEL_TERMS = (
-    "the model terms M^(q) a_ref and n^(q, v) = C^(q, v) v + G^(q) of the nominal model",
-    "the coupling and configuration dependence of M^(q): p, i, d are the diagonal of the linear feedback "
-    "at the home configuration",
-)
-
-#: Law name -> the terms of its torque that a per-joint PID cannot express (empty: exact).
-NOT_EXPRESSED: dict[str, tuple[str, ...]] = {
-    "robust-pid": (
-        "the acceleration feed-forward m_hat * a_ref [N m; N on a prismatic joint] (Eq. 8's first term): pid_controller has no "
-        "acceleration feed-forward (its feedforward_gain multiplies the velocity reference values_dot), and "
-        "the effort command interfaces it claims cannot be claimed by a second controller that would add it; "
-        "the exported controller tracks as 'as exported' below says, or add the term in a controller or "
-        "hardware interface of your own",
-    ),
-    "pid": (),
-    "pd-gravity": ("the gravity compensation G^(q) of the nominal model",),
-    "computed-torque": _MODEL_TERMS,
-    "paper-eq5": _MODEL_TERMS,
-    "nonlinear-hinf": _MODEL_TERMS,
-    "ros2-pid": (),
-}
-
-#: Law name -> what its export drops, in a few words (the warnings').
-_DROPPED: dict[str, str] = {
-    "robust-pid": "the acceleration feed-forward m_hat a_ref",
-    "pd-gravity": "the gravity compensation G^(q)",
-    "computed-torque": "the model terms",
-    "paper-eq5": "the model terms",
-    "nonlinear-hinf": "the model terms",
 }
 
 #: Release -> what its pid_controller cannot express of an export, and what to do instead.
@@ -248,7 +217,7 @@ class GainExport:
             if not a - f > self.tolerance:
                 continue
             unit = self.unit("max_abs_error", j)
-            what = _DROPPED.get(self.controller, "pid_controller's integral and anti-windup rules")
+            what = DROPPED.get(self.controller, "pid_controller's integral and anti-windup rules")
             out.append(
                 f"{name}: the exported controller (without {what}) tracks to max|e| = {a:.3g} {unit}, the full "
                 f"{self.controller} law to {f:.3g} {unit}: {a - f:.3g} {unit} more, beyond the tolerance "

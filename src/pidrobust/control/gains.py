@@ -1,7 +1,8 @@
-"""The gain schema: which gains each built-in law takes, and their defaults.
+"""The gain schema: which gains each law takes, and their defaults.
 
-This is the one place that says which keyword gains a law accepts; the factory, the spec
-grammar, the CLI and the studies all read it.
+Which keyword gains a law accepts is its record's (`pidrobust.control.records.Law.gains`); the
+tables here are views of the records (`GAINS`, `ALL_GAINS`, `MODEL_FREE`, `foreign_gains`), which
+the factory, the spec grammar, the CLI and the studies read.
 
 The defaults are the design of the paper's Case 1 (kp = 100 1/s^2, kv = 20 1/s, gamma = 0.0275),
 a sane starting point on any arm whose joints carry a few kg m^2; `pidrobust.studies.paper`
@@ -10,28 +11,9 @@ checks that they equal the paper's values.
 
 from __future__ import annotations
 
+from pidrobust.control.records import ALL_GAINS, GAINS, MODEL_FREE, foreign_gains
+
 __all__ = ["ALL_GAINS", "DEFAULT_GAMMA", "DEFAULT_KP", "DEFAULT_KV", "GAINS", "MODEL_FREE", "foreign_gains"]
 
 #: Reference-error gains kp [1/s^2], kv [1/s] and the L2-gain parameter gamma (> 0).
 DEFAULT_KP, DEFAULT_KV, DEFAULT_GAMMA = 100.0, 20.0, 0.0275
-
-#: Law name -> the keyword gains it takes (``make_controller(name, **gains)``).
-GAINS: dict[str, tuple[str, ...]] = {
-    "robust-pid": ("kp", "kv", "gamma", "m_hat"),
-    "computed-torque": ("kp", "kv"),
-    "paper-eq5": ("kp", "kv"),
-    "nonlinear-hinf": ("kp", "kv", "gamma"),
-    "pid": ("Kp", "Ki", "Kd"),
-    "pd-gravity": ("Kp", "Kd"),
-    "ros2-pid": ("Kp", "Ki", "Kd"),
-}
-#: Every gain name of any law.
-ALL_GAINS: list[str] = sorted({g for names in GAINS.values() for g in names})
-#: Laws that use no robot model (no ``nominal`` needed).
-MODEL_FREE: tuple[str, ...] = ("robust-pid", "pid", "ros2-pid")
-
-
-def foreign_gains(controller: str, given) -> list[str]:
-    """The names in ``given`` that ``controller`` does not take (sorted): the one rule behind the
-    spec's and the CLI's refusal of a gain that belongs to another law (each names it its own way)."""
-    return sorted(set(given) - set(GAINS.get(controller, ())))

@@ -9,7 +9,8 @@ including the current sample). Gains are scalars or shape (nv,).
 With a ``torque_limit`` the torque is clipped to [-limit, limit] and the integral is frozen on
 the saturated joints (conditional-integration anti-windup).
 
-Names (``CONTROLLERS``):
+Names (``CONTROLLERS``; each law's facts are its record, `pidrobust.control.records.Law`, at the
+end of this module):
 - ``robust-pid``: the paper's decentralized robust H-infinity PID, Eq. 8 (no robot model).
 - ``computed-torque``: the classical computed torque ``M^(q)(a_ref + Kv de + Kp e) + n^(q, v)``.
 - ``paper-eq5``: the paper's Eq. 5 with u = 0, the law its tables call "computed torque law":
@@ -31,7 +32,7 @@ from pidrobust._checks import as_list, check_joint_count, joint_vector, per_join
 from pidrobust.control.gains import DEFAULT_GAMMA as GAMMA
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
-from pidrobust.control.gains import GAINS, MODEL_FREE
+from pidrobust.control.records import CONTROLLERS, LAWS, Law, register_law
 from pidrobust.exceptions import DimensionError, ParameterError
 
 
@@ -110,10 +111,14 @@ class Controller:
         return {}
 
     def kernel_parameters(self) -> tuple[str, dict] | None:
-        """``(kind, {name: value})`` for the compiled step, the names those of the kind's slots
-        (`pidrobust.sim.kernel.LAW_SLOTS`; packing refuses a missing or extra name), or None:
-        a law the kernel does not know (a user's subclass) runs through the generic Python path."""
-        return None
+        """``(kind, {name: value})`` for the compiled step, from the law's record
+        (`pidrobust.control.records.Law`: its kernel kind and slot names, each an attribute of the
+        law; packing refuses a missing or extra name), or None: a law the kernel does not run (a
+        user's class, or a subclass of a built-in one) takes the generic Python path."""
+        law = LAWS.get(self.name)
+        if law is None or law.kernel is None or type(self) is not law.cls:
+            return None
+        return (law.kernel, {slot: getattr(self, slot) for slot in law.slots if slot is not None})
 
     def check_joints(self, nv: int) -> None:
         """Raise DimensionError when a gain does not fit ``nv`` joints."""
@@ -188,11 +193,6 @@ class RobustPID(Controller):
     def linear_feedback(self, q):
         nv = q.shape[-1]
         return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
-
-    def kernel_parameters(self):
-        if type(self) is not RobustPID:
-            return None
-        return ("robust-pid", {"m_hat": self.m_hat, "Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki})
 
     def gains(self):
         return {
@@ -287,9 +287,6 @@ class ComputedTorque(_ModelBased):
     def gains(self):
         return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
 
-    def kernel_parameters(self):
-        return ("computed-torque", {"kp": self.kp, "kv": self.kv}) if type(self) is ComputedTorque else None
-
 
 def reference_torque(model, data, q, v, s, qdd_r) -> np.ndarray:
     """Eq. 5's model term ``M(q) qdd_r + C(q, v) qd_r + G(q)`` [N m], shape (nv,), with ``qd_r = v + s``.
@@ -341,11 +338,6 @@ class ReferenceErrorLaw(_ModelBased):
             out["gamma"] = as_list(self.gamma)
         return out
 
-    def kernel_parameters(self):
-        if type(self) is not ReferenceErrorLaw:
-            return None
-        return ("paper-eq5", {"kp": self.kp, "kv": self.kv, "k": self.k})  # Eq. 5 (+ 7 when k > 0)
-
 
 class PID(Controller):
     """Independent joint PID: ``tau = Kp e + Ki I + Kd de``; gains [N m/rad], [N m/(rad s)], [N m s/rad]."""
@@ -368,9 +360,6 @@ class PID(Controller):
 
     def gains(self):
         return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
-
-    def kernel_parameters(self):
-        return ("pid", {"Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki}) if type(self) is PID else None
 
 
 class PDGravity(_ModelBased):
@@ -395,9 +384,6 @@ class PDGravity(_ModelBased):
 
     def gains(self):
         return {"Kp": as_list(self.Kp), "Kd": as_list(self.Kd)}
-
-    def kernel_parameters(self):
-        return ("pd-gravity", {"Kd": self.Kd, "Kp": self.Kp}) if type(self) is PDGravity else None
 
 
 #: ROS 2 releases whose ``pid_controller`` (ros2_controllers) and PID (control_toolbox) the
@@ -626,15 +612,97 @@ def _inf_list(x) -> list | float | None:
     return [float(v) if np.isfinite(v) else None for v in arr.ravel()]
 
 
-#: Controller names accepted by `make_controller` and ``--controller``.
-CONTROLLERS = tuple(GAINS)
+# ------------------------------------------------------------------ the built-in laws' records
+#: Units of the gains (`pidrobust.control.records.Law.gains`).
+_REFERENCE_ERROR_GAINS = {"kp": "1/s^2", "kv": "1/s"}
+_GAMMA = {"gamma": "1 (L2-gain parameter; k = 1/gamma^2 in N m s/rad)"}
+_JOINT_GAINS = {"Kp": "N m/rad", "Ki": "N m/(rad s)", "Kd": "N m s/rad"}
+_MODEL_TERMS_NOT_EXPRESSED = (
+    "the model terms M^(q) a_ref and n^(q, v) = C^(q, v) v + G^(q) of the nominal model",
+    "the coupling and configuration dependence of M^(q): p, i, d are the diagonal of the linear feedback "
+    "at the home configuration",
+)
+
+
+def _eq5(name: str, build, more_gains: dict) -> Law:
+    """The record of a law of Eq. 5's kernel kind (`ReferenceErrorLaw`): paper-eq5, nonlinear-hinf."""
+    return Law(
+        name,
+        build,
+        {**_REFERENCE_ERROR_GAINS, **more_gains},
+        needs_model=True,
+        kernel="paper-eq5",
+        cls=ReferenceErrorLaw,
+        slots=("kp", "kv", "k", None),
+        model_terms="rnea+coriolis",
+        not_expressed=_MODEL_TERMS_NOT_EXPRESSED,
+        dropped="the model terms",
+    )
+
+
+for _law in (
+    Law(
+        "robust-pid",
+        lambda nominal, **gains: RobustPID(**gains),
+        {**_REFERENCE_ERROR_GAINS, **_GAMMA, "m_hat": "kg m^2"},
+        kernel="robust-pid",
+        cls=RobustPID,
+        slots=("m_hat", "Kd", "Kp", "Ki"),
+        not_expressed=(
+            "the acceleration feed-forward m_hat * a_ref [N m; N on a prismatic joint] (Eq. 8's first term): "
+            "pid_controller has no acceleration feed-forward (its feedforward_gain multiplies the velocity reference "
+            "values_dot), and the effort command interfaces it claims cannot be claimed by a second controller that "
+            "would add it; the exported controller tracks as 'as exported' below says, or add the term in a "
+            "controller or hardware interface of your own",
+        ),
+        dropped="the acceleration feed-forward m_hat a_ref",
+    ),
+    Law(
+        "computed-torque",
+        lambda nominal, **gains: ComputedTorque(nominal, **gains),
+        dict(_REFERENCE_ERROR_GAINS),
+        needs_model=True,
+        kernel="computed-torque",
+        cls=ComputedTorque,
+        slots=("kp", "kv", None, None),
+        model_terms="rnea",
+        not_expressed=_MODEL_TERMS_NOT_EXPRESSED,
+        dropped="the model terms",
+    ),
+    _eq5("paper-eq5", lambda nominal, **gains: ReferenceErrorLaw(nominal, **gains), {}),
+    # Eq. 5 + 7: the same kernel kind with k = 1/gamma^2 > 0
+    _eq5("nonlinear-hinf", lambda nominal, **gains: ReferenceErrorLaw(nominal, **{"gamma": GAMMA, **gains}), _GAMMA),
+    Law(
+        "pid",
+        lambda nominal, **gains: PID(**gains),
+        dict(_JOINT_GAINS),
+        kernel="pid",
+        cls=PID,
+        slots=(None, "Kd", "Kp", "Ki"),
+        not_expressed=(),
+    ),
+    Law(
+        "pd-gravity",
+        lambda nominal, **gains: PDGravity(nominal, **gains),
+        {"Kp": _JOINT_GAINS["Kp"], "Kd": _JOINT_GAINS["Kd"]},
+        needs_model=True,
+        kernel="pd-gravity",
+        cls=PDGravity,
+        slots=(None, "Kd", "Kp", None),
+        model_terms="gravity",
+        not_expressed=("the gravity compensation G^(q) of the nominal model",),
+        dropped="the gravity compensation G^(q)",
+    ),
+    Law("ros2-pid", lambda nominal, **gains: ROS2PID(**gains), dict(_JOINT_GAINS), not_expressed=()),
+):
+    register_law(_law)
 
 
 def make_controller(name: str, nominal=None, **gains) -> Controller:
     """Build a controller by name.
 
     Args:
-        name: one of `CONTROLLERS`.
+        name: one of `CONTROLLERS` (a `pidrobust.control.records.Law`'s name).
         nominal: the controller's model (a ``Robot``), needed by the model-based laws.
         gains: keyword gains of that controller (``kp, kv, gamma, m_hat`` for robust-pid; ``kp, kv``
             for computed-torque and paper-eq5; plus ``gamma`` for nonlinear-hinf; ``Kp, Ki, Kd`` for
@@ -642,21 +710,13 @@ def make_controller(name: str, nominal=None, **gains) -> Controller:
             (``distro``, ``u_clamp``, ...) for ros2-pid). Unset gains take the paper's values.
     """
     gains = {k: v for k, v in gains.items() if v is not None}
-    builders = {
-        "robust-pid": lambda: RobustPID(**gains),
-        "computed-torque": lambda: ComputedTorque(nominal, **gains),
-        "paper-eq5": lambda: ReferenceErrorLaw(nominal, **gains),
-        "nonlinear-hinf": lambda: ReferenceErrorLaw(nominal, **{"gamma": GAMMA, **gains}),
-        "pid": lambda: PID(**gains),
-        "pd-gravity": lambda: PDGravity(nominal, **gains),
-        "ros2-pid": lambda: ROS2PID(**gains),
-    }
-    if name not in builders:
+    if name not in LAWS:
         raise ParameterError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}")
-    if name not in MODEL_FREE and nominal is None:
+    law = LAWS[name]
+    if law.needs_model and nominal is None:
         raise ParameterError(f"controller {name!r} needs a nominal model (nominal=<Robot>)")
     try:
-        controller = builders[name]()
+        controller = law.build(nominal, **gains)
     except TypeError as exc:
         raise ParameterError(f"controller {name!r}: {exc}") from None
     if nominal is not None:

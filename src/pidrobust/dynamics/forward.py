@@ -18,7 +18,7 @@ import numpy as np
 import pinocchio as pin
 from numba.typed import List
 
-from pidrobust.dynamics.stability import fingerprint
+from pidrobust._memo import fingerprint
 from pidrobust.model.solve import mirror_upper, solve_mass_row
 
 __all__ = ["NOMINAL_TERMS", "BatchDynamics", "NominalTerms", "PlantOutputs", "content_groups", "solve_mass_row"]
@@ -32,7 +32,7 @@ def content_groups(robots, memo: dict | None = None) -> list[tuple[list[int], ob
     """Rows grouped by the robot's content: ``[(rows, robot), ...]`` in first-row order, where
     rows holding equal models (equal `fingerprint`, e.g. copies)
     share a group and ``robot`` is the group's first. Each distinct object is fingerprinted once
-    (``memo``: the caller's memo for one call, `pidrobust.dynamics.stability.once`)."""
+    (``memo``: the caller's memo for one call, `pidrobust._memo.once`)."""
     memo = {} if memo is None else memo  # the objects are alive and unchanged during the call
     groups: dict[str, tuple[list[int], object]] = {}
     for i, robot in enumerate(robots):

@@ -6,9 +6,11 @@ The rule: a loop whose velocity feedback is ``tau = -D v + ...``, sampled with p
 integrated explicitly, is stable while ``h * lambda_max(M(q)^-1 D) < 2`` (``< 1`` with a
 one-period delay: ``z^2 - z + h lambda`` has its roots inside the unit circle only then).
 
-Caches of model-derived values (the mass matrices along a reference, the limits) are keyed by
-the robot's content (`pidrobust.model.robot.Robot.fingerprint`) and the reference's value,
-never by object identity: a model changed in place is never answered from a stale entry.
+Caches of model-derived values (the mass matrices along a reference, the limits) live in one
+object, `CACHE` (a `ModelCache`: bounded, one lock, ``clear()``), keyed by the robot's content
+(`pidrobust.model.robot.Robot.fingerprint`) and the reference's value, never by object identity:
+a model changed in place is never answered from a stale entry. The per-call memo (`once`,
+`fingerprint`) is `pidrobust._memo`'s.
 """
 
 from __future__ import annotations
@@ -21,19 +23,20 @@ import pinocchio as pin
 
 from pidrobust._checks import scalar
 from pidrobust._jit import njit
+from pidrobust._memo import fingerprint, kinematic_fingerprint, once
 from pidrobust.exceptions import DimensionError
 from pidrobust.model.solve import mirror_upper
 from pidrobust.model.trajectory import content_key
 
 __all__ = [
+    "CACHE",
+    "ModelCache",
     "certified_along",
     "certified_stable",
     "diagonal_lambda_max",
-    "fingerprint",
     "mass_matrices",
     "mass_matrices_along",
     "max_stable_period",
-    "once",
     "period_is_stable",
     "rule",
     "stability_limit",
@@ -95,43 +98,87 @@ def mass_matrices(robot, configurations) -> np.ndarray:
     return mirror_upper(M)
 
 
-_MASS_CACHE: dict = {}
-_LIMIT_CACHE: dict = {}
-_Q_CACHE: dict = {}
-_CERTIFIED: dict = {}  # periods [s] a certificate showed stable, by the limit's key
-_LOCK = threading.Lock()  # guards the dictionaries (the values are computed outside it)
+class ModelCache:
+    """The model-derived values the stability queries keep between calls, in one place: bounded
+    tables (oldest entry out first), one lock, `clear`.
+
+    Tables (``SIZES``): ``"mass"`` M along a reference (read-only (S, nv, nv) arrays), by the
+    robot's fingerprint and the reference's value; ``"samples"`` the reference's q at those times;
+    ``"limit"`` stability limits [s] by those and D; ``"certified"`` the largest period [s] a
+    certificate showed stable, by the same key; ``"families"`` the last `FAMILY_MEMBERS` robots of
+    each kinematic family with their inertias, armature and M (what `_lighter_along` reads). Keys
+    are contents, never object ids: a model changed in place is never answered from a stale entry.
+    The values are computed outside the lock; two threads may both compute one, and store the same.
+    """
+
+    SIZES = {"mass": 64, "samples": 64, "limit": 1024, "certified": 1024, "families": 64}
+    FAMILY_MEMBERS = 4
+
+    def __init__(self, sizes: dict | None = None):
+        self.sizes = {**self.SIZES, **(sizes or {})}
+        self._tables: dict[str, dict] = {name: {} for name in self.sizes}
+        self._lock = threading.Lock()
+
+    def get(self, table: str, key, default=None):
+        """The entry of ``key`` in ``table``, or ``default``."""
+        with self._lock:
+            return self._tables[table].get(key, default)
+
+    def __contains__(self, item: tuple) -> bool:
+        """``(table, key) in cache``."""
+        table, key = item
+        with self._lock:
+            return key in self._tables[table]
+
+    def put(self, table: str, key, value):
+        """Store ``value`` under ``key`` (the table's oldest entry out when it is full); returns it."""
+        with self._lock:
+            self._put(self._tables[table], key, value, self.sizes[table])
+        return value
+
+    @staticmethod
+    def _put(entries: dict, key, value, size: int) -> None:
+        if key not in entries and len(entries) >= size:
+            entries.pop(next(iter(entries)))
+        entries[key] = value
+
+    def raise_to(self, table: str, key, value: float) -> None:
+        """Store ``max(value, the entry)`` (a number) under ``key``."""
+        with self._lock:
+            entries = self._tables[table]
+            self._put(entries, key, max(float(value), entries.get(key, 0.0)), self.sizes[table])
+
+    def add_member(self, family, member: tuple) -> None:
+        """Append ``member`` to ``family``'s list, keeping the newest `FAMILY_MEMBERS` (a Monte Carlo
+        study's plants come one after another)."""
+        with self._lock:
+            entries = self._tables["families"]
+            members = entries.get(family)
+            if members is None:
+                members = []
+                self._put(entries, family, members, self.sizes["families"])
+            members.append(member)
+            del members[: -self.FAMILY_MEMBERS]
+
+    def members(self, family) -> list:
+        """A copy of ``family``'s members, oldest first."""
+        with self._lock:
+            return list(self._tables["families"].get(family, ()))
+
+    def clear(self) -> None:
+        """Empty every table."""
+        with self._lock:
+            for entries in self._tables.values():
+                entries.clear()
+
+    def lengths(self) -> dict[str, int]:
+        """The number of entries in each table."""
+        with self._lock:
+            return {name: len(entries) for name, entries in self._tables.items()}
 
 
-def _bounded_put(cache: dict, key, value, size: int):
-    with _LOCK:
-        if key not in cache and len(cache) >= size:
-            cache.pop(next(iter(cache)))
-        cache[key] = value
-    return value
-
-
-_MISSING = object()
-
-
-def once(memo: dict | None, key, compute):
-    """``compute()``, at most once per ``key`` in ``memo``: a dict that lives for one call only
-    (a batch's scenarios share plant and reference objects, keyed by their ids; nothing changes
-    them during the call). ``memo`` None: computed every time."""
-    if memo is None:
-        return compute()
-    value = memo.get(key, _MISSING)
-    if value is _MISSING:
-        value = memo[key] = compute()
-    return value
-
-
-def fingerprint(robot, memo: dict | None = None) -> str:
-    """``robot.fingerprint()``, once per object in a call's ``memo`` (`once`)."""
-    return once(memo, ("fingerprints", id(robot)), robot.fingerprints)[0]
-
-
-def _kinematic_fingerprint(robot, memo: dict | None = None) -> str:
-    return once(memo, ("fingerprints", id(robot)), robot.fingerprints)[1]
+#: The one cache of model-derived values (`ModelCache`); ``CACHE.clear()`` empties it.
+CACHE = ModelCache()
 
 
 def _along_key(robot, trajectory, duration: float, samples: int, memo: dict | None = None):
@@ -144,37 +191,29 @@ def _along_key(robot, trajectory, duration: float, samples: int, memo: dict | No
 def _reference_samples(trajectory, duration: float, samples: int, key) -> np.ndarray:
     """q_ref at ``samples`` times over [0, duration] [s], (samples, nq); cached by value with a key."""
     key = None if key is None else key[1:]
-    hit = None if key is None else _Q_CACHE.get(key)
+    hit = None if key is None else CACHE.get("samples", key)
     if hit is not None:
         return hit
     q_ref = trajectory.sample(np.linspace(0.0, duration, samples))[0]
     q_ref.flags.writeable = False
-    return q_ref if key is None else _bounded_put(_Q_CACHE, key, q_ref, 64)
+    return q_ref if key is None else CACHE.put("samples", key, q_ref)
 
 
 def _along(robot, trajectory, duration: float, samples: int, key, memo: dict | None = None) -> np.ndarray:
-    hit = None if key is None else _MASS_CACHE.get(key)
+    hit = None if key is None else CACHE.get("mass", key)
     if hit is not None:
         return hit
     M = mass_matrices(robot, _reference_samples(trajectory, duration, samples, key))
     M.flags.writeable = False
     if key is None:
         return M
-    family = _FAMILIES.setdefault(_family_key(robot, key, memo), [])
-    with _LOCK:  # the newest members (a Monte Carlo study's plants come one after another)
-        family.append((robot.spatial_inertias(), robot.armature, M))
-        del family[:-_FAMILY_MEMBERS]
-    return _bounded_put(_MASS_CACHE, key, M, 64)
-
-
-#: Mass matrices along a reference of the last few robots of each kinematic family (equal
-#: `Robot.kinematic_fingerprint`), with their body inertias and armature: what `_lighter_along` reads.
-_FAMILIES: dict = {}
-_FAMILY_MEMBERS = 4
+    CACHE.add_member(_family_key(robot, key, memo), (robot.spatial_inertias(), robot.armature, M))
+    return CACHE.put("mass", key, M)
 
 
 def _family_key(robot, key, memo: dict | None = None):
-    return (_kinematic_fingerprint(robot, memo), *key[1:])
+    """A kinematic family's key (equal `Robot.kinematic_fingerprint`) along one reference."""
+    return (kinematic_fingerprint(robot, memo), *key[1:])
 
 
 def _lighter_along(robot, key, memo: dict | None = None) -> np.ndarray | None:
@@ -189,13 +228,11 @@ def _lighter_along(robot, key, memo: dict | None = None) -> np.ndarray | None:
 
 
 def _find_lighter(robot, key, memo: dict | None) -> np.ndarray | None:
-    family = _FAMILIES.get(_family_key(robot, key, memo))
-    if not family:
+    members = CACHE.members(_family_key(robot, key, memo))
+    if not members:
         return None
     Y, armature = robot.spatial_inertias(), robot.armature
     tolerance = 1e-12 * max(1.0, float(np.abs(Y).max()))
-    with _LOCK:
-        members = list(family)
     for Y_other, armature_other, M in reversed(members):
         if np.all(armature >= armature_other) and np.linalg.eigvalsh(Y - Y_other)[:, 0].min() >= -tolerance:
             return M
@@ -211,7 +248,7 @@ def certified_along(
     (`_lighter_along`: a Monte Carlo study's payloads need no CRBA of their own when the lightest
     already certifies), else with the plant's own, computed and cached. ``memo``: see `once`."""
     key = _along_key(plant, trajectory, duration, samples, memo)
-    if key is not None and key not in _MASS_CACHE:
+    if key is not None and ("mass", key) not in CACHE:
         lighter = _lighter_along(plant, key, memo)
         if lighter is not None and certified_stable(lighter, D, period, delay):
             return True
@@ -255,11 +292,11 @@ def stability_limit(
     mass_key = _along_key(plant, trajectory, duration, samples, memo)
     D = _damping(plant, controller, trajectory, duration, samples, mass_key, memo)
     key = None if mass_key is None else (mass_key, D.shape, D.tobytes(), bool(delay))
-    hit = None if key is None else _LIMIT_CACHE.get(key)
+    hit = None if key is None else CACHE.get("limit", key)
     if hit is not None:
         return hit
     limit = stable_period(_along(plant, trajectory, duration, samples, mass_key, memo), D, delay)
-    return limit if key is None else _bounded_put(_LIMIT_CACHE, key, limit, 1024)
+    return limit if key is None else CACHE.put("limit", key, limit)
 
 
 #: The relative margin of `period_is_stable`'s certificate: a period it certifies is at least
@@ -349,17 +386,17 @@ def _below_limit(plant, trajectory, duration, D, period, delay, samples, mass_ke
     """``period`` below the limit of D along the reference: a cached limit, a period certified before,
     a new certificate (remembered), else the limit itself (computed and cached)."""
     key = None if mass_key is None else (mass_key, D.shape, D.tobytes(), bool(delay))
-    hit = None if key is None else _LIMIT_CACHE.get(key)
+    hit = None if key is None else CACHE.get("limit", key)
     if hit is not None:
         return period < hit
-    if key is not None and period <= _CERTIFIED.get(key, 0.0):
+    if key is not None and period <= CACHE.get("certified", key, 0.0):
         return True
     if certified_along(plant, trajectory, duration, D, period, delay, samples, memo):
         if key is not None:
-            _bounded_put(_CERTIFIED, key, max(float(period), _CERTIFIED.get(key, 0.0)), 1024)
+            CACHE.raise_to("certified", key, period)
         return True
     limit = stable_period(_along(plant, trajectory, duration, samples, mass_key, memo), D, delay)
-    return period < (limit if key is None else _bounded_put(_LIMIT_CACHE, key, limit, 1024))
+    return period < (limit if key is None else CACHE.put("limit", key, limit))
 
 
 def max_stable_period(robot, controller, configurations, delay: bool = False) -> float:

@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pidrobust._checks import as_list, per_joint, scalar
+from pidrobust._records import Records
 from pidrobust.exceptions import ParameterError
 
 if TYPE_CHECKING:
@@ -151,10 +152,16 @@ class Friction:
         """JSON-friendly settings."""
         return {"type": self.name}
 
-    def kernel_parameters(self) -> tuple[str, tuple] | None:
-        """``(kind, (F0, ..., F5))`` for the compiled step (`pidrobust.sim.kernel`), or None: a
-        model the kernel does not know (a user's subclass) runs through the generic Python path."""
-        return ("none", ()) if type(self) in (Friction, NoFriction) else None
+    def kernel_parameters(self) -> tuple[str, dict] | None:
+        """``(kind, {slot name: value})`` for the compiled step (`pidrobust.sim.kernel`), from the
+        model's record (`FrictionModel`: its kernel kind and slot names, each an attribute), or None:
+        a model the kernel does not know (a user's subclass, even of a built-in class) runs through
+        the generic Python path."""
+        model = FRICTIONS.get(self.name)
+        cls = NoFriction if type(self) is Friction else type(self)
+        if model is None or model.kernel is None or cls is not model.cls:
+            return None
+        return (model.kernel, {slot: getattr(self, slot) for slot in model.slots})
 
 
 def _stop_joints(v_new, stops, Minv, v, level, dt) -> None:
@@ -237,11 +244,6 @@ class ViscousCoulomb(Friction):
 
     def torque(self, v, z):
         return self.viscous * v + self.coulomb * _sign(v, self.smoothing)
-
-    def kernel_parameters(self):
-        return (
-            ("viscous-coulomb", (self.viscous, self.coulomb, self.smoothing)) if type(self) is ViscousCoulomb else None
-        )
 
     def describe(self):
         return {
@@ -332,13 +334,6 @@ class Stribeck(Friction):
     def torque(self, v, z):
         return self.curve(v) * _sign(v, self.smoothing) + self.viscous * v
 
-    def kernel_parameters(self):
-        return (
-            ("stribeck", (self.coulomb, self.breakaway, self.stribeck_velocity, self.viscous, self.smoothing))
-            if type(self) is Stribeck
-            else None
-        )
-
     def describe(self):
         return {
             "type": self.name,
@@ -407,9 +402,6 @@ class Dahl(Friction):
 
     def torque(self, v, z):
         return self.sigma1 * v + z
-
-    def kernel_parameters(self):
-        return ("dahl", (self.sigma0, self.sigma1, self.coulomb)) if type(self) is Dahl else None
 
     def state_derivative(self, v, z):
         return self.sigma0 * (v - np.abs(v) * z / self.coulomb)
@@ -482,13 +474,6 @@ class LuGre(Friction):
     def torque(self, v, z):
         return self.sigma0 * z + self.sigma1 * self.state_derivative(v, z) + self.sigma2 * v
 
-    def kernel_parameters(self):
-        return (
-            ("lugre", (self.sigma0, self.sigma1, self.sigma2, self.coulomb, self.breakaway, self.stribeck_velocity))
-            if type(self) is LuGre
-            else None
-        )
-
     def advance(self, v, z, dt):
         g = self.curve(v)
         z_ss = np.sign(v) * g / self.sigma0
@@ -515,11 +500,81 @@ def _sticking_entry(model) -> dict:
     return {} if model.sticking == "no-reversal" else {"sticking": model.sticking}
 
 
-#: Model names accepted by `friction_from_name` and ``--friction``; ``static`` is viscous + Coulomb
-#: (the paper's "static friction", Eq. 2).
-FRICTION_MODELS = {"none": NoFriction, "static": ViscousCoulomb, "stribeck": Stribeck, "dahl": Dahl, "lugre": LuGre}
+@dataclass(frozen=True)
+class FrictionModel:
+    """Every fact about one friction model.
+
+    Attributes:
+        name: its spelling in specs, ``--friction`` and `friction_from_name` (the class's ``name``).
+        cls: the class; ``cls(**params)`` builds it.
+        kernel: the compiled step's kind (`pidrobust.sim.kernel.FRICTION_KINDS`) that runs the
+            class's own instances (a subclass takes the generic path), or None: always the generic path.
+        slots: the names of its kernel parameter slots F0 .. F5 in order, each an attribute of the model.
+        synonyms: other spellings accepted for ``name``.
+    """
+
+    name: str
+    cls: type
+    kernel: str | None = None
+    slots: tuple[str, ...] = ()
+    synonyms: tuple[str, ...] = ()
+
+
+#: The compiled step's friction parameter slots (F0 .. F5).
+FRICTION_SLOT_COUNT = 6
+
+
+def _check_model(model: FrictionModel, models: Records) -> None:
+    if not (isinstance(model.cls, type) and issubclass(model.cls, Friction)):
+        raise ParameterError(f"friction model {model.name!r}: cls must be a Friction subclass, got {model.cls!r}")
+    if getattr(model.cls, "name", None) != model.name:
+        raise ParameterError(f"friction model {model.name!r}: its class's name is {getattr(model.cls, 'name', None)!r}")
+    if len(model.slots) > FRICTION_SLOT_COUNT or (model.slots and model.kernel is None):
+        raise ParameterError(
+            f"friction model {model.name!r}: slots name at most {FRICTION_SLOT_COUNT} kernel slots of its kernel kind"
+        )
+    taken = {n for m in models.values() for n in (m.name, *m.synonyms)}
+    clash = [n for n in (model.name, *model.synonyms) if n in taken]
+    if clash:
+        raise ParameterError(f"friction model {model.name!r}: the names {clash} are taken")
+    for other in models.values():  # a kernel kind reads its slots in one order
+        if model.kernel is not None and other.kernel == model.kernel and other.slots != model.slots:
+            raise ParameterError(
+                f"friction model {model.name!r} runs as kernel kind {model.kernel!r} with slots {model.slots}, "
+                f"but {other.name!r} gives that kind {other.slots}"
+            )
+
+
+#: name -> `FrictionModel`, in registration order.
+FRICTIONS = Records("friction model")
+
+
+def register_friction(model: FrictionModel) -> FrictionModel:
+    """Add ``model`` to `FRICTIONS` (the spec grammar, `friction_from_name` and the compiled step's
+    slot table read it); returns it. Raises ParameterError for a name, synonym or kernel kind taken."""
+    return FRICTIONS.add(model, _check_model)
+
+
+for _model in (
+    FrictionModel("none", NoFriction, "none"),
+    FrictionModel(
+        "static", ViscousCoulomb, "viscous-coulomb", ("viscous", "coulomb", "smoothing"), ("viscous-coulomb",)
+    ),
+    FrictionModel(
+        "stribeck", Stribeck, "stribeck", ("coulomb", "breakaway", "stribeck_velocity", "viscous", "smoothing")
+    ),
+    FrictionModel("dahl", Dahl, "dahl", ("sigma0", "sigma1", "coulomb")),
+    FrictionModel("lugre", LuGre, "lugre", ("sigma0", "sigma1", "sigma2", "coulomb", "breakaway", "stribeck_velocity")),
+):
+    register_friction(_model)
+
+#: Model names accepted by `friction_from_name` and ``--friction`` -> their classes; ``static`` is
+#: viscous + Coulomb (the paper's "static friction", Eq. 2). A view of `FRICTIONS`.
+FRICTION_MODELS = FRICTIONS.table(lambda models: {n: m.cls for n, m in models.items()})
 #: Other names of the models: a synonym -> its name in `FRICTION_MODELS`.
-FRICTION_SYNONYMS = {"viscous-coulomb": "static"}
+FRICTION_SYNONYMS = FRICTIONS.table(lambda models: {o: n for n, m in models.items() for o in m.synonyms})
+#: Kernel kind -> the names of its slots F0 .. (what ``Friction.kernel_parameters()`` names).
+KERNEL_SLOTS = FRICTIONS.table(lambda models: {m.kernel: m.slots for m in models.values() if m.kernel})
 
 
 def friction_from_name(name: str, **params) -> Friction:

@@ -39,7 +39,10 @@ import math
 import numpy as np
 
 from pidrobust._jit import njit
+from pidrobust.control.records import KERNEL_SLOTS as KERNEL_LAW_SLOTS
 from pidrobust.dynamics.forward import OUT_ACC, OUT_MASS, solve_mass_row
+from pidrobust.exceptions import ParameterError
+from pidrobust.plant.friction import KERNEL_SLOTS as KERNEL_FRICTION_SLOTS
 from pidrobust.plant.friction import STOP_SWEEPS  # the sweeps of the stopped joints' impulses, one home
 from pidrobust.sim import memory
 
@@ -79,7 +82,7 @@ N_INT = 10
 #: L2 = k; model term M^ qdd_r + C^ qd_r + G^); a Python controller (its torque is the model term).
 LAW_ROBUST_PID, LAW_PID, LAW_PD_GRAVITY, LAW_COMPUTED_TORQUE, LAW_PAPER_EQ5, LAW_PYTHON = range(6)
 LAW_KINDS = ("robust-pid", "pid", "pd-gravity", "computed-torque", "paper-eq5", "python")
-#: Friction kinds (parameters F0.. as in `_friction_torque`).
+#: Friction kinds (parameters F0.. as in `_friction_parts`).
 #: A user's Friction subclass ("python") has its torque written into G[FRICTION] by the loop (and
 #: its state advanced there), the generic path.
 FR_NONE, FR_VISCOUS_COULOMB, FR_STRIBECK, FR_DAHL, FR_LUGRE, FR_PYTHON = range(6)
@@ -91,23 +94,13 @@ FRICTION_KINDS = ("none", "viscous-coulomb", "stribeck", "dahl", "lugre", "pytho
 STICK_NONE, STICK_NO_REVERSAL = range(2)
 STICKING_KINDS = ("none", "no-reversal")
 #: The parameter slots of each law kind by name, in slot order L0 .. L3 (None: a slot the law does
-#: not read, packed as 0): what ``Controller.kernel_parameters()`` names.
-LAW_SLOTS = {
-    "robust-pid": ("m_hat", "Kd", "Kp", "Ki"),
-    "pid": (None, "Kd", "Kp", "Ki"),
-    "pd-gravity": (None, "Kd", "Kp", None),
-    "computed-torque": ("kp", "kv", None, None),
-    "paper-eq5": ("kp", "kv", "k", None),
-}
-#: The parameter slots of each friction kind by name, in slot order F0 .. F5 (as `_friction_torque`
-#: reads them): what ``Friction.kernel_parameters()`` names.
-FRICTION_SLOTS = {
-    "none": (),
-    "viscous-coulomb": ("viscous", "coulomb", "smoothing"),
-    "stribeck": ("coulomb", "breakaway", "stribeck_velocity", "viscous", "smoothing"),
-    "dahl": ("sigma0", "sigma1", "coulomb"),
-    "lugre": ("sigma0", "sigma1", "sigma2", "coulomb", "breakaway", "stribeck_velocity"),
-}
+#: not read, packed as 0): what ``Controller.kernel_parameters()`` names. A view of the laws'
+#: records (`pidrobust.control.records.Law.slots`).
+LAW_SLOTS = KERNEL_LAW_SLOTS
+#: The parameter slots of each friction kind by name, in slot order F0 .. F5 (as `_friction_parts`
+#: reads them): what ``Friction.kernel_parameters()`` names. A view of the friction models' records
+#: (`pidrobust.plant.friction.FrictionModel.slots`).
+FRICTION_SLOTS = KERNEL_FRICTION_SLOTS
 
 
 def slot_values(table: dict, parameters, what: str = "parameters") -> tuple:
@@ -117,8 +110,6 @@ def slot_values(table: dict, parameters, what: str = "parameters") -> tuple:
     ``values`` is a mapping name -> value (its names must be exactly the kind's) or a sequence
     with one value per slot. A missing, extra or unknown parameter, a wrong count or an unknown
     kind raises ParameterError naming them: nothing is dropped silently."""
-    from pidrobust.exceptions import ParameterError
-
     kind, values = parameters
     if kind not in table:
         raise ParameterError(f"{what}: unknown kernel kind {kind!r}; valid: {sorted(table)}")
@@ -150,7 +141,13 @@ def pack_parameters(controllers, frictions, P: np.ndarray) -> tuple[str, str]:
             for slot, value in enumerate(slot_values(FRICTION_SLOTS, friction, "friction parameters"), start=F0):
                 P[slot, b] = value
     law = "python" if laws[0] is None else laws[0][0]
-    return law, "python" if kinds[0] is None else kinds[0][0]
+    friction = "python" if kinds[0] is None else kinds[0][0]
+    for kind, compiled, what in ((law, LAW_KINDS, "law"), (friction, FRICTION_KINDS, "friction")):
+        if kind not in compiled:  # a record's kind that no compiled branch runs
+            raise ParameterError(
+                f"{what} kernel kind {kind!r} is not one the compiled step runs: {', '.join(compiled)}"
+            )
+    return law, friction
 
 
 #: Plant output layouts (module notes).
@@ -178,56 +175,48 @@ def _stribeck(v, fc, fs, vs):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _friction_torque(kind, G, b, j):
-    """Friction torque [N m] of row b, joint j at the plant's v and z (Eq. 1's sign convention),
-    from the workspace G (its state and parameter slots)."""
+def _friction_parts(kind, G, b, j):
+    """(friction torque, its sticking part) [N m] of row b, joint j at the plant's v and z (Eq. 1's
+    sign convention), from the workspace G (its state and parameter slots): each model's formula,
+    written once, the sign worked out once.
+
+    The sticking part can stop the joint: the Coulomb / Stribeck term (of sgn(v)) or LuGre's bristle
+    force, not the viscous term (a damper, linear in v, slows a joint but never stops it); a user's
+    model's own (its ``sticking_torque``, written by the loop into G[FSTICK], its torque into G[FRICTION])."""
     v = G[V, b, j]
     if kind == FR_VISCOUS_COULOMB:  # F0 viscous, F1 coulomb, F2 smoothing
-        return G[F0, b, j] * v + G[F1, b, j] * _sign(v, G[F2, b, j])
+        stick = G[F1, b, j] * _sign(v, G[F2, b, j])
+        return G[F0, b, j] * v + stick, stick
     if kind == FR_STRIBECK:  # F0 coulomb, F1 breakaway, F2 stribeck velocity, F3 viscous, F4 smoothing
-        return _stribeck(v, G[F0, b, j], G[F1, b, j], G[F2, b, j]) * _sign(v, G[F4, b, j]) + G[F3, b, j] * v
+        stick = _stribeck(v, G[F0, b, j], G[F1, b, j], G[F2, b, j]) * _sign(v, G[F4, b, j])
+        return stick + G[F3, b, j] * v, stick
     if kind == FR_DAHL:  # F0 sigma0, F1 sigma1, F2 coulomb
-        return G[F1, b, j] * v + G[Z, b, j]
+        return G[F1, b, j] * v + G[Z, b, j], 0.0
     if kind == FR_PYTHON:  # computed by the loop
-        return G[FRICTION, b, j]
+        return G[FRICTION, b, j], G[FSTICK, b, j]
     if kind == FR_LUGRE:  # F0 sigma0, F1 sigma1, F2 sigma2, F3 coulomb, F4 breakaway, F5 stribeck velocity
         g = _stribeck(v, G[F3, b, j], G[F4, b, j], G[F5, b, j])
         z = G[Z, b, j]
         dz = v - G[F0, b, j] * abs(v) * z / g
-        return G[F0, b, j] * z + G[F1, b, j] * dz + G[F2, b, j] * v
-    return 0.0
+        f = G[F0, b, j] * z + G[F1, b, j] * dz + G[F2, b, j] * v
+        return f, f - G[F2, b, j] * v
+    return 0.0, 0.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _friction_torque(kind, G, b, j):
+    """The friction torque [N m] of row b, joint j (`_friction_parts`)."""
+    return _friction_parts(kind, G, b, j)[0]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _sticking_torque(kind, G, b, j):
-    """The part [N m] of row b, joint j's friction torque that can stop the joint: the Coulomb /
-    Stribeck term (of sgn(v)) or LuGre's bristle force, not the viscous term (a damper, linear in v,
-    slows a joint but never stops it); a user's model's own (its ``sticking_torque``, by the loop)."""
-    v = G[V, b, j]
-    if kind == FR_VISCOUS_COULOMB:
-        return G[F1, b, j] * _sign(v, G[F2, b, j])
-    if kind == FR_STRIBECK:
-        return _stribeck(v, G[F0, b, j], G[F1, b, j], G[F2, b, j]) * _sign(v, G[F4, b, j])
-    if kind == FR_LUGRE:
-        return _friction_torque(kind, G, b, j) - G[F2, b, j] * v
-    if kind == FR_PYTHON:  # written by the loop from the model's sticking_torque()
-        return G[FSTICK, b, j]
-    return 0.0
+    """The sticking part [N m] of row b, joint j's friction torque (`_friction_parts`)."""
+    return _friction_parts(kind, G, b, j)[1]
 
 
-@njit(cache=True, error_model="numpy", inline="always")
-def _friction_and_sticking(kind, G, b, j):
-    """(`_friction_torque`, `_sticking_torque`) of row b, joint j [N m], the sign worked out once:
-    the same operations, so the same numbers."""
-    if kind == FR_VISCOUS_COULOMB:
-        v = G[V, b, j]
-        stick = G[F1, b, j] * _sign(v, G[F2, b, j])
-        return G[F0, b, j] * v + stick, stick
-    if kind == FR_STRIBECK:
-        v = G[V, b, j]
-        stick = _stribeck(v, G[F0, b, j], G[F1, b, j], G[F2, b, j]) * _sign(v, G[F4, b, j])
-        return stick + G[F3, b, j] * v, stick
-    return _friction_torque(kind, G, b, j), _sticking_torque(kind, G, b, j)
+#: (`_friction_torque`, `_sticking_torque`) at once (the former name of `_friction_parts`).
+_friction_and_sticking = _friction_parts
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -542,7 +531,7 @@ def finish(n, n0, b0, b1, KI, G, MT, MC):
         dc = KI[o_distcol + b]  # the column of the row's disturbance (rows on one disturbance share it)
         for j in range(nv):
             if sticking:
-                f, G[FSTICK, b, j] = _friction_and_sticking(fkind, G, b, j)
+                f, G[FSTICK, b, j] = _friction_parts(fkind, G, b, j)
             else:
                 f = _friction_torque(fkind, G, b, j)
             d = G[d_row, dc, j]  # (G[FRICTION] is the loop's, for a user's model: the log keeps f)

@@ -16,27 +16,26 @@ Per physics step the loop makes one compiled call (`pidrobust.sim.kernel.step`, 
 
 from __future__ import annotations
 
-import contextlib
-import gc
 from dataclasses import dataclass
 
 import numpy as np
 
 from pidrobust._checks import joint_vector
+from pidrobust._memo import once
 from pidrobust.control.laws import Controller
+from pidrobust.control.records import KERNEL_MODEL_TERMS
 from pidrobust.dynamics.forward import InverseInertia, NominalTerms, PlantOutputs
-from pidrobust.dynamics.stability import once
 from pidrobust.exceptions import DimensionError, ParameterError, SimulationDiverged
 from pidrobust.model.trajectory import content_key
 from pidrobust.plant.disturbance import NoDisturbance
 from pidrobust.sim import kernel
+from pidrobust.sim.no_effect import scenario_warnings
 from pidrobust.sim.result import Result
 from pidrobust.sim.stacking import stack
-from pidrobust.sim.warnings import scenario_warnings
 
-#: The laws whose model terms come from the nominal model each control tick, and which terms
-#: (`pidrobust.dynamics.forward.NOMINAL_TERMS`).
-MODEL_TERMS = {"pd-gravity": "gravity", "computed-torque": "rnea", "paper-eq5": "rnea+coriolis"}
+#: The kernel kinds whose model terms come from the nominal model each control tick, and which
+#: terms (`pidrobust.dynamics.forward.NOMINAL_TERMS`): a view of the laws' records.
+MODEL_TERMS = KERNEL_MODEL_TERMS
 
 
 @dataclass
@@ -188,12 +187,13 @@ class Stepper:
         if friction_kind == "python":  # a user's friction model: the generic path, two Python calls per step
             self.python_friction = stack([s.friction for s in scenarios], nv, "friction")
         if law == "python":  # a user's controller: the generic path, one Python call per control tick
-            self.python_law = stack([s.controller for s in scenarios], nv, "controller")
+            # a law that keeps Controller's protocol runs statelessly: its integral is the run's
+            # (S[INTEGRAL], which finish() leaves as written), and `reset` writes the run's period and
+            # limit on a copy of it (never on the caller's object); one that overrides __call__ keeps its own
+            self.stateless_law = type(scenarios[0].controller).__call__ is Controller.__call__
+            self.python_law = stack([s.controller for s in scenarios], nv, "controller", own=self.stateless_law)
             limited = ws.K[kernel.K_LIMITED] != 0
             self.python_law.reset((B, nv), timing.control_period, np.stack(ws.P[kernel.LIMIT]) if limited else None)
-            # a law that keeps Controller's protocol runs statelessly: its integral is the run's
-            # (S[INTEGRAL], which finish() leaves as written); one that overrides __call__ keeps its own
-            self.stateless_law = type(self.python_law).__call__ is Controller.__call__
         measuring = scenarios[0].measurement is not None
         self.noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
         self.disturbances = rows_of([s.disturbance for s in scenarios], disturbance_key)
@@ -208,12 +208,9 @@ class Stepper:
         self.variant = variant if fused else Stepper.split
 
     def run(self, chunk: int, progress=None) -> None:
-        """All physics steps, then the last step's finish (its state, divergence), with Python's
-        cyclic garbage collector paused (`collector_paused`)."""
-        with collector_paused():
-            self._run(chunk, progress)
-
-    def _run(self, chunk: int, progress=None) -> None:
+        """All physics steps, then the last step's finish (its state, divergence). Python's garbage
+        collector is left as the caller has it (a switch for the whole process would change what
+        other threads' runs, a tuner's for one, do)."""
         steps = self.batch.timing.steps
         n0 = last_k = 0
         for n0 in range(0, steps, chunk):
@@ -390,22 +387,6 @@ class Stepper:
             names,
             self.shared,
         )
-
-
-@contextlib.contextmanager
-def collector_paused():
-    """Python's cyclic garbage collector off for the block, as it was after it. A batch's setup and
-    stepping loop allocate short-lived objects that reference counting frees (the arguments of
-    the loop's calls, the setup's keys and views), yet they trigger collections that walk every
-    live object (the batch's Scenarios, Robots, bound calls): about 6 % of a 1000-row batch's
-    time. A Python law or friction model that makes reference cycles has them collected after."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
 
 
 def collect(stepper: Stepper) -> list:

@@ -11,7 +11,8 @@ serve the next one, already mapped.
 the pool when the array and every view of it are gone (a ``weakref.finalize`` on the array that
 owns the views: the Results' logs are views of the run's workspace), never while a Result still
 reads it. The pool keeps at most ``max_bytes`` of maps (the default `POOL`: 2 GiB or 1/8 of the
-machine's memory, whichever is smaller; `WorkspacePool.clear` gives them back to the system). The
+machine's memory, whichever is smaller, read when a run first asks for pooled memory, not at
+import; `WorkspacePool.clear` gives them back to the system). The
 contents of a recycled buffer are undefined, as those of ``numpy.empty``: the workspace zeroes
 what it reads before writing it.
 """
@@ -38,15 +39,27 @@ class WorkspacePool:
     """Memory maps of finished runs, handed out again as float64 arrays (thread-safe).
 
     Args:
-        max_bytes: the most memory [bytes] the pool keeps while no run uses it.
+        max_bytes: the most memory [bytes] the pool keeps while no run uses it; None: 2 GiB or
+            1/8 of the machine's memory, whichever is smaller, worked out on first use.
         min_bytes: smaller requests [bytes] get a plain ``numpy.empty`` (nothing to gain).
     """
 
-    def __init__(self, max_bytes: int, min_bytes: int = MIN_POOLED_BYTES):
-        self.max_bytes = integer(max_bytes, "max_bytes (the most memory the pool keeps) [bytes]", minimum=0)
+    def __init__(self, max_bytes: int | None = None, min_bytes: int = MIN_POOLED_BYTES):
+        self._max_bytes = (
+            None
+            if max_bytes is None
+            else integer(max_bytes, "max_bytes (the most memory the pool keeps) [bytes]", minimum=0)
+        )
         self.min_bytes = integer(min_bytes, "min_bytes (the smallest request it serves) [bytes]", minimum=0)
         self._free: list[mmap.mmap] = []  # oldest first
         self._lock = threading.Lock()
+
+    @property
+    def max_bytes(self) -> int:
+        """The most memory [bytes] the pool keeps (the machine's share, read on first use when not given)."""
+        if self._max_bytes is None:
+            self._max_bytes = _default_max_bytes()
+        return self._max_bytes
 
     @property
     def cached_bytes(self) -> int:
@@ -111,5 +124,5 @@ def _default_max_bytes() -> int:
     return min(2 * 2**30, physical // 8)
 
 
-#: The pool every run's workspace comes from.
-POOL = WorkspacePool(_default_max_bytes())
+#: The pool every run's workspace comes from (its size read on first use).
+POOL = WorkspacePool()

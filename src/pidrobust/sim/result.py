@@ -73,7 +73,7 @@ class Result:
         settings: the scenario's settings (JSON-friendly dict).
         log_interval: spacing of the samples [s].
         warnings: settings of the scenario that did nothing on some joints, one line each
-            (`pidrobust.sim.warnings.scenario_warnings`).
+            (`pidrobust.sim.no_effect.scenario_warnings`).
     """
 
     t: np.ndarray

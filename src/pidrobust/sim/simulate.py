@@ -22,12 +22,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pidrobust._checks import integer, joint_vector, json_copy, run_steps
+from pidrobust._memo import once
 from pidrobust.control.laws import Controller
 from pidrobust.dynamics.forward import content_groups
 from pidrobust.dynamics.stability import (
     damping_is_stable,
     mass_matrices_along,
-    once,
     period_is_stable,
     stability_limit,
     stable_period,
@@ -197,7 +197,7 @@ def check_stability(s: Scenario, period: float, memo: dict | None = None) -> Non
     """Raise UnstableSettingsError when the control period is too long for the gains, or the physics
     step too long for the friction's damping (`damping`); a
     ParameterError when the controller cannot say its velocity gain.
-    ``memo``: the call's memo of fingerprints and reference keys (`pidrobust.dynamics.stability.once`)."""
+    ``memo``: the call's memo of fingerprints and reference keys (`pidrobust._memo.once`)."""
     law = type(s.controller)
     if all(
         getattr(law, m) is getattr(Controller, m) for m in ("damping_matrix", "damping_matrices", "linear_feedback")
@@ -297,8 +297,7 @@ def simulate_batch(
         raise ParameterError("simulate_batch needs at least one scenario")
     chunk_steps = integer(chunk_steps, "chunk_steps (physics steps whose inputs are sampled at once)", minimum=1)
     threads = None if threads is None else integer(threads, "threads (of Pinocchio's parallel calls)", minimum=1)
-    with loop.collector_paused():  # the setup's many small objects would trigger full collections too
-        return _simulate_batch(scenarios, on_error, threads, chunk_steps, return_state, progress)
+    return _simulate_batch(scenarios, on_error, threads, chunk_steps, return_state, progress)
 
 
 def _simulate_batch(scenarios, on_error, threads, chunk_steps, return_state, progress):

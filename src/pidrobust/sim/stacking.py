@@ -21,11 +21,15 @@ def _numeric(value) -> bool:
     return isinstance(value, np.ndarray | float | int | np.floating) and not isinstance(value, bool)
 
 
-def stack(objects: list, nv: int, what: str):
-    """One object of the members' class whose numeric attributes are (B, nv) where they differ."""
+def stack(objects: list, nv: int, what: str, own: bool = False):
+    """One object of the members' class whose numeric attributes are (B, nv) where they differ.
+
+    ``own``: a single member is copied too (``copy.copy``), so that what the run writes on it
+    (``reset``'s period and limit) never lands on the caller's object; without it a single run uses
+    the caller's object (a law that keeps its own state, overriding ``__call__``, keeps it there)."""
     first = objects[0]
     if len(objects) == 1:
-        return first  # a single run uses the caller's object (its state is inspectable afterwards)
+        return copy.copy(first) if own else first
     kinds = {type(o) for o in objects}
     if len(kinds) > 1:
         raise ParameterError(

@@ -119,12 +119,20 @@ def error_and_torque(result, title: str = ""):
     return fig
 
 
-#: The figures a `save_figures` call is writing (what its forked workers inherit).
-_PENDING: tuple[Mapping[str, object], Path, int] | None = None
+#: In a forked worker of `save_figures` (set by `_start_worker` in that process only): the figures
+#: it draws, their folder and dpi. The calling process never sets it.
+_WORKER: tuple[Mapping[str, object], Path, int] | None = None
+
+
+def _start_worker(parent: int, figures, folder: Path, dpi: int) -> None:
+    """A forked worker's start: die with ``parent``; keep what the fork handed over (nothing pickled)."""
+    global _WORKER
+    die_with_parent(parent)
+    _WORKER = (figures, folder, dpi)
 
 
 def _save_one(name: str) -> None:
-    figures, folder, dpi = _PENDING
+    figures, folder, dpi = _WORKER
     figures[name].savefig(folder / name, dpi=dpi)
 
 
@@ -135,7 +143,6 @@ def save_figures(figures: Mapping[str, object], folder, dpi: int = PRINT_DPI, jo
     (default: one per core, at most 4) and where processes can be forked, the figures are drawn in
     forked worker processes, which inherit them (nothing is pickled); otherwise one by one here.
     """
-    global _PENDING
     folder = Path(folder)
     names = list(figures)
     jobs = min(os.cpu_count() or 1, 4) if jobs is None else int(jobs)
@@ -144,8 +151,10 @@ def save_figures(figures: Mapping[str, object], folder, dpi: int = PRINT_DPI, jo
         for name in names:
             figures[name].savefig(folder / name, dpi=dpi)
         return
-    _PENDING = (figures, folder, dpi)
-    pool = multiprocessing.get_context("fork").Pool(jobs, initializer=die_with_parent, initargs=(os.getpid(),))
+    # a forked worker inherits its initializer's arguments (nothing is pickled)
+    pool = multiprocessing.get_context("fork").Pool(
+        jobs, initializer=_start_worker, initargs=(os.getpid(), figures, folder, dpi)
+    )
     try:
         pool.map(_save_one, names, chunksize=1)
         pool.close()
@@ -154,4 +163,3 @@ def save_figures(figures: Mapping[str, object], folder, dpi: int = PRINT_DPI, jo
         raise
     finally:
         pool.join()
-        _PENDING = None

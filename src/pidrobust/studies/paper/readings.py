@@ -578,6 +578,13 @@ class Readings:
         ]
         if self.failures:
             lines += [f"Runs that failed (their readings rank last): {'; '.join(self.failures[:8])}", ""]
+        lines += self._closest_markdown(n) + self._entries_markdown() + self._by_setting_markdown()
+        lines.append("")
+        return "\n".join(lines)
+
+    def _closest_markdown(self, n: int) -> list[str]:
+        """The tables of the ``n`` closest readings of each law (Markdown lines)."""
+        lines: list[str] = []
         for law in (*TABLE_LAWS, OVERALL):
             best = self.best(law, n)
             if not best:
@@ -599,6 +606,11 @@ class Readings:
                     f"{_sampling(r['sampling'])} | {r['joints']} |"
                 )
             lines.append("")
+        return lines
+
+    def _entries_markdown(self) -> list[str]:
+        """The closest reading's entries of each law, ours (published) (Markdown lines)."""
+        lines: list[str] = []
         for law in (*TABLE_LAWS, OVERALL):
             best = self.best(law, 1)
             if not best:
@@ -615,7 +627,11 @@ class Readings:
                 cells.setdefault((e["case"], e["law"]), []).append(f"{ours} ({e['published']:.4g})")
             lines += [f"| {c} | {law_name} | " + " | ".join(v) + " |" for (c, law_name), v in cells.items()]
             lines.append("")
-        lines += ["### Best distance for each value of each reading", ""]
+        return lines
+
+    def _by_setting_markdown(self) -> list[str]:
+        """The best distance for each value of each reading setting (Markdown lines)."""
+        lines = ["### Best distance for each value of each reading", ""]
         for law in (*TABLE_LAWS, OVERALL):
             if not any(r["law"] == law for r in self.rows):
                 continue
@@ -632,8 +648,7 @@ class Readings:
                     )
                 )
             lines.append(f"- **{law}**: " + "; ".join(parts))
-        lines.append("")
-        return "\n".join(lines)
+        return lines
 
     def explanations(self) -> list[str]:
         """The report's "Where and why our numbers differ": each names its reading and distance."""

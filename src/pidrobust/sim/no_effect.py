@@ -1,4 +1,5 @@
-"""What a scenario says it does but will not: settings that resolve to nothing on some joints.
+"""What a scenario says it does but will not: settings that resolve to nothing on some joints
+(this module was `pidrobust.sim.warnings`, a name that shadowed the standard module).
 
 Each warning is one line naming the joints and what to use instead; `scenario_warnings` is
 what `Result` carries (``Result.warnings``) and what the command line

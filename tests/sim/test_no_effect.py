@@ -11,9 +11,9 @@ import pidrobust
 from pidrobust.control.laws import make_controller
 from pidrobust.plant.disturbance import ConstantDisturbance
 from pidrobust.plant.friction import ViscousCoulomb
+from pidrobust.sim.no_effect import scenario_warnings
 from pidrobust.sim.result import Result
 from pidrobust.sim.simulate import Scenario, simulate
-from pidrobust.sim.warnings import scenario_warnings
 
 
 def _cli_json(*args):
