@@ -13,7 +13,7 @@ import pidrobust
 from pidrobust._checks import as_list, per_joint
 from pidrobust.control.gains import ALL_GAINS, GAINS, MODEL_FREE, foreign_gains
 from pidrobust.control.laws import CONTROLLERS, Controller, make_controller
-from pidrobust.control.records import KERNEL_SLOTS, LAWS, Law, register_law
+from pidrobust.control.records import KERNEL_SLOTS, LAWS, Gain, Law, register_law
 from pidrobust.exceptions import ParameterError
 from pidrobust.io.scenario_spec import build_scenario
 from pidrobust.plant.friction import (
@@ -86,7 +86,7 @@ def toys():
         Law(
             "toy-pd",
             lambda nominal, **gains: ToyPD(**gains),
-            {"stiffness": "N m/rad", "damping": "N m s/rad"},
+            {"stiffness": Gain("N m/rad"), "damping": Gain("N m s/rad")},
             kernel="pid",
             cls=ToyPD,
             slots=(None, "Kd", "Kp", "Ki"),
@@ -169,7 +169,7 @@ def test_a_record_that_contradicts_its_kernel_kind_is_refused(toys):
     with pytest.raises(ParameterError, match="cls="):
         register_law(Law("toy-3", ToyPD, {}, kernel="pid", slots=(None, "Kd", "Kp", "Ki")))
     with pytest.raises(ParameterError, match="has it in"):
-        register_law(Law("toy-4", ToyPD, {"stiffness": "N/m"}))
+        register_law(Law("toy-4", ToyPD, {"stiffness": Gain("N/m")}))
     other = type("OtherDamper", (ToyDamper,), {"name": "toy-x"})
     with pytest.raises(ParameterError, match="slots"):
         register_friction(FrictionModel("toy-x", other, "viscous-coulomb", ("coulomb", "viscous", "smoothing")))

@@ -32,7 +32,7 @@ from pidrobust._checks import as_list, check_joint_count, joint_vector, per_join
 from pidrobust.control.gains import DEFAULT_GAMMA as GAMMA
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
-from pidrobust.control.records import CONTROLLERS, LAWS, Law, register_law
+from pidrobust.control.records import CONTROLLERS, LAWS, Gain, Law, register_law
 from pidrobust.exceptions import DimensionError, ParameterError
 
 
@@ -65,7 +65,10 @@ class Controller:
     def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
         """``(tau [N m], the new integral [rad s])`` from the integral so far: the law without state
         of its own (the simulator keeps the integral in the run's State, as for the built-in laws).
-        Saturated joints (the torque limit of `reset`) keep their previous integral."""
+        Saturated joints (the torque limit of `reset`) keep their previous integral. A non-finite
+        torque (inf, nan) is the law's error, not a saturation: it is returned as it is, never
+        clipped to the limit, for the caller to refuse (the simulator ends the run there, naming the
+        law, the time and the step)."""
         e = q_ref - q
         de = v_ref - v
         previous = integral
@@ -76,8 +79,9 @@ class Controller:
             clipped = np.clip(tau, -self._limit, self._limit)
             saturated = clipped != tau
             if np.any(saturated):
+                saturated &= np.isfinite(tau)  # inf would clip to the limit, nan compares unequal
                 integral = np.where(saturated, previous, integral)
-                tau = clipped
+                tau = np.where(saturated, clipped, tau)
         return tau, integral
 
     # -- to implement ------------------------------------------------------------
@@ -182,10 +186,12 @@ class RobustPID(Controller):
         self.gamma = per_joint(gamma, "gamma", positive=True)
         self.m_hat = per_joint(m_hat, "m_hat", positive=True)
         _check_reference_error_gains(self.kp, self.kv)
-        self.k = 1.0 / self.gamma**2
-        self.Kd = self.kv * self.m_hat + self.k
-        self.Kp = self.kp * self.m_hat + self.kv * self.k
-        self.Ki = self.kp * self.k
+        with np.errstate(over="ignore"):  # a gain too large for a float: refused below, by name
+            self.k = 1.0 / self.gamma**2
+            self.Kd = self.kv * self.m_hat + self.k
+            self.Kp = self.kp * self.m_hat + self.kv * self.k
+            self.Ki = self.kp * self.k
+        _finite_gains(self, "kp, kv, gamma, m_hat", Kd=self.Kd, Kp=self.Kp, Ki=self.Ki)
 
     def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
         return self.m_hat * a_ref + self.Kd * de + self.Kp * e + self.Ki * integral
@@ -206,8 +212,20 @@ class RobustPID(Controller):
         }
 
 
+def _finite_gains(law: Controller, given: str, **derived) -> None:
+    """Refuse gains worked out from the given ones (``given``: their names) that no float holds."""
+    bad = [f"{name} = {as_list(value)}" for name, value in derived.items() if not np.all(np.isfinite(value))]
+    if bad:
+        raise ParameterError(
+            f"{law.name}: the gains {given} give {', '.join(bad)}, beyond what a float holds; "
+            "use gains within a few orders of magnitude of the paper's (kp 100, kv 20, gamma 0.0275, m_hat 1)"
+        )
+
+
 def _check_reference_error_gains(kp, kv) -> None:
-    if np.any(kv**2 <= 2 * kp):
+    with np.errstate(over="ignore"):  # kv^2 beyond a float is inf, still > 2 kp
+        failed = np.any(kv**2 <= 2 * kp)
+    if failed:
         raise ParameterError(
             f"the paper's condition kv^2 > 2 kp fails: kv = {as_list(kv)}, kp = {as_list(kp)} "
             f"(kv^2 = {as_list(kv**2)}, 2 kp = {as_list(2 * kp)}); raise kv or lower kp"
@@ -614,9 +632,13 @@ def _inf_list(x) -> list | float | None:
 
 # ------------------------------------------------------------------ the built-in laws' records
 #: Units of the gains (`pidrobust.control.records.Law.gains`).
-_REFERENCE_ERROR_GAINS = {"kp": "1/s^2", "kv": "1/s"}
-_GAMMA = {"gamma": "1 (L2-gain parameter; k = 1/gamma^2 in N m s/rad)"}
-_JOINT_GAINS = {"Kp": "N m/rad", "Ki": "N m/(rad s)", "Kd": "N m s/rad"}
+_REFERENCE_ERROR_GAINS = {"kp": Gain("1/s^2"), "kv": Gain("1/s")}
+_GAMMA = {"gamma": Gain("1 (L2-gain parameter; k = 1/gamma^2 in N m s/rad)")}
+_JOINT_GAINS = {
+    "Kp": Gain("N m/rad", "nonnegative"),
+    "Ki": Gain("N m/(rad s)", "nonnegative"),
+    "Kd": Gain("N m s/rad", "nonnegative"),
+}
 _MODEL_TERMS_NOT_EXPRESSED = (
     "the model terms M^(q) a_ref and n^(q, v) = C^(q, v) v + G^(q) of the nominal model",
     "the coupling and configuration dependence of M^(q): p, i, d are the diagonal of the linear feedback "
@@ -624,7 +646,7 @@ _MODEL_TERMS_NOT_EXPRESSED = (
 )
 
 
-def _eq5(name: str, build, more_gains: dict) -> Law:
+def _eq5(name: str, build, more_gains: dict, softer: str) -> Law:
     """The record of a law of Eq. 5's kernel kind (`ReferenceErrorLaw`): paper-eq5, nonlinear-hinf."""
     return Law(
         name,
@@ -637,6 +659,7 @@ def _eq5(name: str, build, more_gains: dict) -> Law:
         model_terms="rnea+coriolis",
         not_expressed=_MODEL_TERMS_NOT_EXPRESSED,
         dropped="the model terms",
+        softer=softer,
     )
 
 
@@ -644,7 +667,7 @@ for _law in (
     Law(
         "robust-pid",
         lambda nominal, **gains: RobustPID(**gains),
-        {**_REFERENCE_ERROR_GAINS, **_GAMMA, "m_hat": "kg m^2"},
+        {**_REFERENCE_ERROR_GAINS, **_GAMMA, "m_hat": Gain("kg m^2")},
         kernel="robust-pid",
         cls=RobustPID,
         slots=("m_hat", "Kd", "Kp", "Ki"),
@@ -656,6 +679,7 @@ for _law in (
             "controller or hardware interface of your own",
         ),
         dropped="the acceleration feed-forward m_hat a_ref",
+        softer="a larger gamma, or auto_gains to design them for the period",
     ),
     Law(
         "computed-torque",
@@ -668,10 +692,16 @@ for _law in (
         model_terms="rnea",
         not_expressed=_MODEL_TERMS_NOT_EXPRESSED,
         dropped="the model terms",
+        softer="a lower kv",
     ),
-    _eq5("paper-eq5", lambda nominal, **gains: ReferenceErrorLaw(nominal, **gains), {}),
+    _eq5("paper-eq5", lambda nominal, **gains: ReferenceErrorLaw(nominal, **gains), {}, "a lower kv"),
     # Eq. 5 + 7: the same kernel kind with k = 1/gamma^2 > 0
-    _eq5("nonlinear-hinf", lambda nominal, **gains: ReferenceErrorLaw(nominal, **{"gamma": GAMMA, **gains}), _GAMMA),
+    _eq5(
+        "nonlinear-hinf",
+        lambda nominal, **gains: ReferenceErrorLaw(nominal, **{"gamma": GAMMA, **gains}),
+        _GAMMA,
+        "a larger gamma or a lower kv",
+    ),
     Law(
         "pid",
         lambda nominal, **gains: PID(**gains),
@@ -680,6 +710,7 @@ for _law in (
         cls=PID,
         slots=(None, "Kd", "Kp", "Ki"),
         not_expressed=(),
+        softer="a lower Kd",
     ),
     Law(
         "pd-gravity",
@@ -692,8 +723,15 @@ for _law in (
         model_terms="gravity",
         not_expressed=("the gravity compensation G^(q) of the nominal model",),
         dropped="the gravity compensation G^(q)",
+        softer="a lower Kd",
     ),
-    Law("ros2-pid", lambda nominal, **gains: ROS2PID(**gains), dict(_JOINT_GAINS), not_expressed=()),
+    Law(
+        "ros2-pid",
+        lambda nominal, **gains: ROS2PID(**gains),
+        dict(_JOINT_GAINS),
+        not_expressed=(),
+        softer="a lower Kd, or auto_gains without Kp, Ki, Kd (the robust PID's, designed for the period)",
+    ),
 ):
     register_law(_law)
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from pidrobust._records import Records
 from pidrobust.dynamics.forward import NOMINAL_TERMS
@@ -26,19 +27,32 @@ __all__ = [
     "CONTROLLERS",
     "DROPPED",
     "GAINS",
+    "GAIN_RANGES",
     "GAIN_UNITS",
     "KERNEL_MODEL_TERMS",
     "KERNEL_SLOTS",
     "LAWS",
     "MODEL_FREE",
     "NOT_EXPRESSED",
+    "SOFTER_GAINS",
+    "Gain",
     "Law",
     "foreign_gains",
     "register_law",
+    "softer_gains",
 ]
 
 #: The compiled step's parameter slots of a law (L0 .. L3).
 KERNEL_SLOT_COUNT = 4
+#: What a gain's range may be: > 0 or >= 0, finite either way (as the laws check it).
+RANGES = ("positive", "nonnegative")
+
+
+class Gain(NamedTuple):
+    """A keyword gain's unit and range (`RANGES`); one per gain name across the laws."""
+
+    unit: str
+    range: str = "positive"
 
 
 @dataclass(frozen=True)
@@ -48,7 +62,7 @@ class Law:
     Attributes:
         name: its spelling in ``make_controller``, specs and ``--controller``.
         build: ``build(nominal, **gains) -> Controller`` (``nominal``: a Robot or None).
-        gains: keyword gain -> its unit, in the order the law takes them.
+        gains: keyword gain -> its `Gain` (unit, range), in the order the law takes them.
         needs_model: True when the law needs a nominal robot model.
         kernel: the compiled step's kind that runs it (`pidrobust.sim.kernel.LAW_KINDS`), or None:
             the generic (Python) path.
@@ -62,11 +76,13 @@ class Law:
         not_expressed: what a per-joint ``pid_controller`` export cannot express of it (empty: exact),
             one sentence each; None: not exportable.
         dropped: the same in a few words (the export's warnings), or None.
+        softer: the settings that soften its velocity feedback D (what limits the stable period),
+            as a message suggests them: only gains the law takes.
     """
 
     name: str
     build: Callable
-    gains: dict[str, str]
+    gains: dict[str, Gain]
     needs_model: bool = False
     kernel: str | None = None
     cls: type | None = None
@@ -74,6 +90,7 @@ class Law:
     model_terms: str | None = None
     not_expressed: tuple[str, ...] | None = None
     dropped: str | None = None
+    softer: str = "a lower velocity gain"
 
 
 def _check(law: Law, records: Records) -> None:
@@ -83,16 +100,18 @@ def _check(law: Law, records: Records) -> None:
     if not callable(law.build):
         raise ParameterError(f"law {law.name!r}: build must be callable (nominal, **gains) -> Controller")
     if not isinstance(law.gains, dict) or not all(
-        isinstance(k, str) and isinstance(u, str) for k, u in law.gains.items()
+        isinstance(k, str) and isinstance(g, Gain) and g.range in RANGES for k, g in law.gains.items()
     ):
-        raise ParameterError(f"law {law.name!r}: gains must map each gain name to its unit, got {law.gains!r}")
+        raise ParameterError(
+            f"law {law.name!r}: gains must map each gain name to a Gain(unit, range), got {law.gains!r}"
+        )
     if law.model_terms is not None and law.model_terms not in NOMINAL_TERMS:
         raise ParameterError(f"law {law.name!r}: model_terms {law.model_terms!r} is not one of {NOMINAL_TERMS}")
-    for unit_of in records.values():  # one unit per gain name across the laws
-        for gain, unit in law.gains.items():
-            if unit_of.gains.get(gain, unit) != unit:
+    for other in records.values():  # one unit and range per gain name across the laws
+        for name, gain in law.gains.items():
+            if other.gains.get(name, gain) != gain:
                 raise ParameterError(
-                    f"law {law.name!r}: gain {gain!r} in {unit!r}, but {unit_of.name!r} has it in {unit_of.gains[gain]!r}"
+                    f"law {law.name!r}: gain {name!r} is {gain}, but {other.name!r} has it as {other.gains[name]}"
                 )
     if law.kernel is None:
         if law.slots or law.model_terms:
@@ -132,7 +151,11 @@ GAINS = LAWS.table(lambda laws: {n: tuple(law.gains) for n, law in laws.items()}
 #: Every gain name of any law, sorted.
 ALL_GAINS = LAWS.sequence(lambda laws: tuple(sorted({g for law in laws.values() for g in law.gains})))
 #: Gain name -> its unit.
-GAIN_UNITS = LAWS.table(lambda laws: {g: u for law in laws.values() for g, u in law.gains.items()})
+GAIN_UNITS = LAWS.table(lambda laws: {n: g.unit for law in laws.values() for n, g in law.gains.items()})
+#: Gain name -> its range, as the laws check it: ``"positive"`` (> 0) or ``"nonnegative"`` (>= 0), finite.
+GAIN_RANGES = LAWS.table(lambda laws: {n: g.range for law in laws.values() for n, g in law.gains.items()})
+#: Law name -> the settings that soften its velocity feedback (`Law.softer`).
+SOFTER_GAINS = LAWS.table(lambda laws: {n: law.softer for n, law in laws.items()})
 #: Laws that use no robot model (no ``nominal`` needed).
 MODEL_FREE = LAWS.names(lambda law: not law.needs_model)
 #: Kernel kind -> the names of its slots L0 .. L3 (what ``Controller.kernel_parameters()`` names).
@@ -153,3 +176,9 @@ def foreign_gains(controller: str, given) -> list[str]:
     """The names in ``given`` that ``controller`` does not take (sorted): the one rule behind the
     spec's and the CLI's refusal of a gain that belongs to another law (each names it its own way)."""
     return sorted(set(given) - set(GAINS.get(controller, ())))
+
+
+def softer_gains(controller: str) -> str:
+    """How to soften ``controller``'s gains, naming only settings that law takes (`Law.softer`);
+    a law without a record (a user's class): its velocity gain, in words."""
+    return SOFTER_GAINS.get(controller, Law.softer)
