@@ -104,8 +104,8 @@ def spec_from_args(args: argparse.Namespace) -> dict:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Simulate one scenario; print metrics (text or JSON), optionally save the result."""
     from pidrobust.io.scenario_spec import build_scenario
+    from pidrobust.sim.no_effect import run_warnings
     from pidrobust.sim.simulate import simulate
-    from pidrobust.sim.warnings import run_warnings
 
     scenario, design = build_scenario(spec_from_args(args), with_design=True)
     for warning in run_warnings(scenario, args.trajectory):  # before the run: what the settings will not do

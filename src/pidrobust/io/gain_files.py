@@ -67,7 +67,7 @@ def export_from_spec(
     from pidrobust.dynamics.stability import stability_limit
     from pidrobust.io.scenario_spec import build_scenario
     from pidrobust.plant.limits import parse_torque_limit
-    from pidrobust.sim.warnings import run_warnings
+    from pidrobust.sim.no_effect import run_warnings
 
     spec, left_out = _fingers(spec, include_fingers)
     run_spec = {**spec, "stability_check": False}
