@@ -63,12 +63,13 @@ def test_animation_lasts_duration_over_speed(paper_robot, paper_result):
 
 
 def test_animation_moves_arm_ghost_and_markers(paper_robot, paper_result):
-    """The animation has one clip per visual of the arm and of the ghost, and one per path marker."""
+    """The animation has one clip per moving visual of the arm and of the ghost (the base, which stays put,
+    none: it keeps its placed pose), and one per path marker."""
     view = mv.MeshcatView(paper_robot).animate(paper_result)
     paths = {c["path"] for c in _animation(view)}
-    n = len(view.node_names)
-    assert len([p for p in paths if "/robot/visuals/" in p]) == n
-    assert len([p for p in paths if "/reference/visuals/" in p]) == n
+    moving = {name.rsplit("/", 1)[1] for name in view.node_names} - {"base_link_0"}
+    for root in ("robot", "reference"):
+        assert {p.rsplit("/", 1)[1] for p in paths if f"/{root}/visuals/" in p} == moving
     assert {"/meshcat/paths/actual/marker", "/meshcat/paths/reference/marker"} <= paths
 
 

@@ -1,4 +1,5 @@
-"""The interactive tuner (pidrobust.viz.tuner): runs equal simulate(), sliders, coalescing, failures."""
+"""The interactive tuner (pidrobust.viz.tuner): runs equal simulate(), sliders, coalescing, failures, the live
+view by deltas, the layout's labels, and what goes out of it (spec files, ros2_control gains)."""
 
 from __future__ import annotations
 
@@ -133,7 +134,9 @@ def test_redraw_changes_plot_metrics_and_view(paper_tuner):
     predicted = paper_tuner.design.predicted_error
     assert predicted.shape == (2,) and np.all(predicted > 0)
     assert f"{predicted[0]:.3g}" in paper_tuner._metrics.value
-    assert "MeshCat.Viewer" in view and paper_tuner._meshcat.value != view
+    # the live view: the page (an iframe of the loopback server) stays; the server got the new animation
+    assert f'src="{paper_tuner.view.url}"' in view and paper_tuner._meshcat.value == view
+    assert paper_tuner.view.url.startswith("http://127.0.0.1:")
 
 
 def test_static_html_and_mimebundle(paper_tuner):
@@ -185,3 +188,139 @@ def test_a_tuner_of_an_arm_with_locked_joints_tunes_the_locked_arm():
     tuner = Tuner("ur5", view=False, duration=0.2, dt=5e-4, lock="wrist_3_joint=0.1", controller="pid")
     assert tuner.robot.nv == tuner.scenario.plant.nv == 5
     assert tuner.joint_names == tuple(tuner.scenario.plant.joint_names)
+
+
+RESULT_ARRAYS = ("t", "q", "v", "q_ref", "v_ref", "a_ref", "tau", "tau_friction", "tau_disturbance", "torque_limit")
+
+
+def test_the_spec_builds_the_tuners_run_bit_for_bit(paper_tuner):
+    """build_scenario(tuner.set(...).spec()) simulates to the tuner's Result, every logged array equal bit for bit."""
+    result = paper_tuner.set(gamma=[0.02, 0.03], friction="dahl", payload_kg=0.2, disturbance=[-4.0, 6.0])
+    try:
+        again = simulate(build_scenario(paper_tuner.spec()))
+        for name in RESULT_ARRAYS:
+            assert np.array_equal(getattr(result, name), getattr(again, name)), name
+        assert result.joint_names == again.joint_names
+    finally:
+        paper_tuner.set(gamma=0.0275, friction="none", payload_kg=0.0, disturbance=[-10.0, 20.0])
+
+
+def test_save_spec_runs_with_simulate_spec_to_the_same_metrics(paper_tuner, tmp_path, capsys):
+    """The TOML of save_spec runs with `pidrobust simulate --spec` (and as a sweep's [base]) to the tuner's metrics."""
+    import json
+
+    from pidrobust.batch.sweep import load_spec
+    from pidrobust.cli.main import main
+    from pidrobust.io.spec_file import load_scenario_spec
+
+    result = paper_tuner.set(gamma=0.021, friction="dahl", friction_level=[3.0, 0.7], disturbance=[-5.0, 7.5])
+    try:
+        path = paper_tuner.save_spec(tmp_path / "tuned.toml")
+        assert "[base]" in path.read_text() and load_spec(path)["base"] == load_scenario_spec(path)
+        assert main(["simulate", "--spec", str(path), "--json"]) == 0
+        metrics = json.loads(capsys.readouterr().out)["metrics"]
+        for key, value in result.metrics().to_dict().items():
+            assert np.array_equal(np.asarray(metrics[key], dtype=float), np.asarray(value, dtype=float)), key
+        # an option given on the command line overrides the file's key
+        assert main(["simulate", "--spec", str(path), "--gamma", "0.03", "--json"]) == 0
+        assert json.loads(capsys.readouterr().out)["metrics"] != metrics
+        # the file goes on as a tuner of the same setting
+        tuner = Tuner.from_spec(load_scenario_spec(path), view=False)
+        assert tuner.spec() == paper_tuner.spec()
+    finally:
+        paper_tuner.set(gamma=0.0275, friction="none", disturbance=[-10.0, 20.0])
+
+
+def test_spec_files_refuse_what_they_cannot_hold(tmp_path):
+    """A sweep with [grid] is not a spec file; a Robot object cannot be written; a bad key names the file."""
+    from pidrobust import load_robot
+    from pidrobust.io.spec_file import load_scenario_spec, spec_toml
+
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text('[base]\nrobot = "paper"\n[grid]\ngamma = [0.02, 0.03]\n')
+    with pytest.raises(ParameterError, match="is a sweep file.*pidrobust sweep"):
+        load_scenario_spec(sweep)
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[base]\ngama = 0.02\n")
+    with pytest.raises(ParameterError, match="bad.toml.*gama"):
+        load_scenario_spec(bad)
+    with pytest.raises(ParameterError, match="by its source"):
+        spec_toml({"robot": load_robot("paper")})
+
+
+def test_from_spec_refuses_what_the_sliders_cannot_hold():
+    """Friction keys beyond coulomb, or a disturbance that is no constant torque, are refused naming them."""
+    with pytest.raises(ParameterError, match="Coulomb level.*sigma0"):
+        Tuner.spec_settings({"robot": "paper", "friction": "dahl:sigma0=3"})
+    with pytest.raises(ParameterError, match="constant disturbance.*random"):
+        Tuner.spec_settings({"robot": "paper", "disturbance": "random:amp=1"})
+
+
+@pytest.mark.parametrize("distro", ["humble", "jazzy", "kilted", "rolling"])
+def test_export_writes_the_gains_pidrobust_export_would(paper_tuner, tmp_path, distro):
+    """Tuner.export writes a ros2_control file that passes the release's schema check, with both errors."""
+    from tests.io.test_ros2_schema import validate
+
+    paper_tuner.set(gamma=0.03)
+    try:
+        export = paper_tuner.export(tmp_path / "gains.yaml", ros_distro=distro)
+        params = validate((tmp_path / "gains.yaml").read_text(), distro)
+        assert params["dof_names"] == list(paper_tuner.joint_names)
+        ctrl = paper_tuner.scenario.controller
+        assert [params["gains"][n]["p"] for n in paper_tuner.joint_names] == pytest.approx(
+            np.broadcast_to(ctrl.Kp, (2,))
+        )
+        assert export.as_exported.shape == export.full_law.shape == (2,)
+        assert np.all(np.isfinite(export.full_law)) and np.all(export.full_law > 0)
+        assert np.allclose(export.full_law, paper_tuner.result.metrics().max_abs_error, rtol=0.05)
+    finally:
+        paper_tuner.set(gamma=0.0275)
+
+
+def test_save_buttons_write_both_files(paper_tuner, tmp_path, monkeypatch):
+    """The Save buttons write <name>.toml and <name>-ros2-control.yaml in the working directory and say so."""
+    monkeypatch.chdir(tmp_path)
+    paper_tuner._save_name.value = "mine"
+    paper_tuner._buttons["spec"].click()
+    assert (tmp_path / "mine.toml").is_file() and "wrote mine.toml" in paper_tuner._saved.value
+    paper_tuner._buttons["export"].click()
+    assert (tmp_path / "mine-ros2-control.yaml").is_file() and "as exported" in paper_tuner._saved.value
+
+
+def test_labels_keep_their_units_whole(paper_tuner):
+    """Every slider label fits the description column sized from the longest; units hold no breaking space."""
+    width = float(paper_tuner.sliders["gamma"].style.description_width.removesuffix("em"))
+    for name, slider in paper_tuner.sliders.items():
+        label = slider.description
+        assert width >= 0.62 * len(label), name
+        if "[" in label:
+            assert " " not in label[label.index("[") - 1 :], f"{name}: {label!r}"
+    assert "peak |tau|\u00a0[N\u00a0m]" in paper_tuner.metrics_html()
+
+
+def test_updates_send_the_animation_only_on_ur5():
+    """UR5: after the first view an update sends no geometry and <= 100 kB (animation, figure, table, status);
+    a payload changes no geometry either; the camera is framed once."""
+    tuner = Tuner("ur5", dt=5e-4)  # the app's default horizon, 10 s
+    try:
+        window = tuner.view._window
+        sent = []
+        pack = window._pack
+
+        def recording(command):
+            data, packed = pack(command)
+            sent.append((data["type"], data["path"], len(packed)))
+            return data, packed
+
+        window._pack = recording
+        for values in ({"gamma": 1.2 * tuner.values["gamma"]}, {"payload_kg": 1.0}):
+            sent.clear()
+            tuner.set(**values)
+            kinds = {kind for kind, path, _ in sent if kind == "set_object" and "/visuals/" in path}
+            assert not kinds, values  # no arm geometry again
+            assert not any("Cameras" in path for _, path, _ in sent)  # the user's camera stays
+            meshcat = sum(n for _, _, n in sent)
+            page = meshcat + len(tuner._png) + len(tuner._metrics.value) + len(tuner._status.value)
+            assert page <= 100_000, (values, meshcat, len(tuner._png))
+    finally:
+        tuner.close()

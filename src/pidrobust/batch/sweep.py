@@ -519,19 +519,10 @@ def _read_journal(journal: Path, points: list[dict]) -> dict[int, dict]:
 def load_spec(path: str | os.PathLike) -> dict:
     """Read a sweep file (TOML): ``[base]``, ``[grid]``, ``[samples]``, and ``n_samples``, ``seed``,
     ``chunk_size`` at the top level."""
-    try:
-        import tomllib
-    except ImportError:  # Python 3.10
-        import tomli as tomllib
+    from pidrobust.io.spec_file import read_toml
+
     path = Path(path)
-    if path.is_dir():
-        raise ParameterError(f"sweep file {str(path)!r} is a directory; give the sweep's TOML file")
-    if not path.is_file():
-        raise ParameterError(f"sweep file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{str(path)!r} is not valid TOML: {exc}") from None
+    data = read_toml(path, "sweep file")
     unknown = set(data) - {"base", "grid", "samples", *_TOP_LEVEL}
     if unknown:
         raise ParameterError(

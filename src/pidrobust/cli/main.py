@@ -32,6 +32,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "pidrobust.cli.reproduce",
     "pidrobust.cli.sweep",
     "pidrobust.cli.view",
+    "pidrobust.cli.tune",
     "pidrobust.cli.robots",
     "pidrobust.cli.analyze",
     "pidrobust.cli.export",

@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from pidrobust.control.design import RobustPIDDesign
     from pidrobust.sim.result import Result
 
-__all__ = ["GAIN_OPTIONS", "add_arm_options", "register", "report_lines", "spec_from_args"]
+__all__ = ["GAIN_OPTIONS", "add_arm_options", "add_scenario_options", "register", "report_lines", "spec_from_args"]
 
 #: Gain key of the scenario spec -> (its option, its deprecated spellings, help). Each option takes
 #: one value or one per joint, comma-separated.
@@ -50,21 +50,46 @@ GAIN_OPTIONS: dict[str, tuple[str, tuple[str, ...], str]] = {
 
 
 def spec_from_args(args: argparse.Namespace) -> dict:
-    """The scenario spec (``build_scenario``'s dict) of parsed ``simulate`` options; raises
-    `ParameterError` when a gain does not belong to the controller."""
+    """The scenario spec (``build_scenario``'s dict) of parsed scenario options
+    (`add_scenario_options`): with ``--spec FILE``, the file's keys overridden by the options given
+    (those that differ from their defaults). Raises `ParameterError` when a gain does not belong
+    to the controller."""
     from pidrobust.control.gains import GAINS, foreign_gains
+
+    spec = _options_spec(args)
+    if getattr(args, "spec", None):
+        from pidrobust.io.spec_file import load_scenario_spec
+
+        defaults = _options_spec(argparse.Namespace(**{**vars(args), **args.scenario_defaults}))
+        given = {k: v for k, v in spec.items() if k not in defaults or not _is_default(v, defaults[k])}
+        spec = {**load_scenario_spec(args.spec), **given}
+    controller = spec.get("controller", "robust-pid")
+    foreign = foreign_gains(controller, {k for k in GAIN_OPTIONS if spec.get(k) is not None})
+    if foreign:
+        raise ParameterError(
+            f"controller {controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS.get(controller, ()))}; "
+            f"got {', '.join(GAIN_OPTIONS[k][0] for k in foreign)}"
+        )
+    if spec.get("auto_gains") and controller not in ("robust-pid", "ros2-pid"):
+        raise ParameterError(f"--auto-gains designs robust-pid gains; controller {controller!r} takes its own")
+    return spec
+
+
+def _is_default(value, default) -> bool:
+    """Whether an option's value is its default (lists and arrays compared by value)."""
+    if value is None or default is None:
+        return value is default
+    try:
+        return bool(np.array_equal(np.asarray(value, dtype=object), np.asarray(default, dtype=object)))
+    except (TypeError, ValueError):
+        return False
+
+
+def _options_spec(args: argparse.Namespace) -> dict:
+    """The spec keys of the scenario options as parsed (gains only where given)."""
     from pidrobust.io.spec_text import parse_locks
 
     gains = {key: getattr(args, key) for key in GAIN_OPTIONS}
-    given = {k for k, v in gains.items() if v is not None}
-    foreign = foreign_gains(args.controller, given)
-    if foreign:
-        raise ParameterError(
-            f"controller {args.controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS.get(args.controller, ()))}; "
-            f"got {', '.join(GAIN_OPTIONS[k][0] for k in foreign)}"
-        )
-    if args.auto_gains and args.controller not in ("robust-pid", "ros2-pid"):
-        raise ParameterError(f"--auto-gains designs robust-pid gains; controller {args.controller!r} takes its own")
     return {
         "robot": args.robot,
         "controller": args.controller,
@@ -94,7 +119,7 @@ def spec_from_args(args: argparse.Namespace) -> dict:
             if args.controller == "ros2-pid"
             else {}
         ),
-        **{k: gains[k] for k in GAIN_OPTIONS if k in given},
+        **{k: v for k, v in gains.items() if v is not None},
     }
 
 
@@ -105,12 +130,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from pidrobust.sim.simulate import simulate
     from pidrobust.sim.warnings import scenario_warnings
 
-    scenario, design = build_scenario(spec_from_args(args), with_design=True)
+    spec = spec_from_args(args)
+    scenario, design = build_scenario(spec, with_design=True)
     for warning in scenario_warnings(scenario):  # before the run: what the settings will not do
         print(f"pidrobust simulate: warning: {warning}", file=sys.stderr)
-    if args.trajectory is not None:
+    if spec.get("trajectory") is not None:
         for problem in check_limits(scenario.plant, scenario.trajectory, scenario.duration).problems():
-            print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
+            print(f"pidrobust simulate: warning: {spec['trajectory']}: {problem}", file=sys.stderr)
     robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
     if args.metrics_after and args.metrics_after >= duration:  # refused before the run, not after it
         raise ParameterError(
@@ -141,7 +167,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     else:
         window = f"; metrics from t = {args.metrics_after:g} s" if args.metrics_after else ""
         print(
-            f"{robot.name}, {args.controller}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)"
+            f"{robot.name}, {scenario.controller.name}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)"
             f"{window}"
         )
         print(joint_metrics_table(result.joint_names, metrics))
@@ -167,9 +193,28 @@ def report_lines(result: Result, design: RobustPIDDesign | None = None) -> list[
 
 def register(sub) -> None:
     """Add ``pidrobust simulate`` to the sub-command parsers ``sub``."""
+    p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
+    add_scenario_options(p)
+    add_output(p, "--out", example="run.npz", default=None, help="save the result (.npz, lossless)")
+    add_output(p, "--csv", example="run.csv", default=None, help="export the logged signals as CSV")
+    p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
+    p.set_defaults(func=cmd_simulate)
+
+
+def add_scenario_options(p: argparse.ArgumentParser, *, metrics_after: bool = True) -> None:
+    """The options of one scenario, read by `spec_from_args` (``pidrobust simulate``'s and
+    ``pidrobust tune``'s): ``--spec FILE`` and the spec grammar's keys (`add_arm_options`
+    included; ``metrics_after``: with ``--metrics-after``)."""
     from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, CONTROLLERS, ROS_DISTROS
 
-    p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
+    first = len(p._actions)
+    p.add_argument(
+        "--spec",
+        default=None,
+        metavar="FILE.toml",
+        help="a scenario spec file (TOML: its keys, or a sweep's [base]; Tuner.save_spec writes one); "
+        "the options given here override its keys",
+    )
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
     p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS, help="control law")
     p.add_argument(
@@ -228,16 +273,14 @@ def register(sub) -> None:
     p.add_argument("--seed", type=seed, default=0, help="seed of random disturbances and noise, in [0, 2**64)")
     p.add_argument("--log-every", type=int, default=None, help="log every N-th step (default: every 10 ms)")
     p.add_argument("--no-stability-check", action="store_true", help="run even if the gains are too stiff for the step")
-    add_output(p, "--out", example="run.npz", default=None, help="save the result (.npz, lossless)")
-    add_output(p, "--csv", example="run.csv", default=None, help="export the logged signals as CSV")
-    p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
-    add_arm_options(p)
-    p.set_defaults(func=cmd_simulate)
+    add_arm_options(p, metrics_after=metrics_after)
+    added = p._actions[first:]
+    p.set_defaults(scenario_defaults={a.dest: a.default for a in added if a.default is not argparse.SUPPRESS})
 
 
-def add_arm_options(p: argparse.ArgumentParser) -> None:
+def add_arm_options(p: argparse.ArgumentParser, *, metrics_after: bool = True) -> None:
     """The options for arms other than the paper's: locked joints, a CSV reference, designed gains
-    (also ``pidrobust export``'s)."""
+    (also ``pidrobust export``'s), and with ``metrics_after`` the start-up window of the metrics."""
     p.add_argument(
         "--lock",
         action="append",
@@ -254,13 +297,14 @@ def add_arm_options(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="start the integral at the torque holding q(0) against gravity (from the arm's model)",
     )
-    p.add_argument(
-        "--metrics-after",
-        type=float,
-        default=0.0,
-        metavar="SECONDS",
-        help="report the metrics of t >= SECONDS only (a start-up window)",
-    )
+    if metrics_after:
+        p.add_argument(
+            "--metrics-after",
+            type=float,
+            default=0.0,
+            metavar="SECONDS",
+            help="report the metrics of t >= SECONDS only (a start-up window)",
+        )
     p.add_argument(
         "--tolerance",
         type=positive_float,

@@ -8,7 +8,8 @@
   forever when the server is gone, and no call that needs a browser (``get_image``, ``wait``).
 
 Both produce the static HTML from the local record, so an export is the same page whatever the
-window.
+window. Animations are packed with single-precision floats (5 bytes a number instead of 9: a
+keyframe's position to 1e-7 relative, far below a pixel), the other commands as meshcat packs them.
 """
 
 from __future__ import annotations
@@ -79,12 +80,20 @@ class RecordingWindow:
     def __init__(self):
         self._umsgpack, self._new_tree, self._find_node, self._walk, self._viewer_root = _meshcat()
         self.tree = self._new_tree()
+        self.sent_bytes = 0  # packed commands so far [bytes] (what a live window forwards)
 
     # ------------------------------------------------------------------ meshcat's window protocol
+    def _pack(self, command) -> tuple[dict, bytes]:
+        """A command lowered and packed (msgpack); animations with single-precision floats."""
+        data = command.lower()
+        single = {"force_float_precision": "single"} if data["type"] == "set_animation" else {}
+        packed = self._umsgpack.packb(data, **single)
+        self.sent_bytes += len(packed)
+        return data, packed
+
     def send(self, command) -> None:
         """Apply one meshcat command (``SetObject``, ``SetTransform``, ...) to the recorded scene."""
-        data = command.lower()
-        packed = self._umsgpack.packb(data)
+        data, packed = self._pack(command)
         self._record(data["type"], data["path"], packed)
 
     def _record(self, kind: str, path_text: str, packed: bytes) -> None:
@@ -169,8 +178,7 @@ class LiveWindow(RecordingWindow):
         self._broken = False
 
     def send(self, command) -> None:
-        data = command.lower()
-        packed = self._umsgpack.packb(data)
+        data, packed = self._pack(command)
         self._request([data["type"].encode(), data["path"].encode(), packed])
         self._record(data["type"], data["path"], packed)
 

@@ -252,6 +252,7 @@ class MeshcatView:
         self._viz_robot = None
         self._viz_ghost = None
         self._camera_set = False
+        self._drawn: dict = {}  # path lines and marker sizes the viewer holds (sent again only when changed)
         self._grid_height = 0.0  # [m], world z of the floor grid
         self.duration: float | None = None  # [s] of the last animation
         self.vis.delete()  # a shared server may hold an older scene
@@ -361,8 +362,13 @@ class MeshcatView:
         fps: float = 30.0,
         max_frames: int = 1500,
         frame: str | None = None,
+        keep_camera: bool = False,
+        path_points: int = 4000,
     ) -> MeshcatView:
         """Animate a simulation result.
+
+        On a view that already shows this robot only the new animation is sent (its tracks, the
+        paths that changed, the first pose): the geometry went with the first call.
 
         Args:
             result: a `Result` of this robot (``q`` of shape (T, nq)).
@@ -375,6 +381,9 @@ class MeshcatView:
             fps: keyframes per second of animation time, > 0 (the viewer interpolates between).
             max_frames: cap on keyframes; longer results are sampled more coarsely.
             frame: the end-effector frame of the paths (default `tip_frame_id`).
+            keep_camera: leave the camera where it is (where the user turned it) instead of
+                framing the whole motion; the first call on a view frames it anyway.
+            path_points: most points of each end-effector path line, >= 2.
 
         Returns:
             self. The animation lasts ``(t[-1] - t[0]) / speed`` seconds.
@@ -383,13 +392,15 @@ class MeshcatView:
         speed, fps = _positive(speed, "speed"), _positive(fps, "fps")
         if not isinstance(repetitions, int) or repetitions < 1:
             raise ParameterError(f"repetitions must be an integer >= 1, got {repetitions!r}")
-        if not isinstance(max_frames, int) or max_frames < 2:
-            raise ParameterError(f"max_frames must be an integer >= 2, got {max_frames!r}")
+        for name, value in (("max_frames", max_frames), ("path_points", path_points)):
+            if not isinstance(value, int) or isinstance(value, bool) or value < 2:
+                raise ParameterError(f"{name} must be an integer >= 2, got {value!r}")
         frame_id = self.robot.frame_id(frame) if frame is not None else tip_frame_id(self.robot)
 
         idx = _keyframe_indices(t, speed, fps, max_frames)
         times = ((t[idx] - t[0]) / speed * fps).tolist()  # frame numbers; the viewer divides by fps
-        self._camera_set = False  # frame the whole motion, reference included
+        if not keep_camera:
+            self._camera_set = False  # frame the whole motion, reference included
         self._ensure_robot(np.vstack([q[idx], q_ref[idx]]) if ghost else q[idx])
         anim = self._manim.Animation(default_framerate=fps)
         self._add_arm_tracks(anim, _ROBOT_NODE, q[idx], times)
@@ -401,7 +412,7 @@ class MeshcatView:
             self._place(_GHOST_NODE, q_ref[idx[0]])
         self.vis[_GHOST_NODE].set_property("visible", bool(ghost))
         if paths:
-            self._draw_paths(anim, t, q, q_ref, idx, times, frame_id, ghost)
+            self._draw_paths(anim, (t, q, q_ref), idx, times, frame_id, path_points)
         self.vis[_PATHS_NODE].set_property("visible", bool(paths))
         self.vis.set_animation(anim, play=bool(play), repetitions=repetitions)
         self.duration = (float(t[idx[-1]]) - float(t[0])) / speed
@@ -425,8 +436,11 @@ class MeshcatView:
         return t, q, q_ref
 
     def _add_arm_tracks(self, anim, root: str, qs: np.ndarray, times: list[float]) -> None:
+        """One clip per visual object that moves (a base that stays put keeps its placed pose)."""
         pos, quat = self._kin.poses(qs)
         for i, obj in enumerate(self._geom.geometryObjects):
+            if np.all(pos[:, i] == pos[0, i]) and np.all(quat[:, i] == quat[0, i]):
+                continue
             path = self.vis[f"{root}/visuals/{obj.name}"].path
             self._add_clip(anim, path, times, position=pos[:, i], quaternion=quat[:, i])
 
@@ -437,18 +451,24 @@ class MeshcatView:
             tracks["quaternion"] = m.AnimationTrack("quaternion", "quaternion", list(times), quaternion.tolist())
         anim.clips[path] = m.AnimationClip(tracks=tracks, fps=anim.default_framerate)
 
-    def _draw_paths(self, anim, t, q, q_ref, idx, times, frame_id, ghost) -> None:
+    def _draw_paths(self, anim, signals, idx, times, frame_id, path_points: int) -> None:
+        """The end-effector paths (lines, sent again only when they changed) and their markers' clips."""
         mg = self._mg
-        dense = np.unique(np.concatenate([np.linspace(0, t.shape[0] - 1, min(t.shape[0], 4000)).astype(int), idx]))
+        t, q, q_ref = signals
+        dense = np.linspace(0, t.shape[0] - 1, min(t.shape[0], path_points)).astype(int)
         size = max(0.01, 0.025 * self._scene_scale())
         for name, qs, color in (("actual", q, ACTUAL_PATH_COLOR), ("reference", q_ref, REFERENCE_PATH_COLOR)):
-            points = self._kin.frame_path(qs[dense], frame_id)
+            points = self._kin.frame_path(qs[dense], frame_id).T.astype(np.float32)
             node = self.vis[f"{_PATHS_NODE}/{name}"]
-            node["line"].set_object(
-                mg.Line(mg.PointsGeometry(points.T.astype(np.float32)), mg.LineBasicMaterial(color=color, linewidth=2))
-            )
             marker = node["marker"]
-            marker.set_object(mg.Sphere(size), mg.MeshLambertMaterial(color=color))
+            if self._drawn.get(name) is None or not np.array_equal(self._drawn[name], points):
+                node["line"].set_object(
+                    mg.Line(mg.PointsGeometry(points), mg.LineBasicMaterial(color=color, linewidth=2))
+                )
+                self._drawn[name] = points
+            if self._drawn.get(f"{name} marker") != size:
+                marker.set_object(mg.Sphere(size), mg.MeshLambertMaterial(color=color))
+                self._drawn[f"{name} marker"] = size
             tips = self._kin.frame_path(qs[idx], frame_id)
             T = np.eye(4)
             T[:3, 3] = tips[0]

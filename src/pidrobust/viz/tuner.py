@@ -8,6 +8,10 @@ all joints together or one joint at a time. Each run redraws the tracking error 
 per joint, the metrics table with the design's predicted worst error beside the simulated one
 (`pidrobust.control.design.design_robust_pid`, robust PID only), the stability check
 (the largest stable control period against the chosen one) and a Meshcat view of the run.
+`Tuner.save_spec` writes the setting as a spec file (TOML: ``pidrobust simulate --spec FILE``,
+a sweep's ``[base]``) and `Tuner.export` the gains as ``pidrobust export`` writes them (the
+ros2_control file, with the errors as exported and with the full law); the widget has a button for
+each. ``pidrobust tune`` serves the widget alone as a page (Voilà).
 
 ```python
 from pidrobust.viz.tuner import Tuner
@@ -30,6 +34,11 @@ CHOICES:
   ipympl canvas: it shows in every frontend (JupyterLab, Notebook, Voila, VS Code) without a
   front-end extension, the same bytes land in a saved notebook and on the documentation site,
   and one PNG of a reused figure costs a fraction of a run;
+- the Meshcat view is live (`MeshcatView` on a loopback-only server of this process): the
+  viewer page opens once per tuner, geometry included, and each run sends it only the new
+  animation (`MeshcatView.animate` with ``keep_camera``), so the camera stays where the user turned
+  it. The browser must reach the kernel's 127.0.0.1 (a local Jupyter or ``pidrobust tune``);
+  ``view="recorded"`` sends the whole self-contained page at each run instead (a remote kernel);
 - slider moves are queued to one worker thread, which takes all the moves made while it ran
   and runs the latest values once (coalescing); ``.set`` runs in the caller's thread;
 - an unstable setting (the control period at or above the stable one) and a diverged run are
@@ -47,6 +56,7 @@ import io
 import math
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -72,6 +82,14 @@ DEFAULT_DURATION = 10.0
 #: joint's effort limit (pidrobust.plant.friction.typical_friction's default).
 TYPICAL_COULOMB = 0.02
 ALL = "all joints"
+#: The live view: keyframes per second of the run, at most this many keyframes, points per path line
+#: (what one update sends: about 30 kB of animation for UR5 over 10 s), height [px].
+VIEW_FPS = 10.0
+VIEW_FRAMES = 40
+VIEW_PATH_POINTS = 300
+VIEW_HEIGHT = 360
+#: What ``view=`` takes: True (live), "recorded" or False.
+VIEW_MODES = (True, False, "live", "recorded")
 
 
 def _widgets():
@@ -96,7 +114,8 @@ class Tuner:
         robot: an arm `pidrobust.load_robot` takes (``"paper"``, ``"ur5"``, a URDF path) or
             a `Robot`.
         controller: a name of `pidrobust.control.laws.CONTROLLERS`.
-        view: draw a Meshcat view of each run (recorded, shown inline; no server).
+        view: draw a Meshcat view of each run: True (or "live", a loopback-only server; each run
+            sends the new animation only), "recorded" (the whole static page at each run) or False.
         dpi: resolution of the figure [dots per inch].
         options: scenario spec keys (`pidrobust.io.scenario_spec`) and the tuner's settings
             (``control_period``, ``friction``, ``friction_level``, ``payload_kg``, ``disturbance``) and
@@ -117,10 +136,14 @@ class Tuner:
             not run (unstable or diverged: nothing good to show).
     """
 
-    def __init__(self, robot="paper", controller: str = "robust-pid", *, view: bool = True, dpi: int = 72, **options):
+    def __init__(
+        self, robot="paper", controller: str = "robust-pid", *, view: bool | str = True, dpi: int = 72, **options
+    ):
         from pidrobust.control.gains import GAINS
         from pidrobust.io.scenario_spec import build_scenario, check_spec, renamed_keys, spec_robot
 
+        if not any(view is mode or (isinstance(view, str) and view == mode) for mode in VIEW_MODES):
+            raise ParameterError(f"view must be True, False, 'live' or 'recorded', got {view!r}")
         options = renamed_keys(options, what="Tuner setting")
         if controller not in GAINS:
             raise ParameterError(f"unknown controller {controller!r}; valid names: {', '.join(GAINS)}")
@@ -167,6 +190,8 @@ class Tuner:
         self._figure = None
         self._view = None
         self._want_view = bool(view)
+        self._view_runs = 0
+        self._view_mode = "recorded" if view == "recorded" else "live"
         self._build_widget()
         values = dict(tuned)
         values.update({k: base.pop(k) for k in list(base) if k in self.gain_names})
@@ -219,9 +244,92 @@ class Tuner:
         model = v["friction"]
         spec["friction"] = "none" if model == "none" else f"{model}:coulomb={_text_numbers(v['friction_level'])}"
         td = np.asarray(v["disturbance"], dtype=float)
-        spec["disturbance"] = f"constant:{_text_numbers(td)}" if np.any(td != 0) else None
+        spec["disturbance"] = f"constant:{_text_numbers(td)}" if np.any(td != 0) else "none"
         spec["payload_kg"] = float(v["payload_kg"]) or None
         return spec
+
+    @classmethod
+    def from_spec(cls, spec: dict, **options) -> Tuner:
+        """A tuner of a scenario spec (`build_scenario`'s keys: a file `save_spec` wrote, read with
+        `pidrobust.io.spec_file.load_scenario_spec`, or ``pidrobust tune``'s options).
+
+        The spec's friction model and its Coulomb level, constant disturbance, ``payload_kg``,
+        control period and gains are the sliders' starting values; its other keys are the
+        scenario's. Keys set to None take the tuner's defaults (a 10 s run, the arm's own
+        disturbance). ``options`` go to `Tuner` (``view``, ``dpi``).
+
+        Raises:
+            ParameterError: what the sliders cannot hold: friction keys other than ``coulomb``, a
+                disturbance other than one constant torque.
+        """
+        robot, controller, given = cls.spec_settings(spec)
+        return cls(robot, controller, **options, **given)
+
+    @staticmethod
+    def spec_settings(spec: dict) -> tuple:
+        """``(robot, controller, options)`` of `from_spec`: what `Tuner` is called with (checked
+        here without loading the robot; raises as `from_spec`)."""
+        from pidrobust.io.scenario_spec import renamed_keys
+        from pidrobust.io.spec_text import parse_spec
+
+        if not isinstance(spec, dict):
+            raise ParameterError(f"a scenario spec must be a table of keys (a dict), got {spec!r}")
+        given = {k: v for k, v in renamed_keys(dict(spec)).items() if v is not None}
+        robot, controller = given.pop("robot", "paper"), given.pop("controller", "robust-pid")
+        name, positional, keywords = parse_spec(str(given.pop("friction", "none")))
+        if positional or set(keywords) - {"coulomb"}:
+            raise ParameterError(
+                f"the tuner sets a friction model and its Coulomb level (e.g. 'dahl:coulomb=4,0.5'); got "
+                f"{spec['friction']!r}: drop its other keys (the model takes the arm's values)"
+            )
+        given["friction"] = name
+        if "coulomb" in keywords:
+            given["friction_level"] = keywords["coulomb"]
+        if "disturbance" in given:
+            texts = given.pop("disturbance")
+            texts = [texts] if isinstance(texts, str) else list(texts)
+            parsed = [parse_spec(str(text)) for text in texts]
+            if len(parsed) != 1 or parsed[0][0] not in ("none", "constant") or parsed[0][2]:
+                raise ParameterError(
+                    f"the tuner sets one constant disturbance torque per joint (e.g. 'constant:-10,20'); got {texts!r}"
+                )
+            given["disturbance"] = parsed[0][1] if parsed[0][0] == "constant" else 0.0
+        return robot, controller, given
+
+    def save_spec(self, path) -> Path:
+        """Write `spec` as a TOML spec file (``pidrobust simulate --spec FILE`` runs it; it is a
+        sweep file of one point, its ``[base]``); atomic. Returns the path.
+
+        Raises:
+            ParameterError: a tuner of a Robot object (a file needs the robot's source).
+        """
+        from pidrobust.io.spec_file import save_scenario_spec
+
+        return save_scenario_spec(self.spec(), path)
+
+    def export(self, path, ros_distro: str = "jazzy", *, antiwindup_strategy: str | None = None, simulate=True):
+        """Write the current gains as ``pidrobust export --format ros2-control`` writes them (a
+        ros2_controllers ``pid_controller`` parameter file of ROS 2 ``ros_distro``, atomic) for the
+        tuner's control period and torque limit, the tuner's joints included; returns the
+        `GainExport`: its ``as_exported`` and ``full_law`` are the max |e| per joint [rad or m]
+        of the tuner's scenario run with the exported controller and with the full law
+        (``simulate=False``: not run).
+
+        Raises:
+            UnstableSettingsError: the gains are not stable at the control period.
+            ParameterError: a law or release the export does not take.
+        """
+        from pidrobust.io.gain_files import export_from_spec, write_gains
+
+        export = export_from_spec(
+            self.spec(),
+            distro=ros_distro,
+            antiwindup_strategy=antiwindup_strategy,
+            include_fingers=True,  # the tuner's joints: its spec locks what it locks
+            simulate=simulate,
+        )
+        write_gains(export, path, "ros2-control")
+        return export
 
     def _merged(self, values: dict) -> dict:
         """The current settings with ``values`` applied (checked; nothing is changed here)."""
@@ -401,10 +509,13 @@ class Tuner:
             )
             bold = ' style="font-weight: bold"' if self._joint() == j else ""
             rows.append(f"<tr{bold}>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
-        th = "".join(f"<th>{h}</th>" for h in head)
+        th = "".join(
+            f'<th style="white-space: nowrap; padding: 0 0.4em">{html.escape(_unbroken(h))}</th>' for h in head
+        )
         return (
+            '<div style="overflow-x: auto; max-width: 100%">'
             '<table class="pidrobust-metrics" style="border-collapse: collapse; font-size: small">'
-            f"<thead><tr>{th}</tr></thead><tbody>{''.join(rows)}</tbody></table>"
+            f"<thead><tr>{th}</tr></thead><tbody>{''.join(rows)}</tbody></table></div>"
         )
 
     def _status_html(self, period: float) -> str:
@@ -460,19 +571,29 @@ class Tuner:
 
     @property
     def view(self):
-        """The recorded `MeshcatView` of the last good run (None without view)."""
+        """The `MeshcatView` of the runs (None without view): live, on a loopback-only server of its
+        own, unless the tuner was made with ``view="recorded"``."""
         if self._view is None and self._want_view:
             from pidrobust.viz.meshcat import MeshcatView
 
-            self._view = MeshcatView(self.robot, height=360)
+            live = self._view_mode == "live"
+            self._view = MeshcatView(self.robot, live=live, port=0 if live else 7000, height=VIEW_HEIGHT)
         return self._view
 
-    def _view_html(self) -> str:
+    def _show_run(self) -> None:
+        """Send the last good run to the view: the whole scene the first time, then its animation."""
         view = self.view
         if view is None or self.result is None:
-            return ""
-        view.animate(self.result, fps=10.0)  # 10 keyframes per second: the viewer interpolates
-        return view.snapshot()._repr_html_()
+            return
+        first = self._view_runs == 0
+        view.animate(
+            self.result, fps=VIEW_FPS, max_frames=VIEW_FRAMES, path_points=VIEW_PATH_POINTS, keep_camera=not first
+        )
+        self._view_runs += 1
+        if view.url is None:  # recorded: the whole page again
+            self._meshcat.value = view.snapshot()._repr_html_()
+        elif first:  # live: the page opens once; the server sends it each new animation
+            self._meshcat.value = view.inline()._repr_html_()
 
     def _redraw(self, period: float) -> None:
         self.status = f"run {self.runs}: ok"
@@ -481,7 +602,12 @@ class Tuner:
         self._metrics.value = self.metrics_html()
         self._status.value = self._status_html(period)
         if self._want_view:
-            self._meshcat.value = self._view_html()
+            self._show_run()
+
+    def close(self) -> None:
+        """Stop the live view's server (the widget stays, without its 3D view); safe to call twice."""
+        if self._view is not None:
+            self._view.close()
 
     # ------------------------------------------------------------------ widgets
     def _joint(self) -> int | None:
@@ -490,10 +616,16 @@ class Tuner:
 
     def _build_widget(self) -> None:
         w = _widgets()
-        self._joint_choice = w.Dropdown(options=(ALL, *self.joint_names), value=ALL, description="joints")
+        labels = {name: _LABELS.get(name, name) for name in (*self.gain_names, *SETTINGS)}
+        # every label whole: the description column as wide as the longest label (CHOICE: 0.62 em a
+        # character, the widest average of the sans-serif fonts JupyterLab and Voila use)
+        width = 0.62 * max(len(x) for x in (*labels.values(), "joints")) + 0.8
+        style = {"description_width": f"{width:.1f}em"}
+        layout = w.Layout(width=f"{width + 20:.1f}em", max_width="100%")
+        self._joint_choice = w.Dropdown(
+            options=(ALL, *self.joint_names), value=ALL, description="joints", style=style, layout=layout
+        )
         self._sliders: dict = {}
-        style = {"description_width": "9.5em"}
-        layout = w.Layout(width="30em")
         for name in self.gain_names:
             value = float(self._values[name][0])
             center = math.log10(value)
@@ -503,28 +635,51 @@ class Tuner:
                 min=center - GAIN_DECADES,
                 max=center + GAIN_DECADES,
                 step=0.01,
-                description=_LABELS.get(name, name),
+                description=labels[name],
                 readout_format=".4g",
                 continuous_update=False,
                 style=style,
                 layout=layout,
             )
-        periods = [(f"{k * self.dt * 1e3:g} ms", k * self.dt) for k in PERIOD_MULTIPLES]
+        self._add_setting_sliders(w, labels, style, layout)
+        for name, slider in self._sliders.items():
+            slider.observe(lambda change, name=name: self._moved(name, change["new"]), names="value")
+        self._joint_choice.observe(lambda change: self._joint_changed(), names="value")
+        self._status = w.HTML()
+        self._metrics = w.HTML(layout=w.Layout(max_width="100%"))
+        self._image = w.Image(format="png", layout=w.Layout(flex="1 1 480px", min_width="320px", max_width="640px"))
+        self._meshcat = w.HTML(layout=w.Layout(flex="1 1 420px", min_width="320px"))
+        controls = w.VBox([self._joint_choice, *self._sliders.values()], layout=w.Layout(flex="0 1 auto"))
+        panel = w.VBox([self._status, self._metrics], layout=w.Layout(flex="1 1 420px", min_width="0"))
+        wrap = {"display": "flex", "flex_flow": "row wrap", "align_items": "flex-start", "width": "100%"}
+        self.widget = w.VBox(
+            [
+                w.HTML(f"<b>pidrobust tuner</b>: {html.escape(self.robot.name)}, {html.escape(self.controller_name)}"),
+                w.Box([controls, panel], layout=w.Layout(**wrap, grid_gap="1em")),
+                w.Box([self._image, self._meshcat], layout=w.Layout(**wrap)),
+                self._save_row(w, style),
+            ],
+            layout=w.Layout(width="100%"),
+        )
+        self.widget.add_class("pidrobust-tuner")
+
+    def _add_setting_sliders(self, w, labels: dict, style: dict, layout) -> None:
+        """The sliders of the tuner's own settings: period, friction model and level, payload, Td."""
+        periods = [(f"{k * self.dt * 1e3:g}\u00a0ms", k * self.dt) for k in PERIOD_MULTIPLES]
         if not any(abs(p - self._values["control_period"]) < 1e-15 for _, p in periods):
             periods = sorted(
-                {*periods, (f"{self._values['control_period'] * 1e3:g} ms", self._values["control_period"])},
+                {*periods, (f"{self._values['control_period'] * 1e3:g}\u00a0ms", self._values["control_period"])},
                 key=lambda x: x[1],
             )
+        common = {"continuous_update": False, "style": style, "layout": layout}
         self._sliders["control_period"] = w.SelectionSlider(
             options=periods,
             value=min(periods, key=lambda x: abs(x[1] - self._values["control_period"]))[1],
-            description="control period",
-            continuous_update=False,
-            style=style,
-            layout=layout,
+            description=labels["control_period"],
+            **common,
         )
         self._sliders["friction"] = w.Dropdown(
-            options=self.friction_models, value="none", description="friction", style=style, layout=layout
+            options=self.friction_models, value="none", description=labels["friction"], style=style, layout=layout
         )
         level = float(self._values["friction_level"][0])
         self._sliders["friction_level"] = w.FloatLogSlider(
@@ -533,11 +688,9 @@ class Tuner:
             min=math.log10(level) - 2,
             max=math.log10(level) + 1,
             step=0.01,
-            description="Coulomb [N m]",
+            description=labels["friction_level"],
             readout_format=".3g",
-            continuous_update=False,
-            style=style,
-            layout=layout,
+            **common,
         )
         mass = _total_mass(self.robot)
         self._sliders["payload_kg"] = w.FloatSlider(
@@ -545,11 +698,9 @@ class Tuner:
             min=0.0,
             max=float(max(1.0, round(0.5 * mass, 1))),
             step=0.01,
-            description="payload [kg]",
+            description=labels["payload_kg"],
             readout_format=".3g",
-            continuous_update=False,
-            style=style,
-            layout=layout,
+            **common,
         )
         td = self._values["disturbance"]
         effort = np.asarray(self.robot.effort_limit, dtype=float)
@@ -559,28 +710,54 @@ class Tuner:
             min=-reach,
             max=reach,
             step=reach / 200,
-            description="Td [N m]",
+            description=labels["disturbance"],
             readout_format=".3g",
-            continuous_update=False,
-            style=style,
-            layout=layout,
+            **common,
         )
-        for name, slider in self._sliders.items():
-            slider.observe(lambda change, name=name: self._moved(name, change["new"]), names="value")
-        self._joint_choice.observe(lambda change: self._joint_changed(), names="value")
-        self._status = w.HTML()
-        self._metrics = w.HTML()
-        self._image = w.Image(format="png", layout=w.Layout(width="100%", max_width="640px"))
-        self._meshcat = w.HTML(layout=w.Layout(width="100%"))
-        controls = w.VBox([self._joint_choice, *self._sliders.values()])
-        panel = w.VBox([self._status, self._metrics])
-        self.widget = w.VBox(
-            [
-                w.HTML(f"<b>pidrobust tuner</b>: {html.escape(self.robot.name)}, {html.escape(self.controller_name)}"),
-                w.HBox([controls, panel]),
-                w.HBox([self._image, self._meshcat], layout=w.Layout(align_items="flex-start")),
-            ]
+
+    def _save_row(self, w, style: dict):
+        """The Save buttons: the spec as TOML (`save_spec`), the gains as ros2_control (`export`)."""
+        from pidrobust.control.laws import ROS_DISTROS
+
+        self._save_name = w.Text(value="tuned", description="save as", style=style, layout=w.Layout(width="22em"))
+        self._save_distro = w.Dropdown(
+            options=ROS_DISTROS, value="jazzy", description="ROS\u00a02", layout=w.Layout(width="12em")
         )
+        spec_button = w.Button(description="Save spec (TOML)", icon="save", layout=w.Layout(width="auto"))
+        export_button = w.Button(description="Export gains (ros2_control)", icon="save", layout=w.Layout(width="auto"))
+        spec_button.on_click(lambda _: self._save_clicked("spec"))
+        export_button.on_click(lambda _: self._save_clicked("export"))
+        self._buttons = {"spec": spec_button, "export": export_button}
+        self._saved = w.HTML()
+        row = w.Box(
+            [self._save_name, spec_button, self._save_distro, export_button],
+            layout=w.Layout(display="flex", flex_flow="row wrap", align_items="center", grid_gap="0.5em"),
+        )
+        return w.VBox([row, self._saved])
+
+    def _save_clicked(self, kind: str) -> None:
+        """A Save button: write ``<name>.toml`` or ``<name>-ros2-control.yaml`` (the kernel's working
+        directory) and say what was written, or why not."""
+        stem = self._save_name.value.strip() or "tuned"
+        try:
+            with self._run_lock:
+                if kind == "spec":
+                    path = self.save_spec(f"{stem}.toml")
+                    text = f"wrote {path} (run it: pidrobust simulate --spec {path})"
+                else:
+                    path = f"{stem}-ros2-control.yaml"
+                    export = self.export(path, ros_distro=self._save_distro.value)
+                    errors = ", ".join(
+                        f"{n} {a:.3g} / {f:.3g}"
+                        for n, a, f in zip(export.joint_names, export.as_exported, export.full_law, strict=True)
+                    )
+                    text = (
+                        f"wrote {path}: pid_controller of ROS 2 {export.distro}; max |e| as exported / "
+                        f"full law: {errors}"
+                    )
+            self._saved.value = f"<div>{html.escape(text)}</div>"
+        except (PidRobustError, OSError) as exc:
+            self._saved.value = f'<div style="color: #b00020">not saved: {html.escape(str(exc))}</div>'
 
     @property
     def sliders(self) -> dict:
@@ -670,7 +847,8 @@ class Tuner:
             parts.append(
                 f'<img src="data:image/png;base64,{png}" alt="tracking error and torque" style="max-width: 640px">'
             )
-        parts.append(self._meshcat.value)
+        if self.view is not None and self.result is not None:  # the recorded scene: plays without a server
+            parts.append(self.view.snapshot()._repr_html_())
         return '<div class="pidrobust-tuner">' + "".join(parts) + "</div>"
 
     def _repr_mimebundle_(self, include=None, exclude=None):
@@ -686,7 +864,30 @@ class Tuner:
         return f"Tuner({self.robot.name!r}, {self.controller_name!r}, runs={self.runs}, {self.status or 'not run'})"
 
 
-_LABELS = {"gamma": "gamma", "m_hat": "m_hat [kg m^2]", "kp": "kp [1/s^2]", "kv": "kv [1/s]"}
+def _unbroken(text: str) -> str:
+    """``text`` with its unit kept whole: no line break before ``[`` or inside ``[...]`` (non-breaking spaces)."""
+    head, bracket, unit = text.partition(" [")
+    return head + ("\u00a0[" + unit.replace(" ", "\u00a0") if bracket else "")
+
+
+#: Slider labels: the laws' gains and the tuner's settings (units in brackets, never split: `_unbroken`).
+_LABELS = {
+    name: _unbroken(text)
+    for name, text in {
+        "gamma": "γ",
+        "m_hat": "m̂ [kg m²]",
+        "kp": "kp [1/s²]",
+        "kv": "kv [1/s]",
+        "Kp": "Kp [N m/rad]",
+        "Ki": "Ki [N m/(rad s)]",
+        "Kd": "Kd [N m s/rad]",
+        "control_period": "control period",
+        "friction": "friction",
+        "friction_level": "Coulomb [N m]",
+        "payload_kg": "payload [kg]",
+        "disturbance": "Td [N m]",
+    }.items()
+}
 
 
 def _short(values) -> str:
