@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, known_keys, seed, work_size
-from pidrobust._files import atomic_write, check_output, output_lock
+from pidrobust._files import atomic_write, check_output, file_digest, output_lock
 from pidrobust.batch.outcome import STATUSES, RunOutcome, upgrade_row
 from pidrobust.exceptions import ParameterError, PidRobustError
 from pidrobust.sim.simulate import batch_key, simulate_batch
@@ -385,6 +385,9 @@ def run_sweep(
     Raises:
         ParameterError: a bad point (with ``check``), another sweep in ``out``, or another run
             writing to it at the same time (a lock file, ``out/.lock``).
+        OSError: ``results.csv`` / ``results.json`` could not be written (a full disk); the
+            computed `SweepResult` is the exception's ``sweep_result`` (the rows are also in
+            ``rows.jsonl``, from which a rerun resumes).
     """
     check_executor(executor)
     if check:
@@ -427,7 +430,7 @@ def _run_sweep(points, executor, chunk_size, out, progress) -> SweepResult:
         for row in rows:
             done[row["index"]] = row
         if journal is not None:
-            with open(journal, "a") as f:
+            with open(journal, "a", encoding="utf-8") as f:
                 f.write("".join(json.dumps(r) + "\n" for r in rows))
                 f.flush()
                 os.fsync(f.fileno())
@@ -439,8 +442,12 @@ def _run_sweep(points, executor, chunk_size, out, progress) -> SweepResult:
     run_chunks(run_points, chunks, executor, record)
     result = SweepResult([done[i] for i in range(total)])
     if out is not None:
-        result.to_csv(out / "results.csv")
-        result.to_json(out / "results.json")
+        try:
+            result.to_csv(out / "results.csv")
+            result.to_json(out / "results.json")
+        except OSError as exc:  # a full disk: the rows are computed (and journaled); the caller may show them
+            exc.sweep_result = result
+            raise
     return result
 
 
@@ -451,14 +458,14 @@ def named_files(points: list[dict]) -> dict[str, str]:
     for point in points:
         for value in point.values():
             if isinstance(value, str | os.PathLike) and str(value) not in digests and os.path.isfile(value):
-                digests[str(value)] = hashlib.sha256(Path(value).read_bytes()).hexdigest()
+                digests[str(value)] = file_digest(value)
     return digests
 
 
 def _check_same_sweep(meta: Path, out: Path, fingerprint: str, files: dict, resumed: bool) -> None:
     """Refuse to resume into ``out`` another sweep, or this one after a file it names changed."""
     try:
-        record = json.loads(meta.read_text())
+        record = json.loads(meta.read_text(encoding="utf-8"))
         if not isinstance(record, dict) or not isinstance(record.get("fingerprint"), str):
             raise ValueError("no fingerprint")
     except (ValueError, OSError, UnicodeDecodeError) as exc:
@@ -486,12 +493,12 @@ def _read_journal(journal: Path, points: list[dict]) -> dict[int, dict]:
     parameters, an index out of range) is dropped: its point runs again. A row written before
     the message was named ``message`` (its ``error``) is read as it is now (`upgrade_row`)."""
     try:
-        text = journal.read_text(errors="replace")
+        text = journal.read_text(encoding="utf-8", errors="replace")
     except OSError as exc:
         raise OSError(exc.errno, exc.strerror or str(exc), str(journal)) from None
     if text and not text.endswith("\n"):  # a line cut by an interruption: dropped, its points recomputed
         text = text[: text.rfind("\n") + 1]
-        with open(journal, "r+") as f:
+        with open(journal, "r+", encoding="utf-8") as f:
             f.truncate(len(text.encode()))
     expected = [json.loads(json.dumps(p, default=str)) for p in points]
     done: dict[int, dict] = {}
@@ -519,19 +526,10 @@ def _read_journal(journal: Path, points: list[dict]) -> dict[int, dict]:
 def load_spec(path: str | os.PathLike) -> dict:
     """Read a sweep file (TOML): ``[base]``, ``[grid]``, ``[samples]``, and ``n_samples``, ``seed``,
     ``chunk_size`` at the top level."""
-    try:
-        import tomllib
-    except ImportError:  # Python 3.10
-        import tomli as tomllib
+    from pidrobust.io.spec_file import read_toml
+
     path = Path(path)
-    if path.is_dir():
-        raise ParameterError(f"sweep file {str(path)!r} is a directory; give the sweep's TOML file")
-    if not path.is_file():
-        raise ParameterError(f"sweep file {str(path)!r} does not exist")
-    try:
-        data = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{str(path)!r} is not valid TOML: {exc}") from None
+    data = read_toml(path, "sweep file")
     unknown = set(data) - {"base", "grid", "samples", *_TOP_LEVEL}
     if unknown:
         raise ParameterError(

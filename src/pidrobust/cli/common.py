@@ -22,23 +22,29 @@ from pidrobust._text import Progress, format_table, terminal_width
 
 __all__ = [
     "HelpFormatter",
+    "Outputs",
     "Parser",
     "Progress",
     "add_armature_option",
     "add_output",
     "check_outputs",
+    "output_locks",
     "add_deprecated_alias",
     "armature",
     "count",
     "deprecation_notes",
     "library_deprecations",
+    "finite_float",
     "float_list",
     "format_table",
+    "gain_type",
     "joint_metrics_table",
     "joint_numbers",
     "nonnegative_float",
+    "nonnegative_joint_numbers",
     "number_range",
     "positive_float",
+    "positive_joint_numbers",
     "terminal_width",
     "seed",
     "torque_limit",
@@ -75,24 +81,29 @@ class Parser(argparse.ArgumentParser):
 
 
 # ----------------------------------------------------------------------------- argument types
-def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
+def finite_float(text: str) -> float:
+    """argparse type: a finite number (``nan``, ``inf`` and ``1e400`` are refused)."""
     try:
         value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value > 0 and math.isfinite(value)):
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+    return value
+
+
+def positive_float(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    value = finite_float(text)
+    if not value > 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number > 0")
     return value
 
 
 def nonnegative_float(text: str) -> float:
     """argparse type: a finite number >= 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (value >= 0 and math.isfinite(value)):
+    value = finite_float(text)
+    if not value >= 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be a finite number >= 0")
     return value
 
@@ -122,6 +133,7 @@ def count(maximum: int, minimum: int = 1):
         return value
 
     parse.__name__ = "count"
+    parse.minimum, parse.maximum = minimum, maximum  # its range, for what reads the parser (tests, help)
     return parse
 
 
@@ -141,6 +153,33 @@ def joint_numbers(text: str) -> float | np.ndarray:
     per joint (``'1,2'`` -> ``array([1., 2.])``, shape (nv,)); the unit is the option's."""
     values = float_list(text)
     return values[0] if len(values) == 1 else np.array(values)
+
+
+def positive_joint_numbers(text: str) -> float | np.ndarray:
+    """`joint_numbers`, each > 0 (a gain such as kp, gamma, m_hat)."""
+    values = joint_numbers(text)
+    if np.any(np.asarray(values) <= 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: every value must be > 0")
+    return values
+
+
+def nonnegative_joint_numbers(text: str) -> float | np.ndarray:
+    """`joint_numbers`, each >= 0 (a gain such as a PID's Kp, Ki, Kd)."""
+    values = joint_numbers(text)
+    if np.any(np.asarray(values) < 0):
+        raise argparse.ArgumentTypeError(f"{text!r}: every value must be >= 0")
+    return values
+
+
+#: A gain's range (`pidrobust.control.gains.GAIN_RANGES`) -> the argparse type of its option.
+GAIN_TYPES = {"positive": positive_joint_numbers, "nonnegative": nonnegative_joint_numbers}
+
+
+def gain_type(key: str):
+    """The argparse type of the option of gain ``key`` (its range, as the laws check it)."""
+    from pidrobust.control.gains import GAIN_RANGES
+
+    return GAIN_TYPES[GAIN_RANGES[key]]
 
 
 def number_range(text: str) -> tuple[float, float]:
@@ -200,6 +239,8 @@ def add_armature_option(parser: argparse.ArgumentParser) -> None:
 # ----------------------------------------------------------------------------- output paths
 #: Attribute of the parsed arguments listing the output options: (dest, option, folder) triples.
 _OUTPUTS = "output_paths"
+#: An output value meaning standard output (``export --out -``): neither checked nor locked.
+STDOUT = "-"
 
 
 def add_output(
@@ -226,8 +267,60 @@ def check_outputs(args: argparse.Namespace) -> None:
 
     for dest, option, folder, example in getattr(args, _OUTPUTS, None) or ():
         value = getattr(args, dest, None)
-        if value is not None:
+        if value is not None and value != STDOUT:
             check_output(value, folder=folder, option=option, example=example)
+
+
+@contextlib.contextmanager
+def output_locks(args: argparse.Namespace):
+    """Hold the lock of every output path of the parsed ``args`` (`add_output`) while the command
+    runs (`pidrobust._files.output_lock` on `pidrobust._files.lock_path`): a second run writing to
+    the same ``--out`` at the same time is refused (exit 2 naming the other run's pid), never
+    allowed to replace the first one's files. The lock file, ``.NAME.lock`` beside the output,
+    is removed when the command ends; the output's parent folder is made first if needed."""
+    from pidrobust._files import lock_path, output_lock
+
+    with contextlib.ExitStack() as stack:
+        locked = set()
+        for dest, _option, _folder, _example in getattr(args, _OUTPUTS, None) or ():
+            value = getattr(args, dest, None)
+            path = None if value is None or value == STDOUT else lock_path(value)
+            if path is not None and path not in locked:
+                locked.add(path)
+                path.parent.mkdir(parents=True, exist_ok=True)  # the output's folder, made as writing would
+                stack.enter_context(output_lock(path))
+        yield
+
+
+class Outputs:
+    """The files a command writes, written before it prints, and what it computed printed
+    whatever happens to them: `write` tries each file and keeps an ``OSError`` (a full disk, a
+    folder gone read-only) instead of raising it; `done`, called after the command has printed,
+    raises the first one, so that ``main`` exits 2 with one line naming the file that failed.
+
+    Usage::
+
+        outputs = Outputs()
+        path = outputs.write(result.save, args.out)   # None when it failed
+        print(table)
+        outputs.done()
+    """
+
+    def __init__(self):
+        self.failed: list[OSError] = []
+
+    def write(self, save, *args, **kwargs):
+        """``save(*args, **kwargs)``'s value, or None when it raised an OSError (kept for `done`)."""
+        try:
+            return save(*args, **kwargs)
+        except OSError as exc:
+            self.failed.append(exc)
+            return None
+
+    def done(self) -> None:
+        """Raise the first write that failed (an OSError naming the file), if any."""
+        if self.failed:
+            raise self.failed[0]
 
 
 # ----------------------------------------------------------------------------- renamed options
@@ -303,7 +396,8 @@ _PACKAGE_DIR = str(Path(__file__).resolve().parents[1])
 # ----------------------------------------------------------------------------- output
 def joint_metrics_table(joint_names: Sequence[str], metrics) -> str:
     """A `Metrics` as one row per joint: max |e| [rad], the sampled
-    2-norm [rad], L2 [rad s^0.5], peak and RMS torque [N m] and the fraction of saturated samples."""
+    2-norm [rad], L2 [rad s^0.5], peak and RMS torque [N m] and the fraction of saturated samples;
+    led by a ``DIVERGED at t = ...`` line when the metrics are those of a run that diverged."""
     rows = [("joint", "max|e| [rad]", "2-norm [rad]", "L2 [rad s^.5]", "peak tau [N m]", "rms tau [N m]", "saturated")]
     for j, name in enumerate(joint_names):
         rows.append(
@@ -317,4 +411,9 @@ def joint_metrics_table(joint_names: Sequence[str], metrics) -> str:
                 f"{metrics.saturated_fraction[j]:.1%}",
             )
         )
-    return format_table(rows, align="lr", width=terminal_width())
+    table = format_table(rows, align="lr", width=terminal_width())
+    if getattr(metrics, "diverged", None) is not None:
+        from pidrobust.sim.result import divergence_note
+
+        table = f"{divergence_note(metrics.diverged)}\n{table}"
+    return table

@@ -56,10 +56,9 @@ def _locks(texts):
 
 
 def _write(ident, out: str) -> None:
-    """model.toml, robot.urdf, report.html + PNGs and identification.json into ``out``, atomically."""
-    from pathlib import Path
-
-    from pidrobust._files import output_lock, write_folder
+    """model.toml, robot.urdf, report.html + PNGs and identification.json into ``out``, atomically
+    (the command's ``--out`` lock is held by ``main``)."""
+    from pidrobust._files import write_folder
     from pidrobust.identify.model_file import identified_urdf, model_toml
     from pidrobust.identify.report import write_report
 
@@ -69,10 +68,7 @@ def _write(ident, out: str) -> None:
         (tmp / "identification.json").write_text(json.dumps(ident.to_dict(), indent=1))
         write_report(ident, tmp)
 
-    target = Path(out).absolute()
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with output_lock(target.parent / f".{target.name}.lock"):
-        write_folder(target, fill)
+    write_folder(out, fill)
 
 
 def _table(ident) -> str:

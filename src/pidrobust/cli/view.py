@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import argparse
 import signal
+import sys
 import time
 
-from pidrobust.cli.common import add_output, count, positive_float
+from pidrobust.cli.common import add_output, count, finite_float, positive_float
 
 __all__ = ["DEFAULT_CASE_DURATION", "register", "run_paper_case"]
 
@@ -42,7 +43,9 @@ def register(subparsers) -> None:
     what.add_argument(
         "--case", metavar="NAME", help="run one of the paper's cases (e.g. case1, case2-dahl) and animate it"
     )
-    what.add_argument("--q", type=float, nargs="+", metavar="Q", help="configuration to show [rad or m], nq values")
+    what.add_argument(
+        "--q", type=finite_float, nargs="+", metavar="Q", help="configuration to show [rad or m], nq values"
+    )
     add_output(
         p,
         "--html",
@@ -154,6 +157,10 @@ def _result_and_robot(args):
 
     if args.result:
         result = Result.load(args.result)
+        if result.diverged is not None:
+            from pidrobust.sim.result import divergence_note
+
+            print(f"pidrobust view: warning: {args.result}: {divergence_note(result.diverged)}", file=sys.stderr)
         source = args.robot or result.settings.get("plant_source") or result.settings.get("plant")
         if source == "URDF text":
             raise ParameterError(f"{args.result!r} was simulated from URDF text; pass --robot FILE.urdf")

@@ -140,4 +140,6 @@ def consistent_solve(
     active = [f"body {b}" for b, c in enumerate(lmis) if np.linalg.norm(c.dual_value) > tol]
     if bounds:
         active += [f"column {int(k)}" for k, d in zip(nonnegative, bounds[0].dual_value, strict=True) if d > tol]
-    return scale * np.asarray(x.value), active
+    value = scale * np.asarray(x.value)
+    value[nonnegative] = np.maximum(value[nonnegative], 0.0)  # the solver's round-off below a bound
+    return value, active

@@ -47,8 +47,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
                  as above) and clamps at torque_limit, as ``pidrobust export`` writes them
 
 Robots are loaded once per process and kept as templates, keyed by what `load_robot` is given
-(the source, ``lock_fingers``, ``lock``, ``armature``; a Robot object given as the source is keyed
-by its content). No Scenario ever holds a template (they are only read: copied, perturbed, their
+(the source, ``lock_fingers``, ``lock``, ``armature``) and by what it reads: a URDF file by its
+content now (`pidrobust._files.content_key`: a file edited, truncated or deleted since is read
+again), a Robot object given as the source by its content. No Scenario ever holds a template (they are only read: copied, perturbed, their
 names and limits looked up, never their ``Data`` used), so threads share them safely; every
 Scenario gets copies of its own (plant, nominal model), and a batch still groups the dynamics
 calls of equal plants (the simulator groups rows by content).
@@ -63,8 +64,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from pidrobust._checks import flag, integer, known_keys, per_joint, run_steps, scalar, seed
-from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS, foreign_gains
+from pidrobust._checks import MAX_SEED, flag, integer, known_keys, per_joint, run_steps, scalar
+from pidrobust._files import content_key
+from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAIN_RANGES, GAINS, foreign_gains
 from pidrobust.exceptions import ParameterError
 
 DEFAULTS = {
@@ -144,35 +146,29 @@ def _outside_stacklevel() -> int:
 class _Load:
     """What `load_robot` is given for a spec, as a hashable cache key: the source (a string, or a
     `_RobotSource`), ``lock_fingers``, ``lock`` (``((joint, value), ...)``), ``armature`` (as
-    `_armature_key` makes it) and the identified ``model`` file with its content's digest (so that a
-    file rewritten in place is read again)."""
+    `_armature_key` makes it), ``content``: what a URDF file named by the source holds now
+    (`pidrobust._files.content_key`), so that a file changed since is loaded again, and ``model``: the
+    identified model file, keyed by its content the same way (None: none)."""
 
     source: object
     lock_fingers: bool = False
     lock: tuple = ()
     armature: object = None
+    content: tuple = ()
     model: tuple | None = None
+
+
+def _new_load(robot, lock_fingers: bool, lock: tuple, armature, model=None) -> _Load:
+    """The `_Load` of a robot source (a string or a Robot), its checked lock keys and an identified
+    model file, read now."""
+    source = _source(robot)
+    content = content_key(source) if isinstance(source, str) else ()
+    return _Load(source, lock_fingers, lock, armature, content, None if model is None else content_key(str(model)))
 
 
 def _load(s: dict) -> _Load:
     """The `_Load` of a checked spec (`check_spec`)."""
-    return _Load(_source(s["robot"]), s["lock_fingers"], s["lock"], s["armature"], _model_key(s["model"]))
-
-
-def _model_key(path):
-    """(absolute path, SHA-256 of its bytes) of a model file, or None."""
-    if path is None:
-        return None
-    import hashlib
-    from pathlib import Path
-
-    try:
-        digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError as exc:
-        raise ParameterError(
-            f"scenario key 'model': cannot read {str(path)!r} ({exc.strerror}); give a model.toml"
-        ) from None
-    return (str(Path(path).resolve()), digest)
+    return _new_load(s["robot"], s["lock_fingers"], s["lock"], s["armature"], s["model"])
 
 
 @lru_cache(maxsize=16)
@@ -182,7 +178,7 @@ def _robot(load: _Load):
     from pidrobust.model.loader import load_robot
 
     armature = _armature_value(load.armature)
-    model = None if load.model is None else load.model[0]
+    model = None if load.model is None else load.model[0]  # the path as given (content_key's first entry)
     if isinstance(load.source, _RobotSource):
         if load.lock_fingers or load.lock or model is not None:
             raise ParameterError(
@@ -247,9 +243,7 @@ def spec_robot(robot, lock_fingers: bool = False, *, lock=None, armature=None, m
             raise ParameterError("give lock and armature either in the lock_fingers tuple (deprecated) or by name")
         lock_fingers, locks, armature = (lock_fingers + (None,))[:3]
         lock, armature = (dict(locks) if locks else None), _armature_value(armature)
-    load = _Load(
-        _source(robot), _flag(lock_fingers, "lock_fingers"), _locks(lock), _armature_key(armature), _model_key(model)
-    )
+    load = _new_load(robot, _flag(lock_fingers, "lock_fingers"), _locks(lock), _armature_key(armature), model)
     return _robot(load).copy()
 
 
@@ -351,7 +345,7 @@ def _check_names(s: dict) -> None:
 
     if not isinstance(s["robot"], Robot):
         s["robot"] = _text(s["robot"], "robot", optional=False)
-    for key in ("delay", "stability_check", "auto_gains", "lock_fingers", "bumpless"):
+    for key in FLAG_KEYS:
         s[key] = _flag(s[key], key)
     s["controller"] = _text(s["controller"], "controller", optional=False, choices=CONTROLLERS)
     s["ros_distro"] = _text(s["ros_distro"], "ros_distro", optional=False, choices=ROS_DISTROS)
@@ -372,25 +366,33 @@ def _check_names(s: dict) -> None:
         s["disturbance"] = [_text(d, "disturbance", optional=False) for d in texts]
 
 
+#: The spec's single-number keys -> their range (`pidrobust._checks.scalar`'s checks): finite, and
+#: ``positive`` (> 0) or ``nonnegative`` (>= 0) where so marked; None only where the default is None.
+NUMBER_KEYS: dict[str, dict] = {
+    "payload_kg": {},  # [kg]; a negative one removes mass, while the body stays physical (the Robot says)
+    "mass_scale": {"positive": True},
+    "dt": {"positive": True},
+    "duration": {"positive": True},
+    "control_period": {"positive": True},
+    "noise": {"nonnegative": True},
+    "resolution": {"nonnegative": True},
+    "tolerance": {"positive": True},
+}
+#: The spec's integer keys -> their bounds (`pidrobust._checks.integer`).
+INTEGER_KEYS: dict[str, dict] = {"log_every": {"minimum": 1}, "seed": {"minimum": 0, "maximum": MAX_SEED}}
+#: The spec's boolean keys (`pidrobust._checks.flag`).
+FLAG_KEYS = ("delay", "stability_check", "auto_gains", "lock_fingers", "bumpless")
+
+
 def _check_numbers(s: dict) -> None:
-    """Check (in place) the numbers: periods, counts, seed, noise, limits, locks, armature, tolerance."""
-
-    def optional(key: str, check, **bounds):
-        s[key] = None if s[key] is None else check(s[key], key, **bounds)
-
-    optional("payload_kg", _number)
-    optional("mass_scale", _number)  # > 0: the Robot says
-    s["dt"] = _number(s["dt"], "dt", positive=True)
-    optional("duration", _number, positive=True)
-    optional("control_period", _number, positive=True)
-    optional("log_every", _integer, minimum=1)
-    s["seed"] = seed(s["seed"], "scenario key 'seed'")
-    s["noise"] = _number(s["noise"], "noise", nonnegative=True)
-    s["resolution"] = _number(s["resolution"], "resolution", nonnegative=True)
+    """Check (in place) the numbers: `NUMBER_KEYS`, `INTEGER_KEYS`, limits, locks, armature."""
+    for key, checks in NUMBER_KEYS.items():  # None only where it is the default (not given)
+        s[key] = None if s[key] is None and DEFAULTS[key] is None else _number(s[key], key, **checks)
+    for key, bounds in INTEGER_KEYS.items():
+        s[key] = None if s[key] is None and DEFAULTS[key] is None else _integer(s[key], key, **bounds)
     s["torque_limit"] = _torque_limit_value(s["torque_limit"])
     s["lock"] = _locks(s["lock"])
     s["armature"] = _armature_key(s["armature"])
-    optional("tolerance", _number, positive=True)
 
 
 def _check_gains(spec: dict, controller: str) -> None:
@@ -399,7 +401,7 @@ def _check_gains(spec: dict, controller: str) -> None:
         if spec.get(key) is not None:
             if isinstance(spec[key], bool | str):
                 raise ParameterError(f"scenario key {key!r} must be a number or a list of numbers, got {spec[key]!r}")
-            if per_joint(spec[key], f"scenario key {key!r}").ndim > 1:
+            if per_joint(spec[key], f"scenario key {key!r}", **{GAIN_RANGES[key]: True}).ndim > 1:
                 raise ParameterError(
                     f"scenario key {key!r} must be a number or a flat list, one per joint, got {spec[key]!r}"
                 )

@@ -186,9 +186,11 @@ def content_key(trajectory) -> str | None:
 
 
 def _finite_limits(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(lower, upper, bounded) per coordinate; a joint with upper <= lower (URDF without limits) is unbounded."""
+    """(lower, upper, bounded) per coordinate. Limits are read as written: infinite or placeholder
+    (a range of 1e6 or more) ones are none; equal ones are a range of zero (the reference holds the
+    joint there; `pidrobust.load_robot` refuses them in a URDF); ``lower > upper`` is none."""
     lo, hi = robot.lower_position_limit, robot.upper_position_limit
-    bounded = np.isfinite(lo) & np.isfinite(hi) & (hi > lo) & (np.abs(hi - lo) < 1e6)
+    bounded = np.isfinite(lo) & np.isfinite(hi) & (hi >= lo) & (np.abs(hi - lo) < 1e6)
     return lo, hi, bounded
 
 
@@ -536,7 +538,7 @@ def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamp
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ParameterError(f"cannot read trajectory file {str(path)!r}: {exc}") from None
     rows = [

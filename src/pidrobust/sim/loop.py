@@ -16,27 +16,26 @@ Per physics step the loop makes one compiled call (`pidrobust.sim.kernel.step`, 
 
 from __future__ import annotations
 
-import contextlib
-import gc
 from dataclasses import dataclass
 
 import numpy as np
 
 from pidrobust._checks import joint_vector
+from pidrobust._memo import once
 from pidrobust.control.laws import Controller
+from pidrobust.control.records import KERNEL_MODEL_TERMS
 from pidrobust.dynamics.forward import InverseInertia, NominalTerms, PlantOutputs
-from pidrobust.dynamics.stability import once
 from pidrobust.exceptions import DimensionError, ParameterError, SimulationDiverged
 from pidrobust.model.trajectory import content_key
 from pidrobust.plant.disturbance import NoDisturbance
 from pidrobust.sim import kernel
+from pidrobust.sim.no_effect import scenario_warnings
 from pidrobust.sim.result import Result
 from pidrobust.sim.stacking import stack
-from pidrobust.sim.warnings import scenario_warnings
 
-#: The laws whose model terms come from the nominal model each control tick, and which terms
-#: (`pidrobust.dynamics.forward.NOMINAL_TERMS`).
-MODEL_TERMS = {"pd-gravity": "gravity", "computed-torque": "rnea", "paper-eq5": "rnea+coriolis"}
+#: The kernel kinds whose model terms come from the nominal model each control tick, and which
+#: terms (`pidrobust.dynamics.forward.NOMINAL_TERMS`): a view of the laws' records.
+MODEL_TERMS = KERNEL_MODEL_TERMS
 
 
 @dataclass
@@ -155,6 +154,7 @@ class Stepper:
         B, nv = batch.B, S.shape[2]
         self.dt = float(scenarios[0].dt)
         self.errors: list = [None] * B
+        self.reasons: dict = {}  # row -> why it diverged, when not its state (`non_finite_torque`)
         self.reference_keys = [None] * B  # row -> its reference's key in ``references``
         for key, (_, rows) in references.items():
             for b in rows:
@@ -188,12 +188,13 @@ class Stepper:
         if friction_kind == "python":  # a user's friction model: the generic path, two Python calls per step
             self.python_friction = stack([s.friction for s in scenarios], nv, "friction")
         if law == "python":  # a user's controller: the generic path, one Python call per control tick
-            self.python_law = stack([s.controller for s in scenarios], nv, "controller")
+            # a law that keeps Controller's protocol runs statelessly: its integral is the run's
+            # (S[INTEGRAL], which finish() leaves as written), and `reset` writes the run's period and
+            # limit on a copy of it (never on the caller's object); one that overrides __call__ keeps its own
+            self.stateless_law = type(scenarios[0].controller).__call__ is Controller.__call__
+            self.python_law = stack([s.controller for s in scenarios], nv, "controller", own=self.stateless_law)
             limited = ws.K[kernel.K_LIMITED] != 0
             self.python_law.reset((B, nv), timing.control_period, np.stack(ws.P[kernel.LIMIT]) if limited else None)
-            # a law that keeps Controller's protocol runs statelessly: its integral is the run's
-            # (S[INTEGRAL], which finish() leaves as written); one that overrides __call__ keeps its own
-            self.stateless_law = type(self.python_law).__call__ is Controller.__call__
         measuring = scenarios[0].measurement is not None
         self.noise_rngs = [np.random.default_rng(s.measurement.seed) for s in scenarios] if measuring else None
         self.disturbances = rows_of([s.disturbance for s in scenarios], disturbance_key)
@@ -208,12 +209,9 @@ class Stepper:
         self.variant = variant if fused else Stepper.split
 
     def run(self, chunk: int, progress=None) -> None:
-        """All physics steps, then the last step's finish (its state, divergence), with Python's
-        cyclic garbage collector paused (`collector_paused`)."""
-        with collector_paused():
-            self._run(chunk, progress)
-
-    def _run(self, chunk: int, progress=None) -> None:
+        """All physics steps, then the last step's finish (its state, divergence). Python's garbage
+        collector is left as the caller has it (a switch for the whole process would change what
+        other threads' runs, a tuner's for one, do)."""
         steps = self.batch.timing.steps
         n0 = last_k = 0
         for n0 in range(0, steps, chunk):
@@ -329,6 +327,8 @@ class Stepper:
                     S_MODEL[:] = python_law(n * dt, S_QM, S_VM, q_r, v_r, a_r)
                 elif nominal_call is not None:
                     nominal_call()
+                if python_law is not None and not np.isfinite(S_MODEL).all():  # before finish() saturates it
+                    newly += self.non_finite_torque(n)
             if python_friction is not None:
                 S_FRICTION[:] = python_friction.torque(S_V, S_Z)
                 if sticking:
@@ -338,6 +338,23 @@ class Stepper:
                 self.diverged(n, (n - n0) // ratio)
             for call in calls:
                 call()
+
+    def non_finite_torque(self, n: int) -> int:
+        """Mark the live rows whose Python law returned a non-finite torque at step n as diverged there
+        (their error names the law, the joints and the torque: `record_divergences`); returns their count."""
+        S, ws = self.ws.S, self.ws
+        bad = np.flatnonzero((ws.alive != 0) & ~np.isfinite(S[kernel.MODEL]).all(axis=-1))
+        law = type(self.batch.scenarios[0].controller).__name__
+        for i in bad:
+            tau = S[kernel.MODEL, i]
+            joints = [self.batch.scenarios[i].plant.joint_names[j] for j in np.flatnonzero(~np.isfinite(tau))]
+            self.reasons[i] = (
+                f"the controller {law} returned a non-finite torque {tau.tolist()} N m (joints {', '.join(joints)}): "
+                "a law must return finite torques, which the torque limit then clips"
+            )
+        ws.alive[bad] = 0
+        ws.died[bad] = n
+        return len(bad)
 
     def diverged(self, n: int, k: int) -> None:
         """Record the rows that diverged at step n (`record_divergences`); on_error="raise": raise the
@@ -357,6 +374,7 @@ class Stepper:
             finite = bool(np.all(np.isfinite(q_i)) and np.all(np.isfinite(v_i)))
             bound = P[kernel.BOUND, i, 0]
             reason = "non-finite state" if not finite else f"|q| or |v| exceeded divergence_bound = {bound:g}"
+            reason = self.reasons.pop(i, reason)
             self.errors[i] = SimulationDiverged(n * self.dt, n, reason, q_i, v_i)
             self.logged[i] = (n - 1) // timing.log_every + 1
             S[kernel.Q, i] = self.ws.R[0, k, self.ws.ref_col[i]]
@@ -367,8 +385,13 @@ class Stepper:
 
     def raise_divergence(self, row: int) -> None:
         """Raise row ``row``'s recorded divergence, with its Result so far."""
-        self.errors[row].partial_result = self.result(row)
+        self.errors[row].partial_result = self.partial_result(row)
         raise self.errors[row]
+
+    def partial_result(self, row: int) -> Result:
+        """Row ``row``'s Result so far, marked with its divergence (`Result.diverged`)."""
+        error = self.errors[row]
+        return self.result(row).with_divergence(error.time, error.step, error.reason)
 
     def result(self, row: int) -> Result:
         """Row ``row``'s Result from its log so far."""
@@ -392,32 +415,15 @@ class Stepper:
         )
 
 
-@contextlib.contextmanager
-def collector_paused():
-    """Python's cyclic garbage collector off for the block, as it was after it. A batch's setup and
-    stepping loop allocate short-lived objects that reference counting frees (the arguments of
-    the loop's calls, the setup's keys and views), yet they trigger collections that walk every
-    live object (the batch's Scenarios, Robots, bound calls): about 6 % of a 1000-row batch's
-    time. A Python law or friction model that makes reference cycles has them collected after."""
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if enabled:
-            gc.enable()
-
-
 def collect(stepper: Stepper) -> list:
     """One entry per row: its Result, or the error that stopped it (carrying the Result so far)."""
     out = []
     for i in range(stepper.batch.B):
-        res = stepper.result(i)
         if stepper.errors[i] is not None:
-            stepper.errors[i].partial_result = res
+            stepper.errors[i].partial_result = stepper.partial_result(i)
             out.append(stepper.errors[i])
         else:
-            out.append(res)
+            out.append(stepper.result(i))
     return out
 
 
