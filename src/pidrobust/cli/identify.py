@@ -9,7 +9,16 @@ import json
 
 import numpy as np
 
-from pidrobust.cli.common import Progress, add_output, format_table, nonnegative_float, positive_float, terminal_width
+from pidrobust.cli.common import (
+    Progress,
+    add_output,
+    count,
+    format_table,
+    joint_numbers,
+    nonnegative_float,
+    positive_float,
+    terminal_width,
+)
 
 __all__ = ["register"]
 
@@ -34,6 +43,8 @@ def cmd_identify(args: argparse.Namespace) -> int:
             cutoff=args.cutoff,
             rate=args.rate,
             decimate=args.decimate,
+            columns=args.columns,
+            drive_gains=args.drive_gains,
             progress=lambda done, total: progress(done, total, "regressor"),
         )
     if args.out is not None:
@@ -118,7 +129,17 @@ def register(sub) -> None:
     )
     p.add_argument("--cutoff", type=positive_float, default=10.0, help="low-pass cut-off [Hz] of velocity and torque")
     p.add_argument("--rate", type=positive_float, default=None, help="resampling rate [Hz] (default: the log's median)")
-    p.add_argument("--decimate", type=int, default=1, help="keep every N-th resampled sample")
+    p.add_argument("--decimate", type=count(10**6), default=1, help="keep every N-th resampled sample")
+    p.add_argument(
+        "--columns", default=None, help="the logs' column layout ('t,q:6,dq:6,tau:6') or map ('t=stamp,q=pos_{joint}')"
+    )
+    p.add_argument(
+        "--drive-gains",
+        type=joint_numbers,
+        default=None,
+        metavar="GAIN[,...]",
+        help="torque per motor current [N m/A], one or one per joint: the logs hold current",
+    )
     add_output(p, "--out", folder=True, default=None, help="write model.toml, robot.urdf and report.html here")
     p.add_argument("--json", action="store_true", help="print one JSON object (per-joint residuals, parameters)")
     p.set_defaults(func=cmd_identify)

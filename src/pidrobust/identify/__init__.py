@@ -21,8 +21,9 @@ from pidrobust.identify.result import Identification, residuals
 __all__ = ["Identification", "IdentificationError", "Settings", "identify"]
 
 
-def _samples(item, robot, cutoff, rate, decimate, role):
-    """(Samples, (source, sha256, role), notes) of a path, a JointLog or Samples."""
+def _samples(item, robot, cutoff, rate, decimate, role, read=None):
+    """(Samples, (source, sha256, role), notes) of a path, a JointLog or Samples; ``read``: the
+    keywords of `read_log` (columns, drive gains)."""
     from pidrobust.identify.preprocess import Samples, prepare
     from pidrobust.io.logs import JointLog, read_log
 
@@ -55,6 +56,8 @@ def identify(
     cutoff: float = 10.0,
     rate: float | None = None,
     decimate: int = 1,
+    columns=None,
+    drive_gains=None,
     progress=None,
 ) -> Identification:
     """Identify ``robot`` from its logs.
@@ -73,6 +76,7 @@ def identify(
         regularization: the pull towards the robot's inertial parameters (`Settings`).
         dead_band: |v| [rad/s] at or below which a joint's rows are left out of the fit.
         cutoff, rate, decimate: the preparation (`pidrobust.identify.preprocess.prepare`) [Hz, Hz, -].
+        columns, drive_gains: how log files are read (`pidrobust.io.logs.read_log`).
         progress: called as ``progress(done, total)`` [samples] while the regressor is built.
 
     Returns:
@@ -91,8 +95,9 @@ def identify(
     if not logs:
         raise ParameterError("identify needs at least one log to fit")
     settings = Settings(friction, armature, payload, constrained, regularization, dead_band)
-    fitted_in = [_samples(x, robot, cutoff, rate, decimate, "fit") for x in logs]
-    checked_in = [_samples(x, robot, cutoff, rate, decimate, "validation") for x in validate]
+    read = {"columns": columns, "drive_gains": drive_gains}
+    fitted_in = [_samples(x, robot, cutoff, rate, decimate, "fit", read) for x in logs]
+    checked_in = [_samples(x, robot, cutoff, rate, decimate, "validation", read) for x in validate]
     from threadpoolctl import threadpool_limits
 
     # one BLAS thread: the products here are small (p ~ 100 columns); OpenBLAS's threads spin and cost
