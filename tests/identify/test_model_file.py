@@ -110,3 +110,34 @@ def test_unexcited_joint_is_named(tmp_path, capsys):
     assert code == 2 and len(err.splitlines()) == 1
     assert "wrist_3_joint" in err and "does not excite" in err
     assert not (tmp_path / "out").exists()
+
+
+def test_payload_model_loads_with_its_payload(tmp_path):
+    """A payload identified with the arm frozen, written to model.toml, loads as the arm plus that
+    payload on its link (the total mass grows by the identified mass); its sigmoid-free friction runs."""
+    from pidrobust.identify.model_file import model_toml
+
+    arm = pidrobust.load_robot("ur5", armature=np.linspace(0.05, 0.01, 6))
+    loaded = arm.with_payload("tool0", 1.0, com=(0.0, 0.0, 0.05))
+    log, _ = simulated_log(loaded, known_friction(arm), duration=5.0, dt=2e-4, seed=3)
+    ident = pidrobust.identify(log, arm, payload="tool0", dead_band=DEAD_BAND, cutoff=100.0)
+    (tmp_path / "model.toml").write_text(model_toml(ident))
+    robot = pidrobust.load_robot("ur5", model=tmp_path / "model.toml")
+    added = sum(Y.mass for Y in robot.model.inertias) - sum(Y.mass for Y in arm.model.inertias)
+    assert abs(added - ident.fitted.payload["mass"]) < 1e-9 and abs(added - 1.0) < 0.03
+    np.testing.assert_allclose(robot.armature, arm.armature)  # armature not fitted: the arm's
+
+
+def test_sigmoid_model_simulates_through_the_generic_path(model_path, tmp_path):
+    """A model file whose friction form is the sigmoid simulates with that friction (the Python
+    friction path): its logged friction torque is the curve at the logged velocity."""
+    text = model_path.read_text().replace('friction_form = "viscous-coulomb"', 'friction_form = "sigmoid"')
+    text += "\n[friction.sigmoid]\nphi1 = [1.0, 1.0, 0.8, 0.3, 0.3, 0.3]\nphi2 = [10.0, 10.0, 10.0, 20.0, 20.0, 20.0]\n"
+    text += "phi3 = [0.01, 0.0, -0.01, 0.0, 0.0, 0.0]\n"
+    (tmp_path / "model.toml").write_text(text)
+    spec = {"robot": "ur5", "model": str(tmp_path / "model.toml"), "duration": 0.2, "controller": "computed-torque"}
+    scenario = build_scenario(spec)
+    assert scenario.friction.name == "sigmoid"
+    r = pidrobust.simulate(scenario)
+    expected = scenario.friction.torque(np.array(r.v), None)
+    np.testing.assert_allclose(np.array(r.tau_friction), expected, atol=1e-12)

@@ -56,18 +56,23 @@ def fit_curve(form: str, v: np.ndarray, tau_f: np.ndarray, viscous: float, coulo
     fc = max(coulomb, 1e-6)
     if form == "stribeck":
         x0 = [fc, 1.2 * fc, 0.1 * vmax, max(viscous, 0.0)]
-        lo, hi = [0, 0, 1e-4 * vmax, 0], [np.inf, np.inf, vmax, np.inf]
+        lo, hi = [1e-9, 0, 1e-4 * vmax, 0], [np.inf, np.inf, vmax, np.inf]
     else:  # sigmoid: the step's height 2 Fc + the viscous rise over the range, its slope at 0 from Fv
         phi1 = 2 * fc + max(viscous, 0.0) * vmax
         x0 = [phi1, 4.0 * max(fc, 1e-3) / (phi1 * max(dead_band, 1e-3)) + 10.0, 0.0]
         lo, hi = [0.0, 1e-3, -vmax], [np.inf, 1e4, vmax]
     x0 = np.clip(x0, lo, np.where(np.isfinite(hi), hi, np.inf))
-    sol = least_squares(lambda p: curve(form, p, v) - tau_f, x0, bounds=(lo, hi), x_scale="jac")
+    if form == "stribeck":  # fitted as (Fc, Fs - Fc, vs, Fv): the breakaway level never below Coulomb
+        x0[1] = max(x0[1] - x0[0], 0.0)
+
+    def params(x):
+        return np.array([x[0], x[0] + x[1], x[2], x[3]]) if form == "stribeck" else x
+
+    sol = least_squares(lambda x: curve(form, params(x), v) - tau_f, x0, bounds=(lo, hi), x_scale="jac")
     dof = max(v.size - len(x0), 1)
     sigma2 = 2 * sol.cost / dof
     J = sol.jac
-    try:
-        se = np.sqrt(np.diag(np.linalg.pinv(J.T @ J)) * sigma2)
-    except np.linalg.LinAlgError:
-        se = np.full(len(x0), np.nan)
-    return sol.x, se, float(np.sqrt(sigma2))
+    if form == "stribeck":  # the Jacobian in (Fc, Fs, vs, Fv): d/dFc = d/dx0 - d/dx1
+        J = np.column_stack([J[:, 0] - J[:, 1], J[:, 1], J[:, 2], J[:, 3]])
+    se = np.sqrt(np.abs(np.diag(np.linalg.pinv(J.T @ J))) * sigma2)
+    return params(sol.x), se, float(np.sqrt(sigma2))
