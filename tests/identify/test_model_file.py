@@ -141,3 +141,19 @@ def test_sigmoid_model_simulates_through_the_generic_path(model_path, tmp_path):
     r = pidrobust.simulate(scenario)
     expected = scenario.friction.torque(np.array(r.v), None)
     np.testing.assert_allclose(np.array(r.tau_friction), expected, atol=1e-12)
+
+
+def test_bad_model_file_is_refused_in_one_line(tmp_path):
+    """A missing model file, another format, or a malformed table: ParameterError naming the file."""
+    with pytest.raises(ParameterError, match="does not exist"):
+        pidrobust.load_robot("ur5", model=tmp_path / "missing.toml")
+    (tmp_path / "other.toml").write_text('format = "something-else"\n')
+    with pytest.raises(ParameterError, match="not a pidrobust identified model"):
+        pidrobust.load_robot("ur5", model=tmp_path / "other.toml")
+    (tmp_path / "bad.toml").write_text(
+        'format = "pidrobust-identified-1"\njoints = ["a"]\n[armature]\nvalues = ["x"]\n'
+    )
+    with pytest.raises(ParameterError, match=r"\[armature\]"):
+        pidrobust.load_robot("ur5", model=tmp_path / "bad.toml")
+    with pytest.raises(ParameterError, match="'model'"):
+        build_scenario({"robot": "ur5", "model": 3})

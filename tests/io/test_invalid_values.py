@@ -54,6 +54,7 @@ TEXT_KEYS = {
     "reference",
     "ros_distro",
     "antiwindup_strategy",
+    "model",
 }
 STRUCTURED_KEYS = {"torque_limit", "lock", "armature"}
 
