@@ -95,7 +95,13 @@ def consistent_solve(
     Returns:
         (theta (p,), the active constraints by index: ``"body 2"``, ``"column 71"``).
     """
-    import cvxpy as cp
+    try:
+        import cvxpy as cp
+    except ImportError:
+        raise ParameterError(
+            "the physically consistent fit needs cvxpy and clarabel: pip install 'pidrobust[identify]' "
+            "(or fit plain least squares: --unconstrained)"
+        ) from None
 
     p = A.shape[1]
     norms = np.linalg.norm(A, axis=0)
