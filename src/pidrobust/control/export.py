@@ -450,9 +450,7 @@ def gain_export(
     P, Ki, D = (
         np.broadcast_to(np.diagonal(np.asarray(x, dtype=float)), (nv,)).copy() for x in controller.linear_feedback(q)
     )
-    effort = None
-    if torque_limit is not None:
-        effort = np.broadcast_to(np.asarray(torque_limit, dtype=float), (nv,)).copy()
+    effort = None if torque_limit is None else np.broadcast_to(np.asarray(torque_limit, dtype=float), (nv,)).copy()
     m_hat = getattr(controller, "m_hat", None) if controller.name == "robust-pid" else None
     return GainExport(
         robot=robot.name,
