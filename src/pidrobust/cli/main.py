@@ -41,6 +41,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "pidrobust.cli.reproduce",
     "pidrobust.cli.sweep",
     "pidrobust.cli.view",
+    "pidrobust.cli.tune",
     "pidrobust.cli.robots",
     "pidrobust.cli.analyze",
     "pidrobust.cli.export",
@@ -273,6 +274,8 @@ _SETTING_OPTIONS = (
     (re.compile(r"\block_fingers\b"), "--lock-fingers"),
     (re.compile(r"\block (?=[\w.-]+=)"), "--lock "),
     (re.compile(r"\blog_every(?= >=)"), "--log-every"),
+    (re.compile(r"\bauto_gains\b"), "--auto-gains"),
+    (re.compile(r"(?<!')\btorque_limit\b(?!')"), "--torque-limit"),
 )
 
 

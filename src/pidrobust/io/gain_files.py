@@ -67,7 +67,7 @@ def export_from_spec(
     from pidrobust.dynamics.stability import stability_limit
     from pidrobust.io.scenario_spec import build_scenario
     from pidrobust.plant.limits import parse_torque_limit
-    from pidrobust.sim.warnings import run_warnings
+    from pidrobust.sim.no_effect import run_warnings
 
     spec, left_out = _fingers(spec, include_fingers)
     run_spec = {**spec, "stability_check": False}
@@ -83,6 +83,9 @@ def export_from_spec(
     limit = parse_torque_limit(
         scenario.torque_limit, robot.nv, robot.effort_limit, robot_name=robot.name, no_effort_limit_is_unlimited=True
     )
+    if isinstance(scenario.torque_limit, str):  # "urdf": the runs as exported: unlimited where the URDF gives no limit
+        unlimited = limit is None or not np.any(np.isfinite(limit))
+        scenario = dataclasses.replace(scenario, torque_limit=None if unlimited else limit)
     export = gain_export(
         scenario.controller,
         robot,

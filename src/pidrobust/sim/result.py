@@ -86,7 +86,7 @@ class Result:
         settings: the scenario's settings (JSON-friendly dict).
         log_interval: spacing of the samples [s].
         warnings: settings of the scenario that did nothing on some joints, one line each
-            (`pidrobust.sim.warnings.scenario_warnings`).
+            (`pidrobust.sim.no_effect.scenario_warnings`).
         diverged: None for a run that reached its end; the partial Result a `SimulationDiverged`
             carries (``partial_result``) holds ``{"time": [s], "step": int, "reason": str}``:
             saved in its file, read back by `load`, passed to its `metrics`.
