@@ -207,7 +207,7 @@ def available_memory() -> float:
     import os
 
     with contextlib.suppress(OSError, ValueError, IndexError):
-        with open("/proc/meminfo") as f:
+        with open("/proc/meminfo", encoding="utf-8", errors="replace") as f:
             for line in f:
                 if line.startswith("MemAvailable:"):
                     return float(line.split()[1]) * 1024

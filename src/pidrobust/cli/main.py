@@ -204,7 +204,7 @@ def _closed_pipe() -> int:
     try:
         os.dup2(devnull, sys.stdout.fileno())
     except (AttributeError, ValueError, OSError):  # stdout is no file (replaced, e.g. under a test)
-        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - lives as long as the process
+        sys.stdout = open(os.devnull, "w", encoding="utf-8")  # noqa: SIM115 - lives as long as the process
     finally:
         os.close(devnull)
     return CLOSED_PIPE_STATUS

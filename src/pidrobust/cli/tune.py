@@ -122,7 +122,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     token = secrets.token_urlsafe(24)
     with tempfile.TemporaryDirectory(prefix="pidrobust-tune-") as tmp:
         page = Path(tmp) / "pidrobust-tuner.ipynb"
-        page.write_text(json.dumps(notebook(spec, os.getcwd())))
+        page.write_text(json.dumps(notebook(spec, os.getcwd())), encoding="utf-8")
         env = {**os.environ, "JUPYTER_RUNTIME_DIR": str(Path(tmp) / "runtime"), "MPLBACKEND": "Agg"}
         cmd = [
             sys.executable,

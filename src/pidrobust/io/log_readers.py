@@ -66,7 +66,7 @@ def read_csv(path: Path, *, names=None, columns=None) -> RawLog:
     """
     source = str(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise LogFileError(f"cannot read log file {source!r}: {exc}") from None
     rows, delimiter = _split(text, source)
