@@ -103,3 +103,11 @@ def test_cli_names_the_option_that_locks_the_joint(tmp_path, capsys):
     assert main(["simulate", "--robot", str(path), "--duration", "0.1"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "'j2'" in err and "--lock j2=0.3" in err
+
+
+@pytest.mark.parametrize("dynamics", ['<dynamics damping="-1"/>', '<dynamics friction="-2"/>'])
+def test_negative_urdf_damping_or_friction_is_refused_naming_the_joint(dynamics):
+    """A negative <dynamics> damping or friction (energy put into the joint) is an error naming it."""
+    key = "damping" if "damping" in dynamics else "friction"
+    with pytest.raises(RobotLoadError, match=rf"joint 'j2': <dynamics> {key}=-\d is not >= 0"):
+        load_robot(arm('<limit lower="-2" upper="2" effort="20" velocity="3"/>' + dynamics))

@@ -69,10 +69,11 @@ def check_link_inertial(link: yourdfpy.Link) -> None:
 
 
 def check_joint(joint: yourdfpy.Joint) -> None:
-    """Check one joint: a moving joint needs a non-zero, finite axis of three numbers.
+    """Check one joint: a moving joint needs a non-zero, finite axis of three numbers, limits
+    with lower <= upper and effort, velocity >= 0, and ``<dynamics>`` damping and friction >= 0.
 
     Raises:
-        RobotLoadError: zero or malformed axis.
+        RobotLoadError: zero or malformed axis, lower > upper, a negative limit, damping or friction.
     """
     if joint.type not in _MOVING_JOINTS:
         return
@@ -87,6 +88,14 @@ def check_joint(joint: yourdfpy.Joint) -> None:
             value = getattr(limit, key)
             if value is not None and value < 0:
                 raise RobotLoadError(f"joint {joint.name!r}: <limit> {key}={value:g} is negative; limits are >= 0")
+    dynamics = joint.dynamics
+    for key in ("damping", "friction"):
+        value = None if dynamics is None else getattr(dynamics, key, None)
+        if value is not None and not float(value) >= 0:  # negative damping or friction would drive the joint
+            raise RobotLoadError(
+                f"joint {joint.name!r}: <dynamics> {key}={float(value):g} is not >= 0; a passive {key} takes "
+                "energy out of a joint, never puts it in: give a value >= 0 or leave it out"
+            )
     axis = np.asarray(joint.axis, dtype=float)  # yourdfpy: (1, 0, 0) when <axis> is absent, as URDF says
     written = " ".join(f"{x:g}" for x in axis.ravel())
     if axis.shape != (3,) or not np.all(np.isfinite(axis)):
