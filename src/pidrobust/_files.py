@@ -139,9 +139,10 @@ def content_key(source) -> tuple:
     same name in another working folder is another file (with other meshes beside it). A file
     edited, truncated or deleted between two calls gives a new key, so the cache reads it again
     (an error is never cached). The whole file is hashed every time rather than trusting its
-    size and mtime, which an edit within the file system's time resolution leaves unchanged:
-    60-120 us for UR5's 12.6 kB URDF (measured here; a bare stat takes 3-7 us), against the 2 ms
-    of a load whose text caches are warm (10-20 ms cold).
+    size and mtime, which an edit within the file system's time resolution leaves unchanged. For
+    UR5's 12.6 kB URDF it costs 1/40 to 1/30 of a load whose text caches are warm and about 1/60 of
+    a cold one (measured in one process: 60-210 us against 2-8.6 ms warm and 13.6 ms cold; a bare
+    stat takes 3-7 us).
     """
     if not isinstance(source, str | os.PathLike) or (isinstance(source, str) and source.lstrip().startswith("<")):
         return (source,)
