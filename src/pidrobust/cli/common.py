@@ -231,21 +231,37 @@ def add_armature_option(parser: argparse.ArgumentParser) -> None:
 # ----------------------------------------------------------------------------- output paths
 #: Attribute of the parsed arguments listing the output options: (dest, option, folder) triples.
 _OUTPUTS = "output_paths"
-#: An output value meaning standard output (``export --out -``): neither checked nor locked.
+#: An output value meaning standard output where `add_output` says so (``export --out -``):
+#: neither checked nor locked.
 STDOUT = "-"
 
 
 def add_output(
-    parser: argparse.ArgumentParser, *flags: str, folder: bool = False, example: str = "out", **kwargs
+    parser: argparse.ArgumentParser,
+    *flags: str,
+    folder: bool = False,
+    example: str = "out",
+    stdout: bool = False,
+    **kwargs,
 ) -> argparse.Action:
     """``parser.add_argument(*flags, **kwargs)`` for an option naming a file (or, with ``folder``,
-    a folder) the command writes: ``main`` checks it (`check_outputs`) before any work.
-    ``example``: the file name a message suggests when a directory is given for a file."""
+    a folder) the command writes: ``main`` checks it (`check_outputs`) before any work and locks
+    it (`output_locks`) while the command runs. ``example``: the file name a message suggests when
+    a directory is given for a file; ``stdout``: the value `STDOUT` (``-``) means standard output."""
     action = parser.add_argument(*flags, **kwargs)
     outputs = tuple(parser.get_default(_OUTPUTS) or ())
-    entry = (action.dest, max(action.option_strings, key=len), folder, example)
+    entry = (action.dest, max(action.option_strings, key=len), folder, example, stdout)
     parser.set_defaults(**{_OUTPUTS: (*outputs, entry)})
     return action
+
+
+def _output_paths(args: argparse.Namespace):
+    """(value, option, folder, example) of each output path given in ``args`` (`add_output`), not
+    standard output."""
+    for dest, option, folder, example, stdout in getattr(args, _OUTPUTS, None) or ():
+        value = getattr(args, dest, None)
+        if value is not None and not (stdout and value == STDOUT):
+            yield value, option, folder, example
 
 
 def check_outputs(args: argparse.Namespace) -> None:
@@ -257,10 +273,8 @@ def check_outputs(args: argparse.Namespace) -> None:
     """
     from pidrobust._files import check_output
 
-    for dest, option, folder, example in getattr(args, _OUTPUTS, None) or ():
-        value = getattr(args, dest, None)
-        if value is not None and value != STDOUT:
-            check_output(value, folder=folder, option=option, example=example)
+    for value, option, folder, example in _output_paths(args):
+        check_output(value, folder=folder, option=option, example=example)
 
 
 @contextlib.contextmanager
@@ -274,10 +288,9 @@ def output_locks(args: argparse.Namespace):
 
     with contextlib.ExitStack() as stack:
         locked = set()
-        for dest, _option, _folder, _example in getattr(args, _OUTPUTS, None) or ():
-            value = getattr(args, dest, None)
-            path = None if value is None or value == STDOUT else lock_path(value)
-            if path is not None and path not in locked:
+        for value, *_ in _output_paths(args):
+            path = lock_path(value)
+            if path not in locked:
                 locked.add(path)
                 path.parent.mkdir(parents=True, exist_ok=True)  # the output's folder, made as writing would
                 stack.enter_context(output_lock(path))

@@ -179,6 +179,7 @@ def register(sub) -> None:
         p,
         "--out",
         example="arm-ros2-control.yaml",
+        stdout=True,
         default=None,
         help="the file to write ('-': standard output; default ROBOT-FORMAT.yaml)",
     )
