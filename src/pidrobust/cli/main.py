@@ -11,7 +11,8 @@ stream cannot encode is spelled plainly, `pidrobust._text.plain_streams`), write
 it prints, and prints what it computed even when a file cannot be written (then exit 2 naming the
 file, `pidrobust.cli.common.Outputs`). A stdout closed by its reader (``| head``) ends the command
 quietly as Unix tools do: no traceback, nothing more written, exit status 141 (128 + SIGPIPE, what
-a shell reports for a tool a closed pipe stops), after the files were written.
+a shell reports for a tool a closed pipe stops), after the files were written. Every output path
+is checked before any work and locked while the command runs (`pidrobust.cli.common.output_locks`).
 """
 
 from __future__ import annotations
