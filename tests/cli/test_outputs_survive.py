@@ -186,6 +186,7 @@ def test_a_full_disk_still_prints_the_result_and_says_what_failed(name, tmp_path
 # ----------------------------------------------------------------------------- one run per --out
 LOCKED = {
     "simulate --out": (["simulate", "--duration", "0.2", "--out", "{tmp}/run.npz"], "run.npz"),
+    "simulate --out NAME (saved as NAME.npz)": (["simulate", "--duration", "0.2", "--out", "{tmp}/run"], "run.npz"),
     "simulate --csv": (["simulate", "--duration", "0.2", "--csv", "{tmp}/run.csv"], "run.csv"),
     "analyze gamma": (["analyze", "gamma", "--gammas", "0.03", "--duration", "0.2", "--out", "{tmp}/o"], "o"),
     "analyze sampling": (["analyze", "sampling", "--out", "{tmp}/o"], "o"),

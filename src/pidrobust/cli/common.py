@@ -242,26 +242,30 @@ def add_output(
     folder: bool = False,
     example: str = "out",
     stdout: bool = False,
+    suffix: str = "",
     **kwargs,
 ) -> argparse.Action:
     """``parser.add_argument(*flags, **kwargs)`` for an option naming a file (or, with ``folder``,
     a folder) the command writes: ``main`` checks it (`check_outputs`) before any work and locks
     it (`output_locks`) while the command runs. ``example``: the file name a message suggests when
-    a directory is given for a file; ``stdout``: the value `STDOUT` (``-``) means standard output."""
+    a directory is given for a file; ``stdout``: the value `STDOUT` (``-``) means standard output;
+    ``suffix``: what the writer appends to a name without it (``.npz`` of `Result.save`), so that
+    ``run`` and ``run.npz`` take one lock."""
     action = parser.add_argument(*flags, **kwargs)
     outputs = tuple(parser.get_default(_OUTPUTS) or ())
-    entry = (action.dest, max(action.option_strings, key=len), folder, example, stdout)
+    entry = (action.dest, max(action.option_strings, key=len), folder, example, stdout, suffix)
     parser.set_defaults(**{_OUTPUTS: (*outputs, entry)})
     return action
 
 
 def _output_paths(args: argparse.Namespace):
-    """(value, option, folder, example) of each output path given in ``args`` (`add_output`), not
-    standard output."""
-    for dest, option, folder, example, stdout in getattr(args, _OUTPUTS, None) or ():
+    """(value, option, folder, example, the path written) of each output path given in ``args``
+    (`add_output`), not standard output."""
+    for dest, option, folder, example, stdout, suffix in getattr(args, _OUTPUTS, None) or ():
         value = getattr(args, dest, None)
         if value is not None and not (stdout and value == STDOUT):
-            yield value, option, folder, example
+            written = value if str(value).endswith(suffix) else f"{value}{suffix}"
+            yield value, option, folder, example, written
 
 
 def check_outputs(args: argparse.Namespace) -> None:
@@ -273,7 +277,7 @@ def check_outputs(args: argparse.Namespace) -> None:
     """
     from pidrobust._files import check_output
 
-    for value, option, folder, example in _output_paths(args):
+    for value, option, folder, example, _ in _output_paths(args):
         check_output(value, folder=folder, option=option, example=example)
 
 
@@ -288,8 +292,8 @@ def output_locks(args: argparse.Namespace):
 
     with contextlib.ExitStack() as stack:
         locked = set()
-        for value, *_ in _output_paths(args):
-            path = lock_path(value)
+        for *_, written in _output_paths(args):
+            path = lock_path(written)
             if path not in locked:
                 locked.add(path)
                 path.parent.mkdir(parents=True, exist_ok=True)  # the output's folder, made as writing would

@@ -195,7 +195,7 @@ def register(sub) -> None:
     """Add ``pidrobust simulate`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
     add_scenario_options(p)
-    add_output(p, "--out", example="run.npz", default=None, help="save the result (.npz, lossless)")
+    add_output(p, "--out", example="run.npz", suffix=".npz", default=None, help="save the result (.npz, lossless)")
     add_output(p, "--csv", example="run.csv", default=None, help="export the logged signals as CSV")
     p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
     p.set_defaults(func=cmd_simulate)
