@@ -150,7 +150,7 @@ def test_mass_scale_and_exact_seed_keys(paper_robot):
         1.2 * sum(masses) + 0.5
     )
     assert s.disturbance.seed == seed
-    with pytest.raises(ValueError, match="mass scale"):
+    with pytest.raises(ValueError, match="mass_scale' must be > 0"):
         build_scenario({**BASE, "mass_scale": -1.0})
 
 

@@ -118,7 +118,7 @@ def _law_of(gain: str) -> str:
 def test_a_gain_key_refuses_what_its_range_excludes(gain, data):
     """kp, gamma, Kd, ...: a bool (gamma = True is not 1), text, NaN, inf or a number outside the gain's range."""
     value = data.draw(refused(GAIN_RANGES[gain]).filter(lambda v: v is not None and not isinstance(v, dict)))
-    _refused(lambda: build_scenario({**SHORT, "controller": _law_of(gain), gain: value}), f"'{gain}'")
+    _refused(lambda: build_scenario({**SHORT, "controller": _law_of(gain), gain: value}), gain)
 
 
 def _not_limit_text(value) -> bool:

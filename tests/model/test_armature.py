@@ -36,8 +36,8 @@ def test_armature_by_joint_name_sets_only_those_joints(ur5):
 @pytest.mark.parametrize(
     ("value", "error", "pattern"),
     [
-        (-0.01, ParameterError, "finite and >= 0"),
-        (float("nan"), ParameterError, "finite and >= 0"),
+        (-0.01, ParameterError, "must be >= 0"),
+        (float("nan"), ParameterError, "must be finite"),
         ([0.01, 0.02], DimensionError, "2 values, robot 'ur5' has 6 joints"),
         ({"elbow": 0.1}, ParameterError, "no joint 'elbow'; valid"),
         ("abc", ParameterError, "a number, one per joint"),

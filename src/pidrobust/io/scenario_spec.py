@@ -61,7 +61,7 @@ from functools import lru_cache
 import numpy as np
 
 from pidrobust._checks import MAX_SEED, flag, integer, known_keys, per_joint, run_steps, scalar
-from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAIN_RANGES, GAINS, foreign_gains
+from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS, foreign_gains
 from pidrobust.exceptions import ParameterError
 
 DEFAULTS = {
@@ -375,7 +375,7 @@ def _check_gains(spec: dict, controller: str) -> None:
         if spec.get(key) is not None:
             if isinstance(spec[key], bool | str):
                 raise ParameterError(f"scenario key {key!r} must be a number or a list of numbers, got {spec[key]!r}")
-            if per_joint(spec[key], f"scenario key {key!r}", **{GAIN_RANGES[key]: True}).ndim > 1:
+            if per_joint(spec[key], f"scenario key {key!r}").ndim > 1:  # ranges: the law's (a sweep's error row)
                 raise ParameterError(
                     f"scenario key {key!r} must be a number or a flat list, one per joint, got {spec[key]!r}"
                 )
