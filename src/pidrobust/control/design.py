@@ -55,7 +55,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pidrobust._checks import as_list, per_joint, scalar
+from pidrobust._checks import as_list, integer, per_joint, scalar
+from pidrobust._checks import seed as check_seed
 from pidrobust._text import format_table
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
@@ -409,6 +410,9 @@ def design_robust_pid(
     """
     _need_vector_space(robot)
     h = scalar(control_period, "control_period [s]", positive=True)
+    duration = None if duration is None else scalar(duration, "duration [s]", positive=True)
+    samples = integer(samples, "samples (configurations the design checks)", minimum=1)
+    seed = check_seed(seed)
     margin = scalar(margin, "margin")
     if not margin > 1.0:
         raise ParameterError(f"margin must be a finite number > 1, got {margin!r}")
