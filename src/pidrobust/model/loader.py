@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from pidrobust._checks import per_joint, scalar
 from pidrobust.exceptions import ParameterError, RobotLoadError
 from pidrobust.model.registry import GRIPPER_PATTERN, REGISTRY, ArmEntry, entry_for
 from pidrobust.model.robot import Description, Robot, mass_problem
@@ -285,14 +286,13 @@ def load_robot(
     robot = load_source(source, entry, mimic)
     gravity = entry.gravity if gravity is None and entry is not None else gravity
     if gravity is not None:
-        if not np.isfinite(gravity):
-            raise ParameterError(f"gravity must be a finite number [m/s^2], got {gravity!r}")
-        robot.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        gravity = scalar(gravity, "gravity [m/s^2]")
+        robot.model.gravity.linear = np.array([0.0, 0.0, -gravity])
         robot.data = robot.model.createData()
     robot = unwrap_continuous(robot)
     chosen = home if home is not None else (entry.home if entry is not None else None)
     if chosen is not None:
-        chosen = np.array(chosen, dtype=float)
+        chosen = per_joint(chosen, "home [rad or m]").copy()
         if chosen.shape != (robot.nq,):
             raise ParameterError(f"home must have shape ({robot.nq},) for {robot.name!r}, got {chosen.shape}")
         robot.q_home = chosen

@@ -414,9 +414,7 @@ class Robot:
                 raise ParameterError(
                     f"cannot lock joint {name!r}: robot {self.name!r} has no such joint; valid: {valid}"
                 )
-            value = float(value)
-            if not np.isfinite(value):
-                raise ParameterError(f"lock value of joint {name!r} must be finite, got {value!r}")
+            value = scalar(value, f"lock value of joint {name!r} [rad or m]")
             jid = self.model.getJointId(name)
             joint = self.model.joints[jid]
             i = joint.idx_q
