@@ -1,4 +1,4 @@
-"""The design and the analyses refuse numbers that cannot be meant, naming the argument, before they
+"""The design, the default reference and the analyses refuse numbers that cannot be meant, naming the argument, before they
 run anything (issue 33, property-based: hypothesis draws what each argument's range refuses).
 
 The arguments are enumerated from the functions' signatures (those with a number, a tuple of
@@ -15,6 +15,7 @@ from hypothesis import strategies as st
 
 from pidrobust.control.design import design_robust_pid
 from pidrobust.exceptions import DimensionError, ParameterError
+from pidrobust.model.trajectory import default_reference
 from pidrobust.studies.analysis.attenuation import attenuation_study
 from pidrobust.studies.analysis.gamma import gamma_sweep
 from pidrobust.studies.analysis.montecarlo import monte_carlo
@@ -40,6 +41,7 @@ RANGES = {
         "disturbance_level": N,
         "tolerance": P,
     },
+    default_reference: {"duration": P, "amplitude": P, "speed": P, "margin": N},
     gamma_sweep: {"gammas": P, "kp": P, "kv": P, "duration": P, "dt": P, "log_interval": P, "control_period": P},
     sampling_limit: {
         "gamma": P,
@@ -108,7 +110,7 @@ def test_an_argument_outside_its_range_is_refused_by_name(paper_robot, function,
     value = data.draw(refused(kind, lists=not isinstance(kind, tuple)).filter(lambda v: v is not None))
     if tuple_default and not isinstance(value, list):
         value = [value, value] if function is attenuation_study else [value]
-    robot = paper_robot if function is design_robust_pid else "paper"
+    robot = paper_robot if function in (design_robust_pid, default_reference) else "paper"
     with pytest.raises((ParameterError, DimensionError)) as info:
         function(robot, **{name: value})
     message = str(info.value)

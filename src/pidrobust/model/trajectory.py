@@ -17,7 +17,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import scipy.interpolate
 
-from pidrobust._checks import as_list
+from pidrobust._checks import as_list, per_joint, scalar
 from pidrobust.exceptions import DimensionError, ParameterError
 
 
@@ -55,9 +55,8 @@ class SumOfSines:
     def __post_init__(self):
         arrays = {}
         for name in ("amplitude", "omega", "phase"):
-            arr = np.atleast_2d(np.array(getattr(self, name), dtype=float))
-            arrays[name] = arr
-        offset = np.atleast_1d(np.array(self.offset, dtype=float))
+            arrays[name] = np.atleast_2d(per_joint(getattr(self, name), f"trajectory {name}"))
+        offset = np.atleast_1d(per_joint(self.offset, "trajectory offset"))
         shapes = {a.shape for a in arrays.values()}
         if len(shapes) != 1 or next(iter(shapes))[1] != offset.shape[0]:
             raise DimensionError(
@@ -111,8 +110,8 @@ class QuinticSegments:
     _dt: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
-        times = np.array(self.times, dtype=float)
-        positions = np.array(self.positions, dtype=float)
+        times = per_joint(self.times, "waypoint times [s]")
+        positions = per_joint(self.positions, "waypoint positions [rad or m]")
         if times.ndim != 1 or positions.ndim != 2 or positions.shape[0] != times.shape[0] or len(times) < 2:
             raise DimensionError(
                 f"times must be (W,) and positions (W, nq) with W >= 2, got {times.shape} and {positions.shape}"
@@ -151,7 +150,7 @@ class Constant:
     position: np.ndarray
 
     def __post_init__(self):
-        object.__setattr__(self, "position", np.atleast_1d(np.array(self.position, dtype=float)))
+        object.__setattr__(self, "position", np.atleast_1d(per_joint(self.position, "set point [rad or m]")))
 
     @property
     def nq(self) -> int:
@@ -278,6 +277,14 @@ def default_reference(
             lowers it; if none brings it within the factor, a ``UserWarning`` says so (the arm's
             links impose it: rotor inertia lifts it). Kinova's default reference: 9.2e3 -> 1.3e3.
     """
+    duration = scalar(duration, "duration [s]", positive=True)
+    amplitude = scalar(amplitude, "amplitude [rad or m]", positive=True)
+    speed = scalar(speed, "speed", positive=True)
+    margin = scalar(margin, "margin", nonnegative=True)
+    if acceleration_limit is not None:
+        acceleration_limit = per_joint(acceleration_limit, "acceleration_limit [rad/s^2]", positive=True)
+    if home is not None:
+        home = per_joint(home, "home [rad or m]")
     reference = _default_reference(robot, duration, amplitude, speed, shape, acceleration_limit, home, margin, None)
     if not conditioning or robot.nq < 2:
         return reference
@@ -465,8 +472,8 @@ class CubicSpline:
     _spline: scipy.interpolate.CubicSpline = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        times = np.array(self.times, dtype=float)
-        positions = np.array(self.positions, dtype=float)
+        times = per_joint(self.times, "spline times [s]")
+        positions = per_joint(self.positions, "spline positions [rad or m]")
         if positions.ndim == 1:
             positions = positions[:, None]
         if times.ndim != 1 or positions.ndim != 2 or positions.shape[0] != times.shape[0] or len(times) < 2:
