@@ -95,3 +95,22 @@ def test_json_copy_equals_its_value_and_shares_no_container():
     assert not {id(c) for c in containers(copy)} & {id(c) for c in containers(value)}
     copy["a"][0][0], copy["b"]["c"][3]["d"][0] = 9.0, 9.0
     assert repr(value) == before
+
+
+@pytest.mark.parametrize(
+    "value",
+    [True, np.False_, "2", b"1", None, [1.0, True], (0.5, "1"), [[1.0], [None]], np.array([True]), np.array([1, None])],
+    ids=repr,
+)
+def test_a_bool_text_or_none_is_never_a_number(value):
+    """per_joint and scalar refuse a bool, text or None, alone or inside a list or array, naming the
+    field: numpy would read True as 1.0, "2" as 2.0 and None as nan (issue 33)."""
+    for check in (per_joint, scalar):
+        with pytest.raises(ParameterError, match="^x must be a number"):
+            check(value, "x")
+
+
+def test_numbers_of_every_numeric_type_still_pass():
+    """ints, floats, numpy scalars and arrays of numbers are numbers."""
+    for value in (1, 2.5, np.float32(1.5), np.int64(3), np.array([1.0, 2.0]), [1, 2.0], ((1.0, 2.0), (3.0, 4.0))):
+        assert np.all(np.isfinite(per_joint(value, "x")))
