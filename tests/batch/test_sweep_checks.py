@@ -120,3 +120,18 @@ def test_sample_laws_are_checked_before_drawing(law, message):
     """A sample law with missing, non-numeric or out-of-order arguments is refused by name."""
     with pytest.raises(ParameterError, match=message):
         check_sweep(BASE, samples={"payload_kg": law}, n_samples=2)
+
+
+@pytest.mark.parametrize(
+    "law", [["uniform", True, 1], ["uniform", float("nan"), 1], ["loguniform", 0, 1], ["choice"]], ids=repr
+)
+def test_expand_points_checks_its_sample_laws_too(law):
+    """expand_points (public) refuses what check_sweep refuses, instead of numpy's OverflowError or a log(0) warning."""
+    import warnings
+
+    from pidrobust.batch.sweep import expand_points
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ParameterError, match="sample 'payload_kg'"):
+            expand_points(BASE, samples={"payload_kg": law}, n_samples=2)

@@ -72,8 +72,7 @@ def expand_points(
 
 
 def _draw(rng, key, spec):
-    if not isinstance(spec, list | tuple) or not spec or spec[0] not in _DISTRIBUTIONS:
-        raise ParameterError(f"sample {key!r}: write [distribution, args...] with a distribution in {_DISTRIBUTIONS}")
+    _check_law(key, spec)  # expand_points is public: the law checked here too, not only by check_sweep
     kind, *args = spec
     try:
         if kind == "uniform":
