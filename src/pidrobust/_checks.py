@@ -200,6 +200,20 @@ def run_steps(duration, dt, what: str = "the run", hint: str = "use a larger dt 
     return round(steps)
 
 
+def control_ratio(period: float, dt: float) -> int:
+    """Physics steps per control period, ``period / dt`` (both [s], > 0), when it is an integer >= 1
+    (to 1e-9 relative): the one rule of "the control period is a multiple of dt".
+
+    Raises:
+        ParameterError: naming both and the nearest valid period."""
+    ratio = round(min(period / dt, 2.0**62))
+    if ratio < 1 or abs(ratio * dt - period) > 1e-9 * period:
+        raise ParameterError(
+            f"control_period {period:g} s must be an integer multiple of dt {dt:g} s (e.g. {max(ratio, 1) * dt:g})"
+        )
+    return ratio
+
+
 def available_memory() -> float:
     """Memory [bytes] this machine can give a new allocation now: Linux's MemAvailable, else the
     physical memory (sysconf), else infinity (not known)."""

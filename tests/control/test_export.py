@@ -18,7 +18,9 @@ def test_robust_pid_export_equals_eq8_gains_and_names_the_feedforward(paper_robo
     np.testing.assert_allclose(ex.p, [ctrl.Kp] * 2)
     np.testing.assert_allclose(ex.i, [ctrl.Ki] * 2)
     np.testing.assert_allclose(ex.d, [ctrl.Kd] * 2)
-    np.testing.assert_array_equal(ex.feedforward, [1.0, 1.0])
+    np.testing.assert_array_equal(ex.acceleration_feedforward, [1.0, 1.0])
+    with pytest.warns(DeprecationWarning, match="acceleration_feedforward"):
+        np.testing.assert_array_equal(ex.feedforward, [1.0, 1.0])  # the former name, for one release
     assert not ex.exact and "m_hat * a_ref" in ex.not_expressed[0]
     assert ex.update_rate == 10000 and ex.joint_names == tuple(paper_robot.joint_names)
 

@@ -168,7 +168,7 @@ def test_a_record_that_contradicts_its_kernel_kind_is_refused(toys):
         register_law(Law("toy-pd", ToyPD, {}))
     with pytest.raises(ParameterError, match="cls="):
         register_law(Law("toy-3", ToyPD, {}, kernel="pid", slots=(None, "Kd", "Kp", "Ki")))
-    with pytest.raises(ParameterError, match="has it in"):
+    with pytest.raises(ParameterError, match="has it as"):
         register_law(Law("toy-4", ToyPD, {"stiffness": Gain("N/m")}))
     other = type("OtherDamper", (ToyDamper,), {"name": "toy-x"})
     with pytest.raises(ParameterError, match="slots"):

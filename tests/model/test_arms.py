@@ -416,7 +416,7 @@ def test_paper_arm_unchanged_by_arm_options(capsys):
 
 def test_reduced_model_keeps_pinocchio_consistency(panda):
     """The locked model's ABA inverts its RNEA (a consistent Pinocchio model)."""
-    locked = arms.lock_grippers(panda)
+    locked = arms.lock_fingers(panda)
     data = locked.model.createData()
     q = reference_home(locked)
     tau = np.linspace(-3, 3, 7)

@@ -36,3 +36,14 @@ def test_the_design_limit_is_none_for_what_the_run_will_refuse(ur5):
     np.testing.assert_array_equal(design_torque_limit(7.0, ur5), np.full(ur5.nv, 7.0))
     assert design_torque_limit(None, ur5) is None
     assert design_torque_limit([1.0, 2.0], ur5) is None
+
+
+@pytest.mark.parametrize("text", ["none", " None ", "urdf", "URDF "])
+def test_the_two_parsers_read_the_text_forms_alike(text):
+    """torque_limit_setting and parse_torque_limit share one grammar of "none" / "urdf" (any case)."""
+    setting = torque_limit_setting(text)
+    resolved = parse_torque_limit(text, 2, [10.0, 5.0])
+    assert (setting is None) == (resolved is None)
+    assert setting is None or (setting == "urdf" and resolved.tolist() == [10.0, 5.0])
+    with pytest.raises(ParameterError, match="'urdf', 'none' or numbers"):
+        parse_torque_limit("off", 2, [10.0, 5.0])

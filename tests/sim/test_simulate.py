@@ -691,9 +691,10 @@ def test_a_sticking_run_is_the_same_in_any_chunking_and_batch(chunk_steps):
     _assert_same_result(batch[0], alone)
 
 
-def test_the_stepping_loop_pauses_the_garbage_collector_and_restores_it(paper_robot, paper_reference):
-    """The cyclic collector is off while the loop steps (a user's law sees it off) and as it was after
-    the run: on stays on, off stays off, also when the run raises."""
+def test_the_stepping_loop_leaves_the_garbage_collector_as_the_caller_has_it(paper_robot, paper_reference):
+    """The cyclic collector is neither switched off nor on by a run (a switch for the whole process
+    would reach other threads' runs): a user's law sees it as the caller set it, on or off, and it is
+    so after the run, also when the run raises."""
     import gc
 
     seen = []
@@ -710,11 +711,12 @@ def test_the_stepping_loop_pauses_the_garbage_collector_and_restores_it(paper_ro
 
     assert gc.isenabled()
     run()
-    assert seen and not any(seen) and gc.isenabled()
+    assert seen and all(seen) and gc.isenabled()
     gc.disable()
     try:
+        seen.clear()
         run()
-        assert not gc.isenabled()
+        assert seen and not any(seen) and not gc.isenabled()
     finally:
         gc.enable()
     with pytest.raises(SimulationDiverged):

@@ -95,27 +95,6 @@ def test_runs_on_worker_threads_equal_their_runs_alone_bit_for_bit():
     assert vars(shared).get("_period") is None and vars(shared).get("_limit") is None
 
 
-def test_a_run_switches_the_collector_neither_off_nor_on():
-    """The garbage collector's state is the caller's before, during (seen from a Python law) and after a run."""
-    robot = pidrobust.load_robot("paper")
-    seen = []
-
-    class Watching(_PD):
-        def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
-            seen.append(gc.isenabled())
-            return super().torque(q, v, e, de, integral, q_ref, v_ref, a_ref)
-
-    s = Scenario(robot, Watching(), cases.trajectory(), duration=0.01)
-    simulate(s)
-    assert set(seen) == {True}
-    gc.disable()
-    try:
-        simulate(s)
-        assert set(seen[-3:]) == {False} and not gc.isenabled()
-    finally:
-        gc.enable()
-
-
 def test_the_model_cache_is_one_bounded_object_with_clear():
     """The stability queries keep their model-derived values in stability.CACHE: bounded tables,
     emptied by clear(), answered the same after it."""

@@ -356,10 +356,18 @@ def register(sub) -> None:
     """Add ``analyze`` and its four sub-commands to the ``pidrobust`` parser."""
     analyze = sub.add_parser("analyze", help="tuning gamma, sampling limits, attenuation check, Monte Carlo")
     studies = analyze.add_subparsers(dest="study", required=True, parser_class=type(analyze))
-    gamma_laws = ("robust-pid", "nonlinear-hinf")
 
+    for add in (_register_gamma, _register_sampling, _register_attenuation, _register_montecarlo):
+        add(studies)
+
+
+#: The laws of a gamma study (their gain is gamma).
+GAMMA_LAWS = ("robust-pid", "nonlinear-hinf")
+
+
+def _register_gamma(studies) -> None:
     p = studies.add_parser("gamma", help="error and torque against gamma; pick gamma for an error target")
-    _common_options(p, gamma_laws, "robust-pid")
+    _common_options(p, GAMMA_LAWS, "robust-pid")
     p.add_argument("--gammas", type=_gammas, default="0.01:0.3:8", help="LO:HI:N (log-spaced) or a,b,c")
     p.add_argument("--case", default="case1", help="paper case of the setting (paper arm only)")
     p.add_argument("--duration", type=positive_float, default=3.0, help="horizon [s]")
@@ -383,6 +391,8 @@ def register(sub) -> None:
     p.add_argument("--refine", type=count(60, 0), default=4, help="bisection steps between grid gammas")
     p.set_defaults(func=cmd_gamma)
 
+
+def _register_sampling(studies) -> None:
     from pidrobust.control.laws import CONTROLLERS
 
     p = studies.add_parser("sampling", help="largest stable control period: predicted, refined, simulated")
@@ -403,8 +413,10 @@ def register(sub) -> None:
     p.add_argument("--delay", action="store_true", help="apply each torque one period late")
     p.set_defaults(func=cmd_sampling)
 
+
+def _register_attenuation(studies) -> None:
     p = studies.add_parser("attenuation", help="measured ||s||/||w|| against the bound gamma^2")
-    _common_options(p, gamma_laws, "nonlinear-hinf")
+    _common_options(p, GAMMA_LAWS, "nonlinear-hinf")
     p.add_argument("--gamma", type=positive_float, default=None, help="gamma [dimensionless] (paper: 0.0275)")
     p.add_argument("--signals", type=count(10**4, 0), default=15, help="random signals")
     p.add_argument("--search-starts", type=count(10**3, 0), default=5, help="random starts of the multi-sine search")
@@ -417,6 +429,8 @@ def register(sub) -> None:
     p.add_argument("--amplitude", type=number_range, default=(0.1, 50.0), help="RMS torque range LO,HI [N m]")
     p.set_defaults(func=cmd_attenuation)
 
+
+def _register_montecarlo(studies) -> None:
     p = studies.add_parser("montecarlo", help="percentiles over payload, mass, friction and disturbance draws")
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
     add_armature_option(p)

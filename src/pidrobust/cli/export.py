@@ -19,8 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from pidrobust.cli.common import format_table, gain_type, positive_float, torque_limit
-from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options
-from pidrobust.exceptions import ParameterError
+from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options, refuse_foreign_gains
 
 __all__ = ["default_out", "gain_table", "register"]
 
@@ -76,17 +75,11 @@ def gain_table(export) -> str:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Design (or take) the gains, write them in the requested format, say what was left out."""
-    from pidrobust.control.gains import GAINS
     from pidrobust.io.gain_files import export_from_spec, render, write_gains
     from pidrobust.io.spec_text import parse_locks
 
     gains = {key: getattr(args, key) for key in GAIN_OPTIONS if getattr(args, key) is not None}
-    wrong = set(gains) - set(GAINS[args.controller])
-    if wrong:
-        raise ParameterError(
-            f"controller {args.controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS[args.controller])}; "
-            f"got {', '.join(GAIN_OPTIONS[k][0] for k in sorted(wrong))}"
-        )
+    refuse_foreign_gains(args.controller, gains)
     spec = {
         "robot": args.robot,
         "controller": args.controller,

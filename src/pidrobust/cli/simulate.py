@@ -36,7 +36,7 @@ if TYPE_CHECKING:
     from pidrobust.control.design import RobustPIDDesign
     from pidrobust.sim.result import Result
 
-__all__ = ["GAIN_OPTIONS", "add_arm_options", "register", "report_lines", "spec_from_args"]
+__all__ = ["GAIN_OPTIONS", "add_arm_options", "refuse_foreign_gains", "register", "report_lines", "spec_from_args"]
 
 #: Gain key of the scenario spec -> (its option, its deprecated spellings, help). Each option takes
 #: one value or one per joint, comma-separated.
@@ -51,22 +51,29 @@ GAIN_OPTIONS: dict[str, tuple[str, tuple[str, ...], str]] = {
 }
 
 
+def refuse_foreign_gains(controller: str, gains: dict) -> None:
+    """ParameterError naming the gain options given (not None in ``gains``) that ``controller`` does
+    not take (`pidrobust.control.gains.foreign_gains`, the one rule), with the options it takes."""
+    from pidrobust.control.gains import GAINS, foreign_gains
+
+    foreign = foreign_gains(controller, [k for k, v in gains.items() if v is not None])
+    if foreign:
+        raise ParameterError(
+            f"controller {controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS.get(controller, ()))}; "
+            f"got {', '.join(GAIN_OPTIONS[k][0] for k in foreign)}"
+        )
+
+
 def spec_from_args(args: argparse.Namespace) -> dict:
     """The scenario spec (``build_scenario``'s dict) of parsed ``simulate`` options; raises
     `ParameterError` when a gain does not belong to the controller."""
-    from pidrobust.control.gains import GAINS, foreign_gains
+    from pidrobust.io.scenario_spec import check_auto_gains
     from pidrobust.io.spec_text import parse_locks
 
     gains = {key: getattr(args, key) for key in GAIN_OPTIONS}
-    given = {k for k, v in gains.items() if v is not None}
-    foreign = foreign_gains(args.controller, given)
-    if foreign:
-        raise ParameterError(
-            f"controller {args.controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS.get(args.controller, ()))}; "
-            f"got {', '.join(GAIN_OPTIONS[k][0] for k in foreign)}"
-        )
-    if args.auto_gains and args.controller not in ("robust-pid", "ros2-pid"):
-        raise ParameterError(f"--auto-gains designs robust-pid gains; controller {args.controller!r} takes its own")
+    refuse_foreign_gains(args.controller, gains)
+    if args.auto_gains:
+        check_auto_gains(args.controller, "--auto-gains")
     return {
         "robot": args.robot,
         "controller": args.controller,
@@ -96,7 +103,7 @@ def spec_from_args(args: argparse.Namespace) -> dict:
             if args.controller == "ros2-pid"
             else {}
         ),
-        **{k: gains[k] for k in GAIN_OPTIONS if k in given},
+        **{k: v for k, v in gains.items() if v is not None},
     }
 
 

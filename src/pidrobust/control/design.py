@@ -413,7 +413,6 @@ def design_robust_pid(
     if not margin > 1.0:
         raise ParameterError(f"margin must be a finite number > 1, got {margin!r}")
     nv = robot.nv
-    names = tuple(robot.joint_names)
     kp_arr = np.broadcast_to(per_joint(kp, "kp", positive=True), (nv,)).copy()
     kv_arr = np.broadcast_to(per_joint(kv, "kv", positive=True), (nv,)).copy()
     stable = _stable_gains(
@@ -421,7 +420,6 @@ def design_robust_pid(
         trajectory, duration, samples, seed,
     )  # fmt: skip
     ctrl, M, bounds, region, m, capped, gamma_arr, limit, limit_ranges, region_name = stable  # _StableGains
-    Kd = np.broadcast_to(ctrl.Kd, (nv,))
     tolerance = scalar(tolerance, "tolerance [rad]", positive=True)
     levels = [
         np.broadcast_to(per_joint(x, name, nonnegative=True), (nv,))
@@ -452,12 +450,12 @@ def design_robust_pid(
         k=np.broadcast_to(ctrl.k, (nv,)).copy(),
         Kp=np.broadcast_to(ctrl.Kp, (nv,)).copy(),
         Ki=np.broadcast_to(ctrl.Ki, (nv,)).copy(),
-        Kd=Kd.copy(),
+        Kd=np.broadcast_to(ctrl.Kd, (nv,)).copy(),
         control_period=h,
         max_stable_period=float(limit),
         margin=margin,
         inertia=bounds,
-        joint_names=names,
+        joint_names=tuple(robot.joint_names),
         m_hat_capped=capped,
         region=region_name,
         max_stable_period_ranges=float(limit_ranges),

@@ -26,13 +26,14 @@ joints p [N/m], i [N/(m s)], d [N s/m], clamps [N]; periods [s].
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 
 from pidrobust._checks import as_list, scalar
 from pidrobust.control.gains import softer_gains
-from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, ROS2PID, ROS_DISTROS, Controller
+from pidrobust.control.laws import ROS2PID, ROS_DISTROS, Controller, release_strategy
 from pidrobust.control.records import DROPPED, NOT_EXPRESSED
 from pidrobust.exceptions import ParameterError, UnstableSettingsError
 from pidrobust.model.robot import Robot
@@ -112,9 +113,7 @@ def ros2_pid_law(p, i, d, effort_limit=None, distro: str = "jazzy", antiwindup_s
     output clamp), feed-forward gain 0, the anti-windup ``antiwindup_strategy`` (default
     ``conditional_integration``)."""
     limit = np.inf if effort_limit is None else np.asarray(effort_limit, dtype=float)
-    if distro == "humble":
-        if antiwindup_strategy is not None:
-            raise ParameterError("Humble has no antiwindup_strategy (its control_toolbox 3.7 takes antiwindup: true)")
+    if release_strategy(distro, antiwindup_strategy) is None:  # Humble
         return ROS2PID(Kp=p, Ki=i, Kd=d, distro=distro, i_clamp=limit, antiwindup=True)
     return ROS2PID(
         Kp=p, Ki=i, Kd=d, distro=distro, u_clamp=limit, i_clamp=limit, antiwindup_strategy=antiwindup_strategy
@@ -143,7 +142,7 @@ class GainExport:
         max_stable_period: the largest stable control period of these gains [s] (the
             simulator's rule ``period * lambda_max(M^-1 D) < 2``, ``< 1`` with ``delay``).
         effort_limit: the output clamp [N m], inf where unlimited, or None (no clamp).
-        feedforward: the acceleration feed-forward gain ``m_hat`` [kg m^2] of the robust PID
+        acceleration_feedforward: the acceleration feed-forward gain ``m_hat`` [kg m^2] of the robust PID
             (not expressed by ``pid_controller``), or None.
         not_expressed: the law's terms a per-joint PID cannot hold (one sentence each).
         parameters: the law's own gains (``Controller.gains()``).
@@ -168,7 +167,7 @@ class GainExport:
     control_period: float
     max_stable_period: float
     effort_limit: np.ndarray | None
-    feedforward: np.ndarray | None
+    acceleration_feedforward: np.ndarray | None
     not_expressed: tuple[str, ...]
     parameters: dict
     design: dict | None = None
@@ -181,6 +180,17 @@ class GainExport:
     full_law: np.ndarray | None = None
     simulation: dict | None = None
     tolerance: float | None = None
+
+    @property
+    def feedforward(self) -> np.ndarray | None:
+        """The former name of `acceleration_feedforward` (deprecated, for one release: ``feedforward``
+        is `ROS2PID`'s switch of pid_controller's velocity feed-forward)."""
+        warnings.warn(
+            "GainExport.feedforward is deprecated: use GainExport.acceleration_feedforward (m_hat [kg m^2])",
+            DeprecationWarning,
+            stacklevel=2,
+        )
+        return self.acceleration_feedforward
 
     @property
     def exact(self) -> bool:
@@ -271,7 +281,9 @@ class GainExport:
             "effort_limit": None
             if self.effort_limit is None
             else [float(x) if np.isfinite(x) else None for x in self.effort_limit],
-            "acceleration_feedforward_m_hat": None if self.feedforward is None else as_list(self.feedforward),
+            "acceleration_feedforward_m_hat": None
+            if self.acceleration_feedforward is None
+            else as_list(self.acceleration_feedforward),
             "exact": self.exact,
             "not_expressed": list(self.not_expressed),
             "release_limits": self.release_notes(),
@@ -299,19 +311,13 @@ class GainExport:
                 the export holds simulated errors, which are the release's).
         """
         distro = self.distro if distro is None else distro
-        if distro not in ROS_DISTROS:
-            raise ParameterError(f"unknown ROS 2 distribution {distro!r}; valid: {', '.join(ROS_DISTROS)}")
+        strategy = release_strategy(distro, None if distro == "humble" else self.antiwindup_strategy)
         if distro != self.distro and self.as_exported is not None:
             raise ParameterError(
                 f"this export was simulated for {self.distro}, not {distro}: export again with that distribution"
             )
         if not controller_name or not str(controller_name).replace("_", "").isalnum():
             raise ParameterError(f"controller_name must be letters, digits and '_', got {controller_name!r}")
-        strategy = self.antiwindup_strategy or "conditional_integration"
-        if distro != "humble" and strategy not in ANTIWINDUP_STRATEGIES[distro]:
-            raise ParameterError(
-                f"antiwindup_strategy {strategy!r} is not one of {distro}'s: {', '.join(ANTIWINDUP_STRATEGIES[distro])}"
-            )
         limit = None if self.effort_limit is None else np.asarray(self.effort_limit, dtype=float)
         gains = {}
         for j, name in enumerate(self.joint_names):
@@ -394,11 +400,7 @@ def gain_export(
     limit = scalar(max_stable_period, "max_stable_period [s]", positive=True)
     if controller.name not in NOT_EXPRESSED:
         raise ParameterError(f"cannot export controller {controller.name!r}: known laws are {', '.join(NOT_EXPRESSED)}")
-    if distro not in ROS_DISTROS:
-        raise ParameterError(f"unknown ROS 2 distribution {distro!r}; valid: {', '.join(ROS_DISTROS)}")
-    if antiwindup_strategy is not None and antiwindup_strategy not in ANTIWINDUP_STRATEGIES[distro]:
-        valid = ", ".join(ANTIWINDUP_STRATEGIES[distro]) or "none (Humble takes antiwindup: true)"
-        raise ParameterError(f"antiwindup_strategy {antiwindup_strategy!r} is not one of {distro}'s: {valid}")
+    release_strategy(distro, antiwindup_strategy)
     if h >= limit:
         raise UnstableSettingsError(
             f"{controller.name} with these gains is stable only below {limit * 1e3:.4g} ms, not at a control "
@@ -425,7 +427,9 @@ def gain_export(
         control_period=h,
         max_stable_period=limit,
         effort_limit=effort,
-        feedforward=None if m_hat is None else np.broadcast_to(np.asarray(m_hat, dtype=float), (nv,)).copy(),
+        acceleration_feedforward=None
+        if m_hat is None
+        else np.broadcast_to(np.asarray(m_hat, dtype=float), (nv,)).copy(),
         not_expressed=NOT_EXPRESSED[controller.name],
         parameters=controller.gains(),
         design=None if design is None else design.to_dict(),

@@ -420,6 +420,31 @@ ANTIWINDUP_STRATEGIES: dict[str, tuple[str, ...]] = {
 _EPS = float(np.finfo(float).eps)  # control_toolbox's is_zero() tolerance
 
 
+def release_strategy(distro: str, strategy: str | None = None) -> str | None:
+    """The anti-windup strategy that ``distro``'s pid_controller runs for the setting ``strategy``:
+    None on Humble (which has none; its boolean ``antiwindup`` instead), else the strategy, by
+    default ``conditional_integration`` (what ``pidrobust export`` writes). The one check of a
+    release and its strategy (the law, the export, the spec grammar).
+
+    Raises:
+        ParameterError: an unknown release (the valid ones listed), a strategy on Humble, or one the
+            release does not have (its own listed)."""
+    if distro not in ROS_DISTROS:
+        raise ParameterError(f"unknown ROS 2 distribution {distro!r}; valid: {', '.join(ROS_DISTROS)}")
+    strategies = ANTIWINDUP_STRATEGIES[distro]
+    if not strategies:
+        if strategy is not None:
+            raise ParameterError(
+                f"antiwindup_strategy: {distro}'s pid_controller has none (control_toolbox 3.7 takes the boolean "
+                "antiwindup)"
+            )
+        return None
+    strategy = "conditional_integration" if strategy is None else strategy
+    if strategy not in strategies:
+        raise ParameterError(f"antiwindup_strategy {strategy!r} is not one of {distro}'s: {', '.join(strategies)}")
+    return strategy
+
+
 class ROS2PID(Controller):
     """ros2_controllers' ``pid_controller`` as a ROS 2 release computes it, one PID per joint.
 
@@ -488,20 +513,14 @@ class ROS2PID(Controller):
         angle_wraparound: bool = False,
     ):
         super().__init__()
-        if distro not in ROS_DISTROS:
-            raise ParameterError(f"unknown ROS 2 distribution {distro!r}; valid: {', '.join(ROS_DISTROS)}")
+        strategy = release_strategy(distro, antiwindup_strategy)
         self.distro = distro
         self.Kp = per_joint(Kp, "Kp (p)", nonnegative=True)
         self.Ki = per_joint(Ki, "Ki (i)", nonnegative=True)
         self.Kd = per_joint(Kd, "Kd (d)", nonnegative=True)
         self.u_clamp = _clamp(u_clamp, "u_clamp", positive=True)
         self.i_clamp = _clamp(i_clamp, "i_clamp", positive=False)
-        strategies = ANTIWINDUP_STRATEGIES[distro]
-        if distro == "humble":
-            if antiwindup_strategy is not None:
-                raise ParameterError(
-                    "Humble's control_toolbox (3.7) has no antiwindup_strategy; it takes the boolean antiwindup"
-                )
+        if strategy is None:  # Humble
             if np.any(np.isfinite(self.u_clamp)):
                 raise ParameterError(
                     "Humble's control_toolbox (3.7) has no output clamp (u_clamp_max / u_clamp_min): leave u_clamp "
@@ -510,11 +529,6 @@ class ROS2PID(Controller):
             self.antiwindup = True if antiwindup is None else bool(antiwindup)
             self.antiwindup_strategy = None
         else:
-            strategy = "conditional_integration" if antiwindup_strategy is None else antiwindup_strategy
-            if strategy not in strategies:
-                raise ParameterError(
-                    f"antiwindup_strategy {strategy!r} is not one of {distro}'s: {', '.join(strategies)}"
-                )
             self.antiwindup_strategy = strategy
             self.antiwindup = bool(antiwindup) if antiwindup is not None else False
             if antiwindup is not None and strategy != "legacy":

@@ -123,13 +123,13 @@ def export_from_spec(
 def _fingers(spec: dict, include: bool) -> tuple[dict, tuple[str, ...]]:
     """The spec with the finger / gripper joints locked (unless ``include``) and their names."""
     from pidrobust.io import scenario_spec
-    from pidrobust.model.loader import gripper_joints
+    from pidrobust.model.loader import finger_joints
 
     s = scenario_spec.check_spec(spec)
     if include:
         return {**spec, "lock_fingers": False}, ()
     robot = scenario_spec.spec_robot(s["robot"], lock=spec.get("lock"), armature=spec.get("armature"))
-    fingers = tuple(name for name in gripper_joints(robot) if name not in dict(s["lock"]))
+    fingers = tuple(name for name in finger_joints(robot) if name not in dict(s["lock"]))
     if not fingers:
         return spec, ()
     if isinstance(s["robot"], str):

@@ -316,16 +316,27 @@ def check_spec(spec: dict) -> dict:
     _check_names(s)
     _check_numbers(s)
     _check_gains(spec, s["controller"])
-    if s["auto_gains"] and s["controller"] not in ("robust-pid", "ros2-pid"):
-        raise ParameterError(f"auto_gains designs robust-pid gains; controller {s['controller']!r} takes its own")
+    if s["auto_gains"]:
+        check_auto_gains(s["controller"])
     if s["duration"] is not None:
         run_steps(s["duration"], s["dt"])
     return s
 
 
+#: The laws whose gains ``auto_gains`` designs: the robust PID's (ros2-pid runs them as exported).
+AUTO_GAINS_LAWS = ("robust-pid", "ros2-pid")
+
+
+def check_auto_gains(controller: str, what: str = "auto_gains") -> None:
+    """Refuse ``auto_gains`` (spelled ``what``) for a law whose gains it does not design: the one rule
+    of the spec and the command line."""
+    if controller not in AUTO_GAINS_LAWS:
+        raise ParameterError(f"{what} designs robust-pid gains; controller {controller!r} takes its own")
+
+
 def _check_names(s: dict) -> None:
     """Check (in place) the flags and the text keys: robot, controller, ROS release, friction, ..."""
-    from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, CONTROLLERS, ROS_DISTROS
+    from pidrobust.control.laws import CONTROLLERS, ROS_DISTROS, release_strategy
     from pidrobust.model.robot import Robot
 
     if not isinstance(s["robot"], Robot):
@@ -334,12 +345,9 @@ def _check_names(s: dict) -> None:
         s[key] = _flag(s[key], key)
     s["controller"] = _text(s["controller"], "controller", optional=False, choices=CONTROLLERS)
     s["ros_distro"] = _text(s["ros_distro"], "ros_distro", optional=False, choices=ROS_DISTROS)
-    strategies = ANTIWINDUP_STRATEGIES[s["ros_distro"]]
-    if s["antiwindup_strategy"] is not None and not strategies:
-        raise ParameterError(
-            f"antiwindup_strategy: {s['ros_distro']}'s pid_controller has none (control_toolbox 3.7 takes antiwindup)"
-        )
-    s["antiwindup_strategy"] = _text(s["antiwindup_strategy"], "antiwindup_strategy", choices=strategies or None)
+    strategy = _text(s["antiwindup_strategy"], "antiwindup_strategy")
+    release_strategy(s["ros_distro"], strategy)  # the release's strategies, one check
+    s["antiwindup_strategy"] = strategy
     s["trajectory"] = _text(s["trajectory"], "trajectory")
     s["reference"] = _text(s["reference"], "reference", choices=("sines", "quintic"))
     s["friction"] = _text(s["friction"], "friction") or "none"
@@ -520,29 +528,72 @@ def _controller(spec: dict, c: _Context):
 
 
 def _design(c: _Context, given: dict):
-    """The robust PID designed for the control period along the reference (`design_robust_pid`),
-    with the gains ``given`` held."""
-    from pidrobust.control.design import DEFAULT_TOLERANCE, design_robust_pid
-
-    s, robot = c.s, c.robot
-    return design_robust_pid(
-        robot,
+    """The robust PID designed for the control period along the reference (`design_for`), with the
+    gains ``given`` held."""
+    s = c.s
+    return design_for(
+        c.robot,
         s["dt"] if s["control_period"] is None else s["control_period"],
-        kp=given.get("kp", DEFAULT_KP),
-        kv=given.get("kv", DEFAULT_KV),
-        gamma=given.get("gamma"),
-        m_hat=given.get("m_hat"),
-        delay=s["delay"],
+        given,
+        plant=c.plant,
         trajectory=c.trajectory,
         duration=c.duration,
-        friction_level=np.broadcast_to(c.friction.level(), (robot.nv,)),
-        disturbance_level=np.broadcast_to(np.asarray(c.disturbance.bound(), dtype=float), (robot.nv,)),
-        torque_limit=_design_limit(robot, c.limit),
-        tolerance=DEFAULT_TOLERANCE if s["tolerance"] is None else s["tolerance"],
         friction=c.friction,
         disturbance=c.disturbance,
+        torque_limit=c.limit,
+        delay=s["delay"],
+        tolerance=s["tolerance"],
         bumpless=s["bumpless"],
-        simulated=c.plant,
+    )
+
+
+def design_for(
+    robot,
+    period: float,
+    gains: dict,
+    *,
+    plant,
+    trajectory,
+    duration: float,
+    friction,
+    disturbance,
+    torque_limit,
+    delay: bool = False,
+    tolerance: float | None = None,
+    bumpless: bool = False,
+):
+    """The robust PID of `pidrobust.control.design.design_robust_pid` for a scenario's parts: the one
+    design call of the spec grammar and the tuner.
+
+    Args:
+        robot: the controller's model; period: the control period [s]; gains: the gains held (kp,
+            kv default to the paper's; gamma, m_hat None: designed).
+        plant, trajectory, duration [s], friction, disturbance, delay: the scenario's; torque_limit:
+            its setting (checked against the reference as `design_torque_limit` resolves it);
+            tolerance [rad]: None for the design's default; bumpless: the run starts bumpless.
+    """
+    from pidrobust.control.design import DEFAULT_TOLERANCE, design_robust_pid
+    from pidrobust.plant.limits import design_torque_limit
+
+    nv = robot.nv
+    return design_robust_pid(
+        robot,
+        period,
+        kp=gains.get("kp", DEFAULT_KP),
+        kv=gains.get("kv", DEFAULT_KV),
+        gamma=gains.get("gamma"),
+        m_hat=gains.get("m_hat"),
+        delay=delay,
+        trajectory=trajectory,
+        duration=duration,
+        friction_level=np.broadcast_to(friction.level(), (nv,)),
+        disturbance_level=np.broadcast_to(np.asarray(disturbance.bound(), dtype=float), (nv,)),
+        torque_limit=design_torque_limit(torque_limit, robot),
+        tolerance=DEFAULT_TOLERANCE if tolerance is None else tolerance,
+        friction=friction,
+        disturbance=disturbance,
+        bumpless=bumpless,
+        simulated=plant,
     )
 
 
@@ -577,14 +628,6 @@ def _as_exported(controller, plant, limit, distro: str, strategy):
         limit, plant.nv, plant.effort_limit, robot_name=plant.name, no_effort_limit_is_unlimited=True
     )
     return ros2_pid_law(P, Ki, D, clamp, distro, strategy)
-
-
-def _design_limit(robot, limit):
-    """The torque limit [N m] a design checks the reference against, (nv,) or None (no limit, or
-    one the scenario's own checks will refuse)."""
-    from pidrobust.plant.limits import design_torque_limit
-
-    return design_torque_limit(limit, robot)
 
 
 @lru_cache(maxsize=256)

@@ -8,11 +8,11 @@ from functools import lru_cache
 
 import numpy as np
 
-from pidrobust.model.loader import finger_locks, gripper_joints, home_value, load_source, unwrap_continuous
+from pidrobust.model.loader import finger_joints, finger_locks, load_source, unwrap_continuous
 from pidrobust.model.registry import REGISTRY
 from pidrobust.model.robot import Robot
 
-__all__ = ["ArmInfo", "flange_frame", "is_serial_chain", "list_arms", "lock_grippers", "with_flange_payload"]
+__all__ = ["ArmInfo", "flange_frame", "is_serial_chain", "list_arms", "lock_fingers", "with_flange_payload"]
 
 
 def is_serial_chain(robot: Robot) -> bool:
@@ -21,18 +21,27 @@ def is_serial_chain(robot: Robot) -> bool:
     return all(m.parents[j] == j - 1 for j in range(1, m.njoints))
 
 
-def lock_grippers(robot: Robot, value: float | None = None) -> Robot:
-    """``robot`` with its finger / gripper joints locked (Panda's fingers, z1's gripper, ...).
+def lock_fingers(robot: Robot, value: float | None = None) -> Robot:
+    """``robot`` with its finger joints locked (`pidrobust.model.loader.finger_joints`: Panda's
+    fingers, z1's gripper, ...), as ``load_robot(..., lock_fingers=True)`` loads it.
 
     Args:
         robot: the arm.
-        value: the lock value [rad or m] of every gripper joint; default each joint's home value
+        value: the lock value [rad or m] of every finger joint; default each joint's home value
             clipped into its limits (Panda: fingers closed, 0 m).
 
     Raises:
-        ParameterError: the robot has no joint that looks like a gripper (the joints are listed).
+        ParameterError: the robot has no finger joint (the joints are listed).
     """
     return robot.with_locked_joints(finger_locks(robot, value))
+
+
+def lock_grippers(robot: Robot, value: float | None = None) -> Robot:
+    """The former name of `lock_fingers` (deprecated, for one release)."""
+    import warnings
+
+    warnings.warn("lock_grippers is deprecated: use lock_fingers", DeprecationWarning, stacklevel=2)
+    return lock_fingers(robot, value)
 
 
 # ---------------------------------------------------------------------------------- helpers
@@ -42,11 +51,9 @@ def flange_frame(robot: Robot) -> str:
     entry = robot.entry
     if entry is not None and robot.model.existFrame(entry.flange):
         return entry.flange
-    grippers = set(gripper_joints(robot))
+    fingers = set(finger_joints(robot))
     joints = [  # moving joints (mimic joints have nv = 0: the paper arm's rotor is not its tip)
-        j
-        for j in range(1, robot.model.njoints)
-        if robot.model.joints[j].nv > 0 and robot.model.names[j] not in grippers
+        j for j in range(1, robot.model.njoints) if robot.model.joints[j].nv > 0 and robot.model.names[j] not in fingers
     ]
     last = max(joints) if joints else robot.model.njoints - 1
     frames = [f.name for f in robot.model.frames if f.parentJoint == last]
@@ -93,8 +100,7 @@ class ArmInfo:
 
 def _info(name: str, source: str, robot: Robot, flange: str, note: str) -> ArmInfo:
     unwrapped = unwrap_continuous(robot)
-    grippers = gripper_joints(unwrapped)
-    locked = unwrapped.with_locked_joints({n: home_value(unwrapped, n) for n in grippers}) if grippers else unwrapped
+    locked = lock_fingers(unwrapped) if finger_joints(unwrapped) else unwrapped
     effort = robot.effort_limit
     return ArmInfo(
         name=name,

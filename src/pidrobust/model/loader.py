@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from pidrobust.exceptions import ParameterError, RobotLoadError
-from pidrobust.model.registry import GRIPPER_PATTERN, REGISTRY, ArmEntry, entry_for
+from pidrobust.model.registry import FINGER_PATTERN, REGISTRY, ArmEntry, entry_for
 from pidrobust.model.robot import Description, Robot, mass_problem
 from pidrobust.model.trajectory import reference_home
 from pidrobust.model.urdf import honours_mimic_by_default, read_urdf, urdf_name, with_revolute_joints, write_urdf
@@ -33,7 +33,7 @@ __all__ = [
     "check_position_limits",
     "example_robot_names",
     "finger_locks",
-    "gripper_joints",
+    "finger_joints",
     "home_value",
     "load_robot",
     "load_rotor_parameters",
@@ -408,9 +408,18 @@ def _revolute_text(urdf_xml: str, origin: str, names: tuple[str, ...]) -> str:
     return write_urdf(with_revolute_joints(read_urdf(urdf_xml, origin), names))
 
 
+def finger_joints(robot: Robot) -> list[str]:
+    """Names of the robot's finger joints: those matching `pidrobust.model.registry.FINGER_PATTERN`
+    (fingers, grippers, jaws: what ``lock_fingers`` locks)."""
+    return [n for n in robot.joint_names if FINGER_PATTERN.search(n)]
+
+
 def gripper_joints(robot: Robot) -> list[str]:
-    """Names of the joints that look like fingers or grippers (`pidrobust.model.registry.GRIPPER_PATTERN`)."""
-    return [n for n in robot.joint_names if GRIPPER_PATTERN.search(n)]
+    """The former name of `finger_joints` (deprecated, for one release)."""
+    import warnings
+
+    warnings.warn("gripper_joints is deprecated: use finger_joints", DeprecationWarning, stacklevel=2)
+    return finger_joints(robot)
 
 
 def home_value(robot: Robot, name: str) -> float:
@@ -423,19 +432,19 @@ def home_value(robot: Robot, name: str) -> float:
 
 
 def finger_locks(robot: Robot, value: float | None = None) -> dict[str, float]:
-    """The locks that hold every finger / gripper joint: name -> value [rad or m].
+    """The locks that hold every finger joint (`finger_joints`): name -> value [rad or m].
 
     Args:
-        value: one lock value for every gripper joint; default each joint's home value clipped
+        value: one lock value for every finger joint; default each joint's home value clipped
             into its limits (Panda: fingers closed, 0 m).
 
     Raises:
-        ParameterError: the robot has no joint that looks like a gripper (its joints are listed).
+        ParameterError: the robot has no finger joint (its joints are listed).
     """
-    names = gripper_joints(robot)
+    names = finger_joints(robot)
     if not names:
         raise ParameterError(
-            f"robot {robot.name!r} has no finger or gripper joint (names matching {GRIPPER_PATTERN.pattern!r}); "
+            f"robot {robot.name!r} has no finger or gripper joint (names matching {FINGER_PATTERN.pattern!r}); "
             f"its joints: {robot.joint_names}; lock joints by name instead"
         )
     return {n: home_value(robot, n) if value is None else float(value) for n in names}

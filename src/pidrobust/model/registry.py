@@ -21,10 +21,21 @@ import math
 import re
 from dataclasses import dataclass, field
 
-__all__ = ["ArmEntry", "GRIPPER_PATTERN", "PAPER_ARM", "REGISTRY", "entry_for"]
+__all__ = ["ArmEntry", "FINGER_PATTERN", "PAPER_ARM", "REGISTRY", "entry_for"]
 
-#: Joint names treated as fingers / grippers (case-insensitive).
-GRIPPER_PATTERN = re.compile(r"finger|gripper|jaw", re.IGNORECASE)
+#: The joints that "fingers" means throughout (``lock_fingers``, ``--include-fingers``,
+#: `pidrobust.model.loader.finger_joints`): names matching finger, gripper or jaw, case-insensitive
+#: (Panda's fingers, z1's and TALOS's gripper, SO-100's jaw).
+FINGER_PATTERN = re.compile(r"finger|gripper|jaw", re.IGNORECASE)
+
+
+def __getattr__(name: str):
+    if name == "GRIPPER_PATTERN":  # the former name, for one release
+        import warnings
+
+        warnings.warn("GRIPPER_PATTERN is deprecated: use FINGER_PATTERN", DeprecationWarning, stacklevel=2)
+        return FINGER_PATTERN
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @dataclass(frozen=True)

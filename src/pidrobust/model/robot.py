@@ -407,36 +407,54 @@ class Robot:
         if not locks:
             return self.copy()
         q = np.array(self.q_home, dtype=float)
-        valid = self.joint_names
-        ids = []
-        for name, value in locks.items():
-            if name not in valid:
-                raise ParameterError(
-                    f"cannot lock joint {name!r}: robot {self.name!r} has no such joint; valid: {valid}"
-                )
-            value = float(value)
-            if not np.isfinite(value):
-                raise ParameterError(f"lock value of joint {name!r} must be finite, got {value!r}")
-            jid = self.model.getJointId(name)
-            joint = self.model.joints[jid]
-            i = joint.idx_q
-            if joint.nq == 1:
-                lo, hi = self.model.lowerPositionLimit[i], self.model.upperPositionLimit[i]
-                if hi >= lo and not (lo - 1e-9 <= value <= hi + 1e-9):
-                    raise ParameterError(
-                        f"lock value {value:g} of joint {name!r} is outside its limits [{lo:g}, {hi:g}]; "
-                        "give a value within them"
-                    )
-                q[i] = value
-            elif joint.nq == 2 and joint.nv == 1:  # continuous joint stored as (cos, sin)
-                q[i : i + 2] = np.cos(value), np.sin(value)
-            else:
-                raise ParameterError(f"joint {name!r} ({joint.shortname()}) cannot be locked at one value")
-            ids.append(jid)
-        if len(ids) == len(valid):
+        ids = [self._set_lock(q, name, value) for name, value in locks.items()]
+        if len(ids) == len(self.joint_names):
             raise ParameterError(f"locking every joint of {self.name!r} leaves nothing to control; keep at least one")
-        # Pinocchio 4.1 refuses to lock a joint whose name is also a link's name (SO-100's
-        # "gripper"): lock renamed copies, then give the new fixed frames their names back.
+        model = self._reduced_model(ids, q, locks)
+        q_home = np.concatenate(
+            [
+                q[self.model.joints[self.model.getJointId(model.names[j])].idx_q :][: model.joints[j].nq]
+                for j in range(1, model.njoints)
+            ]
+        )
+        locked = self.description.locked_joints + tuple((n, float(v)) for n, v in locks.items())
+        return Robot(model, replace(self.description, locked_joints=locked), q_home)
+
+    def _set_lock(self, q: np.ndarray, name: str, value) -> int:
+        """Write joint ``name``'s lock ``value`` [rad or m] into the configuration q (nq,); its joint id.
+
+        Raises:
+            ParameterError: an unknown joint, a value not finite or outside the joint's limits, a
+                joint that no single value locks."""
+        if name not in self.joint_names:
+            raise ParameterError(
+                f"cannot lock joint {name!r}: robot {self.name!r} has no such joint; valid: {self.joint_names}"
+            )
+        value = float(value)
+        if not np.isfinite(value):
+            raise ParameterError(f"lock value of joint {name!r} must be finite, got {value!r}")
+        jid = self.model.getJointId(name)
+        joint = self.model.joints[jid]
+        i = joint.idx_q
+        if joint.nq == 1:
+            lo, hi = self.model.lowerPositionLimit[i], self.model.upperPositionLimit[i]
+            if hi >= lo and not (lo - 1e-9 <= value <= hi + 1e-9):
+                raise ParameterError(
+                    f"lock value {value:g} of joint {name!r} is outside its limits [{lo:g}, {hi:g}]; "
+                    "give a value within them"
+                )
+            q[i] = value
+        elif joint.nq == 2 and joint.nv == 1:  # continuous joint stored as (cos, sin)
+            q[i : i + 2] = np.cos(value), np.sin(value)
+        else:
+            raise ParameterError(f"joint {name!r} ({joint.shortname()}) cannot be locked at one value")
+        return jid
+
+    def _reduced_model(self, ids: list[int], q: np.ndarray, locks: dict) -> pin.Model:
+        """Pinocchio's reduced model with the joints ``ids`` locked at q (their frames keep their names).
+
+        Pinocchio 4.1 refuses to lock a joint whose name is also a link's name (SO-100's
+        "gripper"): renamed copies are locked, then the new fixed frames get their names back."""
         work = pin.Model(self.model)
         temporary = {}
         for jid in ids:
@@ -458,14 +476,7 @@ class Robot:
         for frame in model.frames:
             if frame.name in temporary:
                 frame.name = temporary[frame.name]
-        q_home = np.concatenate(
-            [
-                q[self.model.joints[self.model.getJointId(model.names[j])].idx_q :][: model.joints[j].nq]
-                for j in range(1, model.njoints)
-            ]
-        )
-        locked = self.description.locked_joints + tuple((n, float(v)) for n, v in locks.items())
-        return Robot(model, replace(self.description, locked_joints=locked), q_home)
+        return model
 
 
 #: Below this fraction of M(q)'s largest diagonal entry a joint's entry is lost to round-off (double

@@ -537,6 +537,32 @@ def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamp
             increasing, wrong column count or names, a position-limit violation (joint named).
     """
     path = Path(path)
+    header, table = _csv_samples(path)
+    times, positions = table[:, 0], table[:, 1:]
+    if robot is not None:
+        positions = _joint_columns(path, robot, header, positions)
+    try:
+        spline = CubicSpline(times, positions, bc=bc, source=str(path))
+    except ParameterError as exc:
+        raise ParameterError(f"{path}: {exc}") from None
+    if robot is not None and check:
+        t0, t1 = float(times[0]), float(times[-1])
+        dense = np.linspace(t0, t1, max(4001, 10 * len(times)))
+        report = check_limits(robot, _Shifted(spline, t0), t1 - t0, samples=len(dense))
+        over = [p for p in report.problems() if "position" in p]
+        if over:
+            raise ParameterError(
+                f"{path}: the interpolated reference leaves the position limits of {robot.name!r}: {'; '.join(over)}"
+            )
+    return spline
+
+
+def _csv_samples(path: Path) -> tuple[list[str] | None, np.ndarray]:
+    """The header (None without one) and the samples (S, 1 + n) of a trajectory CSV file: at least
+    two rows of finite numbers, the time column starting at 0.
+
+    Raises:
+        ParameterError: unreadable file, a bad row (its line number), too few samples or columns."""
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
@@ -569,45 +595,36 @@ def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamp
     table = np.array(values)
     if width < 2:
         raise ParameterError(f"{path}: needs a time column and at least one joint column")
-    times, positions = table[:, 0], table[:, 1:]
     bad = np.flatnonzero(~np.all(np.isfinite(table), axis=1))
     if bad.size:
         raise ParameterError(f"{path}: sample {bad[0] + 1} has a non-finite value")
-    if abs(times[0]) > 1e-12:
+    if abs(table[0, 0]) > 1e-12:
         raise ParameterError(
-            f"{path}: the time column starts at {times[0]:g} s; a reference starts at t = 0 s "
-            f"(subtract {times[0]:g} s from every time, or add a first sample at 0)"
+            f"{path}: the time column starts at {table[0, 0]:g} s; a reference starts at t = 0 s "
+            f"(subtract {table[0, 0]:g} s from every time, or add a first sample at 0)"
         )
-    if robot is not None:
-        names = list(robot.joint_names)
-        if header is not None and set(header[1:]) & set(names):
-            missing = [n for n in names if n not in header[1:]]
-            unknown = [n for n in header[1:] if n not in names]
-            if missing or unknown:
-                raise ParameterError(
-                    f"{path}: header columns {unknown} are not joints of {robot.name!r} and/or joints {missing} "
-                    f"have no column; valid joint names: {names}"
-                )
-            positions = positions[:, [header[1:].index(n) for n in names]]
-        if positions.shape[1] != robot.nq:
+    return header, table
+
+
+def _joint_columns(path: Path, robot, header: list[str] | None, positions: np.ndarray) -> np.ndarray:
+    """The position columns (S, nq) in ``robot``'s joint order: matched by the header's joint names
+    when it names any, else as written; refused when they do not fit the robot."""
+    names = list(robot.joint_names)
+    if header is not None and set(header[1:]) & set(names):
+        missing = [n for n in names if n not in header[1:]]
+        unknown = [n for n in header[1:] if n not in names]
+        if missing or unknown:
             raise ParameterError(
-                f"{path}: {positions.shape[1]} position columns, robot {robot.name!r} has nq = {robot.nq} "
-                f"({', '.join(names)})"
+                f"{path}: header columns {unknown} are not joints of {robot.name!r} and/or joints {missing} "
+                f"have no column; valid joint names: {names}"
             )
-    try:
-        spline = CubicSpline(times, positions, bc=bc, source=str(path))
-    except ParameterError as exc:
-        raise ParameterError(f"{path}: {exc}") from None
-    if robot is not None and check:
-        t0, t1 = float(times[0]), float(times[-1])
-        dense = np.linspace(t0, t1, max(4001, 10 * len(times)))
-        report = check_limits(robot, _Shifted(spline, t0), t1 - t0, samples=len(dense))
-        over = [p for p in report.problems() if "position" in p]
-        if over:
-            raise ParameterError(
-                f"{path}: the interpolated reference leaves the position limits of {robot.name!r}: {'; '.join(over)}"
-            )
-    return spline
+        positions = positions[:, [header[1:].index(n) for n in names]]
+    if positions.shape[1] != robot.nq:
+        raise ParameterError(
+            f"{path}: {positions.shape[1]} position columns, robot {robot.name!r} has nq = {robot.nq} "
+            f"({', '.join(names)})"
+        )
+    return positions
 
 
 @dataclass(frozen=True)

@@ -607,8 +607,13 @@ def friction_from_name(name: str, **params) -> Friction:
         raise ParameterError(f"friction {name!r}: {exc}") from None
 
 
+#: `typical_friction`'s default fractions of each joint's URDF effort limit: Coulomb [N m] and
+#: viscous [N m s/rad, with a unit of 1 s/rad] per N m of effort.
+TYPICAL_COULOMB, TYPICAL_VISCOUS = 0.02, 0.01
+
+
 def typical_friction(
-    robot: Robot, coulomb: float = 0.02, viscous: float = 0.01, smoothing: float = 0.0
+    robot: Robot, coulomb: float = TYPICAL_COULOMB, viscous: float = TYPICAL_VISCOUS, smoothing: float = 0.0
 ) -> ViscousCoulomb:
     """Viscous + Coulomb friction scaled to each joint's size by its URDF effort limit.
 

@@ -16,15 +16,23 @@ from pidrobust.exceptions import DimensionError, ParameterError
 __all__ = ["design_torque_limit", "parse_torque_limit", "torque_limit_setting"]
 
 
+def _keyword(value, what: str):
+    """The setting's text forms, one grammar for both functions below: None or ``"none"`` -> None,
+    ``"urdf"`` -> ``"urdf"`` (any case, surrounding spaces), other text refused; anything else as given."""
+    if value is None or not isinstance(value, str):
+        return value
+    word = value.strip().lower()
+    if word not in ("none", "urdf"):
+        raise ParameterError(f"{what} must be 'urdf', 'none' or numbers [N m], got {value!r}")
+    return None if word == "none" else word
+
+
 def torque_limit_setting(value, what: str = "torque_limit"):
     """A checked setting: None (also the text ``"none"``), ``"urdf"``, or positive finite limits [N m]
     (a float, or an array per joint). Raises ParameterError naming ``what`` and the valid forms."""
-    if value is None or (isinstance(value, str) and value.strip().lower() == "none"):
-        return None
-    if isinstance(value, str):
-        if value.strip().lower() != "urdf":
-            raise ParameterError(f"{what} must be 'urdf', 'none' or numbers [N m], got {value!r}")
-        return "urdf"
+    value = _keyword(value, what)
+    if value is None or isinstance(value, str):  # "urdf"
+        return value
     arr = per_joint(value, f"{what} [N m]", positive=True)
     if arr.ndim > 1:
         raise ParameterError(f"{what} must be a number or a flat list, one per joint, got {value!r}")
@@ -37,15 +45,15 @@ def parse_torque_limit(
     """A torque-limit setting as per-joint limits [N m], shape (nv,), or None for no limit.
 
     Args:
-        value: None, ``"urdf"`` (the URDF effort limits ``effort_limit``) or one / nv values > 0.
+        value: None or ``"none"``, ``"urdf"`` (the URDF effort limits ``effort_limit``) or one / nv
+            values > 0 (the text forms as `torque_limit_setting` reads them).
         no_effort_limit_is_unlimited: with ``"urdf"``, a joint without a positive effort limit is
             unlimited (inf) instead of an error.
     """
+    value = _keyword(value, "torque_limit")
     if value is None:
         return None
-    if isinstance(value, str):
-        if value != "urdf":
-            raise ParameterError(f"torque_limit must be None, 'urdf' or per-joint values [N m], got {value!r}")
+    if isinstance(value, str):  # "urdf"
         limit = np.asarray(effort_limit, dtype=float)
         if not np.all(limit > 0):
             if no_effort_limit_is_unlimited:

@@ -115,19 +115,9 @@ def _gravity(th, q1, q2):
     return th[5] * math.sin(q1) + th[6] * math.cos(q1) + g2, g2
 
 
-@njit(cache=True, error_model="numpy")
-def _loop(t, y, law, L, fkind, FP, th, thn, amp, omega, phase, offset, dist, ddt, dy, out):
-    """The closed loop at (t, y): dy (8,) and out (6,) = tau, friction torque, disturbance."""
-    idx = int(t / ddt + 1e-9)
-    if idx < 0:
-        idx = 0
-    if idx >= dist.shape[0]:
-        idx = dist.shape[0] - 1
-    tau = np.empty(2)
-    fr = np.empty(2)
-    e = np.empty(2)
-    de = np.empty(2)
-    ar = np.empty(2)
+@njit(cache=True, error_model="numpy", inline="always")
+def _errors(t, y, amp, omega, phase, offset, e, de, ar):
+    """The reference errors e, de and a_ref (2,) at t [s] (the sum of sines), written in place."""
     for j in range(2):
         qr, vr, a = offset[j], 0.0, 0.0
         for k in range(amp.shape[0]):
@@ -139,6 +129,11 @@ def _loop(t, y, law, L, fkind, FP, th, thn, amp, omega, phase, offset, dist, ddt
         e[j] = qr - y[j]
         de[j] = vr - y[2 + j]
         ar[j] = a
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _law_torque(law, L, thn, y, e, de, ar, tau):
+    """The law's torque tau (2,) [N m] (kinds and slots as the compiled step's), written in place."""
     q1, q2, v1, v2 = y[0], y[1], y[2], y[3]
     if law == 0:  # robust-pid: m_hat a_ref + Kd de + Kp e + Ki I
         for j in range(2):
@@ -165,6 +160,11 @@ def _loop(t, y, law, L, fkind, FP, th, thn, amp, omega, phase, offset, dist, ddt
                 c1, c2 = _coriolis_times(thn, q2, v1, v2, v1 + s1, v2 + s2)
                 tau[0] = m11 * x1 + m12 * x2 + c1 + g1 + L[2, 0] * s1
                 tau[1] = m12 * x1 + m22 * x2 + c2 + g2 + L[2, 1] * s2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _friction(fkind, FP, y, fr, dy):
+    """The friction torque fr (2,) [N m] and the state's rate dy[6:8], written in place."""
     for j in range(2):
         v = y[2 + j]
         if fkind == 1:  # viscous-coulomb: viscous v + coulomb sgn(v)
@@ -176,9 +176,28 @@ def _loop(t, y, law, L, fkind, FP, th, thn, amp, omega, phase, offset, dist, ddt
         else:
             fr[j] = 0.0
             dy[6 + j] = 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _loop(t, y, law, L, fkind, FP, th, thn, amp, omega, phase, offset, dist, ddt, dy, out):
+    """The closed loop at (t, y): dy (8,) and out (6,) = tau, friction torque, disturbance."""
+    idx = int(t / ddt + 1e-9)
+    if idx < 0:
+        idx = 0
+    if idx >= dist.shape[0]:
+        idx = dist.shape[0] - 1
+    tau = np.empty(2)
+    fr = np.empty(2)
+    e = np.empty(2)
+    de = np.empty(2)
+    ar = np.empty(2)
+    _errors(t, y, amp, omega, phase, offset, e, de, ar)
+    _law_torque(law, L, thn, y, e, de, ar, tau)
+    _friction(fkind, FP, y, fr, dy)
+    q2, v1, v2 = y[1], y[2], y[3]
     m11, m12, m22 = _mass(th, q2)
     c1, c2 = _coriolis_times(th, q2, v1, v2, v1, v2)
-    g1, g2 = _gravity(th, q1, q2)
+    g1, g2 = _gravity(th, y[0], q2)
     r1 = tau[0] - c1 - g1 - fr[0] - dist[idx, 0]
     r2 = tau[1] - c2 - g2 - fr[1] - dist[idx, 1]
     dy[0] = v1

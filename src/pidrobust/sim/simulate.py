@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import integer, joint_vector, json_copy, per_joint, run_steps, scalar
+from pidrobust._checks import control_ratio, integer, joint_vector, json_copy, per_joint, run_steps, scalar
 from pidrobust._memo import once
 from pidrobust.control.gains import softer_gains
 from pidrobust.control.laws import Controller
@@ -169,11 +169,7 @@ def _timing(s: Scenario) -> _Timing:
     duration = _positive(s.duration, "duration [s]")
     dt = _positive(s.dt, "dt [s]")
     period = dt if s.control_period is None else _positive(s.control_period, "control_period [s]")
-    ratio = round(period / dt)
-    if ratio < 1 or abs(ratio * dt - period) > 1e-9 * period:
-        raise ParameterError(
-            f"control_period {period:g} s must be an integer multiple of dt {dt:g} s (e.g. {max(ratio, 1) * dt:g})"
-        )
+    ratio = control_ratio(period, dt)
     steps = run_steps(duration, dt)  # refuses a run that cannot finish (more than MAX_STEPS steps)
     if steps < 1:
         raise ParameterError(f"duration {duration:g} s is shorter than one step dt = {dt:g} s")

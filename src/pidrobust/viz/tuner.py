@@ -68,9 +68,6 @@ PERIOD_MULTIPLES = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60, 80,
 GAIN_DECADES = 2.0
 #: Default horizon [s].
 DEFAULT_DURATION = 10.0
-#: Coulomb level of the "static" model on an arm whose URDF gives none: this fraction of each
-#: joint's effort limit (pidrobust.plant.friction.typical_friction's default).
-TYPICAL_COULOMB = 0.02
 ALL = "all joints"
 
 
@@ -183,6 +180,7 @@ class Tuner:
             if "coulomb" in params:
                 return np.broadcast_to(np.asarray(params["coulomb"], dtype=float), (nv,)).copy()
         from pidrobust.io.spec_text import parse_friction
+        from pidrobust.plant.friction import TYPICAL_COULOMB  # the typical level: a fraction of the effort limit
 
         level = np.broadcast_to(parse_friction("static", self.robot).level(), (nv,)).astype(float)
         if np.all(level > 0):
@@ -225,7 +223,7 @@ class Tuner:
 
     def _merged(self, values: dict) -> dict:
         """The current settings with ``values`` applied (checked; nothing is changed here)."""
-        from pidrobust._checks import per_joint, scalar
+        from pidrobust._checks import control_ratio, per_joint, scalar
 
         nv = self.robot.nv
         new = self.values
@@ -237,13 +235,7 @@ class Tuner:
                     raise DimensionError(f"{what} takes one value or one per joint ({nv}), got shape {arr.shape}")
                 new[key] = np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (nv,)).astype(float).copy()
             elif key == "control_period":
-                period = scalar(value, "control_period [s]", positive=True)
-                ratio = round(min(period / self.dt, 2.0**62))
-                if not (ratio >= 1 and abs(ratio * self.dt - period) <= 1e-9 * period):
-                    raise ParameterError(
-                        f"control_period must be a multiple of dt = {self.dt:g} s, got {value!r} (e.g. {max(ratio, 1) * self.dt:g})"
-                    )
-                new[key] = ratio * self.dt
+                new[key] = control_ratio(scalar(value, "control_period [s]", positive=True), self.dt) * self.dt
             elif key == "friction":
                 if value not in self.friction_models:
                     raise ParameterError(
@@ -319,31 +311,21 @@ class Tuner:
     def _design(self, scenario, values: dict, period: float):
         if self.controller_name != "robust-pid":
             return None
-        from pidrobust.control.design import design_robust_pid
-        from pidrobust.plant.limits import parse_torque_limit
+        from pidrobust.io.scenario_spec import design_for
 
-        nv = self.robot.nv
-        limit = parse_torque_limit(
-            scenario.torque_limit, nv, scenario.plant.effort_limit, no_effort_limit_is_unlimited=True
-        )
         try:
-            return design_robust_pid(
+            return design_for(
                 self.robot,
                 period,
-                kp=values["kp"],
-                kv=values["kv"],
-                gamma=values["gamma"],
-                m_hat=values["m_hat"],
-                delay=scenario.delay,
+                values,
+                plant=scenario.plant,
                 trajectory=scenario.trajectory,
                 duration=scenario.duration,
-                friction_level=np.broadcast_to(scenario.friction.level(), (nv,)),
-                disturbance_level=np.broadcast_to(np.asarray(scenario.disturbance.bound(), dtype=float), (nv,)),
-                torque_limit=None if limit is None or not np.all(np.isfinite(limit)) else limit,
                 friction=scenario.friction,
                 disturbance=scenario.disturbance,
+                torque_limit=scenario.torque_limit,
+                delay=scenario.delay,
                 bumpless=bool(self._base.get("bumpless", False)),
-                simulated=scenario.plant,
             )
         except PidRobustError:
             return None

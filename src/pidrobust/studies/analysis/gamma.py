@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pidrobust._checks import run_steps
+from pidrobust._checks import control_ratio, run_steps
 from pidrobust.batch.runner import RunRecord, run_scenarios
 from pidrobust.dynamics.stability import stability_limit
 from pidrobust.exceptions import ParameterError
@@ -231,9 +231,7 @@ class _Sweeper:
             self.dt = control_period / math.ceil(control_period / 1e-4 * (1 - 1e-12))
         run_steps(self.duration, self.dt, "each gamma's run")  # dt finite and > 0, a run that can finish
         if control_period is not None:
-            ratio = round(control_period / self.dt)
-            if ratio < 1 or abs(ratio * self.dt - control_period) > 1e-9 * control_period:
-                raise ParameterError(f"control_period {control_period:g} s must be a multiple of dt {self.dt:g} s")
+            control_ratio(control_period, self.dt)
         self.control_period = None if control_period is None else float(control_period)
         self.log_every = max(1, round(log_interval / self.dt))
         self.case = case if paper.is_paper_arm(self.robot) else None

@@ -29,7 +29,7 @@ from pidrobust._checks import MAX_RUNS, MAX_TOTAL_STEPS, integer, work_size
 from pidrobust.batch.runner import RunRecord
 from pidrobust.exceptions import ParameterError
 from pidrobust.model.robot import Robot
-from pidrobust.plant.limits import parse_torque_limit
+from pidrobust.plant.limits import design_torque_limit, parse_torque_limit
 from pidrobust.studies import paper
 from pidrobust.studies.analysis import _common
 
@@ -417,8 +417,8 @@ def _gains_and_limit(plant: Robot, controllers: tuple[str, ...], duration: float
 def _applied_torque_limit(plant: Robot, torque_limit):
     """The runs' torque limit: ``"urdf"`` where every joint has a positive effort limit (else
     none), other settings as given."""
-    if isinstance(torque_limit, str) and torque_limit == "urdf":
-        return "urdf" if np.all(plant.effort_limit > 0) else None
+    if isinstance(torque_limit, str) and torque_limit == "urdf":  # the design's reading of it, one home
+        return "urdf" if design_torque_limit("urdf", plant) is not None else None
     return torque_limit
 
 

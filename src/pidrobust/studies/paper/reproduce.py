@@ -15,6 +15,7 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -528,6 +529,32 @@ def _write_report_files(study: Study, folder: Path, readings=None) -> None:
     (folder / "tables.json").write_text(
         json.dumps({"settings": study.settings, "rows": rows, "claims": [vars(c) for c in claims]}, indent=2)
     )
+    _write_tables_csv(rows, folder)
+    figures = _figures(study)
+    plots.save_figures(figures, folder, PRINT_DPI)
+    images = {name: base64.b64encode((folder / name).read_bytes()).decode() for name in figures}
+    text_tables = format_tables(study)
+    (folder / "tables.txt").write_text(text_tables)
+    choices = _choices(study.settings)
+    differences = _differences(study, readings)
+    readings_html = "" if readings is None else _readings_html(readings, folder)
+    report = _Report(study, rows, claims, choices, differences)
+    (folder / "report.md").write_text(_report_markdown(report, text_tables, list(figures)))
+    (folder / "report.html").write_text(_report_html(report, images, readings_html))
+
+
+class _Report(NamedTuple):
+    """What the report's Markdown and HTML pages both show."""
+
+    study: Study
+    rows: list
+    claims: list
+    choices: list
+    differences: list
+
+
+def _write_tables_csv(rows: list[dict], folder: Path) -> None:
+    """tables.csv: one line per (case, controller), ours and the paper's per joint."""
     with open(folder / "tables.csv", "w") as f:
         f.write(
             "table,case,controller,max_e1,max_e2,norm2_e1,norm2_e2,l2_e1,l2_e2,paper_max_e1,paper_max_e2,"
@@ -537,14 +564,11 @@ def _write_report_files(study: Study, folder: Path, readings=None) -> None:
             pm, pn = r["paper_max_abs_error"] or ("", ""), r["paper_norm2"] or ("", "")
             values = [r["table"], r["case"], r["controller"], *r["max_abs_error"], *r["norm2"], *r["l2"], *pm, *pn]
             f.write(",".join(str(v) for v in values) + "\n")
-    figures = _figures(study)
-    plots.save_figures(figures, folder, PRINT_DPI)
-    images = {name: base64.b64encode((folder / name).read_bytes()).decode() for name in figures}
-    text_tables = format_tables(study)
-    (folder / "tables.txt").write_text(text_tables)
-    choices = _choices(study.settings)
-    differences = _differences(study, readings)
-    readings_html = "" if readings is None else _readings_html(readings, folder)
+
+
+def _report_markdown(report: _Report, text_tables: str, figures: list[str]) -> str:
+    """report.md's text."""
+    study, claims, choices, differences = report.study, report.claims, report.choices, report.differences
     md = [
         "# pidrobust: reproduction of the paper\n",
         f"{len(study.results)} runs in {study.seconds:.1f} s.\n",
@@ -561,7 +585,12 @@ def _write_report_files(study: Study, folder: Path, readings=None) -> None:
     md += [f"- **{k}**: {v}" for k, v in choices]
     md += ["", "## Where and why our numbers differ", ""] + [f"- {d}" for d in differences]
     md += ["", "## Figures", ""] + [f"![{n}]({n})" for n in figures]
-    (folder / "report.md").write_text("\n".join(md) + "\n")
+    return "\n".join(md) + "\n"
+
+
+def _report_html(report: _Report, images: dict[str, str], readings_html: str) -> str:
+    """report.html's page (self-contained: the figures inlined)."""
+    study, rows, claims, choices, differences = report
     claim_rows = "".join(
         f"<tr><td>{html.escape(c.text)}</td><td class='{'pass' if c.passed else 'fail'}'>{'PASS' if c.passed else 'FAIL'}</td>"
         f"<td>{_published_verdict(c)}</td>"
@@ -586,7 +615,7 @@ figure{{display:inline-block;margin:4px}}img{{max-width:520px}}</style></head><b
 {readings_html}
 <h2>Figures</h2>{figs_html}
 </body></html>"""
-    (folder / "report.html").write_text(page)
+    return page
 
 
 def _published_verdict(c: Claim) -> str:
