@@ -12,8 +12,8 @@ from pathlib import Path
 
 SRC = Path(__file__).resolve().parents[2] / "src" / "pidrobust"
 LONG, LONGEST, MOST_LONG = 60, 80, 3
-#: Functions over 80 lines still waiting for their split (each named with what owns it).
-WAITING = {"viz/tuner.py:_build_widget"}  # the tuner's widget layout (issue 36; the tuner's own work)
+#: Functions over 80 lines still waiting for their split (each named with what owns it): none.
+WAITING: set[str] = set()
 
 
 def lengths(root: Path = SRC) -> dict[str, int]:

@@ -16,6 +16,7 @@ import numpy as np
 
 from pidrobust._checks import MAX_STEPS
 from pidrobust.cli.common import (
+    Outputs,
     Progress,
     add_armature_option,
     add_deprecated_alias,
@@ -36,7 +37,15 @@ if TYPE_CHECKING:
     from pidrobust.control.design import RobustPIDDesign
     from pidrobust.sim.result import Result
 
-__all__ = ["GAIN_OPTIONS", "add_arm_options", "refuse_foreign_gains", "register", "report_lines", "spec_from_args"]
+__all__ = [
+    "GAIN_OPTIONS",
+    "add_arm_options",
+    "add_scenario_options",
+    "refuse_foreign_gains",
+    "register",
+    "report_lines",
+    "spec_from_args",
+]
 
 #: Gain key of the scenario spec -> (its option, its deprecated spellings, help). Each option takes
 #: one value or one per joint, comma-separated.
@@ -65,15 +74,41 @@ def refuse_foreign_gains(controller: str, gains: dict) -> None:
 
 
 def spec_from_args(args: argparse.Namespace) -> dict:
-    """The scenario spec (``build_scenario``'s dict) of parsed ``simulate`` options; raises
-    `ParameterError` when a gain does not belong to the controller."""
-    from pidrobust.io.scenario_spec import check_auto_gains
+    """The scenario spec (``build_scenario``'s dict) of parsed scenario options
+    (`add_scenario_options`): with ``--spec FILE``, the file's keys overridden by the options given
+    (those that differ from their defaults). Raises `ParameterError` when a gain does not belong
+    to the controller."""
+    spec = _options_spec(args)
+    if getattr(args, "spec", None):
+        from pidrobust.io.spec_file import load_scenario_spec
+
+        defaults = _options_spec(argparse.Namespace(**{**vars(args), **args.scenario_defaults}))
+        given = {k: v for k, v in spec.items() if k not in defaults or not _is_default(v, defaults[k])}
+        spec = {**load_scenario_spec(args.spec), **given}
+    controller = spec.get("controller", "robust-pid")
+    refuse_foreign_gains(controller, {k: spec.get(k) for k in GAIN_OPTIONS})
+    if spec.get("auto_gains"):
+        from pidrobust.io.scenario_spec import check_auto_gains
+
+        check_auto_gains(controller, "--auto-gains")
+    return spec
+
+
+def _is_default(value, default) -> bool:
+    """Whether an option's value is its default (lists and arrays compared by value)."""
+    if value is None or default is None:
+        return value is default
+    try:
+        return bool(np.array_equal(np.asarray(value, dtype=object), np.asarray(default, dtype=object)))
+    except (TypeError, ValueError):
+        return False
+
+
+def _options_spec(args: argparse.Namespace) -> dict:
+    """The spec keys of the scenario options as parsed (gains only where given)."""
     from pidrobust.io.spec_text import parse_locks
 
     gains = {key: getattr(args, key) for key in GAIN_OPTIONS}
-    refuse_foreign_gains(args.controller, gains)
-    if args.auto_gains:
-        check_auto_gains(args.controller, "--auto-gains")
     return {
         "robot": args.robot,
         "controller": args.controller,
@@ -110,16 +145,13 @@ def spec_from_args(args: argparse.Namespace) -> dict:
 def cmd_simulate(args: argparse.Namespace) -> int:
     """Simulate one scenario; print metrics (text or JSON), optionally save the result."""
     from pidrobust.io.scenario_spec import build_scenario
-    from pidrobust.model.trajectory import check_limits
-    from pidrobust.sim.no_effect import scenario_warnings
+    from pidrobust.sim.no_effect import run_warnings
     from pidrobust.sim.simulate import simulate
 
-    scenario, design = build_scenario(spec_from_args(args), with_design=True)
-    for warning in scenario_warnings(scenario):  # before the run: what the settings will not do
+    spec = spec_from_args(args)
+    scenario, design = build_scenario(spec, with_design=True)
+    for warning in run_warnings(scenario, spec.get("trajectory")):  # before the run: what the settings will not do
         print(f"pidrobust simulate: warning: {warning}", file=sys.stderr)
-    if args.trajectory is not None:
-        for problem in check_limits(scenario.plant, scenario.trajectory, scenario.duration).problems():
-            print(f"pidrobust simulate: warning: {args.trajectory}: {problem}", file=sys.stderr)
     robot, duration, dt = scenario.plant, scenario.duration, scenario.dt
     if args.metrics_after and args.metrics_after >= duration:  # refused before the run, not after it
         raise ParameterError(
@@ -129,12 +161,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     with Progress() as progress:  # a bar on a terminal, silent otherwise
         result = simulate(scenario, progress=lambda done, total: progress(done, total, "physics steps"))
     metrics = result.metrics(after=args.metrics_after)
-    if args.out:
-        path = result.save(args.out)
-        if not args.json:
-            print(f"saved {path}")
+    outputs = Outputs()  # the files first; the metrics are printed even when one fails
+    path = outputs.write(result.save, args.out) if args.out else None
     if args.csv:
-        result.to_csv(args.csv)
+        outputs.write(result.to_csv, args.csv)
+    if path is not None and not args.json:
+        print(f"saved {path}")
     if args.json:
         print(
             json.dumps(
@@ -150,12 +182,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     else:
         window = f"; metrics from t = {args.metrics_after:g} s" if args.metrics_after else ""
         print(
-            f"{robot.name}, {args.controller}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)"
+            f"{robot.name}, {scenario.controller.name}, {duration:g} s at dt = {dt:g} s (log every {result.log_interval:g} s)"
             f"{window}"
         )
         print(joint_metrics_table(result.joint_names, metrics))
         for line in report_lines(result, design):
             print(line)
+    outputs.done()
     return 0
 
 
@@ -176,9 +209,28 @@ def report_lines(result: Result, design: RobustPIDDesign | None = None) -> list[
 
 def register(sub) -> None:
     """Add ``pidrobust simulate`` to the sub-command parsers ``sub``."""
+    p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
+    add_scenario_options(p)
+    add_output(p, "--out", example="run.npz", default=None, help="save the result (.npz, lossless)")
+    add_output(p, "--csv", example="run.csv", default=None, help="export the logged signals as CSV")
+    p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
+    p.set_defaults(func=cmd_simulate)
+
+
+def add_scenario_options(p: argparse.ArgumentParser, *, metrics_after: bool = True) -> None:
+    """The options of one scenario, read by `spec_from_args` (``pidrobust simulate``'s and
+    ``pidrobust tune``'s): ``--spec FILE`` and the spec grammar's keys (`add_arm_options`
+    included; ``metrics_after``: with ``--metrics-after``)."""
     from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, CONTROLLERS, ROS_DISTROS
 
-    p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
+    first = len(p._actions)
+    p.add_argument(
+        "--spec",
+        default=None,
+        metavar="FILE.toml",
+        help="a scenario spec file (TOML: its keys, or a sweep's [base]; Tuner.save_spec writes one); "
+        "the options given here override its keys",
+    )
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
     p.add_argument("--controller", default="robust-pid", choices=CONTROLLERS, help="control law")
     p.add_argument(
@@ -239,16 +291,14 @@ def register(sub) -> None:
         "--log-every", type=count(MAX_STEPS), default=None, help="log every N-th step (default: every 10 ms)"
     )
     p.add_argument("--no-stability-check", action="store_true", help="run even if the gains are too stiff for the step")
-    add_output(p, "--out", example="run.npz", default=None, help="save the result (.npz, lossless)")
-    add_output(p, "--csv", example="run.csv", default=None, help="export the logged signals as CSV")
-    p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
-    add_arm_options(p)
-    p.set_defaults(func=cmd_simulate)
+    add_arm_options(p, metrics_after=metrics_after)
+    added = p._actions[first:]
+    p.set_defaults(scenario_defaults={a.dest: a.default for a in added if a.default is not argparse.SUPPRESS})
 
 
-def add_arm_options(p: argparse.ArgumentParser) -> None:
+def add_arm_options(p: argparse.ArgumentParser, *, metrics_after: bool = True) -> None:
     """The options for arms other than the paper's: locked joints, a CSV reference, designed gains
-    (also ``pidrobust export``'s)."""
+    (also ``pidrobust export``'s), and with ``metrics_after`` the start-up window of the metrics."""
     p.add_argument(
         "--lock",
         action="append",
@@ -265,13 +315,14 @@ def add_arm_options(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="start the integral at the torque holding q(0) against gravity (from the arm's model)",
     )
-    p.add_argument(
-        "--metrics-after",
-        type=nonnegative_float,
-        default=0.0,
-        metavar="SECONDS",
-        help="report the metrics of t >= SECONDS only (a start-up window)",
-    )
+    if metrics_after:
+        p.add_argument(
+            "--metrics-after",
+            type=nonnegative_float,
+            default=0.0,
+            metavar="SECONDS",
+            help="report the metrics of t >= SECONDS only (a start-up window)",
+        )
     p.add_argument(
         "--tolerance",
         type=positive_float,

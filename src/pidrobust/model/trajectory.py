@@ -564,7 +564,7 @@ def _csv_samples(path: Path) -> tuple[list[str] | None, np.ndarray]:
     Raises:
         ParameterError: unreadable file, a bad row (its line number), too few samples or columns."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ParameterError(f"cannot read trajectory file {str(path)!r}: {exc}") from None
     rows = [

@@ -527,20 +527,21 @@ def _write_report_files(study: Study, folder: Path, readings=None) -> None:
     rows = table_rows(study)
     claims = check_claims(study)
     (folder / "tables.json").write_text(
-        json.dumps({"settings": study.settings, "rows": rows, "claims": [vars(c) for c in claims]}, indent=2)
+        json.dumps({"settings": study.settings, "rows": rows, "claims": [vars(c) for c in claims]}, indent=2),
+        encoding="utf-8",
     )
     _write_tables_csv(rows, folder)
     figures = _figures(study)
     plots.save_figures(figures, folder, PRINT_DPI)
     images = {name: base64.b64encode((folder / name).read_bytes()).decode() for name in figures}
     text_tables = format_tables(study)
-    (folder / "tables.txt").write_text(text_tables)
+    (folder / "tables.txt").write_text(text_tables, encoding="utf-8")
     choices = _choices(study.settings)
     differences = _differences(study, readings)
     readings_html = "" if readings is None else _readings_html(readings, folder)
     report = _Report(study, rows, claims, choices, differences)
-    (folder / "report.md").write_text(_report_markdown(report, text_tables, list(figures)))
-    (folder / "report.html").write_text(_report_html(report, images, readings_html))
+    (folder / "report.md").write_text(_report_markdown(report, text_tables, list(figures)), encoding="utf-8")
+    (folder / "report.html").write_text(_report_html(report, images, readings_html), encoding="utf-8")
 
 
 class _Report(NamedTuple):
@@ -555,7 +556,7 @@ class _Report(NamedTuple):
 
 def _write_tables_csv(rows: list[dict], folder: Path) -> None:
     """tables.csv: one line per (case, controller), ours and the paper's per joint."""
-    with open(folder / "tables.csv", "w") as f:
+    with open(folder / "tables.csv", "w", encoding="utf-8") as f:
         f.write(
             "table,case,controller,max_e1,max_e2,norm2_e1,norm2_e2,l2_e1,l2_e2,paper_max_e1,paper_max_e2,"
             "paper_norm2_e1,paper_norm2_e2\n"
