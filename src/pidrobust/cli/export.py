@@ -27,8 +27,7 @@ from pidrobust.cli.common import (
     positive_float,
     torque_limit,
 )
-from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options
-from pidrobust.exceptions import ParameterError
+from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options, refuse_foreign_gains
 
 __all__ = ["default_out", "gain_table", "register"]
 
@@ -84,16 +83,10 @@ def gain_table(export) -> str:
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Design (or take) the gains, write them in the requested format, say what was left out."""
-    from pidrobust.control.gains import GAINS
     from pidrobust.io.spec_text import parse_locks
 
     gains = {key: getattr(args, key) for key in GAIN_OPTIONS if getattr(args, key) is not None}
-    wrong = set(gains) - set(GAINS[args.controller])
-    if wrong:
-        raise ParameterError(
-            f"controller {args.controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS[args.controller])}; "
-            f"got {', '.join(GAIN_OPTIONS[k][0] for k in sorted(wrong))}"
-        )
+    refuse_foreign_gains(args.controller, gains)
     spec = {
         "robot": args.robot,
         "controller": args.controller,
@@ -160,10 +153,29 @@ def _warning_lines(export) -> list[str]:
     return [line if line in export.flags else f"WARNING {line}" for line in export.warnings()]
 
 
+def _add_release_options(p) -> None:
+    """``--ros-distro`` and ``--antiwindup-strategy``: the pid_controller release the file is for."""
+    from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, ROS_DISTROS
+
+    p.add_argument(
+        "--ros-distro",
+        default="jazzy",
+        choices=ROS_DISTROS,
+        help="the ROS 2 release whose pid_controller parameters and semantics to write and simulate "
+        "(rolling: upstream master)",
+    )
+    p.add_argument(
+        "--antiwindup-strategy",
+        default=None,
+        choices=sorted({s for v in ANTIWINDUP_STRATEGIES.values() for s in v}),
+        help="pid_controller's anti-windup strategy (jazzy and later; default conditional_integration; "
+        "legacy: jazzy only)",
+    )
+
+
 def register(sub) -> None:
     """Add ``pidrobust export`` to the sub-command parsers ``sub``."""
-    from pidrobust.control.export import ROS_DISTROS
-    from pidrobust.control.laws import ANTIWINDUP_STRATEGIES, CONTROLLERS
+    from pidrobust.control.laws import CONTROLLERS
     from pidrobust.io.gain_files import FORMATS
 
     p = sub.add_parser(
@@ -199,20 +211,7 @@ def register(sub) -> None:
         default="urdf",
         help="output clamp: 'urdf' (effort limits, default; unlimited where none), 'none' or values [N m]",
     )
-    p.add_argument(
-        "--ros-distro",
-        default="jazzy",
-        choices=ROS_DISTROS,
-        help="the ROS 2 release whose pid_controller parameters and semantics to write and simulate "
-        "(rolling: upstream master)",
-    )
-    p.add_argument(
-        "--antiwindup-strategy",
-        default=None,
-        choices=sorted({s for v in ANTIWINDUP_STRATEGIES.values() for s in v}),
-        help="pid_controller's anti-windup strategy (jazzy and later; default conditional_integration; "
-        "legacy: jazzy only)",
-    )
+    _add_release_options(p)
     p.add_argument(
         "--include-fingers",
         action="store_true",

@@ -37,7 +37,15 @@ if TYPE_CHECKING:
     from pidrobust.control.design import RobustPIDDesign
     from pidrobust.sim.result import Result
 
-__all__ = ["GAIN_OPTIONS", "add_arm_options", "add_scenario_options", "register", "report_lines", "spec_from_args"]
+__all__ = [
+    "GAIN_OPTIONS",
+    "add_arm_options",
+    "add_scenario_options",
+    "refuse_foreign_gains",
+    "register",
+    "report_lines",
+    "spec_from_args",
+]
 
 #: Gain key of the scenario spec -> (its option, its deprecated spellings, help). Each option takes
 #: one value or one per joint, comma-separated.
@@ -52,13 +60,24 @@ GAIN_OPTIONS: dict[str, tuple[str, tuple[str, ...], str]] = {
 }
 
 
+def refuse_foreign_gains(controller: str, gains: dict) -> None:
+    """ParameterError naming the gain options given (not None in ``gains``) that ``controller`` does
+    not take (`pidrobust.control.gains.foreign_gains`, the one rule), with the options it takes."""
+    from pidrobust.control.gains import GAINS, foreign_gains
+
+    foreign = foreign_gains(controller, [k for k, v in gains.items() if v is not None])
+    if foreign:
+        raise ParameterError(
+            f"controller {controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS.get(controller, ()))}; "
+            f"got {', '.join(GAIN_OPTIONS[k][0] for k in foreign)}"
+        )
+
+
 def spec_from_args(args: argparse.Namespace) -> dict:
     """The scenario spec (``build_scenario``'s dict) of parsed scenario options
     (`add_scenario_options`): with ``--spec FILE``, the file's keys overridden by the options given
     (those that differ from their defaults). Raises `ParameterError` when a gain does not belong
     to the controller."""
-    from pidrobust.control.gains import GAINS, foreign_gains
-
     spec = _options_spec(args)
     if getattr(args, "spec", None):
         from pidrobust.io.spec_file import load_scenario_spec
@@ -67,14 +86,11 @@ def spec_from_args(args: argparse.Namespace) -> dict:
         given = {k: v for k, v in spec.items() if k not in defaults or not _is_default(v, defaults[k])}
         spec = {**load_scenario_spec(args.spec), **given}
     controller = spec.get("controller", "robust-pid")
-    foreign = foreign_gains(controller, {k for k in GAIN_OPTIONS if spec.get(k) is not None})
-    if foreign:
-        raise ParameterError(
-            f"controller {controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS.get(controller, ()))}; "
-            f"got {', '.join(GAIN_OPTIONS[k][0] for k in foreign)}"
-        )
-    if spec.get("auto_gains") and controller not in ("robust-pid", "ros2-pid"):
-        raise ParameterError(f"--auto-gains designs robust-pid gains; controller {controller!r} takes its own")
+    refuse_foreign_gains(controller, {k: spec.get(k) for k in GAIN_OPTIONS})
+    if spec.get("auto_gains"):
+        from pidrobust.io.scenario_spec import check_auto_gains
+
+        check_auto_gains(controller, "--auto-gains")
     return spec
 
 
