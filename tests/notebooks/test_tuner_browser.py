@@ -1,8 +1,14 @@
-"""notebooks/05_interactive_tuning.ipynb in a real JupyterLab, driven by a headless Chromium.
+"""The tuner in a real browser (headless Chromium driven by Playwright): notebook 05 in JupyterLab, and
+the ``pidrobust tune`` app (Voila).
 
 JupyterLab runs on 127.0.0.1 (a token, a free port, its settings in a temporary folder); Playwright
 opens the notebook, runs every cell, types a new gamma into the paper tuner's slider and checks
-that the figure and the metrics table are redrawn from the new run.
+that the figure and the metrics table are redrawn from the new run and that every slider label is
+whole at 1400 px and 800 px. ``pidrobust tune`` runs as a user starts it (``--no-browser``, its
+printed URL opened): a move of gamma redraws the figure, the table and the 3D view; on UR5 the bytes
+the page receives per update (every websocket frame: the kernel's and the Meshcat viewer's) are
+counted and the camera set before a move is the camera after; SIGTERM ends the command with 143 and
+none of its processes (Voila, the kernel, the kernel's Meshcat server) is left.
 """
 
 from __future__ import annotations
@@ -21,7 +27,7 @@ from pathlib import Path
 
 import pytest
 
-from pidrobust._processes import die_with_parent
+from pidrobust._processes import alive, descendants, die_with_parent
 
 CHROMIUM = "/usr/bin/chromium"
 NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "05_interactive_tuning.ipynb"
@@ -139,7 +145,8 @@ def test_moving_a_slider_redraws_plot_and_metrics(lab, tmp_path):
             image = tuner.locator("img.widget-image").first
             before_src, before_table = image.get_attribute("src"), tuner.locator(".pidrobust-metrics").text_content()
             assert before_src and "gamma = 0.015," in tuner.text_content()  # where the notebook left it
-            gamma = tuner.locator(".widget-slider").filter(has=page.locator("label", has_text=re.compile(r"^gamma$")))
+            _labels_whole(page, tuner)
+            gamma = tuner.locator(".widget-slider").filter(has=page.locator("label", has_text=re.compile(r"^γ$")))
             tuner.scroll_into_view_if_needed()
             gamma.locator(".widget-readout").click()
             page.keyboard.press("Control+A")
@@ -155,5 +162,220 @@ def test_moving_a_slider_redraws_plot_and_metrics(lab, tmp_path):
             page.screenshot(path=str(tmp_path / "tuner.png"))
             assert tuner.locator(".pidrobust-metrics").text_content() != before_table
             assert "Traceback" not in tuner.text_content()
+            page.set_viewport_size({"width": 800, "height": 1000})
+            page.wait_for_timeout(500)
+            _labels_whole(page, tuner)
         finally:
             browser.close()
+
+
+def _labels_whole(page, root) -> None:
+    """Every widget label under ``root`` shows whole: its scrollWidth <= its clientWidth (nothing cut)."""
+    labels = root.locator("label.widget-label")
+    assert labels.count() >= 8
+    cut = labels.evaluate_all(
+        "els => els.filter(e => e.offsetParent !== null && e.textContent.trim())"
+        ".filter(e => e.scrollWidth > e.clientWidth || e.clientWidth === 0)"
+        ".map(e => [e.textContent, e.scrollWidth, e.clientWidth])"
+    )
+    assert not cut, f"labels cut at {page.viewport_size['width']} px: {cut}"
+
+
+# ---------------------------------------------------------------------- pidrobust tune
+@pytest.fixture
+def tune(tmp_path):
+    """start(*options) -> (process, URL) of ``pidrobust tune --no-browser``; stopped afterwards."""
+    pytest.importorskip("voila", reason="Voila not installed (pip install 'pidrobust[app]')")
+    procs = []
+
+    def start(*options: str):
+        log = open(tmp_path / f"tune{len(procs)}.log", "w")  # noqa: SIM115 - the process writes it
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "pidrobust", "tune", *options, "--no-browser"],
+            cwd=tmp_path,
+            env={**os.environ, "MPLBACKEND": "Agg"},
+            stdout=subprocess.PIPE,
+            stderr=log,
+            text=True,
+            preexec_fn=lambda: die_with_parent(os.getppid()),
+        )
+        procs.append(proc)
+        line = proc.stdout.readline()  # the URL line, printed once Voila listens
+        match = re.search(r"(http://127\.0\.0\.1:\d+/\?token=\S+)", line)
+        if not match:
+            proc.kill()
+            pytest.fail(
+                f"no URL printed: {line!r}; log: {(tmp_path / f'tune{len(procs) - 1}.log').read_text()[-2000:]}"
+            )
+        return proc, match.group(1)
+
+    yield start
+    for proc in procs:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            try:
+                proc.wait(30)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+
+
+class Frames:
+    """Every websocket frame the page receives (the kernel's and the Meshcat viewer's), with its size."""
+
+    def __init__(self, page):
+        self.frames: list[tuple[str, bytes]] = []
+        page.on("websocket", self._socket)
+
+    def _socket(self, ws) -> None:
+        ws.on("framereceived", lambda payload: self.frames.append((ws.url, _bytes(payload))))
+
+    def since(self, start: int) -> list[tuple[str, bytes]]:
+        return self.frames[start:]
+
+    def meshcat(self, start: int = 0) -> list[bytes]:
+        return [p for url, p in self.since(start) if "/api/kernels/" not in url]
+
+
+def _bytes(payload) -> bytes:
+    return payload.encode() if isinstance(payload, str) else bytes(payload)
+
+
+def _open_app(browser, url: str, meshes: int, width: int = 1400):
+    """The app's page, once the tuner shows its figure, table and 3D view and the viewer holds at least
+    ``meshes`` meshes (the arm's and the ghost's visuals: its whole scene)."""
+    page = browser.new_page(viewport={"width": width, "height": 1100})
+    page.set_default_timeout(240_000)
+    frames = Frames(page)
+    page.goto(url)
+    page.wait_for_selector(".pidrobust-tuner img.widget-image")
+    page.wait_for_selector(".pidrobust-tuner .pidrobust-metrics")
+    page.wait_for_selector(".pidrobust-tuner iframe")
+    viewer = _viewer(page)
+    viewer.wait_for_function(
+        "n => { if (typeof viewer === 'undefined') return false; let k = 0;"
+        " viewer.scene.traverse(o => { if (o.isMesh) k++; }); return k >= n; }",
+        arg=meshes,
+    )
+    _settle(page, frames)
+    return page, frames, viewer
+
+
+def _viewer(page):
+    """The Meshcat viewer's frame (the iframe of the kernel's loopback Meshcat server)."""
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        for frame in page.frames:
+            if frame.url.endswith("/static/") and frame.url.startswith("http://127.0.0.1:"):
+                return frame
+        page.wait_for_timeout(200)
+    pytest.fail(f"no Meshcat viewer frame among {[f.url for f in page.frames]}")
+
+
+def _settle(page, frames, quiet_ms: int = 1500) -> None:
+    """Wait until no websocket frame has arrived for ``quiet_ms``."""
+    count = -1
+    while count != len(frames.frames):
+        count = len(frames.frames)
+        page.wait_for_timeout(quiet_ms)
+
+
+def _move_gamma(page, value: str) -> None:
+    gamma = page.locator(".pidrobust-tuner .widget-slider").filter(
+        has=page.locator("label", has_text=re.compile(r"^γ$"))
+    )
+    gamma.locator(".widget-readout").click()
+    page.keyboard.press("Control+A")
+    page.keyboard.type(value)
+    page.keyboard.press("Enter")
+
+
+def _wait_redrawn(page, frames, start: int, before_src: str, before_table: str) -> None:
+    """Wait for the new run: a new figure, a new table and a new animation in the viewer."""
+    page.wait_for_function(
+        """([src, table]) => document.querySelector(".pidrobust-tuner img.widget-image").getAttribute("src") !== src
+            && document.querySelector(".pidrobust-tuner .pidrobust-metrics").textContent !== table""",
+        arg=[before_src, before_table],
+    )
+    deadline = time.monotonic() + 60
+    while not any(b"set_animation" in p for p in frames.meshcat(start)):
+        assert time.monotonic() < deadline, "the viewer got no new animation"
+        page.wait_for_timeout(200)
+    _settle(page, frames)
+
+
+def _state(page) -> tuple[str, str]:
+    return (
+        page.locator(".pidrobust-tuner img.widget-image").get_attribute("src"),
+        page.locator(".pidrobust-tuner .pidrobust-metrics").text_content(),
+    )
+
+
+def test_tune_app_moves_gamma_and_stops_on_sigterm(tune, tmp_path):
+    """`pidrobust tune --robot paper --no-browser`: the printed URL shows the tuner; gamma redraws the figure, the
+    table and the 3D view; labels are whole at 1400 and 800 px, figure and view side by side, then stacked;
+    SIGTERM exits 143 and leaves none of Voila, the kernel, the Meshcat server."""
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed (pip install playwright)")
+    proc, url = tune("--robot", "paper", "--duration", "3")
+    assert "token=" in url
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=FLAGS)
+        try:
+            page, frames, _ = _open_app(browser, url, meshes=12)  # 6 visuals, arm and ghost
+            tree = descendants(proc.pid)
+            assert len(tree) >= 3, tree  # Voila, its kernel, the kernel's Meshcat server
+            _labels_whole(page, page.locator(".pidrobust-tuner"))
+            image, view = page.locator(".pidrobust-tuner img.widget-image"), page.locator(".pidrobust-tuner iframe")
+            assert abs(image.bounding_box()["y"] - view.bounding_box()["y"]) < 5  # side by side
+            before_src, before_table = _state(page)
+            start = len(frames.frames)
+            _move_gamma(page, "0.05")
+            _wait_redrawn(page, frames, start, before_src, before_table)
+            assert "gamma = 0.05" in page.locator(".pidrobust-tuner").text_content()
+            assert "Traceback" not in page.content()
+            page.screenshot(path=str(tmp_path / "tune-1400.png"))
+            page.set_viewport_size({"width": 800, "height": 1400})
+            page.wait_for_timeout(500)
+            _labels_whole(page, page.locator(".pidrobust-tuner"))
+            box = image.bounding_box()
+            assert view.bounding_box()["y"] >= box["y"] + box["height"] - 1  # stacked
+            page.screenshot(path=str(tmp_path / "tune-800.png"))
+        finally:
+            browser.close()
+    proc.send_signal(signal.SIGTERM)
+    assert proc.wait(60) == 143
+    deadline = time.monotonic() + 10
+    while any(alive(pid) for pid in tree) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not [pid for pid in tree if alive(pid)], "processes left after SIGTERM"
+
+
+def test_tune_app_ur5_updates_send_under_100_kb_and_keep_the_camera(tune, tmp_path):
+    """UR5 in `pidrobust tune` (10 s): after the first view, one update of gamma reaches the page in <= 100 kB of
+    websocket frames (kernel and viewer together), and the camera set before the move is the camera after."""
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright not installed (pip install playwright)")
+    proc, url = tune("--robot", "ur5", "--dt", "5e-4")
+    with sync_api.sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=CHROMIUM, headless=True, args=FLAGS)
+        try:
+            page, frames, viewer = _open_app(browser, url, meshes=14)  # 7 visuals, arm and ghost
+            first = sum(len(p) for _, p in frames.frames)
+            camera = viewer.evaluate(
+                "() => { viewer.camera.position.set(1.7, 0.9, 2.3); viewer.controls.update();"
+                " return viewer.camera.position.toArray(); }"
+            )
+            sizes = []
+            for value in ("0.5", "0.8"):  # relative to nothing: any new gamma is a new run
+                before_src, before_table = _state(page)
+                start = len(frames.frames)
+                _move_gamma(page, value)
+                _wait_redrawn(page, frames, start, before_src, before_table)
+                sizes.append(sum(len(p) for _, p in frames.since(start)))
+                after = viewer.evaluate("() => viewer.camera.position.toArray()")
+                assert after == pytest.approx(camera, abs=1e-9)
+            page.screenshot(path=str(tmp_path / "tune-ur5.png"))
+        finally:
+            browser.close()
+    print(f"UR5: first view {first / 1e6:.2f} MB, then {[round(x / 1e3, 1) for x in sizes]} kB per update")
+    assert first > 1_000_000  # the geometry came once, with the first view
+    assert max(sizes) <= 100_000, sizes
