@@ -54,8 +54,8 @@ is a median over ``--repeat`` repetitions:
   ``NUMBA_CACHE_DIR``), i.e. the first run after ``pip install .``.
 - ``tuner_update_ratio``: one update of the interactive tuner (``Tuner("paper").set(gamma=...)``:
   the paper's case 1 over 10 s at dt = 1e-4 s, building the scenario, the stability check, the
-  run, the design's predicted error, the figure's PNG and the Meshcat view) over ``simulate()`` of
-  the same scenario.
+  run, the design's predicted error, the figure's PNG and the live Meshcat view's new animation)
+  over ``simulate()`` of the same scenario. ``--only tuner_update_ratio`` measures it alone.
 """
 
 from __future__ import annotations
@@ -95,7 +95,7 @@ TARGETS = {
     "distinct_setup_ms": ("<=", 1.0),
     "reproduce_seconds": ("<=", 8.0),
     "reproduce_cold_seconds": ("<=", 20.0),
-    "tuner_update_ratio": ("<=", 2.0),
+    "tuner_update_ratio": ("<=", 1.5),
 }
 
 
@@ -490,7 +490,16 @@ def main() -> None:
     parser.add_argument(
         "--batches-only", action="store_true", help="only the batch figures (no single runs, no reproduce)"
     )
+    parser.add_argument(
+        "--only", choices=("tuner_update_ratio",), default=None, help="measure this figure alone (seconds, not minutes)"
+    )
     args = parser.parse_args()
+    if args.only == "tuner_update_ratio":
+        ratio, update, run = tuner_update_ratio(args.repeat)
+        figures = {"tuner_update_ratio": ratio, "tuner_seconds": {"update": update, "simulate": run}}
+        op, goal = TARGETS["tuner_update_ratio"]
+        print(json.dumps(figures) if args.json else f"tuner_update_ratio {ratio:.2f} ({op} {goal:g}): {figures}")
+        return
     figures = measure(args.repeat, args.quick, args.batches_only)
     if args.json:
         print(json.dumps(figures))

@@ -48,6 +48,7 @@ SKIP: list[tuple[str, str]] = [
     (r"^python -m pytest\b", "the test suite itself"),
     (r"^python benchmarks/bench\.py\b", "minutes of interleaved timing; its figures are in the README's Speed table"),
     (r"^pidrobust view\b(?!.*--html)", "serves the viewer until Ctrl-C (the --html lines run)"),
+    (r"^pidrobust tune\b", "serves the tuner page until Ctrl-C (tests/notebooks/test_tuner_browser.py runs it)"),
     (r"^mkdocs serve\b", "serves the site until Ctrl-C (tests/docs/test_site.py builds it with --strict)"),
     (r"^mkdocs build\b", "tests/docs/test_site.py builds the site with mkdocs build --strict and checks its pages"),
     (r"^git clone\b", "needs the network"),

@@ -324,3 +324,13 @@ def test_updates_send_the_animation_only_on_ur5():
             assert page <= 100_000, (values, meshcat, len(tuner._png))
     finally:
         tuner.close()
+
+
+def test_recorded_view_sends_the_whole_page_and_bad_modes_are_refused():
+    """view="recorded" shows the whole self-contained page again at each run; an unknown mode names the valid ones."""
+    tuner = Tuner("paper", duration=0.5, view="recorded")
+    page = tuner._meshcat.value
+    tuner.set(gamma=0.03)
+    assert "MeshCat.Viewer" in page and tuner._meshcat.value != page and tuner.view.url is None
+    with pytest.raises(ParameterError, match="'live' or 'recorded'"):
+        Tuner("paper", duration=0.5, view="3d")

@@ -60,7 +60,7 @@ from pidrobust._text import format_table
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
 from pidrobust.control.laws import ComputedTorque, RobustPID
-from pidrobust.dynamics.stability import diagonal_lambda_max, mass_matrices, max_stable_period
+from pidrobust.dynamics.stability import diagonal_lambda_max, inverse_dynamics_along, mass_matrices, max_stable_period
 from pidrobust.dynamics.stability import rule as stability_rule
 from pidrobust.exceptions import DimensionError, ParameterError
 from pidrobust.model.robot import Robot
@@ -596,8 +596,8 @@ def _predicted_error(
         disturbance_level=disturbance_level,
         **scenario,
     )
-    q, _, a = trajectory.sample(np.linspace(0.0, duration, int(samples) + 1))
-    needed = np.abs(np.stack([simulated.inverse_dynamics(qi, np.zeros(nv), ai) for qi, ai in zip(q, a, strict=True)]))
+    times = np.linspace(0.0, duration, int(samples) + 1)
+    needed = np.abs(inverse_dynamics_along(simulated, trajectory, times, at_rest=True))  # G + M a_ref, cached
     return prediction.worst, prediction.dominant, needed.max(axis=0)
 
 

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pidrobust.dynamics.stability import inverse_dynamics_along
 from pidrobust.model.robot import Robot
 from pidrobust.model.trajectory import Trajectory
 
@@ -96,8 +97,8 @@ def _mismatch(plant: Robot, trajectory: Trajectory, t: np.ndarray, m_hat: np.nda
     """delta = RNEA(q_ref, v_ref, a_ref) - m_hat a_ref [N m] at times t (T,), shape (T, nv): computed at
     most at RNEA_SAMPLES times and interpolated linearly between them (it is as smooth as the reference)."""
     coarse = t if len(t) <= RNEA_SAMPLES else np.linspace(t[0], t[-1], RNEA_SAMPLES)
-    q, v, a = trajectory.sample(coarse)
-    delta = np.stack([plant.inverse_dynamics(qi, vi, ai) for qi, vi, ai in zip(q, v, a, strict=True)]) - m_hat * a
+    a = trajectory.sample(coarse)[2]
+    delta = inverse_dynamics_along(plant, trajectory, coarse) - m_hat * a  # cached: the same at each gain
     if coarse is t:
         return delta
     return np.stack([np.interp(t, coarse, delta[:, j]) for j in range(delta.shape[1])], axis=1)

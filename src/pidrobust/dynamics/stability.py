@@ -30,6 +30,7 @@ __all__ = [
     "certified_stable",
     "diagonal_lambda_max",
     "fingerprint",
+    "inverse_dynamics_along",
     "mass_matrices",
     "mass_matrices_along",
     "max_stable_period",
@@ -96,6 +97,7 @@ def mass_matrices(robot, configurations) -> np.ndarray:
 
 
 _MASS_CACHE: dict = {}
+_RNEA_CACHE: dict = {}
 _LIMIT_CACHE: dict = {}
 _Q_CACHE: dict = {}
 _CERTIFIED: dict = {}  # periods [s] a certificate showed stable, by the limit's key
@@ -165,6 +167,27 @@ def _along(robot, trajectory, duration: float, samples: int, key, memo: dict | N
         family.append((robot.spatial_inertias(), robot.armature, M))
         del family[:-_FAMILY_MEMBERS]
     return _bounded_put(_MASS_CACHE, key, M, 64)
+
+
+def inverse_dynamics_along(robot, trajectory, times, *, at_rest: bool = False) -> np.ndarray:
+    """RNEA(q_ref(t), v_ref(t), a_ref(t)) [N m] at ``times`` (T,) [s], shape (T, nv), read-only;
+    with ``at_rest`` the velocity is 0 (M(q_ref) a_ref + G(q_ref)). Cached by the robot's content and
+    the reference's value (a design's prediction along the same reference, at each tuner update);
+    a reference not known by content (a user's class) is computed each time. On a ``Data`` of its own."""
+    t = np.asarray(times, dtype=float)
+    value = content_key(trajectory)
+    key = None if value is None else (fingerprint(robot), value, t.tobytes(), bool(at_rest))
+    hit = None if key is None else _RNEA_CACHE.get(key)
+    if hit is not None:
+        return hit
+    q, v, a = trajectory.sample(t)
+    if at_rest:
+        v = np.zeros_like(v)
+    model, rnea = robot.model, pin.rnea
+    data = model.createData()
+    tau = np.stack([np.array(rnea(model, data, qi, vi, ai)) for qi, vi, ai in zip(q, v, a, strict=True)])
+    tau.flags.writeable = False
+    return tau if key is None else _bounded_put(_RNEA_CACHE, key, tau, 16)
 
 
 #: Mass matrices along a reference of the last few robots of each kinematic family (equal

@@ -126,6 +126,7 @@ class _Kinematics:
         self.data = robot.model.createData()
         self.geom = geom
         self.geom_data = geom.createData()
+        self._cache: dict = {}  # the last few poses and paths, by configurations (read-only results)
 
     def placements(self, q: np.ndarray) -> list[np.ndarray]:
         """Homogeneous transform (4, 4) of each visual object at ``q``, mesh scale excluded."""
@@ -134,8 +135,22 @@ class _Kinematics:
         pin.updateGeometryPlacements(self.model, self.data, self.geom, self.geom_data)
         return [self.geom_data.oMg[i].homogeneous for i in range(self.geom.ngeoms)]
 
+    def _memo(self, key, compute):
+        """``compute()`` once per key among the last few (a tuner's reference: the same at each run)."""
+        if key not in self._cache:
+            if len(self._cache) >= 8:
+                self._cache.pop(next(iter(self._cache)))
+            value = compute()
+            for array in value if isinstance(value, tuple) else (value,):
+                array.flags.writeable = False  # shared by the calls that hit the cache
+            self._cache[key] = value
+        return self._cache[key]
+
     def poses(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Positions (F, G, 3) [m] and quaternions (F, G, 4) (x, y, z, w) of G visuals over F configs."""
+        return self._memo(("poses", qs.shape, qs.tobytes()), lambda: self._poses(qs))
+
+    def _poses(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pin = self._pin
         F, G = qs.shape[0], self.geom.ngeoms
         pos, quat = np.empty((F, G, 3)), np.empty((F, G, 4))
@@ -159,6 +174,9 @@ class _Kinematics:
 
     def frame_path(self, qs: np.ndarray, frame_id: int) -> np.ndarray:
         """World positions (F, 3) [m] of one frame over F configs."""
+        return self._memo(("path", frame_id, qs.shape, qs.tobytes()), lambda: self._frame_path(qs, frame_id))
+
+    def _frame_path(self, qs: np.ndarray, frame_id: int) -> np.ndarray:
         pin = self._pin
         out = np.empty((qs.shape[0], 3))
         for k, q in enumerate(qs):
@@ -333,9 +351,11 @@ class MeshcatView:
             )
         return q
 
-    def _place(self, root: str, q: np.ndarray) -> None:
+    def _place(self, root: str, q: np.ndarray, skip=()) -> None:
         inflate = GHOST_INFLATION if root == _GHOST_NODE else 1.0
         for obj, T in zip(self._geom.geometryObjects, self._kin.placements(q), strict=True):
+            if obj.name in skip:
+                continue
             S = np.diag(np.append(inflate * np.asarray(obj.meshScale, dtype=float), 1.0))
             self.vis[f"{root}/visuals/{obj.name}"].set_transform(T @ S)
 
@@ -403,13 +423,14 @@ class MeshcatView:
             self._camera_set = False  # frame the whole motion, reference included
         self._ensure_robot(np.vstack([q[idx], q_ref[idx]]) if ghost else q[idx])
         anim = self._manim.Animation(default_framerate=fps)
-        self._add_arm_tracks(anim, _ROBOT_NODE, q[idx], times)
-        self._place(_ROBOT_NODE, q[idx[0]])
+        # a playing animation poses what it moves from its first frame: only the rest is placed
+        moved = self._add_arm_tracks(anim, _ROBOT_NODE, q[idx], times)
+        self._place(_ROBOT_NODE, q[idx[0]], skip=moved if play else ())
         if ghost:
             if self._viz_ghost is None:
                 self._viz_ghost = self._pinocchio_visualizer(_GHOST_NODE, list(GHOST_RGBA))
-            self._add_arm_tracks(anim, _GHOST_NODE, q_ref[idx], times)
-            self._place(_GHOST_NODE, q_ref[idx[0]])
+            moved = self._add_arm_tracks(anim, _GHOST_NODE, q_ref[idx], times)
+            self._place(_GHOST_NODE, q_ref[idx[0]], skip=moved if play else ())
         self.vis[_GHOST_NODE].set_property("visible", bool(ghost))
         if paths:
             self._draw_paths(anim, (t, q, q_ref), idx, times, frame_id, path_points)
@@ -435,14 +456,18 @@ class MeshcatView:
             raise ParameterError("the result has non-finite q / q_ref or times that do not increase")
         return t, q, q_ref
 
-    def _add_arm_tracks(self, anim, root: str, qs: np.ndarray, times: list[float]) -> None:
-        """One clip per visual object that moves (a base that stays put keeps its placed pose)."""
+    def _add_arm_tracks(self, anim, root: str, qs: np.ndarray, times: list[float]) -> set[str]:
+        """One clip per visual object that moves (a base that stays put keeps its placed pose); returns
+        the names of those that move."""
         pos, quat = self._kin.poses(qs)
+        moved = set()
         for i, obj in enumerate(self._geom.geometryObjects):
             if np.all(pos[:, i] == pos[0, i]) and np.all(quat[:, i] == quat[0, i]):
                 continue
+            moved.add(obj.name)
             path = self.vis[f"{root}/visuals/{obj.name}"].path
             self._add_clip(anim, path, times, position=pos[:, i], quaternion=quat[:, i])
+        return moved
 
     def _add_clip(self, anim, path, times, position, quaternion=None) -> None:
         m = self._manim

@@ -56,6 +56,7 @@ import io
 import math
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -498,8 +499,9 @@ class Tuner:
             "saturated",
         )
         for j, name in enumerate(self.result.joint_names):
+            swatch = f'<span style="color: {self._colors[j]}">&#9632;</span>&nbsp;' if self._figure is not None else ""
             cells = (
-                html.escape(name),
+                swatch + html.escape(name),
                 f"{m.max_abs_error[j]:.3g}",
                 "-" if predicted is None else f"{predicted[j]:.3g}",
                 f"{m.rms_error[j]:.3g}",
@@ -536,7 +538,6 @@ class Tuner:
             fig = Figure(figsize=(7.0, 4.6))
             FigureCanvasAgg(fig)
             axes = fig.subplots(2, 1, sharex=True)
-            nv = self.robot.nv
             empty = np.zeros(0)
             self._lines = [[ax.plot(empty, empty, lw=1.2, label=n)[0] for n in self.joint_names] for ax in axes]
             axes[0].set_ylabel("e = q_ref - q [rad]")
@@ -544,8 +545,10 @@ class Tuner:
             axes[1].set_xlabel("t [s]")
             for ax in axes:
                 ax.grid(True, alpha=0.3)
-            axes[0].legend(loc="upper right", fontsize="x-small", ncol=min(nv, 4))
-            fig.subplots_adjust(left=0.12, right=0.98, top=0.93, bottom=0.1, hspace=0.12)
+            # CHOICE: no legend and no title in the picture: the metrics table names each joint beside
+            # its line's colour and gives max |e| (text is most of a redraw: both cost 0.3x the rest)
+            self._colors = [line.get_color() for line in self._lines[0]]
+            fig.subplots_adjust(left=0.12, right=0.98, top=0.97, bottom=0.1, hspace=0.12)
             self._axes = axes
             self._figure = fig
         return self._figure
@@ -561,10 +564,6 @@ class Tuner:
         for ax in self._axes:
             ax.relim()
             ax.autoscale_view()
-        m = r.metrics()
-        self._axes[0].set_title(
-            f"{self.robot.name}, {self.controller_name}: max |e| = {m.max_abs_error.max():.3g} rad", fontsize="medium"
-        )
         buffer = io.BytesIO()
         fig.savefig(buffer, format="png", dpi=self._dpi)
         return buffer.getvalue()
@@ -574,10 +573,21 @@ class Tuner:
         """The `MeshcatView` of the runs (None without view): live, on a loopback-only server of its
         own, unless the tuner was made with ``view="recorded"``."""
         if self._view is None and self._want_view:
+            from pidrobust.exceptions import ViewerError
             from pidrobust.viz.meshcat import MeshcatView
 
-            live = self._view_mode == "live"
-            self._view = MeshcatView(self.robot, live=live, port=0 if live else 7000, height=VIEW_HEIGHT)
+            if self._view_mode == "live":
+                try:
+                    self._view = MeshcatView(self.robot, live=True, port=0, height=VIEW_HEIGHT)
+                except ViewerError as exc:  # no server here (a sandbox): the whole page at each run
+                    warnings.warn(
+                        f"the live Meshcat view did not start ({exc}); the tuner sends the recorded page",
+                        RuntimeWarning,
+                        stacklevel=3,
+                    )
+                    self._view_mode = "recorded"
+            if self._view is None:
+                self._view = MeshcatView(self.robot, height=VIEW_HEIGHT)
         return self._view
 
     def _show_run(self) -> None:
