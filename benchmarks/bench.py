@@ -1,7 +1,7 @@
 """pidrobust speed benchmark: each target of the speed issue, measured in one process.
 
     python benchmarks/bench.py [--repeat 5] [--json] [--quick]
-    python benchmarks/bench.py --identify [--json]   # the identification figures only (identify_bench)
+    python benchmarks/bench.py --only identify [--json]   # the identification figures only (identify_bench)
 
 Baselines are measured in the same process, interleaved with the measured runs, and every figure
 is a median over ``--repeat`` repetitions:
@@ -55,8 +55,8 @@ is a median over ``--repeat`` repetitions:
   ``NUMBA_CACHE_DIR``), i.e. the first run after ``pip install .``.
 - ``tuner_update_ratio``: one update of the interactive tuner (``Tuner("paper").set(gamma=...)``:
   the paper's case 1 over 10 s at dt = 1e-4 s, building the scenario, the stability check, the
-  run, the design's predicted error, the figure's PNG and the Meshcat view) over ``simulate()`` of
-  the same scenario.
+  run, the design's predicted error, the figure's PNG and the live Meshcat view's new animation)
+  over ``simulate()`` of the same scenario. ``--only tuner_update_ratio`` measures it alone.
 """
 
 from __future__ import annotations
@@ -96,9 +96,9 @@ TARGETS = {
     "distinct_setup_ms": ("<=", 1.0),
     "reproduce_seconds": ("<=", 8.0),
     "reproduce_cold_seconds": ("<=", 20.0),
-    "tuner_update_ratio": ("<=", 2.0),
+    "tuner_update_ratio": ("<=", 1.5),
 }
-#: The identification targets (``--identify``, `identify_bench`).
+#: The identification targets (``--only identify``, `identify_bench`).
 IDENTIFY_TARGETS = {"identify_linear_seconds": ("<=", 5.0), "identify_consistent_seconds": ("<=", 30.0)}
 
 
@@ -493,10 +493,21 @@ def main() -> None:
     parser.add_argument(
         "--batches-only", action="store_true", help="only the batch figures (no single runs, no reproduce)"
     )
-    parser.add_argument("--identify", action="store_true", help="only the identification figures (identify_bench)")
+    parser.add_argument(
+        "--only",
+        choices=("tuner_update_ratio", "identify"),
+        default=None,
+        help="measure this figure alone (seconds, not minutes); identify: the identification figures (identify_bench)",
+    )
     args = parser.parse_args()
-    if args.identify:
+    if args.only == "identify":
         return print_identify(args)
+    if args.only == "tuner_update_ratio":
+        ratio, update, run = tuner_update_ratio(args.repeat)
+        figures = {"tuner_update_ratio": ratio, "tuner_seconds": {"update": update, "simulate": run}}
+        op, goal = TARGETS["tuner_update_ratio"]
+        print(json.dumps(figures) if args.json else f"tuner_update_ratio {ratio:.2f} ({op} {goal:g}): {figures}")
+        return
     figures = measure(args.repeat, args.quick, args.batches_only)
     if args.json:
         print(json.dumps(figures))
@@ -517,7 +528,7 @@ def main() -> None:
 
 
 def print_identify(args) -> None:
-    """``--identify``: the identification timings against their targets and the real-Panda table."""
+    """``--only identify``: the identification timings against their targets and the real-Panda table."""
     import sys
 
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))

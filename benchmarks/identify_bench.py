@@ -1,4 +1,4 @@
-"""The identification figures of ``benchmarks/bench.py --identify``.
+"""The identification figures of ``benchmarks/bench.py --only identify``.
 
 - ``identify_linear_seconds``: ``pidrobust.identify`` on 20 000 prepared samples x 7 joints (Panda,
   fingers locked: a multi-sine per joint, torques from RNEA + armature + viscous / Coulomb friction

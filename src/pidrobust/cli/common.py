@@ -239,21 +239,41 @@ def add_armature_option(parser: argparse.ArgumentParser) -> None:
 # ----------------------------------------------------------------------------- output paths
 #: Attribute of the parsed arguments listing the output options: (dest, option, folder) triples.
 _OUTPUTS = "output_paths"
-#: An output value meaning standard output (``export --out -``): neither checked nor locked.
+#: An output value meaning standard output where `add_output` says so (``export --out -``):
+#: neither checked nor locked.
 STDOUT = "-"
 
 
 def add_output(
-    parser: argparse.ArgumentParser, *flags: str, folder: bool = False, example: str = "out", **kwargs
+    parser: argparse.ArgumentParser,
+    *flags: str,
+    folder: bool = False,
+    example: str = "out",
+    stdout: bool = False,
+    suffix: str = "",
+    **kwargs,
 ) -> argparse.Action:
     """``parser.add_argument(*flags, **kwargs)`` for an option naming a file (or, with ``folder``,
-    a folder) the command writes: ``main`` checks it (`check_outputs`) before any work.
-    ``example``: the file name a message suggests when a directory is given for a file."""
+    a folder) the command writes: ``main`` checks it (`check_outputs`) before any work and locks
+    it (`output_locks`) while the command runs. ``example``: the file name a message suggests when
+    a directory is given for a file; ``stdout``: the value `STDOUT` (``-``) means standard output;
+    ``suffix``: what the writer appends to a name without it (``.npz`` of `Result.save`), so that
+    ``run`` and ``run.npz`` take one lock."""
     action = parser.add_argument(*flags, **kwargs)
     outputs = tuple(parser.get_default(_OUTPUTS) or ())
-    entry = (action.dest, max(action.option_strings, key=len), folder, example)
+    entry = (action.dest, max(action.option_strings, key=len), folder, example, stdout, suffix)
     parser.set_defaults(**{_OUTPUTS: (*outputs, entry)})
     return action
+
+
+def _output_paths(args: argparse.Namespace):
+    """(value, option, folder, example, the path written) of each output path given in ``args``
+    (`add_output`), not standard output."""
+    for dest, option, folder, example, stdout, suffix in getattr(args, _OUTPUTS, None) or ():
+        value = getattr(args, dest, None)
+        if value is not None and not (stdout and value == STDOUT):
+            written = value if str(value).endswith(suffix) else f"{value}{suffix}"
+            yield value, option, folder, example, written
 
 
 def check_outputs(args: argparse.Namespace) -> None:
@@ -265,10 +285,8 @@ def check_outputs(args: argparse.Namespace) -> None:
     """
     from pidrobust._files import check_output
 
-    for dest, option, folder, example in getattr(args, _OUTPUTS, None) or ():
-        value = getattr(args, dest, None)
-        if value is not None and value != STDOUT:
-            check_output(value, folder=folder, option=option, example=example)
+    for value, option, folder, example, _ in _output_paths(args):
+        check_output(value, folder=folder, option=option, example=example)
 
 
 @contextlib.contextmanager
@@ -282,10 +300,9 @@ def output_locks(args: argparse.Namespace):
 
     with contextlib.ExitStack() as stack:
         locked = set()
-        for dest, _option, _folder, _example in getattr(args, _OUTPUTS, None) or ():
-            value = getattr(args, dest, None)
-            path = None if value is None or value == STDOUT else lock_path(value)
-            if path is not None and path not in locked:
+        for *_, written in _output_paths(args):
+            path = lock_path(written)
+            if path not in locked:
                 locked.add(path)
                 path.parent.mkdir(parents=True, exist_ok=True)  # the output's folder, made as writing would
                 stack.enter_context(output_lock(path))

@@ -74,9 +74,9 @@ def _write(ident, out: str) -> None:
     from pidrobust.identify.report import write_report
 
     def fill(tmp):
-        (tmp / "model.toml").write_text(model_toml(ident))
-        (tmp / "robot.urdf").write_text(identified_urdf(ident))
-        (tmp / "identification.json").write_text(json.dumps(ident.to_dict(), indent=1))
+        (tmp / "model.toml").write_text(model_toml(ident), encoding="utf-8")
+        (tmp / "robot.urdf").write_text(identified_urdf(ident), encoding="utf-8")
+        (tmp / "identification.json").write_text(json.dumps(ident.to_dict(), indent=1), encoding="utf-8")
         write_report(ident, tmp)
 
     write_folder(out, fill)

@@ -11,7 +11,8 @@ stream cannot encode is spelled plainly, `pidrobust._text.plain_streams`), write
 it prints, and prints what it computed even when a file cannot be written (then exit 2 naming the
 file, `pidrobust.cli.common.Outputs`). A stdout closed by its reader (``| head``) ends the command
 quietly as Unix tools do: no traceback, nothing more written, exit status 141 (128 + SIGPIPE, what
-a shell reports for a tool a closed pipe stops), after the files were written.
+a shell reports for a tool a closed pipe stops), after the files were written. Every output path
+is checked before any work and locked while the command runs (`pidrobust.cli.common.output_locks`).
 """
 
 from __future__ import annotations
@@ -205,7 +206,7 @@ def _closed_pipe() -> int:
     try:
         os.dup2(devnull, sys.stdout.fileno())
     except (AttributeError, ValueError, OSError):  # stdout is no file (replaced, e.g. under a test)
-        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - lives as long as the process
+        sys.stdout = open(os.devnull, "w", encoding="utf-8")  # noqa: SIM115 - lives as long as the process
     finally:
         os.close(devnull)
     return CLOSED_PIPE_STATUS

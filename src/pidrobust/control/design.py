@@ -55,12 +55,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pidrobust._checks import as_list, per_joint, scalar
+from pidrobust._checks import as_list, integer, per_joint, scalar
+from pidrobust._checks import seed as check_seed
 from pidrobust._text import format_table
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
 from pidrobust.control.laws import ComputedTorque, RobustPID
-from pidrobust.dynamics.stability import diagonal_lambda_max, mass_matrices, max_stable_period
+from pidrobust.dynamics.stability import diagonal_lambda_max, inverse_dynamics_along, mass_matrices, max_stable_period
 from pidrobust.dynamics.stability import rule as stability_rule
 from pidrobust.exceptions import DimensionError, ParameterError
 from pidrobust.model.robot import Robot
@@ -436,11 +437,13 @@ def design_robust_pid(
     """
     _need_vector_space(robot)
     h = scalar(control_period, "control_period [s]", positive=True)
+    duration = None if duration is None else scalar(duration, "duration [s]", positive=True)
+    samples = integer(samples, "samples (configurations the design checks)", minimum=1)
+    seed = check_seed(seed)
     margin = scalar(margin, "margin")
     if not margin > 1.0:
         raise ParameterError(f"margin must be a finite number > 1, got {margin!r}")
     nv = robot.nv
-    names = tuple(robot.joint_names)
     kp_arr = np.broadcast_to(per_joint(kp, "kp", positive=True), (nv,)).copy()
     kv_arr = np.broadcast_to(per_joint(kv, "kv", positive=True), (nv,)).copy()
     stable = _stable_gains(
@@ -448,7 +451,6 @@ def design_robust_pid(
         trajectory, duration, samples, seed,
     )  # fmt: skip
     ctrl, M, bounds, region, m, capped, gamma_arr, limit, limit_ranges, region_name = stable  # _StableGains
-    Kd = np.broadcast_to(ctrl.Kd, (nv,))
     tolerance = scalar(tolerance, "tolerance [rad]", positive=True)
     levels = [
         np.broadcast_to(per_joint(x, name, nonnegative=True), (nv,))
@@ -479,12 +481,12 @@ def design_robust_pid(
         k=np.broadcast_to(ctrl.k, (nv,)).copy(),
         Kp=np.broadcast_to(ctrl.Kp, (nv,)).copy(),
         Ki=np.broadcast_to(ctrl.Ki, (nv,)).copy(),
-        Kd=Kd.copy(),
+        Kd=np.broadcast_to(ctrl.Kd, (nv,)).copy(),
         control_period=h,
         max_stable_period=float(limit),
         margin=margin,
         inertia=bounds,
-        joint_names=names,
+        joint_names=tuple(robot.joint_names),
         m_hat_capped=capped,
         region=region_name,
         max_stable_period_ranges=float(limit_ranges),
@@ -625,8 +627,8 @@ def _predicted_error(
         disturbance_level=disturbance_level,
         **scenario,
     )
-    q, _, a = trajectory.sample(np.linspace(0.0, duration, int(samples) + 1))
-    needed = np.abs(np.stack([simulated.inverse_dynamics(qi, np.zeros(nv), ai) for qi, ai in zip(q, a, strict=True)]))
+    times = np.linspace(0.0, duration, int(samples) + 1)
+    needed = np.abs(inverse_dynamics_along(simulated, trajectory, times, at_rest=True))  # G + M a_ref, cached
     return prediction.worst, prediction.dominant, prediction.stick_slip, needed.max(axis=0)
 
 

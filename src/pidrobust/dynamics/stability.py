@@ -34,6 +34,7 @@ __all__ = [
     "certified_along",
     "certified_stable",
     "diagonal_lambda_max",
+    "inverse_dynamics_along",
     "mass_matrices",
     "mass_matrices_along",
     "max_stable_period",
@@ -103,7 +104,7 @@ class ModelCache:
     tables (oldest entry out first), one lock, `clear`.
 
     Tables (``SIZES``): ``"mass"`` M along a reference (read-only (S, nv, nv) arrays), by the
-    robot's fingerprint and the reference's value; ``"samples"`` the reference's q at those times;
+    robot's fingerprint and the reference's value; ``"rnea"`` RNEA along a reference (`inverse_dynamics_along`); ``"samples"`` the reference's q at those times;
     ``"limit"`` stability limits [s] by those and D; ``"certified"`` the largest period [s] a
     certificate showed stable, by the same key; ``"families"`` the last `FAMILY_MEMBERS` robots of
     each kinematic family with their inertias, armature and M (what `_lighter_along` reads). Keys
@@ -111,7 +112,7 @@ class ModelCache:
     The values are computed outside the lock; two threads may both compute one, and store the same.
     """
 
-    SIZES = {"mass": 64, "samples": 64, "limit": 1024, "certified": 1024, "families": 64}
+    SIZES = {"mass": 64, "rnea": 16, "samples": 64, "limit": 1024, "certified": 1024, "families": 64}
     FAMILY_MEMBERS = 4
 
     def __init__(self, sizes: dict | None = None):
@@ -209,6 +210,27 @@ def _along(robot, trajectory, duration: float, samples: int, key, memo: dict | N
         return M
     CACHE.add_member(_family_key(robot, key, memo), (robot.spatial_inertias(), robot.armature, M))
     return CACHE.put("mass", key, M)
+
+
+def inverse_dynamics_along(robot, trajectory, times, *, at_rest: bool = False) -> np.ndarray:
+    """RNEA(q_ref(t), v_ref(t), a_ref(t)) [N m] at ``times`` (T,) [s], shape (T, nv), read-only;
+    with ``at_rest`` the velocity is 0 (M(q_ref) a_ref + G(q_ref)). Cached by the robot's content and
+    the reference's value (a design's prediction along the same reference, at each tuner update);
+    a reference not known by content (a user's class) is computed each time. On a ``Data`` of its own."""
+    t = np.asarray(times, dtype=float)
+    value = content_key(trajectory)
+    key = None if value is None else (fingerprint(robot), value, t.tobytes(), bool(at_rest))
+    hit = None if key is None else CACHE.get("rnea", key)
+    if hit is not None:
+        return hit
+    q, v, a = trajectory.sample(t)
+    if at_rest:
+        v = np.zeros_like(v)
+    model, rnea = robot.model, pin.rnea
+    data = model.createData()
+    tau = np.stack([np.array(rnea(model, data, qi, vi, ai)) for qi, vi, ai in zip(q, v, a, strict=True)])
+    tau.flags.writeable = False
+    return tau if key is None else CACHE.put("rnea", key, tau)
 
 
 def _family_key(robot, key, memo: dict | None = None):

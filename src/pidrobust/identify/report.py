@@ -126,5 +126,5 @@ def write_report(ident: Identification, folder: str | Path) -> Path:
         _rows(("file", "SHA-256", "role"), ident.sources),
     ]
     path = folder / "report.html"
-    path.write_text("\n".join(parts))
+    path.write_text("\n".join(parts), encoding="utf-8")
     return path

@@ -83,7 +83,7 @@ def read_identified(path: str | os.PathLike) -> IdentifiedModel:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ParameterError(
             f"model file {str(path)!r} does not exist; give the model.toml `pidrobust identify` wrote"

@@ -56,6 +56,7 @@ import io
 import math
 import threading
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -78,9 +79,6 @@ PERIOD_MULTIPLES = (1, 2, 3, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30, 40, 50, 60, 80,
 GAIN_DECADES = 2.0
 #: Default horizon [s].
 DEFAULT_DURATION = 10.0
-#: Coulomb level of the "static" model on an arm whose URDF gives none: this fraction of each
-#: joint's effort limit (pidrobust.plant.friction.typical_friction's default).
-TYPICAL_COULOMB = 0.02
 ALL = "all joints"
 #: The live view: keyframes per second of the run, at most this many keyframes, points per path line
 #: (what one update sends: about 30 kB of animation for UR5 over 10 s), height [px].
@@ -154,13 +152,8 @@ class Tuner:
         base = {"robot": robot, "controller": controller, "duration": DEFAULT_DURATION, **options}
         check_spec({k: v for k, v in base.items() if k not in SETTINGS})
         self._base = base
-        self.robot = spec_robot(
-            robot,
-            base.get("lock_fingers", False),
-            lock=base.get("lock"),
-            armature=base.get("armature"),
-            model=base.get("model"),
-        )
+        loads = {key: base.get(key) for key in ("lock", "armature", "model")}
+        self.robot = spec_robot(robot, base.get("lock_fingers", False), **loads)
         nv = self.robot.nv
         self.joint_names = tuple(self.robot.joint_names)
         # the starting gains: the spec's (given, the arm's published ones, or designed for the period)
@@ -212,6 +205,7 @@ class Tuner:
             if "coulomb" in params:
                 return np.broadcast_to(np.asarray(params["coulomb"], dtype=float), (nv,)).copy()
         from pidrobust.io.spec_text import parse_friction
+        from pidrobust.plant.friction import TYPICAL_COULOMB  # the typical level: a fraction of the effort limit
 
         level = np.broadcast_to(parse_friction("static", self.robot).level(), (nv,)).astype(float)
         if np.all(level > 0):
@@ -337,7 +331,7 @@ class Tuner:
 
     def _merged(self, values: dict) -> dict:
         """The current settings with ``values`` applied (checked; nothing is changed here)."""
-        from pidrobust._checks import per_joint, scalar
+        from pidrobust._checks import control_ratio, per_joint, scalar
 
         nv = self.robot.nv
         new = self.values
@@ -349,13 +343,7 @@ class Tuner:
                     raise DimensionError(f"{what} takes one value or one per joint ({nv}), got shape {arr.shape}")
                 new[key] = np.broadcast_to(arr.reshape(-1) if arr.ndim else arr, (nv,)).astype(float).copy()
             elif key == "control_period":
-                period = scalar(value, "control_period [s]", positive=True)
-                ratio = round(min(period / self.dt, 2.0**62))
-                if not (ratio >= 1 and abs(ratio * self.dt - period) <= 1e-9 * period):
-                    raise ParameterError(
-                        f"control_period must be a multiple of dt = {self.dt:g} s, got {value!r} (e.g. {max(ratio, 1) * self.dt:g})"
-                    )
-                new[key] = ratio * self.dt
+                new[key] = control_ratio(scalar(value, "control_period [s]", positive=True), self.dt) * self.dt
             elif key == "friction":
                 if value not in self.friction_models:
                     raise ParameterError(
@@ -431,31 +419,21 @@ class Tuner:
     def _design(self, scenario, values: dict, period: float):
         if self.controller_name != "robust-pid":
             return None
-        from pidrobust.control.design import design_robust_pid
-        from pidrobust.plant.limits import parse_torque_limit
+        from pidrobust.io.scenario_spec import design_for
 
-        nv = self.robot.nv
-        limit = parse_torque_limit(
-            scenario.torque_limit, nv, scenario.plant.effort_limit, no_effort_limit_is_unlimited=True
-        )
         try:
-            return design_robust_pid(
+            return design_for(
                 self.robot,
                 period,
-                kp=values["kp"],
-                kv=values["kv"],
-                gamma=values["gamma"],
-                m_hat=values["m_hat"],
-                delay=scenario.delay,
+                values,
+                plant=scenario.plant,
                 trajectory=scenario.trajectory,
                 duration=scenario.duration,
-                friction_level=np.broadcast_to(scenario.friction.level(), (nv,)),
-                disturbance_level=np.broadcast_to(np.asarray(scenario.disturbance.bound(), dtype=float), (nv,)),
-                torque_limit=None if limit is None or not np.all(np.isfinite(limit)) else limit,
                 friction=scenario.friction,
                 disturbance=scenario.disturbance,
+                torque_limit=scenario.torque_limit,
+                delay=scenario.delay,
                 bumpless=bool(self._base.get("bumpless", False)),
-                simulated=scenario.plant,
             )
         except PidRobustError:
             return None
@@ -499,8 +477,9 @@ class Tuner:
             "saturated",
         )
         for j, name in enumerate(self.result.joint_names):
+            swatch = f'<span style="color: {self._colors[j]}">&#9632;</span>&nbsp;' if self._figure is not None else ""
             cells = (
-                html.escape(name),
+                swatch + html.escape(name),
                 f"{m.max_abs_error[j]:.3g}",
                 "-" if predicted is None else f"{predicted[j]:.3g}",
                 f"{m.rms_error[j]:.3g}",
@@ -537,7 +516,6 @@ class Tuner:
             fig = Figure(figsize=(7.0, 4.6))
             FigureCanvasAgg(fig)
             axes = fig.subplots(2, 1, sharex=True)
-            nv = self.robot.nv
             empty = np.zeros(0)
             self._lines = [[ax.plot(empty, empty, lw=1.2, label=n)[0] for n in self.joint_names] for ax in axes]
             axes[0].set_ylabel("e = q_ref - q [rad]")
@@ -545,8 +523,10 @@ class Tuner:
             axes[1].set_xlabel("t [s]")
             for ax in axes:
                 ax.grid(True, alpha=0.3)
-            axes[0].legend(loc="upper right", fontsize="x-small", ncol=min(nv, 4))
-            fig.subplots_adjust(left=0.12, right=0.98, top=0.93, bottom=0.1, hspace=0.12)
+            # CHOICE: no legend and no title in the picture: the metrics table names each joint beside
+            # its line's colour and gives max |e| (text is most of a redraw: both cost 0.3x the rest)
+            self._colors = [line.get_color() for line in self._lines[0]]
+            fig.subplots_adjust(left=0.12, right=0.98, top=0.97, bottom=0.1, hspace=0.12)
             self._axes = axes
             self._figure = fig
         return self._figure
@@ -562,10 +542,6 @@ class Tuner:
         for ax in self._axes:
             ax.relim()
             ax.autoscale_view()
-        m = r.metrics()
-        self._axes[0].set_title(
-            f"{self.robot.name}, {self.controller_name}: max |e| = {m.max_abs_error.max():.3g} rad", fontsize="medium"
-        )
         buffer = io.BytesIO()
         fig.savefig(buffer, format="png", dpi=self._dpi)
         return buffer.getvalue()
@@ -575,10 +551,21 @@ class Tuner:
         """The `MeshcatView` of the runs (None without view): live, on a loopback-only server of its
         own, unless the tuner was made with ``view="recorded"``."""
         if self._view is None and self._want_view:
+            from pidrobust.exceptions import ViewerError
             from pidrobust.viz.meshcat import MeshcatView
 
-            live = self._view_mode == "live"
-            self._view = MeshcatView(self.robot, live=live, port=0 if live else 7000, height=VIEW_HEIGHT)
+            if self._view_mode == "live":
+                try:
+                    self._view = MeshcatView(self.robot, live=True, port=0, height=VIEW_HEIGHT)
+                except ViewerError as exc:  # no server here (a sandbox): the whole page at each run
+                    warnings.warn(
+                        f"the live Meshcat view did not start ({exc}); the tuner sends the recorded page",
+                        RuntimeWarning,
+                        stacklevel=3,
+                    )
+                    self._view_mode = "recorded"
+            if self._view is None:
+                self._view = MeshcatView(self.robot, height=VIEW_HEIGHT)
         return self._view
 
     def _show_run(self) -> None:
