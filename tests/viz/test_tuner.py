@@ -296,6 +296,10 @@ def test_labels_keep_their_units_whole(paper_tuner):
         if "[" in label:
             assert " " not in label[label.index("[") - 1 :], f"{name}: {label!r}"
     assert "peak |tau|\u00a0[N\u00a0m]" in paper_tuner.metrics_html()
+    # the table is the figure's legend: each joint's name beside its line's colour
+    for color in paper_tuner._colors:
+        assert f'<span style="color: {color}">' in paper_tuner.metrics_html()
+        assert color.startswith("#") and len(color) == 7
 
 
 def test_updates_send_the_animation_only_on_ur5():
@@ -334,3 +338,17 @@ def test_recorded_view_sends_the_whole_page_and_bad_modes_are_refused():
     assert "MeshCat.Viewer" in page and tuner._meshcat.value != page and tuner.view.url is None
     with pytest.raises(ParameterError, match="'live' or 'recorded'"):
         Tuner("paper", duration=0.5, view="3d")
+
+
+def test_a_live_view_that_cannot_start_falls_back_to_the_recorded_page(monkeypatch):
+    """Where no Meshcat server starts (a sandbox), the tuner warns and shows the recorded page instead."""
+    from pidrobust.exceptions import ViewerError
+    from pidrobust.viz import meshcat
+
+    def refuse(*args, **kwargs):
+        raise ViewerError("no server here")
+
+    monkeypatch.setattr(meshcat, "MeshcatServer", refuse)
+    with pytest.warns(RuntimeWarning, match="no server here"):
+        tuner = Tuner("paper", duration=0.5)
+    assert tuner.view.url is None and "MeshCat.Viewer" in tuner._meshcat.value

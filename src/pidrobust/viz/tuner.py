@@ -67,6 +67,7 @@ from pidrobust.exceptions import (
     PidRobustError,
     SimulationDiverged,
     UnstableSettingsError,
+    ViewerError,
 )
 
 __all__ = ["Tuner"]
@@ -84,7 +85,7 @@ DEFAULT_DURATION = 10.0
 TYPICAL_COULOMB = 0.02
 ALL = "all joints"
 #: The live view: keyframes per second of the run, at most this many keyframes, points per path line
-#: (what one update sends: about 30 kB of animation for UR5 over 10 s), height [px].
+#: (what one update sends: about 39 kB of animation for UR5 over 10 s), height [px].
 VIEW_FPS = 10.0
 VIEW_FRAMES = 40
 VIEW_PATH_POINTS = 300
@@ -547,7 +548,9 @@ class Tuner:
                 ax.grid(True, alpha=0.3)
             # CHOICE: no legend and no title in the picture: the metrics table names each joint beside
             # its line's colour and gives max |e| (text is most of a redraw: both cost 0.3x the rest)
-            self._colors = [line.get_color() for line in self._lines[0]]
+            from matplotlib.colors import to_hex
+
+            self._colors = [to_hex(line.get_color()) for line in self._lines[0]]
             fig.subplots_adjust(left=0.12, right=0.98, top=0.97, bottom=0.1, hspace=0.12)
             self._axes = axes
             self._figure = fig
@@ -573,7 +576,6 @@ class Tuner:
         """The `MeshcatView` of the runs (None without view): live, on a loopback-only server of its
         own, unless the tuner was made with ``view="recorded"``."""
         if self._view is None and self._want_view:
-            from pidrobust.exceptions import ViewerError
             from pidrobust.viz.meshcat import MeshcatView
 
             if self._view_mode == "live":
