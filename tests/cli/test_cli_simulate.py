@@ -80,3 +80,22 @@ def test_bad_arguments_exit_2_with_one_line(args, reason):
     assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("pidrobust simulate: error: ")
     assert reason in proc.stderr
     assert proc.stdout == ""
+
+
+def test_spec_file_runs_and_bad_spec_files_exit_2_with_one_line(tmp_path):
+    """--spec FILE runs a spec file's [base] (options given override it); a missing file, a sweep file or a bad key
+    exits 2 with one line naming the file."""
+    spec = tmp_path / "s.toml"
+    spec.write_text('[base]\nrobot = "paper"\nduration = 0.05\ngamma = 0.03\n')
+    ran = _run("--spec", str(spec), "--json")
+    assert ran.returncode == 0, ran.stderr
+    assert json.loads(ran.stdout)["settings"]["controller"]["gamma"] == 0.03
+    override = _run("--spec", str(spec), "--gamma", "0.02", "--json")
+    assert json.loads(override.stdout)["settings"]["controller"]["gamma"] == 0.02
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text('[base]\nrobot = "paper"\n[grid]\ngamma = [0.02, 0.03]\n')
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[base]\ngama = 0.03\n")
+    for path, reason in ((tmp_path / "none.toml", "does not exist"), (sweep, "sweep file"), (bad, "gama")):
+        proc = _run("--spec", str(path))
+        assert proc.returncode == 2 and reason in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
