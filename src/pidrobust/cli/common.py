@@ -25,6 +25,7 @@ __all__ = [
     "Parser",
     "Progress",
     "add_armature_option",
+    "add_lock_options",
     "add_output",
     "check_outputs",
     "add_deprecated_alias",
@@ -186,6 +187,21 @@ def add_armature_option(parser: argparse.ArgumentParser) -> None:
         metavar="VALUE | JOINT=VALUE,...",
         help="rotor inertia reflected at the joints [kg m^2] (plant and model): one value, one per joint "
         "or JOINT=VALUE,...; default the arm's own (SRDF rotor data) or none",
+    )
+
+
+def add_lock_options(parser: argparse.ArgumentParser) -> None:
+    """The shared robot options ``--lock JOINT=VALUE,...`` (``args.lock``, a list of texts for
+    `pidrobust.io.spec_text.parse_locks`) and ``--lock-fingers`` (``args.lock_fingers``)."""
+    parser.add_argument(
+        "--lock",
+        action="append",
+        default=None,
+        metavar="JOINT=VALUE,...",
+        help="lock joints at values [rad or m] (Pinocchio reduced model); repeatable",
+    )
+    parser.add_argument(
+        "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
     )
 
 

@@ -35,6 +35,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "pidrobust.cli.robots",
     "pidrobust.cli.analyze",
     "pidrobust.cli.export",
+    "pidrobust.cli.excite",
 )
 
 

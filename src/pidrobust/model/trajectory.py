@@ -166,6 +166,108 @@ class Constant:
         return {"type": "constant", "position": as_list(self.position)}
 
 
+@dataclass(frozen=True)
+class FourierTrajectory:
+    """A periodic excitation (Swevers et al.), with a quintic start from rest and end at rest.
+
+    Over ``cycles`` periods starting at ``t = blend``, per joint j::
+
+        q_j(t) = offset_j + sum_l a_lj / (w l) sin(w l s) - b_lj / (w l) cos(w l s),
+        s = t - blend,  w = 2 pi / period,
+
+    so that ``v_j = sum_l a_lj cos(w l s) + b_lj sin(w l s)``. The coefficients must make the
+    series start at rest (``sum_l a_lj = 0`` and ``sum_l l b_lj = 0``): being periodic it then
+    also ends at rest. Before it a rest-to-rest quintic moves from ``home`` to the series' first
+    point in ``blend`` seconds, after it another one moves back; then the reference holds ``home``.
+
+    Attributes:
+        period: [s] > 0; blend: quintic time [s] > 0; cycles: whole periods >= 1.
+        a, b: [rad/s], shape (L, nq) (L harmonics).
+        offset: [rad], shape (nq,); home: start and end posture [rad], shape (nq,).
+    """
+
+    period: float
+    a: np.ndarray
+    b: np.ndarray
+    offset: np.ndarray
+    home: np.ndarray
+    blend: float = 1.0
+    cycles: int = 1
+
+    def __post_init__(self):
+        a, b = (np.atleast_2d(np.array(getattr(self, n), dtype=float)) for n in ("a", "b"))
+        offset, home = (np.atleast_1d(np.array(getattr(self, n), dtype=float)) for n in ("offset", "home"))
+        if a.shape != b.shape or a.shape[1:] != offset.shape or home.shape != offset.shape:
+            raise DimensionError(
+                f"a and b must be (L, nq) with offset and home (nq,), got {a.shape}, {b.shape}, {offset.shape}, "
+                f"{home.shape}"
+            )
+        for name, arr in (("a", a), ("b", b), ("offset", offset), ("home", home)):
+            if not np.all(np.isfinite(arr)):
+                raise ParameterError(f"Fourier trajectory {name} must be finite, got {arr.tolist()}")
+        if not (float(self.period) > 0 and float(self.blend) > 0 and math.isfinite(self.period + self.blend)):
+            raise ParameterError(f"period and blend must be finite and > 0 [s], got {self.period!r}, {self.blend!r}")
+        if int(self.cycles) != self.cycles or self.cycles < 1:
+            raise ParameterError(f"cycles must be a whole number >= 1, got {self.cycles!r}")
+        harmonic = np.arange(1, a.shape[0] + 1)[:, None]
+        scale = max(float(np.abs(a).max() + np.abs(harmonic * b).max()), 1.0)
+        if np.abs(a.sum(axis=0)).max() > 1e-9 * scale or np.abs((harmonic * b).sum(axis=0)).max() > 1e-9 * scale:
+            raise ParameterError(
+                "a Fourier excitation must start at rest: sum_l a_l = 0 and sum_l l b_l = 0 per joint, got "
+                f"{a.sum(axis=0).tolist()} and {(harmonic * b).sum(axis=0).tolist()}"
+            )
+        for name, arr in (("a", a), ("b", b), ("offset", offset), ("home", home)):
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "cycles", int(self.cycles))
+
+    @property
+    def nq(self) -> int:
+        return self.offset.shape[0]
+
+    @property
+    def duration(self) -> float:
+        """Start blend, the periods and the end blend [s]."""
+        return 2.0 * float(self.blend) + self.cycles * float(self.period)
+
+    def series(self, s) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The Fourier series alone at times ``s`` [s] from its start, each shape (T, nq)."""
+        s = np.asarray(s, dtype=float).reshape(-1, 1, 1)
+        w = 2.0 * math.pi / float(self.period) * np.arange(1, self.a.shape[0] + 1)[:, None]  # (L, 1)
+        sn, cs = np.sin(w * s), np.cos(w * s)
+        q = self.offset + np.einsum("tlj,lj->tj", sn, self.a / w) - np.einsum("tlj,lj->tj", cs, self.b / w)
+        v = np.einsum("tlj,lj->tj", cs, self.a) + np.einsum("tlj,lj->tj", sn, self.b)
+        acc = np.einsum("tlj,lj->tj", cs, self.b * w) - np.einsum("tlj,lj->tj", sn, self.a * w)
+        return q, v, acc
+
+    def sample(self, t):
+        t = np.asarray(t, dtype=float).reshape(-1)
+        blend, end = float(self.blend), float(self.blend) + self.cycles * float(self.period)
+        q, v, a = self.series(np.clip(t, blend, end) - blend)
+        start = self.series(np.zeros(1))[0][0]
+        # the quintic blends: home -> start before, start -> home after (rest to rest)
+        ramp = QuinticSegments(np.array([0.0, blend]), np.stack([self.home, start]))
+        before = t < blend
+        after = t > end
+        if before.any():
+            q[before], v[before], a[before] = ramp.sample(t[before])
+        if after.any():
+            rq, rv, ra = ramp.sample(blend - np.minimum(t[after] - end, blend))
+            q[after], v[after], a[after] = rq, -rv, ra
+        return q, v, a
+
+    def describe(self) -> dict:
+        return {
+            "type": "fourier",
+            "period": float(self.period),
+            "blend": float(self.blend),
+            "cycles": self.cycles,
+            "a": as_list(self.a),
+            "b": as_list(self.b),
+            "offset": as_list(self.offset),
+            "home": as_list(self.home),
+        }
+
+
 # ----------------------------------------------------------------------------- limits and home
 #: CHOICE: URDF gives no acceleration limit; by default a joint may reach its velocity limit in
 #: this time [s], i.e. a_max = v_max / ACCELERATION_TIME (Panda: 10.9 rad/s^2, UR5: 15.8 rad/s^2).
@@ -442,8 +544,30 @@ def check_limits(robot, trajectory: Trajectory, duration: float, samples: int = 
 
 
 # ----------------------------------------------------------------------------- user trajectories
+class _ThroughSamples:
+    """What a reference through samples (``times``, ``positions`` and a ``_curve(t, order)``)
+    shares: it holds the first and last sample at rest outside them."""
+
+    @property
+    def nq(self) -> int:
+        return self.positions.shape[1]
+
+    @property
+    def duration(self) -> float:
+        """Time of the last sample [s]."""
+        return float(self.times[-1])
+
+    def sample(self, t):
+        t = np.asarray(t, dtype=float).reshape(-1)
+        x = self.times
+        tc = np.clip(t, x[0], x[-1])
+        q, v, a = self._curve(tc, 0), self._curve(tc, 1), self._curve(tc, 2)
+        outside = ((t < x[0]) | (t > x[-1]))[:, None]
+        return q, np.where(outside, 0.0, v), np.where(outside, 0.0, a)
+
+
 @dataclass(frozen=True)
-class CubicSpline:
+class CubicSpline(_ThroughSamples):
     """A C2 cubic spline through samples ``(times, positions)``, per joint (``scipy.interpolate.CubicSpline``).
 
     Position, velocity and acceleration are continuous (the acceleration is piecewise linear), and
@@ -487,22 +611,8 @@ class CubicSpline:
         object.__setattr__(self, "positions", positions)
         object.__setattr__(self, "_spline", scipy.interpolate.CubicSpline(times, positions, axis=0, bc_type=self.bc))
 
-    @property
-    def nq(self) -> int:
-        return self.positions.shape[1]
-
-    @property
-    def duration(self) -> float:
-        """Time of the last sample [s]."""
-        return float(self.times[-1])
-
-    def sample(self, t):
-        t = np.asarray(t, dtype=float).reshape(-1)
-        x = self.times
-        tc = np.clip(t, x[0], x[-1])
-        q, v, a = self._spline(tc), self._spline(tc, 1), self._spline(tc, 2)
-        outside = ((t < x[0]) | (t > x[-1]))[:, None]
-        return q, np.where(outside, 0.0, v), np.where(outside, 0.0, a)
+    def _curve(self, t, order: int) -> np.ndarray:
+        return self._spline(t, order)
 
     def describe(self) -> dict:
         return {
@@ -514,27 +624,72 @@ class CubicSpline:
         }
 
 
-def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamped", check: bool = True) -> CubicSpline:
-    """A user trajectory from a CSV file of ``t, q_1, ..., q_nq`` rows, interpolated by a
-    `CubicSpline`.
+@dataclass(frozen=True)
+class HermiteSamples(_ThroughSamples):
+    """A reference through samples of position, velocity and acceleration: per interval the
+    quintic that matches all three at both ends (``scipy.interpolate.BPoly.from_derivatives``).
 
-    Format: comma-separated numbers, one sample per row, time [s] first, then one position
-    [rad or m] per joint; lines starting with ``#`` are comments. An optional header row names
-    the columns: if every position column is a joint name of ``robot`` the columns are matched
-    by name (any order); otherwise they are taken in the robot's joint order.
+    Position, velocity and acceleration are continuous and pass through every sample exactly, so a
+    file written at the control rate plays back as it was computed. Before the first and after the
+    last sample the reference holds that sample at rest.
 
-    Args:
-        path: the CSV file.
-        robot: the arm; when given, the column count (or names) must fit it and, with ``check``,
-            the interpolated reference must stay within its position limits.
-        bc: spline end condition, ``"clamped"`` (start and end at rest) or ``"natural"``.
-        check: refuse a reference that leaves the position limits.
-
-    Raises:
-        ParameterError: unreadable file, a bad row (its line number is given), times not strictly
-            increasing, wrong column count or names, a position-limit violation (joint named).
+    Attributes:
+        times: [s], strictly increasing, shape (K,), K >= 2.
+        positions [rad or m], velocities [rad/s], accelerations [rad/s^2]: shape (K, nq).
+        source: where the samples came from (a file name), kept in ``describe()``.
     """
-    path = Path(path)
+
+    times: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    source: str = ""
+    _poly: scipy.interpolate.BPoly = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        times = np.array(self.times, dtype=float)
+        arrays = [np.array(getattr(self, n), dtype=float) for n in ("positions", "velocities", "accelerations")]
+        if times.ndim != 1 or len(times) < 2 or any(x.ndim != 2 or x.shape != arrays[0].shape for x in arrays):
+            raise DimensionError(
+                f"times must be (K,) with K >= 2 and positions, velocities, accelerations (K, nq), got {times.shape}, "
+                f"{[x.shape for x in arrays]}"
+            )
+        if arrays[0].shape[0] != times.shape[0]:
+            raise DimensionError(f"{times.shape[0]} times for {arrays[0].shape[0]} samples")
+        if not all(np.all(np.isfinite(x)) for x in (times, *arrays)):
+            raise ParameterError("sample times, positions, velocities and accelerations must be finite")
+        bad = np.flatnonzero(np.diff(times) <= 0)
+        if bad.size:
+            raise ParameterError(
+                f"sample times must be strictly increasing; sample {bad[0] + 1} (t = {times[bad[0] + 1]:g} s) "
+                f"does not come after t = {times[bad[0]]:g} s"
+            )
+        object.__setattr__(self, "times", times)
+        for name, x in zip(("positions", "velocities", "accelerations"), arrays, strict=True):
+            object.__setattr__(self, name, x)
+        poly = scipy.interpolate.BPoly.from_derivatives(times, np.stack(arrays, axis=1))
+        object.__setattr__(self, "_poly", poly)
+
+    def _curve(self, t, order: int) -> np.ndarray:
+        return self._poly(t, order)
+
+    def describe(self) -> dict:
+        return {
+            "type": "hermite_samples",
+            "source": self.source,
+            "times": as_list(self.times),
+            "positions": as_list(self.positions),
+            "velocities": as_list(self.velocities),
+            "accelerations": as_list(self.accelerations),
+        }
+
+
+#: Header prefixes of the velocity and acceleration columns of a trajectory CSV: ``v[JOINT]``, ``a[JOINT]``.
+_DERIVATIVE_COLUMNS = ("v", "a")
+
+
+def _csv_rows(path: Path) -> tuple[list[str] | None, np.ndarray]:
+    """(header or None, the numbers (K, width)) of a trajectory CSV; comment lines skipped."""
     try:
         text = path.read_text()
     except (OSError, UnicodeDecodeError) as exc:
@@ -547,11 +702,10 @@ def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamp
     if not rows:
         raise ParameterError(f"{path}: no samples; write rows of t, q_1, ..., q_n")
     header = None
-    first_line, first = rows[0]
     try:
-        [float(c) for c in first]
+        [float(c) for c in rows[0][1]]
     except ValueError:
-        header = [c.strip() for c in first]
+        header = [c.strip() for c in rows[0][1]]
         rows = rows[1:]
     values = []
     width = len(header) if header else len(rows[0][1]) if rows else 0
@@ -564,69 +718,148 @@ def load_trajectory_csv(path: str | os.PathLike, robot=None, *, bc: str = "clamp
             raise ParameterError(f"{path}, line {line}: {row!r} is not all numbers") from None
     if len(values) < 2:
         raise ParameterError(f"{path}: needs at least 2 samples, got {len(values)}")
-    table = np.array(values)
     if width < 2:
         raise ParameterError(f"{path}: needs a time column and at least one joint column")
-    times, positions = table[:, 0], table[:, 1:]
+    table = np.array(values)
     bad = np.flatnonzero(~np.all(np.isfinite(table), axis=1))
     if bad.size:
         raise ParameterError(f"{path}: sample {bad[0] + 1} has a non-finite value")
+    return header, table
+
+
+def _split_columns(path: Path, header: list[str] | None, width: int) -> dict[str, list[int]]:
+    """Column indices of the positions (``"q"``), velocities (``"v"``) and accelerations (``"a"``);
+    names (or None) per group under ``"names"``: positions are ``JOINT`` or ``q[JOINT]``."""
+    groups: dict = {"q": [], "v": [], "a": [], "names": {"q": [], "v": [], "a": []}}
+    for k, name in enumerate(header[1:] if header else [None] * (width - 1), start=1):
+        group, joint = "q", name
+        if name is not None and name.endswith("]") and "[" in name:
+            prefix, joint = name[:-1].split("[", 1)
+            group = prefix if prefix in (*_DERIVATIVE_COLUMNS, "q") else "q"
+            joint = joint if group != "q" or prefix == "q" else name
+        groups[group].append(k)
+        groups["names"][group].append(joint)
+    if groups["v"] or groups["a"]:
+        if groups["names"]["v"] != groups["names"]["q"] or groups["names"]["a"] != groups["names"]["q"]:
+            raise ParameterError(
+                f"{path}: velocity and acceleration columns must come together, one v[JOINT] and one a[JOINT] for "
+                f"each position column {groups['names']['q']}, got {groups['names']['v']} and {groups['names']['a']}"
+            )
+    return groups
+
+
+def _joint_order(path: Path, names: list[str] | None, robot) -> list[int] | None:
+    """The position columns' order that gives ``robot``'s joint order (None: the file's order)."""
+    joints = list(robot.joint_names)
+    if names is None or not set(names) & set(joints):
+        return None
+    missing = [n for n in joints if n not in names]
+    unknown = [n for n in names if n not in joints]
+    if missing or unknown:
+        raise ParameterError(
+            f"{path}: header columns {unknown} are not joints of {robot.name!r} and/or joints {missing} "
+            f"have no column; valid joint names: {joints}"
+        )
+    return [names.index(n) for n in joints]
+
+
+def _check_derivatives(path: Path, times, q, v, a, joint_names) -> None:
+    """Refuse velocity columns that do not integrate to the positions (a unit or column mix-up):
+    per step the quintic Hermite rule ``dq = h (v0 + v1) / 2 + h^2 (a0 - a1) / 12`` must hold
+    within 1e-4 rad plus 5 % of the step."""
+    h = np.diff(times)[:, None]
+    dq = np.diff(q, axis=0)
+    rule = h * (v[1:] + v[:-1]) / 2 + h**2 * (a[:-1] - a[1:]) / 12
+    off = np.abs(dq - rule) > 1e-4 + 0.05 * np.abs(dq)
+    if off.any():
+        k, j = np.argwhere(off)[0]
+        raise ParameterError(
+            f"{path}: joint {joint_names[j]!r}: from t = {times[k]:g} s to {times[k + 1]:g} s the velocity columns "
+            f"integrate to {rule[k, j]:.6g} but the positions move {dq[k, j]:.6g}; velocities must be the "
+            "positions' derivative [rad/s] (not degrees, not another joint's column)"
+        )
+
+
+def load_trajectory_csv(
+    path: str | os.PathLike, robot=None, *, bc: str = "clamped", check: bool = True
+) -> CubicSpline | HermiteSamples:
+    """A user trajectory from a CSV file of ``t, q_1, ..., q_nq`` rows, interpolated by a
+    `CubicSpline`, or of ``t, q..., v..., a...`` rows, interpolated by `HermiteSamples`.
+
+    Format: comma-separated numbers, one sample per row, time [s] first, then one position
+    [rad or m] per joint; lines starting with ``#`` are comments. An optional header row names
+    the columns: if every position column is a joint name of ``robot`` the columns are matched
+    by name (any order); otherwise they are taken in the robot's joint order. A header may also
+    name a velocity ``v[JOINT]`` [rad/s] and an acceleration ``a[JOINT]`` [rad/s^2] column for
+    every position column (``JOINT`` or ``q[JOINT]``; `save_trajectory_csv` writes them): then
+    the reference passes through all three exactly (``pidrobust excite`` writes such files).
+
+    Args:
+        path: the CSV file.
+        robot: the arm; when given, the column count (or names) must fit it and, with ``check``,
+            the interpolated reference must stay within its position limits.
+        bc: spline end condition, ``"clamped"`` (start and end at rest) or ``"natural"``
+            (positions only).
+        check: refuse a reference that leaves the position limits.
+
+    Raises:
+        ParameterError: unreadable file, a bad row (its line number is given), times not strictly
+            increasing, wrong column count or names, velocities that do not integrate to the
+            positions, a position-limit violation (joint named).
+    """
+    path = Path(path)
+    header, table = _csv_rows(path)
+    groups = _split_columns(path, header, table.shape[1])
+    times = table[:, 0]
     if abs(times[0]) > 1e-12:
         raise ParameterError(
             f"{path}: the time column starts at {times[0]:g} s; a reference starts at t = 0 s "
             f"(subtract {times[0]:g} s from every time, or add a first sample at 0)"
         )
+    names = groups["names"]["q"] if header is not None else None
+    columns = {g: table[:, groups[g]] for g in ("q", "v", "a")}
     if robot is not None:
-        names = list(robot.joint_names)
-        if header is not None and set(header[1:]) & set(names):
-            missing = [n for n in names if n not in header[1:]]
-            unknown = [n for n in header[1:] if n not in names]
-            if missing or unknown:
-                raise ParameterError(
-                    f"{path}: header columns {unknown} are not joints of {robot.name!r} and/or joints {missing} "
-                    f"have no column; valid joint names: {names}"
-                )
-            positions = positions[:, [header[1:].index(n) for n in names]]
-        if positions.shape[1] != robot.nq:
+        order = _joint_order(path, names, robot)
+        if order is not None:
+            columns = {g: x[:, order] if x.shape[1] else x for g, x in columns.items()}
+            names = list(robot.joint_names)
+        if columns["q"].shape[1] != robot.nq:
             raise ParameterError(
-                f"{path}: {positions.shape[1]} position columns, robot {robot.name!r} has nq = {robot.nq} "
-                f"({', '.join(names)})"
+                f"{path}: {columns['q'].shape[1]} position columns, robot {robot.name!r} has nq = {robot.nq} "
+                f"({', '.join(robot.joint_names)})"
             )
     try:
-        spline = CubicSpline(times, positions, bc=bc, source=str(path))
+        if columns["v"].shape[1]:
+            reference = HermiteSamples(times, columns["q"], columns["v"], columns["a"], source=str(path))
+        else:
+            reference = CubicSpline(times, columns["q"], bc=bc, source=str(path))
     except ParameterError as exc:
         raise ParameterError(f"{path}: {exc}") from None
+    if columns["v"].shape[1]:
+        joints = names or [f"q{j + 1}" for j in range(columns["q"].shape[1])]
+        _check_derivatives(path, times, columns["q"], columns["v"], columns["a"], joints)
     if robot is not None and check:
-        t0, t1 = float(times[0]), float(times[-1])
-        dense = np.linspace(t0, t1, max(4001, 10 * len(times)))
-        report = check_limits(robot, _Shifted(spline, t0), t1 - t0, samples=len(dense))
+        t1 = float(times[-1])
+        report = check_limits(robot, reference, t1, samples=max(4001, 10 * len(times)))
         over = [p for p in report.problems() if "position" in p]
         if over:
             raise ParameterError(
                 f"{path}: the interpolated reference leaves the position limits of {robot.name!r}: {'; '.join(over)}"
             )
-    return spline
+    return reference
 
 
-@dataclass(frozen=True)
-class _Shifted:
-    inner: Trajectory
-    t0: float
-
-    @property
-    def nq(self) -> int:
-        return self.inner.nq
-
-    def sample(self, t):
-        return self.inner.sample(np.asarray(t, dtype=float) + self.t0)
-
-
-def save_trajectory_csv(path: str | os.PathLike, times, positions, joint_names=None) -> Path:
-    """Write ``t, q_1..q_nq`` rows (exact float text, header ``t,<joint names>``). Returns the path.
+def save_trajectory_csv(
+    path: str | os.PathLike, times, positions, joint_names=None, velocities=None, accelerations=None
+) -> Path:
+    """Write ``t, q_1..q_nq`` rows (exact float text, header ``t,<joint names>``), and with
+    ``velocities`` and ``accelerations`` also ``v[<joint>]`` and ``a[<joint>]`` columns (read back
+    by `load_trajectory_csv` as `HermiteSamples`). Returns the path.
 
     Args:
         path: the file; times: [s], shape (K,); positions: [rad or m], shape (K, nq);
-        joint_names: nq column names (default ``q1 .. qn``).
+        joint_names: nq column names (default ``q1 .. qn``);
+        velocities [rad/s], accelerations [rad/s^2]: shape (K, nq), both or neither.
     """
     from pidrobust._files import atomic_write
 
@@ -637,11 +870,22 @@ def save_trajectory_csv(path: str | os.PathLike, times, positions, joint_names=N
     names = list(joint_names) if joint_names is not None else [f"q{j + 1}" for j in range(positions.shape[1])]
     if len(names) != positions.shape[1]:
         raise DimensionError(f"{len(names)} joint names for {positions.shape[1]} position columns")
+    header, blocks = ["t", *names], [positions]
+    if (velocities is None) != (accelerations is None):
+        raise ParameterError("give velocities and accelerations together, or neither")
+    if velocities is not None:
+        for prefix, x in zip(_DERIVATIVE_COLUMNS, (velocities, accelerations), strict=True):
+            x = np.asarray(x, dtype=float)
+            if x.shape != positions.shape:
+                raise DimensionError(f"{prefix} columns must have shape {positions.shape}, got {x.shape}")
+            header += [f"{prefix}[{n}]" for n in names]
+            blocks.append(x)
+    table = np.column_stack([times, *blocks])
 
     def write(f):
         writer = csv.writer(f)
-        writer.writerow(["t", *names])
-        writer.writerows([[repr(float(t)), *map(repr, row.tolist())] for t, row in zip(times, positions, strict=True)])
+        writer.writerow(header)
+        writer.writerows([list(map(repr, row)) for row in table.tolist()])
 
     path = Path(path)
     atomic_write(path, write)
