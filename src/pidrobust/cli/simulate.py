@@ -18,6 +18,7 @@ from pidrobust.cli.common import (
     Progress,
     add_armature_option,
     add_deprecated_alias,
+    add_lock_options,
     add_output,
     joint_metrics_table,
     joint_numbers,
@@ -105,6 +106,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from pidrobust.sim.simulate import simulate
     from pidrobust.sim.warnings import scenario_warnings
 
+    if args.torque_noise and not args.log:
+        raise ParameterError("--torque-noise is the noise of the --log file's torque: give --log FILE too")
     scenario, design = build_scenario(spec_from_args(args), with_design=True)
     for warning in scenario_warnings(scenario):  # before the run: what the settings will not do
         print(f"pidrobust simulate: warning: {warning}", file=sys.stderr)
@@ -126,6 +129,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             print(f"saved {path}")
     if args.csv:
         result.to_csv(args.csv)
+    if args.log:
+        from pidrobust.io.log_writer import sensor_log, write_log
+
+        log = sensor_log(result, scenario.measurement, args.torque_noise or 0.0, args.seed)
+        path = write_log(args.log, *log)
+        if not args.json:
+            print(f"logged {path} (t, q, v, tau as the sensors see them; read by pidrobust identify)")
     if args.json:
         print(
             json.dumps(
@@ -230,6 +240,20 @@ def register(sub) -> None:
     p.add_argument("--no-stability-check", action="store_true", help="run even if the gains are too stiff for the step")
     add_output(p, "--out", example="run.npz", default=None, help="save the result (.npz, lossless)")
     add_output(p, "--csv", example="run.csv", default=None, help="export the logged signals as CSV")
+    add_output(
+        p,
+        "--log",
+        example="log.csv",
+        default=None,
+        help="write what the robot would log: t, q, v with the measurement noise and quantization, and tau "
+        "(.npz, else CSV), a log for pidrobust identify",
+    )
+    p.add_argument(
+        "--torque-noise",
+        type=nonnegative_float,
+        default=None,
+        help="torque sensor noise std in the --log file [N m]",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
     add_arm_options(p)
     p.set_defaults(func=cmd_simulate)
@@ -238,16 +262,7 @@ def register(sub) -> None:
 def add_arm_options(p: argparse.ArgumentParser) -> None:
     """The options for arms other than the paper's: locked joints, a CSV reference, designed gains
     (also ``pidrobust export``'s)."""
-    p.add_argument(
-        "--lock",
-        action="append",
-        default=None,
-        metavar="JOINT=VALUE,...",
-        help="lock joints at values [rad or m] (Pinocchio reduced model); repeatable",
-    )
-    p.add_argument(
-        "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
-    )
+    add_lock_options(p)
     add_armature_option(p)
     p.add_argument(
         "--bumpless",
