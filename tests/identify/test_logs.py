@@ -109,6 +109,12 @@ def test_csv_without_robot_takes_the_header_names(ur5, tmp_path):
     log = read_log(write_csv(tmp_path / "x.csv", header, np.column_stack([t, q, tau])))
     assert log.joint_names == tuple(f"j{j}" for j in range(6))
     np.testing.assert_array_equal(log.q, q)
+    # a map without a robot: the joints of the first {joint} pattern, the others matched to them
+    header = ["stamp"] + [f"pos-j{j}" for j in range(6)] + [f"eff_j{j}" for j in (5, 4, 3, 2, 1, 0)]
+    path = write_csv(tmp_path / "y.csv", header, np.column_stack([t, q, tau[:, ::-1]]))
+    log = read_log(path, columns="t=stamp,q=pos-{joint},tau=eff_{joint}")
+    assert log.joint_names == tuple(f"j{j}" for j in range(6))
+    np.testing.assert_array_equal(log.tau, tau)
 
 
 # ----------------------------------------------------------------------------- npz and result files
@@ -156,8 +162,11 @@ def test_result_file_is_a_log(ur5, tmp_path):
 
 
 # ----------------------------------------------------------------------------- ROS 2 bags
-def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, topic="/joint_states"):
-    """A rosbag2 folder of sensor_msgs/msg/JointState, written with rosbags' own writer."""
+def write_bag(
+    folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, topics=("/joint_states",), received=None
+):
+    """A rosbag2 folder of sensor_msgs/msg/JointState (each message on every topic of ``topics``),
+    written with rosbags' own writer."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -166,9 +175,11 @@ def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, 
     Time = store.types["builtin_interfaces/msg/Time"]
     plugin = {"sqlite3": StoragePlugin.SQLITE3, "mcap": StoragePlugin.MCAP}[storage]
     with Writer(folder, version=9, storage_plugin=plugin) as writer:
-        conn = writer.add_connection(topic, JointState.__msgtype__, typestore=store)
+        conns = [writer.add_connection(topic, JointState.__msgtype__, typestore=store) for topic in topics]
+        conn = conns[0]
         for i in range(len(t)):
             ns = 1_700_000_000_000_000_000 + round(t[i] * 1e9)
+            recorded = ns if received is None else 1_700_000_000_000_000_000 + round(received[i] * 1e9)
             stamp = Time(sec=ns // 10**9, nanosec=ns % 10**9) if stamps else Time(sec=0, nanosec=0)
             msg = JointState(
                 header=Header(stamp=stamp, frame_id=""),
@@ -177,7 +188,8 @@ def write_bag(folder, storage, names, t, q, v, tau, *, stamps=True, extra=None, 
                 velocity=np.array([]) if v is None else np.ascontiguousarray(v[i]),
                 effort=np.ascontiguousarray(tau[i]),
             )
-            writer.write(conn, ns, store.serialize_cdr(msg, JointState.__msgtype__))
+            for each in conns:
+                writer.write(each, recorded, store.serialize_cdr(msg, JointState.__msgtype__))
             if extra is not None:  # a gripper's own message between the arm's
                 gripper = JointState(
                     header=Header(stamp=stamp, frame_id=""), name=[extra], position=np.zeros(1),
@@ -243,6 +255,16 @@ def test_ros2_bag_without_stamps_or_velocity(ur5, tmp_path):
     log = read_log(write_bag(tmp_path / "b", "mcap", ur5.joint_names, t, q, None, tau, stamps=False), robot=ur5)
     assert log.v is None and any("receive time" in n for n in log.notes)
     np.testing.assert_allclose(log.t, t, atol=1e-9)
+    swapped = np.arange(len(t))
+    swapped[[50, 51]] = [51, 50]  # two messages recorded in the other order than their stamps say
+    bag = write_bag(
+        tmp_path / "s", "mcap", ur5.joint_names, t[swapped], q[swapped], v[swapped], tau[swapped], received=t
+    )
+    log = read_log(bag, robot=ur5)
+    np.testing.assert_array_equal(log.q, q)
+    assert any("2 messages recorded out of the order of their stamps: sorted" in n for n in log.notes)
+    with pytest.raises(LogFileError, match="a bag names its fields.*'topic=<name>'"):
+        read_log(bag, robot=ur5, columns="t,q:6,tau:6")
 
 
 def test_ros2_bag_topics(ur5, tmp_path):
@@ -254,6 +276,16 @@ def test_ros2_bag_topics(ur5, tmp_path):
     with pytest.raises(LogFileError, match="no sensor_msgs/msg/JointState topic '/other'.*/joint_states"):
         read_log(bag, robot=ur5, columns="topic=/other")
     assert read_log(bag, columns="topic=/joint_states").joint_names == tuple(f"j{i}" for i in range(6))
+    two = write_bag(
+        tmp_path / "two", "mcap", ur5.joint_names, t, q, v, tau, topics=("/a/joint_states", "/b/joint_states")
+    )
+    with pytest.raises(LogFileError, match=r"2 JointState topics \['/a/joint_states', '/b/joint_states'\]; pick one"):
+        read_log(two, robot=ur5)
+    np.testing.assert_array_equal(read_log(two, robot=ur5, columns="topic=/b/joint_states").q, q)
+    alone = tmp_path / "alone.db3"
+    alone.write_bytes(next(bag.glob("*.db3")).read_bytes())
+    with pytest.raises(LogFileError, match="alone.db3: a .db3 file without the bag's metadata.yaml"):
+        read_log(alone, robot=ur5)
 
 
 # ----------------------------------------------------------------------------- motor current
@@ -400,4 +432,8 @@ def test_real_panda_log_notes_stale_rows_and_jitter(panda7):
     notes = "\n".join(log.notes)
     assert "1255 rows (6.1 %) repeat the previous row's q exactly" in notes
     assert "time steps: median 1.000 ms (1000 Hz), smallest 0.700 ms, largest 8.810 ms" in notes
-    assert log.rate == pytest.approx(1000.0)
+    assert log.rate == 1000.0
+    # its logged dq is the rate of its q: integrated over 50 ms windows, within 0.1 % on every joint
+    ratio = next(n for n in log.notes if n.startswith("logged v / (dq/dt of q)")).split()
+    low, high = float(ratio[6]), float(ratio[8])
+    assert 0.999 <= low <= high <= 1.001 and ratio[10] == "7"
