@@ -100,6 +100,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         "delay": args.delay,
         "torque_limit": args.torque_limit,
         "tolerance": args.tolerance,
+        "confidence": args.confidence,
         **gains,
     }
     export = export_from_spec(

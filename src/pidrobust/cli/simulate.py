@@ -91,6 +91,7 @@ def spec_from_args(args: argparse.Namespace) -> dict:
         "stability_check": not args.no_stability_check,
         "torque_limit": args.torque_limit,
         "tolerance": args.tolerance,
+        "confidence": args.confidence,
         "bumpless": args.bumpless,
         **(
             {"ros_distro": args.ros_distro, "antiwindup_strategy": args.antiwindup_strategy}
@@ -285,6 +286,14 @@ def add_arm_options(p: argparse.ArgumentParser) -> None:
         type=positive_float,
         default=None,
         help="[rad] designed joints predicted to track worse are flagged, with what would help (default 1e-3)",
+    )
+    p.add_argument(
+        "--confidence",
+        type=positive_float,
+        default=None,
+        metavar="SIGMAS",
+        help="with --model: predict the designed error at the worst corner of the identified friction, armature "
+        "and payload +- this many standard errors too, and flag by it (default 3 with a model file)",
     )
     p.add_argument(
         "--trajectory", default=None, metavar="FILE.csv", help="reference from a CSV of t, q1..qn (cubic spline)"

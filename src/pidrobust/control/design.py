@@ -50,7 +50,7 @@ Units: inertias [kg m^2] for revolute joints ([kg] for prismatic ones), ``kp`` [
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -229,14 +229,18 @@ class RobustPIDDesign:
     remedies: tuple[str, ...] = ()
     conditioning: tuple[float, float] | None = None
     dominant: tuple[str, ...] = ()
+    predicted_error_box: np.ndarray | None = None
+    confidence: float | None = None
 
     @property
     def flagged(self) -> np.ndarray:
-        """Joints whose predicted worst error exceeds the tolerance, or whose reference needs more than
-        the torque limit (bool, (nv,))."""
+        """Joints whose predicted worst error exceeds the tolerance (at the worst corner of the
+        identified parameters' box when there is one, `box_prediction`), or whose reference needs
+        more than the torque limit (bool, (nv,))."""
         if self.predicted_error is None:
             return np.zeros(len(self.joint_names), dtype=bool)
-        return (self.predicted_error > self.tolerance) | np.array([x == "torque limit" for x in self.limiting])
+        error = self.predicted_error if self.predicted_error_box is None else self.predicted_error_box
+        return (error > self.tolerance) | np.array([x == "torque limit" for x in self.limiting])
 
     def controller(self) -> RobustPID:
         """A `RobustPID` with these gains."""
@@ -264,6 +268,8 @@ class RobustPIDDesign:
             flagged=self.flagged.tolist(),
             remedies=list(self.remedies),
             conditioning=None if self.conditioning is None else list(self.conditioning),
+            predicted_error_box=None if self.predicted_error_box is None else as_list(self.predicted_error_box),
+            confidence=self.confidence,
         )
         return out
 
@@ -281,6 +287,11 @@ class RobustPIDDesign:
                 "Ki [N m/(rad s)]": self.Ki,
                 "Kd [N m s/rad]": self.Kd,
                 **({} if self.predicted_error is None else {"pred. max|e| [rad]": self.predicted_error}),
+                **(
+                    {}
+                    if self.predicted_error_box is None
+                    else {f"at +-{self.confidence:g} sigma [rad]": self.predicted_error_box}
+                ),
                 **({"mostly from": list(self.dominant)} if self.dominant else {}),
                 **({"limited by": list(self.limiting)} if self.limiting else {}),
             },
@@ -309,11 +320,13 @@ class RobustPIDDesign:
                 f"lambda_min down to {self.conditioning[1]:.3g} kg m^2 (the stiffest mode a control period must resolve)"
             )
         flagged = [j for j in range(len(self.joint_names)) if self.flagged[j]]
+        box = "" if self.predicted_error_box is None else f" at the worst corner of the +-{self.confidence:g} sigma box"
         if not flagged:
-            return f"{cond}\nevery joint is predicted within the tolerance of {self.tolerance:.3g} rad"
+            return f"{cond}\nevery joint is predicted within the tolerance of {self.tolerance:.3g} rad{box}"
+        error = self.predicted_error if self.predicted_error_box is None else self.predicted_error_box
         lines = [
-            f"\nFLAG {self.joint_names[j]}: predicted {self.predicted_error[j]:.3g} rad "
-            f"{'>' if self.predicted_error[j] > self.tolerance else '<='} tolerance {self.tolerance:.3g} rad "
+            f"\nFLAG {self.joint_names[j]}: predicted {error[j]:.3g} rad{box} "
+            f"{'>' if error[j] > self.tolerance else '<='} tolerance {self.tolerance:.3g} rad "
             f"({self.limiting[j]}); {self.remedies[j]}"
             for j in flagged
         ]
@@ -606,6 +619,66 @@ def _bumpless_integral(robot, ctrl, trajectory) -> np.ndarray:
     from pidrobust.control.laws import bumpless_integral
 
     return bumpless_integral(ctrl, robot, trajectory.sample(np.zeros(1))[0][0])
+
+
+#: The default half-width of the identified parameters' confidence box, in standard errors.
+DEFAULT_CONFIDENCE = 3.0
+
+
+def box_prediction(
+    design: RobustPIDDesign,
+    simulated: Robot,
+    trajectory: Trajectory,
+    duration: float,
+    friction,
+    se: dict,
+    confidence: float = DEFAULT_CONFIDENCE,
+    payload: dict | None = None,
+    **scenario,
+) -> RobustPIDDesign:
+    """``design`` with its predicted error at the worst corner of the identified parameters' box
+    (``predicted_error_box``, per joint the largest over the corners; `RobustPIDDesign.flagged`
+    then uses it).
+
+    The box is the identified values +- ``confidence`` standard errors (``se``: `IdentifiedModel.se`).
+    CHOICE, the corners evaluated: viscous and Coulomb friction at their upper edge (the predicted
+    error grows with the friction level), armature (every joint together) and payload mass each at
+    both edges (the model mismatch may grow either way): four corners, two without a payload.
+
+    Args:
+        design: the design on the identified model (its gains are kept).
+        simulated: the identified arm the run simulates (armature and payload included).
+        trajectory, duration: the reference on 0 <= t <= duration [s].
+        friction: the identified `ViscousCoulomb` friction (another form: its box is not taken).
+        se: standard errors: ``"armature"``, ``"viscous"``, ``"coulomb"`` (nv,), ``"payload_mass"`` [kg].
+        confidence: the box's half-width in standard errors, > 0.
+        payload: the identified payload ``{"link", "mass", "com"}`` (None: no payload box).
+        scenario: `predict_error`'s other keywords (control_period, delay, disturbance, integral0).
+    """
+    from pidrobust.control.prediction import predict_error
+
+    k = scalar(confidence, "confidence [standard errors]", positive=True)
+    nv = simulated.nv
+    zero = np.zeros(nv)
+    upper = friction
+    if {"viscous", "coulomb"} <= set(getattr(friction, "__dataclass_fields__", {})):  # viscous + Coulomb
+        upper = replace(
+            friction,
+            viscous=np.asarray(friction.viscous) + k * se.get("viscous", zero),
+            coulomb=np.asarray(friction.coulomb) + k * se.get("coulomb", zero),
+        )
+    dm = k * se.get("payload_mass", 0.0) if payload is not None else 0.0
+    worst = np.zeros(nv)
+    for sa in (-1.0, 1.0):
+        arm = simulated.with_armature(np.maximum(simulated.armature + sa * k * se.get("armature", zero), 0.0))
+        for sp in (-1.0, 1.0) if dm else (0.0,):
+            corner = arm.with_payload(payload["link"], sp * dm, payload["com"]) if sp else arm
+            e = predict_error(
+                corner, trajectory, duration, kp=design.kp, kv=design.kv, m_hat=design.m_hat, k=design.k,
+                friction=upper, **scenario,
+            ).worst  # fmt: skip
+            worst = np.maximum(worst, e)
+    return replace(design, predicted_error_box=np.maximum(worst, design.predicted_error), confidence=k)
 
 
 @dataclass(frozen=True)

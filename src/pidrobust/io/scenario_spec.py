@@ -41,6 +41,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
                  CHOICE: off by default, the paper's law as published (and the paper's study)
     tolerance    [rad]: designed joints whose predicted worst error exceeds it are flagged
                  (default pidrobust.control.design.DEFAULT_TOLERANCE, 1 mrad)
+    confidence   with a ``model`` whose file gives standard errors: the half-width of the box of
+                 the identified friction, armature and payload mass, in standard errors (default 3);
+                 the design predicts its error at the worst corner too and flags by it
     ros_distro, antiwindup_strategy   the ROS 2 release ("humble", "jazzy" (default), "kilted",
                  "rolling") and anti-windup strategy of the ros2-pid law (pid_controller as that
                  release runs it); without Kp, Ki, Kd it takes the robust PID's gains (designed
@@ -95,6 +98,7 @@ DEFAULTS = {
     "delay": False,
     "stability_check": True,
     "tolerance": None,
+    "confidence": None,
     "bumpless": False,
     "ros_distro": "jazzy",
     "antiwindup_strategy": None,
@@ -401,6 +405,7 @@ def _check_numbers(s: dict) -> None:
     s["lock"] = _locks(s["lock"])
     s["armature"] = _armature_key(s["armature"])
     optional("tolerance", _number, positive=True)
+    optional("confidence", _number, positive=True)
 
 
 def _check_gains(spec: dict, controller: str) -> None:
@@ -557,7 +562,7 @@ def _design(c: _Context, given: dict):
     from pidrobust.control.design import DEFAULT_TOLERANCE, design_robust_pid
 
     s, robot = c.s, c.robot
-    return design_robust_pid(
+    design = design_robust_pid(
         robot,
         s["dt"] if s["control_period"] is None else s["control_period"],
         kp=given.get("kp", DEFAULT_KP),
@@ -575,6 +580,37 @@ def _design(c: _Context, given: dict):
         disturbance=c.disturbance,
         bumpless=s["bumpless"],
         simulated=c.plant,
+    )
+    return _identified_box(c, design)
+
+
+def _identified_box(c: _Context, design):
+    """``design`` with its prediction at the worst corner of the identified parameters' box
+    (`pidrobust.control.design.box_prediction`) when the robot comes from a model file that gives
+    standard errors; else ``design``."""
+    from pidrobust.control.design import DEFAULT_CONFIDENCE, box_prediction
+    from pidrobust.control.laws import bumpless_integral
+
+    s, identified = c.s, getattr(c.robot.description, "identified", None)
+    if identified is None or not identified.se:
+        if s["confidence"] is not None:
+            raise ParameterError("confidence is the box of an identified model's standard errors: give a model file")
+        return design
+    return box_prediction(
+        design,
+        c.plant,
+        c.trajectory,
+        c.duration,
+        c.friction,
+        identified.se,
+        DEFAULT_CONFIDENCE if s["confidence"] is None else s["confidence"],
+        payload=identified.payload,
+        control_period=s["dt"] if s["control_period"] is None else s["control_period"],
+        delay=s["delay"],
+        disturbance=c.disturbance,
+        integral0=bumpless_integral(design.controller(), c.robot, c.trajectory.sample(np.zeros(1))[0][0])
+        if s["bumpless"]
+        else None,
     )
 
 

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import os
 import sys
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +50,8 @@ class IdentifiedModel:
         friction: form -> parameter name -> values per joint (nv,).
         bodies: joint name -> its body's 10 inertial parameters (Pinocchio's order, joint frame).
         payload: None or {"link", "mass", "com" (3,), "inertia" (3, 3)}.
+        se: the standard errors the file gives, of ``"armature"``, ``"viscous"``, ``"coulomb"``
+            (each (nv,)) and ``"payload_mass"`` [kg] (a float), where it gives them.
     """
 
     path: str
@@ -60,6 +62,7 @@ class IdentifiedModel:
     friction: dict
     bodies: dict
     payload: dict | None
+    se: dict = field(default_factory=dict)
 
 
 def _array(table: dict, key: str, where: str, shape=None) -> np.ndarray:
@@ -124,7 +127,30 @@ def read_identified(path: str | os.PathLike) -> IdentifiedModel:
         friction,
         bodies,
         payload,
+        _standard_errors(data, nv, where),
     )
+
+
+def _standard_errors(data: dict, nv: int, where: str) -> dict:
+    """The ``se`` entries of a model file's armature, linear friction and payload tables (non-finite
+    entries, e.g. a parameter the data did not see, become 0: they give no box)."""
+    out = {}
+    linear = data.get("friction", {}).get("viscous-coulomb", {})
+    for key, table, name in (
+        ("armature", data.get("armature", {}), "se"),
+        ("viscous", linear, "se_viscous"),
+        ("coulomb", linear, "se_coulomb"),
+    ):
+        if name in table:
+            values = np.asarray(table[name], dtype=float)
+            if values.shape != (nv,):
+                raise ParameterError(f"{where}: {name!r} of {key} must have {nv} entries, got {values.tolist()}")
+            out[key] = np.where(np.isfinite(values), np.abs(values), 0.0)
+    payload = data.get("payload") or {}
+    if "se" in payload:
+        se = np.atleast_1d(np.asarray(payload["se"], dtype=float))
+        out["payload_mass"] = float(abs(se[0])) if se.size and np.isfinite(se[0]) else 0.0
+    return out
 
 
 def apply_identified(robot, model: IdentifiedModel):
