@@ -9,7 +9,8 @@ including the current sample). Gains are scalars or shape (nv,).
 With a ``torque_limit`` the torque is clipped to [-limit, limit] and the integral is frozen on
 the saturated joints (conditional-integration anti-windup).
 
-Names (``CONTROLLERS``):
+Names (``CONTROLLERS``; each law's facts are its record, `pidrobust.control.records.Law`, at the
+end of this module):
 - ``robust-pid``: the paper's decentralized robust H-infinity PID, Eq. 8 (no robot model).
 - ``computed-torque``: the classical computed torque ``M^(q)(a_ref + Kv de + Kp e) + n^(q, v)``.
 - ``paper-eq5``: the paper's Eq. 5 with u = 0, the law its tables call "computed torque law":
@@ -27,11 +28,11 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from pidrobust._checks import as_list, check_joint_count, joint_vector, per_joint
+from pidrobust._checks import as_list, check_joint_count, flag, joint_vector, not_numbers, per_joint
 from pidrobust.control.gains import DEFAULT_GAMMA as GAMMA
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
-from pidrobust.control.gains import GAINS, MODEL_FREE
+from pidrobust.control.records import CONTROLLERS, LAWS, Gain, Law, register_law
 from pidrobust.exceptions import DimensionError, ParameterError
 
 
@@ -114,10 +115,14 @@ class Controller:
         return {}
 
     def kernel_parameters(self) -> tuple[str, dict] | None:
-        """``(kind, {name: value})`` for the compiled step, the names those of the kind's slots
-        (`pidrobust.sim.kernel.LAW_SLOTS`; packing refuses a missing or extra name), or None:
-        a law the kernel does not know (a user's subclass) runs through the generic Python path."""
-        return None
+        """``(kind, {name: value})`` for the compiled step, from the law's record
+        (`pidrobust.control.records.Law`: its kernel kind and slot names, each an attribute of the
+        law; packing refuses a missing or extra name), or None: a law the kernel does not run (a
+        user's class, or a subclass of a built-in one) takes the generic Python path."""
+        law = LAWS.get(self.name)
+        if law is None or law.kernel is None or type(self) is not law.cls:
+            return None
+        return (law.kernel, {slot: getattr(self, slot) for slot in law.slots if slot is not None})
 
     def check_joints(self, nv: int) -> None:
         """Raise DimensionError when a gain does not fit ``nv`` joints."""
@@ -181,7 +186,7 @@ class RobustPID(Controller):
         self.gamma = per_joint(gamma, "gamma", positive=True)
         self.m_hat = per_joint(m_hat, "m_hat", positive=True)
         _check_reference_error_gains(self.kp, self.kv)
-        with np.errstate(over="ignore"):  # a gain too large for a float: refused below, by name
+        with np.errstate(over="ignore", divide="ignore"):  # a gain beyond a float: refused below, by name
             self.k = 1.0 / self.gamma**2
             self.Kd = self.kv * self.m_hat + self.k
             self.Kp = self.kp * self.m_hat + self.kv * self.k
@@ -194,11 +199,6 @@ class RobustPID(Controller):
     def linear_feedback(self, q):
         nv = q.shape[-1]
         return _diag(self.Kp, nv), _diag(self.Ki, nv), _diag(self.Kd, nv)
-
-    def kernel_parameters(self):
-        if type(self) is not RobustPID:
-            return None
-        return ("robust-pid", {"m_hat": self.m_hat, "Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki})
 
     def gains(self):
         return {
@@ -223,12 +223,12 @@ def _finite_gains(law: Controller, given: str, **derived) -> None:
 
 
 def _check_reference_error_gains(kp, kv) -> None:
-    with np.errstate(over="ignore"):  # kv^2 beyond a float is inf, still > 2 kp
-        failed = np.any(kv**2 <= 2 * kp)
-    if failed:
+    with np.errstate(over="ignore"):  # kv^2 or 2 kp beyond a float is inf (kv^2 = inf still > 2 kp)
+        kv2, kp2 = kv**2, 2 * kp
+    if np.any(kv2 <= kp2):
         raise ParameterError(
             f"the paper's condition kv^2 > 2 kp fails: kv = {as_list(kv)}, kp = {as_list(kp)} "
-            f"(kv^2 = {as_list(kv**2)}, 2 kp = {as_list(2 * kp)}); raise kv or lower kp"
+            f"(kv^2 = {as_list(kv2)}, 2 kp = {as_list(kp2)}); raise kv or lower kp"
         )
 
 
@@ -305,9 +305,6 @@ class ComputedTorque(_ModelBased):
     def gains(self):
         return {"kp": as_list(self.kp), "kv": as_list(self.kv)}
 
-    def kernel_parameters(self):
-        return ("computed-torque", {"kp": self.kp, "kv": self.kv}) if type(self) is ComputedTorque else None
-
 
 def reference_torque(model, data, q, v, s, qdd_r) -> np.ndarray:
     """Eq. 5's model term ``M(q) qdd_r + C(q, v) qd_r + G(q)`` [N m], shape (nv,), with ``qd_r = v + s``.
@@ -359,11 +356,6 @@ class ReferenceErrorLaw(_ModelBased):
             out["gamma"] = as_list(self.gamma)
         return out
 
-    def kernel_parameters(self):
-        if type(self) is not ReferenceErrorLaw:
-            return None
-        return ("paper-eq5", {"kp": self.kp, "kv": self.kv, "k": self.k})  # Eq. 5 (+ 7 when k > 0)
-
 
 class PID(Controller):
     """Independent joint PID: ``tau = Kp e + Ki I + Kd de``; gains [N m/rad], [N m/(rad s)], [N m s/rad]."""
@@ -386,9 +378,6 @@ class PID(Controller):
 
     def gains(self):
         return {"Kp": as_list(self.Kp), "Ki": as_list(self.Ki), "Kd": as_list(self.Kd)}
-
-    def kernel_parameters(self):
-        return ("pid", {"Kd": self.Kd, "Kp": self.Kp, "Ki": self.Ki}) if type(self) is PID else None
 
 
 class PDGravity(_ModelBased):
@@ -413,9 +402,6 @@ class PDGravity(_ModelBased):
 
     def gains(self):
         return {"Kp": as_list(self.Kp), "Kd": as_list(self.Kd)}
-
-    def kernel_parameters(self):
-        return ("pd-gravity", {"Kd": self.Kd, "Kp": self.Kp}) if type(self) is PDGravity else None
 
 
 #: ROS 2 releases whose ``pid_controller`` (ros2_controllers) and PID (control_toolbox) the
@@ -521,7 +507,7 @@ class ROS2PID(Controller):
                     "Humble's control_toolbox (3.7) has no output clamp (u_clamp_max / u_clamp_min): leave u_clamp "
                     "inf and limit the effort in the hardware (the scenario's torque_limit)"
                 )
-            self.antiwindup = True if antiwindup is None else bool(antiwindup)
+            self.antiwindup = True if antiwindup is None else flag(antiwindup, "antiwindup")
             self.antiwindup_strategy = None
         else:
             strategy = "conditional_integration" if antiwindup_strategy is None else antiwindup_strategy
@@ -530,22 +516,23 @@ class ROS2PID(Controller):
                     f"antiwindup_strategy {strategy!r} is not one of {distro}'s: {', '.join(strategies)}"
                 )
             self.antiwindup_strategy = strategy
-            self.antiwindup = bool(antiwindup) if antiwindup is not None else False
+            self.antiwindup = flag(antiwindup, "antiwindup") if antiwindup is not None else False
             if antiwindup is not None and strategy != "legacy":
                 raise ParameterError(
                     f"antiwindup (a boolean) belongs to Humble and Jazzy's 'legacy' strategy, not {strategy!r}"
                 )
         self.feedforward_gain = per_joint(feedforward_gain, "feedforward_gain")
-        self.feedforward = bool(feedforward) or distro in ("kilted", "rolling")
+        self.feedforward = flag(feedforward, "feedforward") or distro in ("kilted", "rolling")
         T = per_joint(tracking_time_constant, "tracking_time_constant [s]", nonnegative=True)
-        default_T = np.where(
-            np.abs(self.Kd) > _EPS,
-            np.sqrt(np.divide(self.Kd, self.Ki, out=np.ones_like(self.Kd * self.Ki), where=self.Ki != 0)),
-            np.divide(self.Kp, self.Ki, out=np.ones_like(self.Kp * self.Ki), where=self.Ki != 0),
-        )
+        with np.errstate(over="ignore"):  # a ratio beyond a float: inf, no back-calculation at that joint
+            default_T = np.where(
+                np.abs(self.Kd) > _EPS,
+                np.sqrt(np.divide(self.Kd, self.Ki, out=np.ones_like(self.Kd * self.Ki), where=self.Ki != 0)),
+                np.divide(self.Kp, self.Ki, out=np.ones_like(self.Kp * self.Ki), where=self.Ki != 0),
+            )
         self.tracking_time_constant = np.where((np.abs(T) <= _EPS) & (np.abs(self.Ki) > _EPS), default_T, T)
         self.error_deadband = per_joint(error_deadband, "error_deadband [rad]", nonnegative=True)
-        self.angle_wraparound = bool(angle_wraparound)
+        self.angle_wraparound = flag(angle_wraparound, "angle_wraparound")
 
     def command(self, t, q, v, q_ref, v_ref, a_ref, integral):
         """``(tau [N m], the new integral [rad s])``: one update of pid_controller (see the class notes).
@@ -628,9 +615,11 @@ class ROS2PID(Controller):
 def _clamp(value, name: str, *, positive: bool) -> np.ndarray:
     """A clamp [N m] per joint: > 0 (``positive``) or >= 0, inf allowed (no clamp)."""
     try:
-        arr = np.array(value, dtype=float)
+        arr = None if not_numbers(value) else np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number or an array of numbers [N m], got {value!r}") from None
+        arr = None
+    if arr is None:
+        raise ParameterError(f"{name} must be a number or an array of numbers [N m], got {value!r:.80}")
     if arr.ndim > 2 or np.any(np.isnan(arr)) or np.any(arr <= 0 if positive else arr < 0):
         raise ParameterError(f"{name} must be {'> 0' if positive else '>= 0'} [N m] (inf: none), got {arr.tolist()}")
     return arr
@@ -644,15 +633,117 @@ def _inf_list(x) -> list | float | None:
     return [float(v) if np.isfinite(v) else None for v in arr.ravel()]
 
 
-#: Controller names accepted by `make_controller` and ``--controller``.
-CONTROLLERS = tuple(GAINS)
+# ------------------------------------------------------------------ the built-in laws' records
+#: Units of the gains (`pidrobust.control.records.Law.gains`).
+_REFERENCE_ERROR_GAINS = {"kp": Gain("1/s^2"), "kv": Gain("1/s")}
+_GAMMA = {"gamma": Gain("1 (L2-gain parameter; k = 1/gamma^2 in N m s/rad)")}
+_JOINT_GAINS = {
+    "Kp": Gain("N m/rad", "nonnegative"),
+    "Ki": Gain("N m/(rad s)", "nonnegative"),
+    "Kd": Gain("N m s/rad", "nonnegative"),
+}
+_MODEL_TERMS_NOT_EXPRESSED = (
+    "the model terms M^(q) a_ref and n^(q, v) = C^(q, v) v + G^(q) of the nominal model",
+    "the coupling and configuration dependence of M^(q): p, i, d are the diagonal of the linear feedback "
+    "at the home configuration",
+)
+
+
+def _eq5(name: str, build, more_gains: dict, softer: str) -> Law:
+    """The record of a law of Eq. 5's kernel kind (`ReferenceErrorLaw`): paper-eq5, nonlinear-hinf."""
+    return Law(
+        name,
+        build,
+        {**_REFERENCE_ERROR_GAINS, **more_gains},
+        needs_model=True,
+        kernel="paper-eq5",
+        cls=ReferenceErrorLaw,
+        slots=("kp", "kv", "k", None),
+        model_terms="rnea+coriolis",
+        not_expressed=_MODEL_TERMS_NOT_EXPRESSED,
+        dropped="the model terms",
+        softer=softer,
+    )
+
+
+for _law in (
+    Law(
+        "robust-pid",
+        lambda nominal, **gains: RobustPID(**gains),
+        {**_REFERENCE_ERROR_GAINS, **_GAMMA, "m_hat": Gain("kg m^2")},
+        kernel="robust-pid",
+        cls=RobustPID,
+        slots=("m_hat", "Kd", "Kp", "Ki"),
+        not_expressed=(
+            "the acceleration feed-forward m_hat * a_ref [N m; N on a prismatic joint] (Eq. 8's first term): "
+            "pid_controller has no acceleration feed-forward (its feedforward_gain multiplies the velocity reference "
+            "values_dot), and the effort command interfaces it claims cannot be claimed by a second controller that "
+            "would add it; the exported controller tracks as 'as exported' below says, or add the term in a "
+            "controller or hardware interface of your own",
+        ),
+        dropped="the acceleration feed-forward m_hat a_ref",
+        softer="a larger gamma, or auto_gains to design them for the period",
+    ),
+    Law(
+        "computed-torque",
+        lambda nominal, **gains: ComputedTorque(nominal, **gains),
+        dict(_REFERENCE_ERROR_GAINS),
+        needs_model=True,
+        kernel="computed-torque",
+        cls=ComputedTorque,
+        slots=("kp", "kv", None, None),
+        model_terms="rnea",
+        not_expressed=_MODEL_TERMS_NOT_EXPRESSED,
+        dropped="the model terms",
+        softer="a lower kv",
+    ),
+    _eq5("paper-eq5", lambda nominal, **gains: ReferenceErrorLaw(nominal, **gains), {}, "a lower kv"),
+    # Eq. 5 + 7: the same kernel kind with k = 1/gamma^2 > 0
+    _eq5(
+        "nonlinear-hinf",
+        lambda nominal, **gains: ReferenceErrorLaw(nominal, **{"gamma": GAMMA, **gains}),
+        _GAMMA,
+        "a larger gamma or a lower kv",
+    ),
+    Law(
+        "pid",
+        lambda nominal, **gains: PID(**gains),
+        dict(_JOINT_GAINS),
+        kernel="pid",
+        cls=PID,
+        slots=(None, "Kd", "Kp", "Ki"),
+        not_expressed=(),
+        softer="a lower Kd",
+    ),
+    Law(
+        "pd-gravity",
+        lambda nominal, **gains: PDGravity(nominal, **gains),
+        {"Kp": _JOINT_GAINS["Kp"], "Kd": _JOINT_GAINS["Kd"]},
+        needs_model=True,
+        kernel="pd-gravity",
+        cls=PDGravity,
+        slots=(None, "Kd", "Kp", None),
+        model_terms="gravity",
+        not_expressed=("the gravity compensation G^(q) of the nominal model",),
+        dropped="the gravity compensation G^(q)",
+        softer="a lower Kd",
+    ),
+    Law(
+        "ros2-pid",
+        lambda nominal, **gains: ROS2PID(**gains),
+        dict(_JOINT_GAINS),
+        not_expressed=(),
+        softer="a lower Kd, or auto_gains without Kp, Ki, Kd (the robust PID's, designed for the period)",
+    ),
+):
+    register_law(_law)
 
 
 def make_controller(name: str, nominal=None, **gains) -> Controller:
     """Build a controller by name.
 
     Args:
-        name: one of `CONTROLLERS`.
+        name: one of `CONTROLLERS` (a `pidrobust.control.records.Law`'s name).
         nominal: the controller's model (a ``Robot``), needed by the model-based laws.
         gains: keyword gains of that controller (``kp, kv, gamma, m_hat`` for robust-pid; ``kp, kv``
             for computed-torque and paper-eq5; plus ``gamma`` for nonlinear-hinf; ``Kp, Ki, Kd`` for
@@ -660,21 +751,13 @@ def make_controller(name: str, nominal=None, **gains) -> Controller:
             (``distro``, ``u_clamp``, ...) for ros2-pid). Unset gains take the paper's values.
     """
     gains = {k: v for k, v in gains.items() if v is not None}
-    builders = {
-        "robust-pid": lambda: RobustPID(**gains),
-        "computed-torque": lambda: ComputedTorque(nominal, **gains),
-        "paper-eq5": lambda: ReferenceErrorLaw(nominal, **gains),
-        "nonlinear-hinf": lambda: ReferenceErrorLaw(nominal, **{"gamma": GAMMA, **gains}),
-        "pid": lambda: PID(**gains),
-        "pd-gravity": lambda: PDGravity(nominal, **gains),
-        "ros2-pid": lambda: ROS2PID(**gains),
-    }
-    if name not in builders:
+    if name not in LAWS:
         raise ParameterError(f"unknown controller {name!r}; valid names: {', '.join(CONTROLLERS)}")
-    if name not in MODEL_FREE and nominal is None:
+    law = LAWS[name]
+    if law.needs_model and nominal is None:
         raise ParameterError(f"controller {name!r} needs a nominal model (nominal=<Robot>)")
     try:
-        controller = builders[name]()
+        controller = law.build(nominal, **gains)
     except TypeError as exc:
         raise ParameterError(f"controller {name!r}: {exc}") from None
     if nominal is not None:

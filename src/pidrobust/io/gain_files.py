@@ -67,6 +67,7 @@ def export_from_spec(
     from pidrobust.dynamics.stability import stability_limit
     from pidrobust.io.scenario_spec import build_scenario
     from pidrobust.plant.limits import parse_torque_limit
+    from pidrobust.sim.no_effect import run_warnings
 
     spec, left_out = _fingers(spec, include_fingers)
     run_spec = {**spec, "stability_check": False}
@@ -82,7 +83,7 @@ def export_from_spec(
     limit = parse_torque_limit(
         scenario.torque_limit, robot.nv, robot.effort_limit, robot_name=robot.name, no_effort_limit_is_unlimited=True
     )
-    if scenario.torque_limit == "urdf":  # the runs as exported: unlimited where the URDF gives no limit
+    if isinstance(scenario.torque_limit, str):  # "urdf": the runs as exported: unlimited where the URDF gives no limit
         unlimited = limit is None or not np.any(np.isfinite(limit))
         scenario = dataclasses.replace(scenario, torque_limit=None if unlimited else limit)
     export = gain_export(
@@ -97,6 +98,7 @@ def export_from_spec(
         antiwindup_strategy=antiwindup_strategy,
         left_out=left_out,
     )
+    export = dataclasses.replace(export, run_warnings=run_warnings(scenario, spec.get("trajectory")))
     if not simulate:
         return export
     tolerance = spec.get("tolerance")

@@ -693,7 +693,7 @@ _DERIVATIVE_COLUMNS = ("v", "a")
 def _csv_rows(path: Path) -> tuple[list[str] | None, np.ndarray]:
     """(header or None, the numbers (K, width)) of a trajectory CSV; comment lines skipped."""
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise ParameterError(f"cannot read trajectory file {str(path)!r}: {exc}") from None
     rows = [
