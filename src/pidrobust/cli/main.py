@@ -46,6 +46,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "pidrobust.cli.analyze",
     "pidrobust.cli.export",
     "pidrobust.cli.excite",
+    "pidrobust.cli.identify",
 )
 
 

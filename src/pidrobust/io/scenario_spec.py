@@ -151,8 +151,8 @@ class _Load:
     """What `load_robot` is given for a spec, as a hashable cache key: the source (a string, or a
     `_RobotSource`), ``lock_fingers``, ``lock`` (``((joint, value), ...)``), ``armature`` (as
     `_armature_key` makes it), ``content``: what a URDF file named by the source holds now
-    (`pidrobust._files.content_key`), so that a file changed since is loaded again, and the identified
-    ``model`` file with its content's digest (so that a file rewritten in place is read again)."""
+    (`pidrobust._files.content_key`), so that a file changed since is loaded again, and ``model``: the
+    identified model file, keyed by its content the same way (None: none)."""
 
     source: object
     lock_fingers: bool = False
@@ -163,32 +163,16 @@ class _Load:
 
 
 def _new_load(robot, lock_fingers: bool, lock: tuple, armature, model=None) -> _Load:
-    """The `_Load` of a robot source (a string or a Robot) and its checked lock keys, read now."""
+    """The `_Load` of a robot source (a string or a Robot), its checked lock keys and an identified
+    model file, read now."""
     source = _source(robot)
-    return _Load(
-        source, lock_fingers, lock, armature, content_key(source) if isinstance(source, str) else (), _model_key(model)
-    )
+    content = content_key(source) if isinstance(source, str) else ()
+    return _Load(source, lock_fingers, lock, armature, content, None if model is None else content_key(str(model)))
 
 
 def _load(s: dict) -> _Load:
     """The `_Load` of a checked spec (`check_spec`)."""
     return _new_load(s["robot"], s["lock_fingers"], s["lock"], s["armature"], s["model"])
-
-
-def _model_key(path):
-    """(absolute path, SHA-256 of its bytes) of a model file, or None."""
-    if path is None:
-        return None
-    import hashlib
-    from pathlib import Path
-
-    try:
-        digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError as exc:
-        raise ParameterError(
-            f"scenario key 'model': cannot read {str(path)!r} ({exc.strerror}); give a model.toml"
-        ) from None
-    return (str(Path(path).resolve()), digest)
 
 
 @lru_cache(maxsize=16)
@@ -198,7 +182,7 @@ def _robot(load: _Load):
     from pidrobust.model.loader import load_robot
 
     armature = _armature_value(load.armature)
-    model = None if load.model is None else load.model[0]
+    model = None if load.model is None else load.model[0]  # the path as given (content_key's first entry)
     if isinstance(load.source, _RobotSource):
         if load.lock_fingers or load.lock or model is not None:
             raise ParameterError(
