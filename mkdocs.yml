@@ -24,6 +24,7 @@ nav:
   - To a robot (gain export): export.md
   - Analyses beyond the paper: analyses.md
   - Identify a real arm: identify.md
+  - From logs to gains: workflow.md
   - Meshcat view: meshcat.md
   - CLI reference: cli.md
   - API reference: api.md

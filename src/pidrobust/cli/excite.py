@@ -21,7 +21,11 @@ def cmd_excite(args: argparse.Namespace) -> int:
     from pidrobust.model.trajectory import save_trajectory_csv
 
     robot = load_robot(
-        args.robot, lock=parse_locks(args.lock) or None, lock_fingers=args.lock_fingers, armature=args.armature
+        args.robot,
+        lock=parse_locks(args.lock) or None,
+        lock_fingers=args.lock_fingers,
+        armature=args.armature,
+        model=args.model,
     )
     joints = [j.strip() for j in args.joints.split(",") if j.strip()] if args.joints else None
     ex = design_excitation(
