@@ -34,6 +34,7 @@ nav:
       - Other arms: notebooks/03_other_arms.ipynb
       - Tuning and robustness: notebooks/04_tuning_and_robustness.ipynb
       - Tuning by hand (interactive): notebooks/05_interactive_tuning.ipynb
+      - From logs to gains: notebooks/06_from_logs_to_gains.ipynb
 
 hooks:
   - docs/hooks/cli_reference.py
