@@ -35,11 +35,12 @@ def multisine(robot, period: float = 10.0, harmonics=(1, 3, 5, 8), speed: float 
 
 
 def simulated_log(
-    plant, friction, *, duration=30.0, dt=5e-4, noise=0.01, seed=0, period=10.0
+    plant, friction, *, duration=30.0, dt=5e-4, noise=0.01, seed=0, period=10.0, reference=None
 ) -> tuple[JointLog, float]:
-    """(a JointLog of ``plant`` tracking `multisine` under ``friction``, the torque noise std per joint
-    [N m] (``noise`` times each joint's RMS torque); q quantized to 2^-16 rad, logged at 1 kHz."""
-    reference = multisine(plant, period=period, seed=seed)
+    """(a JointLog of ``plant`` tracking ``reference`` (default `multisine`) under ``friction``, the
+    torque noise std per joint [N m] (``noise`` times each joint's RMS torque); q quantized to
+    2^-16 rad, logged at 1 kHz."""
+    reference = multisine(plant, period=period, seed=seed) if reference is None else reference
     controller = make_controller("computed-torque", nominal=plant.copy(), kp=2500.0, kv=100.0)
     s = Scenario(plant, controller, reference, duration=duration, dt=dt, friction=friction, log_every=round(1e-3 / dt))
     r = pidrobust.simulate(s)

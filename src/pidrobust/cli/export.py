@@ -101,6 +101,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         "delay": args.delay,
         "torque_limit": args.torque_limit,
         "tolerance": args.tolerance,
+        "confidence": args.confidence,
         **gains,
     }
     if args.out is not None:  # checked and locked by `main`
