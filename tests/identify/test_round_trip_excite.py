@@ -29,7 +29,7 @@ def trip(request):
     excite = design_excitation(prior, duration=DURATION, seed=0, time_limit=600)
     log, _ = simulated_log(truth, friction, duration=DURATION, dt=1e-4, reference=excite.trajectory)
     check, sigma = simulated_log(truth, friction, duration=6.0, dt=1e-4, seed=2)
-    ident = pidrobust.identify(log, prior, validate=check, dead_band=DEAD_BAND, cutoff=CUTOFF)
+    ident = pidrobust.identify(log, prior, validate=check, armature=True, dead_band=DEAD_BAND, cutoff=CUTOFF)
     flange = truth.entry.flange
     loaded = truth.with_payload(flange, 1.0, com=(0.01, 0.0, 0.05))
     short = design_excitation(prior, duration=PAYLOAD_DURATION, seed=1, time_limit=600)
