@@ -535,6 +535,7 @@ class Tuner:
         if self._figure is None:
             from matplotlib.backends.backend_agg import FigureCanvasAgg
             from matplotlib.figure import Figure
+            from matplotlib.ticker import MaxNLocator
 
             fig = Figure(figsize=(7.0, 4.6))
             FigureCanvasAgg(fig)
@@ -546,17 +547,21 @@ class Tuner:
             axes[1].set_xlabel("t [s]")
             for ax in axes:
                 ax.grid(True, alpha=0.3)
+                ax.yaxis.set_major_locator(MaxNLocator(nbins=3))  # few tick labels: text is most of a redraw
+                ax.xaxis.set_major_locator(MaxNLocator(nbins=5))
             # CHOICE: no legend and no title in the picture: the metrics table names each joint beside
             # its line's colour and gives max |e| (text is most of a redraw: both cost 0.3x the rest)
             from matplotlib.colors import to_hex
 
             self._colors = [to_hex(line.get_color()) for line in self._lines[0]]
-            fig.subplots_adjust(left=0.12, right=0.98, top=0.97, bottom=0.1, hspace=0.12)
+            fig.subplots_adjust(left=0.15, right=0.98, top=0.97, bottom=0.1, hspace=0.12)
             self._axes = axes
             self._figure = fig
         return self._figure
 
     def _draw_figure(self) -> bytes:
+        from matplotlib import rc_context
+
         fig, r = self.figure, self.result
         selected = self._joint()
         for j in range(r.nv):
@@ -568,7 +573,9 @@ class Tuner:
             ax.relim()
             ax.autoscale_view()
         buffer = io.BytesIO()
-        fig.savefig(buffer, format="png", dpi=self._dpi)
+        # CHOICE: glyphs unhinted and a lighter PNG compression: 0.8x the redraw, the picture a few % larger
+        with rc_context({"text.hinting": "no_hinting"}):
+            fig.savefig(buffer, format="png", dpi=self._dpi, pil_kwargs={"compress_level": 3})
         return buffer.getvalue()
 
     @property
