@@ -172,7 +172,8 @@ def test_a_heavier_plant_is_certified_by_a_lighter_ones_matrices_only_where_it_i
     reference = default_reference(panda_arm)
     law = RobustPID(kp=100, kv=20, gamma=0.05, m_hat=0.1)
     D = law.damping_matrix(panda_arm.q_home)[None]
-    light = panda_arm.with_payload(panda_arm.end_effector_frame, 0.1 + 1e-6 * len(where))  # fresh caches
+    stability.CACHE.clear()  # in any order: another case's plants are the same (equal payloads)
+    light = panda_arm.with_payload(panda_arm.end_effector_frame, 0.1 + 1e-6 * len(where))
     heavy = light.with_payload(light.end_effector_frame, 2.0)
     memo: dict = {}
     light_limit = stability.stable_period(stability.mass_matrices_along(light, reference, 2.0, memo=memo), D)
