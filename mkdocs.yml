@@ -24,6 +24,7 @@ nav:
   - To a robot (gain export): export.md
   - Analyses beyond the paper: analyses.md
   - Identify a real arm: identify.md
+  - From logs to gains: workflow.md
   - Meshcat view: meshcat.md
   - CLI reference: cli.md
   - API reference: api.md
@@ -33,6 +34,7 @@ nav:
       - Other arms: notebooks/03_other_arms.ipynb
       - Tuning and robustness: notebooks/04_tuning_and_robustness.ipynb
       - Tuning by hand (interactive): notebooks/05_interactive_tuning.ipynb
+      - From logs to gains: notebooks/06_from_logs_to_gains.ipynb
 
 hooks:
   - docs/hooks/cli_reference.py

@@ -1,6 +1,7 @@
 """pidrobust speed benchmark: each target of the speed issue, measured in one process.
 
     python benchmarks/bench.py [--repeat 5] [--json] [--quick]
+    python benchmarks/bench.py --only identify [--json]   # the identification figures only (identify_bench)
 
 Baselines are measured in the same process, interleaved with the measured runs, and every figure
 is a median over ``--repeat`` repetitions:
@@ -54,8 +55,8 @@ is a median over ``--repeat`` repetitions:
   ``NUMBA_CACHE_DIR``), i.e. the first run after ``pip install .``.
 - ``tuner_update_ratio``: one update of the interactive tuner (``Tuner("paper").set(gamma=...)``:
   the paper's case 1 over 10 s at dt = 1e-4 s, building the scenario, the stability check, the
-  run, the design's predicted error, the figure's PNG and the Meshcat view) over ``simulate()`` of
-  the same scenario.
+  run, the design's predicted error, the figure's PNG and the live Meshcat view's new animation)
+  over ``simulate()`` of the same scenario. ``--only tuner_update_ratio`` measures it alone.
 """
 
 from __future__ import annotations
@@ -95,8 +96,10 @@ TARGETS = {
     "distinct_setup_ms": ("<=", 1.0),
     "reproduce_seconds": ("<=", 8.0),
     "reproduce_cold_seconds": ("<=", 20.0),
-    "tuner_update_ratio": ("<=", 2.0),
+    "tuner_update_ratio": ("<=", 1.5),
 }
+#: The identification targets (``--only identify``, `identify_bench`).
+IDENTIFY_TARGETS = {"identify_linear_seconds": ("<=", 5.0), "identify_consistent_seconds": ("<=", 30.0)}
 
 
 def bare_aba_step(robot, steps: int) -> float:
@@ -490,7 +493,21 @@ def main() -> None:
     parser.add_argument(
         "--batches-only", action="store_true", help="only the batch figures (no single runs, no reproduce)"
     )
+    parser.add_argument(
+        "--only",
+        choices=("tuner_update_ratio", "identify"),
+        default=None,
+        help="measure this figure alone (seconds, not minutes); identify: the identification figures (identify_bench)",
+    )
     args = parser.parse_args()
+    if args.only == "identify":
+        return print_identify(args)
+    if args.only == "tuner_update_ratio":
+        ratio, update, run = tuner_update_ratio(args.repeat)
+        figures = {"tuner_update_ratio": ratio, "tuner_seconds": {"update": update, "simulate": run}}
+        op, goal = TARGETS["tuner_update_ratio"]
+        print(json.dumps(figures) if args.json else f"tuner_update_ratio {ratio:.2f} ({op} {goal:g}): {figures}")
+        return
     figures = measure(args.repeat, args.quick, args.batches_only)
     if args.json:
         print(json.dumps(figures))
@@ -508,6 +525,30 @@ def main() -> None:
     print(f"whole runs against floors before and after them: {figures['batch_ratios_bracketed']}")
     print(f"baselines [us/step]: {figures['baseline_us']}; pidrobust steps [us]: {figures['step_us']}")
     print(f"machine: {figures['machine']}")
+
+
+def print_identify(args) -> None:
+    """``--only identify``: the identification timings against their targets and the real-Panda table."""
+    import sys
+
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    from identify_bench import measure_identify
+
+    figures = measure_identify(max(1, min(args.repeat, 3)))
+    if args.json:
+        print(json.dumps(figures))
+        return
+    for key, (op, goal) in IDENTIFY_TARGETS.items():
+        met = figures[key] <= goal
+        print(f"{key:<30}{figures[key]:>10.2f}{op + ' ' + format(goal, '.0f'):>10}  {'yes' if met else 'NO'}")
+    print(f"CPU seconds: {figures['identify_cpu_seconds']}")
+    real = figures["real_panda"]
+    if real is None:
+        print("real Panda: data not found (../shared/data/panda-gaz-2019 or PIDROBUST_DATA)")
+        return
+    print("real Panda (Gaz et al. 2019, RA-L 4(4)), RMS residual per joint on the last 40 % [N m]:")
+    for name, values in real.items():
+        print(f"  {name:<14}" + " ".join(f"{x:6.3f}" for x in values))
 
 
 if __name__ == "__main__":

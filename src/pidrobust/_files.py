@@ -8,6 +8,7 @@
 - `temporary_dir` makes a hidden sibling folder named after this process, with the
   umask's permissions; `remove_stale` deletes those of processes that no longer run (a
   run killed by SIGKILL cannot clean up after itself; the next one does).
+- `write_folder` fills a whole output folder the same way: built beside it, then swapped in.
 - `output_lock` keeps two runs from writing into one output at the same time; `lock_path` is
   where the lock of an output lives (every command's ``--out`` takes it).
 - `check_output` checks an output path before any work, creating nothing: a result is
@@ -42,13 +43,14 @@ __all__ = [
     "remove_stale",
     "temporary_dir",
     "umask",
+    "write_folder",
 ]
 
 
 def umask() -> int:
     """This process's umask (read without changing it where Linux allows)."""
     with contextlib.suppress(OSError, ValueError):
-        for line in Path("/proc/self/status").read_text().splitlines():
+        for line in Path("/proc/self/status").read_text(encoding="utf-8", errors="replace").splitlines():
             if line.startswith("Umask:"):
                 return int(line.split()[1], 8)
     mask = os.umask(0o022)
@@ -139,9 +141,10 @@ def content_key(source) -> tuple:
     same name in another working folder is another file (with other meshes beside it). A file
     edited, truncated or deleted between two calls gives a new key, so the cache reads it again
     (an error is never cached). The whole file is hashed every time rather than trusting its
-    size and mtime, which an edit within the file system's time resolution leaves unchanged:
-    60-120 us for UR5's 12.6 kB URDF (measured here; a bare stat takes 3-7 us), against the 2 ms
-    of a load whose text caches are warm (10-20 ms cold).
+    size and mtime, which an edit within the file system's time resolution leaves unchanged. For
+    UR5's 12.6 kB URDF it costs 1/40 to 1/30 of a load whose text caches are warm and about 1/60 of
+    a cold one (measured in one process: 60-210 us against 2-8.6 ms warm and 13.6 ms cold; a bare
+    stat takes 3-7 us).
     """
     if not isinstance(source, str | os.PathLike) or (isinstance(source, str) and source.lstrip().startswith("<")):
         return (source,)
@@ -277,3 +280,30 @@ def output_lock(lock_path: str | os.PathLike):
         with contextlib.suppress(OSError):
             os.unlink(lock_path)  # while still held: a waiting run then locks a new file
         os.close(fd)
+
+
+def write_folder(out: str | os.PathLike, write) -> Path:
+    """Fill the folder ``out`` atomically: ``write(tmp)`` fills a sibling temporary folder, which then
+    replaces ``out`` (an earlier ``out`` is swapped out and removed). An interrupted or failing
+    ``write`` leaves ``out`` as it was and nothing else behind; what a killed run left is removed
+    first (`remove_stale`). Returns ``out``'s absolute path."""
+    out = Path(out).absolute()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale(out)
+    tmp = temporary_dir(out, "tmp")
+    old = None
+    try:
+        write(tmp)
+        if out.exists():
+            old = temporary_dir(out, "old")
+            os.rmdir(old)
+            os.replace(out, old)
+        os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if old is not None and old.exists() and not out.exists():
+            os.replace(old, out)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return out

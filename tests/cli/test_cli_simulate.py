@@ -57,16 +57,16 @@ BAD = [
     (["--controller", "lqr"], "invalid choice: 'lqr'"),
     (["--dt", "1e-3"], "largest stable period is 0.66"),
     (["--control-dt", "1.5e-4"], "integer multiple of dt"),
-    (["--gamma", "0"], "gamma must be > 0"),
+    (["--gamma", "0"], "--gamma: '0': every value must be > 0"),
     (["--kp", "100", "--kv", "10"], r"kv^2 > 2 kp"),
     (["--kv", "20,20,20"], "gain kv has 3 entries"),
     (["--Kp", "5"], "takes --kp, --kv, --gamma, --m-hat"),
-    (["--torque-limit", "1,2,3"], "torque_limit"),
+    (["--torque-limit", "1,2,3"], "--torque-limit must be one value or nv = 2 values"),
     (["--disturbance", "random:amp=1,2,3"], "random amplitude"),
     (["--disturbance", "wind:3"], "unknown disturbance 'wind'"),
     (["--friction", "dahl:sigma0=-1"], "sigma0 must be > 0"),
     (["--payload", "gripper:1"], "no link or frame 'gripper'"),
-    (["--log-every", "0"], "log_every"),
+    (["--log-every", "0"], "--log-every"),
     (["--robot", "no_such_robot"], "unknown robot 'no_such_robot'"),
 ]
 
@@ -80,3 +80,22 @@ def test_bad_arguments_exit_2_with_one_line(args, reason):
     assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("pidrobust simulate: error: ")
     assert reason in proc.stderr
     assert proc.stdout == ""
+
+
+def test_spec_file_runs_and_bad_spec_files_exit_2_with_one_line(tmp_path):
+    """--spec FILE runs a spec file's [base] (options given override it); a missing file, a sweep file or a bad key
+    exits 2 with one line naming the file."""
+    spec = tmp_path / "s.toml"
+    spec.write_text('[base]\nrobot = "paper"\nduration = 0.05\ngamma = 0.03\n')
+    ran = _run("--spec", str(spec), "--json")
+    assert ran.returncode == 0, ran.stderr
+    assert json.loads(ran.stdout)["settings"]["controller"]["gamma"] == 0.03
+    override = _run("--spec", str(spec), "--gamma", "0.02", "--json")
+    assert json.loads(override.stdout)["settings"]["controller"]["gamma"] == 0.02
+    sweep = tmp_path / "sweep.toml"
+    sweep.write_text('[base]\nrobot = "paper"\n[grid]\ngamma = [0.02, 0.03]\n')
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[base]\ngama = 0.03\n")
+    for path, reason in ((tmp_path / "none.toml", "does not exist"), (sweep, "sweep file"), (bad, "gama")):
+        proc = _run("--spec", str(path))
+        assert proc.returncode == 2 and reason in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr

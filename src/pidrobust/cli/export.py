@@ -92,6 +92,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         "controller": args.controller,
         "lock": parse_locks(args.lock) or None,
         "lock_fingers": args.lock_fingers and not args.include_fingers,
+        "model": args.model,
         "trajectory": args.trajectory,
         "reference": args.reference,
         "auto_gains": args.auto_gains,
@@ -100,6 +101,7 @@ def cmd_export(args: argparse.Namespace) -> int:
         "delay": args.delay,
         "torque_limit": args.torque_limit,
         "tolerance": args.tolerance,
+        "confidence": args.confidence,
         **gains,
     }
     if args.out is not None:  # checked and locked by `main`
@@ -191,6 +193,7 @@ def register(sub) -> None:
         p,
         "--out",
         example="arm-ros2-control.yaml",
+        stdout=True,
         default=None,
         help="the file to write ('-': standard output; default ROBOT-FORMAT.yaml)",
     )

@@ -20,6 +20,7 @@ from pidrobust.cli.common import (
     Progress,
     add_armature_option,
     add_deprecated_alias,
+    add_lock_options,
     add_output,
     count,
     gain_type,
@@ -115,10 +116,11 @@ def _options_spec(args: argparse.Namespace) -> dict:
         "lock": parse_locks(args.lock) or None,
         "lock_fingers": args.lock_fingers,
         "armature": args.armature,
+        "model": args.model,
         "trajectory": args.trajectory,
         "reference": args.reference,
         "auto_gains": args.auto_gains,
-        "friction": args.friction or "none",
+        "friction": args.friction or ("identified" if args.model else "none"),
         "disturbance": args.disturbance,
         "payload": args.payload,
         "duration": args.duration,
@@ -132,6 +134,7 @@ def _options_spec(args: argparse.Namespace) -> dict:
         "stability_check": not args.no_stability_check,
         "torque_limit": args.torque_limit,
         "tolerance": args.tolerance,
+        "confidence": args.confidence,
         "bumpless": args.bumpless,
         **(
             {"ros_distro": args.ros_distro, "antiwindup_strategy": args.antiwindup_strategy}
@@ -148,6 +151,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     from pidrobust.sim.no_effect import run_warnings
     from pidrobust.sim.simulate import simulate
 
+    if getattr(args, "torque_noise", None) and not args.log:
+        raise ParameterError("--torque-noise is the noise of the --log file's torque: give --log FILE too")
     spec = spec_from_args(args)
     scenario, design = build_scenario(spec, with_design=True)
     for warning in run_warnings(scenario, spec.get("trajectory")):  # before the run: what the settings will not do
@@ -165,6 +170,13 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     path = outputs.write(result.save, args.out) if args.out else None
     if args.csv:
         outputs.write(result.to_csv, args.csv)
+    if args.log:
+        from pidrobust.io.log_writer import sensor_log, write_log
+
+        log = sensor_log(result, scenario.measurement, args.torque_noise or 0.0, args.seed)
+        logged = outputs.write(lambda target: write_log(target, *log), args.log)
+        if logged is not None and not args.json:
+            print(f"logged {logged} (t, q, v, tau as the sensors see them; read by pidrobust identify)")
     if path is not None and not args.json:
         print(f"saved {path}")
     if args.json:
@@ -211,8 +223,19 @@ def register(sub) -> None:
     """Add ``pidrobust simulate`` to the sub-command parsers ``sub``."""
     p = sub.add_parser("simulate", help="simulate one arm, controller, friction, disturbance and payload")
     add_scenario_options(p)
-    add_output(p, "--out", example="run.npz", default=None, help="save the result (.npz, lossless)")
+    add_output(p, "--out", example="run.npz", suffix=".npz", default=None, help="save the result (.npz, lossless)")
     add_output(p, "--csv", example="run.csv", default=None, help="export the logged signals as CSV")
+    add_output(
+        p,
+        "--log",
+        example="log.csv",
+        default=None,
+        help="write what the robot would log: t, q, v with the measurement noise and quantization, and tau "
+        "(.npz, else CSV), a log for pidrobust identify",
+    )
+    p.add_argument(
+        "--torque-noise", type=nonnegative_float, default=None, help="torque sensor noise std in the --log file [N m]"
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
     p.set_defaults(func=cmd_simulate)
 
@@ -299,16 +322,7 @@ def add_scenario_options(p: argparse.ArgumentParser, *, metrics_after: bool = Tr
 def add_arm_options(p: argparse.ArgumentParser, *, metrics_after: bool = True) -> None:
     """The options for arms other than the paper's: locked joints, a CSV reference, designed gains
     (also ``pidrobust export``'s), and with ``metrics_after`` the start-up window of the metrics."""
-    p.add_argument(
-        "--lock",
-        action="append",
-        default=None,
-        metavar="JOINT=VALUE,...",
-        help="lock joints at values [rad or m] (Pinocchio reduced model); repeatable",
-    )
-    p.add_argument(
-        "--lock-fingers", action="store_true", help="lock finger / gripper joints at their home (Panda's fingers)"
-    )
+    add_lock_options(p)
     add_armature_option(p)
     p.add_argument(
         "--bumpless",
@@ -328,6 +342,14 @@ def add_arm_options(p: argparse.ArgumentParser, *, metrics_after: bool = True) -
         type=positive_float,
         default=None,
         help="[rad] designed joints predicted to track worse are flagged, with what would help (default 1e-3)",
+    )
+    p.add_argument(
+        "--confidence",
+        type=positive_float,
+        default=None,
+        metavar="SIGMAS",
+        help="with a model file: predict the designed error at the worst corner of the identified friction, "
+        "armature and payload +- this many standard errors too, and flag by it (default 3 with a model file)",
     )
     p.add_argument(
         "--trajectory", default=None, metavar="FILE.csv", help="reference from a CSV of t, q1..qn (cubic spline)"

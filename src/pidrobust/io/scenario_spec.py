@@ -16,6 +16,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
     payload      "LINK:+10%", "LINK:KG" or "LINK:KG@x,y,z" (plant only), or null
     payload_kg   a point mass [kg] at the arm's flange (plant only), convenient for sampling
     lock         joints to lock, {"joint": value} or "joint=value,..." (Pinocchio's reduced model)
+    model        an identified model file (DIR/model.toml of ``pidrobust identify``): its inertias,
+                 armature and payload for the plant and the controllers' model, and its friction
+                 (the default friction becomes "identified" when the spec gives none)
     armature     rotor inertia reflected at the joints [kg m^2], plant and controllers' model: a
                  number, a list per joint, {"joint": value} or "joint=value,..."; null keeps
                  the arm's own (SRDF rotor data, or none)
@@ -38,6 +41,9 @@ Keys (all optional; defaults in ``DEFAULTS``):
                  CHOICE: off by default, the paper's law as published (and the paper's study)
     tolerance    [rad]: designed joints whose predicted worst error exceeds it are flagged
                  (default pidrobust.control.design.DEFAULT_TOLERANCE, 1 mrad)
+    confidence   with a ``model`` whose file gives standard errors: the half-width of the box of
+                 the identified friction, armature and payload mass, in standard errors (default 3);
+                 the design predicts its error at the worst corner too and flags by it
     ros_distro, antiwindup_strategy   the ROS 2 release ("humble", "jazzy" (default), "kilted",
                  "rolling") and anti-windup strategy of the ros2-pid law (pid_controller as that
                  release runs it); without Kp, Ki, Kd it takes the robust PID's gains (designed
@@ -63,7 +69,7 @@ import numpy as np
 
 from pidrobust._checks import MAX_SEED, flag, integer, known_keys, per_joint, run_steps, scalar
 from pidrobust._files import content_key
-from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAIN_RANGES, GAINS, foreign_gains
+from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS, foreign_gains
 from pidrobust.exceptions import ParameterError
 
 DEFAULTS = {
@@ -71,6 +77,7 @@ DEFAULTS = {
     "lock": None,
     "lock_fingers": False,
     "armature": None,
+    "model": None,
     "trajectory": None,
     "reference": None,
     "auto_gains": False,
@@ -91,6 +98,7 @@ DEFAULTS = {
     "delay": False,
     "stability_check": True,
     "tolerance": None,
+    "confidence": None,
     "bumpless": False,
     "ros_distro": "jazzy",
     "antiwindup_strategy": None,
@@ -142,25 +150,29 @@ def _outside_stacklevel() -> int:
 class _Load:
     """What `load_robot` is given for a spec, as a hashable cache key: the source (a string, or a
     `_RobotSource`), ``lock_fingers``, ``lock`` (``((joint, value), ...)``), ``armature`` (as
-    `_armature_key` makes it) and ``content``: what a URDF file named by the source holds now
-    (`pidrobust._files.content_key`), so that a file changed since is loaded again."""
+    `_armature_key` makes it), ``content``: what a URDF file named by the source holds now
+    (`pidrobust._files.content_key`), so that a file changed since is loaded again, and ``model``: the
+    identified model file, keyed by its content the same way (None: none)."""
 
     source: object
     lock_fingers: bool = False
     lock: tuple = ()
     armature: object = None
     content: tuple = ()
+    model: tuple | None = None
 
 
-def _new_load(robot, lock_fingers: bool, lock: tuple, armature) -> _Load:
-    """The `_Load` of a robot source (a string or a Robot) and its checked lock keys, read now."""
+def _new_load(robot, lock_fingers: bool, lock: tuple, armature, model=None) -> _Load:
+    """The `_Load` of a robot source (a string or a Robot), its checked lock keys and an identified
+    model file, read now."""
     source = _source(robot)
-    return _Load(source, lock_fingers, lock, armature, content_key(source) if isinstance(source, str) else ())
+    content = content_key(source) if isinstance(source, str) else ()
+    return _Load(source, lock_fingers, lock, armature, content, None if model is None else content_key(str(model)))
 
 
 def _load(s: dict) -> _Load:
     """The `_Load` of a checked spec (`check_spec`)."""
-    return _new_load(s["robot"], s["lock_fingers"], s["lock"], s["armature"])
+    return _new_load(s["robot"], s["lock_fingers"], s["lock"], s["armature"], s["model"])
 
 
 @lru_cache(maxsize=16)
@@ -170,12 +182,17 @@ def _robot(load: _Load):
     from pidrobust.model.loader import load_robot
 
     armature = _armature_value(load.armature)
+    model = None if load.model is None else load.model[0]  # the path as given (content_key's first entry)
     if isinstance(load.source, _RobotSource):
-        if load.lock_fingers or load.lock:
-            raise ParameterError("lock / lock_fingers apply to a robot loaded from a source string, not a Robot object")
+        if load.lock_fingers or load.lock or model is not None:
+            raise ParameterError(
+                "lock / lock_fingers / model apply to a robot loaded from a source string, not a Robot object"
+            )
         robot = load.source.robot
         return robot.copy() if armature is None else robot.with_armature(armature)
-    return load_robot(load.source, lock=dict(load.lock) or None, lock_fingers=load.lock_fingers, armature=armature)
+    return load_robot(
+        load.source, lock=dict(load.lock) or None, lock_fingers=load.lock_fingers, armature=armature, model=model
+    )
 
 
 def _armature_value(key):
@@ -212,7 +229,7 @@ def _plant(load: _Load, payload, payload_kg, mass_scale):
     return plant
 
 
-def spec_robot(robot, lock_fingers: bool = False, *, lock=None, armature=None):
+def spec_robot(robot, lock_fingers: bool = False, *, lock=None, armature=None, model=None):
     """The Robot a spec's ``robot``, ``lock_fingers``, ``lock`` and ``armature`` keys name, loaded as
     `build_scenario` loads it (a copy of its own).
 
@@ -230,7 +247,7 @@ def spec_robot(robot, lock_fingers: bool = False, *, lock=None, armature=None):
             raise ParameterError("give lock and armature either in the lock_fingers tuple (deprecated) or by name")
         lock_fingers, locks, armature = (lock_fingers + (None,))[:3]
         lock, armature = (dict(locks) if locks else None), _armature_value(armature)
-    load = _new_load(robot, _flag(lock_fingers, "lock_fingers"), _locks(lock), _armature_key(armature))
+    load = _new_load(robot, _flag(lock_fingers, "lock_fingers"), _locks(lock), _armature_key(armature), model)
     return _robot(load).copy()
 
 
@@ -313,6 +330,8 @@ def check_spec(spec: dict) -> dict:
     spec = renamed_keys(spec)
     known_keys(spec, set(DEFAULTS) | set(ALL_GAINS), "scenario key")
     s = {**DEFAULTS, **spec}
+    if s["model"] is not None and spec.get("friction") is None:
+        s["friction"] = "identified"  # the identified model's friction, unless the spec names one
     _check_names(s)
     _check_numbers(s)
     _check_gains(spec, s["controller"])
@@ -349,6 +368,7 @@ def _check_names(s: dict) -> None:
     release_strategy(s["ros_distro"], strategy)  # the release's strategies, one check
     s["antiwindup_strategy"] = strategy
     s["trajectory"] = _text(s["trajectory"], "trajectory")
+    s["model"] = _text(s["model"], "model")
     s["reference"] = _text(s["reference"], "reference", choices=("sines", "quintic"))
     s["friction"] = _text(s["friction"], "friction") or "none"
     s["payload"] = _text(s["payload"], "payload")
@@ -369,6 +389,7 @@ NUMBER_KEYS: dict[str, dict] = {
     "noise": {"nonnegative": True},
     "resolution": {"nonnegative": True},
     "tolerance": {"positive": True},
+    "confidence": {"positive": True},
 }
 #: The spec's integer keys -> their bounds (`pidrobust._checks.integer`).
 INTEGER_KEYS: dict[str, dict] = {"log_every": {"minimum": 1}, "seed": {"minimum": 0, "maximum": MAX_SEED}}
@@ -393,7 +414,7 @@ def _check_gains(spec: dict, controller: str) -> None:
         if spec.get(key) is not None:
             if isinstance(spec[key], bool | str):
                 raise ParameterError(f"scenario key {key!r} must be a number or a list of numbers, got {spec[key]!r}")
-            if per_joint(spec[key], f"scenario key {key!r}", **{GAIN_RANGES[key]: True}).ndim > 1:
+            if per_joint(spec[key], f"scenario key {key!r}").ndim > 1:  # ranges: the law's (a sweep's error row)
                 raise ParameterError(
                     f"scenario key {key!r} must be a number or a flat list, one per joint, got {spec[key]!r}"
                 )
@@ -537,9 +558,9 @@ def _controller(spec: dict, c: _Context):
 
 def _design(c: _Context, given: dict):
     """The robust PID designed for the control period along the reference (`design_for`), with the
-    gains ``given`` held."""
+    gains ``given`` held, predicted at the worst corner of an identified model's box (`_identified_box`)."""
     s = c.s
-    return design_for(
+    design = design_for(
         c.robot,
         s["dt"] if s["control_period"] is None else s["control_period"],
         given,
@@ -553,6 +574,7 @@ def _design(c: _Context, given: dict):
         tolerance=s["tolerance"],
         bumpless=s["bumpless"],
     )
+    return _identified_box(c, design)
 
 
 def design_for(
@@ -602,6 +624,36 @@ def design_for(
         disturbance=disturbance,
         bumpless=bumpless,
         simulated=plant,
+    )
+
+
+def _identified_box(c: _Context, design):
+    """``design`` with its prediction at the worst corner of the identified parameters' box
+    (`pidrobust.control.design.box_prediction`) when the robot comes from a model file that gives
+    standard errors; else ``design``."""
+    from pidrobust.control.design import DEFAULT_CONFIDENCE, box_prediction
+    from pidrobust.control.laws import bumpless_integral
+
+    s, identified = c.s, getattr(c.robot.description, "identified", None)
+    if identified is None or not identified.se:
+        if s["confidence"] is not None:
+            raise ParameterError("confidence is the box of an identified model's standard errors: give a model file")
+        return design
+    return box_prediction(
+        design,
+        c.plant,
+        c.trajectory,
+        c.duration,
+        c.friction,
+        identified.se,
+        DEFAULT_CONFIDENCE if s["confidence"] is None else s["confidence"],
+        payload=identified.payload,
+        control_period=s["dt"] if s["control_period"] is None else s["control_period"],
+        delay=s["delay"],
+        disturbance=c.disturbance,
+        integral0=bumpless_integral(design.controller(), c.robot, c.trajectory.sample(np.zeros(1))[0][0])
+        if s["bumpless"]
+        else None,
     )
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from pidrobust._checks import per_joint, scalar
 from pidrobust.exceptions import ParameterError, RobotLoadError
 from pidrobust.model.registry import FINGER_PATTERN, REGISTRY, ArmEntry, entry_for
 from pidrobust.model.robot import Description, Robot, mass_problem
@@ -236,6 +237,7 @@ def load_robot(
     home=None,
     mimic: bool | None = None,
     armature=None,
+    model: str | os.PathLike | None = None,
 ) -> Robot:
     """Load a robot, ready for joint-space tracking: the one loader every command uses.
 
@@ -263,6 +265,9 @@ def load_robot(
             `Robot.with_armature` takes it: a number for every joint, one per joint, or
             joint name -> value; replaces the SRDF's values of the joints it names. None: the
             SRDF's (or none).
+        model: an identified model file (``DIR/model.toml`` of ``pidrobust identify``): its inertias,
+            armature and payload replace the URDF's (before ``armature``, which still overrides), and
+            the robot carries its friction (``--friction identified``, `pidrobust.model.identified`).
         mimic: honour URDF ``<mimic>`` joints (the paper arm's geared rotor is one). Default:
             honour them unless one is prismatic, where they become independent joints as in
             example-robot-data's loaders: Pinocchio 4.1's Coriolis matrix is wrong for prismatic
@@ -286,16 +291,15 @@ def load_robot(
     robot = load_source(source, entry, mimic)
     gravity = entry.gravity if gravity is None and entry is not None else gravity
     if gravity is not None:
-        if not np.isfinite(gravity):
-            raise ParameterError(f"gravity must be a finite number [m/s^2], got {gravity!r}")
-        robot.model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        gravity = scalar(gravity, "gravity [m/s^2]")
+        robot.model.gravity.linear = np.array([0.0, 0.0, -gravity])
         robot.data = robot.model.createData()
     robot = unwrap_continuous(robot)
     if entry is not None and entry.placeholder_limits:
         robot = _without_placeholder_limits(robot)
     chosen = home if home is not None else (entry.home if entry is not None else None)
     if chosen is not None:
-        chosen = np.array(chosen, dtype=float)
+        chosen = per_joint(chosen, "home [rad or m]").copy()
         if chosen.shape != (robot.nq,):
             raise ParameterError(f"home must have shape ({robot.nq},) for {robot.name!r}, got {chosen.shape}")
         robot.q_home = chosen
@@ -305,6 +309,10 @@ def load_robot(
     locks.update(lock or {})
     if locks:
         robot = robot.with_locked_joints(locks)
+    if model is not None:
+        from pidrobust.model.identified import apply_identified, read_identified
+
+        robot = apply_identified(robot, read_identified(model))
     if armature is not None:
         robot = robot.with_armature(armature)
     check_position_limits(robot)

@@ -31,6 +31,8 @@ class Description:
         locked_joints: ``(joint name, value)`` pairs removed by `Robot.with_locked_joints`
             (rebuild a geometry model from the URDF, then reduce it with the same locks).
         entry: the registry entry it was loaded by name from (None for a URDF file or text).
+        identified: the identified model applied to it (`pidrobust.model.identified.IdentifiedModel`,
+            ``load_robot(..., model=)``), or None.
     """
 
     name: str
@@ -40,6 +42,7 @@ class Description:
     package_dirs: tuple[str, ...] = ()
     locked_joints: tuple[tuple[str, float], ...] = ()
     entry: ArmEntry | None = None
+    identified: object = None
 
 
 class Robot:
@@ -430,9 +433,7 @@ class Robot:
             raise ParameterError(
                 f"cannot lock joint {name!r}: robot {self.name!r} has no such joint; valid: {self.joint_names}"
             )
-        value = float(value)
-        if not np.isfinite(value):
-            raise ParameterError(f"lock value of joint {name!r} must be finite, got {value!r}")
+        value = scalar(value, f"lock value of joint {name!r} [rad or m]")
         jid = self.model.getJointId(name)
         joint = self.model.joints[jid]
         i = joint.idx_q
