@@ -454,13 +454,7 @@ def design_robust_pid(
             names the joint and says what to change).
     """
     _need_vector_space(robot)
-    h = scalar(control_period, "control_period [s]", positive=True)
-    duration = None if duration is None else scalar(duration, "duration [s]", positive=True)
-    samples = integer(samples, "samples (configurations the design checks)", minimum=1)
-    seed = check_seed(seed)
-    margin = scalar(margin, "margin")
-    if not margin > 1.0:
-        raise ParameterError(f"margin must be a finite number > 1, got {margin!r}")
+    h, duration, samples, seed, margin = _design_settings(control_period, duration, samples, seed, margin)
     nv = robot.nv
     kp_arr = np.broadcast_to(per_joint(kp, "kp", positive=True), (nv,)).copy()
     kv_arr = np.broadcast_to(per_joint(kv, "kv", positive=True), (nv,)).copy()
@@ -516,6 +510,18 @@ def design_robust_pid(
         remedies=tuple(remedies),
         conditioning=_conditioning(M),
     )
+
+
+def _design_settings(control_period, duration, samples, seed, margin) -> tuple:
+    """The design's settings checked: (period [s] > 0, duration [s] > 0 or None, samples >= 1, seed, margin > 1)."""
+    h = scalar(control_period, "control_period [s]", positive=True)
+    duration = None if duration is None else scalar(duration, "duration [s]", positive=True)
+    samples = integer(samples, "samples (configurations the design checks)", minimum=1)
+    seed = check_seed(seed)
+    margin = scalar(margin, "margin")
+    if not margin > 1.0:
+        raise ParameterError(f"margin must be a finite number > 1, got {margin!r}")
+    return h, duration, samples, seed, margin
 
 
 class _StableGains(NamedTuple):
