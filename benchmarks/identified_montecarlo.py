@@ -29,8 +29,8 @@ from pidrobust.identify.model_file import model_toml
 from pidrobust.io.log_writer import sensor_log
 from pidrobust.io.logs import JointLog
 from pidrobust.io.scenario_spec import build_scenario
-from pidrobust.model.identified import read_identified
 from pidrobust.model.trajectory import save_trajectory_csv
+from pidrobust.studies.analysis.montecarlo_identified import identified_monte_carlo
 
 ARMS = {"ur5": {}, "panda": {"lock_fingers": True}}
 
@@ -59,31 +59,27 @@ def measure(name: str, draws: int, duration: float, folder: Path, seed: int = 0)
     ident = pidrobust.identify(JointLog(t, q, v, tau, names, "simulated"), robot, armature=True)
     model_path = folder / f"{name}.toml"
     model_path.write_text(model_toml(ident))
-    model = read_identified(model_path)
-    spec = {**run, "model": str(model_path)}
-    _, design = build_scenario(spec, with_design=True)
-    rng = np.random.default_rng(seed + 1)
-    vc = model.friction["viscous-coulomb"]
-    se = {k: model.se.get(k, np.zeros(robot.nv)) for k in ("armature", "viscous", "coulomb")}
-    scenarios = []
-    for _ in range(draws):
-        a = np.maximum(model.armature + se["armature"] * rng.standard_normal(robot.nv), 0.0)
-        v_ = np.maximum(vc["viscous"] + se["viscous"] * rng.standard_normal(robot.nv), 0.0)
-        c_ = np.maximum(vc["coulomb"] + se["coulomb"] * rng.standard_normal(robot.nv), 0.0)
-        drawn = {"armature": a.tolist(), "friction": f"static:viscous={_values(v_)},coulomb={_values(c_)}"}
-        scenarios.append(build_scenario({**spec, **drawn, **design.gains()}))
-    results = pidrobust.simulate_batch(scenarios)
-    actual = np.stack([r.metrics().max_abs_error for r in results])
-    ratio = actual / design.predicted_error_box
-    ok = np.all((ratio <= 1.5) | (actual <= 1e-5), axis=1)
+    study = identified_monte_carlo(
+        name,
+        str(model_path),
+        draws,
+        duration=duration,
+        dt=1e-4,
+        seed=seed,
+        lock_fingers=bool(ARMS[name]),
+        trajectory=traj,
+    )
+    m = study.settings["model"]
+    ratio = np.array([r.metrics.max_abs_error for r in study.records["robust-pid"] if r.ok]) / m["predicted_error_box"]
     return {
         "robot": name,
         "excitation_condition": ex.condition,
         "draws": draws,
-        "within_1_5": int(ok.sum()),
+        "statuses": m["statuses"],
+        "within_1_5": m["draws_within_1_5_every_joint"],
         "worst_ratio_per_joint": np.round(ratio.max(axis=0), 3).tolist(),
         "median_ratio_per_joint": np.round(np.median(ratio, axis=0), 3).tolist(),
-        "box_over_nominal": np.round(design.predicted_error_box / design.predicted_error, 3).tolist(),
+        "box_over_nominal": np.round(np.divide(m["predicted_error_box"], m["predicted_error"]), 3).tolist(),
         "seconds": round(time.perf_counter() - t0, 1),
     }
 

@@ -285,11 +285,26 @@ def cmd_attenuation(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_montecarlo(args: argparse.Namespace) -> int:
-    """Percentiles of error and torque over payload, mass, friction and disturbance draws."""
+def _run_montecarlo(args: argparse.Namespace, work: int, study, *positional, **keywords):
+    """``study(*positional, **keywords)`` with the shared Monte Carlo options (duration, dt, torque
+    limit, seed) in a pool of ``--jobs`` workers (no more than ``work`` runs) and a progress line."""
     from pidrobust.batch.runner import process_pool
+
+    limit = args.torque_limit
+    if isinstance(limit, np.ndarray):  # the studies compare the limit with 'urdf': give it a list
+        limit = limit.tolist()
+    shared = {"duration": args.duration, "dt": args.dt, "torque_limit": limit, "seed": args.seed}
+    with process_pool(args.jobs, work=work) as executor, Progress() as progress:
+        return study(*positional, **keywords, **shared, executor=executor, progress=progress)
+
+
+def cmd_montecarlo(args: argparse.Namespace) -> int:
+    """Percentiles of error and torque over payload, mass, friction and disturbance draws (with
+    ``--model``: draws from the identification's standard errors, `_montecarlo_identified`)."""
     from pidrobust.studies.analysis.montecarlo import Distributions, monte_carlo
 
+    if args.model is not None:
+        return _montecarlo_identified(args)
     d = Distributions()
     changes = {}
     if args.payload_mass is not None:
@@ -302,24 +317,10 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
         changes["friction_models"] = tuple(x.strip() for x in args.friction_models.split(",") if x.strip())
     d = dataclasses.replace(d, **changes)
     controllers = tuple(x.strip() for x in args.controllers.split(",") if x.strip())
-    limit = args.torque_limit
-    if isinstance(limit, np.ndarray):  # monte_carlo compares the limit with 'urdf': give it a list
-        limit = limit.tolist()
     work = args.samples * max(1, len(controllers))  # the runs: no more workers than them
-    with process_pool(args.jobs, work=work) as executor, Progress() as progress:
-        study = monte_carlo(
-            _robot_arg(args),
-            args.samples,
-            controllers,
-            distributions=d,
-            gamma=args.gamma,
-            duration=args.duration,
-            dt=args.dt,
-            torque_limit=limit,
-            seed=args.seed,
-            executor=executor,
-            progress=progress,
-        )
+    study = _run_montecarlo(
+        args, work, monte_carlo, _robot_arg(args), args.samples, controllers, distributions=d, gamma=args.gamma
+    )
     rows = [("controller", "ok", "diverged", "saturated", "max|e| p5/p50/p95 [rad]", "peak tau p5/p50/p95 [N m]")]
     for r in study.summary_rows():
         pct = study.percentiles
@@ -341,6 +342,34 @@ def cmd_montecarlo(args: argparse.Namespace) -> int:
     text = (
         f"{study.settings['robot']}: {len(study.samples)} samples, torque limit {study.torque_limit}\n"
         + format_table(rows, width=terminal_width())
+    )
+    _emit(args, study.summary(), study, text)
+    return 0
+
+
+def _montecarlo_identified(args: argparse.Namespace) -> int:
+    """``analyze montecarlo --model``: draws from the identification's standard errors, the gains
+    designed on the nominal identified model; per joint max|e| against the worst-corner prediction."""
+    from pidrobust.exceptions import ParameterError
+    from pidrobust.studies.analysis.montecarlo_identified import RATIO, identified_monte_carlo
+
+    if args.armature is not None:
+        raise ParameterError("--armature with --model: the Monte Carlo draws the armature from the model file")
+    study = _run_montecarlo(
+        args, args.samples, identified_monte_carlo, args.robot, args.model, args.samples, confidence=args.confidence
+    )
+    m = study.settings["model"]
+    rows = [("quantity", "per joint")]
+    rows.append(("predicted max|e| nominal [rad]", _v(m["predicted_error"])))
+    rows.append((f"predicted max|e| +-{m['confidence']:g} sigma [rad]", _v(m["predicted_error_box"])))
+    if m["finished"]:
+        rows.append(("actual max|e| over the draws [rad]", _v(m["actual_max_abs_error"])))
+        rows.append(("worst actual / worst corner", _v(m["worst_ratio"])))
+    rows.append((f"share of all draws with ratio <= {RATIO:g}", _v(m["share_within_1_5"], ".0%")))
+    text = (
+        f"{study.settings['robot']} on {m['file']}: {m['finished']}/{len(study.samples)} draws finished "
+        f"({', '.join(f'{k} {n}' for k, n in m['statuses'].items())}), "
+        f"covariance {m['covariance']}\n" + format_table(rows, width=terminal_width())
     )
     _emit(args, study.summary(), study, text)
     return 0
@@ -464,6 +493,12 @@ def _register_montecarlo(studies) -> None:
     p.add_argument("--friction-models", default=None, help="subset of none,static,dahl,lugre,stribeck (default: all)")
     p.add_argument(
         "--friction-scale", type=number_range, default=None, help="LO,HI factor on the friction (default 0.5,1.5)"
+    )
+    p.add_argument(
+        "--confidence",
+        type=positive_float,
+        default=3.0,
+        help="with --model: half-width of the design's box [standard errors] (draws: the model's se)",
     )
     p.add_argument("--seed", type=seed_int, default=0, help="seed of the draws, in [0, 2**64)")
     p.add_argument("--jobs", type=count(1024), default=1, help="worker processes (1: in process)")
