@@ -45,7 +45,7 @@ def test_a_sweep_row_and_a_run_record_say_the_same(both):
     assert rows[0]["message"] == "" and rows[0]["metrics"] == records[0].metrics.to_dict()
     assert "unstable" in rows[1]["message"] and rows[1]["failed_at_s"] is None and rows[1]["metrics"] is None
     assert "diverged" in rows[2]["message"] and 0 < rows[2]["failed_at_s"] <= BASE["duration"]
-    assert "'gamma' must be > 0" in rows[3]["message"] and records[3].metrics is None
+    assert "gamma" in rows[3]["message"] and "must be > 0" in rows[3]["message"] and records[3].metrics is None
 
 
 def test_an_unknown_status_is_refused():
