@@ -66,7 +66,13 @@ def real_panda() -> dict | None:
     robot = pidrobust.load_robot("panda", lock_fingers=True)
     fit_log, check_log = split_by_time(read_log(log_path, robot=robot), 0.6)
     out = {}
-    for name, kwargs in (("ours", {}), ("ours_sigmoid", {"friction": "sigmoid"}), ("plain_ls", {"constrained": False})):
+    variants = (
+        ("ours", {}),
+        ("ours_sigmoid", {"friction": "sigmoid"}),
+        ("ours_unweighted", {"weighted": False}),
+        ("plain_ls", {"constrained": False, "weighted": False}),
+    )
+    for name, kwargs in variants:
         ident = pidrobust.identify(fit_log, robot, validate=check_log, armature=True, **kwargs)
         out[name] = ident.residuals["validation"]["rms"].tolist()
     check = prepare(check_log)

@@ -55,16 +55,8 @@ def test_armature_within_10_percent_where_seen_alone(trip):
     np.testing.assert_allclose(f.armature[alone], trip["armature"][alone], rtol=0.10)
 
 
-def test_held_out_torque_within_1_2x_noise(trip, request):
+def test_held_out_torque_within_1_2x_noise(trip):
     """On the held-out motion the torque residual per joint outside the dead band is within 1.2x
     the injected noise."""
-    if trip["name"] == "panda":
-        request.applymarker(
-            pytest.mark.xfail(
-                reason="measured: Panda joints 5 and 7 at 1.21x and 1.53x the noise (9 s excitation, seed 0); "
-                "UR5 within 1.11x",
-                strict=False,
-            )
-        )
     res = trip["ident"].residuals["validation"]["rms_moving"]
     assert np.all(res <= 1.2 * trip["sigma"]), res / trip["sigma"]

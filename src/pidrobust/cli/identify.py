@@ -38,6 +38,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
             payload=args.payload,
             validate=args.validate or (),
             constrained=not args.unconstrained,
+            weighted=not args.unweighted,
             regularization=args.regularization,
             dead_band=args.dead_band,
             cutoff=args.cutoff,
@@ -121,6 +122,9 @@ def register(sub) -> None:
     p.add_argument("--payload", default=None, metavar="LINK", help="fit a payload on LINK, the arm's inertias frozen")
     p.add_argument("--validate", nargs="+", default=None, metavar="LOG", help="logs to check the model on (not fitted)")
     p.add_argument("--unconstrained", action="store_true", help="plain least squares (not physically consistent)")
+    p.add_argument(
+        "--unweighted", action="store_true", help="every row alike (default: each joint's weighted by 1 / its noise)"
+    )
     p.add_argument(
         "--regularization", type=nonnegative_float, default=1e-6, help="pull towards the URDF inertias, relative"
     )

@@ -51,6 +51,7 @@ def identify(
     payload: str | None = None,
     validate=(),
     constrained: bool = True,
+    weighted: bool = True,
     regularization: float = 1e-6,
     dead_band: float = 0.01,
     cutoff: float = 10.0,
@@ -73,6 +74,8 @@ def identify(
             (load it with ``model=`` to freeze an identified arm).
         validate: logs to check on (not fitted).
         constrained: physically consistent (default) or plain least squares.
+        weighted: weight each joint's rows by the inverse of its equation-error std (default;
+            `pidrobust.identify.fit`), or every row alike.
         regularization: the pull towards the robot's inertial parameters (`Settings`).
         dead_band: |v| [rad/s] at or below which a joint's rows are left out of the fit.
         cutoff, rate, decimate: the preparation (`pidrobust.identify.preprocess.prepare`) [Hz, Hz, -].
@@ -94,7 +97,7 @@ def identify(
     validate = list(validate) if isinstance(validate, list | tuple) else [validate]
     if not logs:
         raise ParameterError("identify needs at least one log to fit")
-    settings = Settings(friction, armature, payload, constrained, regularization, dead_band)
+    settings = Settings(friction, armature, payload, constrained, regularization, dead_band, weighted=weighted)
     read = {"columns": columns, "drive_gains": drive_gains}
     fitted_in = [_samples(x, robot, cutoff, rate, decimate, "fit", read) for x in logs]
     checked_in = [_samples(x, robot, cutoff, rate, decimate, "validation", read) for x in validate]

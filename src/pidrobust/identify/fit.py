@@ -16,6 +16,13 @@ solves on its triangular factor (`pidrobust.identify.solve`):
    friction (and, with ``armature``, the armature).
 
 Rows of joint j where |v_j| <= ``dead_band`` are left out of the fit (their sign is noise).
+
+Weighted by joint (the default, ``weighted``): each joint's rows are divided by that joint's
+equation-error standard deviation, estimated by plain least squares on that joint's rows alone (the
+weighted least squares of Gautier and Poignet 2001, which BIRDy and FloBaRoID offer). A wrist's torque noise can be 60x
+smaller than a shoulder's; unweighted, the parameters the wrist shares with the shoulder are fitted
+to the shoulder's noise (simulated Panda, 9 s excitation: held-out wrist residual 1.54x its noise
+unweighted, 1.003x weighted).
 """
 
 from __future__ import annotations
@@ -56,6 +63,8 @@ class Settings:
             each column's squared norm (1e-6: a direction seen at 1e-3 of the strongest keeps its data).
         dead_band: |v| [rad/s] at or below which a joint's row is left out.
         iterations: alternations of the nonlinear friction fit.
+        weighted: weight each joint's rows by the inverse of its equation-error std (estimated by
+            plain least squares on that joint's rows alone); False: every row alike.
     """
 
     friction: str = "viscous-coulomb"
@@ -65,6 +74,7 @@ class Settings:
     regularization: float = 1e-6
     dead_band: float = 0.01
     iterations: int = 3
+    weighted: bool = True
 
     def __post_init__(self):
         if self.friction not in friction_fit.FORMS:
@@ -96,6 +106,8 @@ class Fitted:
         condition_number: of the column-scaled regressor of the fitted parameters on the data.
         excluded: rows left out per joint by the dead band, shape (nv,).
         sigma: the residual's standard deviation over all rows [N m].
+        joint_sigma: each joint's equation-error std [N m], from a plain fit of that joint's rows
+            alone: the weights are its inverse (with ``weighted``), shape (nv,).
     """
 
     settings: Settings
@@ -112,6 +124,7 @@ class Fitted:
     condition_number: float
     excluded: np.ndarray
     sigma: float
+    joint_sigma: np.ndarray
     notes: tuple[str, ...] = field(default=())
 
     def block(self, what: str) -> np.ndarray:
@@ -241,11 +254,11 @@ def fit(robot, samples, settings: Settings = Settings(), *, progress=None) -> Fi
     friction_cols = np.r_[layout.block("viscous"), layout.block("coulomb")]
     f_nl = np.zeros_like(y0)
     params = se = start = None
-    factor = Factor(data.W[data.keep])
+    factor, wk, joint_sigma = _weighted_factor(data, y0, np.flatnonzero(~frozen), settings, robot.nv)
     for it in range(1 + (settings.iterations if nl else 0)):
         use = np.ones(layout.size, dtype=bool) if it == 0 else ~np.isin(np.arange(layout.size), friction_cols)
         cols = np.flatnonzero(use & ~frozen)
-        z, rest = factor.project((y0 - f_nl)[data.keep])
+        z, rest = factor.project(wk * (y0 - f_nl)[data.keep])
         A = factor.R[:, cols]
         if it == 0:
             cond, base = _check(A, layout, cols, robot, settings, payload_body)
@@ -259,7 +272,9 @@ def fit(robot, samples, settings: Settings = Settings(), *, progress=None) -> Fi
         if nl:
             params, se, f_nl = _friction_pass(data, theta, y0, layout, settings, start)
     rss = float(np.sum((A @ theta[cols] - z) ** 2) + rest)
-    sigma2 = rss / max(factor.rows - (base.rank if base is not None else len(cols)), 1)
+    dof = max(factor.rows - (base.rank if base is not None else len(cols)), 1)
+    sigma2 = rss / dof  # of the weighted rows: the covariance below is the weighted fit's
+    residual = (factor.W[:, cols] @ theta[cols]) / wk - (y0 - f_nl)[data.keep]
     base_values, base_se, parameter_se = _errors(A, cols, theta, layout, base, sigma2)
     nv = robot.nv
     if nl:
@@ -287,8 +302,49 @@ def fit(robot, samples, settings: Settings = Settings(), *, progress=None) -> Fi
         tuple(active),
         cond,
         excluded,
-        float(np.sqrt(sigma2)),
+        float(np.sqrt(residual @ residual / dof)),
+        joint_sigma,
     )
+
+
+#: A joint's equation-error std is taken as at least this fraction of the largest joint's when it
+#: sets the weights (a joint fitted almost exactly, e.g. noise-free data, gets no unbounded weight).
+WEIGHT_FLOOR = 1e-3
+
+
+def _joint_sigma(W, y, joint, nv: int) -> np.ndarray:
+    """Each joint's equation-error std [N m] (nv,): the plain least-squares residual of that joint's
+    rows alone (W (n, p), y (n,), ``joint`` (n,)), ``rss_j / (n_j - rank_j)``, as Gautier and Poignet
+    (2001): fitted together, a quiet joint's residual would carry the loud joints' noise through the
+    shared parameters. A joint with no more rows than columns takes the largest of the others'."""
+    sigma = np.full(nv, np.nan)
+    for j in range(nv):
+        rows = joint == j
+        if rows.sum() <= W.shape[1]:
+            continue
+        factor = Factor(W[rows])
+        _, rest = factor.project(y[rows])
+        sigma[j] = np.sqrt(rest / (factor.rows - factor.rank))
+    known = np.isfinite(sigma)
+    return np.where(known, sigma, float(sigma[known].max()) if known.any() else 1.0)
+
+
+def _weighted_factor(data: _Data, y0, cols, settings: Settings, nv: int):
+    """(the `Factor` of the kept rows of the columns' weighted by joint, the weight of each kept row
+    (k,), each joint's equation-error std [N m] (nv,), `_joint_sigma`).
+
+    The weights are ``s / sigma_j`` with ``s`` the pooled std, so that weighted residuals stay of the
+    data's scale [N m]; all 1 without ``settings.weighted``."""
+    W, y, joint = data.W[data.keep], y0[data.keep], data.joint[data.keep]
+    sigma = _joint_sigma(W[:, cols], y, joint, nv)
+    n = np.bincount(joint, minlength=nv).astype(float)
+    pooled = float(np.sqrt(np.sum(n * sigma**2) / max(n.sum(), 1.0)))
+    if not (settings.weighted and pooled > 0):
+        return Factor(W), np.ones(len(y)), sigma
+    w = pooled / np.maximum(sigma, WEIGHT_FLOOR * float(sigma.max()))
+    wk = w[joint]
+    W *= wk[:, None]  # in place: W is the boolean-indexed copy, not needed unweighted
+    return Factor(W), wk, sigma
 
 
 def _targets(robot, samples, layout: Layout, settings: Settings, data: _Data, payload_body):

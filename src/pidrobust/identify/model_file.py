@@ -44,6 +44,7 @@ def model_toml(identification) -> str:
         f"joints = {_value(list(robot.joint_names))}",
         f"friction_form = {_value(f.settings.friction)}",
         f"constrained = {_value(f.settings.constrained)}",
+        f"weighted = {_value(f.settings.weighted)}",
         f"dead_band = {_value(f.settings.dead_band)}",
         f"regularization = {_value(f.settings.regularization)}",
         f"condition_number = {_value(f.condition_number)}",

@@ -111,7 +111,9 @@ def write_report(ident: Identification, folder: str | Path) -> Path:
         f"<h1>Identification of {html.escape(ident.robot.name)}</h1>",
         f"<p>friction: {f.settings.friction}; armature fitted: {f.settings.armature}; "
         f"{'physically consistent' if f.settings.constrained else 'plain least squares'} "
-        f"(regularisation {f.settings.regularization:g} towards the URDF inertias); dead band {f.settings.dead_band:g} "
+        f"(regularisation {f.settings.regularization:g} towards the URDF inertias), "
+        f"{'each joint weighted by 1 / its' if f.settings.weighted else 'unweighted; per joint the'} equation-error std "
+        f"{', '.join(_g(x) for x in f.joint_sigma)} N m; dead band {f.settings.dead_band:g} "
         f"rad/s ({', '.join(str(int(x)) for x in f.excluded)} rows left out per joint); condition number of the "
         f"scaled base regressor {f.condition_number:.4g}; residual std {f.sigma:.4g} N m.</p>",
         f"<p>active constraints: {html.escape(', '.join(f.active) or 'none')}</p>",

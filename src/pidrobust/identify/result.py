@@ -130,6 +130,7 @@ class Identification:
                     "armature": f.settings.armature,
                     "payload": f.settings.payload,
                     "constrained": f.settings.constrained,
+                    "weighted": f.settings.weighted,
                     "regularization": f.settings.regularization,
                     "dead_band": f.settings.dead_band,
                 },

@@ -38,6 +38,11 @@ class Factor:
         self._V, self._root = V[:, self._seen], np.sqrt(lam[self._seen])
         self.R = (self._root[:, None] * self._V.T) / np.where(self._scale > 0, self._scale, np.inf)
 
+    @property
+    def rank(self) -> int:
+        """The number of independent directions the columns span (of the Gram's eigenvalues kept)."""
+        return len(self._root)
+
     def project(self, y: np.ndarray) -> tuple[np.ndarray, float]:
         """(z, the part of ||y||^2 no column can explain)."""
         z = (self._V.T @ ((self.W.T @ y) * self._scale)) / self._root
