@@ -1,13 +1,16 @@
-"""Renamed friction names (issue 25): the kernel kind of viscous + Coulomb is "viscous-coulomb", the
-Stribeck level Fs of Stribeck and LuGre is ``breakaway``; ``static=`` still works one release, warning."""
+"""Renamed friction names (issues 25, 36): the kernel kind of viscous + Coulomb is "viscous-coulomb", the
+Stribeck level Fs of Stribeck and LuGre is ``breakaway``, the torque that holds a joint at rest is the
+holding level (``Friction.holding_level``); ``static=`` and ``static_level`` still work one release, warning."""
 
 from __future__ import annotations
 
+import dataclasses
 import warnings
 
 import numpy as np
 import pytest
 
+from pidrobust import Scenario, make_controller, simulate
 from pidrobust.exceptions import ParameterError
 from pidrobust.io.spec_text import friction_help, parse_friction
 from pidrobust.plant.friction import LuGre, Stribeck, ViscousCoulomb, friction_from_name
@@ -86,3 +89,50 @@ def test_viscous_coulomb_is_a_synonym_of_the_papers_static(paper_robot, cartesia
     assert isinstance(friction_from_name("viscous-coulomb"), ViscousCoulomb)
     assert "static: viscous + Coulomb" in friction_help() and "viscous-coulomb = static" in friction_help()
     assert "breakaway=" in friction_help() and "static=" not in friction_help()
+
+
+def test_the_holding_level_is_the_one_name_and_static_level_still_works(no_warning):
+    """holding_level() is Fc (viscous + Coulomb), Fs (Stribeck) with the exact sign and 0 otherwise; the former
+    static_level() gives the same value for one release, with a DeprecationWarning naming holding_level."""
+    models = {
+        ViscousCoulomb(coulomb=[1.0, 2.0]): [1.0, 2.0],
+        Stribeck(coulomb=1.0, breakaway=[2.0, 3.0]): [2.0, 3.0],
+        ViscousCoulomb(coulomb=1.0, smoothing=0.01): 0.0,
+        LuGre(): 0.0,
+    }
+    for model, level in models.items():
+        np.testing.assert_array_equal(model.holding_level(), level)
+        old_name = rf"{type(model).__name__}\.static_level\(\) is deprecated.*use {type(model).__name__}\.holding_level"
+        with pytest.warns(DeprecationWarning, match=old_name):
+            np.testing.assert_array_equal(model.static_level(), level)
+    assert not hasattr(kernel, "_static_level") and hasattr(kernel, "_holding_level")
+
+
+def test_a_users_override_of_static_level_is_still_honoured(paper_robot, paper_reference):
+    """A subclass that overrides the former static_level (calling super() too) holds joints exactly as one that
+    overrides holding_level: the same run bit for bit, another than the built-in level's; defining it warns."""
+    with pytest.warns(DeprecationWarning, match="OldStyle overrides Friction.static_level.*override holding_level"):
+
+        class OldStyle(ViscousCoulomb):
+            def static_level(self):
+                return 0.25 * super().static_level()
+
+    class NewStyle(ViscousCoulomb):
+        def holding_level(self):
+            return 0.25 * super().holding_level()
+
+    params = dict(viscous=0.5, coulomb=[20.0, 8.0])
+    with pytest.warns(DeprecationWarning, match="holding_level"):
+        np.testing.assert_array_equal(OldStyle(**params).holding_level(), [5.0, 2.0])
+    base = Scenario(paper_robot, make_controller("pid", Kp=50.0, Ki=0.0, Kd=10.0), paper_reference, duration=0.3)
+    runs = {}
+    for name, model in (
+        ("old", OldStyle(**params)),
+        ("new", NewStyle(**params)),
+        ("builtin", ViscousCoulomb(**params)),
+    ):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            runs[name] = simulate(dataclasses.replace(base, friction=model))
+    np.testing.assert_array_equal(runs["old"].q, runs["new"].q)
+    assert not np.array_equal(runs["old"].q, runs["builtin"].q)

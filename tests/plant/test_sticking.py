@@ -92,8 +92,8 @@ def test_a_damper_alone_never_stops_a_joint(rng):
     )  # Dahl (the paper's) has no rule
 
 
-def test_a_joint_at_rest_is_held_below_the_static_level_only():
-    """Coulomb stiction: at rest, a torque within the static level (Fc; Stribeck's Fs) leaves the joint at
+def test_a_joint_at_rest_is_held_below_the_holding_level_only():
+    """Coulomb stiction: at rest, a torque within the holding level (Fc; Stribeck's Fs) leaves the joint at
     rest, a larger one moves it; the tanh variant and LuGre hold nothing."""
     dt, im = 0.01, np.full((6, 1, 1), 4.0)  # torque tau gives v_new = dt im tau
     torque = np.array([-3.0, -1.9, 0.5, 1.9, 2.1, 3.0])[:, None]  # six rows of one joint
@@ -107,9 +107,9 @@ def test_a_joint_at_rest_is_held_below_the_static_level_only():
 
 
 @pytest.mark.parametrize("compiled", [False, True])
-def test_joints_held_together_each_hold_no_more_than_their_static_level(rng, compiled):
+def test_joints_held_together_each_hold_no_more_than_their_holding_level(rng, compiled):
     """Statics: an arm at rest held by friction alone has each joint's friction equal to its own net torque,
-    so every joint that stays at rest has |tau_j| within its static level, however strongly M couples the
+    so every joint that stays at rest has |tau_j| within its holding level, however strongly M couples the
     joints (a joint whose own torque exceeds its level slips even where, with the others free, it would
     not); joints that all start and end at rest are held exactly (their impulses are dt tau)."""
     model = ViscousCoulomb(coulomb=np.array([1.0, 0.6, 0.8]))

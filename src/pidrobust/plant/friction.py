@@ -24,15 +24,18 @@ friction did it and the step ends at rest, otherwise the drive did and the joint
 zero. A damper alone therefore never stops a joint (a viscous-only run equals the run without
 the rule). ``M^-1`` is refreshed from the current configuration every 2048 steps (rounded up to
 a multiple of the control ratio: the same schedule alone and in a batch of any size). A joint at rest feels no Coulomb term (``sgn(0) = 0``); with an exact sign, it stays at
-rest while the step's other torques, ``|v_new| / (dt (M^-1)_jj)``, are within the static level
-(`Friction.static_level`: Fc, or Stribeck's breakaway level Fs): Coulomb stiction, and then moves off
+rest while the step's other torques, ``|v_new| / (dt (M^-1)_jj)``, are within the holding level
+(`Friction.holding_level`: Fc, or Stribeck's breakaway level Fs): Coulomb stiction, and then moves off
 without friction for that one step. The logged friction torque of a held step is 0 (the hold is a
 constraint, not a logged torque).
 
 Names: ``static`` (`ViscousCoulomb`) is the paper's "static friction", viscous + Coulomb (Eq. 2;
-``viscous-coulomb`` is a synonym, and the compiled step's kind). The Stribeck level Fs of
-`Stribeck` and `LuGre` is ``breakaway``; its former name ``static`` is accepted, with a
-DeprecationWarning, for one release.
+``viscous-coulomb`` is a synonym, and the compiled step's kind), and only that. The Stribeck level
+Fs of `Stribeck` and `LuGre` is ``breakaway``; its former name ``static`` is accepted, with a
+DeprecationWarning, for one release. The *holding level* (`Friction.holding_level`) is the largest
+friction torque that holds a joint at rest; its former name ``static_level`` is accepted for one
+release (calling it warns; a subclass that overrides it is honoured, with a DeprecationWarning when
+the class is defined).
 """
 
 from __future__ import annotations
@@ -88,10 +91,29 @@ class Friction:
         holds only while ``dt lambda_max(M^-1 diag(damping)) < 2`` (the simulator checks it)."""
         return np.zeros(1)
 
-    def static_level(self) -> np.ndarray:
-        """The torque [N m] below which a joint at rest stays at rest (stiction), scalar or (nv,); 0:
-        none (Dahl, LuGre, whose bristles model it, and the tanh variants)."""
+    def holding_level(self) -> np.ndarray:
+        """The holding level: the largest friction torque [N m] that holds a joint at rest (stiction),
+        scalar or (nv,); 0: none (Dahl, LuGre, whose bristles model it, and the tanh variants)."""
         return np.zeros(1)
+
+    def static_level(self) -> np.ndarray:
+        """Deprecated: `holding_level` (kept for one release, with a DeprecationWarning)."""
+        _warn_renamed(f"{type(self).__name__}.static_level()", f"{type(self).__name__}.holding_level()")
+        return _inherited_holding_level(self)
+
+    def __init_subclass__(cls, **kwargs):
+        """A subclass that overrides the former ``static_level`` (and not `holding_level`) keeps
+        working for one release: its method is the class's holding level, with a DeprecationWarning
+        when the class is defined."""
+        super().__init_subclass__(**kwargs)
+        if "static_level" in cls.__dict__ and "holding_level" not in cls.__dict__:
+            warnings.warn(
+                f"{cls.__name__} overrides Friction.static_level, which is deprecated and will be removed: "
+                "override holding_level",
+                DeprecationWarning,
+                stacklevel=2,
+            )
+            cls.holding_level = _from_static_level(cls.__dict__["static_level"])
 
     def stick(self, v, v_new, sticking_torque, inverse_inertia, dt: float) -> np.ndarray:
         """The step's end velocities [rad/s]: friction, not the drive, may stop or hold a joint.
@@ -104,7 +126,7 @@ class Friction:
         Returns:
             ``v_new`` where a joint stops: a moving joint whose reversal is the sticking torques'
             doing (without them, ``v_new + dt M^-1 Fs``, the velocity keeps its sign), a joint at rest
-            whose holding torque ``|v_new| / (dt (M^-1)_jj)`` is within `static_level`
+            whose holding torque ``|v_new| / (dt (M^-1)_jj)`` is within `holding_level`
             (``sticking == "no-reversal"``). The impulses that stop them act on the other joints
             through M^-1 (the compiled step's ``_stick_row``, held equal by the tests).
         """
@@ -114,7 +136,7 @@ class Friction:
         out = np.array(v_new, dtype=float)
         Minv = np.broadcast_to(inverse_inertia, out.shape + out.shape[-1:])
         v_free = out + dt * np.einsum("...ji,...i->...j", Minv, fs)
-        level = self.static_level()
+        level = self.holding_level()
         held = (v == 0) & (level > 0) & (np.abs(out) <= dt * np.diagonal(Minv, axis1=-2, axis2=-1) * level)
         stops = held | ((v != 0) & (out * v < 0) & (fs * v > 0) & (v_free * v > 0))
         rows = list(zip(*np.nonzero(stops.any(axis=-1)), strict=True)) if out.ndim > 1 else [()] * bool(stops.any())
@@ -164,11 +186,32 @@ class Friction:
         return (model.kernel, {slot: getattr(self, slot) for slot in model.slots})
 
 
+def _from_static_level(static_level):
+    """A subclass's override of the former ``static_level`` as its `Friction.holding_level`."""
+
+    def holding_level(self):
+        return static_level(self)
+
+    holding_level.__doc__ = "The holding level: this class's override of the deprecated static_level."
+    holding_level.from_static_level = True
+    return holding_level
+
+
+def _inherited_holding_level(model) -> np.ndarray:
+    """The holding level of ``model``'s class chain without the ``static_level`` overrides (what the
+    deprecated `Friction.static_level` returns, also to an override calling ``super().static_level()``)."""
+    for cls in type(model).__mro__:
+        method = cls.__dict__.get("holding_level")
+        if method is not None and not getattr(method, "from_static_level", False):
+            return method(model)
+    raise AssertionError("Friction defines holding_level")  # pragma: no cover
+
+
 def _stop_joints(v_new, stops, Minv, v, level, dt) -> None:
     """One row's stops (`Friction.stick`), in place: the friction impulses bring the stopped joints
-    to rest through M^-1, a joint at rest's within ``dt`` times its static level (one whose share of
+    to rest through M^-1, a joint at rest's within ``dt`` times its holding level (one whose share of
     the load needs more slips with that impulse), and a joint those impulses reverse or leave within
-    its static level stops too (the compiled step's ``_stick_row``, held equal by the tests)."""
+    its holding level stops too (the compiled step's ``_stick_row``, held equal by the tests)."""
     before = v_new.copy()
     stops = stops.copy()
     level = np.broadcast_to(level, v_new.shape)
@@ -247,7 +290,7 @@ class ViscousCoulomb(Friction):
     def sticking_torque(self, v, z):
         return self.coulomb * _sign(v, self.smoothing)
 
-    def static_level(self):
+    def holding_level(self):
         return self.coulomb if self.smoothing == 0 else np.zeros(1)
 
     def damping(self):
@@ -314,9 +357,9 @@ class Stribeck(Friction):
     """Stribeck + viscous: ``F = (Fc + (Fs - Fc) exp(-(v/vs)^2)) sgn(v) + Fv v``.
 
     Attributes:
-        coulomb: Fc [N m] >= 0; breakaway: Fs [N m] >= Fc, the breakaway (static) level, the
-        torque that sets a joint at rest moving (``static`` until this release, still accepted
-        with a DeprecationWarning); stribeck_velocity: vs [rad/s] > 0; viscous: Fv [N m s/rad] >= 0;
+        coulomb: Fc [N m] >= 0; breakaway: Fs [N m] >= Fc, the breakaway level, the torque that
+        sets a joint at rest moving (its holding level with the exact sign; ``static`` until this
+        release, still accepted with a DeprecationWarning); stribeck_velocity: vs [rad/s] > 0; viscous: Fv [N m s/rad] >= 0;
         smoothing: as in `ViscousCoulomb`.
     """
 
@@ -337,7 +380,7 @@ class Stribeck(Friction):
     def sticking_torque(self, v, z):
         return self.curve(v) * _sign(v, self.smoothing)
 
-    def static_level(self):
+    def holding_level(self):
         return self.breakaway if self.smoothing == 0 else np.zeros(1)
 
     def damping(self):

@@ -222,15 +222,15 @@ _friction_and_sticking = _friction_parts
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _static_level(kind, G, b, j):
-    """The torque [N m] below which a joint at rest stays at rest (stiction): Fc of viscous + Coulomb,
-    Fs of Stribeck (exact sign only; the tanh variants and the other models hold nothing); a user's
-    model's ``static_level()``, packed in F0."""
+def _holding_level(kind, G, b, j):
+    """The holding level [N m]: the largest friction torque that holds a joint at rest (stiction), Fc
+    of viscous + Coulomb, Fs of Stribeck (exact sign only; the tanh variants and the other models hold
+    nothing); a user's model's ``holding_level()``, packed in F0."""
     if kind == FR_VISCOUS_COULOMB and G[F2, b, j] == 0.0:
         return G[F1, b, j]
     if kind == FR_STRIBECK and G[F4, b, j] == 0.0:
         return G[F1, b, j]
-    if kind == FR_PYTHON:  # packed from the model's static_level()
+    if kind == FR_PYTHON:  # packed from the model's holding_level()
         return G[F0, b, j]
     return 0.0
 
@@ -247,11 +247,11 @@ def _stops(fkind, S, o_minv, b, j, v_new, dt):
     joint stops only where friction reversed it: ``v_new`` reverses while ``v_free`` keeps v's sign; a
     reversal the drive makes passes through zero, and a damper alone stops nothing. A joint at rest
     (sgn(0) = 0: no friction acts) stays at rest while the torque that would hold it,
-    ``|v_new| / (dt (M^-1)_jj)``, is within the static level (`_static_level`): Coulomb stiction.
+    ``|v_new| / (dt (M^-1)_jj)``, is within the holding level (`_holding_level`): Coulomb stiction.
     """
     v = S[V, b, j]
     if v == 0.0:
-        level = _static_level(fkind, S, b, j)
+        level = _holding_level(fkind, S, b, j)
         return level > 0.0 and abs(v_new) <= dt * S[o_minv + j, b, j] * level
     if v_new * v < 0.0 and S[FSTICK, b, j] * v > 0.0:
         v_free = v_new
@@ -263,13 +263,13 @@ def _stops(fkind, S, o_minv, b, j, v_new, dt):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _hold_bound(fkind, S, b, j, dt):
-    """The largest stop impulse [N m s] that friction can give joint j of row b: ``dt`` times its static
+    """The largest stop impulse [N m s] that friction can give joint j of row b: ``dt`` times its holding
     level for a joint at rest (joints held together share their loads through M^-1, and one whose share
     exceeds its level slips); unbounded for a moving joint, which stops only where its own friction
     reversed it (`_stops`)."""
     if S[V, b, j] != 0.0:
         return math.inf
-    return dt * _static_level(fkind, S, b, j)
+    return dt * _holding_level(fkind, S, b, j)
 
 
 @njit(cache=True, error_model="numpy")
@@ -282,7 +282,7 @@ def _stick_row(fkind, S, o_minv, b, v_new, dt):
     joint), the velocity-level constraint of joints held by their friction. Each joint's impulse is
     bounded by what its friction can give (`_hold_bound`; projected Gauss-Seidel): a joint whose
     share exceeds it slips with its bound's impulse, not at rest. A joint that these impulses
-    reverse (moving) or leave within its static level (at rest) stops too, and the set is solved again.
+    reverse (moving) or leave within its holding level (at rest) stops too, and the set is solved again.
     """
     nv = S.shape[2]
     stopped = 0
@@ -332,7 +332,7 @@ def _stick_row(fkind, S, o_minv, b, v_new, dt):
             if v != 0.0:
                 hit = v_new[j] * v < 0.0 and before[j] * v >= 0.0  # reversed by the stops' impulses
             else:
-                level = _static_level(fkind, S, b, j)
+                level = _holding_level(fkind, S, b, j)
                 hit = level > 0.0 and abs(v_new[j]) <= dt * S[o_minv + j, b, j] * level
             if hit:
                 stopped |= 1 << j

@@ -94,8 +94,8 @@ def pack(batch: Batch, ws: kernel.Workspace, references: dict) -> tuple[str, str
     for b, s in enumerate(batch.scenarios):
         ws.P[kernel.LIMIT, b] = np.inf if batch.limits[b] is None else batch.limits[b]
         ws.P[kernel.BOUND, b] = float(s.divergence_bound)
-        if friction_kind == "python":  # a user's model: the sticking rule's static level
-            ws.P[kernel.F0, b] = joint_vector(s.friction.static_level(), nv)
+        if friction_kind == "python":  # a user's model: the sticking rule's holding level
+            ws.P[kernel.F0, b] = joint_vector(s.friction.holding_level(), nv)
     for column, (_, rows) in enumerate(references.values()):
         ws.ref_col[rows] = column
     _initial_state(batch, ws, references)
