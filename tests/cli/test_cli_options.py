@@ -47,17 +47,7 @@ def test_control_period_option_sets_the_control_period(capsys):
     assert json.loads(out)["settings"]["control_period"] == 2e-4
 
 
-@pytest.mark.parametrize(
-    "new, old",
-    [
-        (["--controller", "pid", "--pid-kp", "100,200", "--pid-ki", "10", "--pid-kd", "20"],
-         ["--controller", "pid", "--Kp", "100,200", "--Ki", "10", "--Kd", "20"]),
-        (["--controller", "pd-gravity", "--pid-kp", "100", "--pid-kd", "20"],
-         ["--controller", "pd-gravity", "--Kp", "100", "--Kd", "20"]),
-        (["--control-period", "2e-4"], ["--control-dt", "2e-4"]),
-    ],
-    ids=["pid", "pd-gravity", "control-period"],
-)  # fmt: skip
+@pytest.mark.parametrize("new, old", [(["--control-period", "2e-4"], ["--control-dt", "2e-4"])], ids=["control-period"])
 def test_deprecated_alias_gives_the_same_result_and_a_note(new, old, capsys):
     """A deprecated spelling gives the same output as the new one, plus one stderr note per alias naming both."""
     code_new, out_new, err_new = run([*SHORT, *new, "--json"], capsys)
@@ -92,10 +82,52 @@ def test_a_renamed_friction_key_gives_the_same_result_and_a_note(capsys):
 
 def test_failing_command_with_deprecated_alias_prints_one_line(capsys):
     """A failing command prints only its one-line error, even when a deprecated spelling was used."""
-    code, out, err = run(["simulate", "--duration", "0.01", "--Kp", "5"], capsys)
+    code, out, err = run(["simulate", "--duration", "0.01", "--control-dt", "1.5e-4"], capsys)
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("pidrobust simulate: error: ")
-    assert "got --pid-kp" in err
+    assert "multiple of dt" in err
+
+
+@pytest.mark.parametrize("command", [["simulate"], ["export", "--no-simulate"], ["tune", "--no-browser"]])
+@pytest.mark.parametrize("old", ["--Kp", "--Ki", "--Kd", "--Kp=5"])
+def test_the_removed_case_only_spellings_are_refused_naming_the_gains_meant(command, old, capsys):
+    """--Kp/--Ki/--Kd (deprecated until 0.1.0) exit 2 with one line naming the PID gain, its unit and its option,
+    and for --Kp the reference-error gain kp [1/s^2] and --kp too; nothing runs."""
+    code, out, err = run([*command, "--controller", "pid", old, "5"] if "=" not in old else [*command, old], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1
+    name = old[2:4]
+    assert err.startswith(f"pidrobust {command[0]}: error: --{name} was removed (no two options differ by case only)")
+    option, unit = {
+        "Kp": ("--pid-kp", "[N m/rad]"),
+        "Ki": ("--pid-ki", "[N m/(rad s)]"),
+        "Kd": ("--pid-kd", "[N m s/rad]"),
+    }[name]
+    assert f"gain {name} {unit} is {option}" in err
+    assert ("the reference-error gain kp [1/s^2] is --kp" in err) == (name == "Kp")
+
+
+@pytest.mark.parametrize(
+    "command",
+    [["simulate", "--duration", "0.01"], ["export", "--no-simulate", "--out", "never.yaml"]],
+    ids=["simulate", "export"],
+)
+@pytest.mark.parametrize(
+    "gains, meant",
+    [
+        (["--controller", "pid", "--kp", "5"], "--kp is the reference-error gain kp [1/s^2], --pid-kp the PID proportional gain Kp [N m/rad]"),
+        (["--controller", "ros2-pid", "--kp", "5"], "--kp is the reference-error gain kp [1/s^2], --pid-kp the PID proportional gain Kp [N m/rad]"),
+        (["--pid-kp", "5"], "--pid-kp is the PID proportional gain Kp [N m/rad], --kp the reference-error gain kp [1/s^2]"),
+        (["--controller", "computed-torque", "--pid-kp", "5"], "--pid-kp is the PID proportional gain Kp [N m/rad], --kp the reference-error gain kp [1/s^2]"),
+    ],
+    ids=["kp-to-pid", "kp-to-ros2-pid", "Kp-to-robust-pid", "Kp-to-computed-torque"],
+)  # fmt: skip
+def test_one_gain_given_where_its_case_twin_is_meant_is_refused_naming_both(command, gains, meant, tmp_path, capsys):
+    """kp [1/s^2] (Eq. 5) and the PID's Kp [N m/rad] differ by case only: one given to a law that takes the
+    other exits 2 with one line (the foreign-gains rule) naming both, their options and their units."""
+    code, out, err = run([*command, *gains], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert "takes gains" in err and meant in err
+    assert not (tmp_path / "never.yaml").exists()
 
 
 @pytest.mark.parametrize("words", [w for w, _ in commands()], ids=lambda w: " ".join(w))
@@ -109,10 +141,11 @@ def test_help_lists_no_two_options_differing_only_by_case(words, capsys):
 
 
 def test_no_command_accepts_options_differing_only_by_case():
-    """Apart from the deprecated --Kp/--Ki/--Kd, no command accepts two options that differ only by case."""
-    deprecated = {"--Kp", "--Ki", "--Kd"}
+    """No command accepts two options that differ only by case (a removed spelling, which accepts nothing and is
+    refused with what to give instead, aside)."""
     for words, parser in commands():
-        options = [o for a in parser._actions for o in a.option_strings if o not in deprecated]
+        accepted = [a for a in parser._actions if not isinstance(a, common._Removed)]
+        options = [o for a in accepted for o in a.option_strings]
         assert len({o.lower() for o in options}) == len(options), words
 
 

@@ -60,7 +60,11 @@ BAD = [
     (["--gamma", "0"], "--gamma: '0': every value must be > 0"),
     (["--kp", "100", "--kv", "10"], r"kv^2 > 2 kp"),
     (["--kv", "20,20,20"], "gain kv has 3 entries"),
-    (["--Kp", "5"], "takes --kp, --kv, --gamma, --m-hat"),
+    (
+        ["--pid-kp", "5"],
+        "takes gains --kp, --kv, --gamma, --m-hat; got --pid-kp; --pid-kp is the PID proportional gain Kp [N m/rad], --kp the reference-error gain kp [1/s^2]",
+    ),
+    (["--Kp", "5"], "--Kp was removed"),
     (["--torque-limit", "1,2,3"], "--torque-limit must be one value or nv = 2 values"),
     (["--disturbance", "random:amp=1,2,3"], "random amplitude"),
     (["--disturbance", "wind:3"], "unknown disturbance 'wind'"),

@@ -156,7 +156,7 @@ def test_the_spec_grammar_builds_the_toys(toys):
     s = build_scenario({"controller": "toy-pd", "stiffness": 450, "damping": 45, "friction": "toy-damper:viscous=0.2"})
     assert isinstance(s.controller, ToyPD) and s.controller.gains() == {"stiffness": 450.0, "damping": 45.0}
     assert isinstance(s.friction, ToyDamper) and s.friction.viscous == 0.2
-    with pytest.raises(ParameterError, match=r"toy-pd.*\['kp'\]"):
+    with pytest.raises(ParameterError, match=r"toy-pd.*got 'kp'"):
         build_scenario({"controller": "toy-pd", "kp": 10})
 
 

@@ -45,6 +45,18 @@ def test_gains_the_controller_does_not_take_are_refused(controller, gain):
         build_scenario({"robot": "paper", "controller": controller, gain: 1.0})
 
 
+@pytest.mark.parametrize(
+    "controller, given, meant", [("pid", "kp", "Kp"), ("ros2-pid", "kp", "Kp"), ("paper-eq5", "Kp", "kp")]
+)
+def test_a_gain_given_for_its_case_twin_is_refused_naming_both_with_units(controller, given, meant):
+    """kp [1/s^2] and Kp [N m/rad] differ by case only: a spec giving one to a law that takes the other is refused
+    naming both, what each is and its unit (the one foreign-gains rule, as on the command line)."""
+    words = {"kp": "the reference-error gain kp [1/s^2]", "Kp": "the PID proportional gain Kp [N m/rad]"}
+    with pytest.raises(ParameterError) as info:
+        build_scenario({"robot": "paper", "controller": controller, given: 1.0})
+    assert str(info.value).endswith(f"got {given!r}; {given!r} is {words[given]}, {meant!r} {words[meant]}")
+
+
 def test_unknown_controller_is_refused_listing_the_names():
     """An unknown controller name raises ParameterError listing the valid names."""
     with pytest.raises(ParameterError, match="valid names: robust-pid, computed-torque"):

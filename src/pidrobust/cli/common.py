@@ -31,6 +31,7 @@ __all__ = [
     "check_outputs",
     "output_locks",
     "add_deprecated_alias",
+    "add_removed_option",
     "armature",
     "count",
     "deprecation_notes",
@@ -396,6 +397,25 @@ def add_deprecated_alias(parser: argparse.ArgumentParser, old: str, action: argp
         action=_DeprecatedAlias,
         new=max(action.option_strings, key=len),
     )
+
+
+class _Removed(argparse.Action):
+    """A removed option spelling: hidden, accepts nothing, refused with its message."""
+
+    def __init__(self, option_strings, dest, message: str, **kwargs):
+        super().__init__(
+            option_strings, argparse.SUPPRESS, nargs="?", default=argparse.SUPPRESS, help=argparse.SUPPRESS
+        )
+        self.message = message
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        raise argparse.ArgumentError(None, self.message)
+
+
+def add_removed_option(parser: argparse.ArgumentParser, old: str, message: str) -> None:
+    """Refuse ``old``, a removed spelling, with ``message`` (what to give instead): the command
+    exits 2 with that one line. It is no option: hidden from ``--help``, it takes nothing."""
+    parser.add_argument(old, action=_Removed, message=message)
 
 
 @contextlib.contextmanager

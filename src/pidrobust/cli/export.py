@@ -23,11 +23,10 @@ from pidrobust.cli.common import (
     Outputs,
     add_output,
     format_table,
-    gain_type,
     positive_float,
     torque_limit,
 )
-from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options, refuse_foreign_gains
+from pidrobust.cli.simulate import GAIN_OPTIONS, add_arm_options, add_gain_options, refuse_foreign_gains
 
 __all__ = ["default_out", "gain_table", "register"]
 
@@ -225,7 +224,6 @@ def register(sub) -> None:
         help="do not run the scenario with the exported controller and with the full law",
     )
     p.add_argument("--controller-name", default="pid_controller", help="the controller's name in the file")
-    for key, (option, _old, text) in GAIN_OPTIONS.items():
-        p.add_argument(option, dest=key, type=gain_type(key), default=None, help=f"{text}; one value or one per joint")
+    add_gain_options(p, per_joint="one value or one per joint")
     add_arm_options(p)
     p.set_defaults(func=cmd_export)

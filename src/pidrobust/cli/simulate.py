@@ -22,6 +22,7 @@ from pidrobust.cli.common import (
     add_deprecated_alias,
     add_lock_options,
     add_output,
+    add_removed_option,
     count,
     gain_type,
     joint_metrics_table,
@@ -40,7 +41,9 @@ if TYPE_CHECKING:
 
 __all__ = [
     "GAIN_OPTIONS",
+    "REMOVED_GAIN_OPTIONS",
     "add_arm_options",
+    "add_gain_options",
     "add_scenario_options",
     "refuse_foreign_gains",
     "register",
@@ -48,30 +51,47 @@ __all__ = [
     "spec_from_args",
 ]
 
-#: Gain key of the scenario spec -> (its option, its deprecated spellings, help). Each option takes
-#: one value or one per joint, comma-separated.
-GAIN_OPTIONS: dict[str, tuple[str, tuple[str, ...], str]] = {
-    "kp": ("--kp", (), "reference-error gain kp [1/s^2]"),
-    "kv": ("--kv", (), "reference-error gain kv [1/s]"),
-    "gamma": ("--gamma", (), "L2-gain parameter gamma [dimensionless, > 0]"),
-    "m_hat": ("--m-hat", (), "robust PID nominal inertias [kg m^2]"),
-    "Kp": ("--pid-kp", ("--Kp",), "PID proportional gain [N m/rad]"),
-    "Ki": ("--pid-ki", ("--Ki",), "PID integral gain [N m/(rad s)]"),
-    "Kd": ("--pid-kd", ("--Kd",), "PID derivative gain [N m s/rad]"),
+#: Gain key of the scenario spec -> (its option, help). Each option takes one value or one per joint,
+#: comma-separated. The paper's symbols stay the library's (Eq. 5's kp, kv; Eq. 8's Kp, Ki, Kd), but no
+#: two options differ by case only: the PID's gains are --pid-kp, --pid-ki, --pid-kd.
+GAIN_OPTIONS: dict[str, tuple[str, str]] = {
+    "kp": ("--kp", "reference-error gain kp [1/s^2]"),
+    "kv": ("--kv", "reference-error gain kv [1/s]"),
+    "gamma": ("--gamma", "L2-gain parameter gamma [dimensionless, > 0]"),
+    "m_hat": ("--m-hat", "robust PID nominal inertias [kg m^2]"),
+    "Kp": ("--pid-kp", "PID proportional gain Kp [N m/rad]"),
+    "Ki": ("--pid-ki", "PID integral gain Ki [N m/(rad s)]"),
+    "Kd": ("--pid-kd", "PID derivative gain Kd [N m s/rad]"),
 }
+#: The former case-only spellings of the PID's gains (deprecated until 0.1.0, removed): refused with
+#: a message naming the gain and its case twin, each with its option and unit.
+REMOVED_GAIN_OPTIONS = {"--Kp": "Kp", "--Ki": "Ki", "--Kd": "Kd"}
+
+
+def add_gain_options(
+    p: argparse.ArgumentParser, per_joint: str = "one value or one per joint, comma-separated"
+) -> None:
+    """The gain options of `GAIN_OPTIONS` (``simulate``'s, ``tune``'s and ``export``'s), and the
+    refusal of `REMOVED_GAIN_OPTIONS`."""
+    from pidrobust.control.records import gain_text
+
+    for key, (option, text) in GAIN_OPTIONS.items():
+        p.add_argument(option, dest=key, type=gain_type(key), default=None, help=f"{text}; {per_joint}")
+    for old, key in REMOVED_GAIN_OPTIONS.items():
+        twins = sorted((k for k in GAIN_OPTIONS if k.lower() == key.lower()), key=lambda k: k != key)  # key first
+        meant = "; ".join(f"{gain_text(k)} is {GAIN_OPTIONS[k][0]}" for k in twins)
+        add_removed_option(p, old, f"{old} was removed (no two options differ by case only): {meant}")
 
 
 def refuse_foreign_gains(controller: str, gains: dict) -> None:
     """ParameterError naming the gain options given (not None in ``gains``) that ``controller`` does
-    not take (`pidrobust.control.gains.foreign_gains`, the one rule), with the options it takes."""
-    from pidrobust.control.gains import GAINS, foreign_gains
+    not take (`pidrobust.control.gains.foreign_gains`, the one rule, and its message: a case twin
+    named with the option meant), with the options it takes."""
+    from pidrobust.control.gains import foreign_gains, foreign_gains_message
 
     foreign = foreign_gains(controller, [k for k, v in gains.items() if v is not None])
     if foreign:
-        raise ParameterError(
-            f"controller {controller!r} takes {', '.join(GAIN_OPTIONS[k][0] for k in GAINS.get(controller, ()))}; "
-            f"got {', '.join(GAIN_OPTIONS[k][0] for k in foreign)}"
-        )
+        raise ParameterError(foreign_gains_message(controller, foreign, lambda k: GAIN_OPTIONS[k][0]))
 
 
 def spec_from_args(args: argparse.Namespace) -> dict:
@@ -280,16 +300,7 @@ def add_scenario_options(p: argparse.ArgumentParser, *, metrics_after: bool = Tr
     )
     add_deprecated_alias(p, "--control-dt", period)
     p.add_argument("--delay", action="store_true", help="apply each torque one control period late")
-    for key, (option, old_names, text) in GAIN_OPTIONS.items():
-        action = p.add_argument(
-            option,
-            dest=key,
-            type=gain_type(key),
-            default=None,
-            help=f"{text}; one value or one per joint, comma-separated",
-        )
-        for old in old_names:
-            add_deprecated_alias(p, old, action)
+    add_gain_options(p)
     p.add_argument(
         "--friction",
         default=None,

@@ -2,7 +2,7 @@
 
 Which keyword gains a law accepts is its record's (`pidrobust.control.records.Law.gains`); the
 tables here are views of the records (`GAINS`, `ALL_GAINS`, `GAIN_RANGES`, `MODEL_FREE`,
-`SOFTER_GAINS`, `foreign_gains`, `softer_gains`), which the factory, the spec grammar, the CLI and
+`SOFTER_GAINS`, `foreign_gains`, `foreign_gains_message`, `softer_gains`), which the factory, the spec grammar, the CLI and
 the studies read.
 
 The defaults are the design of the paper's Case 1 (kp = 100 1/s^2, kv = 20 1/s, gamma = 0.0275),
@@ -19,6 +19,7 @@ from pidrobust.control.records import (
     MODEL_FREE,
     SOFTER_GAINS,
     foreign_gains,
+    foreign_gains_message,
     softer_gains,
 )
 
@@ -32,6 +33,7 @@ __all__ = [
     "MODEL_FREE",
     "SOFTER_GAINS",
     "foreign_gains",
+    "foreign_gains_message",
     "softer_gains",
 ]
 

@@ -649,12 +649,17 @@ def _inf_list(x) -> list | float | None:
 
 # ------------------------------------------------------------------ the built-in laws' records
 #: Units of the gains (`pidrobust.control.records.Law.gains`).
-_REFERENCE_ERROR_GAINS = {"kp": Gain("1/s^2"), "kv": Gain("1/s")}
-_GAMMA = {"gamma": Gain("1 (L2-gain parameter; k = 1/gamma^2 in N m s/rad)")}
+#: The paper's symbols are kept (Eq. 5's kp, kv; Eq. 8's Kp, Ki, Kd): kp and Kp differ by case only, so
+#: the command line spells the PID's --pid-kp and a gain given to the wrong law is refused naming both.
+_REFERENCE_ERROR_GAINS = {
+    "kp": Gain("1/s^2", what="reference-error gain"),
+    "kv": Gain("1/s", what="reference-error gain"),
+}
+_GAMMA = {"gamma": Gain("1 (L2-gain parameter; k = 1/gamma^2 in N m s/rad)", what="L2-gain parameter")}
 _JOINT_GAINS = {
-    "Kp": Gain("N m/rad", "nonnegative"),
-    "Ki": Gain("N m/(rad s)", "nonnegative"),
-    "Kd": Gain("N m s/rad", "nonnegative"),
+    "Kp": Gain("N m/rad", "nonnegative", "PID proportional gain"),
+    "Ki": Gain("N m/(rad s)", "nonnegative", "PID integral gain"),
+    "Kd": Gain("N m s/rad", "nonnegative", "PID derivative gain"),
 }
 _MODEL_TERMS_NOT_EXPRESSED = (
     "the model terms M^(q) a_ref and n^(q, v) = C^(q, v) v + G^(q) of the nominal model",
@@ -684,7 +689,7 @@ for _law in (
     Law(
         "robust-pid",
         lambda nominal, **gains: RobustPID(**gains),
-        {**_REFERENCE_ERROR_GAINS, **_GAMMA, "m_hat": Gain("kg m^2")},
+        {**_REFERENCE_ERROR_GAINS, **_GAMMA, "m_hat": Gain("kg m^2", what="nominal inertia")},
         kernel="robust-pid",
         cls=RobustPID,
         slots=("m_hat", "Kd", "Kp", "Ki"),

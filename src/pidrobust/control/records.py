@@ -38,6 +38,7 @@ __all__ = [
     "Gain",
     "Law",
     "foreign_gains",
+    "foreign_gains_message",
     "register_law",
     "softer_gains",
 ]
@@ -49,10 +50,12 @@ RANGES = ("positive", "nonnegative")
 
 
 class Gain(NamedTuple):
-    """A keyword gain's unit and range (`RANGES`); one per gain name across the laws."""
+    """A keyword gain's unit, range (`RANGES`) and what it is in words (``"PID proportional gain"``,
+    for messages); one per gain name across the laws."""
 
     unit: str
     range: str = "positive"
+    what: str = "gain"
 
 
 @dataclass(frozen=True)
@@ -174,8 +177,27 @@ DROPPED = LAWS.table(lambda laws: {n: law.dropped for n, law in laws.items() if 
 
 def foreign_gains(controller: str, given) -> list[str]:
     """The names in ``given`` that ``controller`` does not take (sorted): the one rule behind the
-    spec's and the CLI's refusal of a gain that belongs to another law (each names it its own way)."""
+    spec's and the CLI's refusal of a gain that belongs to another law (`foreign_gains_message`)."""
     return sorted(set(given) - set(GAINS.get(controller, ())))
+
+
+def foreign_gains_message(controller: str, foreign, spell=repr) -> str:
+    """The refusal of the ``foreign`` gains (`foreign_gains`) for ``controller``: the gains it takes
+    and the ones given, each as ``spell(name)`` (the spec: ``'Kp'``; the CLI: ``--pid-kp``). A gain
+    given where its case twin is meant (the paper's kp [1/s^2] of Eq. 5 and the PID's Kp [N m/rad]
+    differ by case only) is named with its twin, each with what it is and its unit."""
+    takes = GAINS.get(controller, ())
+    text = f"controller {controller!r} takes gains {', '.join(map(spell, takes))}; got {', '.join(map(spell, foreign))}"
+    for name in foreign:
+        for twin in (t for t in takes if t.lower() == name.lower()):
+            text += f"; {spell(name)} is {gain_text(name)}, {spell(twin)} {gain_text(twin)}"
+    return text
+
+
+def gain_text(name: str) -> str:
+    """A gain in words with its unit: ``"the PID proportional gain Kp [N m/rad]"``."""
+    gain = next(law.gains[name] for law in LAWS.values() if name in law.gains)
+    return f"the {gain.what} {name} [{gain.unit}]"
 
 
 def softer_gains(controller: str) -> str:

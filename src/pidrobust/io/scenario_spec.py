@@ -69,7 +69,7 @@ import numpy as np
 
 from pidrobust._checks import MAX_SEED, flag, integer, known_keys, per_joint, run_steps, scalar
 from pidrobust._files import content_key
-from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, GAINS, foreign_gains
+from pidrobust.control.gains import ALL_GAINS, DEFAULT_KP, DEFAULT_KV, foreign_gains, foreign_gains_message
 from pidrobust.exceptions import ParameterError
 
 DEFAULTS = {
@@ -420,7 +420,7 @@ def _check_gains(spec: dict, controller: str) -> None:
                 )
     wrong = foreign_gains(controller, [k for k in ALL_GAINS if spec.get(k) is not None])
     if wrong:
-        raise ParameterError(f"controller {controller!r} takes gains {list(GAINS[controller])}, got {wrong}")
+        raise ParameterError(foreign_gains_message(controller, wrong))
     pid_gains = {k for k in ("Kp", "Ki", "Kd") if spec.get(k) is not None}
     if controller == "ros2-pid" and pid_gains and len(pid_gains) < 3:
         raise ParameterError(
