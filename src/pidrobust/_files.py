@@ -16,6 +16,7 @@
 - `content_key` is the one rule by which a cache of something read from a file is keyed: the
   file's content now, never its name alone (a file edited, truncated or deleted since is read again).
 - `file_digest` is the SHA-256 of a file's bytes now (the sweep's record of the files it names).
+- `input_file` checks a file to read: neither a directory nor missing (one message for each).
 """
 
 from __future__ import annotations
@@ -117,6 +118,17 @@ def check_output(path: str | os.PathLike, *, folder: bool = False, option: str =
         )
     if not os.access(real, os.W_OK | os.X_OK):
         raise ParameterError(f"{option} {str(path)!r} cannot be written: folder {str(real)!r} is not writable")
+    return path
+
+
+def input_file(path: str | os.PathLike, what: str, give: str, error: type[Exception] = ParameterError) -> Path:
+    """``path`` as a Path, a file to read: ``error`` (a ParameterError by default) naming ``what`` it
+    is (``"result file"``) when it is a directory (then what to ``give`` instead) or does not exist."""
+    path = Path(path)
+    if path.is_dir():
+        raise error(f"{what} {str(path)!r} is a directory; give {give}")
+    if not path.is_file():
+        raise error(f"{what} {str(path)!r} does not exist")
     return path
 
 

@@ -18,21 +18,25 @@ CUTOFF = 100.0
 ARMS = {"ur5": {}, "panda": {"lock_fingers": True}}
 
 
-@pytest.fixture(scope="module", params=list(ARMS))
-def trip(request):
-    name = request.param
+def round_trip(name: str, logs, payload_duration: float = 8.0) -> dict:
+    """The round trip on arm ``name``: the arm (URDF, plus 0.05-0.01 kg m^2 armature and `known_friction`)
+    identified from a fitted log validated on another, and a 1 kg flange payload identified with the arm
+    frozen. ``logs(prior, truth, friction) -> (fit log, validation log, noise sigma [N m], payload
+    reference or None: the multi-sine)`` makes the logs."""
     prior = pidrobust.load_robot(name, **ARMS[name])  # what the identification is given: the URDF alone
     armature = np.linspace(0.05, 0.01, prior.nv)
     truth = prior.with_armature(armature)
     friction = known_friction(truth)
-    log, sigma = simulated_log(truth, friction, duration=18.0, dt=1e-4)
-    fit_log, check_log = split_by_time(log, 2 / 3)
-    ident = pidrobust.identify(fit_log, prior, validate=check_log, armature=True, dead_band=DEAD_BAND, cutoff=CUTOFF)
+    fit, check, sigma, payload_reference = logs(prior, truth, friction)
+    ident = pidrobust.identify(fit, prior, validate=check, armature=True, dead_band=DEAD_BAND, cutoff=CUTOFF)
     flange = truth.entry.flange
     loaded = truth.with_payload(flange, 1.0, com=(0.01, 0.0, 0.05))
-    payload_log, _ = simulated_log(loaded, friction, duration=8.0, dt=1e-4, seed=4)
+    payload_log, _ = simulated_log(
+        loaded, friction, duration=payload_duration, dt=1e-4, seed=4, reference=payload_reference
+    )
     payload = pidrobust.identify(payload_log, truth, payload=flange, armature=False, dead_band=DEAD_BAND, cutoff=CUTOFF)
     return {
+        "name": name,
         "prior": prior,
         "armature": armature,
         "friction": friction,
@@ -40,6 +44,18 @@ def trip(request):
         "ident": ident,
         "payload": payload,
     }
+
+
+def _multisine_logs(prior, truth, friction):
+    """18 s of the multi-sine: the first two thirds fitted, the last third held out."""
+    log, sigma = simulated_log(truth, friction, duration=18.0, dt=1e-4)
+    fit_log, check_log = split_by_time(log, 2 / 3)
+    return fit_log, check_log, sigma, None
+
+
+@pytest.fixture(scope="module", params=list(ARMS))
+def trip(request):
+    return round_trip(request.param, _multisine_logs)
 
 
 def test_viscous_and_coulomb_within_5_percent(trip):

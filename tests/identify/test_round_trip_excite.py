@@ -6,11 +6,10 @@ payload tests are that module's, run on this module's ``trip``."""
 import numpy as np
 import pytest
 
-import pidrobust
 from pidrobust.identify.excitation import design_excitation
 
-from ._logs import DEAD_BAND, known_friction, simulated_log
-from .test_round_trip import ARMS, CUTOFF
+from ._logs import simulated_log
+from .test_round_trip import ARMS, round_trip
 from .test_round_trip import test_payload_mass_within_3_percent as test_payload_mass_within_3_percent  # noqa: F401
 from .test_round_trip import test_viscous_and_coulomb_within_5_percent as test_viscous_and_coulomb_within_5_percent  # noqa: F401
 
@@ -18,33 +17,19 @@ from .test_round_trip import test_viscous_and_coulomb_within_5_percent as test_v
 DURATION, PAYLOAD_DURATION = 9.0, 4.0
 
 
-@pytest.fixture(scope="module", params=list(ARMS))
-def trip(request):
-    name = request.param
-    prior = pidrobust.load_robot(name, **ARMS[name])
-    armature = np.linspace(0.05, 0.01, prior.nv)
-    truth = prior.with_armature(armature)
-    friction = known_friction(truth)
-    # designed on what the identification is given (the URDF), converged (no time cut: reproducible)
+def _excitation_logs(prior, truth, friction):
+    """The fitted log on an excitation designed on what the identification is given (the URDF),
+    converged (no time cut: reproducible); 6 s of the multi-sine held out; a shorter excitation for the payload."""
     excite = design_excitation(prior, duration=DURATION, seed=0, time_limit=600)
     log, _ = simulated_log(truth, friction, duration=DURATION, dt=1e-4, reference=excite.trajectory)
     check, sigma = simulated_log(truth, friction, duration=6.0, dt=1e-4, seed=2)
-    ident = pidrobust.identify(log, prior, validate=check, armature=True, dead_band=DEAD_BAND, cutoff=CUTOFF)
-    flange = truth.entry.flange
-    loaded = truth.with_payload(flange, 1.0, com=(0.01, 0.0, 0.05))
     short = design_excitation(prior, duration=PAYLOAD_DURATION, seed=1, time_limit=600)
-    payload_log, _ = simulated_log(
-        loaded, friction, duration=PAYLOAD_DURATION, dt=1e-4, seed=4, reference=short.trajectory
-    )
-    payload = pidrobust.identify(payload_log, truth, payload=flange, armature=False, dead_band=DEAD_BAND, cutoff=CUTOFF)
-    return {
-        "name": name,
-        "armature": armature,
-        "friction": friction,
-        "sigma": sigma,
-        "ident": ident,
-        "payload": payload,
-    }
+    return log, check, sigma, short.trajectory
+
+
+@pytest.fixture(scope="module", params=list(ARMS))
+def trip(request):
+    return round_trip(request.param, _excitation_logs, payload_duration=PAYLOAD_DURATION)
 
 
 def test_armature_within_10_percent_where_seen_alone(trip):

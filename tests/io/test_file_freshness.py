@@ -12,28 +12,16 @@ import pytest
 from pidrobust import load_robot
 from pidrobust._files import content_key
 from pidrobust.exceptions import RobotLoadError
+from tests.urdf_text import Link, chain_urdf, limit_tag
 
-ARM = """<?xml version="1.0"?>
-<robot name="fresh_arm">
-  <link name="base"/>
-  <joint name="j1" type="revolute">
-    <parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="50" velocity="3"/>
-  </joint>
-  <link name="l1">
-    <inertial><origin xyz="0.2 0 0"/><mass value="MASS1"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-  </link>
-  <joint name="j2" type="revolute">
-    <parent link="l1"/><child link="l2"/><origin xyz="0.4 0 0"/><axis xyz="0 0 1"/>
-    <limit lower="-3" upper="3" effort="20" velocity="3"/>
-  </joint>
-  <link name="l2">
-    <inertial><origin xyz="0.2 0 0"/><mass value="1.0"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-  </link>
-</robot>
-"""
+#: Two links, l1's mass a placeholder (`write`).
+ARM = chain_urdf(
+    "fresh_arm",
+    [
+        Link("0 0 1", limit_tag(-3, 3, 50), "MASS1", "0.2 0 0", (0.01, 0.01, 0.01)),
+        Link("0 0 1", limit_tag(-3, 3, 20), "1.0", "0.2 0 0", (0.01, 0.01, 0.01), origin="0.4 0 0"),
+    ],
+)
 
 #: Gains that need no design: the builds stay fast, and the plant is what changes.
 SPEC = {"controller": "robust-pid", "gamma": 0.5, "m_hat": 1.0, "duration": 0.05, "dt": 1e-3}

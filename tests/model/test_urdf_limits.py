@@ -9,28 +9,16 @@ import pytest
 from pidrobust import load_robot
 from pidrobust.exceptions import RobotLoadError
 from pidrobust.model.trajectory import default_reference
+from tests.urdf_text import Link, chain_urdf, limit_tag
 
-TWO_LINK = """<?xml version="1.0"?>
-<robot name="limits_arm">
-  <link name="base"/>
-  <joint name="j1" type="revolute">
-    <parent link="base"/><child link="l1"/><axis xyz="0 1 0"/>
-    <limit lower="-2" upper="2" effort="50" velocity="3"/>
-  </joint>
-  <link name="l1">
-    <inertial><origin xyz="0 0 0.2"/><mass value="2"/>
-      <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.01"/></inertial>
-  </link>
-  <joint name="j2" type="revolute">
-    <parent link="l1"/><child link="l2"/><origin xyz="0 0 0.4"/><axis xyz="0 1 0"/>
-    LIMIT
-  </joint>
-  <link name="l2">
-    <inertial><origin xyz="0 0 0.2"/><mass value="1"/>
-      <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.005"/></inertial>
-  </link>
-</robot>
-"""
+#: Two links, j2's <limit> tag a placeholder (`arm`).
+TWO_LINK = chain_urdf(
+    "limits_arm",
+    [
+        Link("0 1 0", limit_tag(-2, 2, 50), "2", "0 0 0.2", (0.02, 0.02, 0.01)),
+        Link("0 1 0", "LIMIT", "1", "0 0 0.2", (0.01, 0.01, 0.005), origin="0 0 0.4"),
+    ],
+)
 
 
 def arm(limit: str) -> str:

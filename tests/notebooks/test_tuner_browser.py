@@ -27,7 +27,7 @@ from pathlib import Path
 
 import pytest
 
-from pidrobust._processes import alive, descendants, die_with_parent
+from pidrobust._processes import alive, descendants, die_with_parent, stop_tree
 
 CHROMIUM = "/usr/bin/chromium"
 NOTEBOOK = Path(__file__).resolve().parents[2] / "notebooks" / "05_interactive_tuning.ipynb"
@@ -100,12 +100,7 @@ def lab(tmp_path):
                 time.sleep(0.5)
         yield base, token
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.wait(30)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop_tree(proc, timeout=30)  # SIGTERM, SIGKILL after 30 s; its kernels too
         log.close()
 
 
@@ -211,13 +206,7 @@ def tune(tmp_path):
 
     yield start
     for proc in procs:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(30)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+        stop_tree(proc, timeout=30)
 
 
 class Frames:

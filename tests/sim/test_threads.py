@@ -9,7 +9,7 @@ import threading
 import numpy as np
 
 import pidrobust
-from pidrobust.control.laws import Controller, make_controller
+from pidrobust.control.laws import PID, make_controller
 from pidrobust.dynamics import stability
 from pidrobust.plant.friction import Dahl, ViscousCoulomb
 from pidrobust.sim.memory import WorkspacePool
@@ -17,24 +17,17 @@ from pidrobust.sim.simulate import Scenario, simulate, simulate_batch
 from pidrobust.studies.paper import cases
 
 
-class _PD(Controller):
-    """A user's law through the generic path: the run's period and limit come from ``reset``."""
+class _UserPID(PID):
+    """A user's law (a subclass, even of a built-in law, runs through the generic path): the run's
+    period and limit come from ``reset``."""
 
-    name = "test-pd"
-    uses_integral = False
-
-    def torque(self, q, v, e, de, integral, q_ref, v_ref, a_ref):
-        return 300.0 * e + 30.0 * de
-
-    def linear_feedback(self, q):
-        nv = q.shape[-1]
-        return 300.0 * np.eye(nv), np.zeros((nv, nv)), 30.0 * np.eye(nv)
+    name = "user-pid"
 
 
 def _scenarios(robot):
     """Scenarios that differ in law, friction, period and limit; one user law object shared by two."""
     ref = cases.trajectory()
-    shared = _PD()
+    shared = _UserPID(Kp=300.0, Ki=0.0, Kd=30.0)
     return [
         Scenario(robot, make_controller("robust-pid"), ref, duration=0.3, friction=Dahl(sigma0=50.0, coulomb=0.5)),
         Scenario(robot, shared, ref, duration=0.3, control_period=2e-4, torque_limit=[30.0, 10.0]),

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pidrobust._files import atomic_write
+from pidrobust._files import atomic_write, input_file
 from pidrobust.exceptions import ParameterError
 
 __all__ = ["load_scenario_spec", "read_toml", "save_scenario_spec", "spec_toml"]
@@ -40,11 +40,7 @@ def read_toml(path: str | os.PathLike, what: str = "spec file") -> dict:
         import tomllib
     except ImportError:  # Python 3.10
         import tomli as tomllib
-    path = Path(path)
-    if path.is_dir():
-        raise ParameterError(f"{what} {str(path)!r} is a directory; give the {what.split()[0]}'s TOML file")
-    if not path.is_file():
-        raise ParameterError(f"{what} {str(path)!r} does not exist")
+    path = input_file(path, what, f"the {what.split()[0]}'s TOML file")
     try:
         return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:

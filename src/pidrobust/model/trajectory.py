@@ -63,9 +63,7 @@ class SumOfSines:
                 "amplitude, omega and phase must share shape (K, nq) with offset shape (nq,), got "
                 f"{[a.shape for a in arrays.values()]} and {offset.shape}"
             )
-        for name, arr in {**arrays, "offset": offset}.items():
-            if not np.all(np.isfinite(arr)):
-                raise ParameterError(f"trajectory {name} must be finite, got {arr.tolist()}")
+        for name, arr in {**arrays, "offset": offset}.items():  # finite numbers: per_joint checked them
             object.__setattr__(self, name, arr)
 
     @property
@@ -194,16 +192,15 @@ class FourierTrajectory:
     cycles: int = 1
 
     def __post_init__(self):
-        a, b = (np.atleast_2d(np.array(getattr(self, n), dtype=float)) for n in ("a", "b"))
-        offset, home = (np.atleast_1d(np.array(getattr(self, n), dtype=float)) for n in ("offset", "home"))
+        a, b = (np.atleast_2d(per_joint(getattr(self, n), f"Fourier trajectory {n}")) for n in ("a", "b"))
+        offset, home = (
+            np.atleast_1d(per_joint(getattr(self, n), f"Fourier trajectory {n}")) for n in ("offset", "home")
+        )
         if a.shape != b.shape or a.shape[1:] != offset.shape or home.shape != offset.shape:
             raise DimensionError(
                 f"a and b must be (L, nq) with offset and home (nq,), got {a.shape}, {b.shape}, {offset.shape}, "
                 f"{home.shape}"
             )
-        for name, arr in (("a", a), ("b", b), ("offset", offset), ("home", home)):
-            if not np.all(np.isfinite(arr)):
-                raise ParameterError(f"Fourier trajectory {name} must be finite, got {arr.tolist()}")
         if not (float(self.period) > 0 and float(self.blend) > 0 and math.isfinite(self.period + self.blend)):
             raise ParameterError(f"period and blend must be finite and > 0 [s], got {self.period!r}, {self.blend!r}")
         if int(self.cycles) != self.cycles or self.cycles < 1:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pidrobust._files import atomic_write
+from pidrobust._files import atomic_write, input_file
 from pidrobust.exceptions import ParameterError, ResultFileError
 
 ARRAYS = ("t", "q", "v", "q_ref", "v_ref", "a_ref", "tau", "tau_friction", "tau_disturbance", "torque_limit")
@@ -187,11 +187,7 @@ class Result:
     @classmethod
     def load(cls, path: str | os.PathLike) -> Result:
         """Read a file written by `save`."""
-        path = Path(path)
-        if path.is_dir():
-            raise ResultFileError(f"result file {str(path)!r} is a directory; give a .npz file written by Result.save")
-        if not path.is_file():
-            raise ResultFileError(f"result file {str(path)!r} does not exist")
+        path = input_file(path, "result file", "a .npz file written by Result.save", ResultFileError)
         try:
             with np.load(path, allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
