@@ -91,7 +91,7 @@ def test_failing_command_with_deprecated_alias_prints_one_line(capsys):
 @pytest.mark.parametrize("command", [["simulate"], ["export", "--no-simulate"], ["tune", "--no-browser"]])
 @pytest.mark.parametrize("old", ["--Kp", "--Ki", "--Kd", "--Kp=5"])
 def test_the_removed_case_only_spellings_are_refused_naming_the_gains_meant(command, old, capsys):
-    """--Kp/--Ki/--Kd (deprecated until 0.1.0) exit 2 with one line naming the PID gain, its unit and its option,
+    """--Kp/--Ki/--Kd (deprecated in 0.1.0, removed) exit 2 with one line naming the PID gain, its unit and its option,
     and for --Kp the reference-error gain kp [1/s^2] and --kp too; nothing runs."""
     code, out, err = run([*command, "--controller", "pid", old, "5"] if "=" not in old else [*command, old], capsys)
     assert code == 2 and out == "" and err.count("\n") == 1

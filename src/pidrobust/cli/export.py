@@ -224,6 +224,6 @@ def register(sub) -> None:
         help="do not run the scenario with the exported controller and with the full law",
     )
     p.add_argument("--controller-name", default="pid_controller", help="the controller's name in the file")
-    add_gain_options(p, per_joint="one value or one per joint")
+    add_gain_options(p)
     add_arm_options(p)
     p.set_defaults(func=cmd_export)

@@ -63,20 +63,24 @@ GAIN_OPTIONS: dict[str, tuple[str, str]] = {
     "Ki": ("--pid-ki", "PID integral gain Ki [N m/(rad s)]"),
     "Kd": ("--pid-kd", "PID derivative gain Kd [N m s/rad]"),
 }
-#: The former case-only spellings of the PID's gains (deprecated until 0.1.0, removed): refused with
+#: The former case-only spellings of the PID's gains (deprecated in 0.1.0, now removed): refused with
 #: a message naming the gain and its case twin, each with its option and unit.
 REMOVED_GAIN_OPTIONS = {"--Kp": "Kp", "--Ki": "Ki", "--Kd": "Kd"}
 
 
-def add_gain_options(
-    p: argparse.ArgumentParser, per_joint: str = "one value or one per joint, comma-separated"
-) -> None:
+def add_gain_options(p: argparse.ArgumentParser) -> None:
     """The gain options of `GAIN_OPTIONS` (``simulate``'s, ``tune``'s and ``export``'s), and the
     refusal of `REMOVED_GAIN_OPTIONS`."""
     from pidrobust.control.records import gain_text
 
     for key, (option, text) in GAIN_OPTIONS.items():
-        p.add_argument(option, dest=key, type=gain_type(key), default=None, help=f"{text}; {per_joint}")
+        p.add_argument(
+            option,
+            dest=key,
+            type=gain_type(key),
+            default=None,
+            help=f"{text}; one value or one per joint, comma-separated",
+        )
     for old, key in REMOVED_GAIN_OPTIONS.items():
         twins = sorted((k for k in GAIN_OPTIONS if k.lower() == key.lower()), key=lambda k: k != key)  # key first
         meant = "; ".join(f"{gain_text(k)} is {GAIN_OPTIONS[k][0]}" for k in twins)
