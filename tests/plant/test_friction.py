@@ -25,7 +25,7 @@ def _velocities(rng, shape):
     return v
 
 
-# ---------------------------------------------------------------- static models
+# ---------------------------------------------------------------- stateless models
 @pytest.mark.parametrize(
     "model",
     [
@@ -127,7 +127,7 @@ def test_dahl_state_derivative_matches_paper_equation(rng):
 
 # ---------------------------------------------------------------- LuGre
 def test_lugre_at_constant_velocity_converges_to_stribeck_plus_viscous():
-    """At constant v, LuGre's F tends to g(v) sgn(v) + sigma2 v, the Stribeck + viscous static model."""
+    """At constant v, LuGre's F tends to g(v) sgn(v) + sigma2 v, the stateless Stribeck + viscous model."""
     lugre = LuGre(**LUGRE)
     stribeck = Stribeck(coulomb=1.0, breakaway=1.5, stribeck_velocity=0.1, viscous=0.4)
     v = np.array([-2.0, -0.3, -0.05, 0.02, 0.1, 0.25, 1.0, 3.0])
@@ -166,7 +166,7 @@ def test_advance_is_exact_for_held_velocity(model, rng):
 
 
 def test_stateful_models_expose_their_state():
-    """Dahl and LuGre have one state per joint starting at zero; static models have none."""
+    """Dahl and LuGre have one state per joint starting at zero; stateless models have none."""
     for model in (Dahl(), LuGre()):
         assert model.state_size == 1
         np.testing.assert_array_equal(model.initial_state((3, 2)), np.zeros((3, 2)))

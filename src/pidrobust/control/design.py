@@ -438,7 +438,7 @@ def design_robust_pid(
             0 <= t <= duration [s] instead of the whole joint ranges.
         samples, seed: the configuration sampling (`design_configurations`).
         plant: the robot whose M(q) the stability is evaluated on (default ``robot``).
-        friction_level: the scenario's friction level per joint (Coulomb, or the static peak)
+        friction_level: the scenario's friction level per joint (Coulomb, or the breakaway level Fs)
             [N m], scalar or (nv,), for the predicted error.
         disturbance_level: a bound of the scenario's disturbance per joint [N m], scalar or (nv,).
         torque_limit: the applied torque limit [N m], scalar or (nv,), or None.

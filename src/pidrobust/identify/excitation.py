@@ -352,7 +352,7 @@ def design_excitation(
 
     Raises:
         ParameterError: a bad duration, period, harmonics, joint name, or a home posture whose
-            static torque already exceeds the limits.
+            gravity torque at rest already exceeds the limits.
     """
     from threadpoolctl import threadpool_limits
 
