@@ -65,7 +65,7 @@ class Law:
     Attributes:
         name: its spelling in ``make_controller``, specs and ``--controller``.
         build: ``build(nominal, **gains) -> Controller`` (``nominal``: a Robot or None).
-        gains: keyword gain -> its `Gain` (unit, range), in the order the law takes them.
+        gains: keyword gain -> its `Gain` (unit, range, what it is), in the order the law takes them.
         needs_model: True when the law needs a nominal robot model.
         kernel: the compiled step's kind that runs it (`pidrobust.sim.kernel.LAW_KINDS`), or None:
             the generic (Python) path.
@@ -106,7 +106,7 @@ def _check(law: Law, records: Records) -> None:
         isinstance(k, str) and isinstance(g, Gain) and g.range in RANGES for k, g in law.gains.items()
     ):
         raise ParameterError(
-            f"law {law.name!r}: gains must map each gain name to a Gain(unit, range), got {law.gains!r}"
+            f"law {law.name!r}: gains must map each gain name to a Gain(unit, range, what), got {law.gains!r}"
         )
     if law.model_terms is not None and law.model_terms not in NOMINAL_TERMS:
         raise ParameterError(f"law {law.name!r}: model_terms {law.model_terms!r} is not one of {NOMINAL_TERMS}")
