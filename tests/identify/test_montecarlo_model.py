@@ -98,3 +98,36 @@ def test_payload_mass_is_drawn_and_simulated(model_path, tmp_path):
     drawn = build_scenario({**spec, **sample.spec(model)}).plant
     added = sum(Y.mass for Y in drawn.model.inertias) - sum(Y.mass for Y in nominal.model.inertias)
     assert abs(added - (sample.payload_mass - 1.0)) < 1e-9
+
+
+@pytest.fixture(scope="module")
+def panda_model_path(tmp_path_factory):
+    """A Panda with its fingers locked, identified (armature and friction) from a short log."""
+    folder = tmp_path_factory.mktemp("mc-panda")
+    arm = pidrobust.load_robot("panda", lock_fingers=True)
+    truth = arm.with_armature(np.linspace(0.05, 0.01, arm.nv))
+    log, _ = simulated_log(truth, known_friction(truth), duration=4.0, dt=2e-4)
+    ident = pidrobust.identify(log, arm, armature=True, dead_band=DEAD_BAND, cutoff=100.0)
+    path = folder / "model.toml"
+    path.write_text(model_toml(ident))
+    return path
+
+
+def test_montecarlo_model_on_an_arm_with_locked_fingers(panda_model_path, capsys):
+    """``--lock-fingers`` loads the arm the model was identified on: 7 joints compared; without it
+    the command exits 2 in one line naming the model's joints and the option."""
+    args = ["analyze", "montecarlo", "--robot", "panda", "--model", str(panda_model_path), "--samples", "2"]
+    assert main([*args, "--lock-fingers", "--duration", "0.5", "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["settings"]["model"]
+    assert m["finished"] == 2 and len(m["actual_max_abs_error"]) == 7 == len(m["predicted_error_box"])
+    code = main([*args, "--duration", "0.5"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and "--lock-fingers" in err and "panda_joint7" in err
+
+
+def test_locks_apply_to_the_plain_monte_carlo_too(capsys):
+    """``analyze montecarlo --lock-fingers`` without ``--model``: the draws run on the 7-joint arm."""
+    args = ["analyze", "montecarlo", "--robot", "panda", "--lock-fingers", "--controllers", "robust-pid"]
+    assert main([*args, "--samples", "2", "--duration", "0.2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["summary"][0]["finished"] == 2 and len(out["torque_limit"]) == 7

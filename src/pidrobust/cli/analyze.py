@@ -18,6 +18,7 @@ from pidrobust.cli.common import (
     Outputs,
     Progress,
     add_armature_option,
+    add_lock_options,
     add_output,
     count,
     float_list,
@@ -88,15 +89,34 @@ def _v(x, fmt=".3g") -> str:
     return ",".join(format(v, fmt) for v in arr)
 
 
+def _lock_keys(args: argparse.Namespace) -> dict:
+    """The spec keys of ``--lock`` / ``--lock-fingers`` (empty without them)."""
+    from pidrobust.io.spec_text import parse_locks
+
+    keys = {}
+    if getattr(args, "lock", None):
+        keys["lock"] = parse_locks(args.lock)
+    if getattr(args, "lock_fingers", False):
+        keys["lock_fingers"] = True
+    return keys
+
+
 def _robot_arg(args: argparse.Namespace):
-    """The ``--robot`` source, or with ``--armature`` / ``--model`` the loaded Robot carrying that
-    rotor inertia / identified model (its friction with ``--friction identified``)."""
+    """The ``--robot`` source, or with ``--armature`` / ``--model`` / ``--lock`` / ``--lock-fingers``
+    the loaded Robot carrying that rotor inertia / identified model (its friction with ``--friction
+    identified``) / those locked joints."""
     model = getattr(args, "model", None)
-    if getattr(args, "armature", None) is None and model is None:
+    locks = _lock_keys(args)
+    if getattr(args, "armature", None) is None and model is None and not locks:
         return args.robot
     from pidrobust.studies.analysis._common import resolve_robot
 
-    robot = resolve_robot(args.robot)
+    if locks:
+        from pidrobust.model.loader import load_robot
+
+        robot = load_robot(args.robot, lock=locks.get("lock"), lock_fingers=locks.get("lock_fingers", False))
+    else:
+        robot = resolve_robot(args.robot)
     if model is not None:
         from pidrobust.model.identified import apply_identified, read_identified
 
@@ -356,7 +376,14 @@ def _montecarlo_identified(args: argparse.Namespace) -> int:
     if args.armature is not None:
         raise ParameterError("--armature with --model: the Monte Carlo draws the armature from the model file")
     study = _run_montecarlo(
-        args, args.samples, identified_monte_carlo, args.robot, args.model, args.samples, confidence=args.confidence
+        args,
+        args.samples,
+        identified_monte_carlo,
+        args.robot,
+        args.model,
+        args.samples,
+        confidence=args.confidence,
+        **_lock_keys(args),
     )
     m = study.settings["model"]
     rows = [("quantity", "per joint")]
@@ -474,6 +501,7 @@ def _register_montecarlo(studies) -> None:
     p = studies.add_parser("montecarlo", help="percentiles over payload, mass, friction and disturbance draws")
     p.add_argument("--robot", default="paper", help="'paper', an example-robot-data name or a URDF path")
     add_armature_option(p)
+    add_lock_options(p)
     p.add_argument(
         "--controllers", default="robust-pid,nonlinear-hinf,computed-torque", help="control laws, comma-separated"
     )
