@@ -12,12 +12,12 @@ from pidrobust.io.scenario_spec import build_scenario
 JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]
 
 
-def _model(path, se_scale: float) -> str:
-    """A hand-written UR5 model.toml: viscous + Coulomb friction, armature, a flange payload, with
-    standard errors ``se_scale`` times 10 % of the values."""
+def _model(path, se_scale: float, armature=(0.05, 0.05, 0.03, 0.02, 0.02, 0.01)) -> str:
+    """A hand-written UR5 model.toml: viscous + Coulomb friction, armature [kg m^2], a flange
+    payload, with standard errors ``se_scale`` times 10 % of the values."""
     fv = np.array([1.5, 1.5, 1.2, 0.3, 0.3, 0.3])
     fc = np.array([3.0, 3.0, 2.5, 0.6, 0.6, 0.6])
-    arm = np.array([0.05, 0.05, 0.03, 0.02, 0.02, 0.01])
+    arm = np.asarray(armature, dtype=float)
 
     def arr(x):
         return "[" + ", ".join(repr(float(v)) for v in x) + "]"
@@ -47,8 +47,9 @@ se = [{0.1 * se_scale!r}, 0, 0, 0, 0, 0, 0, 0, 0, 0]
     return str(path)
 
 
-def _design(tmp_path, se_scale, **spec):
-    model = _model(tmp_path / f"model{se_scale}.toml", se_scale)
+def _design(tmp_path, se_scale, armature=None, **spec):
+    name = f"model{se_scale}{'' if armature is None else '-' + '-'.join(map(str, armature))}.toml"
+    model = _model(tmp_path / name, se_scale, *(() if armature is None else (armature,)))
     base = {"robot": "ur5", "model": model, "duration": 3.0, "control_period": 1e-3}
     _, design = build_scenario({**base, **spec}, with_design=True)
     return design
@@ -84,3 +85,24 @@ def test_confidence_without_a_model_is_refused():
     """A confidence box needs a model file's standard errors."""
     with pytest.raises(ParameterError, match="confidence"):
         build_scenario({"robot": "ur5", "duration": 1.0, "confidence": 3.0}, with_design=True)
+
+
+#: Rotor inertia that dominates the wrist joints' inertia [kg m^2]: at its box's lower edge the
+#: wrist's M_jj falls about 50x.
+HEAVY_ROTORS = (0.05, 0.05, 0.03, 1.0, 1.0, 1.0)
+
+
+def test_a_corner_unstable_at_the_period_makes_the_box_unbounded_and_says_why(tmp_path):
+    """Gains designed on wrist armature of 1 kg m^2 whose +-3 sigma box reaches 0 (sigma 34 %): on that corner the
+    loop is unstable at the control period, so the worst-corner prediction is unbounded on every
+    joint, all are flagged and each FLAG line names the corner's stable period; a box that keeps
+    most of the armature (+-3 sigma = 30 %) stays stable and says nothing of it."""
+    d = _design(tmp_path, 3.4, HEAVY_ROTORS)
+    assert d.max_stable_period_box < d.control_period <= d.max_stable_period
+    assert np.all(np.isinf(d.predicted_error_box)) and np.all(d.flagged)
+    lines = d.flag_lines()
+    assert len(lines) == 6 and all("stable there only below" in x and "not at 1 ms" in x for x in lines)
+    quiet = _design(tmp_path, 1.0, HEAVY_ROTORS)
+    assert quiet.max_stable_period_box > quiet.control_period and quiet.box_unstable_line() == ""
+    assert np.all(np.isfinite(quiet.predicted_error_box))
+    assert not any("stable there only below" in x for x in quiet.flag_lines())

@@ -61,7 +61,13 @@ from pidrobust._text import format_table
 from pidrobust.control.gains import DEFAULT_KP as KP
 from pidrobust.control.gains import DEFAULT_KV as KV
 from pidrobust.control.laws import ComputedTorque, RobustPID
-from pidrobust.dynamics.stability import diagonal_lambda_max, inverse_dynamics_along, mass_matrices, max_stable_period
+from pidrobust.dynamics.stability import (
+    diagonal_lambda_max,
+    inverse_dynamics_along,
+    mass_matrices,
+    max_stable_period,
+    stability_limit,
+)
 from pidrobust.dynamics.stability import rule as stability_rule
 from pidrobust.exceptions import DimensionError, ParameterError
 from pidrobust.model.robot import Robot
@@ -236,6 +242,7 @@ class RobustPIDDesign:
     stick_slip: np.ndarray | None = None
     predicted_error_box: np.ndarray | None = None
     confidence: float | None = None
+    max_stable_period_box: float | None = None
 
     @property
     def flagged(self) -> np.ndarray:
@@ -276,6 +283,7 @@ class RobustPIDDesign:
             conditioning=None if self.conditioning is None else list(self.conditioning),
             predicted_error_box=None if self.predicted_error_box is None else as_list(self.predicted_error_box),
             confidence=self.confidence,
+            max_stable_period_box=self.max_stable_period_box,
         )
         return out
 
@@ -357,13 +365,32 @@ class RobustPIDDesign:
             return []
         box = "" if self.predicted_error_box is None else f" at the worst corner of the +-{self.confidence:g} sigma box"
         error = self.predicted_error if self.predicted_error_box is None else self.predicted_error_box
+        unstable = self.box_unstable_line()
         return [
-            f"FLAG {self.joint_names[j]}: predicted {error[j]:.3g} rad{box} "
-            f"{'>' if error[j] > self.tolerance else '<='} tolerance {self.tolerance:.3g} rad "
-            f"({self.limiting[j]}); {self.remedies[j]}"
+            f"FLAG {self.joint_names[j]}: "
+            + (
+                unstable
+                if unstable and not np.isfinite(error[j])
+                else f"predicted {error[j]:.3g} rad{box} {'>' if error[j] > self.tolerance else '<='} tolerance "
+                f"{self.tolerance:.3g} rad ({self.limiting[j]}); {self.remedies[j]}"
+            )
             for j in range(len(self.joint_names))
             if self.flagged[j]
         ]
+
+    def box_unstable_line(self) -> str:
+        """'' or why the worst-corner prediction is unbounded: a corner of the identified parameters'
+        box (the armature at its lower edge, a lighter payload) on which these gains are unstable at
+        the control period (`box_prediction`)."""
+        limit = self.max_stable_period_box
+        if limit is None or self.control_period < limit:
+            return ""
+        return (
+            f"unbounded at a corner of the +-{self.confidence:g} sigma box: these gains are stable there only "
+            f"below {limit * 1e3:.4g} ms, not at {self.control_period * 1e3:.4g} ms (less armature or payload "
+            "than identified); shorten the control period, soften the gains (a larger gamma, a smaller kv) or "
+            "narrow the box (a longer or richer excitation, a smaller --confidence)"
+        )
 
 
 def _short(x: np.ndarray) -> str:
@@ -686,6 +713,11 @@ def box_prediction(
     CHOICE, the corners evaluated: viscous and Coulomb friction at their upper edge (the predicted
     error grows with the friction level), armature (every joint together) and payload mass each at
     both edges (the model mismatch may grow either way): four corners, two without a payload.
+    Each corner's loop is checked for stability at the control period (the simulator's rule along the
+    reference, `pidrobust.dynamics.stability.stability_limit`): less armature or payload than
+    identified lowers the stable period. Where a corner is unstable the worst-corner prediction is
+    unbounded (inf on every joint: all flagged, `RobustPIDDesign.box_unstable_line` says why);
+    ``max_stable_period_box`` is the smallest stable period over the corners [s].
 
     Args:
         design: the design on the identified model (its gains are kept).
@@ -710,17 +742,25 @@ def box_prediction(
             coulomb=np.asarray(friction.coulomb) + k * se.get("coulomb", zero),
         )
     dm = k * se.get("payload_mass", 0.0) if payload is not None else 0.0
-    worst = np.zeros(nv)
+    worst, limit, controller = np.zeros(nv), math.inf, design.controller()
     for sa in (-1.0, 1.0):
         arm = simulated.with_armature(np.maximum(simulated.armature + sa * k * se.get("armature", zero), 0.0))
         for sp in (-1.0, 1.0) if dm else (0.0,):
             corner = arm.with_payload(payload["link"], sp * dm, payload["com"]) if sp else arm
+            limit = min(limit, stability_limit(corner, controller, trajectory, duration, bool(scenario.get("delay"))))
             e = predict_error(
                 corner, trajectory, duration, kp=design.kp, kv=design.kv, m_hat=design.m_hat, k=design.k,
                 friction=upper, **scenario,
             ).worst  # fmt: skip
             worst = np.maximum(worst, e)
-    return replace(design, predicted_error_box=np.maximum(worst, design.predicted_error), confidence=k)
+    if design.control_period >= limit:  # a corner's loop is unstable: no bound holds there
+        worst = np.full(nv, math.inf)
+    return replace(
+        design,
+        predicted_error_box=np.maximum(worst, design.predicted_error),
+        confidence=k,
+        max_stable_period_box=float(limit),
+    )
 
 
 @dataclass(frozen=True)
