@@ -1,6 +1,8 @@
 """``pidrobust identify LOG... --robot SRC``: identify a real arm's friction, armature, payload and
 inertial parameters from its logs (`pidrobust.identify`); ``--out DIR`` writes model.toml (load it
-with ``--model DIR/model.toml`` on every command), robot.urdf and report.html."""
+with ``--model DIR/model.toml`` on every command), robot.urdf and report.html. ``--refine
+closed-loop --spec RUN.toml`` refines the fit of a log recorded in closed loop by the output error
+of the simulated loop (`pidrobust.identify.closed_loop`)."""
 
 from __future__ import annotations
 
@@ -46,6 +48,9 @@ def cmd_identify(args: argparse.Namespace) -> int:
             columns=args.columns,
             drive_gains=args.drive_gains,
             progress=lambda done, total: progress(done, total, "regressor"),
+            refine=args.refine,
+            spec=args.spec,
+            refine_iterations=args.refine_iterations,
         )
     if args.out is not None:
         _write(ident, args.out)
@@ -98,11 +103,20 @@ def _table(ident) -> str:
         extra += (
             f"\npayload on {p['link']}: {p['mass']:.4g} kg (se {p['se'][0]:.2g}) at {np.round(p['com'], 4).tolist()} m"
         )
+    r = ident.refinement
+    if r is not None:
+        extra += (
+            f"\nclosed-loop refinement: {r.iterations} iteration(s) kept; torque output error (low-passed) "
+            f"{np.sqrt(np.mean(r.torque_error_before**2)):.4g} -> {np.sqrt(np.mean(r.torque_error_after**2)):.4g} N m, "
+            f"q output error {np.sqrt(np.mean(r.position_error_before**2)):.3g} -> "
+            f"{np.sqrt(np.mean(r.position_error_after**2)):.3g} rad; {r.stopped}"
+        )
     return f"{text}\n{extra}"
 
 
 def register(sub) -> None:
     """Add ``pidrobust identify`` to the sub-command parsers ``sub``."""
+    from pidrobust.identify.closed_loop import REFINEMENTS
     from pidrobust.identify.friction_fit import FORMS
 
     p = sub.add_parser("identify", help="identify friction, armature, payload and inertias from an arm's logs")
@@ -139,6 +153,22 @@ def register(sub) -> None:
         default=None,
         metavar="GAIN[,...]",
         help="torque per motor current [N m/A], one or one per joint: the logs hold current",
+    )
+    p.add_argument(
+        "--refine",
+        choices=REFINEMENTS,
+        default=None,
+        help="closed-loop: refit on the simulated closed loop of the identified model (output error, DIDIM); "
+        "needs --spec",
+    )
+    p.add_argument(
+        "--spec",
+        default=None,
+        metavar="RUN.toml",
+        help="with --refine: the scenario spec of the run the log was recorded in (law, gains, reference, timing)",
+    )
+    p.add_argument(
+        "--refine-iterations", type=count(100), default=10, help="with --refine: fits on simulated motion at most"
     )
     add_output(p, "--out", folder=True, default=None, help="write model.toml, robot.urdf and report.html here")
     p.add_argument("--json", action="store_true", help="print one JSON object (per-joint residuals, parameters)")

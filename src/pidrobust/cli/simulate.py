@@ -32,6 +32,7 @@ from pidrobust.cli.common import (
     torque_limit,
 )
 from pidrobust.exceptions import ParameterError
+from pidrobust.io.log_writer import DRAWS
 from pidrobust.io.spec_text import friction_help
 
 if TYPE_CHECKING:
@@ -153,6 +154,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     if getattr(args, "torque_noise", None) and not args.log:
         raise ParameterError("--torque-noise is the noise of the --log file's torque: give --log FILE too")
+    if getattr(args, "log_noise", None) and not args.log:
+        raise ParameterError("--log-noise says whose noise draws the --log file's q holds: give --log FILE too")
     spec = spec_from_args(args)
     scenario, design = build_scenario(spec, with_design=True)
     for warning in run_warnings(scenario, spec.get("trajectory")):  # before the run: what the settings will not do
@@ -173,7 +176,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.log:
         from pidrobust.io.log_writer import sensor_log, write_log
 
-        log = sensor_log(result, scenario.measurement, args.torque_noise or 0.0, args.seed)
+        draws = args.log_noise or "independent"
+        log = sensor_log(result, scenario.measurement, args.torque_noise or 0.0, args.seed, draws=draws)
         logged = outputs.write(lambda target: write_log(target, *log), args.log)
         if logged is not None and not args.json:
             print(f"logged {logged} (t, q, v, tau as the sensors see them; read by pidrobust identify)")
@@ -235,6 +239,13 @@ def register(sub) -> None:
     )
     p.add_argument(
         "--torque-noise", type=nonnegative_float, default=None, help="torque sensor noise std in the --log file [N m]"
+    )
+    p.add_argument(
+        "--log-noise",
+        choices=DRAWS,
+        default=None,
+        help="the --log file's q noise: its own draws (independent, the default) or the ones the controller saw "
+        "(controller: a robot logging its controller's measurements)",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object (settings and per-joint metrics)")
     p.set_defaults(func=cmd_simulate)

@@ -6,6 +6,7 @@ armature a + friction(v) + offset`` (physically consistent by default) and retur
 
 - `pidrobust.identify.regressor`: the regressor and its base parameters (`base_regressor`);
 - `pidrobust.identify.fit`: the fits; `pidrobust.identify.solve`: the least-squares solves;
+- `pidrobust.identify.closed_loop`: the closed-loop output-error refinement (``refine="closed-loop"``);
 - `pidrobust.identify.friction_fit`: the friction curves; `pidrobust.identify.model_file`: model.toml
   and the URDF; `pidrobust.identify.report`: report.html.
 """
@@ -32,7 +33,7 @@ def _samples(item, robot, cutoff, rate, decimate, role, read=None):
     log = (
         item
         if isinstance(item, JointLog)
-        else read_log(item, robot=robot)
+        else read_log(item, robot=robot, **(read or {}))
         if isinstance(item, str | os.PathLike)
         else None
     )
@@ -59,6 +60,9 @@ def identify(
     columns=None,
     drive_gains=None,
     progress=None,
+    refine: str | None = None,
+    spec=None,
+    refine_iterations: int = 10,
 ) -> Identification:
     """Identify ``robot`` from its logs.
 
@@ -78,9 +82,14 @@ def identify(
         cutoff, rate, decimate: the preparation (`pidrobust.identify.preprocess.prepare`) [Hz, Hz, -].
         columns, drive_gains: how log files are read (`pidrobust.io.logs.read_log`).
         progress: called as ``progress(done, total)`` [samples] while the regressor is built.
+        refine: None, or ``"closed-loop"``: refine the fit by the closed-loop output error
+            (`pidrobust.identify.closed_loop`, DIDIM) on one log recorded under a known controller.
+        spec: with ``refine``: the run the log was recorded in (a scenario spec dict, a TOML spec
+            file or a `Scenario`): its law, gains, reference and timing (a log holds none of them).
+        refine_iterations: with ``refine``: fits on simulated motion at most.
 
     Returns:
-        An `Identification`.
+        An `Identification` (``refinement``: what the refinement did, or None).
 
     Raises:
         IdentificationError: the motion does not excite some parameter (named, with what would).
@@ -96,6 +105,9 @@ def identify(
         raise ParameterError("identify needs at least one log to fit")
     settings = Settings(friction, armature, payload, constrained, regularization, dead_band)
     read = {"columns": columns, "drive_gains": drive_gains}
+    scenario = _refine_scenario(refine, spec, logs)
+    if scenario is not None:
+        logs = [_joint_log(logs[0], robot, read)]
     fitted_in = [_samples(x, robot, cutoff, rate, decimate, "fit", read) for x in logs]
     checked_in = [_samples(x, robot, cutoff, rate, decimate, "validation", read) for x in validate]
     from threadpoolctl import threadpool_limits
@@ -111,7 +123,51 @@ def identify(
     everything = fitted_in + checked_in
     notes = tuple(dict.fromkeys(n for _, _, ns in everything for n in ns))
     samples = {"fit": [s for s, _, _ in fitted_in], "validation": [s for s, _, _ in checked_in]}
-    return Identification(robot, fitted, res, tuple(src for _, src, _ in everything), notes, samples)
+    ident = Identification(robot, fitted, res, tuple(src for _, src, _ in everything), notes, samples)
+    if scenario is None:
+        return ident
+    from pidrobust.identify.closed_loop import refine_closed_loop
+
+    prepared = {"cutoff": cutoff, "rate": rate, "decimate": decimate}
+    with threadpool_limits(1, user_api="blas"):
+        fitted, refinement = refine_closed_loop(
+            ident, logs[0], scenario, prepare_settings=prepared, iterations=refine_iterations
+        )
+        res = {k: residuals(fitted, robot, samples[k], dead_band) for k in samples if samples[k]}
+    return Identification(robot, fitted, res, ident.sources, notes + refinement.notes, samples, refinement)
+
+
+def _refine_scenario(refine, spec, logs):
+    """The Scenario the refinement simulates (None without ``refine``); refuses what it cannot do."""
+    if refine is None:
+        if spec is not None:
+            raise ParameterError(
+                "spec (--spec) is the run the closed-loop refinement simulates: give refine='closed-loop' "
+                "(--refine closed-loop) too"
+            )
+        return None
+    from pidrobust.identify.closed_loop import REFINEMENTS, closed_loop_scenario
+
+    if refine not in REFINEMENTS:
+        raise ParameterError(f"unknown refinement {refine!r}; valid: {', '.join(REFINEMENTS)}")
+    if len(logs) != 1:
+        raise ParameterError(
+            f"the closed-loop refinement simulates the one run a spec describes: give one log, got {len(logs)}"
+        )
+    return closed_loop_scenario(spec)
+
+
+def _joint_log(item, robot, read):
+    """The `JointLog` of a path or a JointLog (the refinement needs the log, not prepared Samples)."""
+    from pidrobust.io.logs import JointLog, read_log
+
+    if isinstance(item, JointLog):
+        return item
+    if isinstance(item, str | os.PathLike):
+        return read_log(item, robot=robot, **read)
+    raise ParameterError(
+        f"the closed-loop refinement needs the log (a file path or a JointLog), got {type(item).__name__}"
+    )
 
 
 class _CallableModule(type(os)):

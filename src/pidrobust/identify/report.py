@@ -85,6 +85,30 @@ def _g(x) -> str:
     return "-" if x is None or not np.isfinite(x) else f"{x:.4g}"
 
 
+def _refinement_section(ident: Identification) -> list[str]:
+    """The closed-loop refinement's iterations and output errors per joint (nothing without one)."""
+    r = ident.refinement
+    if r is None:
+        return []
+    rows = [
+        (
+            joint,
+            _g(r.torque_error_before[j]),
+            _g(r.torque_error_after[j]),
+            _g(r.position_error_before[j]),
+            _g(r.position_error_after[j]),
+        )
+        for j, joint in enumerate(ident.fitted.layout.joints)
+    ]
+    return [
+        "<h2>Closed-loop refinement (output error, DIDIM)</h2>",
+        f"<p>{r.iterations} iteration(s) kept; total torque output error per simulated model "
+        f"{html.escape(', '.join(f'{e:.4g}' for e in r.torque_error))} N m (the least-squares fit's first); "
+        f"{html.escape(r.stopped)}.</p>",
+        _rows(("joint", "torque error before [N m]", "after", "q error before [rad]", "after"), rows),
+    ]
+
+
 def write_report(ident: Identification, folder: str | Path) -> Path:
     """Write ``report.html`` and its PNGs into ``folder`` (which exists); returns the HTML's path."""
     folder = Path(folder)
@@ -118,6 +142,7 @@ def write_report(ident: Identification, folder: str | Path) -> Path:
         "<h2>Residuals [N m]</h2>",
         _rows(("data", "joint", "RMS", "relative", "RMS outside the dead band"), res_rows),
         *[f"<p><img src='{name}' style='max-width:100%'></p>" for name in figures],
+        *_refinement_section(ident),
         "<h2>Parameters and standard errors</h2>",
         "<p>Standard errors from the residual variance and the information matrix (white residuals assumed:"
         " filtered data make them optimistic). '-': not identifiable alone (see the base parameters).</p>",

@@ -49,6 +49,8 @@ class Identification:
         sources: (path or description, SHA-256, "fit" | "validation") per log.
         notes: how the data were read and prepared, one line each.
         samples: ``{"fit": [Samples, ...], "validation": [...]}``, the prepared data (for the report).
+        refinement: the closed-loop refinement's account (`pidrobust.identify.closed_loop.Refinement`)
+            when ``fitted`` came from it, else None.
     """
 
     robot: object
@@ -57,6 +59,7 @@ class Identification:
     sources: tuple
     notes: tuple = ()
     samples: dict = field(default_factory=dict, repr=False)
+    refinement: object = None
 
     @property
     def parameters(self) -> dict:
@@ -143,5 +146,6 @@ class Identification:
                 "dead_band_rows": f.excluded,
                 "sources": [list(s) for s in self.sources],
                 "notes": list(self.notes),
+                "refinement": None if self.refinement is None else self.refinement.to_dict(),
             }
         )

@@ -1,0 +1,153 @@
+"""Issue 35, "logged in closed loop": what identifying from a log recorded under the toolkit's own
+robust PID does to the identified parameters, and what the closed-loop refinement (DIDIM,
+``identify(..., refine="closed-loop")``) does about it.
+
+UR5 tracks a ``design_excitation`` trajectory (seeded) on a "true" plant (viscous + Coulomb
+friction and armature different per joint) under the robust PID designed on the URDF (10 kHz
+control), logged at 1 kHz with the position measurement ``--noise`` [rad] (then a 2^-16 rad
+encoder) and 0.05 N m of torque-sensor noise. Per seed, four logs of the same motion:
+
+- ``open``: the noise is not fed back (the controller measures exactly), the log's q has it;
+- ``closed``: the controller measures q with the noise, the log holds the controller's own draws
+  (``sensor_log(draws="controller")``: a robot logging what its controller saw);
+- ``closed, independent``: the toolkit's default log of that run (the log's own draws, same
+  statistics);
+
+each identified (armature and viscous-Coulomb friction, physically consistent) with v from the
+differences of the logged q (the log's velocity left out: an encoder-only robot) and, for the closed
+loop, refined (``refine="closed-loop"`` with the run's spec). Prints per parameter family the mean
+and the spread over the seeds of the relative error: viscous and Coulomb per joint (worst joint's
+mean), armature where the data see it alone, and the inertial base parameters as
+``||b - b_true|| / ||b_true||``.
+
+Run: ``python benchmarks/closed_loop_bias.py [--seeds 4] [--noise 1e-5] [--duration 9]`` (minutes).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import pidrobust
+from pidrobust.identify.excitation import design_excitation
+from pidrobust.identify.regressor import inertial_parameters
+from pidrobust.io.log_writer import sensor_log
+from pidrobust.io.logs import JointLog
+from pidrobust.io.scenario_spec import build_scenario
+from pidrobust.model.trajectory import save_trajectory_csv
+
+ARMATURE = np.array([0.05, 0.04, 0.03, 0.02, 0.015, 0.01])
+VISCOUS = np.array([1.5, 1.4, 1.2, 0.3, 0.28, 0.26])
+COULOMB = np.array([2.2, 2.4, 2.0, 0.45, 0.5, 0.55])
+RESOLUTION, TORQUE_NOISE, DEAD_BAND = 2.0**-16, 0.05, 0.05
+
+
+def _values(x) -> str:
+    return ",".join(repr(float(v)) for v in x)
+
+
+def true_spec(trajectory: str, duration: float, noise: float, seed: int) -> dict:
+    """The run's scenario spec: the true plant, the robust PID designed on the URDF with the armature."""
+    return {
+        "robot": "ur5",
+        "trajectory": trajectory,
+        "duration": duration,
+        "dt": 1e-4,
+        "log_every": 10,
+        "armature": _values(ARMATURE),
+        "friction": f"static:viscous={_values(VISCOUS)},coulomb={_values(COULOMB)},smoothing=0.01",
+        "noise": noise,
+        "resolution": RESOLUTION,
+        "seed": seed,
+    }
+
+
+def relative_errors(fitted, truth) -> dict:
+    """Per family: relative errors of a `Fitted` against the true plant (see the module doc)."""
+    layout = fitted.layout
+    theta = np.zeros(layout.size)
+    theta[layout.block("inertial")] = inertial_parameters(truth)
+    theta[layout.block("armature")] = ARMATURE
+    theta[layout.block("viscous")] = VISCOUS
+    theta[layout.block("coulomb")] = COULOMB
+    true_base, base = fitted.base.base_parameters(theta), fitted.base_values
+    heads = [n.split(" ")[0] for n in fitted.base.names]
+    inertial = [i for i, h in enumerate(heads) if h.split(".")[-1] not in ("armature", "viscous", "coulomb", "offset")]
+    alone = np.array([f"{joint}.armature" in fitted.base.names for joint in layout.joints])
+    return {
+        "viscous": fitted.friction[:, 0] / VISCOUS - 1,
+        "coulomb": fitted.friction[:, 1] / COULOMB - 1,
+        "armature": np.where(alone, fitted.armature / ARMATURE - 1, np.nan),
+        "inertial": np.array(
+            [np.linalg.norm(base[inertial] - true_base[inertial]) / np.linalg.norm(true_base[inertial])]
+        ),
+    }
+
+
+def logs_of(spec: dict, seed: int):
+    """{case: (JointLog without v, the spec it was run with)} for one seed."""
+    out = {}
+    closed = build_scenario(spec)
+    open_spec = {**spec, "noise": 0.0, "resolution": 0.0}
+    run_closed = pidrobust.simulate(closed)
+    run_open = pidrobust.simulate(build_scenario(open_spec))
+    for case, run, draws in (
+        ("open", run_open, "independent"),
+        ("closed", run_closed, "controller"),
+        ("closed, independent", run_closed, "independent"),
+    ):
+        t, q, _, tau, names = sensor_log(run, closed.measurement, TORQUE_NOISE, seed, draws=draws)
+        out[case] = (JointLog(t, q, None, tau, names, case), spec if case != "open" else open_spec)
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=4)
+    parser.add_argument("--noise", type=float, default=1e-5, help="position measurement noise std [rad]")
+    parser.add_argument("--duration", type=float, default=9.0)
+    args = parser.parse_args()
+    ur5 = pidrobust.load_robot("ur5")
+    truth = ur5.with_armature(ARMATURE)
+    excite = design_excitation(ur5, duration=args.duration, starts=1, iterations=60, seed=0)
+    errors: dict[str, list[dict]] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        trajectory = str(Path(tmp) / "excite.csv")
+        save_trajectory_csv(trajectory, excite.times, excite.q, ur5.joint_names, excite.v, excite.a)
+        for seed in range(args.seeds):
+            start = time.perf_counter()
+            spec = true_spec(trajectory, args.duration, args.noise, seed)
+            for case, (log, run_spec) in logs_of(spec, seed).items():
+                ident = pidrobust.identify(log, ur5, armature=True, dead_band=DEAD_BAND)
+                errors.setdefault(case, []).append(relative_errors(ident.fitted, truth))
+                if case == "open":
+                    continue
+                refined = pidrobust.identify(
+                    log, ur5, armature=True, dead_band=DEAD_BAND, refine="closed-loop", spec=run_spec
+                )
+                r = refined.refinement
+                errors.setdefault(f"{case} + refine", []).append(relative_errors(refined.fitted, truth))
+                print(
+                    f"seed {seed} {case}: {r.iterations} refinement iterations, torque output error "
+                    f"{r.torque_error[0]:.4g} -> {np.sqrt(np.mean(r.torque_error_after**2)):.4g} N m ({r.stopped})"
+                )
+            print(f"seed {seed}: {time.perf_counter() - start:.0f} s")
+    print(f"\nUR5, noise {args.noise:g} rad, {args.seeds} seeds: relative error, mean (spread over seeds)")
+    print(f"{'case':<30}{'viscous':>22}{'Coulomb':>22}{'armature':>22}{'inertial base':>22}")
+    for case, rows in errors.items():
+        cells = []
+        for family in ("viscous", "coulomb", "armature", "inertial"):
+            x = np.array([r[family] for r in rows])  # (seeds, joints)
+            mean = np.nanmean(x, axis=0)
+            spread = np.nanstd(x, axis=0, ddof=1) if len(x) > 1 else np.zeros(x.shape[1])
+            j = int(np.nanargmax(np.abs(mean)))
+            cells.append(f"{100 * mean[j]:+.1f} % ({100 * spread[j]:.1f})" + (f" j{j + 1}" if x.shape[1] > 1 else ""))
+        print(f"{case:<30}" + "".join(f"{c:>22}" for c in cells))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,251 @@
+"""Closed-loop output-error refinement of an identification (DIDIM, Gautier, Janot and Vandanjon,
+IEEE TCST 21(2), 2013).
+
+A log recorded while the arm's own controller tracked a reference has torques that react to
+what the controller measured; the least-squares fit (`pidrobust.identify.fit`) builds its
+regressor from the logged motion. The refinement replaces that motion by a simulated one: it
+runs the closed loop the log was recorded in (the same law, gains, reference and timing, from a
+scenario spec: the log records t, q, v and tau only) on the identified model, noise-free, and
+refits the logged torque on the regressor of the *simulated* q, v, a, prepared (filtered) as the
+logged ones were: the simulated motion holds none of the measurement noise, so the regressor is
+not correlated with the torque's reaction to it (an instrumental variable). Each fit gives a model,
+each model a simulation; it stops when the torque output error (the logged torque against the
+simulated loop's command, both low-passed as the fit's torque is) stops decreasing, decreases by
+less than ``tolerance`` (relative), or the base parameters change by less than ``tolerance``
+(relative), and keeps the model of the smallest error.
+
+The simulated plant is the identified robot (inertias, payload, armature) with the identified
+friction as a plant friction model (`friction_model`); the spec's plant, friction, disturbance and
+measurement noise are not used (they are what the identification does not know). The log's time
+0 is the reference's time 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from pidrobust._checks import integer, scalar
+from pidrobust.exceptions import ParameterError
+
+__all__ = ["REFINEMENTS", "Refinement", "closed_loop_scenario", "friction_model", "refine_closed_loop"]
+
+#: The refinements `pidrobust.identify.identify` offers (``refine=``, ``--refine``).
+REFINEMENTS = ("closed-loop",)
+
+
+@dataclass(frozen=True)
+class Refinement:
+    """What the closed-loop refinement did.
+
+    Attributes:
+        iterations: the fits on simulated motion whose model was kept (0: none improved on the
+            least-squares fit).
+        torque_error: the total RMS torque output error [N m] of each simulated model, the
+            least-squares fit's first, shape (k,).
+        torque_error_before, torque_error_after: per joint [N m], shape (nv,): the RMS of the logged
+            torque minus the simulated loop's command (and the identified offset), both low-passed as
+            the fit's torque is (`pidrobust.identify.preprocess.prepare`), of the least-squares fit's
+            model and of the kept one.
+        position_error_before, position_error_after: per joint [rad], shape (nv,): the RMS of the
+            logged q minus the simulated q.
+        stopped: why it stopped (one line).
+        notes: what the simulation took from the spec and what it left out.
+    """
+
+    iterations: int
+    torque_error: np.ndarray
+    torque_error_before: np.ndarray
+    torque_error_after: np.ndarray
+    position_error_before: np.ndarray
+    position_error_after: np.ndarray
+    stopped: str
+    notes: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict:
+        out = {k: getattr(self, k) for k in ("iterations", "stopped")}
+        for k in ("torque_error", "torque_error_before", "torque_error_after"):
+            out[k] = np.asarray(getattr(self, k)).tolist()
+        for k in ("position_error_before", "position_error_after"):
+            out[k] = np.asarray(getattr(self, k)).tolist()
+        return {"method": "closed-loop output error (DIDIM)", **out, "notes": list(self.notes)}
+
+
+def friction_model(fitted):
+    """The identified friction of a `pidrobust.identify.fit.Fitted` as a plant friction model
+    (`pidrobust.plant.friction`): viscous-coulomb, stribeck or sigmoid with the fitted values per joint."""
+    from pidrobust.identify.friction_fit import PARAMETERS
+    from pidrobust.plant.friction import Sigmoid, friction_from_name
+
+    form = fitted.settings.friction
+    params = {
+        name: np.maximum(fitted.friction[:, k], 0.0) if name != "phi3" else fitted.friction[:, k]
+        for k, name in enumerate(PARAMETERS[form])
+    }
+    if form == "sigmoid":
+        return Sigmoid(**params)
+    if form == "stribeck":
+        params["breakaway"] = np.maximum(params["breakaway"], params["coulomb"])
+        params["stribeck_velocity"] = np.maximum(params["stribeck_velocity"], 1e-6)
+    return friction_from_name("static" if form == "viscous-coulomb" else form, **params)
+
+
+def closed_loop_scenario(spec):
+    """The `pidrobust.sim.simulate.Scenario` of a spec: a Scenario as it is, a spec dict
+    (`pidrobust.io.scenario_spec.build_scenario`) or a spec file (TOML, `load_scenario_spec`).
+
+    Raises:
+        ParameterError: no spec (the law, gains and reference are not in a log), or a bad one.
+    """
+    from pidrobust.sim.simulate import Scenario
+
+    if spec is None:
+        raise ParameterError(
+            "the closed-loop refinement simulates the loop the log was recorded in, and a log records t, q, v "
+            "and tau only: give its law, gains and reference as a scenario spec (spec= a dict, a TOML file or "
+            "a Scenario; on the command line --spec FILE)"
+        )
+    if isinstance(spec, Scenario):
+        return spec
+    from pidrobust.io.scenario_spec import build_scenario
+
+    if isinstance(spec, str | os.PathLike):
+        from pidrobust.io.spec_file import load_scenario_spec
+
+        spec = load_scenario_spec(spec)
+    if not isinstance(spec, dict):
+        raise ParameterError(f"spec must be a scenario spec dict, a TOML file or a Scenario, got {type(spec).__name__}")
+    return build_scenario(spec)
+
+
+def _simulate(scenario, ident_robot, fitted, log):
+    """The noise-free closed loop of the model ``fitted`` (on ``ident_robot``) over the log's time:
+    (q, v, tau) at the log's time stamps, each (N, nv)."""
+    from pidrobust.plant.disturbance import NoDisturbance
+    from pidrobust.sim.simulate import simulate
+
+    duration = float(log.t[-1])
+    step = float(np.median(np.diff(log.t))) if len(log.t) > 1 else scenario.dt
+    run = dataclasses.replace(
+        scenario,
+        plant=ident_robot,
+        friction=friction_model(fitted),
+        disturbance=NoDisturbance(),
+        measurement=None,
+        duration=duration + step,
+    )
+    result = simulate(run)
+    t = np.asarray(result.t)
+    if t[-1] < duration - 1e-9 * max(duration, 1.0):  # the result's last log row falls short of the log's last stamp
+        raise ParameterError(f"the simulated run ends at {t[-1]:g} s, before the log's last stamp {duration:g} s")
+
+    def at(x):
+        x = np.asarray(x)
+        return np.column_stack([np.interp(log.t, t, x[:, j]) for j in range(x.shape[1])])
+
+    return at(result.q), at(result.v), at(result.tau)
+
+
+def _check_robot(scenario, robot, log) -> None:
+    if scenario.plant.nv != robot.nv or tuple(scenario.plant.joint_names) != tuple(robot.joint_names):
+        raise ParameterError(
+            f"the spec's arm has joints {list(scenario.plant.joint_names)}, the identified robot "
+            f"{list(robot.joint_names)}: give the spec of the run the log was recorded in"
+        )
+    if log.nv != robot.nv:
+        raise ParameterError(f"the log has {log.nv} joints, the robot {robot.nv}")
+
+
+def refine_closed_loop(
+    ident,
+    log,
+    spec,
+    *,
+    prepare_settings: dict,
+    iterations: int = 10,
+    tolerance: float = 1e-3,
+):
+    """The closed-loop output-error refinement (see the module doc) of ``ident`` fitted on ``log``.
+
+    Args:
+        ident: the least-squares `pidrobust.identify.result.Identification` of ``log``.
+        log: the `pidrobust.io.logs.JointLog` it was fitted on (t starting at the reference's 0).
+        spec: the run the log was recorded in (`closed_loop_scenario`): its law, gains, reference,
+            dt, control period, delay and torque limit are used.
+        prepare_settings: the keywords of `pidrobust.identify.preprocess.prepare` the fit used.
+        iterations: fits on simulated motion at most (>= 1).
+        tolerance: relative decrease of the torque output error, and relative change of the base
+            parameters, below which it stops [-].
+
+    Returns:
+        (the kept `Fitted`, a `Refinement`).
+
+    Raises:
+        ParameterError: no spec, a spec of another arm, bad settings.
+    """
+    from pidrobust.identify.fit import fit
+    from pidrobust.identify.preprocess import prepare
+
+    iterations = integer(iterations, "refine iterations", minimum=1)
+    tolerance = scalar(tolerance, "refine tolerance", positive=True)
+    scenario = closed_loop_scenario(spec)
+    robot, fitted = ident.robot, ident.fitted
+    _check_robot(scenario, robot, log)
+
+    measured = prepare(log, **prepare_settings).tau
+
+    def output(f):
+        """(the log with the simulated motion, torque error (nv,), position error (nv,)) of model f."""
+        model = dataclasses.replace(ident, fitted=f).identified_robot
+        q, v, tau = _simulate(scenario, model, f, log)
+        simulated = dataclasses.replace(log, q=q, v=v, notes=())
+        command = prepare(dataclasses.replace(simulated, tau=tau), **prepare_settings).tau
+        torque = np.sqrt(np.mean((measured - command - f.offset) ** 2, axis=0))
+        return simulated, torque, np.sqrt(np.mean((log.q - q) ** 2, axis=0))
+
+    simulated, torque, position = output(fitted)
+    kept = [(fitted, torque, position)]
+    errors = [float(np.sqrt(np.mean(torque**2)))]
+    stopped = f"the {iterations} iterations ran out"
+    for _ in range(iterations):
+        candidate = fit(robot, [prepare(simulated, **prepare_settings)], fitted.settings)
+        candidate_log, torque, position = output(candidate)
+        errors.append(float(np.sqrt(np.mean(torque**2))))
+        best = float(np.sqrt(np.mean(kept[-1][1] ** 2)))
+        if errors[-1] >= best:
+            stopped = f"the torque output error stopped decreasing ({errors[-1]:.4g} N m against {best:.4g})"
+            break
+        change = _change(kept[-1][0], candidate)
+        kept.append((candidate, torque, position))
+        simulated = candidate_log
+        if change < tolerance:
+            stopped = f"the base parameters changed by {change:.2g} (relative), less than {tolerance:g}"
+            break
+        if errors[-1] > best * (1 - tolerance):
+            stopped = f"the torque output error decreased by less than {tolerance:g} (relative) to {errors[-1]:.4g} N m"
+            break
+    best, torque_after, position_after = kept[-1]
+    refinement = Refinement(
+        iterations=len(kept) - 1,
+        torque_error=np.array(errors),
+        torque_error_before=kept[0][1],
+        torque_error_after=torque_after,
+        position_error_before=kept[0][2],
+        position_error_after=position_after,
+        stopped=stopped,
+        notes=(
+            f"closed-loop refinement: {scenario.controller.name} with the spec's gains and reference, dt "
+            f"{scenario.dt:g} s, control period {scenario.control_period or scenario.dt:g} s, on the identified model "
+            "without measurement noise or disturbance",
+        ),
+    )
+    return best, refinement
+
+
+def _change(old, new) -> float:
+    """The relative change of the base parameters (or of every fitted column without a base)."""
+    a, b = (f.base_values if f.base is not None else f.theta for f in (old, new))
+    return float(np.linalg.norm(b - a) / max(np.linalg.norm(a), 1e-300))
