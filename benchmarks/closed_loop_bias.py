@@ -20,12 +20,13 @@ and the spread over the seeds of the relative error: viscous and Coulomb per joi
 mean), armature where the data see it alone, and the inertial base parameters as
 ``||b - b_true|| / ||b_true||``.
 
-Run: ``python benchmarks/closed_loop_bias.py [--seeds 4] [--noise 1e-5] [--duration 9]`` (minutes).
+Run: ``python benchmarks/closed_loop_bias.py [--seeds 6] [--noise 1e-5] [--duration 9]`` (minutes).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
 import time
 from pathlib import Path
@@ -107,13 +108,18 @@ def logs_of(spec: dict, seed: int):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=4)
+    parser.add_argument("--seeds", type=int, default=6)
     parser.add_argument("--noise", type=float, default=1e-5, help="position measurement noise std [rad]")
-    parser.add_argument("--duration", type=float, default=9.0)
+    parser.add_argument("--duration", type=float, default=9.0, help="the excitation's length [s]")
+    parser.add_argument("--save", default=None, metavar="FILE.json", help="write every seed's errors here")
+    parser.add_argument("--iterations", type=int, default=200, help="the excitation optimiser's iterations (one start)")
     args = parser.parse_args()
     ur5 = pidrobust.load_robot("ur5")
     truth = ur5.with_armature(ARMATURE)
-    excite = design_excitation(ur5, duration=args.duration, starts=1, iterations=60, seed=0)
+    excite = design_excitation(
+        ur5, duration=args.duration, starts=1, iterations=args.iterations, seed=0, time_limit=600
+    )
+    print(f"excitation: {args.duration:g} s, condition number {excite.condition:.4g}")
     errors: dict[str, list[dict]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         trajectory = str(Path(tmp) / "excite.csv")
@@ -130,23 +136,45 @@ def main() -> None:
                     log, ur5, armature=True, dead_band=DEAD_BAND, refine="closed-loop", spec=run_spec
                 )
                 r = refined.refinement
+                if any("cannot be simulated" in n for n in refined.notes):
+                    print(
+                        f"seed {seed} {case}: the least-squares model's loop cannot be simulated: started from the URDF"
+                    )
                 errors.setdefault(f"{case} + refine", []).append(relative_errors(refined.fitted, truth))
                 print(
                     f"seed {seed} {case}: {r.iterations} refinement iterations, torque output error "
                     f"{r.torque_error[0]:.4g} -> {np.sqrt(np.mean(r.torque_error_after**2)):.4g} N m ({r.stopped})"
                 )
             print(f"seed {seed}: {time.perf_counter() - start:.0f} s")
-    print(f"\nUR5, noise {args.noise:g} rad, {args.seeds} seeds: relative error, mean (spread over seeds)")
-    print(f"{'case':<30}{'viscous':>22}{'Coulomb':>22}{'armature':>22}{'inertial base':>22}")
+    report(errors, args.noise, args.seeds)
+    if args.save:
+        plain = {
+            case: [{k: np.asarray(v).tolist() for k, v in r.items()} for r in rows] for case, rows in errors.items()
+        }
+        Path(args.save).write_text(json.dumps({"noise": args.noise, "errors": plain}), encoding="utf-8")
+
+
+def report(errors: dict, noise: float, seeds: int) -> None:
+    """Per case and family: the RMS relative error over the seeds and joints (the joints' median, and
+    the worst joint), and the mean error of the joint whose mean is the most significant (mean / its
+    standard error over the seeds)."""
+    print(f"\nUR5, noise {noise:g} rad, {seeds} seeds: relative error [%], RMS over seeds: median over joints / worst")
+    print(f"{'case':<30}" + "".join(f"{f:>18}" for f in ("viscous", "Coulomb", "armature", "inertial base")))
     for case, rows in errors.items():
         cells = []
         for family in ("viscous", "coulomb", "armature", "inertial"):
-            x = np.array([r[family] for r in rows])  # (seeds, joints)
-            mean = np.nanmean(x, axis=0)
-            spread = np.nanstd(x, axis=0, ddof=1) if len(x) > 1 else np.zeros(x.shape[1])
-            j = int(np.nanargmax(np.abs(mean)))
-            cells.append(f"{100 * mean[j]:+.1f} % ({100 * spread[j]:.1f})" + (f" j{j + 1}" if x.shape[1] > 1 else ""))
-        print(f"{case:<30}" + "".join(f"{c:>22}" for c in cells))
+            rms = np.sqrt(np.nanmean(np.array([r[family] for r in rows]) ** 2, axis=0))
+            cells.append(f"{100 * np.nanmedian(rms):.1f} / {100 * np.nanmax(rms):.1f}")
+        print(f"{case:<30}" + "".join(f"{c:>18}" for c in cells))
+    print("mean error [%] +- its standard error over the seeds, the joint whose mean is the most significant")
+    for case, rows in errors.items():
+        cells = []
+        for family in ("viscous", "coulomb", "armature", "inertial"):
+            x = np.array([r[family] for r in rows])
+            mean, se = np.nanmean(x, axis=0), np.nanstd(x, axis=0, ddof=1) / np.sqrt(len(x))
+            j = int(np.nanargmax(np.abs(mean) / np.where(se > 0, se, np.inf))) if np.any(se > 0) else 0
+            cells.append(f"{100 * mean[j]:+.1f}+-{100 * se[j]:.1f}" + (f" j{j + 1}" if x.shape[1] > 1 else ""))
+        print(f"{case:<30}" + "".join(f"{c:>18}" for c in cells))
 
 
 if __name__ == "__main__":

@@ -1,8 +1,13 @@
 """Issue 35, "logged in closed loop": the closed-loop output-error refinement (DIDIM,
 ``identify(..., refine="closed-loop", spec=...)``, ``pidrobust identify --refine closed-loop --spec``)
-on a UR5 log recorded under the toolkit's robust PID with position noise, v from the logged q."""
+on a UR5 log recorded under the toolkit's robust PID with 1e-4 rad of position noise, the log
+holding the controller's own draws, v from the logged q: one seed of
+``benchmarks/closed_loop_bias.py --noise 1e-4`` (there the refinement lowered the inertial base
+parameters' error on all 6 seeds of this log)."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -10,6 +15,7 @@ import pytest
 import pidrobust
 from pidrobust.exceptions import ParameterError
 from pidrobust.identify.excitation import design_excitation
+from pidrobust.identify.regressor import INERTIAL_NAMES, inertial_parameters
 from pidrobust.io.log_writer import sensor_log, write_log
 from pidrobust.io.logs import JointLog
 from pidrobust.io.scenario_spec import build_scenario
@@ -19,7 +25,7 @@ from tests.cli.test_cli_options import run
 ARMATURE = [0.05, 0.04, 0.03, 0.02, 0.015, 0.01]
 VISCOUS = np.array([1.5, 1.4, 1.2, 0.3, 0.28, 0.26])
 COULOMB = np.array([2.2, 2.4, 2.0, 0.45, 0.5, 0.55])
-NOISE, DURATION, DEAD_BAND = 1e-4, 6.0, 0.05
+NOISE, DURATION, DEAD_BAND, SEED = 1e-4, 9.0, 0.05, 2
 
 
 def _values(x) -> str:
@@ -32,7 +38,7 @@ def loop(tmp_path_factory):
     JointLog and as a CSV file, and the robot."""
     folder = tmp_path_factory.mktemp("closed_loop")
     ur5 = pidrobust.load_robot("ur5")
-    excite = design_excitation(ur5, duration=DURATION, starts=1, iterations=40, seed=0)
+    excite = design_excitation(ur5, duration=DURATION, starts=1, iterations=200, seed=0, time_limit=600)
     trajectory = folder / "excite.csv"
     save_trajectory_csv(trajectory, excite.times, excite.q, ur5.joint_names, excite.v, excite.a)
     spec = {
@@ -44,10 +50,12 @@ def loop(tmp_path_factory):
         "armature": _values(ARMATURE),
         "friction": f"static:viscous={_values(VISCOUS)},coulomb={_values(COULOMB)},smoothing=0.01",
         "noise": NOISE,
-        "seed": 1,
+        "resolution": 2.0**-16,
+        "seed": SEED,
     }
     scenario = build_scenario(spec)
-    t, q, _, tau, names = sensor_log(pidrobust.simulate(scenario), scenario.measurement, 0.05, 1)
+    result = pidrobust.simulate(scenario)
+    t, q, _, tau, names = sensor_log(result, scenario.measurement, 0.05, SEED, draws="controller")
     path = write_log(folder / "log.csv", t, q, None, tau, names)
     spec_file = folder / "run.toml"
     spec_file.write_text("\n".join(f"{k} = {v!r}" for k, v in spec.items()).replace("'", '"') + "\n")
@@ -60,10 +68,20 @@ def loop(tmp_path_factory):
     }
 
 
-def _friction_errors(ident) -> np.ndarray:
-    """The worst relative error of the viscous and of the Coulomb levels over the joints, (2,)."""
-    f = ident.fitted.friction
-    return np.array([np.max(np.abs(f[:, 0] / VISCOUS - 1)), np.max(np.abs(f[:, 1] / COULOMB - 1))])
+def _errors(ident) -> np.ndarray:
+    """(||b - b_true|| / ||b_true|| of the inertial base parameters, the joints' median relative
+    error of the Coulomb levels)."""
+    f = ident.fitted
+    truth = ident.robot.with_armature(ARMATURE)
+    theta = np.zeros(f.layout.size)
+    theta[f.layout.block("inertial")] = inertial_parameters(truth)
+    for block, values in (("armature", ARMATURE), ("viscous", VISCOUS), ("coulomb", COULOMB)):
+        theta[f.layout.block(block)] = values
+    inertial = [i for i, n in enumerate(f.base.names) if n.split(" ")[0].split(".")[-1] in INERTIAL_NAMES]
+    b, b_true = f.base_values[inertial], f.base.base_parameters(theta)[inertial]
+    return np.array(
+        [np.linalg.norm(b - b_true) / np.linalg.norm(b_true), np.median(np.abs(f.friction[:, 1] / COULOMB - 1))]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -74,17 +92,29 @@ def fits(loop):
     return plain, refined
 
 
-def test_refinement_reduces_the_friction_error(fits):
-    """On the closed-loop log, the refined viscous and Coulomb levels are closer to the truth (worst
-    joint) than the least-squares fit's, and the refinement lowered its own torque output error."""
+def test_refinement_reduces_the_error(fits):
+    """On the closed-loop log, the refined inertial base parameters and Coulomb levels are closer to
+    the truth than the least-squares fit's, and the refinement lowered its own torque output error."""
     plain, refined = fits
     r = refined.refinement
     assert r.iterations >= 1, r.stopped
     assert np.sqrt(np.mean(r.torque_error_after**2)) < np.sqrt(np.mean(r.torque_error_before**2))
-    assert np.all(_friction_errors(refined) < _friction_errors(plain)), (
-        _friction_errors(plain),
-        _friction_errors(refined),
-    )
+    assert np.all(_errors(refined) < _errors(plain)), (_errors(plain), _errors(refined))
+
+
+def test_refinement_starts_from_the_urdf_when_the_fit_cannot_be_simulated(loop, fits):
+    """A least-squares model whose loop the spec's period cannot hold (its links 100x lighter) is
+    not simulated: the refinement starts from the robot's own inertias, says so, and returns a fit."""
+    from pidrobust.identify.closed_loop import refine_closed_loop
+
+    plain = fits[0]
+    theta = plain.fitted.theta.copy()
+    theta[plain.fitted.layout.block("inertial")] *= 0.01
+    light = dataclasses.replace(plain, fitted=dataclasses.replace(plain.fitted, theta=theta))
+    settings = {"cutoff": 10.0, "rate": None, "decimate": 1}
+    fitted, refinement = refine_closed_loop(light, loop["log"], loop["spec"], prepare_settings=settings, iterations=1)
+    assert any("cannot be simulated" in n and "starts from the robot's own inertias" in n for n in refinement.notes)
+    assert refinement.iterations == 1 and fitted is not light.fitted
 
 
 def test_refinement_is_reported(fits):

@@ -29,12 +29,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from pidrobust._checks import integer, scalar
-from pidrobust.exceptions import ParameterError
+from pidrobust.exceptions import ParameterError, SimulationDiverged, UnstableSettingsError
 
 __all__ = ["REFINEMENTS", "Refinement", "closed_loop_scenario", "friction_model", "refine_closed_loop"]
 
 #: The refinements `pidrobust.identify.identify` offers (``refine=``, ``--refine``).
 REFINEMENTS = ("closed-loop",)
+#: A model whose loop the simulator refuses (unstable for the spec's period) or that diverges.
+_UNSIMULATED = (UnstableSettingsError, SimulationDiverged)
 
 
 @dataclass(frozen=True)
@@ -194,55 +196,104 @@ def refine_closed_loop(
     scenario = closed_loop_scenario(spec)
     robot, fitted = ident.robot, ident.fitted
     _check_robot(scenario, robot, log)
-
-    measured = prepare(log, **prepare_settings).tau
-
-    def output(f):
-        """(the log with the simulated motion, torque error (nv,), position error (nv,)) of model f."""
-        model = dataclasses.replace(ident, fitted=f).identified_robot
-        q, v, tau = _simulate(scenario, model, f, log)
-        simulated = dataclasses.replace(log, q=q, v=v, notes=())
-        command = prepare(dataclasses.replace(simulated, tau=tau), **prepare_settings).tau
-        torque = np.sqrt(np.mean((measured - command - f.offset) ** 2, axis=0))
-        return simulated, torque, np.sqrt(np.mean((log.q - q) ** 2, axis=0))
-
-    simulated, torque, position = output(fitted)
-    kept = [(fitted, torque, position)]
-    errors = [float(np.sqrt(np.mean(torque**2)))]
+    loop = _Loop(scenario, ident, log, prepare_settings)
+    notes = [
+        f"closed-loop refinement: {scenario.controller.name} with the spec's gains and reference, dt {scenario.dt:g} s, "
+        f"control period {scenario.control_period or scenario.dt:g} s, on the identified model without measurement "
+        "noise or disturbance"
+    ]
+    try:
+        start = loop.output(fitted)
+    except _UNSIMULATED as exc:
+        notes.append(
+            f"the least-squares model's closed loop cannot be simulated ({_first_line(exc)}): the refinement starts "
+            "from the robot's own inertias and armature, without friction"
+        )
+        start = loop.output(_prior(robot, fitted))
+    kept, errors = [start], [start.error]
     stopped = f"the {iterations} iterations ran out"
     for _ in range(iterations):
-        candidate = fit(robot, [prepare(simulated, **prepare_settings)], fitted.settings)
-        candidate_log, torque, position = output(candidate)
-        errors.append(float(np.sqrt(np.mean(torque**2))))
-        best = float(np.sqrt(np.mean(kept[-1][1] ** 2)))
-        if errors[-1] >= best:
-            stopped = f"the torque output error stopped decreasing ({errors[-1]:.4g} N m against {best:.4g})"
+        candidate = fit(robot, [prepare(kept[-1].simulated, **prepare_settings)], fitted.settings)
+        try:
+            out = loop.output(candidate)
+        except _UNSIMULATED as exc:
+            stopped = f"the refined model's closed loop cannot be simulated ({_first_line(exc)})"
             break
-        change = _change(kept[-1][0], candidate)
-        kept.append((candidate, torque, position))
-        simulated = candidate_log
+        errors.append(out.error)
+        if out.error >= kept[-1].error:
+            stopped = f"the torque output error stopped decreasing ({out.error:.4g} N m against {kept[-1].error:.4g})"
+            break
+        change = _change(kept[-1].fitted, candidate)
+        kept.append(out)
         if change < tolerance:
             stopped = f"the base parameters changed by {change:.2g} (relative), less than {tolerance:g}"
             break
-        if errors[-1] > best * (1 - tolerance):
-            stopped = f"the torque output error decreased by less than {tolerance:g} (relative) to {errors[-1]:.4g} N m"
+        if out.error > kept[-2].error * (1 - tolerance):
+            stopped = f"the torque output error decreased by less than {tolerance:g} (relative) to {out.error:.4g} N m"
             break
-    best, torque_after, position_after = kept[-1]
+    if kept[-1].fitted is not fitted and len(kept) == 1:
+        raise ParameterError(f"the closed-loop refinement found no model it can simulate: {stopped}")
     refinement = Refinement(
         iterations=len(kept) - 1,
         torque_error=np.array(errors),
-        torque_error_before=kept[0][1],
-        torque_error_after=torque_after,
-        position_error_before=kept[0][2],
-        position_error_after=position_after,
+        torque_error_before=kept[0].torque,
+        torque_error_after=kept[-1].torque,
+        position_error_before=kept[0].position,
+        position_error_after=kept[-1].position,
         stopped=stopped,
-        notes=(
-            f"closed-loop refinement: {scenario.controller.name} with the spec's gains and reference, dt "
-            f"{scenario.dt:g} s, control period {scenario.control_period or scenario.dt:g} s, on the identified model "
-            "without measurement noise or disturbance",
-        ),
+        notes=tuple(notes),
     )
-    return best, refinement
+    return kept[-1].fitted, refinement
+
+
+def _first_line(exc: Exception) -> str:
+    return str(exc).split(". ")[0].splitlines()[0]
+
+
+def _prior(robot, fitted):
+    """A `Fitted` holding the robot's own inertias and armature, no friction, the fit's offset: where
+    the refinement starts when the least-squares model's loop cannot be simulated."""
+    from pidrobust.identify.regressor import inertial_parameters
+
+    theta = fitted.theta.copy()
+    theta[fitted.layout.block("inertial")] = inertial_parameters(robot)
+    theta[fitted.layout.block("armature")] = robot.armature[: len(fitted.layout.joints)]
+    return dataclasses.replace(fitted, theta=theta, friction=np.zeros_like(fitted.friction))
+
+
+@dataclass(frozen=True, eq=False)
+class _Output:
+    """One model's simulated loop: the model, the log with its simulated q and v (the logged tau),
+    the low-passed torque error (nv,) [N m], the position error (nv,) [rad] and the total torque error."""
+
+    fitted: object
+    simulated: object
+    torque: np.ndarray
+    position: np.ndarray
+
+    @property
+    def error(self) -> float:
+        return float(np.sqrt(np.mean(self.torque**2)))
+
+
+class _Loop:
+    """The run to simulate and the measured torque, low-passed as the fit's."""
+
+    def __init__(self, scenario, ident, log, prepare_settings: dict):
+        from pidrobust.identify.preprocess import prepare
+
+        self.scenario, self.ident, self.log, self.settings = scenario, ident, log, prepare_settings
+        self.measured = prepare(log, **prepare_settings).tau
+
+    def output(self, fitted) -> _Output:
+        from pidrobust.identify.preprocess import prepare
+
+        model = dataclasses.replace(self.ident, fitted=fitted).identified_robot
+        q, v, tau = _simulate(self.scenario, model, fitted, self.log)
+        simulated = dataclasses.replace(self.log, q=q, v=v, notes=())
+        command = prepare(dataclasses.replace(simulated, tau=tau), **self.settings).tau
+        torque = np.sqrt(np.mean((self.measured - command - fitted.offset) ** 2, axis=0))
+        return _Output(fitted, simulated, torque, np.sqrt(np.mean((self.log.q - q) ** 2, axis=0)))
 
 
 def _change(old, new) -> float:
