@@ -75,3 +75,46 @@ def test_write_log_checks_shapes(tmp_path):
     with pytest.raises(ValueError, match=r"log q must have shape \(3, 2\)"):
         write_log(tmp_path / "x.csv", [0, 1, 2], np.zeros((3, 1)), None, np.zeros((3, 2)), ["a", "b"])
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_controller_draws_are_the_noise_the_controller_saw():
+    """With draws="controller" the logged q is what the PD law measured: its torque rebuilt from the
+    logged q and v matches the run's on every row logged at a control tick (half the rows here)."""
+    from pidrobust.io.scenario_spec import build_scenario
+    from pidrobust.sim.simulate import simulate
+
+    kp, kd = np.array([100.0, 50.0]), np.array([5.0, 5.0])
+    spec = {"robot": "paper", "controller": "pid", "Kp": kp.tolist(), "Ki": [1e-9, 1e-9], "Kd": kd.tolist()}
+    spec |= {"duration": 0.3, "dt": 1e-4, "control_period": 1e-3, "log_every": 5, "noise": 1e-3, "seed": 7}
+    scenario = build_scenario(spec)
+    result = simulate(scenario)
+    _, q, v, tau, _ = sensor_log(result, scenario.measurement, draws="controller")
+    rebuilt = kp * (np.asarray(result.q_ref) - q) + kd * (np.asarray(result.v_ref) - v)
+    on_tick = np.arange(len(q)) % 2 == 0
+    np.testing.assert_allclose(rebuilt[on_tick], np.asarray(tau)[on_tick], atol=1e-9)
+    assert np.abs(rebuilt[~on_tick] - np.asarray(tau)[~on_tick]).max() > 1e-3  # between ticks: the log's own draws
+    _, q_own, _, _, _ = sensor_log(result, scenario.measurement)
+    assert not np.allclose(q_own, q)
+
+
+def test_controller_draws_refuse_what_they_cannot_replay():
+    """draws="controller" refuses velocity noise and a measurement other than the run's; an unknown
+    draws value lists the valid ones."""
+    from pidrobust.exceptions import ParameterError
+    from pidrobust.io.scenario_spec import build_scenario
+    from pidrobust.sim.simulate import simulate
+
+    scenario = build_scenario({"robot": "paper", "duration": 0.05, "noise": 1e-4, "seed": 2})
+    result = simulate(scenario)
+    with pytest.raises(ParameterError, match="velocity noise"):
+        sensor_log(result, Measurement(q_noise=1e-4, v_noise=1e-3, seed=2), draws="controller")
+    with pytest.raises(ParameterError, match="the run's own measurement"):
+        sensor_log(result, Measurement(q_noise=1e-4, seed=3), draws="controller")
+    with pytest.raises(ParameterError, match="valid: independent, controller"):
+        sensor_log(result, scenario.measurement, draws="shared")
+
+
+def test_log_noise_needs_a_log(capsys):
+    """simulate --log-noise without --log exits 2 naming --log."""
+    code, _, err = run([*RUN, "--log-noise", "controller"], capsys)
+    assert code == 2 and "--log FILE" in err
