@@ -186,3 +186,32 @@ def test_cli_refine_prints_the_output_error(loop, tmp_path, capsys):
     assert "closed-loop refinement:" in text and "torque output error" in text
     assert "Closed-loop refinement" in (out / "report.html").read_text(encoding="utf-8")
     assert '"refinement": {' in (out / "identification.json").read_text(encoding="utf-8").replace("\n", "")
+
+
+@pytest.mark.parametrize(
+    ("form", "values", "kind"),
+    [
+        ("viscous-coulomb", [[0.5, 1.0], [0.3, 2.0]], "ViscousCoulomb"),
+        ("stribeck", [[1.0, 1.5, 0.1, 0.2], [2.0, 1.0, 0.0, 0.3]], "Stribeck"),
+        ("sigmoid", [[3.0, 20.0, -0.01], [1.0, 5.0, 0.02]], "Sigmoid"),
+    ],
+)
+def test_friction_model_simulates_the_fitted_curve(form, values, kind):
+    """The plant friction the refinement simulates gives the fitted form's torque (a breakaway
+    below Coulomb raised to it, a zero Stribeck velocity to 1e-6 rad/s)."""
+    from types import SimpleNamespace
+
+    from pidrobust.identify.closed_loop import friction_model
+    from pidrobust.identify.fit import Settings
+    from pidrobust.identify.friction_fit import curve
+
+    fitted = SimpleNamespace(settings=Settings(friction=form), friction=np.array(values))
+    model = friction_model(fitted)
+    assert type(model).__name__ == kind
+    v = np.array([[0.3, -0.5], [1.2, 0.8]])
+    tau = model.torque(v, np.zeros_like(v))
+    simulated = [list(x) for x in values]
+    if form == "stribeck":  # joint 2: breakaway 1.0 < Coulomb 2.0 and vs 0 are repaired
+        simulated[1] = [2.0, 2.0, 1e-6, 0.3]
+    expected = np.column_stack([curve(form, np.array(simulated[j]), v[:, j]) for j in range(2)])
+    np.testing.assert_allclose(tau, expected, rtol=1e-12)

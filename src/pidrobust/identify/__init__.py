@@ -126,15 +126,21 @@ def identify(
     ident = Identification(robot, fitted, res, tuple(src for _, src, _ in everything), notes, samples)
     if scenario is None:
         return ident
+    with threadpool_limits(1, user_api="blas"):
+        return _refined(
+            ident, logs[0], scenario, {"cutoff": cutoff, "rate": rate, "decimate": decimate}, refine_iterations
+        )
+
+
+def _refined(ident: Identification, log, scenario, prepared: dict, iterations: int) -> Identification:
+    """``ident`` refined on ``log`` by the closed-loop output error, its residuals recomputed."""
     from pidrobust.identify.closed_loop import refine_closed_loop
 
-    prepared = {"cutoff": cutoff, "rate": rate, "decimate": decimate}
-    with threadpool_limits(1, user_api="blas"):
-        fitted, refinement = refine_closed_loop(
-            ident, logs[0], scenario, prepare_settings=prepared, iterations=refine_iterations
-        )
-        res = {k: residuals(fitted, robot, samples[k], dead_band) for k in samples if samples[k]}
-    return Identification(robot, fitted, res, ident.sources, notes + refinement.notes, samples, refinement)
+    fitted, refinement = refine_closed_loop(ident, log, scenario, prepare_settings=prepared, iterations=iterations)
+    dead_band = fitted.settings.dead_band
+    samples = ident.samples
+    res = {k: residuals(fitted, ident.robot, samples[k], dead_band) for k in samples if samples[k]}
+    return Identification(ident.robot, fitted, res, ident.sources, ident.notes + refinement.notes, samples, refinement)
 
 
 def _refine_scenario(refine, spec, logs):

@@ -68,12 +68,11 @@ class Refinement:
     notes: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
-        out = {k: getattr(self, k) for k in ("iterations", "stopped")}
-        for k in ("torque_error", "torque_error_before", "torque_error_after"):
-            out[k] = np.asarray(getattr(self, k)).tolist()
-        for k in ("position_error_before", "position_error_after"):
-            out[k] = np.asarray(getattr(self, k)).tolist()
-        return {"method": "closed-loop output error (DIDIM)", **out, "notes": list(self.notes)}
+        """JSON-friendly: the method's name, the iterations, the errors [N m, rad] and why it stopped."""
+        arrays = ("torque_error", "torque_error_before", "torque_error_after", "position_error_before")
+        out = {k: np.asarray(getattr(self, k)).tolist() for k in (*arrays, "position_error_after")}
+        method = {"method": "closed-loop output error (DIDIM)", "iterations": self.iterations}
+        return {**method, **out, "stopped": self.stopped, "notes": list(self.notes)}
 
 
 def friction_model(fitted):
@@ -188,9 +187,6 @@ def refine_closed_loop(
     Raises:
         ParameterError: no spec, a spec of another arm, bad settings.
     """
-    from pidrobust.identify.fit import fit
-    from pidrobust.identify.preprocess import prepare
-
     iterations = integer(iterations, "refine iterations", minimum=1)
     tolerance = scalar(tolerance, "refine tolerance", positive=True)
     scenario = closed_loop_scenario(spec)
@@ -210,27 +206,7 @@ def refine_closed_loop(
             "from the robot's own inertias and armature, without friction"
         )
         start = loop.output(_prior(robot, fitted))
-    kept, errors = [start], [start.error]
-    stopped = f"the {iterations} iterations ran out"
-    for _ in range(iterations):
-        candidate = fit(robot, [prepare(kept[-1].simulated, **prepare_settings)], fitted.settings)
-        try:
-            out = loop.output(candidate)
-        except _UNSIMULATED as exc:
-            stopped = f"the refined model's closed loop cannot be simulated ({_first_line(exc)})"
-            break
-        errors.append(out.error)
-        if out.error >= kept[-1].error:
-            stopped = f"the torque output error stopped decreasing ({out.error:.4g} N m against {kept[-1].error:.4g})"
-            break
-        change = _change(kept[-1].fitted, candidate)
-        kept.append(out)
-        if change < tolerance:
-            stopped = f"the base parameters changed by {change:.2g} (relative), less than {tolerance:g}"
-            break
-        if out.error > kept[-2].error * (1 - tolerance):
-            stopped = f"the torque output error decreased by less than {tolerance:g} (relative) to {out.error:.4g} N m"
-            break
+    kept, errors, stopped = _iterate(loop, start, iterations, tolerance)
     if kept[-1].fitted is not fitted and len(kept) == 1:
         raise ParameterError(f"the closed-loop refinement found no model it can simulate: {stopped}")
     refinement = Refinement(
@@ -244,6 +220,41 @@ def refine_closed_loop(
         notes=tuple(notes),
     )
     return kept[-1].fitted, refinement
+
+
+def _iterate(loop, start, iterations: int, tolerance: float):
+    """The DIDIM iterations from the simulated loop ``start`` (an `_Output`): (the outputs kept, the
+    first one ``start``; every simulated model's total torque error [N m]; why it stopped)."""
+    from pidrobust.identify.fit import fit
+    from pidrobust.identify.preprocess import prepare
+
+    robot, settings = loop.ident.robot, loop.ident.fitted.settings
+    kept, errors = [start], [start.error]
+    stopped = f"the {iterations} iterations ran out"
+    for _ in range(iterations):
+        candidate = fit(robot, [prepare(kept[-1].simulated, **loop.settings)], settings)
+        try:
+            out = loop.output(candidate)
+        except _UNSIMULATED as exc:
+            return kept, errors, f"the refined model's closed loop cannot be simulated ({_first_line(exc)})"
+        errors.append(out.error)
+        if out.error >= kept[-1].error:
+            return (
+                kept,
+                errors,
+                f"the torque output error stopped decreasing ({out.error:.4g} N m against {kept[-1].error:.4g})",
+            )
+        change = _change(kept[-1].fitted, candidate)
+        kept.append(out)
+        if change < tolerance:
+            return kept, errors, f"the base parameters changed by {change:.2g} (relative), less than {tolerance:g}"
+        if out.error > kept[-2].error * (1 - tolerance):
+            return (
+                kept,
+                errors,
+                (f"the torque output error decreased by less than {tolerance:g} (relative) to {out.error:.4g} N m"),
+            )
+    return kept, errors, stopped
 
 
 def _first_line(exc: Exception) -> str:
