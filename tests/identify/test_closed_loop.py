@@ -215,3 +215,15 @@ def test_friction_model_simulates_the_fitted_curve(form, values, kind):
         simulated[1] = [2.0, 2.0, 1e-6, 0.3]
     expected = np.column_stack([curve(form, np.array(simulated[j]), v[:, j]) for j in range(2)])
     np.testing.assert_allclose(tau, expected, rtol=1e-12)
+
+
+def test_identify_reads_with_the_columns_given(loop, tmp_path):
+    """identify(columns=...) reads the log with that map (here one leaving the logged v out: v then
+    comes from the differences of q), as --columns does."""
+    log = loop["log"]
+    path = write_log(tmp_path / "with_v.csv", log.t, log.q, np.gradient(log.q, log.t, axis=0), log.tau, log.joint_names)
+    kw = {"armature": True, "dead_band": DEAD_BAND}
+    plain = pidrobust.identify(path, loop["robot"], **kw)
+    mapped = pidrobust.identify(path, loop["robot"], columns="t=t,q=q[{joint}],tau=tau[{joint}]", **kw)
+    assert not any("no logged velocity" in n for n in plain.notes)
+    assert any("no logged velocity" in n for n in mapped.notes)
