@@ -2,10 +2,11 @@
 robust PID does to the identified parameters, and what the closed-loop refinement (DIDIM,
 ``identify(..., refine="closed-loop")``) does about it.
 
-UR5 tracks a ``design_excitation`` trajectory (seeded) on a "true" plant (viscous + Coulomb
-friction and armature different per joint) under the robust PID designed on the URDF (10 kHz
-control), logged at 1 kHz with the position measurement ``--noise`` [rad] (then a 2^-16 rad
-encoder) and 0.05 N m of torque-sensor noise. Per seed, four logs of the same motion:
+UR5 (or ``--robot panda``, fingers locked) tracks a ``design_excitation`` trajectory (seeded) on
+a "true" plant (viscous + Coulomb friction and armature different per joint, `truth_of`) under
+the robust PID designed on the URDF (10 kHz control), logged at 1 kHz with the position
+measurement ``--noise`` [rad] (then a 2^-16 rad encoder) and 0.05 N m of torque-sensor noise. Per
+seed, three logs of the same motion:
 
 - ``open``: the noise is not fed back (the controller measures exactly), the log's q has it;
 - ``closed``: the controller measures q with the noise, the log holds the controller's own draws
@@ -20,7 +21,8 @@ and the spread over the seeds of the relative error: viscous and Coulomb per joi
 mean), armature where the data see it alone, and the inertial base parameters as
 ``||b - b_true|| / ||b_true||``.
 
-Run: ``python benchmarks/closed_loop_bias.py [--seeds 6] [--noise 1e-5] [--duration 9]`` (minutes).
+Run: ``python benchmarks/closed_loop_bias.py [--robot ur5] [--seeds 6] [--noise 1e-5] [--duration 9]``
+(minutes; ``--save FILE.json`` keeps every seed's errors).
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ from pidrobust.model.trajectory import save_trajectory_csv
 ARMATURE = np.array([0.05, 0.04, 0.03, 0.02, 0.015, 0.01])
 VISCOUS = np.array([1.5, 1.4, 1.2, 0.3, 0.28, 0.26])
 COULOMB = np.array([2.2, 2.4, 2.0, 0.45, 0.5, 0.55])
+#: How each arm loads (Panda: fingers locked).
+ARMS = {"ur5": {}, "panda": {"lock_fingers": True}}
 RESOLUTION, TORQUE_NOISE, DEAD_BAND = 2.0**-16, 0.05, 0.05
 
 
@@ -51,38 +55,55 @@ def _values(x) -> str:
     return ",".join(repr(float(v)) for v in x)
 
 
-def true_spec(trajectory: str, duration: float, noise: float, seed: int) -> dict:
-    """The run's scenario spec: the true plant, the robust PID designed on the URDF with the armature."""
+def truth_of(robot) -> dict:
+    """The hidden plant's armature [kg m^2], viscous [N m s/rad] and Coulomb [N m] per joint: UR5's
+    as in docs/workflow.md; another arm's 0.05-0.01 kg m^2 and, as tests/identify/_logs.py's
+    ``known_friction``, 1-0.6 % (viscous) and 1.5-2.5 % (Coulomb) of its effort limits."""
+    if robot.name == "ur5":
+        return {"armature": ARMATURE, "viscous": VISCOUS, "coulomb": COULOMB}
+    j, effort = np.arange(robot.nv), robot.effort_limit
     return {
-        "robot": "ur5",
+        "armature": np.linspace(0.05, 0.01, robot.nv),
+        "viscous": 0.01 * effort * (1 - 0.06 * j),
+        "coulomb": 0.015 * effort * (1 + 0.1 * j),
+    }
+
+
+def true_spec(robot, trajectory: str, duration: float, noise: float, seed: int) -> dict:
+    """The run's scenario spec: the true plant, the robust PID designed on the URDF with the armature."""
+    truth = truth_of(robot)
+    return {
+        "robot": robot.name,
+        **ARMS.get(robot.name, {}),
         "trajectory": trajectory,
         "duration": duration,
         "dt": 1e-4,
         "log_every": 10,
-        "armature": _values(ARMATURE),
-        "friction": f"static:viscous={_values(VISCOUS)},coulomb={_values(COULOMB)},smoothing=0.01",
+        "armature": _values(truth["armature"]),
+        "friction": f"static:viscous={_values(truth['viscous'])},coulomb={_values(truth['coulomb'])},smoothing=0.01",
         "noise": noise,
         "resolution": RESOLUTION,
         "seed": seed,
     }
 
 
-def relative_errors(fitted, truth) -> dict:
-    """Per family: relative errors of a `Fitted` against the true plant (see the module doc)."""
+def relative_errors(fitted, robot) -> dict:
+    """Per family: relative errors of a `Fitted` of ``robot`` against the true plant (see the module doc)."""
+    values = truth_of(robot)
+    truth = robot.with_armature(values["armature"])
     layout = fitted.layout
     theta = np.zeros(layout.size)
     theta[layout.block("inertial")] = inertial_parameters(truth)
-    theta[layout.block("armature")] = ARMATURE
-    theta[layout.block("viscous")] = VISCOUS
-    theta[layout.block("coulomb")] = COULOMB
+    for block in ("armature", "viscous", "coulomb"):
+        theta[layout.block(block)] = values[block]
     true_base, base = fitted.base.base_parameters(theta), fitted.base_values
     heads = [n.split(" ")[0] for n in fitted.base.names]
     inertial = [i for i, h in enumerate(heads) if h.split(".")[-1] not in ("armature", "viscous", "coulomb", "offset")]
     alone = np.array([f"{joint}.armature" in fitted.base.names for joint in layout.joints])
     return {
-        "viscous": fitted.friction[:, 0] / VISCOUS - 1,
-        "coulomb": fitted.friction[:, 1] / COULOMB - 1,
-        "armature": np.where(alone, fitted.armature / ARMATURE - 1, np.nan),
+        "viscous": fitted.friction[:, 0] / values["viscous"] - 1,
+        "coulomb": fitted.friction[:, 1] / values["coulomb"] - 1,
+        "armature": np.where(alone, fitted.armature / values["armature"] - 1, np.nan),
         "inertial": np.array(
             [np.linalg.norm(base[inertial] - true_base[inertial]) / np.linalg.norm(true_base[inertial])]
         ),
@@ -108,45 +129,45 @@ def logs_of(spec: dict, seed: int):
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--robot", choices=ARMS, default="ur5")
     parser.add_argument("--seeds", type=int, default=6)
     parser.add_argument("--noise", type=float, default=1e-5, help="position measurement noise std [rad]")
     parser.add_argument("--duration", type=float, default=9.0, help="the excitation's length [s]")
     parser.add_argument("--save", default=None, metavar="FILE.json", help="write every seed's errors here")
     parser.add_argument("--iterations", type=int, default=200, help="the excitation optimiser's iterations (one start)")
     args = parser.parse_args()
-    ur5 = pidrobust.load_robot("ur5")
-    truth = ur5.with_armature(ARMATURE)
+    arm = pidrobust.load_robot(args.robot, **ARMS[args.robot])
     excite = design_excitation(
-        ur5, duration=args.duration, starts=1, iterations=args.iterations, seed=0, time_limit=600
+        arm, duration=args.duration, starts=1, iterations=args.iterations, seed=0, time_limit=600
     )
     print(f"excitation: {args.duration:g} s, condition number {excite.condition:.4g}")
     errors: dict[str, list[dict]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         trajectory = str(Path(tmp) / "excite.csv")
-        save_trajectory_csv(trajectory, excite.times, excite.q, ur5.joint_names, excite.v, excite.a)
+        save_trajectory_csv(trajectory, excite.times, excite.q, arm.joint_names, excite.v, excite.a)
         for seed in range(args.seeds):
             start = time.perf_counter()
-            spec = true_spec(trajectory, args.duration, args.noise, seed)
+            spec = true_spec(arm, trajectory, args.duration, args.noise, seed)
             for case, (log, run_spec) in logs_of(spec, seed).items():
-                ident = pidrobust.identify(log, ur5, armature=True, dead_band=DEAD_BAND)
-                errors.setdefault(case, []).append(relative_errors(ident.fitted, truth))
+                ident = pidrobust.identify(log, arm, armature=True, dead_band=DEAD_BAND)
+                errors.setdefault(case, []).append(relative_errors(ident.fitted, arm))
                 if case == "open":
                     continue
                 refined = pidrobust.identify(
-                    log, ur5, armature=True, dead_band=DEAD_BAND, refine="closed-loop", spec=run_spec
+                    log, arm, armature=True, dead_band=DEAD_BAND, refine="closed-loop", spec=run_spec
                 )
                 r = refined.refinement
                 if any("cannot be simulated" in n for n in refined.notes):
                     print(
                         f"seed {seed} {case}: the least-squares model's loop cannot be simulated: started from the URDF"
                     )
-                errors.setdefault(f"{case} + refine", []).append(relative_errors(refined.fitted, truth))
+                errors.setdefault(f"{case} + refine", []).append(relative_errors(refined.fitted, arm))
                 print(
                     f"seed {seed} {case}: {r.iterations} refinement iterations, torque output error "
                     f"{r.torque_error[0]:.4g} -> {np.sqrt(np.mean(r.torque_error_after**2)):.4g} N m ({r.stopped})"
                 )
             print(f"seed {seed}: {time.perf_counter() - start:.0f} s")
-    report(errors, args.noise, args.seeds)
+    report(errors, args.robot, args.noise, args.seeds)
     if args.save:
         plain = {
             case: [{k: np.asarray(v).tolist() for k, v in r.items()} for r in rows] for case, rows in errors.items()
@@ -154,11 +175,13 @@ def main() -> None:
         Path(args.save).write_text(json.dumps({"noise": args.noise, "errors": plain}), encoding="utf-8")
 
 
-def report(errors: dict, noise: float, seeds: int) -> None:
+def report(errors: dict, arm: str, noise: float, seeds: int) -> None:
     """Per case and family: the RMS relative error over the seeds and joints (the joints' median, and
     the worst joint), and the mean error of the joint whose mean is the most significant (mean / its
     standard error over the seeds)."""
-    print(f"\nUR5, noise {noise:g} rad, {seeds} seeds: relative error [%], RMS over seeds: median over joints / worst")
+    print(
+        f"\n{arm}, noise {noise:g} rad, {seeds} seeds: relative error [%], RMS over seeds: median over joints / worst"
+    )
     print(f"{'case':<30}" + "".join(f"{f:>18}" for f in ("viscous", "Coulomb", "armature", "inertial base")))
     for case, rows in errors.items():
         cells = []
