@@ -159,7 +159,7 @@ def main() -> None:
                 r = refined.refinement
                 if any("cannot be simulated" in n for n in refined.notes):
                     print(
-                        f"seed {seed} {case}: the least-squares model's loop cannot be simulated: started from the URDF"
+                        f"seed {seed} {case}: the least-squares model's loop cannot be simulated: started from the design model"
                     )
                 errors.setdefault(f"{case} + refine", []).append(relative_errors(refined.fitted, arm))
                 print(

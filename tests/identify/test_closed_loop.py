@@ -104,7 +104,8 @@ def test_refinement_reduces_the_error(fits):
 
 def test_refinement_starts_from_the_urdf_when_the_fit_cannot_be_simulated(loop, fits):
     """A least-squares model whose loop the spec's period cannot hold (its links 100x lighter) is
-    not simulated: the refinement starts from the robot's own inertias, says so, and returns a fit."""
+    not simulated: the refinement starts from the model the spec's law was designed on (the spec's
+    arm and armature), says so, and returns a fit."""
     from pidrobust.identify.closed_loop import refine_closed_loop
 
     plain = fits[0]
@@ -113,7 +114,7 @@ def test_refinement_starts_from_the_urdf_when_the_fit_cannot_be_simulated(loop, 
     light = dataclasses.replace(plain, fitted=dataclasses.replace(plain.fitted, theta=theta))
     settings = {"cutoff": 10.0, "rate": None, "decimate": 1}
     fitted, refinement = refine_closed_loop(light, loop["log"], loop["spec"], prepare_settings=settings, iterations=1)
-    assert any("cannot be simulated" in n and "starts from the robot's own inertias" in n for n in refinement.notes)
+    assert any("cannot be simulated" in n and "the model the law was designed on" in n for n in refinement.notes)
     assert refinement.iterations == 1 and fitted is not light.fitted
 
 

@@ -31,7 +31,7 @@ import numpy as np
 from pidrobust._checks import integer, scalar
 from pidrobust.exceptions import ParameterError, SimulationDiverged, UnstableSettingsError
 
-__all__ = ["REFINEMENTS", "Refinement", "closed_loop_scenario", "friction_model", "refine_closed_loop"]
+__all__ = ["REFINEMENTS", "Refinement", "closed_loop_scenario", "design_model", "friction_model", "refine_closed_loop"]
 
 #: The refinements `pidrobust.identify.identify` offers (``refine=``, ``--refine``).
 REFINEMENTS = ("closed-loop",)
@@ -122,6 +122,22 @@ def closed_loop_scenario(spec):
     return build_scenario(spec)
 
 
+def design_model(spec, scenario):
+    """The arm model the spec's law was designed on (its robot, locks, armature and model file, as
+    `pidrobust.io.scenario_spec.build_scenario` loads it for the controller), or the law's own
+    nominal model, or None (a Scenario whose law holds none)."""
+    if isinstance(spec, str | os.PathLike):
+        from pidrobust.io.spec_file import load_scenario_spec
+
+        spec = load_scenario_spec(spec)
+    if isinstance(spec, dict):
+        from pidrobust.io.scenario_spec import spec_robot
+
+        keys = ("lock", "armature", "model")
+        return spec_robot(spec.get("robot", "paper"), spec.get("lock_fingers", False), **{k: spec.get(k) for k in keys})
+    return getattr(scenario.controller, "nominal", None)
+
+
 def _simulate(scenario, ident_robot, fitted, log):
     """The noise-free closed loop of the model ``fitted`` (on ``ident_robot``) over the log's time:
     (q, v, tau) at the log's time stamps, each (N, nv)."""
@@ -201,11 +217,19 @@ def refine_closed_loop(
     try:
         start = loop.output(fitted)
     except _UNSIMULATED as exc:
+        prior = design_model(spec, scenario) or robot
         notes.append(
             f"the least-squares model's closed loop cannot be simulated ({_first_line(exc)}): the refinement starts "
-            "from the robot's own inertias and armature, without friction"
+            f"from the inertias and armature of {'the model the law was designed on' if prior is not robot else 'the robot'}"
+            ", without friction"
         )
-        start = loop.output(_prior(robot, fitted))
+        try:
+            start = loop.output(_prior(prior, fitted))
+        except _UNSIMULATED as again:
+            raise ParameterError(
+                f"the closed-loop refinement cannot simulate the spec's loop on the least-squares model nor on the "
+                f"model its law was designed on ({_first_line(again)}): check that the spec is the run's"
+            ) from None
     kept, errors, stopped = _iterate(loop, start, iterations, tolerance)
     if kept[-1].fitted is not fitted and len(kept) == 1:
         raise ParameterError(f"the closed-loop refinement found no model it can simulate: {stopped}")
@@ -262,8 +286,9 @@ def _first_line(exc: Exception) -> str:
 
 
 def _prior(robot, fitted):
-    """A `Fitted` holding the robot's own inertias and armature, no friction, the fit's offset: where
-    the refinement starts when the least-squares model's loop cannot be simulated."""
+    """A `Fitted` holding ``robot``'s inertias and armature (the same arm as the fit's), no friction,
+    the fit's offset: where the refinement starts when the least-squares model's loop cannot be
+    simulated."""
     from pidrobust.identify.regressor import inertial_parameters
 
     theta = fitted.theta.copy()
