@@ -106,14 +106,18 @@ def test_refinement_starts_from_the_urdf_when_the_fit_cannot_be_simulated(loop, 
     """A least-squares model whose loop the spec's period cannot hold (its links 100x lighter) is
     not simulated: the refinement starts from the model the spec's law was designed on (the spec's
     arm and armature), says so, and returns a fit."""
-    from pidrobust.identify.closed_loop import refine_closed_loop
+    from pidrobust.identify.closed_loop import closed_loop_scenario, design_model, refine_closed_loop
 
     plain = fits[0]
     theta = plain.fitted.theta.copy()
     theta[plain.fitted.layout.block("inertial")] *= 0.01
     light = dataclasses.replace(plain, fitted=dataclasses.replace(plain.fitted, theta=theta))
     settings = {"cutoff": 10.0, "rate": None, "decimate": 1}
-    fitted, refinement = refine_closed_loop(light, loop["log"], loop["spec"], prepare_settings=settings, iterations=1)
+    np.testing.assert_array_equal(design_model(loop["spec"], None).armature, ARMATURE)
+    scenario = closed_loop_scenario(loop["spec"])  # built once, as identify() passes it
+    fitted, refinement = refine_closed_loop(
+        light, loop["log"], loop["spec"], prepare_settings=settings, iterations=1, scenario=scenario
+    )
     assert any("cannot be simulated" in n and "the model the law was designed on" in n for n in refinement.notes)
     assert refinement.iterations == 1 and fitted is not light.fitted
 

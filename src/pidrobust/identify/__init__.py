@@ -127,16 +127,19 @@ def identify(
     if scenario is None:
         return ident
     with threadpool_limits(1, user_api="blas"):
-        return _refined(
-            ident, logs[0], scenario, {"cutoff": cutoff, "rate": rate, "decimate": decimate}, refine_iterations
-        )
+        prepared = {"cutoff": cutoff, "rate": rate, "decimate": decimate}
+        return _refined(ident, logs[0], (spec, scenario), prepared, refine_iterations)
 
 
-def _refined(ident: Identification, log, scenario, prepared: dict, iterations: int) -> Identification:
-    """``ident`` refined on ``log`` by the closed-loop output error, its residuals recomputed."""
+def _refined(ident: Identification, log, run: tuple, prepared: dict, iterations: int) -> Identification:
+    """``ident`` refined on ``log`` by the closed-loop output error of ``run`` (the spec as given, its
+    Scenario), its residuals recomputed."""
     from pidrobust.identify.closed_loop import refine_closed_loop
 
-    fitted, refinement = refine_closed_loop(ident, log, scenario, prepare_settings=prepared, iterations=iterations)
+    spec, scenario = run
+    fitted, refinement = refine_closed_loop(
+        ident, log, spec, prepare_settings=prepared, iterations=iterations, scenario=scenario
+    )
     dead_band = fitted.settings.dead_band
     samples = ident.samples
     res = {k: residuals(fitted, ident.robot, samples[k], dead_band) for k in samples if samples[k]}

@@ -184,6 +184,7 @@ def refine_closed_loop(
     prepare_settings: dict,
     iterations: int = 10,
     tolerance: float = 1e-3,
+    scenario=None,
 ):
     """The closed-loop output-error refinement (see the module doc) of ``ident`` fitted on ``log``.
 
@@ -196,6 +197,7 @@ def refine_closed_loop(
         iterations: fits on simulated motion at most (>= 1).
         tolerance: relative decrease of the torque output error, and relative change of the base
             parameters, below which it stops [-].
+        scenario: the `Scenario` of ``spec`` when already built (`closed_loop_scenario`).
 
     Returns:
         (the kept `Fitted`, a `Refinement`).
@@ -205,7 +207,7 @@ def refine_closed_loop(
     """
     iterations = integer(iterations, "refine iterations", minimum=1)
     tolerance = scalar(tolerance, "refine tolerance", positive=True)
-    scenario = closed_loop_scenario(spec)
+    scenario = closed_loop_scenario(spec) if scenario is None else scenario
     robot, fitted = ident.robot, ident.fitted
     _check_robot(scenario, robot, log)
     loop = _Loop(scenario, ident, log, prepare_settings)
