@@ -31,6 +31,7 @@ import argparse
 import json
 import tempfile
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -178,7 +179,14 @@ def main() -> None:
 def report(errors: dict, arm: str, noise: float, seeds: int) -> None:
     """Per case and family: the RMS relative error over the seeds and joints (the joints' median, and
     the worst joint), and the mean error of the joint whose mean is the most significant (mean / its
-    standard error over the seeds)."""
+    standard error over the seeds). A joint whose armature the data never see alone is nan on every
+    seed and left out (numpy's empty-slice warnings for it are not printed)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        _report(errors, arm, noise, seeds)
+
+
+def _report(errors: dict, arm: str, noise: float, seeds: int) -> None:
     print(
         f"\n{arm}, noise {noise:g} rad, {seeds} seeds: relative error [%], RMS over seeds: median over joints / worst"
     )
