@@ -61,6 +61,23 @@ def model_toml(identification) -> str:
         },
     )
     lines += _table("offset", {"values": f.offset, "se": f.parameter_se[f.layout.block("offset")]})
+    lines += _friction_tables(f) + _body_tables(identification)
+    if f.payload is not None:
+        p = f.payload
+        lines += _table(
+            "payload", {"link": p["link"], "mass": p["mass"], "com": p["com"], "inertia": p["inertia"], "se": p["se"]}
+        )
+    for name, res in identification.residuals.items():
+        lines += _table(f"residuals.{name}", res)
+    lines += ["\n# base parameters: the combinations the data identify"]
+    for name, value, se in zip(f.base.names if f.base else (), f.base_values, f.base_se, strict=False):
+        lines += ["\n[[base]]", f"name = {_value(name)}", f"value = {_value(value)}", f"se = {_value(se)}"]
+    return "\n".join(lines) + "\n"
+
+
+def _friction_tables(f) -> list[str]:
+    """The TOML lines of the fitted friction: the linear table always, the fitted form's too."""
+    lines = []
     linear = {"viscous": f.block("viscous"), "coulomb": f.block("coulomb")}
     if f.settings.friction == "viscous-coulomb":
         linear |= {"se_viscous": f.friction_se[:, 0], "se_coulomb": f.friction_se[:, 1]}
@@ -70,6 +87,12 @@ def model_toml(identification) -> str:
         table = {n: f.friction[:, k] for k, n in enumerate(names)}
         table |= {f"se_{n}": f.friction_se[:, k] for k, n in enumerate(names)}
         lines += _table(f"friction.{f.settings.friction}", table)
+    return lines
+
+
+def _body_tables(identification) -> list[str]:
+    """The TOML lines of each body's identified inertial parameters (and readable copies)."""
+    f, robot, lines = identification.fitted, identification.robot, []
     arm = identification.arm_inertias
     for b, link in enumerate(f.layout.bodies):
         Y = pin.Inertia.FromDynamicParameters(arm[b])
@@ -85,17 +108,7 @@ def model_toml(identification) -> str:
                 "inertia": np.array(Y.inertia),
             },
         )
-    if f.payload is not None:
-        p = f.payload
-        lines += _table(
-            "payload", {"link": p["link"], "mass": p["mass"], "com": p["com"], "inertia": p["inertia"], "se": p["se"]}
-        )
-    for name, res in identification.residuals.items():
-        lines += _table(f"residuals.{name}", res)
-    lines += ["\n# base parameters: the combinations the data identify"]
-    for name, value, se in zip(f.base.names if f.base else (), f.base_values, f.base_se, strict=False):
-        lines += ["\n[[base]]", f"name = {_value(name)}", f"value = {_value(value)}", f"se = {_value(se)}"]
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def identified_urdf(identification) -> str:
